@@ -1,0 +1,106 @@
+import tomllib
+
+import pytest
+
+from scenarios.config import load_scenario
+from scenarios.errors import ScenarioError
+from scenarios.library import DEFAULT_SCENARIO, list_scenarios
+
+
+def _write(tmp_path, text):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    return path
+
+
+def _default_text():
+    return (list_scenarios()[0].path).read_text()
+
+
+def test_every_library_scenario_validates():
+    entries = list_scenarios()
+    assert entries[0].name == DEFAULT_SCENARIO
+    assert len(entries) >= 5
+    for entry in entries:
+        sc = load_scenario(entry.name)
+        assert sc.name == entry.name
+        assert entry.description
+
+
+def test_library_name_and_path_give_the_same_scenario():
+    entry = list_scenarios()[0]
+    assert load_scenario(entry.name) == load_scenario(entry.path)
+
+
+def test_wrong_type_names_file_and_field(tmp_path):
+    text = _default_text().replace("T0 = 300", 'T0 = "many"')
+    path = _write(tmp_path, text)
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(path)
+    msg = str(err.value)
+    assert str(path) in msg and "learner.T0" in msg and "integer" in msg
+
+
+def test_zone_with_two_shapes_is_rejected_with_its_index(tmp_path):
+    text = _default_text().replace("rectangle = [5.0, 8.0, -1.5, 1.5]",
+                                   "rectangle = [5.0, 8.0, -1.5, 1.5]\n"
+                                   "polygon = [[0, 0], [1, 0], [1, 1]]")
+    with pytest.raises(ScenarioError, match=r"zones\[1\].*exactly one"):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_unknown_field_is_rejected_as_a_spelling_mistake(tmp_path):
+    text = _default_text().replace("body_radius = 0.2", "body_radus = 0.2")
+    with pytest.raises(ScenarioError, match=r"field 'robot\.body_radus': unknown field"):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_mixture_weights_must_sum_to_one(tmp_path):
+    text = _default_text().replace("weights = [0.5, 0.5]", "weights = [0.5, 0.6]")
+    with pytest.raises(ScenarioError, match=r"field 'noise'.*sum to 1"):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_unknown_noise_kind_is_rejected(tmp_path):
+    text = _default_text().replace('kind = "mixture"', 'kind = "cauchy"')
+    with pytest.raises(ScenarioError, match=r"noise"):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_mpc_period_must_be_a_multiple_of_h(tmp_path):
+    text = _default_text().replace("mpc_period = 0.05", "mpc_period = 0.0505")
+    with pytest.raises(ScenarioError, match=r"timing.*integer multiple"):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_start_inside_obstacle_is_rejected(tmp_path):
+    text = _default_text().replace("pose = [0.0, 0.0, 0.0]", "pose = [3.5, 0.0, 0.0]")
+    with pytest.raises(ScenarioError, match=r"start.pose.*obstacles\[0\]"):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_missing_section_is_named(tmp_path):
+    doc = tomllib.loads(_default_text())
+    text = _default_text().replace("[goal]", "[goal_typo]")
+    assert "goal" in doc
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(_write(tmp_path, text))
+    assert "field 'goal': Field required" in str(err.value)
+
+
+def test_broken_toml_names_the_file(tmp_path):
+    path = _write(tmp_path, "name = [unclosed\n")
+    with pytest.raises(ScenarioError, match=r"bad.toml: not valid TOML"):
+        load_scenario(path)
+
+
+def test_unknown_name_lists_the_library():
+    with pytest.raises(ScenarioError, match=DEFAULT_SCENARIO):
+        load_scenario("no_such_scenario")
+
+
+def test_edge_normals_are_normalized():
+    from scenarios.config import EdgeSpec
+
+    e = EdgeSpec(normal=(0.0, 2.0), offset=3.0)
+    assert e.normal == (0.0, 1.0) and e.offset == 1.5
