@@ -1,1 +1,31 @@
-"""learning package."""
+"""Online learning of parameterized uncertain dynamical environments (P-Learning).
+
+Li, Fooladivanda, Martinez, "Online Learning of Parameterized Uncertain Dynamical
+Environments with Finite-sample Guarantees". See docs/learning.md.
+"""
+
+from learning.ambiguity import AmbiguitySet
+from learning.errors import ConfigurationError, LearningError, ShapeError
+from learning.estimators import Estimate
+from learning.learner import PLearner
+from learning.predictors import (
+    PAPER_E,
+    FunctionPredictors,
+    PredictorSet,
+    UnicyclePredictors,
+    unicycle_predictors,
+)
+
+__all__ = [
+    "AmbiguitySet",
+    "ConfigurationError",
+    "Estimate",
+    "FunctionPredictors",
+    "LearningError",
+    "PAPER_E",
+    "PLearner",
+    "PredictorSet",
+    "ShapeError",
+    "UnicyclePredictors",
+    "unicycle_predictors",
+]

@@ -1,0 +1,281 @@
+"""Radius of the ambiguity set: eps, gamma, H and the confidence.
+
+eps is Lemma "perfectenv", gamma Theorem "proj" (and a self-normalized alternative), H
+Theorem "ambiguityP", the confidence eq. "modgua".
+
+Every function here is a pure function of its arguments (no learner state), so that each
+formula can be tested against a hand computation. Units: ``sigma`` is the subGaussian
+parameter of the whole additive term of the transition (metres for positions, radians
+for the heading; for the paper's unicycle that is the sigma of ``h * w``, i.e. 5e-4);
+eps and H are in the units of the state, gamma is dimensionless.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from learning.errors import ConfigurationError
+
+__all__ = [
+    "eps_constant",
+    "eps_lemma",
+    "sigma_min_rule",
+    "c_proj",
+    "gamma_paper",
+    "confidence_proj",
+    "confidence_modgua",
+    "H_paper",
+    "H_default",
+    "selfnormalized_radius",
+    "gamma_selfnormalized",
+]
+
+
+def eps_constant(sigma: float, n: int) -> float:
+    """Constant c of Step 1(c) of the proof of Lemma "perfectenv" (appendix), literal.
+
+    ``c = 3**3.5 * 2**10 * sigma**3`` for n = 1 and
+    ``c = (1 + sqrt 2)(1 + sqrt 3) * 3**(3.5 - 1/n) * 2**7 * sigma**3 * n**1.5`` for n > 3.
+    The paper gives no value for n = 2 and n = 3; for every n >= 2 the n > 3 expression is
+    evaluated at that n (documented in docs/learning.md). The sigma**3 is the paper's and is
+    dimensionally inconsistent with a type-1 Wasserstein bound (which scales like sigma).
+
+    Parameters
+    ----------
+    sigma : float
+        SubGaussian parameter of the additive term, units of the state.
+    n : int
+        State dimension.
+
+    Returns
+    -------
+    float
+    """
+    if n < 1:
+        raise ConfigurationError(f"n must be >= 1, got {n}")
+    if n == 1:
+        return 3.0**3.5 * 2.0**10 * sigma**3
+    return ((1.0 + math.sqrt(2.0)) * (1.0 + math.sqrt(3.0)) * 3.0 ** (3.5 - 1.0 / n)
+            * 2.0**7 * sigma**3 * n**1.5)
+
+
+def eps_lemma(T: int, beta: float, sigma: float, n: int) -> float:
+    """Radius eps(T, beta) of Lemma "perfectenv" with the appendix constant.
+
+    ``eps = sqrt(2 n sigma**2 / T * ln(1 / beta)) + c * rate(T)`` with ``rate(T) =
+    T**(-1 / max(n, 2))`` for n != 2 and ``(T / ln T)**(-1/2)`` for n = 2 (footnote of
+    Step 1(c)); c from :func:`eps_constant`.
+
+    Parameters
+    ----------
+    T : int
+        Number of samples in the window (``min(t, T0)``); ``T = 0`` gives ``inf``.
+    beta : float
+        Confidence parameter in (0, 1).
+    sigma : float
+        SubGaussian parameter of the additive term, units of the state.
+    n : int
+        State dimension.
+
+    Returns
+    -------
+    float
+        Radius in the units of the state (``inf`` when T = 0, or T = 1 with n = 2).
+    """
+    if not 0.0 < beta < 1.0:
+        raise ConfigurationError(f"beta must lie in (0, 1), got {beta}")
+    if T <= 0:
+        return math.inf
+    first = math.sqrt(2.0 * n * sigma**2 / T * math.log(1.0 / beta))
+    if n == 2:
+        if T < 2:
+            return math.inf
+        rate = (T / math.log(T)) ** -0.5
+    else:
+        rate = T ** (-1.0 / max(n, 2))
+    return first + eps_constant(sigma, n) * rate
+
+
+def sigma_min_rule(A: np.ndarray, sigma: float) -> tuple[float, np.ndarray]:
+    """Smallest singular value of A that exceeds sigma (Remark "select_eps").
+
+    Parameters
+    ----------
+    A : numpy.ndarray, shape (p, p)
+        Data matrix of Theorem "proj".
+    sigma : float
+        Threshold: singular values at or below it are taken as noise-perturbed zeros.
+
+    Returns
+    -------
+    sigma_min : float
+        ``min {s_i : s_i > sigma}``, or ``nan`` if no singular value exceeds sigma.
+    s : numpy.ndarray, shape (p,)
+        All singular values, descending.
+    """
+    s = np.linalg.svd(np.asarray(A, dtype=float), compute_uv=False)
+    kept = s[s > sigma]
+    return (float(kept.min()) if kept.size else math.nan), s
+
+
+def c_proj(sigma: float, eta: float, n: int, p: int, sigma_min: float) -> float:
+    """Constant ``c = sigma * e * eta * sqrt(n p) / sigma_min(A)`` of Theorem "proj".
+
+    Returns ``inf`` when ``sigma_min`` is not a positive finite number.
+    """
+    if not (sigma_min > 0.0 and math.isfinite(sigma_min)):
+        return math.inf
+    return sigma * math.e * eta * math.sqrt(n * p) / sigma_min
+
+
+def gamma_paper(c: float, n: int, theta: float) -> float:
+    """Gamma of the Simulations section: ``gamma = n c + theta``.
+
+    Parameters
+    ----------
+    c : float
+        Constant of :func:`c_proj`.
+    n : int
+        State dimension.
+    theta : float
+        Slack above the threshold n c (the paper uses 0.01).
+    """
+    return n * c + theta
+
+
+def confidence_proj(c: float, gamma: float, n: int, T: int) -> float:
+    """Lower bound on P(||alpha - alpha*||_inf <= gamma) of Theorem "proj".
+
+    ``1 - exp(-(n c - gamma)**2 T**2 / (2 [(2T - 1) c gamma + n c**2]))`` for
+    ``gamma >= n c``; 0 otherwise (the theorem gives nothing below n c) and 0 for T = 0.
+    ``c = 0`` (noise-free) gives 1.
+    """
+    if T <= 0 or not math.isfinite(c) or gamma < n * c:
+        return 0.0
+    denom = 2.0 * ((2.0 * T - 1.0) * c * gamma + n * c * c)
+    if denom <= 0.0:
+        return 1.0
+    return 1.0 - math.exp(-((n * c - gamma) ** 2) * T * T / denom)
+
+
+def confidence_modgua(beta: float, c: float, gamma: float, n: int, T: int) -> float:
+    """Right-hand side of eq. "modgua": ``(1 - beta) * confidence_proj(c, gamma, n, T)``."""
+    return (1.0 - beta) * confidence_proj(c, gamma, n, T)
+
+
+def H_paper(F_window: np.ndarray, F_t: np.ndarray) -> float:
+    """H(t, T, d) of Theorem "ambiguityP".
+
+    ``H = (1/T) sum_i sum_k || f^(i)_k - f^(i)(t, x_t, d) ||`` (Euclidean norm).
+
+    Parameters
+    ----------
+    F_window : numpy.ndarray, shape (T, p, n)
+        ``F_window[k, i] = f^(i)(k, x_k, d_k)`` over the window.
+    F_t : numpy.ndarray, shape (p, n)
+        ``F_t[i] = f^(i)(t, x_t, d)`` at the current state and candidate input.
+
+    Returns
+    -------
+    float
+        Units of the state; ``0.0`` for an empty window.
+    """
+    if F_window.shape[0] == 0:
+        return 0.0
+    diff = F_window - F_t[None]
+    return float(np.sqrt(np.einsum("kin,kin->ki", diff, diff)).sum() / F_window.shape[0])
+
+
+def H_default(F_window: np.ndarray, F_t: np.ndarray) -> float:
+    """H of the default (sum-to-one) estimator, on predictor differences.
+
+    ``H = (1/T) sum_{i >= 2} sum_k || (f^(i)_k - f^(1)_k) - (f^(i)_t - f^(1)_t) ||``.
+    Valid in place of :func:`H_paper` when alpha and alpha* both sum to one
+    (docs/learning.md, "Radius of the default mode").
+
+    Parameters
+    ----------
+    F_window : numpy.ndarray, shape (T, p, n)
+    F_t : numpy.ndarray, shape (p, n)
+
+    Returns
+    -------
+    float
+        Units of the state; ``0.0`` for an empty window or p = 1.
+    """
+    if F_window.shape[0] == 0 or F_window.shape[1] < 2:
+        return 0.0
+    G = F_window[:, 1:, :] - F_window[:, :1, :]
+    G_t = F_t[1:, :] - F_t[:1, :]
+    diff = G - G_t[None]
+    return float(np.sqrt(np.einsum("kin,kin->ki", diff, diff)).sum() / F_window.shape[0])
+
+
+def selfnormalized_radius(M: np.ndarray, sigma: float, lam: float, delta: float) -> float:
+    """Bound on ``||S||_{V^{-1}}`` (Abbasi-Yadkori, Pal, Szepesvari 2011, Theorem 1).
+
+    With probability at least 1 - delta,
+    ``||S||^2_{V^{-1}} <= 2 sigma^2 log(det(I + M / lam)^{1/2} / delta)``, ``V = M + lam I``,
+    for ``S = sum g_s w_s`` with predictable regressors g_s and conditionally
+    sigma-subGaussian scalars w_s, ``M = sum g_s g_s^T``.
+
+    Parameters
+    ----------
+    M : numpy.ndarray, shape (q, q)
+        Gram matrix of the regressors.
+    sigma : float
+        SubGaussian parameter of the scalar noises.
+    lam : float
+        Regularization, fixed before seeing the data, units of M.
+    delta : float
+        Failure probability in (0, 1).
+
+    Returns
+    -------
+    float
+        The bound on ``||S||_{V^{-1}}``.
+    """
+    ev = np.linalg.eigvalsh(np.asarray(M, dtype=float))
+    logdet = float(np.sum(np.log1p(np.clip(ev, 0.0, None) / lam)))
+    return sigma * math.sqrt(2.0 * (0.5 * logdet + math.log(1.0 / delta)))
+
+
+def gamma_selfnormalized(M: np.ndarray, sigma: float, lam: float, delta: float) -> float:
+    """Bound on ``||alpha - alpha*||_inf`` for the sum-to-one least-squares estimator.
+
+    The estimator error of the tail weights is ``e = M^{-1} S``; for any direction u,
+    ``|u^T e| <= ||V^{1/2} M^{-1} u|| ||S||_{V^{-1}}`` with
+    ``||V^{1/2} M^{-1} u||^2 = u^T (M^{-1} + lam M^{-2}) u``. The directions are the unit
+    vectors (tail weights alpha_2..alpha_p) and the all-ones vector (alpha_1 = 1 - sum of
+    the tail). Holds with probability >= 1 - delta (simultaneously for all directions).
+
+    Parameters
+    ----------
+    M : numpy.ndarray, shape (p - 1, p - 1)
+        Gram matrix of the predictor differences over the window.
+    sigma : float
+        SubGaussian parameter of the additive term (units of the state).
+    lam : float
+        Regularization fixed a priori (units of M).
+    delta : float
+        Failure probability.
+
+    Returns
+    -------
+    float
+        ``inf`` when M is singular (some direction of alpha not identified).
+    """
+    M = np.asarray(M, dtype=float)
+    q = M.shape[0]
+    if q == 0:
+        return 0.0
+    ev, Q = np.linalg.eigh(M)
+    if ev.min() <= 1e-12 * max(ev.max(), 0.0) or ev.max() <= 0.0:
+        return math.inf
+    w = 1.0 / ev + lam / ev**2
+    U = np.vstack([np.eye(q), np.ones((1, q))])      # directions e_j and 1
+    proj = U @ Q                                      # (q + 1, q)
+    scale = np.sqrt((proj**2) @ w)
+    return float(scale.max() * selfnormalized_radius(M, sigma, lam, delta))

@@ -1,0 +1,146 @@
+"""Sliding window of the last T0 transitions with compensated rolling sums.
+
+The window keeps, for each of its (at most) ``capacity`` samples,
+
+* a data row of ``width`` floats in a preallocated numpy ring buffer (read in bulk, in
+  window order, when an ambiguity set is built), and
+* a tuple of ``n_sums`` per-sample terms whose window sums are maintained incrementally:
+  the new sample's terms are added and the evicted sample's terms subtracted, with
+  Neumaier-compensated summation in plain floats (no numpy temporaries on the hot path).
+
+Compensated summation keeps the rolling error at a few ulps of the sum's magnitude; in
+addition the sums are recomputed exactly (``math.fsum`` over the ring) every ``capacity``
+pushes, so no error can accumulate over an unbounded run. The amortized cost of a push is
+O(width + n_sums), independent of the capacity.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from learning.errors import ConfigurationError
+
+__all__ = ["RollingWindow"]
+
+
+class RollingWindow:
+    """Ring buffer of data rows plus rolling, compensated sums of per-sample terms.
+
+    Parameters
+    ----------
+    capacity : int
+        Maximum number of samples kept (the paper's T0).
+    width : int
+        Number of floats in a data row.
+    n_sums : int
+        Number of scalar per-sample terms whose window sums are maintained.
+    """
+
+    def __init__(self, capacity: int, width: int, n_sums: int) -> None:
+        if capacity < 1 or width < 0 or n_sums < 0:
+            raise ConfigurationError(
+                f"RollingWindow needs capacity >= 1, width >= 0, n_sums >= 0; got "
+                f"{capacity}, {width}, {n_sums}")
+        self.capacity = int(capacity)
+        self.width = int(width)
+        self.n_sums = int(n_sums)
+        self._rows = np.zeros((self.capacity, self.width))
+        self._terms: list[tuple[float, ...] | None] = [None] * self.capacity
+        self._s = [0.0] * self.n_sums
+        self._c = [0.0] * self.n_sums
+        self._next = 0          # ring index of the next write
+        self._size = 0          # number of samples held
+        self._pushes_since_resum = 0
+
+    def __len__(self) -> int:
+        return self._size
+
+    @property
+    def full(self) -> bool:
+        """Whether the window holds ``capacity`` samples."""
+        return self._size == self.capacity
+
+    def push(self, row: list[float], terms: tuple[float, ...]) -> None:
+        """Append one sample, evicting the oldest one when the window is full.
+
+        Parameters
+        ----------
+        row : list of float, length width
+            Data row stored in the ring buffer.
+        terms : tuple of float, length n_sums
+            The sample's contribution to each rolling sum.
+        """
+        i = self._next
+        s = self._s
+        c = self._c
+        old = self._terms[i] if self._size == self.capacity else None
+        if old is not None:
+            for j in range(self.n_sums):
+                a = -old[j]
+                sj = s[j]
+                tj = sj + a
+                if abs(sj) >= abs(a):
+                    c[j] += (sj - tj) + a
+                else:
+                    c[j] += (a - tj) + sj
+                s[j] = tj
+        for j in range(self.n_sums):
+            a = terms[j]
+            sj = s[j]
+            tj = sj + a
+            if abs(sj) >= abs(a):
+                c[j] += (sj - tj) + a
+            else:
+                c[j] += (a - tj) + sj
+            s[j] = tj
+        self._terms[i] = terms
+        self._rows[i] = row
+        self._next = i + 1 if i + 1 < self.capacity else 0
+        if self._size < self.capacity:
+            self._size += 1
+        self._pushes_since_resum += 1
+        if self._pushes_since_resum >= self.capacity:
+            self.resum()
+
+    def resum(self) -> None:
+        """Recompute every rolling sum exactly (correctly rounded) from the stored terms."""
+        held = [t for t in self._terms if t is not None] if self._size else []
+        for j in range(self.n_sums):
+            self._s[j] = math.fsum(t[j] for t in held)
+            self._c[j] = 0.0
+        self._pushes_since_resum = 0
+
+    def sums(self) -> list[float]:
+        """Return the current window sums of the per-sample terms, list of ``n_sums`` floats."""
+        return [a + b for a, b in zip(self._s, self._c, strict=True)]
+
+    def rows(self) -> np.ndarray:
+        """Return the data rows of the samples held, oldest first.
+
+        Returns
+        -------
+        numpy.ndarray, shape (len(self), width)
+            A new array (safe to keep).
+        """
+        if self._size < self.capacity:
+            return self._rows[: self._size].copy()
+        i = self._next
+        return np.concatenate([self._rows[i:], self._rows[:i]], axis=0)
+
+    def terms(self) -> list[tuple[float, ...]]:
+        """Per-sample terms of the samples held, oldest first (for reference computations)."""
+        if self._size < self.capacity:
+            return list(self._terms[: self._size])  # type: ignore[arg-type]
+        i = self._next
+        return list(self._terms[i:] + self._terms[:i])  # type: ignore[operator]
+
+    def clear(self) -> None:
+        """Drop every sample and reset the sums to zero."""
+        self._terms = [None] * self.capacity
+        self._s = [0.0] * self.n_sums
+        self._c = [0.0] * self.n_sums
+        self._next = 0
+        self._size = 0
+        self._pushes_since_resum = 0

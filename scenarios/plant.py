@@ -1,0 +1,171 @@
+"""The differential-drive plant of the Simulations section, with road zones and noise.
+
+``x+ = f_e(x, d) + h w`` (eq. "unicycle") with ``e`` the road parameter of the zone at the
+robot's position and ``w`` drawn from the plant's noise law. The heading is NOT wrapped
+(x3 is a real number), so that every quantity computed from consecutive states is
+continuous.
+
+Noise reproducibility: the plant draws w from its own generator in pre-drawn blocks of
+``noise_block`` steps (``noise.sample(rng, noise_block)``) and consumes one row per step,
+whichever of :meth:`UnicyclePlant.step` and :meth:`UnicyclePlant.simulate` is called. Same
+seed and same ``noise_block`` therefore give the same noise realization w_0, w_1, ... for
+every controller, however the calls are interleaved.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from scenarios.errors import ScenarioError
+from scenarios.noise import Noise
+from scenarios.zones import ZoneMap
+
+__all__ = ["UnicycleParams", "UnicyclePlant", "paper_wheel_plan"]
+
+
+@dataclass(frozen=True)
+class UnicycleParams:
+    """Physical parameters of the differential-drive robot.
+
+    Parameters
+    ----------
+    h : float
+        Plant step, seconds.
+    r : float
+        Wheel radius, metres.
+    R : float
+        Distance between the wheels, metres.
+    """
+
+    h: float = 1e-3
+    r: float = 0.15
+    R: float = 0.4
+
+    def __post_init__(self) -> None:
+        if not (self.h > 0 and self.r > 0 and self.R > 0):
+            raise ScenarioError(f"UnicycleParams must be positive, got {self}")
+
+
+def unicycle_mean_step(params: UnicycleParams, x: np.ndarray, d: np.ndarray,
+                       e: np.ndarray) -> np.ndarray:
+    """Noise-free step ``f_e(x, d)`` of eq. "unicycle".
+
+    Parameters
+    ----------
+    params : UnicycleParams
+    x : numpy.ndarray, shape (3,)
+        State (p_x m, p_y m, theta rad).
+    d : numpy.ndarray, shape (2,)
+        Wheel speeds (v_l, v_r), rad/s.
+    e : numpy.ndarray, shape (2,)
+        Road parameter, rad/s.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+    """
+    h, r, R = params.h, params.r, params.R
+    u1 = 0.5 * r * (d[0] + d[1] + e[0])
+    u2 = 0.5 * r / R * (d[0] - d[1] + e[1])
+    return np.array([x[0] + h * math.cos(x[2]) * u1, x[1] + h * math.sin(x[2]) * u1,
+                     x[2] - h * u2])
+
+
+def paper_wheel_plan(K: int, h: float = 1e-3) -> np.ndarray:
+    """Return the paper's wheel plan ``v_l = 10 - 0.5 sin(20 h pi t)``, ``v_r = 10 + ...``.
+
+    Parameters
+    ----------
+    K : int
+        Number of plant steps.
+    h : float
+        Plant step, seconds.
+
+    Returns
+    -------
+    numpy.ndarray, shape (K, 2)
+        Wheel speeds (v_l, v_r) in rad/s at steps t = 0..K-1.
+    """
+    s = 0.5 * np.sin(20.0 * h * np.pi * np.arange(K))
+    return np.column_stack([10.0 - s, 10.0 + s])
+
+
+class UnicyclePlant:
+    """Differential-drive robot on a zoned road with additive noise ``h * w``.
+
+    Parameters
+    ----------
+    params : UnicycleParams
+    zones : ZoneMap
+        Road parameter e as a function of position.
+    noise : Noise
+        Law of w (n = 3); the additive term of a step is ``h * w``.
+    rng : numpy.random.Generator
+        Source of the noise; the plant is its only consumer.
+    noise_block : int, default 1024
+        Steps of noise pre-drawn at once (part of the reproducibility contract).
+    """
+
+    def __init__(self, params: UnicycleParams, zones: ZoneMap, noise: Noise,
+                 rng: np.random.Generator, noise_block: int = 1024) -> None:
+        if noise.n != 3:
+            raise ScenarioError(f"the unicycle needs 3-dimensional noise, got n={noise.n}")
+        if noise_block < 1:
+            raise ScenarioError(f"noise_block must be >= 1, got {noise_block}")
+        self.params = params
+        self.zones = zones
+        self.noise = noise
+        self.rng = rng
+        self.noise_block = int(noise_block)
+        self._block = np.empty((0, 3))
+        self._pos = 0
+        self.steps_taken = 0
+
+    def next_noise(self) -> np.ndarray:
+        """Return the next w of the realization (advances it), shape (3,)."""
+        if self._pos >= self._block.shape[0]:
+            self._block = self.noise.sample(self.rng, self.noise_block)
+            self._pos = 0
+        w = self._block[self._pos]
+        self._pos += 1
+        return w
+
+    def e_at(self, x: np.ndarray) -> np.ndarray:
+        """Road parameter at the position of x, shape (2,)."""
+        return self.zones.e_at(x[:2])
+
+    def mean_step(self, x: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Noise-free next state f(t, x, d) with e of the zone at x[:2], shape (3,)."""
+        x = np.asarray(x, dtype=float)
+        return unicycle_mean_step(self.params, x, np.asarray(d, dtype=float), self.e_at(x))
+
+    def step(self, x: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """One plant step ``mean_step(x, d) + h * w``, shape (3,)."""
+        self.steps_taken += 1
+        return self.mean_step(x, d) + self.params.h * self.next_noise()
+
+    def simulate(self, x0: np.ndarray, D: np.ndarray) -> np.ndarray:
+        """Apply the inputs D step by step from x0.
+
+        Parameters
+        ----------
+        x0 : numpy.ndarray, shape (3,)
+        D : numpy.ndarray, shape (K, 2)
+            Wheel speeds at steps 0..K-1, rad/s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (K + 1, 3)
+            States; row 0 is x0.
+        """
+        D = np.asarray(D, dtype=float)
+        if D.ndim != 2 or D.shape[1] != 2:
+            raise ScenarioError(f"D must have shape (K, 2), got {D.shape}")
+        X = np.empty((D.shape[0] + 1, 3))
+        X[0] = x0
+        for k in range(D.shape[0]):
+            X[k + 1] = self.step(X[k], D[k])
+        return X
