@@ -1,0 +1,47 @@
+import math
+
+import numpy as np
+
+from learning.window import RollingWindow
+
+
+def test_window_keeps_the_last_capacity_rows_oldest_first():
+    w = RollingWindow(capacity=3, width=1, n_sums=1)
+    for k in range(5):
+        w.push([float(k)], (float(k),))
+    np.testing.assert_array_equal(w.rows()[:, 0], [2.0, 3.0, 4.0])
+    assert w.sums() == [9.0]
+    assert len(w) == 3 and w.full
+
+
+def test_partial_window_returns_only_what_it_holds():
+    w = RollingWindow(capacity=5, width=2, n_sums=2)
+    w.push([1.0, 2.0], (1.0, 2.0))
+    w.push([3.0, 4.0], (3.0, 4.0))
+    np.testing.assert_array_equal(w.rows(), [[1, 2], [3, 4]])
+    assert w.sums() == [4.0, 6.0]
+
+
+def test_rolling_sums_equal_exact_sums_after_many_pushes_with_cancellation():
+    rng = np.random.default_rng(0)
+    cap = 97
+    w = RollingWindow(capacity=cap, width=0, n_sums=3)
+    terms = []
+    for k in range(20000):
+        # large offset + small signal: the regime where naive rolling sums drift
+        t = (1e6 + rng.normal(), rng.normal() * 1e-8, (-1) ** k * 1e8 + rng.normal())
+        terms.append(t)
+        w.push([], t)
+        if k % 1000 == 999:
+            exact = [math.fsum(tt[j] for tt in terms[-cap:]) for j in range(3)]
+            got = w.sums()
+            for g, e, scale in zip(got, exact, [1e6 * cap, 1e-8 * cap, 1e8 * cap],
+                                   strict=True):
+                assert abs(g - e) <= 1e-15 * scale
+
+
+def test_clear_resets_everything():
+    w = RollingWindow(capacity=2, width=1, n_sums=1)
+    w.push([1.0], (1.0,))
+    w.clear()
+    assert len(w) == 0 and w.sums() == [0.0] and w.rows().shape == (0, 1)
