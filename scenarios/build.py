@@ -1,0 +1,90 @@
+"""Build the runtime objects of a scenario: noise, zone map, plant, learner."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scenarios.config import (
+    GaussianNoiseSpec,
+    MixtureNoiseSpec,
+    Scenario,
+    UniformNoiseSpec,
+)
+
+__all__ = ["build_learner", "build_noise", "build_plant", "build_zone_map", "learner_sigma",
+           "plant_rng", "zone_index"]
+
+_PLANT_STREAM = 0
+_ORACLE_STREAM = 1
+
+
+def build_noise(spec: GaussianNoiseSpec | UniformNoiseSpec | MixtureNoiseSpec):
+    """Return the :mod:`scenarios.noise` law of ``w`` described by ``spec`` (n = 3)."""
+    from scenarios.noise import GaussianNoise, MixtureNoise, UniformNoise
+
+    if isinstance(spec, GaussianNoiseSpec):
+        return GaussianNoise(spec.sigma, n=3)
+    if isinstance(spec, UniformNoiseSpec):
+        return UniformNoise(spec.half_width, n=3)
+    return MixtureNoise(tuple(build_noise(c) for c in spec.components), tuple(spec.weights))
+
+
+def build_zone_map(scenario: Scenario):
+    """Return the :class:`scenarios.zones.ZoneMap` of the scenario (first listed zone wins)."""
+    from scenarios.zones import Zone, ZoneMap
+
+    zones = tuple(Zone(z.name, z.e, z.vertices()) for z in scenario.zones)
+    return ZoneMap(zones, default_e=scenario.road.default_e)
+
+
+def plant_rng(seed: int) -> np.random.Generator:
+    """Return the generator of the plant's noise for ``seed``; the same for every controller."""
+    return np.random.default_rng([int(seed), _PLANT_STREAM])
+
+
+def oracle_rng(seed: int) -> np.random.Generator:
+    """Return the generator of the oracle's atoms, independent of the plant's noise."""
+    return np.random.default_rng([int(seed), _ORACLE_STREAM])
+
+
+def build_plant(scenario: Scenario, seed: int):
+    """Return the plant of the scenario with the noise realization of ``seed``."""
+    from scenarios.plant import UnicycleParams, UnicyclePlant
+
+    params = UnicycleParams(h=scenario.timing.h, r=scenario.robot.r, R=scenario.robot.R)
+    return UnicyclePlant(params, build_zone_map(scenario), build_noise(scenario.noise),
+                         plant_rng(seed))
+
+
+def learner_sigma(scenario: Scenario) -> float:
+    """Sub-Gaussian parameter of ``h * w`` given to the learner (metres)."""
+    if scenario.learner.sigma is not None:
+        return scenario.learner.sigma
+    return scenario.timing.h * build_noise(scenario.noise).subgaussian_sigma
+
+
+def build_learner(scenario: Scenario):
+    """Return the ``learning.PLearner`` of the scenario on the paper's three predictors."""
+    from learning import PLearner, unicycle_predictors
+
+    pred = unicycle_predictors(h=scenario.timing.h, r=scenario.robot.r, R=scenario.robot.R)
+    ls = scenario.learner
+    return PLearner(pred, T0=ls.T0, beta=ls.beta, theta=ls.theta, sigma=learner_sigma(scenario),
+                    mode=ls.mode)
+
+
+def zone_index(scenario: Scenario, positions: np.ndarray) -> np.ndarray:
+    """Index of the zone containing each position (-1: default road), shape ``(K,)``.
+
+    Vectorized with :class:`matplotlib.path.Path`; the first listed zone wins, as in
+    ``ZoneMap.zone_at``. Points exactly on a zone boundary may be classified differently
+    from ``Zone.contains`` (used only for figures and zone-change marks).
+    """
+    from matplotlib.path import Path as MplPath
+
+    p = np.asarray(positions, dtype=float)[:, :2]
+    out = np.full(len(p), -1, dtype=int)
+    for i, z in reversed(list(enumerate(scenario.zones))):
+        inside = MplPath(z.vertices()).contains_points(p, radius=1e-12)
+        out[inside] = i
+    return out

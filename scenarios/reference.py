@@ -1,0 +1,46 @@
+"""References for the controllers: a goal, or positions along a reference path."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["path_reference"]
+
+
+def path_reference(path: np.ndarray, position: np.ndarray, horizon: int, spacing: float
+                   ) -> np.ndarray:
+    """Positions along a polyline ahead of the robot, one per stage.
+
+    The robot's position is projected onto the nearest point of the polyline; stage ``j``
+    tracks the point ``j * spacing`` further along it (clipped at the path's end).
+
+    Parameters
+    ----------
+    path : numpy.ndarray, shape (W, 2)
+        Waypoints, metres, ``W >= 2``.
+    position : numpy.ndarray, shape (2,)
+        Current position of the robot's centre, metres.
+    horizon : int
+        Number of stages ``N``.
+    spacing : float
+        Arc length between consecutive stage targets, metres (speed times MPC period).
+
+    Returns
+    -------
+    numpy.ndarray, shape (N + 1, 2)
+        Row 0 is the projection of ``position``, row ``j`` the target of stage ``j``.
+    """
+    path = np.asarray(path, dtype=float)
+    p = np.asarray(position, dtype=float)[:2]
+    seg = np.diff(path, axis=0)                       # (W-1, 2)
+    seg_len = np.linalg.norm(seg, axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg_len)])  # arc length at each waypoint
+    safe = np.where(seg_len > 0, seg_len, 1.0)
+    u = np.clip(np.einsum("ij,ij->i", p - path[:-1], seg) / safe ** 2, 0.0, 1.0)
+    foot = path[:-1] + u[:, None] * seg
+    i = int(np.argmin(np.linalg.norm(foot - p, axis=1)))
+    s0 = cum[i] + u[i] * seg_len[i]
+    s = np.minimum(s0 + spacing * np.arange(horizon + 1), cum[-1])
+    x = np.interp(s, cum, path[:, 0])
+    y = np.interp(s, cum, path[:, 1])
+    return np.column_stack([x, y])
