@@ -1,0 +1,220 @@
+"""From the learner's one-step ambiguity set to error atoms and radii over the MPC horizon.
+
+The learner (any source) provides ``T`` one-step residual atoms ``rho_k = atoms_k - center``
+(plant step ``h``, oldest first) and a one-step radius ``eps_hat``. This module builds, for an
+``N``-stage horizon at the MPC period of ``m`` plant steps:
+
+1. period-noise atoms ``omega_s = sum_{l<m} rho_{s+l}``, ``s = 0..T-m`` (overlapping m-block
+   sums); with ``T < m`` the warm-up rule ``omega_k = m mean(rho) + sqrt(m) (rho_k - mean(rho))``;
+2. stage error atoms ``e_j^(s) = sum_{l<j} Phi(j, l+1) omega^(pi_l(s))`` through the
+   linearized error dynamics, ``pi_0`` the identity and ``pi_l`` (l >= 1) independent seeded
+   bootstrap resamplings;
+3. radii ``eps_1 = m eps_hat`` and, for ``j > 1``, ``eps_j = eps_1 sqrt(sum_l ||Phi(j,l+1)||^2)``
+   (planning margin) or ``eps_1 sum_l ||Phi(j,l+1)||`` (rigorous), spectral norms.
+
+See ``docs/formulation.md`` for what is exact and what is conservative.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from drmpc.errors import ConfigurationError, DimensionError
+
+
+@runtime_checkable
+class AmbiguityLike(Protocol):
+    """What :mod:`drmpc` reads from an ambiguity set (e.g. ``learning.AmbiguitySet``).
+
+    Attributes
+    ----------
+    atoms : numpy.ndarray
+        Empirical atoms of the next state, shape ``(T, 3)``, oldest window sample first.
+    center : numpy.ndarray
+        Learned mean prediction of the next state, shape ``(3,)``.
+    radius : float
+        One-step Wasserstein radius ``eps_hat`` (m).
+    """
+
+    atoms: np.ndarray
+    center: np.ndarray
+    radius: float
+
+
+@dataclass(frozen=True)
+class SimpleAmbiguity:
+    """A minimal :class:`AmbiguityLike` built from arrays (atoms from any source).
+
+    Attributes
+    ----------
+    atoms : numpy.ndarray
+        Atoms, shape ``(T, 3)``.
+    center : numpy.ndarray
+        Centre, shape ``(3,)``.
+    radius : float
+        One-step radius (m), >= 0.
+    """
+
+    atoms: np.ndarray
+    center: np.ndarray
+    radius: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "atoms", np.atleast_2d(np.asarray(self.atoms, dtype=float)))
+        object.__setattr__(self, "center", np.asarray(self.center, dtype=float).reshape(-1))
+        if self.radius < 0:
+            raise ConfigurationError(f"radius must be >= 0, got {self.radius}")
+
+
+@dataclass(frozen=True)
+class StageAmbiguity:
+    """Error atoms and Wasserstein radii of the state at stages 1..N.
+
+    Attributes
+    ----------
+    atoms : numpy.ndarray
+        ``e_j^(s)``, shape ``(N, S, 3)`` (m, m, rad); row ``j - 1`` is stage ``j``.
+    eps : numpy.ndarray
+        Radius of each stage (m), shape ``(N,)``; only ``eps[0]`` carries the learner's
+        guarantee, see ``docs/formulation.md``.
+    period_atoms : numpy.ndarray
+        ``omega_s``, shape ``(S, 3)``.
+    """
+
+    atoms: np.ndarray
+    eps: np.ndarray
+    period_atoms: np.ndarray
+
+    @property
+    def n_atoms(self) -> int:
+        """Number ``S`` of atoms per stage."""
+        return int(self.atoms.shape[1])
+
+
+def residuals(ambiguity: AmbiguityLike) -> np.ndarray:
+    """One-step residual atoms ``rho_k = atoms_k - center``, shape ``(T, 3)``."""
+    atoms = np.asarray(ambiguity.atoms, dtype=float)
+    center = np.asarray(ambiguity.center, dtype=float).reshape(-1)
+    if atoms.ndim != 2 or atoms.shape[1] != 3 or atoms.shape[0] < 1:
+        raise DimensionError(f"ambiguity.atoms must have shape (T, 3), T >= 1, got {atoms.shape}")
+    if center.shape != (3,):
+        raise DimensionError(f"ambiguity.center must have shape (3,), got {center.shape}")
+    return atoms - center
+
+
+def period_atoms(rho: np.ndarray, m: int) -> np.ndarray:
+    """Period-noise atoms from one-step residuals.
+
+    Parameters
+    ----------
+    rho : numpy.ndarray
+        One-step residuals in time order, shape ``(T, 3)``.
+    m : int
+        Plant steps per MPC period.
+
+    Returns
+    -------
+    numpy.ndarray
+        For ``T >= m`` the ``T - m + 1`` overlapping block sums
+        ``omega_s = sum_{l<m} rho_{s+l}``; for ``T < m`` the ``T`` atoms
+        ``m mean(rho) + sqrt(m) (rho_k - mean(rho))`` (mean scaled like a bias, spread like a
+        sum of ``m`` independent terms). Shape ``(S, 3)``.
+    """
+    rho = np.asarray(rho, dtype=float)
+    n = rho.shape[0]
+    if n >= m:
+        csum = np.vstack([np.zeros((1, rho.shape[1])), np.cumsum(rho, axis=0)])
+        return csum[m:] - csum[:-m]
+    mean = rho.mean(axis=0)
+    return m * mean + np.sqrt(m) * (rho - mean)
+
+
+def _bootstrap_indices(n_atoms: int, horizon: int, seed: int) -> np.ndarray:
+    """Resampling indices ``pi_l(s)``, shape ``(N, S)``; row 0 is the identity."""
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, n_atoms, size=(horizon, n_atoms))
+    idx[0] = np.arange(n_atoms)
+    return idx
+
+
+def stage_ambiguity(
+    rho: np.ndarray | None,
+    eps_hat: float,
+    A: np.ndarray,
+    m: int,
+    *,
+    radius_growth: str = "sqrt",
+    seed: int = 0,
+) -> StageAmbiguity:
+    """Propagate period-noise atoms and the radius over the horizon.
+
+    Parameters
+    ----------
+    rho : numpy.ndarray or None
+        One-step residuals, shape ``(T, 3)``; ``None`` means a single zero atom.
+    eps_hat : float
+        One-step radius (m), >= 0.
+    A : numpy.ndarray
+        State Jacobians of the period map along the nominal plan, shape ``(N, 3, 3)``;
+        ``A[j]`` maps the error at stage ``j`` to stage ``j + 1``.
+    m : int
+        Plant steps per MPC period.
+    radius_growth : {"sqrt", "linear"}
+        Growth rule of the radius beyond stage 1.
+    seed : int
+        Seed of the bootstrap resampling (the same indices at every call with the same ``S``).
+
+    Returns
+    -------
+    StageAmbiguity
+    """
+    if eps_hat < 0 or not np.isfinite(eps_hat):
+        raise ConfigurationError(f"the one-step radius must be finite and >= 0, got {eps_hat}")
+    A = np.asarray(A, dtype=float)
+    horizon = A.shape[0]
+    omega = np.zeros((1, 3)) if rho is None else period_atoms(rho, m)
+    n_atoms = omega.shape[0]
+    idx = _bootstrap_indices(n_atoms, horizon, seed)
+    atoms = np.empty((horizon, n_atoms, 3))
+    # e_1 = omega^(pi_0); e_{j+1} = A_j e_j + omega^(pi_j)  (row-vector form: e A_j^T)
+    atoms[0] = omega[idx[0]]
+    for j in range(1, horizon):
+        atoms[j] = atoms[j - 1] @ A[j].T + omega[idx[j]]
+    eps = float(m * eps_hat) * _radius_gain(A, radius_growth)
+    return StageAmbiguity(atoms=atoms, eps=eps, period_atoms=omega)
+
+
+def _radius_gain(A: np.ndarray, radius_growth: str) -> np.ndarray:
+    """Gain ``g_j`` with ``eps_j = eps_1 g_j``: ``g_1 = 1``, then norms of ``Phi(j, l+1)``.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Period Jacobians, shape ``(N, 3, 3)``.
+    radius_growth : {"sqrt", "linear"}
+        ``sqrt(sum_l ||Phi(j,l+1)||_2^2)`` or ``sum_l ||Phi(j,l+1)||_2``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(N,)``.
+    """
+    if radius_growth not in ("sqrt", "linear"):
+        raise ConfigurationError(f"radius_growth must be 'sqrt' or 'linear', got {radius_growth!r}")
+    horizon = A.shape[0]
+    # phi[j] holds Phi(j+1, l+1) for l = 0..j (stage j+1, 0-based rows), stacked.
+    mats = [np.eye(3)[None]]
+    for j in range(1, horizon):
+        prev = mats[-1]
+        mats.append(np.concatenate([np.einsum("ab,lbc->lac", A[j], prev), np.eye(3)[None]]))
+    norms = np.linalg.norm(np.concatenate(mats), ord=2, axis=(1, 2))
+    gains = np.empty(horizon)
+    start = 0
+    for j in range(horizon):
+        block = norms[start:start + j + 1]
+        start += j + 1
+        gains[j] = np.sqrt(np.sum(block**2)) if radius_growth == "sqrt" else np.sum(block)
+    return gains

@@ -1,0 +1,114 @@
+"""Configuration of the model predictive controllers."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from drmpc.errors import ConfigurationError
+
+
+@dataclass(frozen=True)
+class MPCConfig:
+    """Settings shared by every controller; validated when built.
+
+    Attributes
+    ----------
+    horizon : int
+        Number of stages ``N`` (MPC periods) in the plan.
+    beta : float
+        CVaR level and admissible violation probability of each chance constraint, in (0, 1).
+    body_radius : float
+        Radius of the robot's disk (m), added to every obstacle radius and subtracted from every
+        road-edge offset.
+    v_max : float
+        Upper bound of each wheel speed (rad/s).
+    v_min : float or None
+        Lower bound of each wheel speed (rad/s); ``None`` means ``-v_max``.
+    dv_max : float
+        Largest change of each wheel speed from one MPC period to the next (rad/s per period),
+        also relative to the speeds applied in the last period.
+    w_track : float
+        Weight of the squared position error to the reference at stages 1..N (1/m^2).
+    w_terminal : float
+        Extra weight of the squared position error at stage N (1/m^2).
+    w_effort : float
+        Weight of the squared wheel speeds (1/(rad/s)^2).
+    w_smooth : float
+        Weight of the squared change of wheel speeds between periods (1/(rad/s)^2).
+    w_trust : float
+        Weight of the squared deviation of the wheel speeds from the linearization point
+        (1/(rad/s)^2); a soft trust region for the sequential convexification.
+    slack_penalty : float
+        Weight of the exact L1 penalty on constraint slacks (1/m). It must exceed the largest
+        Lagrange multiplier of the hard problem for the penalty to be exact; see
+        ``docs/formulation.md``.
+    cruise_speed : float
+        Speed (m/s) of the straight-line reference built when ``solve`` is given a goal.
+    radius_growth : {"sqrt", "linear"}
+        How the radius grows beyond stage 1: ``"sqrt"`` is the planning margin
+        ``eps_1 sqrt(sum ||Phi||^2)`` (no guarantee), ``"linear"`` is the rigorous
+        ``eps_1 sum ||Phi||`` (triangle inequality).
+    backend : {"cvxpy", "clarabel"}
+        ``"cvxpy"`` re-solves a DPP cvxpy problem with Clarabel; ``"clarabel"`` assembles the QP
+        once and updates Clarabel's data in place (closed-form tightenings only).
+    seed : int
+        Seed of the bootstrap resampling of period-noise atoms over the horizon.
+    max_iter : int
+        Iteration limit of Clarabel (or IPOPT for :class:`~drmpc.NonlinearMPC`).
+    slack_tol : float
+        A solution whose largest slack exceeds this (m) is reported with status ``"soft"``.
+    """
+
+    horizon: int = 20
+    beta: float = 0.05
+    body_radius: float = 0.2
+    v_max: float = 20.0
+    v_min: float | None = None
+    dv_max: float = 4.0
+    w_track: float = 10.0
+    w_terminal: float = 20.0
+    w_effort: float = 1e-4
+    w_smooth: float = 1e-2
+    w_trust: float = 1e-3
+    slack_penalty: float = 1e4
+    cruise_speed: float = 1.0
+    radius_growth: Literal["sqrt", "linear"] = "sqrt"
+    backend: Literal["cvxpy", "clarabel"] = "cvxpy"
+    seed: int = 0
+    max_iter: int = 200
+    slack_tol: float = 1e-6
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.horizon, int) and self.horizon >= 1):
+            raise ConfigurationError(f"horizon must be a positive integer, got {self.horizon!r}")
+        if not 0.0 < self.beta < 1.0:
+            raise ConfigurationError(f"beta must lie in (0, 1), got {self.beta}")
+        if self.body_radius < 0:
+            raise ConfigurationError(f"body_radius must be >= 0 m, got {self.body_radius}")
+        if self.v_max <= 0 or self.vmin >= self.v_max:
+            raise ConfigurationError(
+                f"need v_min < v_max and v_max > 0, got v_min={self.v_min}, v_max={self.v_max}"
+            )
+        if self.dv_max <= 0:
+            raise ConfigurationError(f"dv_max must be > 0 rad/s per period, got {self.dv_max}")
+        for name in ("w_track", "w_terminal", "w_effort", "w_smooth", "w_trust"):
+            if getattr(self, name) < 0:
+                raise ConfigurationError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.slack_penalty <= 0:
+            raise ConfigurationError(f"slack_penalty must be > 0, got {self.slack_penalty}")
+        if self.cruise_speed <= 0:
+            raise ConfigurationError(f"cruise_speed must be > 0 m/s, got {self.cruise_speed}")
+        if self.radius_growth not in ("sqrt", "linear"):
+            raise ConfigurationError(
+                f"radius_growth must be 'sqrt' or 'linear', got {self.radius_growth!r}"
+            )
+        if self.backend not in ("cvxpy", "clarabel"):
+            raise ConfigurationError(f"backend must be 'cvxpy' or 'clarabel', got {self.backend!r}")
+        if self.max_iter < 1:
+            raise ConfigurationError(f"max_iter must be >= 1, got {self.max_iter}")
+
+    @property
+    def vmin(self) -> float:
+        """Lower wheel-speed bound actually used (rad/s)."""
+        return -self.v_max if self.v_min is None else self.v_min

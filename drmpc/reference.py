@@ -1,0 +1,84 @@
+"""What the controllers track: a reference path or a goal."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drmpc.errors import ConfigurationError, DimensionError
+
+
+@dataclass(frozen=True)
+class Goal:
+    """A goal position approached along a straight line at a cruise speed.
+
+    Attributes
+    ----------
+    position : tuple of float
+        Goal ``(x, y)`` (m).
+    speed : float or None
+        Speed of the reference point (m/s); ``None`` uses ``MPCConfig.cruise_speed``.
+    """
+
+    position: tuple[float, float]
+    speed: float | None = None
+
+    def __post_init__(self) -> None:
+        g = np.asarray(self.position, dtype=float)
+        if g.shape != (2,) or not np.all(np.isfinite(g)):
+            raise DimensionError(f"Goal.position must be 2 finite numbers, got {self.position!r}")
+        if self.speed is not None and self.speed <= 0:
+            raise ConfigurationError(f"Goal.speed must be > 0 m/s, got {self.speed}")
+        object.__setattr__(self, "position", (float(g[0]), float(g[1])))
+
+
+#: Alias kept for readers of the contract ``Goal/Reference``.
+Reference = Goal
+
+
+def reference_positions(
+    reference: Goal | np.ndarray, x0: np.ndarray, horizon: int, dt: float, cruise_speed: float
+) -> np.ndarray:
+    """Positions to track at stages 1..N.
+
+    Parameters
+    ----------
+    reference : Goal or numpy.ndarray
+        A :class:`Goal`, a goal position of shape ``(2,)``, or a path of shape ``(N + 1, 2)``
+        whose row ``j`` is the target at stage ``j`` (row 0, the present, is ignored).
+    x0 : numpy.ndarray
+        Current state, shape ``(3,)``.
+    horizon : int
+        ``N``.
+    dt : float
+        MPC period (s).
+    cruise_speed : float
+        Default speed of the reference point for a goal (m/s).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(N, 2)`` (m). For a goal, the points ``p_0 + min(j v dt, ||g - p_0||) u`` on the
+        segment from the current position ``p_0`` to the goal ``g`` (``u`` the unit direction).
+    """
+    if isinstance(reference, Goal):
+        goal = np.asarray(reference.position)
+        speed = cruise_speed if reference.speed is None else reference.speed
+    else:
+        arr = np.asarray(reference, dtype=float)
+        if arr.shape == (horizon + 1, 2):
+            return arr[1:].copy()
+        if arr.shape != (2,):
+            raise DimensionError(
+                f"reference must be a Goal, a (2,) goal or an ({horizon + 1}, 2) path, "
+                f"got shape {arr.shape}"
+            )
+        goal, speed = arr, cruise_speed
+    p0 = np.asarray(x0, dtype=float)[:2]
+    delta = goal - p0
+    dist = float(np.linalg.norm(delta))
+    if dist < 1e-12:
+        return np.tile(goal, (horizon, 1))
+    along = np.minimum(speed * dt * np.arange(1, horizon + 1), dist)
+    return p0 + along[:, None] * (delta / dist)

@@ -1,0 +1,77 @@
+"""The one result type of every controller's ``solve``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Statuses whose plan comes from the optimizer (the others come from :mod:`drmpc.fallback`).
+SOLVED_STATUSES = ("optimal", "optimal_inaccurate", "soft")
+
+
+@dataclass(frozen=True)
+class MPCSolution:
+    """Outcome of one controller call.
+
+    Attributes
+    ----------
+    status : str
+        ``"optimal"``: solved, all slacks zero; ``"optimal_inaccurate"``: solver reached
+        reduced accuracy, slacks zero; ``"soft"``: solved but some constraint slack exceeds
+        ``MPCConfig.slack_tol`` (the hard problem was infeasible or nearly so);
+        ``"fallback_shift"``: solver failed, the previous plan shifted by one period is used;
+        ``"fallback_brake"``: solver failed and no previous plan exists, wheel speeds move to
+        zero within the rate limits.
+    d : numpy.ndarray
+        Wheel speeds to apply now (rad/s), shape ``(2,)``.
+    plan_x : numpy.ndarray
+        Planned states ``x_0..x_N``, shape ``(N + 1, 3)``.
+    plan_d : numpy.ndarray
+        Planned wheel speeds ``d_0..d_{N-1}`` (rad/s), shape ``(N, 2)``.
+    cost : float
+        Objective value of the convex (or nonlinear) problem; ``nan`` for a fallback.
+    solve_time : float
+        The solver's own time for this solve (s): Clarabel's ``solve_time`` minus its setup
+        time, or IPOPT's wall time; ``nan`` if unavailable.
+    iterations : int
+        Solver iterations (``-1`` if unavailable).
+    wall_time : float
+        End-to-end time of ``solve`` (linearization, tightening, solve, extraction) (s).
+    max_slack : float
+        Largest constraint slack (m); ``nan`` for a fallback.
+    fallback : str or None
+        ``None``, ``"shift"`` or ``"brake"``.
+    tightening : numpy.ndarray
+        Margins ``tau_jk`` subtracted from the constraint offsets (m), shape ``(N, K)``.
+    stage1_normals : numpy.ndarray
+        Unit normals of the constraints imposed on the position at stage 1, shape ``(K, 2)``.
+    stage1_offsets : numpy.ndarray
+        Offsets (m) of those constraints, ``normal . p_1 <= offset``, body radius and
+        tightening included, shape ``(K,)``.
+    solver_status : str
+        The solver's raw status string (e.g. Clarabel's ``"Solved"``).
+    message : str
+        Why a fallback happened (empty otherwise).
+    """
+
+    status: str
+    d: np.ndarray
+    plan_x: np.ndarray
+    plan_d: np.ndarray
+    cost: float
+    solve_time: float
+    iterations: int
+    wall_time: float
+    max_slack: float
+    fallback: str | None
+    tightening: np.ndarray
+    stage1_normals: np.ndarray
+    stage1_offsets: np.ndarray
+    solver_status: str = ""
+    message: str = ""
+
+    @property
+    def solved(self) -> bool:
+        """Whether the plan comes from the optimizer rather than a fallback."""
+        return self.status in SOLVED_STATUSES
