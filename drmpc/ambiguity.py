@@ -18,6 +18,7 @@ See ``docs/formulation.md`` for what is exact and what is conservative.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -132,11 +133,13 @@ def period_atoms(rho: np.ndarray, m: int) -> np.ndarray:
     return m * mean + np.sqrt(m) * (rho - mean)
 
 
+@lru_cache(maxsize=64)
 def _bootstrap_indices(n_atoms: int, horizon: int, seed: int) -> np.ndarray:
-    """Resampling indices ``pi_l(s)``, shape ``(N, S)``; row 0 is the identity."""
+    """Resampling indices ``pi_l(s)``, shape ``(N, S)``; row 0 is the identity (cached)."""
     rng = np.random.default_rng(seed)
     idx = rng.integers(0, n_atoms, size=(horizon, n_atoms))
     idx[0] = np.arange(n_atoms)
+    idx.setflags(write=False)
     return idx
 
 
@@ -178,11 +181,10 @@ def stage_ambiguity(
     omega = np.zeros((1, 3)) if rho is None else period_atoms(rho, m)
     n_atoms = omega.shape[0]
     idx = _bootstrap_indices(n_atoms, horizon, seed)
-    atoms = np.empty((horizon, n_atoms, 3))
     # e_1 = omega^(pi_0); e_{j+1} = A_j e_j + omega^(pi_j)  (row-vector form: e A_j^T)
-    atoms[0] = omega[idx[0]]
+    atoms = omega[idx]  # (N, S, 3), a fresh array
     for j in range(1, horizon):
-        atoms[j] = atoms[j - 1] @ A[j].T + omega[idx[j]]
+        atoms[j] += atoms[j - 1] @ A[j].T
     eps = float(m * eps_hat) * _radius_gain(A, radius_growth)
     return StageAmbiguity(atoms=atoms, eps=eps, period_atoms=omega)
 
@@ -205,16 +207,40 @@ def _radius_gain(A: np.ndarray, radius_growth: str) -> np.ndarray:
     if radius_growth not in ("sqrt", "linear"):
         raise ConfigurationError(f"radius_growth must be 'sqrt' or 'linear', got {radius_growth!r}")
     horizon = A.shape[0]
-    # phi[j] holds Phi(j+1, l+1) for l = 0..j (stage j+1, 0-based rows), stacked.
-    mats = [np.eye(3)[None]]
+    # Row block j holds Phi(j+1, l+1), l = 0..j (stage j+1, 0-based), built by one matmul each.
+    starts = np.concatenate([[0], np.cumsum(np.arange(1, horizon + 1))])
+    phis = np.empty((starts[-1], 3, 3))
+    phis[0] = np.eye(3)
     for j in range(1, horizon):
-        prev = mats[-1]
-        mats.append(np.concatenate([np.einsum("ab,lbc->lac", A[j], prev), np.eye(3)[None]]))
-    norms = np.linalg.norm(np.concatenate(mats), ord=2, axis=(1, 2))
-    gains = np.empty(horizon)
-    start = 0
-    for j in range(horizon):
-        block = norms[start:start + j + 1]
-        start += j + 1
-        gains[j] = np.sqrt(np.sum(block**2)) if radius_growth == "sqrt" else np.sum(block)
-    return gains
+        lo, hi = starts[j - 1], starts[j]
+        np.matmul(A[j], phis[lo:hi], out=phis[starts[j]:starts[j] + j])
+        phis[starts[j] + j] = np.eye(3)
+    # Spectral norms from the largest eigenvalue of Phi^T Phi (symmetric 3x3, batched).
+    sq_norms = _largest_eig_sym3(np.matmul(phis.transpose(0, 2, 1), phis))
+    if radius_growth == "sqrt":
+        return np.sqrt(np.add.reduceat(sq_norms, starts[:-1]))
+    return np.add.reduceat(np.sqrt(sq_norms), starts[:-1])
+
+
+def _largest_eig_sym3(M: np.ndarray) -> np.ndarray:
+    """Largest eigenvalue of symmetric 3x3 matrices by the trigonometric formula.
+
+    Parameters
+    ----------
+    M : numpy.ndarray
+        Symmetric matrices, shape ``(L, 3, 3)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(L,)`` (Smith 1961, "Eigenvalues of a symmetric 3 x 3 matrix").
+    """
+    q = np.trace(M, axis1=1, axis2=2) / 3.0
+    p1 = M[:, 0, 1] ** 2 + M[:, 0, 2] ** 2 + M[:, 1, 2] ** 2
+    p2 = ((M[:, 0, 0] - q) ** 2 + (M[:, 1, 1] - q) ** 2 + (M[:, 2, 2] - q) ** 2 + 2.0 * p1)
+    p = np.sqrt(p2 / 6.0)
+    safe = np.where(p > 0.0, p, 1.0)
+    Bm = (M - q[:, None, None] * np.eye(3)) / safe[:, None, None]
+    r = np.clip(np.linalg.det(Bm) / 2.0, -1.0, 1.0)
+    phi = np.arccos(r) / 3.0
+    return np.where(p > 0.0, q + 2.0 * p * np.cos(phi), q)

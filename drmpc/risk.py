@@ -75,7 +75,7 @@ def closed_form_tightening(
         ``tau`` (m), shape ``(N, K)``.
     """
     normals = np.asarray(normals, dtype=float)
-    losses = np.einsum("nkd,nsd->nks", normals, stage_atoms[..., :2])  # (N, K, S)
+    losses = np.matmul(normals, stage_atoms[..., :2].transpose(0, 2, 1))  # (N, K, S)
     a_norm = np.linalg.norm(normals, axis=-1)
     return worst_case_cvar(losses, np.asarray(eps)[:, None], a_norm, beta)
 

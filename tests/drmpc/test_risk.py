@@ -1,0 +1,104 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from drmpc.cvar import empirical_cvar
+from drmpc.risk import closed_form_tightening, conic_worst_case_cvar, worst_case_cvar
+
+seeds = st.integers(0, 2**31 - 1)
+
+
+def _case(seed, S):
+    rng = np.random.default_rng(seed)
+    atoms = rng.standard_normal((S, 3)) * rng.uniform(0.1, 2.0)
+    a = rng.standard_normal(3)
+    c = rng.uniform(-1, 1)
+    return atoms, a, c
+
+
+@settings(max_examples=25, deadline=None)
+@given(seeds, st.integers(1, 60), st.floats(0.0, 0.5), st.floats(0.02, 0.9))
+def test_closed_form_equals_mohajerin_esfahani_kuhn_conic_form(seed, S, eps, beta):
+    atoms, a, c = _case(seed, S)
+    closed = worst_case_cvar(atoms @ a + c, eps, np.linalg.norm(a), beta)
+    conic = conic_worst_case_cvar(atoms, a, c, eps, beta)
+    assert closed == pytest.approx(conic, abs=1e-5 * max(1.0, abs(closed)))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seeds, st.integers(1, 80), st.floats(0.0, 1.0), st.floats(0.0, 1.0),
+       st.floats(0.01, 0.99))
+def test_worst_case_cvar_is_non_decreasing_in_eps(seed, S, e1, e2, beta):
+    atoms, a, c = _case(seed, S)
+    lo, hi = sorted((e1, e2))
+    losses = atoms @ a + c
+    na = np.linalg.norm(a)
+    assert worst_case_cvar(losses, lo, na, beta) <= worst_case_cvar(losses, hi, na, beta)
+
+
+def test_conic_form_is_non_decreasing_in_eps():
+    atoms, a, c = _case(11, 30)
+    vals = [conic_worst_case_cvar(atoms, a, c, eps, 0.1) for eps in (0.0, 0.05, 0.2, 0.6)]
+    assert np.all(np.diff(vals) >= -1e-7)
+
+
+def test_zero_radius_gives_the_empirical_cvar():
+    atoms, a, c = _case(5, 40)
+    losses = atoms @ a + c
+    assert worst_case_cvar(losses, 0.0, np.linalg.norm(a), 0.05) == empirical_cvar(losses, 0.05)
+
+
+def test_worst_case_bound_is_approached_by_moving_mass_far_along_a():
+    # The proof's lower bound: move mass delta = eps / L of one atom a distance L along
+    # a/||a||; the transport cost is eps and the CVaR tends to the closed form as L grows.
+    atoms, a, c = _case(7, 50)
+    eps, beta = 0.3, 0.1
+    target = worst_case_cvar(atoms @ a + c, eps, np.linalg.norm(a), beta)
+    u = a / np.linalg.norm(a)
+    S = atoms.shape[0]
+    gaps = []
+    for L in (1e2, 1e3, 1e4):
+        delta = eps / L
+        pts = np.vstack([atoms, atoms[0] + L * u])
+        w = np.full(S + 1, 1.0 / S)
+        w[0] -= delta
+        w[-1] = delta
+        from drmpc.cvar import empirical_cvar_weighted
+        val = empirical_cvar_weighted(pts @ a + c, w, beta)
+        assert val <= target + 1e-9  # never above the supremum
+        gaps.append(target - val)
+    assert gaps[-1] < 1e-2 and gaps[-1] < gaps[0]
+
+
+def test_chance_constraint_holds_for_distributions_in_the_ball_monte_carlo():
+    # Atoms from N(0, I); eps = 0.05. A distribution in the ball: the empirical one with every
+    # atom shifted by eps along a (W1 distance exactly eps). If the worst-case CVaR <= 0, the
+    # violation probability under the shifted distribution must be <= beta. The loss offset c
+    # is chosen so the closed form is exactly 0 (the tightest admissible constraint).
+    rng = np.random.default_rng(2024)
+    atoms = rng.standard_normal((400, 3))
+    a = np.array([0.6, -0.8, 0.0])
+    beta, eps = 0.05, 0.05
+    c = -worst_case_cvar(atoms @ a, eps, 1.0, beta)
+    shifted = atoms + eps * a
+    viol = np.mean(shifted @ a + c > 0)
+    assert viol <= beta
+    # and the robust constraint is not vacuous: without the tightening it would be violated
+    assert np.mean(shifted @ a - np.quantile(atoms @ a, 0.95) > 0) > beta / 2
+
+
+def test_tightening_uses_only_the_position_part_of_the_error_atoms():
+    rng = np.random.default_rng(0)
+    atoms = rng.standard_normal((3, 25, 3))
+    normals = rng.standard_normal((3, 2, 2))
+    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+    eps = np.array([0.0, 0.1, 0.2])
+    tau = closed_form_tightening(normals, atoms, eps, 0.1)
+    j, k = 2, 1
+    expected = empirical_cvar(atoms[j, :, :2] @ normals[j, k], 0.1) + eps[j] / 0.1
+    assert tau.shape == (3, 2)
+    assert tau[j, k] == pytest.approx(expected)
+    atoms2 = atoms.copy()
+    atoms2[..., 2] += 5.0
+    assert np.allclose(closed_form_tightening(normals, atoms2, eps, 0.1), tau)
