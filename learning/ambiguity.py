@@ -49,6 +49,9 @@ class AmbiguitySet:
         ``"paper"`` or ``"default"``.
     identifiable : bool
         Whether the window identified every direction of alpha.
+    radius_rule : str
+        ``"theorem"`` (radius = eps + gamma H) or ``"data"`` (data-driven radius of
+        :func:`learning.radius.data_driven_radius`, no theorem guarantee).
     """
 
     atoms: np.ndarray
@@ -63,6 +66,7 @@ class AmbiguitySet:
     t: int
     mode: str
     identifiable: bool = True
+    radius_rule: str = "theorem"
 
     def __post_init__(self) -> None:
         for name in ("atoms", "center", "alpha"):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Literal
 
@@ -11,7 +12,7 @@ from learning.ambiguity import AmbiguitySet
 from learning.errors import ConfigurationError, LearningError, ShapeError
 from learning.estimators import DefaultEstimator, Estimate, PaperEstimator
 from learning.predictors import PredictorSet
-from learning.radius import eps_lemma
+from learning.radius import data_driven_radius, eps_lemma
 from learning.window import RollingWindow
 
 __all__ = ["PLearner"]
@@ -63,6 +64,11 @@ class PLearner:
     alpha0 : array_like, shape (p,), optional
         Weights used before (or along directions where) the data identify alpha. Default
         ``(1, 0, ..., 0)``: predictor 1 is the nominal model. Must sum to one in default mode.
+    radius_rule : {"theorem", "data"}, default "theorem"
+        ``"theorem"``: ``radius = eps + gamma H`` (eq. "tractable_epsilon"). ``"data"``: the
+        data-driven radius of :func:`learning.radius.data_driven_radius` (Remark
+        "select_eps"; no theorem guarantee, ``confidence`` is then the theorem's value for
+        the theorem radius and is not a guarantee for this one). See docs/learning.md.
 
     Notes
     -----
@@ -75,7 +81,8 @@ class PLearner:
     def __init__(self, predictors: PredictorSet, T0: int = 300, beta: float = 0.05,
                  theta: float = 0.01, sigma: float = 5e-4,
                  mode: Literal["default", "paper"] = "default", delta: float = 0.05,
-                 lam: float = 1e-8, alpha0: np.ndarray | None = None) -> None:
+                 lam: float = 1e-8, alpha0: np.ndarray | None = None,
+                 radius_rule: Literal["theorem", "data"] = "theorem") -> None:
         if not isinstance(T0, int | np.integer) or T0 < 1:
             raise ConfigurationError(f"T0 must be a positive integer, got {T0!r}")
         if not 0.0 < beta < 1.0:
@@ -86,6 +93,10 @@ class PLearner:
             raise ConfigurationError(f"sigma must be positive and finite, got {sigma}")
         if theta < 0.0:
             raise ConfigurationError(f"theta must be >= 0, got {theta}")
+        if radius_rule not in ("theorem", "data"):
+            raise ConfigurationError(
+                f"radius_rule must be 'theorem' or 'data', got {radius_rule!r}")
+        self.radius_rule = radius_rule
         if not lam > 0.0:
             raise ConfigurationError(f"lam must be positive, got {lam}")
         self.predictors = predictors
@@ -258,9 +269,13 @@ class PLearner:
         eps = eps_lemma(T, self.beta, self.sigma, self.n)
         H = self._est.H(F_win, F_t)
         model = 0.0 if H == 0.0 else est.gamma * H
-        return AmbiguitySet(atoms, center, eps + model, eps, est.gamma, H, alpha,
-                            self._est.confidence(est, T), T, int(t_now), self.mode,
-                            est.identifiable)
+        amb = AmbiguitySet(atoms, center, eps + model, eps, est.gamma, H, alpha,
+                           self._est.confidence(est, T), T, int(t_now), self.mode,
+                           est.identifiable)
+        if self.radius_rule == "data":
+            amb = dataclasses.replace(
+                amb, radius=data_driven_radius(amb, self.beta, self.sigma), radius_rule="data")
+        return amb
 
     def reset(self) -> None:
         """Forget every sample (e.g. after a known change of environment)."""

@@ -30,6 +30,8 @@ __all__ = [
     "H_default",
     "selfnormalized_radius",
     "gamma_selfnormalized",
+    "split_sample_w1",
+    "data_driven_radius",
 ]
 
 
@@ -279,3 +281,69 @@ def gamma_selfnormalized(M: np.ndarray, sigma: float, lam: float, delta: float) 
     proj = U @ Q                                      # (q + 1, q)
     scale = np.sqrt((proj**2) @ w)
     return float(scale.max() * selfnormalized_radius(M, sigma, lam, delta))
+
+
+def split_sample_w1(residuals: np.ndarray, max_atoms: int = 400) -> float:
+    """Exact W1 between the even- and odd-indexed halves of a sample (Euclidean norm).
+
+    A data-driven estimate of the typical W1 error of an empirical measure (Remark
+    "select_eps"): for the T^(-1/n) regime it over-estimates ``E d_W(P_T, P)`` by roughly
+    ``2^(1/n) * sqrt(2)``. At most ``max_atoms`` samples (evenly spaced) are used, so the
+    cost is bounded (an assignment of size max_atoms / 2).
+
+    Parameters
+    ----------
+    residuals : numpy.ndarray, shape (T, n)
+    max_atoms : int
+
+    Returns
+    -------
+    float
+        ``nan`` when T < 2.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    R = np.asarray(residuals, dtype=float)
+    T = R.shape[0]
+    if T < 2:
+        return math.nan
+    if T > max_atoms:
+        R = R[np.linspace(0, T - 1, max_atoms).astype(int)]
+    half = R.shape[0] // 2
+    a, b = R[0: 2 * half: 2], R[1: 2 * half: 2]
+    diff = a[:, None, :] - b[None, :, :]
+    C = np.sqrt(np.einsum("ijn,ijn->ij", diff, diff))
+    r, c = linear_sum_assignment(C)
+    return float(C[r, c].mean())
+
+
+def data_driven_radius(amb: object, beta: float, sigma: float) -> float:
+    """Data-driven radius (Remark "select_eps"); carries NO theorem guarantee.
+
+    ``split_sample_w1(residuals) + sqrt(2 n sigma^2 / T ln(1 / beta)) + gamma H``: the
+    lemma's concentration term and the model-error term are kept, the expectation term
+    ``c T^(-1/max(n,2))`` is replaced by the split-sample estimate. Its coverage is measured
+    by ``benchmarks/coverage_learning.py``.
+
+    Parameters
+    ----------
+    amb : learning.AmbiguitySet
+        The set whose atoms are used.
+    beta : float
+        Confidence parameter.
+    sigma : float
+        SubGaussian parameter of the additive term.
+
+    Returns
+    -------
+    float
+        State units; ``inf`` for T < 4.
+    """
+    T = int(amb.T)  # type: ignore[attr-defined]
+    if T < 4:
+        return math.inf
+    atoms = amb.atoms  # type: ignore[attr-defined]
+    n = atoms.shape[1]
+    res = atoms - amb.center[None, :]  # type: ignore[attr-defined]
+    conc = math.sqrt(2.0 * n * sigma**2 / T * math.log(1.0 / beta))
+    return split_sample_w1(res) + conc + amb.model_term  # type: ignore[attr-defined]

@@ -199,3 +199,16 @@ def test_alpha_is_cached_until_the_next_update():
     assert L.estimate() is e1
     L.update(X[1], D[1], X[2])
     assert L.estimate() is not e1
+
+
+def test_data_driven_radius_rule_replaces_only_the_radius():
+    pred, _, X, D = _paper_like_data(400)
+    La = PLearner(pred, T0=300)
+    Lb = PLearner(pred, T0=300, radius_rule="data")
+    for k in range(400):
+        La.update(X[k], D[k], X[k + 1])
+        Lb.update(X[k], D[k], X[k + 1])
+    a, b = La.ambiguity_set(D[-1]), Lb.ambiguity_set(D[-1])
+    np.testing.assert_array_equal(a.atoms, b.atoms)
+    assert a.eps == b.eps and b.radius_rule == "data" and a.radius_rule == "theorem"
+    assert math.isfinite(b.radius) and b.radius > a.model_term

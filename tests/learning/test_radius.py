@@ -130,3 +130,30 @@ def test_gamma_selfnormalized_covers_the_least_squares_error_monte_carlo():
         err = np.abs(np.concatenate([a - a_star, [np.sum(a - a_star)]])).max()
         fails += err > gamma_selfnormalized(M, sigma, lam, delta)
     assert fails <= 40
+
+
+def test_split_sample_w1_hand_computation_and_degenerate_sizes():
+    from learning.radius import split_sample_w1
+
+    # halves (0), (2) and (1), (3) on the line: optimal matching 0-1, 2-3, cost 1
+    R = np.array([[0.0], [1.0], [2.0], [3.0]])
+    assert split_sample_w1(R) == pytest.approx(1.0)
+    assert math.isnan(split_sample_w1(R[:1]))
+
+
+def test_split_sample_w1_is_of_the_order_of_the_empirical_error_monte_carlo():
+    # Gaussian in R^3, T = 300: the split estimate must exceed a fresh-sample W1 distance
+    # on average (it is meant to over-estimate), and stay within a factor 4.
+    from scipy.optimize import linear_sum_assignment
+
+    from learning.radius import split_sample_w1
+
+    rng = np.random.default_rng(5)
+    ratios = []
+    for _ in range(10):
+        A = rng.normal(size=(300, 3))
+        B = rng.normal(size=(300, 3))
+        C = np.linalg.norm(A[:, None] - B[None], axis=-1)
+        r, c = linear_sum_assignment(C)
+        ratios.append(split_sample_w1(A) / C[r, c].mean())
+    assert 1.0 < np.mean(ratios) < 4.0
