@@ -39,6 +39,7 @@ def reproduce_paper(
     from scenarios.paper import PaperConfig, reproduce
 
     console = Console()
+    console = Console(width=max(console.width, 130))
     try:
         config = PaperConfig(seconds=seconds, seeds=tuple(range(seeds)),
                              modes=tuple(m.strip() for m in modes.split(",") if m.strip()))
@@ -49,14 +50,18 @@ def reproduce_paper(
         raise typer.Exit(code=2) from exc
     table = Table(title=f"P-Learning, open-loop paper example: {seconds:g} s, "
                         f"{seeds} seed(s), T0={config.T0} (means over seeds)")
-    cols = ("mode", "zone", "steps", "mean_err_2nd_half", "p95_err_2nd_half",
-            "max_p95_err_over_seeds", "frac_err_le_gamma", "median_eps_hat")
-    for c in cols:
-        table.add_column(c, justify="right" if c not in ("mode", "zone") else "left")
+    cols = {"mode": "mode", "zone": "zone", "steps": "steps",
+            "mean_err_2nd_half": "mean err", "p95_err_2nd_half": "p95 err",
+            "max_p95_err_over_seeds": "max p95 err (seeds)",
+            "frac_err_le_gamma": "frac err<=gamma", "median_eps_hat": "median eps_hat"}
+    for c, label in cols.items():
+        table.add_column(label, justify="right" if c not in ("mode", "zone") else "left",
+                         no_wrap=True)
     for r in res.aggregate:
         table.add_row(*[f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols])
     console.print(table)
-    console.print("err = ||alpha - alpha*||_inf; 2nd half = second half (in time) of the zone.")
+    console.print("err = ||alpha - alpha*||_inf over the second half (in time) of each zone; "
+                  "frac err<=gamma over the whole zone; eps_hat in state units.")
     console.print(f"wrote {len(res.files)} files to {Path(out).resolve()} in "
                   f"{time.perf_counter() - t0:.1f} s on {platform.platform()}")
 
