@@ -9,8 +9,9 @@ The learner (any source) provides ``T`` one-step residual atoms ``rho_k = atoms_
 2. stage error atoms ``e_j^(s) = sum_{l<j} Phi(j, l+1) omega^(pi_l(s))`` through the
    linearized error dynamics, ``pi_0`` the identity and ``pi_l`` (l >= 1) independent seeded
    bootstrap resamplings;
-3. radii ``eps_1 = m eps_hat`` and, for ``j > 1``, ``eps_j = eps_1 sqrt(sum_l ||Phi(j,l+1)||^2)``
-   (planning margin) or ``eps_1 sum_l ||Phi(j,l+1)||`` (rigorous), spectral norms.
+3. radii ``eps_1 = m eps_hat`` and, for ``j > 1``, ``eps_j = eps_1`` (default), or
+   ``eps_1 sqrt(sum_l ||Phi(j,l+1)||^2)`` (CLT-like planning margin), or
+   ``eps_1 sum_l ||Phi(j,l+1)||`` (triangle inequality), spectral norms.
 
 See ``docs/formulation.md`` for what is exact and what is conservative.
 """
@@ -165,7 +166,7 @@ def stage_ambiguity(
         ``A[j]`` maps the error at stage ``j`` to stage ``j + 1``.
     m : int
         Plant steps per MPC period.
-    radius_growth : {"sqrt", "linear"}
+    radius_growth : {"sqrt", "linear", "constant"}
         Growth rule of the radius beyond stage 1.
     seed : int
         Seed of the bootstrap resampling (the same indices at every call with the same ``S``).
@@ -196,17 +197,20 @@ def _radius_gain(A: np.ndarray, radius_growth: str) -> np.ndarray:
     ----------
     A : numpy.ndarray
         Period Jacobians, shape ``(N, 3, 3)``.
-    radius_growth : {"sqrt", "linear"}
-        ``sqrt(sum_l ||Phi(j,l+1)||_2^2)`` or ``sum_l ||Phi(j,l+1)||_2``.
+    radius_growth : {"sqrt", "linear", "constant"}
+        ``sqrt(sum_l ||Phi(j,l+1)||_2^2)``, ``sum_l ||Phi(j,l+1)||_2`` or 1.
 
     Returns
     -------
     numpy.ndarray
         Shape ``(N,)``.
     """
-    if radius_growth not in ("sqrt", "linear"):
-        raise ConfigurationError(f"radius_growth must be 'sqrt' or 'linear', got {radius_growth!r}")
+    if radius_growth not in ("sqrt", "linear", "constant"):
+        raise ConfigurationError(
+            f"radius_growth must be 'sqrt', 'linear' or 'constant', got {radius_growth!r}")
     horizon = A.shape[0]
+    if radius_growth == "constant":
+        return np.ones(horizon)
     # Row block j holds Phi(j+1, l+1), l = 0..j (stage j+1, 0-based), built by one matmul each.
     starts = np.concatenate([[0], np.cumsum(np.arange(1, horizon + 1))])
     phis = np.empty((starts[-1], 3, 3))

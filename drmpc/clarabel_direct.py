@@ -109,6 +109,7 @@ class ClarabelDirectQP:
         for j in range(1, N + 1):
             diag[self.ix(j):self.ix(j) + 2] += 2 * cfg.w_track
         diag[self.ix(N):self.ix(N) + 2] += 2 * cfg.w_terminal
+        diag[np.arange(N) * 3 + 2] += 2 * cfg.w_heading
         dcols = np.arange(self.nx, self.nx + self.nd)
         diag[dcols] += 2 * (cfg.w_effort + cfg.w_trust)
         diag[self.idd(0):self.idd(0) + 2] += 2 * cfg.w_smooth
@@ -204,12 +205,14 @@ class ClarabelDirectQP:
         q[:self.nx] = 0.0
         q[xs] = -2 * cfg.w_track * ref[:, 0]
         q[xs + 1] = -2 * cfg.w_track * ref[:, 1]
+        q[xs + 2] = -2 * cfg.w_heading * data.heading
         q[self.ix(N):self.ix(N) + 2] += -2 * cfg.w_terminal * ref[-1]
         qd = -2 * cfg.w_trust * lin.d_nom.reshape(-1)
         qd[:2] += -2 * cfg.w_smooth * data.d_prev
         q[self.nx:self.nx + self.nd] = qd
         self.b = b
         const = (cfg.w_track * np.sum(ref**2) + cfg.w_terminal * np.sum(ref[-1] ** 2)
+                 + cfg.w_heading * np.sum(data.heading**2)
                  + cfg.w_smooth * np.sum(data.d_prev**2) + cfg.w_trust * np.sum(lin.d_nom**2))
         self.solver.update(q=q, A=vals[self._A_order], b=b)
         return float(const)

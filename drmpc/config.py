@@ -36,6 +36,9 @@ class MPCConfig:
         Weight of the squared wheel speeds (1/(rad/s)^2).
     w_smooth : float
         Weight of the squared change of wheel speeds between periods (1/(rad/s)^2).
+    w_heading : float
+        Weight of the squared heading error to the direction of the reference (1/rad^2); it
+        keeps the robot driving forwards along the path (0 disables it).
     w_trust : float
         Weight of the squared deviation of the wheel speeds from the linearization point
         (1/(rad/s)^2); a soft trust region for the sequential convexification.
@@ -45,10 +48,11 @@ class MPCConfig:
         ``docs/formulation.md``.
     cruise_speed : float
         Speed (m/s) of the straight-line reference built when ``solve`` is given a goal.
-    radius_growth : {"sqrt", "linear"}
-        How the radius grows beyond stage 1: ``"sqrt"`` is the planning margin
-        ``eps_1 sqrt(sum ||Phi||^2)`` (no guarantee), ``"linear"`` is the rigorous
-        ``eps_1 sum ||Phi||`` (triangle inequality).
+    radius_growth : {"constant", "sqrt", "linear"}
+        Radius of stages 2..N: ``"constant"`` keeps ``eps_1`` (the spread growth is carried by
+        the propagated atoms), ``"sqrt"`` is the planning margin ``eps_1 sqrt(sum ||Phi||^2)``,
+        ``"linear"`` the triangle-inequality bound ``eps_1 sum ||Phi||``. Only stage 1 carries
+        the learner's guarantee in every case; see ``docs/formulation.md`` for the choice.
     backend : {"cvxpy", "clarabel"}
         ``"cvxpy"`` re-solves a DPP cvxpy problem with Clarabel; ``"clarabel"`` assembles the QP
         once and updates Clarabel's data in place (closed-form tightenings only).
@@ -70,10 +74,11 @@ class MPCConfig:
     w_terminal: float = 20.0
     w_effort: float = 1e-4
     w_smooth: float = 1e-2
-    w_trust: float = 1e-3
+    w_heading: float = 1.0
+    w_trust: float = 1e-2
     slack_penalty: float = 1e4
     cruise_speed: float = 1.0
-    radius_growth: Literal["sqrt", "linear"] = "sqrt"
+    radius_growth: Literal["sqrt", "linear", "constant"] = "constant"
     backend: Literal["cvxpy", "clarabel"] = "cvxpy"
     seed: int = 0
     max_iter: int = 200
@@ -92,16 +97,17 @@ class MPCConfig:
             )
         if self.dv_max <= 0:
             raise ConfigurationError(f"dv_max must be > 0 rad/s per period, got {self.dv_max}")
-        for name in ("w_track", "w_terminal", "w_effort", "w_smooth", "w_trust"):
+        for name in ("w_track", "w_terminal", "w_effort", "w_smooth", "w_heading", "w_trust"):
             if getattr(self, name) < 0:
                 raise ConfigurationError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.slack_penalty <= 0:
             raise ConfigurationError(f"slack_penalty must be > 0, got {self.slack_penalty}")
         if self.cruise_speed <= 0:
             raise ConfigurationError(f"cruise_speed must be > 0 m/s, got {self.cruise_speed}")
-        if self.radius_growth not in ("sqrt", "linear"):
+        if self.radius_growth not in ("sqrt", "linear", "constant"):
             raise ConfigurationError(
-                f"radius_growth must be 'sqrt' or 'linear', got {self.radius_growth!r}"
+                f"radius_growth must be 'sqrt', 'linear' or 'constant', got "
+                f"{self.radius_growth!r}"
             )
         if self.backend not in ("cvxpy", "clarabel"):
             raise ConfigurationError(f"backend must be 'cvxpy' or 'clarabel', got {self.backend!r}")

@@ -31,6 +31,8 @@ class StepData:
         LTV model along the nominal plan.
     reference : numpy.ndarray
         Positions to track at stages 1..N, shape ``(N, 2)``.
+    heading : numpy.ndarray
+        Headings to track at stages 1..N (rad), shape ``(N,)``.
     d_prev : numpy.ndarray
         Wheel speeds applied in the last period, shape ``(2,)``.
     normals : numpy.ndarray
@@ -45,6 +47,7 @@ class StepData:
     x0: np.ndarray
     lin: Linearization
     reference: np.ndarray
+    heading: np.ndarray
     d_prev: np.ndarray
     normals: np.ndarray
     offsets: np.ndarray
@@ -120,6 +123,7 @@ class CvxpyLTVProblem:
         self.B = cp.Parameter((3 * N, 2), name="B")
         self.c = cp.Parameter((N, 3), name="c")
         self.ref = cp.Parameter((N, 2), name="ref")
+        self.theta_ref = cp.Parameter(N, name="theta_ref")
         self.d_prev = cp.Parameter(2, name="d_prev")
         self.d_nom = cp.Parameter((N, 2), name="d_nom")
         cons = [self.X[0] == self.x0]
@@ -157,6 +161,7 @@ class CvxpyLTVProblem:
         cost += cfg.w_smooth * cp.sum_squares(D[0] - self.d_prev)
         if cfg.horizon > 1:
             cost += cfg.w_smooth * cp.sum_squares(D[1:] - D[:-1])
+        cost += cfg.w_heading * cp.sum_squares(X[1:, 2] - self.theta_ref)
         cost += cfg.w_trust * cp.sum_squares(D - self.d_nom)
         return cost
 
@@ -176,6 +181,7 @@ class CvxpyLTVProblem:
         self.B.value = lin.B.reshape(-1, 2)
         self.c.value = lin.c
         self.ref.value = data.reference
+        self.theta_ref.value = data.heading
         self.d_prev.value = data.d_prev
         self.d_nom.value = lin.d_nom
         if self.K:

@@ -82,3 +82,36 @@ def reference_positions(
         return np.tile(goal, (horizon, 1))
     along = np.minimum(speed * dt * np.arange(1, horizon + 1), dist)
     return p0 + along[:, None] * (delta / dist)
+
+
+def reference_headings(positions: np.ndarray, x0: np.ndarray, min_step: float = 0.02
+                       ) -> np.ndarray:
+    """Headings along the reference, unwrapped to the current heading.
+
+    Parameters
+    ----------
+    positions : numpy.ndarray
+        Reference positions at stages 1..N (m), shape ``(N, 2)``.
+    x0 : numpy.ndarray
+        Current state, shape ``(3,)``.
+    min_step : float
+        Segments shorter than this (m) do not define a heading; they inherit the previous one,
+        the current heading for the first stage (so a robot at its goal is not asked to turn).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``theta_ref_j`` (rad), shape ``(N,)``, each within pi of the current heading ``x0[2]``.
+    """
+    x0 = np.asarray(x0, dtype=float)
+    pts = np.vstack([x0[:2], positions])
+    seg = np.diff(pts, axis=0)  # segment into stage j from stage j-1
+    length = np.linalg.norm(seg, axis=1)
+    theta = np.arctan2(seg[:, 1], seg[:, 0])
+    out = np.empty(positions.shape[0])
+    last = x0[2]
+    for j in range(positions.shape[0]):
+        if length[j] >= min_step:
+            last = theta[j]
+        out[j] = last
+    return x0[2] + np.angle(np.exp(1j * (out - x0[2])))

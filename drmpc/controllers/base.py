@@ -14,7 +14,7 @@ from drmpc.fallback import brake_plan, shift_plan
 from drmpc.geometry import HalfSpace, Obstacle, edge_constraints, linearize_obstacles
 from drmpc.ltv_problem import CvxpyLTVProblem, RawSolve, StepData
 from drmpc.model import Linearization, UnicycleModel
-from drmpc.reference import Goal, reference_positions
+from drmpc.reference import Goal, reference_headings, reference_positions
 from drmpc.solution import MPCSolution
 
 
@@ -142,7 +142,8 @@ class BaseMPC:
         ref = reference_positions(reference, x0, cfg.horizon, self.model.dt, cfg.cruise_speed)
         normals, offsets = self.constraint_geometry(lin.x_nom[1:, :2])
         tau = self._tightening(lin, normals, ambiguity)
-        data = StepData(x0=x0, lin=lin, reference=ref, d_prev=d_prev, normals=normals,
+        data = StepData(x0=x0, lin=lin, reference=ref, heading=reference_headings(ref, x0),
+                        d_prev=d_prev, normals=normals,
                         offsets=offsets, tightening=tau)
         raw = self._solve_backend(data, ambiguity)
         return self._finish(raw, data, alpha, t_start)

@@ -15,7 +15,7 @@ from drmpc.fallback import shift_plan
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.ltv_problem import RawSolve, StepData
 from drmpc.model import UnicycleModel
-from drmpc.reference import Goal, reference_positions
+from drmpc.reference import Goal, reference_headings, reference_positions
 from drmpc.solution import MPCSolution
 
 _IPOPT_OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -27,10 +27,10 @@ class NonlinearMPC(BaseMPC):
     The dynamics are the period map of :class:`~drmpc.UnicycleModel` with the learned
     ``alpha``; obstacles impose ``||p_j - c|| >= radius + body_radius - slack``, road edges
     ``a . p_j <= b - body_radius + slack``; the cost is the one of the convex controllers
-    (tracking, effort, smoothness, L1 slack penalty). IPOPT is warm-started from the previous
-    plan shifted by one period. No tightening: ``tightening`` is zero and ``stage1_*`` report
-    the obstacles' tangent half-spaces at the planned stage-1 position (the exact constraint
-    is the disk, which the closed loop can check directly).
+    (tracking, heading, effort, smoothness, L1 slack penalty; no trust-region term). IPOPT is
+    warm-started from the previous plan shifted by one period. No tightening: ``tightening`` is
+    zero and ``stage1_*`` report the obstacles' tangent half-spaces at the planned stage-1
+    position (the exact constraint is the disk, which the closed loop can check directly).
 
     Parameters
     ----------
@@ -65,6 +65,7 @@ class NonlinearMPC(BaseMPC):
         self._p_x0 = opti.parameter(3)
         self._p_alpha = opti.parameter(self.model.p)
         self._p_ref = opti.parameter(2, N)
+        self._p_theta = opti.parameter(1, N)
         self._p_dprev = opti.parameter(2)
         opti.subject_to(X[:, 0] == self._p_x0)
         cost = 0
@@ -72,6 +73,7 @@ class NonlinearMPC(BaseMPC):
             opti.subject_to(X[:, j + 1] == F(X[:, j], D[:, j], self._p_alpha))
             err = X[:2, j + 1] - self._p_ref[:, j]
             cost += cfg.w_track * ca.sumsqr(err)
+            cost += cfg.w_heading * (X[2, j + 1] - self._p_theta[0, j]) ** 2
             cost += cfg.w_effort * ca.sumsqr(D[:, j])
             prev = self._p_dprev if j == 0 else D[:, j - 1]
             cost += cfg.w_smooth * ca.sumsqr(D[:, j] - prev)
@@ -132,7 +134,9 @@ class NonlinearMPC(BaseMPC):
         opti = self._opti
         opti.set_value(self._p_x0, x0)
         opti.set_value(self._p_alpha, alpha)
+        heading = reference_headings(ref, x0)
         opti.set_value(self._p_ref, ref.T)
+        opti.set_value(self._p_theta, heading[None, :])
         opti.set_value(self._p_dprev, d_prev)
         opti.set_initial(self._X, lin.x_nom.T)
         opti.set_initial(self._D, d_nom.T)
@@ -142,7 +146,8 @@ class NonlinearMPC(BaseMPC):
         raw = self._run(opti)
         if raw.ok:
             normals, offsets = self.constraint_geometry(raw.X[1:, :2])
-        data = StepData(x0=x0, lin=lin, reference=ref, d_prev=d_prev, normals=normals,
+        data = StepData(x0=x0, lin=lin, reference=ref, heading=heading,
+                        d_prev=d_prev, normals=normals,
                         offsets=offsets, tightening=np.zeros((N, self.K)))
         return self._finish(raw, data, alpha, t_start)
 

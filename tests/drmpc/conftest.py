@@ -38,3 +38,9 @@ def make_ambiguity(seed=0, T=120, scale=5e-4, radius=1e-4, bias=(0.0, 0.0, 0.0))
 @pytest.fixture
 def ambiguity():
     return make_ambiguity()
+
+
+@pytest.fixture
+def ambiguity_factory():
+    """The :func:`make_ambiguity` helper, for tests that need several seeded sets."""
+    return make_ambiguity

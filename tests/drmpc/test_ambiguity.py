@@ -48,9 +48,9 @@ def test_radius_gain_matches_a_naive_product_of_jacobians():
     naive = []
     for j in range(7):
         norms = []
-        for l in range(j + 1):
+        for k in range(j + 1):
             P = np.eye(3)
-            for i in range(l + 1, j + 1):
+            for i in range(k + 1, j + 1):
                 P = A[i] @ P
             norms.append(np.linalg.norm(P, 2))
         naive.append(np.sum(norms))

@@ -1,0 +1,254 @@
+import dataclasses
+
+import cvxpy as cp
+import numpy as np
+import pytest
+
+from drmpc import (
+    DRMPC,
+    Goal,
+    HalfSpace,
+    MPCConfig,
+    MPCSolution,
+    NominalMPC,
+    Obstacle,
+    SampleAverageMPC,
+    SimpleAmbiguity,
+)
+from drmpc.errors import ConfigurationError, DimensionError
+
+X0 = np.array([0.0, 0.0, 0.05])
+D0 = np.array([8.0, 8.0])
+GOAL = np.array([3.0, 0.0])
+ALPHA = np.array([0.6, 0.4, 0.0])
+
+
+def _same_plan(s1: MPCSolution, s2: MPCSolution, atol=1e-6):
+    assert s1.status == s2.status
+    assert np.allclose(s1.plan_d, s2.plan_d, atol=atol)
+    assert np.allclose(s1.plan_x, s2.plan_x, atol=atol)
+    assert s1.cost == pytest.approx(s2.cost, rel=1e-6, abs=1e-6)
+
+
+def test_solution_reports_every_contract_field(model, small_cfg, obstacles, edges, ambiguity):
+    sol = DRMPC(model, small_cfg, obstacles, edges).solve(X0, ALPHA, ambiguity, GOAL, D0)
+    N, K = small_cfg.horizon, len(obstacles) + len(edges)
+    assert sol.status in ("optimal", "optimal_inaccurate", "soft")
+    assert sol.d.shape == (2,) and sol.plan_x.shape == (N + 1, 3) and sol.plan_d.shape == (N, 2)
+    assert sol.tightening.shape == (N, K)
+    assert sol.stage1_normals.shape == (K, 2) and sol.stage1_offsets.shape == (K,)
+    assert sol.iterations > 0 and sol.solve_time >= 0 and sol.wall_time >= sol.solve_time
+    assert np.isfinite(sol.cost) and sol.fallback is None
+    assert np.allclose(sol.plan_x[0], X0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sol.status = "x"
+
+
+def test_zero_radius_equals_sample_average_mpc(ambiguity_factory, model, small_cfg, obstacles,
+                                               edges):
+    amb = ambiguity_factory(seed=1, scale=2e-3, radius=2e-4)
+    amb0 = SimpleAmbiguity(atoms=amb.atoms, center=amb.center, radius=0.0)
+    s_dr = DRMPC(model, small_cfg, obstacles, edges).solve(X0, ALPHA, amb0, GOAL, D0)
+    s_sa = SampleAverageMPC(model, small_cfg, obstacles, edges).solve(X0, ALPHA, amb, GOAL, D0)
+    assert np.array_equal(s_dr.tightening, s_sa.tightening)
+    _same_plan(s_dr, s_sa, atol=1e-9)
+
+
+def test_single_zero_atom_with_zero_radius_equals_nominal_mpc(model, small_cfg, obstacles,
+                                                               edges):
+    amb = SimpleAmbiguity(atoms=np.zeros((1, 3)), center=np.zeros(3), radius=0.0)
+    s_dr = DRMPC(model, small_cfg, obstacles, edges).solve(X0, ALPHA, amb, GOAL, D0)
+    s_nom = NominalMPC(model, small_cfg, obstacles, edges).solve(X0, ALPHA, None, GOAL, D0)
+    assert not s_dr.tightening.any()
+    _same_plan(s_dr, s_nom, atol=1e-9)
+
+
+def test_positive_radius_tightens_every_constraint_by_at_least_eps_over_beta(ambiguity_factory,
+        model, small_cfg, obstacles, edges):
+    amb = ambiguity_factory(seed=2, radius=1e-4)
+    ctrl = DRMPC(model, small_cfg, obstacles, edges)
+    sol = ctrl.solve(X0, ALPHA, amb, GOAL, D0)
+    sa_tau = SampleAverageMPC(model, small_cfg, obstacles, edges).solve(
+        X0, ALPHA, amb, GOAL, D0).tightening
+    eps = ctrl.last_stage_ambiguity.eps
+    assert eps[0] == pytest.approx(model.m * 1e-4)
+    assert np.allclose(sol.tightening - sa_tau, eps[:, None] / small_cfg.beta)
+
+
+def test_stage1_constraints_are_the_tightened_tangent_half_spaces(model, small_cfg, obstacles,
+                                                                  edges, ambiguity):
+    ctrl = DRMPC(model, small_cfg, obstacles, edges)
+    sol = ctrl.solve(X0, ALPHA, ambiguity, GOAL, D0)
+    lin = model.linearize(X0, np.tile(D0, (small_cfg.horizon, 1)), ALPHA)
+    normals, offsets = ctrl.constraint_geometry(lin.x_nom[1:, :2])
+    assert np.allclose(sol.stage1_normals, normals[0])
+    assert np.allclose(sol.stage1_offsets, offsets[0] - sol.tightening[0])
+    # the planned stage-1 position satisfies them (no slack needed here)
+    assert sol.max_slack <= 1e-6
+    assert np.all(sol.stage1_normals @ sol.plan_x[1, :2] <= sol.stage1_offsets + 1e-6)
+
+
+@pytest.mark.parametrize("cls", [NominalMPC, SampleAverageMPC, DRMPC])
+def test_direct_clarabel_path_gives_the_cvxpy_solution(model, small_cfg, obstacles, edges,
+                                                       ambiguity, cls):
+    cfg_cl = dataclasses.replace(small_cfg, backend="clarabel")
+    c_cp = cls(model, small_cfg, obstacles, edges)
+    c_cl = cls(model, cfg_cl, obstacles, edges)
+    x, d = X0, D0
+    for _ in range(4):  # several re-solves with changing data
+        s1 = c_cp.solve(x, ALPHA, ambiguity, GOAL, d)
+        s2 = c_cl.solve(x, ALPHA, ambiguity, GOAL, d)
+        _same_plan(s1, s2, atol=1e-5)
+        d = s1.d
+        x = model.period_map(x, d, ALPHA) + np.array([2e-3, -1e-3, 1e-3])
+
+
+def test_conic_reformulation_gives_the_closed_form_solution(ambiguity_factory, model, obstacles,
+                                                            edges):
+    cfg = MPCConfig(horizon=5, beta=0.1)
+    amb = ambiguity_factory(seed=3, T=70, scale=1e-3, radius=2e-4)
+    s_cf = DRMPC(model, cfg, obstacles, edges).solve(X0, ALPHA, amb, GOAL, D0)
+    s_co = DRMPC(model, cfg, obstacles, edges, reformulation="conic").solve(
+        X0, ALPHA, amb, GOAL, D0)
+    assert s_co.status in ("optimal", "soft", "optimal_inaccurate")
+    assert np.allclose(s_cf.plan_d, s_co.plan_d, atol=1e-4)
+    assert s_cf.cost == pytest.approx(s_co.cost, rel=1e-5)
+
+
+def test_re_solve_after_parameter_update_equals_a_fresh_build(ambiguity_factory, model, small_cfg,
+                                                              obstacles, edges, ambiguity):
+    warm = DRMPC(model, small_cfg, obstacles, edges)
+    warm.solve(X0, ALPHA, ambiguity, GOAL, D0)
+    x1 = np.array([0.3, 0.05, 0.1])
+    amb2 = ambiguity_factory(seed=7)
+    warm.reset()
+    s_warm = warm.solve(x1, ALPHA, amb2, GOAL, D0)
+    s_fresh = DRMPC(model, small_cfg, obstacles, edges).solve(x1, ALPHA, amb2, GOAL, D0)
+    _same_plan(s_warm, s_fresh, atol=1e-6)
+
+
+def _hard_solution(ctrl, x0, amb, goal, d_prev):
+    """Solve the same problem with the slacks forced to zero (the hard problem)."""
+    ctrl.solve(x0, ALPHA, amb, goal, d_prev)  # sets every parameter of the cvxpy problem
+    ctrl.reset()
+    backend = ctrl._backend
+    hard = cp.Problem(backend.problem.objective, backend.problem.constraints
+                      + [backend.slack == 0])
+    hard.solve(solver=cp.CLARABEL)
+    return hard
+
+
+@pytest.mark.parametrize("scale", [1e-3, 3e-3])
+def test_slacks_are_zero_whenever_the_hard_problem_is_feasible(ambiguity_factory, model, obstacles,
+                                                               edges, scale):
+    cfg = MPCConfig(horizon=8, beta=0.1)
+    amb = ambiguity_factory(seed=4, scale=scale, radius=1e-4)
+    ctrl = DRMPC(model, cfg, obstacles, edges)
+    hard = _hard_solution(ctrl, X0, amb, GOAL, D0)
+    assert hard.status == cp.OPTIMAL  # the hard problem is feasible in these cases
+    sol = ctrl.solve(X0, ALPHA, amb, GOAL, D0)
+    assert sol.status == "optimal" and sol.max_slack <= 1e-7
+    assert sol.cost == pytest.approx(hard.value, rel=1e-6)
+
+
+def test_infeasible_hard_problem_is_reported_as_soft_not_raised(model):
+    # an obstacle right in front of the robot at speed: the rate limits forbid stopping
+    cfg = MPCConfig(horizon=6, beta=0.1, dv_max=0.5)
+    obs = [Obstacle(center=(0.9, 0.0), radius=0.4)]
+    edges = [HalfSpace((0, 1), 0.3), HalfSpace((0, -1), 0.3)]
+    ctrl = DRMPC(model, cfg, obs, edges)
+    hard = _hard_solution(ctrl, X0, None, GOAL, np.array([15.0, 15.0]))
+    assert hard.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE)
+    sol = ctrl.solve(X0, ALPHA, None, GOAL, np.array([15.0, 15.0]))
+    assert sol.status == "soft" and sol.max_slack > 1e-3 and sol.fallback is None
+
+
+@pytest.mark.parametrize("backend", ["cvxpy", "clarabel"])
+def test_solver_failure_falls_back_to_shifted_plan_then_brakes(model, obstacles, edges,
+                                                               ambiguity, backend):
+    good = DRMPC(model, MPCConfig(horizon=6, backend=backend), obstacles, edges)
+    first = good.solve(X0, ALPHA, ambiguity, GOAL, D0)
+    assert first.solved
+    # same controller state, but an iteration limit of 1 makes every later solve fail
+    bad = DRMPC(model, MPCConfig(horizon=6, backend=backend, max_iter=1), obstacles, edges)
+    bad._prev_plan_d = first.plan_d
+    s1 = bad.solve(X0, ALPHA, ambiguity, GOAL, first.d)
+    assert s1.status == "fallback_shift" and s1.fallback == "shift"
+    assert np.allclose(s1.d, first.plan_d[1]) and "solver returned" in s1.message
+    statuses = [bad.solve(X0, ALPHA, ambiguity, GOAL, s1.d).status for _ in range(6)]
+    assert statuses[-1] == "fallback_brake"
+    fresh = DRMPC(model, MPCConfig(horizon=6, backend=backend, max_iter=1), obstacles, edges)
+    s = fresh.solve(X0, ALPHA, ambiguity, GOAL, D0)
+    assert s.status == "fallback_brake" and np.all(np.abs(s.d - D0) <= 4.0 + 1e-12)
+    assert np.all(np.abs(s.d) < np.abs(D0))
+
+
+def test_inputs_respect_speed_bounds_and_rate_limits(model, small_cfg, obstacles, edges,
+                                                     ambiguity):
+    sol = DRMPC(model, small_cfg, obstacles, edges).solve(X0, ALPHA, ambiguity, GOAL, D0)
+    tol = 1e-6
+    assert np.all(sol.plan_d <= small_cfg.v_max + tol)
+    assert np.all(sol.plan_d >= small_cfg.vmin - tol)
+    steps = np.diff(np.vstack([D0, sol.plan_d]), axis=0)
+    assert np.all(np.abs(steps) <= small_cfg.dv_max + tol)
+
+
+def test_fixed_alpha_nominal_ignores_the_learned_weights(model, small_cfg, obstacles, edges):
+    fixed = NominalMPC(model, small_cfg, obstacles, edges, fixed_alpha=(1.0, 0.0, 0.0))
+    s1 = fixed.solve(X0, ALPHA, None, GOAL, D0)
+    s2 = NominalMPC(model, small_cfg, obstacles, edges).solve(X0, (1.0, 0, 0), None, GOAL, D0)
+    _same_plan(s1, s2, atol=1e-9)
+
+
+def test_reference_may_be_a_goal_object_a_point_or_a_path(model, small_cfg):
+    ctrl = NominalMPC(model, small_cfg)
+    s_goal = ctrl.solve(X0, ALPHA, None, Goal(position=(3.0, 0.0)), D0)
+    ctrl.reset()
+    s_point = ctrl.solve(X0, ALPHA, None, GOAL, D0)
+    _same_plan(s_goal, s_point, atol=1e-9)
+    ctrl.reset()
+    path = np.column_stack([np.linspace(0, 1, small_cfg.horizon + 1),
+                            np.zeros(small_cfg.horizon + 1)])
+    assert ctrl.solve(X0, ALPHA, None, path, D0).solved
+
+
+def test_bad_user_input_raises_library_errors(model, small_cfg):
+    ctrl = NominalMPC(model, small_cfg)
+    with pytest.raises(DimensionError):
+        ctrl.solve(np.zeros(2), ALPHA, None, GOAL, D0)
+    with pytest.raises(DimensionError):
+        ctrl.solve(X0, ALPHA, None, np.zeros((3, 3)), D0)
+    with pytest.raises(ConfigurationError):
+        MPCConfig(beta=1.5)
+    with pytest.raises(ConfigurationError):
+        DRMPC(model, dataclasses.replace(small_cfg, backend="clarabel"), reformulation="conic")
+
+
+def test_closed_loop_reaches_the_goal_without_collision(model, ambiguity):
+    cfg = MPCConfig(horizon=15, beta=0.05, backend="clarabel")
+    obs = [Obstacle(center=(1.5, 0.3), radius=0.3)]  # intrudes 0.2 m into the straight line
+    edges = [HalfSpace((0, 1), 2.0), HalfSpace((0, -1), 2.0)]
+    ctrl = DRMPC(model, cfg, obs, edges)
+    rng = np.random.default_rng(0)
+    x, d = np.zeros(3), np.zeros(2)
+    clearance = []
+    for _ in range(120):
+        if np.linalg.norm(x[:2] - np.array([3.0, 0.0])) < 0.05:
+            break
+        sol = ctrl.solve(x, ALPHA, ambiguity, np.array([3.0, 0.0]), d)
+        d = sol.d
+        x = model.period_map(x, d, ALPHA) + 1e-3 * rng.standard_normal(3)
+        clearance.append(np.linalg.norm(x[:2] - obs[0].center) - obs[0].radius
+                         - cfg.body_radius)
+    assert min(clearance) > 0.0
+    assert np.linalg.norm(x[:2] - np.array([3.0, 0.0])) < 0.05
+    assert abs(x[2]) < 0.5  # it arrives driving forwards, not after a U-turn
+
+
+def test_heading_reference_points_along_the_path_within_pi_of_the_robot():
+    # segments: 1 m along +x, 1 m along +y, then 1 mm (too short: inherits the previous one)
+    from drmpc.reference import reference_headings
+
+    ref = np.array([[1.0, 0.0], [1.0, 1.0], [1.0, 1.001]])
+    th = reference_headings(ref, np.array([0.0, 0.0, 2 * np.pi]))
+    assert np.allclose(th, [2 * np.pi, 2 * np.pi + np.pi / 2, 2 * np.pi + np.pi / 2])
