@@ -66,6 +66,262 @@ def reproduce_paper(
                   f"{time.perf_counter() - t0:.1f} s on {platform.platform()}")
 
 
+# --------------------------------------------------------------------------------------------
+# Closed-loop commands: scenarios, run, compare, report (scenarios engineer).
+# --------------------------------------------------------------------------------------------
+
+_SCENARIO_HELP = ("Library scenario name (see `drmpc scenarios`) or path to a scenario .toml "
+                  "file.")
+
+
+def _machine() -> str:
+    import os
+
+    return f"{platform.platform()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
+
+
+def _fail(exc: Exception) -> typer.Exit:
+    """Print an input error (no traceback) and return the exit with code 2."""
+    import sys
+
+    from rich.console import Console
+
+    Console(file=sys.stderr).print(f"[red]error:[/red] {exc}", markup=True, highlight=False)
+    return typer.Exit(code=2)
+
+
+@app.command("scenarios")
+def scenarios_command() -> None:
+    """List the scenarios shipped in the library (the default first)."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from scenarios.config import load_scenario
+    from scenarios.library import DEFAULT_SCENARIO, list_scenarios
+
+    table = Table(title="drmpc scenario library (use the name wherever SCENARIO is asked)")
+    for col in ("name", "zones", "obstacles", "duration", "default controller", "description"):
+        table.add_column(col, overflow="fold")
+    for entry in list_scenarios():
+        sc = load_scenario(entry.path)
+        zones = ", ".join(f"{z.name} e=({z.e[0]:g},{z.e[1]:g})" for z in sc.zones) or "-"
+        name = entry.name + (" (default)" if entry.name == DEFAULT_SCENARIO else "")
+        table.add_row(name, zones, str(len(sc.obstacles)), f"{sc.timing.duration:g} s",
+                      sc.controller.default, entry.description)
+    Console().print(table)
+
+
+@app.command("run")
+def run_command(
+    scenario: Annotated[str, typer.Argument(help=_SCENARIO_HELP)] = "three_zones",
+    controller: Annotated[str | None, typer.Option(
+        "--controller", "-c", help="Controller: nominal, nominal-smooth, sample-average, "
+        "drmpc, oracle, nonlinear, open-loop. Default: the scenario's [controller] default."
+    )] = None,
+    seed: Annotated[int, typer.Option("--seed", "-s", help="Seed of the noise realization.",
+                                      min=0)] = 0,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path(
+        "results/run"),
+    gif: Annotated[bool, typer.Option("--gif/--no-gif", help="Also write an animated GIF.")
+                   ] = False,
+    figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write PNG figures.")
+                       ] = True,
+) -> None:
+    """Run one closed loop and write its arrays, figures and metrics.json.
+
+    Writes result.npz + result.json (raw arrays, reload with
+    scenarios.ClosedLoopResult.load), timeseries.csv (one row per MPC instant),
+    metrics.json (collision, max_violation_rate, min_clearance, time_to_goal,
+    solve_time_median, ...) and map.png, ambiguity.png, learning.png, clearance.png,
+    solve_times.png (and run.gif with --gif).
+    """
+    import json
+
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from scenarios.closed_loop import closed_loop
+    from scenarios.config import load_scenario
+    from scenarios.controllers import build_controller
+    from scenarios.errors import ScenarioPackageError
+
+    console = Console()
+    try:
+        sc = load_scenario(scenario)
+        name = controller or sc.controller.default
+        built = build_controller(name, sc, seed=seed)
+    except ScenarioPackageError as exc:
+        raise _fail(exc) from None
+    with Progress(TextColumn(f"{sc.name} / {name} / seed {seed}"), BarColumn(),
+                  TextColumn("{task.completed}/{task.total} MPC periods"),
+                  TimeRemainingColumn(), console=console, transient=True) as bar:
+        task = bar.add_task("run", total=sc.timing.n_periods)
+        result = closed_loop(sc, built, seed,
+                             progress=lambda j, total: bar.update(task, completed=j))
+    out.mkdir(parents=True, exist_ok=True)
+    result.save(out)
+    result.to_dataframe().to_csv(out / "timeseries.csv")
+    metrics = result.metrics
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    written = ["result.npz", "result.json", "timeseries.csv", "metrics.json"]
+    if figures:
+        from scenarios.plots import save_run_figures
+
+        with console.status("drawing figures"):
+            written += [p.name for p in save_run_figures(result, out, gif=gif)]
+    ttg = metrics["time_to_goal"]
+    console.print(
+        f"[bold]{sc.name} / {name} / seed {seed}[/bold]: "
+        f"collision={metrics['collision']}  min_clearance={metrics['min_clearance']:.4f} m  "
+        f"max_violation_rate={metrics['max_violation_rate']:.4f}  "
+        f"time_to_goal={'not reached' if ttg is None else f'{ttg:.2f} s'}  "
+        f"solve_time_median={1e3 * (metrics['solve_time_median'] or float('nan')):.2f} ms  "
+        f"wall={metrics['run_wall_time']:.2f} s for {result.t[-1]:.2f} s simulated")
+    console.print(f"wrote {', '.join(written)} to {out.resolve()}")
+
+
+def _write_comparison_outputs(out: Path, specs, console) -> None:
+    """Comparison table, first-seed figures and report of a finished campaign."""
+    from rich.table import Table
+
+    from scenarios.campaign import load_run_metrics, run_dir
+    from scenarios.errors import ResultFormatError
+    from scenarios.plots import save_comparison_figures
+    from scenarios.report import write_comparison, write_report
+    from scenarios.result import ClosedLoopResult
+
+    rows = load_run_metrics(out, specs)
+    table = write_comparison(rows, out)
+    figure_dirs = {}
+    by_scenario: dict[str, list] = {}
+    for spec in specs:
+        by_scenario.setdefault(spec.scenario_label, []).append(spec)
+    beta = None
+    with console.status("drawing comparison figures"):
+        for label, group in by_scenario.items():
+            first_seed = min(s.seed for s in group)
+            results = []
+            for spec in group:
+                if spec.seed == first_seed:
+                    try:
+                        results.append(ClosedLoopResult.load(run_dir(out, spec)))
+                    except ResultFormatError:
+                        continue
+            if results:
+                beta = results[0].beta
+                figure_dirs[label] = out / "figures" / label
+                save_comparison_figures(results, figure_dirs[label])
+        report = write_report(out, rows, table, figure_dirs, _machine(), beta)
+    show = Table(title="comparison (pooled over seeds; full table in comparison.md)")
+    cols = [("scenario", "{}"), ("controller", "{}"), ("n_runs", "{}"),
+            ("collision_rate", "{:.2f}"), ("max_constraint_violation_rate", "{:.4f}"),
+            ("max_constraint_violation_ci", "{}"), ("binding_violation_rate", "{:.3f}"),
+            ("min_clearance_min", "{:.4f}"), ("time_to_goal_median", "{:.2f}"),
+            ("path_length_median", "{:.2f}"), ("wall_time_median", "{:.2f}")]
+    heads = ["scenario", "controller", "runs", "collision", "max viol.", "95% CI",
+             "viol. binding", "min clear. (m)", "t goal (s)", "length (m)", "solve (ms)"]
+    for h in heads:
+        show.add_column(h, justify="left" if h in ("scenario", "controller") else "right")
+    for _, r in table.iterrows():
+        show.add_row(*[(fmt.format(r[c]) if not (isinstance(r[c], float) and r[c] != r[c])
+                        else "–") for c, fmt in cols])
+    console.print(show)
+    console.print(f"report: {report.resolve()}")
+    console.print(f"tables: {(out / 'comparison.md').resolve()}, "
+                  f"{(out / 'comparison.csv').resolve()}, {(out / 'summary.csv').resolve()}")
+    for label, d in figure_dirs.items():
+        console.print(f"figures ({label}): {d.resolve()}/map.png, clearance.png, "
+                      "solve_times.png")
+
+
+@app.command("compare")
+def compare_command(
+    scenario: Annotated[list[str] | None, typer.Argument(
+        help=_SCENARIO_HELP + " Several may be given.")] = None,
+    controllers: Annotated[str, typer.Option(
+        "--controllers", help="Comma-separated controllers (see `drmpc run --help`).")
+    ] = "nominal,nominal-smooth,sample-average,drmpc,oracle",
+    seeds: Annotated[str, typer.Option(
+        "--seeds", help="Seeds: a count (10 = seeds 0..9), a range (10:20) or a list (1,5,7).")
+    ] = "10",
+    out: Annotated[Path, typer.Option("--out", "-o", help="Campaign directory.")] = Path(
+        "results/compare"),
+    scheduler: Annotated[str | None, typer.Option(
+        "--scheduler", help="Address of a running Dask scheduler (tcp://host:8786); "
+        "'synchronous' runs in this process. Default: a local cluster of --workers.")] = None,
+    workers: Annotated[int, typer.Option("--workers", help="Workers of the local cluster.",
+                                         min=1)] = 2,
+) -> None:
+    """Compare controllers on paired seeds: a resumable campaign on Dask.
+
+    Every (scenario, controller, seed) run is written to OUT/runs/... as soon as it
+    finishes; run the same command again to resume a killed campaign (finished runs are
+    neither lost nor recomputed). Writes summary.csv (one row per run), comparison.md and
+    comparison.csv (pooled per controller, Wilson 95% intervals), report.md with the rate
+    plots, and OUT/figures/<scenario>/ (map with every controller's path, clearance,
+    solve-time histogram, for the first seed).
+    """
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    from scenarios.campaign import RunSpec, parse_seeds, run_campaign
+    from scenarios.config import load_scenario
+    from scenarios.controllers import get_spec
+    from scenarios.errors import ScenarioPackageError
+    from scenarios.library import DEFAULT_SCENARIO
+
+    console = Console()
+    names = scenario or [DEFAULT_SCENARIO]
+    try:
+        for name in names:
+            load_scenario(name)
+        ctrl_names = [c.strip() for c in controllers.split(",") if c.strip()]
+        for c in ctrl_names:
+            get_spec(c)
+        seed_list = parse_seeds(seeds)
+    except ScenarioPackageError as exc:
+        raise _fail(exc) from None
+    specs = [RunSpec(str(s), c, k) for s in names for c in ctrl_names for k in seed_list]
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    with Progress(TextColumn("[bold]campaign[/bold]"), BarColumn(), MofNCompleteColumn(),
+                  TextColumn("runs"), TimeElapsedColumn(), TimeRemainingColumn(),
+                  console=console) as bar:
+        task = bar.add_task("runs", total=len(specs))
+        try:
+            run_campaign(specs, out, scheduler=scheduler, n_workers=workers,
+                         on_done=lambda spec, m: bar.advance(task))
+        except ScenarioPackageError as exc:
+            raise _fail(exc) from None
+    console.print(f"{len(specs)} runs done in {time.perf_counter() - t0:.1f} s "
+                  f"({_machine()})")
+    _write_comparison_outputs(out, specs, console)
+
+
+@app.command("report")
+def report_command(
+    out: Annotated[Path, typer.Argument(help="Campaign directory written by `drmpc compare`.")],
+) -> None:
+    """Rebuild summary.csv, the comparison tables, figures and report.md from finished runs."""
+    from rich.console import Console
+
+    from scenarios.campaign import RunSpec, load_run_metrics, write_summary
+
+    rows = load_run_metrics(out)
+    if not rows:
+        raise _fail(FileNotFoundError(f"{out}: no finished runs under {out / 'runs'}"))
+    write_summary(out)
+    specs = [RunSpec(r["scenario"], r["controller"], int(r["seed"])) for r in rows]
+    _write_comparison_outputs(out, specs, Console())
+
+
 def main() -> None:
     """Entry point of the ``drmpc`` console script."""
     app()

@@ -89,6 +89,8 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
     start_wall = time.perf_counter()
     spec = controller.spec
     ctrl = controller.controller
+    if ctrl is not None:
+        ctrl.reset()  # a controller reused across seeds must not carry its last plan over
     t_cfg = scenario.timing
     h, m, J_max = t_cfg.h, t_cfg.steps_per_period, t_cfg.n_periods
     K_max = J_max * m

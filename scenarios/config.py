@@ -355,7 +355,7 @@ class ControllerSettings(_Model):
     """Speed (m/s) of the reference towards the goal or along ``goal.path``."""
     dv_max: float | None = Field(default=None, gt=0.0)
     """Largest change of a wheel speed from one period to the next (rad/s)."""
-    radius_growth: Literal["sqrt", "linear"] | None = None
+    radius_growth: Literal["constant", "sqrt", "linear"] | None = None
     """How the ambiguity radius grows over the horizon (see ``drmpc.MPCConfig``)."""
     backend: Literal["cvxpy", "clarabel"] | None = None
     """Solver path of the convex controllers (see ``drmpc.MPCConfig``)."""

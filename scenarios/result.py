@@ -28,6 +28,9 @@ __all__ = ["FORMAT_VERSION", "ClosedLoopResult"]
 FORMAT_VERSION = 1
 """Version of the on-disk format written by :meth:`ClosedLoopResult.save`."""
 
+_BINDING_TOL = 1e-3
+"""A constraint counts as binding when the planned stage-1 position is within 1 mm of it."""
+
 _META_FIELDS = ("scenario", "controller", "seed", "h", "steps_per_period", "body_radius",
                 "beta", "goal", "goal_tolerance", "zone_names", "constraint_names",
                 "run_wall_time", "info")
@@ -187,6 +190,19 @@ class ClosedLoopResult:
         return self._violations[1]
 
     @property
+    def binding(self) -> np.ndarray:
+        """Where the plan's stage-1 position sits on (or beyond) an imposed constraint.
+
+        ``normal . plan_x[j, 1, :2] >= offset - 1 mm``: the controller relied on that
+        constraint at that instant. Bool, shape ``(J, C)``.
+        """
+        p1 = self.plan_x[:, 1, :2] if self.plan_x.shape[1] > 1 else np.full((self.n_solves, 2),
+                                                                              np.nan)
+        lhs = np.einsum("jkc,jc->jk", np.nan_to_num(self.stage1_normals), np.nan_to_num(p1))
+        ok = self.imposed & np.all(np.isfinite(p1), axis=1)[:, None]
+        return ok & (lhs >= np.nan_to_num(self.stage1_offsets) - _BINDING_TOL)
+
+    @property
     def alpha_error(self) -> np.ndarray:
         """``||alpha - alpha*||_inf`` at each MPC instant, shape ``(J,)``."""
         return np.max(np.abs(self.alpha - self.alpha_star), axis=1)
@@ -250,6 +266,10 @@ class ClosedLoopResult:
             "violation_count": int(viol.sum()),
             "violation_trials": int(imp.sum()),
             "violation_count_per_constraint": [int(v) for v in viol.sum(axis=0)],
+            "binding_count": int(self.binding.sum()),
+            "binding_violation_count": int((viol & self.binding).sum()),
+            "binding_violation_rate": float((viol & self.binding).sum() / self.binding.sum())
+            if self.binding.any() else None,
             "violation_trials_per_constraint": [int(v) for v in imp.sum(axis=0)],
             "reached_goal": ttg is not None,
             "time_to_goal": ttg,

@@ -64,3 +64,15 @@ def test_dataframe_has_one_row_per_mpc_instant(synthetic_result):
     assert {"t", "p_x", "alpha_1", "eps_hat", "solve_time", "min_clearance"} <= set(df.columns)
     assert df["t"].iloc[1] == pytest.approx(0.05)
     assert df["n_violated"].sum() == 5
+
+
+def test_binding_marks_constraints_the_plan_rides(result_factory):
+    r = result_factory()
+    plan = r.plan_x.copy()
+    plan[:, 1, 1] = 0.5  # planned stage-1 position exactly on the constraint p_y <= 0.5
+    import dataclasses
+
+    r2 = dataclasses.replace(r, plan_x=plan)
+    assert r2.binding[:, 0].sum() == r2.n_solves - 1  # not imposed at step 0
+    assert r2.metrics["binding_count"] >= r2.n_solves - 1
+    assert r2.metrics["binding_violation_count"] == 0

@@ -1,0 +1,93 @@
+"""The map: road edges, shaded zones, obstacles, start, goal and each controller's path."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from matplotlib.patches import Circle, Polygon
+
+from scenarios.plots._style import ZONE_COLORS, controller_color, new_axes, scenario_of
+
+__all__ = ["plot_map"]
+
+
+def plot_map(results: Sequence, ax=None, title: str | None = None):
+    """Draw the scenario of ``results[0]`` and the path of every result.
+
+    Parameters
+    ----------
+    results : sequence of ClosedLoopResult
+        Runs on the same scenario (e.g. one per controller, same seed).
+    ax : matplotlib.axes.Axes, optional
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    results = list(results)
+    first = results[0]
+    sc = scenario_of(first)
+    pts = [r.x[:, :2] for r in results]
+    extra = [first.goal[None, :]]
+    if sc is not None:
+        extra += [z.vertices() for z in sc.zones]
+    extra += [first.obstacles[:, :2] + s * first.obstacles[:, 2:3] for s in (-1, 1)]
+    allp = np.concatenate(pts + extra)
+    lo, hi = allp.min(axis=0) - 0.5, allp.max(axis=0) + 0.5
+    if len(first.edges):
+        # keep the plot within the road (edges bound y on the library's straight roads)
+        for _nx, ny, off in first.edges:
+            if abs(ny) > 0.9:
+                bound = off / ny
+                lo[1], hi[1] = (min(lo[1], bound - 0.3), hi[1]) if ny < 0 else \
+                    (lo[1], max(hi[1], bound + 0.3))
+    span = hi - lo
+    fig, ax = new_axes(ax, figsize=(min(14, 1.2 + 1.0 * span[0]), min(8, 1.5 + 1.0 * span[1])))
+    if sc is not None:
+        for i, z in enumerate(sc.zones):
+            ax.add_patch(Polygon(z.vertices(), closed=True, alpha=0.45, lw=0,
+                                 color=ZONE_COLORS[i % len(ZONE_COLORS)],
+                                 label=f"{z.name} e=({z.e[0]:g}, {z.e[1]:g})"))
+    for nx, ny, off in first.edges:
+        _draw_edge(ax, nx, ny, off, lo, hi)
+    for k, (cx, cy, rad) in enumerate(first.obstacles):
+        ax.add_patch(Circle((cx, cy), rad, color="0.25", zorder=3,
+                            label="obstacle" if k == 0 else None))
+        ax.add_patch(Circle((cx, cy), rad + first.body_radius, fill=False, ls=":", color="0.25",
+                            zorder=3, label="obstacle + body radius" if k == 0 else None))
+    for r in results:
+        col = controller_color(r.controller)
+        tag = "collision" if r.collision else f"min clearance {100 * r.min_clearance:.1f} cm"
+        ax.plot(r.x[:, 0], r.x[:, 1], color=col, lw=1.6, zorder=4,
+                label=f"{r.controller} ({tag})")
+        bad = r.min_clearance_t < 0
+        if bad.any():
+            ax.plot(r.x[bad, 0], r.x[bad, 1], "x", color=col, ms=5, zorder=5)
+    x0 = first.x[0]
+    ax.plot(*x0[:2], "k^", ms=9, zorder=6, label="start")
+    ax.add_patch(Circle(first.goal, first.goal_tolerance, fill=False, color="k", lw=1.2, zorder=6))
+    ax.plot(*first.goal, "k*", ms=12, zorder=6, label="goal")
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("p_x (m)")
+    ax.set_ylabel("p_y (m)")
+    ax.set_title(title or f"{first.scenario}: paths (seed {first.seed})")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    return fig
+
+
+def _draw_edge(ax, nx, ny, off, lo, hi):
+    """Draw the line ``n . p = offset`` and hatch the forbidden side."""
+    if abs(ny) >= abs(nx):
+        xs = np.array([lo[0] - 1, hi[0] + 1])
+        ys = (off - nx * xs) / ny
+    else:
+        ys = np.array([lo[1] - 1, hi[1] + 1])
+        xs = (off - ny * ys) / nx
+    ax.plot(xs, ys, color="k", lw=2.0, zorder=2)
+    far = 5.0
+    ax.fill(np.r_[xs, xs[::-1] + far * nx], np.r_[ys, ys[::-1] + far * ny], color="0.6",
+            alpha=0.5, hatch="//", zorder=1, lw=0)

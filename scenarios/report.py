@@ -1,0 +1,237 @@
+"""Campaign reports: the comparison table (markdown and CSV) and the report with figures.
+
+The comparison pools the runs of each (scenario, controller) over seeds. Rates come with
+Wilson 95% intervals; note that the (step, constraint) trials of one run are correlated in
+time, so the pooled per-step intervals are optimistic, while the collision rate counts
+independent runs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from scenarios.metrics import wilson_interval
+
+__all__ = ["aggregate", "markdown_table", "write_comparison", "write_report"]
+
+BASELINE = "nominal"
+"""Controller against which the paired price of robustness is computed."""
+
+COMPARISON_COLUMNS = (
+    ("controller", "controller", "{}"),
+    ("n_runs", "runs", "{:d}"),
+    ("collision_rate", "collision rate", "{:.2f}"),
+    ("collision_ci", "95% CI", "{}"),
+    ("max_constraint_violation_rate", "max violation rate", "{:.4f}"),
+    ("max_constraint_violation_ci", "95% CI", "{}"),
+    ("binding_violation_rate", "violation rate when binding", "{:.3f}"),
+    ("min_clearance_min", "min clearance (m)", "{:.4f}"),
+    ("min_clearance_median", "median min clearance (m)", "{:.4f}"),
+    ("reached_rate", "reached goal", "{:.2f}"),
+    ("time_to_goal_median", "time to goal (s)", "{:.2f}"),
+    ("time_to_goal_vs_baseline", "paired Δ time (s)", "{:+.3f}"),
+    ("path_length_median", "path length (m)", "{:.2f}"),
+    ("path_length_vs_baseline", "paired Δ length (m)", "{:+.3f}"),
+    ("cost_median", "cost", "{:.4g}"),
+    ("control_effort_median", "effort", "{:.4g}"),
+    ("solve_time_median", "solver time (ms)", "{:.2f}"),
+    ("wall_time_median", "solve wall (ms)", "{:.2f}"),
+    ("wall_time_p95", "solve wall p95 (ms)", "{:.2f}"),
+    ("fallback_total", "fallbacks", "{:d}"),
+    ("soft_total", "soft solves", "{:d}"),
+    ("alpha_error_mean", "mean alpha error", "{:.3f}"),
+    ("eps_hat_median", "median eps_hat (mm)", "{:.3f}"),
+)
+
+
+def _ci_text(lo: float, hi: float) -> str:
+    return "–" if math.isnan(lo) else f"[{lo:.3f}, {hi:.3f}]"
+
+
+def _median(values: Sequence[Any]) -> float:
+    v = np.array([x for x in values if x is not None], dtype=float)
+    v = v[np.isfinite(v)]
+    return float(np.median(v)) if v.size else math.nan
+
+
+def aggregate(rows: Sequence[dict[str, Any]], baseline: str = BASELINE) -> pd.DataFrame:
+    """Pool per-run metrics into one row per (scenario, controller).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Per-run metrics (``metrics.json`` of each run).
+    baseline : str
+        Controller of the paired differences (``*_vs_baseline``: median over the seeds where
+        both runs reached the goal of ``controller - baseline``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns: see :data:`COMPARISON_COLUMNS` (and their raw interval bounds).
+    """
+    df = pd.DataFrame(list(rows))
+    if df.empty:
+        return pd.DataFrame()
+    out = []
+    for (scenario, controller), g in df.groupby(["scenario", "controller"], sort=False):
+        n = len(g)
+        n_coll = int(g["collision"].astype(bool).sum())
+        c_lo, c_hi = wilson_interval(n_coll, n)
+        # pooled per-constraint violation counts over seeds, then the worst constraint
+        counts = np.sum([np.asarray(v, dtype=int) for v in g["violation_count_per_constraint"]],
+                        axis=0) if n else np.zeros(0)
+        trials = np.sum([np.asarray(v, dtype=int) for v in g["violation_trials_per_constraint"]],
+                        axis=0) if n else np.zeros(0)
+        counts, trials = np.atleast_1d(counts), np.atleast_1d(trials)
+        if trials.size and trials.max() > 0:
+            rates = np.where(trials > 0, counts / np.maximum(trials, 1), -1.0)
+            worst = int(np.argmax(rates))
+            v_rate = float(rates[worst])
+            v_lo, v_hi = wilson_interval(int(counts[worst]), int(trials[worst]))
+        else:
+            worst, v_rate, v_lo, v_hi = -1, math.nan, math.nan, math.nan
+        b_count = int(g.get("binding_count", pd.Series([0] * n)).sum())
+        b_viol = int(g.get("binding_violation_count", pd.Series([0] * n)).sum())
+        b_lo, b_hi = wilson_interval(b_viol, b_count)
+        soft = sum(int(sc.get("soft", 0)) for sc in g["status_counts"])
+        row = {
+            "scenario": scenario, "controller": controller, "n_runs": n,
+            "collision_rate": n_coll / n, "collision_ci_low": c_lo, "collision_ci_high": c_hi,
+            "collision_ci": _ci_text(c_lo, c_hi),
+            "max_constraint_violation_rate": v_rate, "worst_constraint": worst,
+            "max_constraint_violation_ci_low": v_lo, "max_constraint_violation_ci_high": v_hi,
+            "max_constraint_violation_ci": _ci_text(v_lo, v_hi),
+            "pooled_violation_rate": float(g["violation_count"].sum()
+                                           / max(1, g["violation_trials"].sum())),
+            "run_max_violation_rate_mean": float(g["max_violation_rate"].mean()),
+            "binding_trials": b_count,
+            "binding_violation_rate": b_viol / b_count if b_count else math.nan,
+            "binding_violation_ci_low": b_lo, "binding_violation_ci_high": b_hi,
+            "min_clearance_min": float(g["min_clearance"].min()),
+            "min_clearance_median": float(g["min_clearance"].median()),
+            "reached_rate": float(g["reached_goal"].astype(bool).mean()),
+            "time_to_goal_median": _median(g["time_to_goal"]),
+            "path_length_median": _median(g["path_length"]),
+            "cost_median": _median(g["cost"]),
+            "control_effort_median": _median(g["control_effort"]),
+            "solve_time_median": 1e3 * _median(g["solve_time_median"]),
+            "wall_time_median": 1e3 * _median(g["wall_time_median"]),
+            "wall_time_p95": 1e3 * _median(g["wall_time_p95"]),
+            "fallback_total": int(g["fallback_count"].sum()),
+            "soft_total": soft,
+            "alpha_error_mean": float(pd.to_numeric(g["alpha_error_mean"]).mean()),
+            "eps_hat_median": 1e3 * _median(g["eps_hat_median"]),
+            "run_wall_time_median": _median(g["run_wall_time"]),
+        }
+        base = df[(df["scenario"] == scenario) & (df["controller"] == baseline)]
+        for metric in ("time_to_goal", "path_length"):
+            paired = g.merge(base[["seed", metric]], on="seed", suffixes=("", "_base"))
+            diff = pd.to_numeric(paired[metric]) - pd.to_numeric(paired[f"{metric}_base"])
+            row[f"{metric}_vs_baseline"] = _median(diff.tolist()) if len(base) else math.nan
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def markdown_table(table: pd.DataFrame, columns=COMPARISON_COLUMNS) -> str:
+    """Render the comparison as a GitHub markdown table (NaN shown as ``–``)."""
+    present = [(key, head, fmt) for key, head, fmt in columns if key in table.columns]
+    lines = ["| " + " | ".join(head for _, head, _ in present) + " |",
+             "|" + "|".join("---" for _ in present) + "|"]
+    for _, row in table.iterrows():
+        cells = []
+        for key, _, fmt in present:
+            value = row[key]
+            if isinstance(value, float) and not np.isfinite(value):
+                cells.append("–")
+            else:
+                try:
+                    cells.append(fmt.format(value))
+                except (ValueError, TypeError):
+                    cells.append(str(value))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_comparison(rows: Sequence[dict[str, Any]], out: str | Path,
+                     baseline: str = BASELINE) -> pd.DataFrame:
+    """Write ``comparison.csv`` and ``comparison.md`` into ``out``; return the table."""
+    out = Path(out)
+    table = aggregate(rows, baseline)
+    table.to_csv(out / "comparison.csv", index=False)
+    parts = []
+    for scenario, g in table.groupby("scenario", sort=False) if not table.empty else []:
+        parts.append(f"### {scenario}\n\n{markdown_table(g)}\n")
+    (out / "comparison.md").write_text("\n".join(parts) if parts else "(no finished runs)\n")
+    return table
+
+
+def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.DataFrame,
+                 figure_dirs: dict[str, Path], machine: str, beta: float | None = None) -> Path:
+    """Write ``report.md``: what was run, the comparison tables and the figures.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        Campaign directory.
+    rows : sequence of dict
+        Per-run metrics.
+    table : pandas.DataFrame
+        From :func:`aggregate`.
+    figure_dirs : dict
+        Scenario name -> directory holding its figures (relative links are written).
+    machine : str
+        Description of the machine (platform, CPU count).
+    beta : float, optional
+        Risk level of the chance constraints, for the text.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from scenarios.plots.campaign import plot_campaign_rates
+
+    out = Path(out)
+    seeds = sorted({int(r["seed"]) for r in rows})
+    lines = ["# drmpc comparison report", "",
+             f"{len(rows)} runs; seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} seeds), paired: "
+             "every controller sees the same noise realization for a given seed.",
+             f"Machine: {machine}.", ""]
+    if beta is not None:
+        lines += [f"Chance constraints are imposed with beta = {beta}: a robust controller "
+                  f"should show a violation rate at most {beta}.", ""]
+    lines += [
+        "Columns: *collision rate* = fraction of runs in which the body penetrated an "
+        "obstacle or a road edge at any plant step (Wilson 95% CI over runs); *max violation "
+        "rate* = for the worst constraint, the fraction of MPC steps at which the realized "
+        "position one period later broke the stage-1 constraint the controller imposed, "
+        "pooled over seeds (Wilson 95% CI; steps within a run are correlated, so this "
+        "interval is optimistic); *violation rate when binding* = the same restricted to the "
+        "steps where the planned stage-1 position was on the constraint (the controller "
+        "relied on it); *paired Δ* = median over seeds of (controller − nominal).", ""]
+    for scenario, g in table.groupby("scenario", sort=False):
+        lines += [f"## {scenario}", "", markdown_table(g), ""]
+        fig = plot_campaign_rates(g, beta)
+        rates_png = out / f"rates_{scenario}.png"
+        fig.savefig(rates_png, dpi=110)
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+        lines += [f"![rates]({rates_png.name})", ""]
+        d = figure_dirs.get(scenario)
+        if d is not None:
+            rel = Path(d).relative_to(out) if Path(d).is_relative_to(out) else Path(d)
+            for name, caption in (("map.png", "paths of every controller (first seed)"),
+                                  ("clearance.png", "clearance over time (first seed)"),
+                                  ("solve_times.png", "solve times (first seed)")):
+                if (Path(d) / name).is_file():
+                    lines += [f"**{caption}**", "", f"![{name}]({rel / name})", ""]
+    path = out / "report.md"
+    path.write_text("\n".join(lines))
+    return path
