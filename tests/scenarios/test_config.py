@@ -42,9 +42,10 @@ def test_wrong_type_names_file_and_field(tmp_path):
 
 
 def test_zone_with_two_shapes_is_rejected_with_its_index(tmp_path):
-    text = _default_text().replace("rectangle = [5.0, 8.0, -1.5, 1.5]",
-                                   "rectangle = [5.0, 8.0, -1.5, 1.5]\n"
-                                   "polygon = [[0, 0], [1, 0], [1, 1]]")
+    lines = _default_text().splitlines()
+    second = [i for i, line in enumerate(lines) if line.startswith("rectangle")][1]
+    lines.insert(second + 1, "polygon = [[0, 0], [1, 0], [1, 1]]")
+    text = "\n".join(lines)
     with pytest.raises(ScenarioError, match=r"zones\[1\].*exactly one"):
         load_scenario(_write(tmp_path, text))
 
