@@ -225,6 +225,7 @@ class _Recorder:
         self.fallback = np.zeros(J, dtype=bool)
         self.stage1_normals = np.full((J, n_con, 2), nan)
         self.stage1_offsets = np.full((J, n_con), nan)
+        self.stage1_tightening = np.full((J, n_con), nan)
         self.plan_x = np.full((J, N + 1, 3), nan)
         self.T0 = T0
         self.snapshot_index: list[int] = []
@@ -245,6 +246,11 @@ class _Recorder:
         c = min(len(offsets), self.stage1_offsets.shape[1])
         self.stage1_normals[j, :c] = normals[:c]
         self.stage1_offsets[j, :c] = offsets[:c]
+        tightening = np.asarray(sol.tightening, dtype=float)
+        if tightening.ndim == 2 and tightening.shape[0] >= 1:
+            self.stage1_tightening[j, :c] = tightening[0, :c]
+        else:
+            self.stage1_tightening[j, :c] = 0.0
         plan = np.asarray(sol.plan_x, dtype=float)
         n = min(len(plan), self.plan_x.shape[1])
         self.plan_x[j, :n] = plan[:n]
@@ -266,7 +272,7 @@ class _Recorder:
         out = {name: getattr(self, name)[:J] for name in (
             "d", "alpha", "alpha_star", "eps_hat", "eps", "gamma", "H", "confidence", "cost",
             "solve_time", "wall_time", "max_slack", "iterations", "status", "fallback",
-            "stage1_normals", "stage1_offsets", "plan_x")}
+            "stage1_normals", "stage1_offsets", "stage1_tightening", "plan_x")}
         keep = [i for i, j in enumerate(self.snapshot_index) if j < J]
         out["snapshot_index"] = np.array([self.snapshot_index[i] for i in keep], dtype=int)
         out["snapshot_atoms"] = np.array([self.snapshot_atoms[i] for i in keep]).reshape(

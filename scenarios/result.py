@@ -82,8 +82,12 @@ class ClosedLoopResult:
     fallback : numpy.ndarray of bool, shape (J,)
     stage1_normals : numpy.ndarray, shape (J, C, 2)
     stage1_offsets : numpy.ndarray, shape (J, C)
-        Constraints ``normal . p <= offset`` imposed on the centre at instant ``j + 1``
-        (NaN where absent).
+        Constraints ``normal . p <= offset`` imposed on the planned (mean) centre at instant
+        ``j + 1``, tightening included (NaN where absent).
+    stage1_tightening : numpy.ndarray, shape (J, C)
+        The margin the controller subtracted at stage 1 (0 for nominal controllers). The
+        chance constraint is ``P(normal . p <= offset + tightening) >= 1 - beta`` for the
+        realized centre ``p``, so a violation is ``normal . p > offset + tightening``.
     plan_x : numpy.ndarray, shape (J, N + 1, 3)
         Planned states.
     snapshot_index : numpy.ndarray of int, shape (S,)
@@ -132,6 +136,7 @@ class ClosedLoopResult:
     fallback: np.ndarray
     stage1_normals: np.ndarray
     stage1_offsets: np.ndarray
+    stage1_tightening: np.ndarray
     plan_x: np.ndarray
     snapshot_index: np.ndarray
     snapshot_atoms: np.ndarray
@@ -176,8 +181,8 @@ class ClosedLoopResult:
 
     @cached_property
     def _violations(self) -> tuple[np.ndarray, np.ndarray]:
-        return _m.constraint_violations(self.stage1_normals, self.stage1_offsets,
-                                        self.x_next_mpc[:, :2])
+        bound = self.stage1_offsets + np.nan_to_num(self.stage1_tightening)
+        return _m.constraint_violations(self.stage1_normals, bound, self.x_next_mpc[:, :2])
 
     @property
     def violated(self) -> np.ndarray:

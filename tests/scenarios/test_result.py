@@ -76,3 +76,16 @@ def test_binding_marks_constraints_the_plan_rides(result_factory):
     assert r2.binding[:, 0].sum() == r2.n_solves - 1  # not imposed at step 0
     assert r2.metrics["binding_count"] >= r2.n_solves - 1
     assert r2.metrics["binding_violation_count"] == 0
+
+
+def test_violation_is_judged_against_the_untightened_bound(result_factory):
+    import dataclasses
+
+    r = result_factory()
+    # constraint 1 is broken by 1 cm at the last 5 steps; a 2 cm tightening means the
+    # plan was held 2 cm inside, and the chance constraint's bound is offset + tightening
+    tight = np.zeros_like(r.stage1_offsets)
+    tight[:, 1] = 0.02
+    r2 = dataclasses.replace(r, stage1_tightening=tight)
+    assert r.violated[:, 1].sum() == 5
+    assert r2.violated[:, 1].sum() == 0
