@@ -59,3 +59,39 @@ def test_reproduce_paper_rejects_an_unknown_mode(tmp_path):
                                    "0.1", "--seeds", "1", "--modes", "nope"])
     assert res.exit_code == 2
     assert "modes" in res.output
+
+
+def test_literal_eps_under_covers_while_the_data_driven_radius_covers():
+    # The documented finding of docs/learning.md, on 12 instants of one run (k = 2).
+    # Expected d_W(true law, atoms) ~ 2e-4 m, literal eps 1.25e-4 m, data radius ~4e-4 m;
+    # the margins (factor ~1.6 and ~2) are many times the spread of d_W across instants.
+    from scipy.optimize import linear_sum_assignment
+
+    from learning import PLearner, unicycle_predictors
+    from learning.radius import data_driven_radius
+    from scenarios.noise import paper_noise
+    from scenarios.plant import UnicycleParams, UnicyclePlant, paper_wheel_plan
+    from scenarios.zones import paper_zone_map
+
+    plant = UnicyclePlant(UnicycleParams(), paper_zone_map(), paper_noise(),
+                          np.random.default_rng(0))
+    D = paper_wheel_plan(1600)
+    X = plant.simulate(np.zeros(3), D)
+    L = PLearner(unicycle_predictors(), T0=300, sigma=5e-4)
+    rng = np.random.default_rng(99)
+    covered_theorem, covered_data = [], []
+    for k in range(1599):
+        L.update(X[k], D[k], X[k + 1])
+        if k + 1 >= 400 and (k + 1) % 100 == 0:
+            amb = L.ambiguity_set(D[k + 1])
+            samples = plant.mean_step(X[k + 1], D[k + 1]) + 1e-3 * paper_noise().sample(rng,
+                                                                                        600)
+            rep = np.repeat(amb.atoms, 2, axis=0)
+            C = np.linalg.norm(samples[:, None] - rep[None], axis=-1)
+            r, c = linear_sum_assignment(C)
+            w1 = C[r, c].mean()
+            covered_theorem.append(w1 <= amb.radius)
+            covered_data.append(w1 <= data_driven_radius(amb, 0.05, 5e-4))
+    assert len(covered_theorem) == 12
+    assert not any(covered_theorem)
+    assert all(covered_data)
