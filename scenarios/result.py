@@ -285,7 +285,8 @@ class ClosedLoopResult:
             "n_solves": self.n_solves,
             "fallback_count": int(np.sum(self.fallback)),
             "status_counts": {str(s): int(c) for s, c in zip(statuses, counts, strict=True)},
-            "max_slack": float(np.nanmax(self.max_slack)) if self.n_solves else 0.0,
+            "max_slack": float(np.max(self.max_slack[np.isfinite(self.max_slack)]))
+            if np.isfinite(self.max_slack).any() else None,
             "run_wall_time": float(self.run_wall_time),
             "realtime_factor": float(self.run_wall_time / self.t[-1]) if self.t[-1] > 0
             else None,
