@@ -194,7 +194,7 @@ class PLearner:
             T = len(self._window)
             extra = np.empty(0)
             if self._est.extra_width and T:
-                extra = self._window._rows[:T, self._off_extra]
+                extra = self._window.column(self._off_extra)
             self._estimate = self._est.solve(self._window.sums(), T, extra)
         return self._estimate
 

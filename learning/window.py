@@ -129,6 +129,13 @@ class RollingWindow:
         i = self._next
         return np.concatenate([self._rows[i:], self._rows[:i]], axis=0)
 
+    def column(self, j: int) -> np.ndarray:
+        """Return column j of the rows held, in ring order (not window order), shape (len,).
+
+        For order-independent reductions (max, sum) without the copy of :meth:`rows`.
+        """
+        return self._rows[: self._size, j]
+
     def terms(self) -> list[tuple[float, ...]]:
         """Per-sample terms of the samples held, oldest first (for reference computations)."""
         if self._size < self.capacity:
