@@ -212,3 +212,17 @@ def test_data_driven_radius_rule_replaces_only_the_radius():
     np.testing.assert_array_equal(a.atoms, b.atoms)
     assert a.eps == b.eps and b.radius_rule == "data" and a.radius_rule == "theorem"
     assert math.isfinite(b.radius) and b.radius > a.model_term
+
+
+def test_default_alpha_always_sums_to_one():
+    pred, _, X, D = _paper_like_data(700, seed=9)
+    L = PLearner(pred, T0=100)
+    for k in range(700):
+        L.update(X[k], D[k], X[k + 1])
+        if k % 50 == 0:
+            assert L.alpha.sum() == pytest.approx(1.0, abs=1e-12)
+
+
+def test_invalid_radius_rule_raises():
+    with pytest.raises(ConfigurationError):
+        PLearner(unicycle_predictors(), radius_rule="magic")

@@ -1,6 +1,8 @@
 import math
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from learning.window import RollingWindow
 
@@ -45,3 +47,15 @@ def test_clear_resets_everything():
     w.push([1.0], (1.0,))
     w.clear()
     assert len(w) == 0 and w.sums() == [0.0] and w.rows().shape == (0, 1)
+
+
+@settings(max_examples=60, deadline=None)
+@given(cap=st.integers(1, 12),
+       values=st.lists(st.floats(-1e12, 1e12, allow_nan=False), min_size=1, max_size=80))
+def test_rolling_sum_equals_the_correctly_rounded_sum_of_the_last_capacity_values(cap, values):
+    w = RollingWindow(capacity=cap, width=0, n_sums=1)
+    for v in values:
+        w.push([], (v,))
+    exact = math.fsum(values[-cap:])
+    scale = math.fsum(abs(v) for v in values) + 1.0
+    assert abs(w.sums()[0] - exact) <= 4e-16 * scale
