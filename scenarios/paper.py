@@ -343,6 +343,8 @@ def write_figures(run: PaperRun, sweep: dict[int, np.ndarray] | None, out: Path,
     shade(ax)
     ax.semilogy(run.time, np.where(np.isfinite(run.eps_hat), run.eps_hat, np.nan), lw=1,
                 label="eps_hat = eps + gamma H")
+    ax.semilogy(run.time, run.eps + run.alpha_error * run.H, "r-", lw=0.6, alpha=0.7,
+                label="a-priori eps_hat = eps + ||alpha - alpha*||_inf H")
     ax.semilogy(run.time, run.eps, "k--", lw=1, label="eps (Lemma perfectenv)")
     gh = run.gamma * run.H
     ax.semilogy(run.time, np.where((gh > 0) & np.isfinite(gh), gh, np.nan), "g:", lw=1,
