@@ -248,7 +248,12 @@ class CvxpyConicLTVProblem(CvxpyLTVProblem):
     For every stage ``j`` and constraint ``k`` the soft chance constraint
     ``sup_Q CVaR_beta(a_jk . (pbar_j + e_j) - b_jk) <= slack_jk`` is imposed through the
     variables ``t_jk``, ``lam_jk`` and ``s_jk in R^S``. Its optimum equals the closed-form
-    problem's; it serves as the reference that tests it.
+    problem's; it is the reference that tests it.
+
+    The S-sized block is rebuilt with numeric data at every solve (``ignore_dpp``): as a DPP
+    Parameter the atom block ``Z`` (N K S entries) makes cvxpy's compilation scale badly
+    (measured 4.4 s at S = 30, 47 s at S = 100, out of memory at S = 300 on 2 cores), while a
+    plain rebuild costs a fraction of a second. The rest of the problem keeps its Parameters.
 
     Parameters
     ----------
@@ -265,27 +270,28 @@ class CvxpyConicLTVProblem(CvxpyLTVProblem):
         super().__init__(cfg, n_constraints)
 
     def _state_constraints(self) -> tuple[list[cp.Constraint], cp.Expression]:
-        N, K, S, beta = self.cfg.horizon, self.K, self.S, self.cfg.beta
+        N, K = self.cfg.horizon, self.K
         self.G = cp.Parameter((N * K, 2), name="G")
         self.offset = cp.Parameter((N, K), name="offset")
-        self.eps = cp.Parameter(N, nonneg=True, name="eps")
-        self.Z = cp.Parameter((N * K, S), name="Z")  # row jK+k: a_jk^T e_{j+1}^(s)
+        return [], 0.0
+
+    def _conic_constraints(self, data: StepData) -> list[cp.Constraint]:
+        N, K, S, beta = self.cfg.horizon, self.K, self.S, self.cfg.beta
+        Z = np.matmul(data.normals, self._stage_atoms[..., :2].transpose(0, 2, 1))  # (N, K, S)
         t = cp.Variable((N, K), name="t")
         lam = cp.Variable((N, K), nonneg=True, name="lam")
-        s = [cp.Variable((K, S), nonneg=True, name=f"s{j}") for j in range(N)]
-        ones = np.ones((1, S))
+        y = cp.Variable((N, K), name="y")  # y_jk = a_jk . pbar_j - b_jk - t_jk
+        s = cp.Variable((N * K, S), nonneg=True, name="s")
         cons = []
         for j in range(N):
-            G_j = self.G[j * K:(j + 1) * K]
-            c_j = G_j @ self.X[j + 1, :2] - self.offset[j] - t[j]  # (K,)
-            cons.append(s[j] >= self.Z[j * K:(j + 1) * K]
-                        + cp.reshape(c_j, (K, 1), order="C") @ ones)
-            cons.append(
-                t[j] + (self.eps[j] * lam[j] + cp.sum(s[j], axis=1) / S) / beta
-                <= self.slack[j]
-            )
-            cons.append(cp.norm(G_j, 2, axis=1) <= lam[j])
-        return cons, 0.0
+            cons.append(y[j] == data.normals[j] @ self.X[j + 1, :2] - data.offsets[j] - t[j])
+            cons.append(cp.norm(data.normals[j], 2, axis=1) <= lam[j])
+        y_col = cp.reshape(cp.vec(y, order="C"), (N * K, 1), order="C")
+        cons.append(s >= Z.reshape(N * K, S) + y_col @ np.ones((1, S)))
+        eps_lam = cp.vec(cp.multiply(np.asarray(self._eps)[:, None], lam), order="C")
+        cons.append(cp.vec(t, order="C") + (eps_lam + cp.sum(s, axis=1) / S) / beta
+                    <= cp.vec(self.slack, order="C"))
+        return cons
 
     def set_atoms(self, stage_atoms: np.ndarray, eps: np.ndarray) -> None:
         """Store the stage error atoms ``(N, S, 3)`` and radii ``(N,)`` for the next solve."""
@@ -294,6 +300,34 @@ class CvxpyConicLTVProblem(CvxpyLTVProblem):
 
     def _set_state_parameters(self, data: StepData) -> None:
         self.offset.value = data.offsets
-        self.eps.value = self._eps
-        z = np.einsum("nkd,nsd->nks", data.normals, self._stage_atoms[..., :2])
-        self.Z.value = z.reshape(-1, self.S)
+
+    def solve(self, data: StepData) -> RawSolve:
+        """Build the conic block from the data, solve afresh; never raises on solver failure.
+
+        ``solve_time`` is Clarabel's own ``solve_time`` of a freshly built solver (setup
+        included).
+        """
+        self._set_parameters(data)
+        problem = cp.Problem(self.problem.objective,
+                             self.problem.constraints + self._conic_constraints(data))
+        try:
+            problem.solve(solver=cp.CLARABEL, ignore_dpp=True, **clarabel_settings(self.cfg))
+        except cp.error.SolverError as exc:
+            return RawSolve(False, "solver_error", str(exc), None, None, None, np.nan, np.nan, -1)
+        stats = problem.solver_stats
+        solve_time = float(stats.solve_time) if stats is not None else np.nan
+        iterations = int(stats.num_iters) if stats is not None and stats.num_iters else -1
+        if problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.X.value is None:
+            return RawSolve(False, "failed", str(problem.status), None, None, None, np.nan,
+                            solve_time, iterations)
+        return RawSolve(
+            ok=True,
+            status="optimal" if problem.status == cp.OPTIMAL else "optimal_inaccurate",
+            solver_status=str(problem.status),
+            X=np.array(self.X.value),
+            D=np.array(self.D.value),
+            slack=np.maximum(np.array(self.slack.value), 0.0),
+            cost=float(problem.value),
+            solve_time=solve_time,
+            iterations=iterations,
+        )

@@ -1,0 +1,146 @@
+"""Solve-time benchmark of the drmpc controllers (N = 20 stages, 3 obstacles, S = 300 atoms).
+
+Each controller runs its own closed loop on the learned model (alpha fixed, small additive
+noise) for ``--steps`` MPC periods; every step changes the data: the measured state, the
+previous input, the linearization and a fresh set of T = S + m - 1 one-step residual atoms
+(so that the m-block sums give S period atoms). The first solve (cvxpy compilation, solver
+construction) is excluded; medians and 90 % quantiles are over the remaining re-solves.
+
+Times:
+- ``wall``: end-to-end ``solve`` (linearization, stage atoms, tightening, solve, extraction);
+- ``clarabel``: Clarabel's own solve time (its ``solve_time`` minus the setup time measured
+  once by a zero-iteration solve, because after an in-place update Clarabel's ``solve_time``
+  still contains the construction's setup);
+- ``qp_e2e`` (direct path only): data update + ``solver.solve()`` + extraction, i.e. the
+  end-to-end time of the QP path without linearization and tightening.
+
+Run: ``python benchmarks/bench_mpc.py`` (about 1-3 minutes on 2 cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+
+from drmpc import (
+    DRMPC,
+    HalfSpace,
+    MPCConfig,
+    NominalMPC,
+    Obstacle,
+    SimpleAmbiguity,
+    UnicycleModel,
+)
+
+ALPHA = np.array([0.6, 0.4, 0.0])
+OBSTACLES = [Obstacle((3.0, 0.6), 0.4), Obstacle((5.0, -0.6), 0.4), Obstacle((7.0, 0.6), 0.4)]
+EDGES = [HalfSpace((0, 1), 2.0), HalfSpace((0, -1), 2.0)]
+GOAL = np.array([9.0, 0.0])
+
+
+def ambiguity_stream(n_atoms: int, m: int, steps: int, seed: int):
+    """A seeded sequence of ambiguity sets whose residual statistics drift slowly."""
+    rng = np.random.default_rng(seed)
+    T = n_atoms + m - 1
+    for k in range(steps):
+        scale = 5e-4 * (1.0 + 0.3 * np.sin(0.1 * k))
+        center = np.array([0.05 * k, 0.0, 0.0])
+        atoms = center + scale * rng.standard_normal((T, 3))
+        yield SimpleAmbiguity(atoms=atoms, center=center, radius=1e-4 * (1 + 0.2 * rng.random()))
+
+
+def run(ctrl, model, n_atoms: int, steps: int, seed: int = 0, qp_timer=None):
+    rng = np.random.default_rng(seed + 1)
+    x, d = np.zeros(3), np.zeros(2)
+    walls, clar, qp, statuses = [], [], [], []
+    for k, amb in enumerate(ambiguity_stream(n_atoms, model.m, steps + 1, seed)):
+        sol = ctrl.solve(x, ALPHA, amb, GOAL, d)
+        if k > 0:
+            walls.append(sol.wall_time)
+            clar.append(sol.solve_time)
+            statuses.append(sol.status)
+            if qp_timer is not None:
+                qp.append(qp_timer())
+        d = sol.d
+        x = model.period_map(x, d, ALPHA) + 1e-3 * rng.standard_normal(3)
+    return np.array(walls), np.array(clar), np.array(qp), statuses
+
+
+def summary(name, walls, clar, statuses, extra=""):
+    counts = {s: statuses.count(s) for s in sorted(set(statuses))}
+    print(f"{name:<34} n={walls.size:3d}  wall median {1e3 * np.median(walls):7.2f} ms "
+          f"(p90 {1e3 * np.quantile(walls, 0.9):7.2f})  clarabel median "
+          f"{1e3 * np.nanmedian(clar):7.2f} ms {extra} {counts}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=60, help="re-solves per controller")
+    parser.add_argument("--conic-steps", type=int, default=12,
+                        help="re-solves of the general conic form per S")
+    parser.add_argument("--atoms", type=int, default=300)
+    args = parser.parse_args()
+
+    print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
+          f"cpu_count={os.cpu_count()}, python {platform.python_version()}")
+    model = UnicycleModel()
+    N, S = 20, args.atoms
+    cfg = MPCConfig(horizon=N, beta=0.05)
+    cfg_cl = MPCConfig(horizon=N, beta=0.05, backend="clarabel")
+    print(f"N={N}, obstacles={len(OBSTACLES)}, edges={len(EDGES)}, S={S} atoms, "
+          f"m={model.m}, steps={args.steps}")
+
+    results = {}
+    for name, ctrl in [
+        ("nominal  cvxpy", NominalMPC(model, cfg, OBSTACLES, EDGES)),
+        ("dr closed-form  cvxpy", DRMPC(model, cfg, OBSTACLES, EDGES)),
+        ("nominal  direct clarabel", NominalMPC(model, cfg_cl, OBSTACLES, EDGES)),
+    ]:
+        walls, clar, _, st = run(ctrl, model, S, args.steps)
+        results[name] = (walls, clar)
+        summary(name, walls, clar, st)
+
+    ctrl = DRMPC(model, cfg_cl, OBSTACLES, EDGES)
+    backend = ctrl._backend
+    orig_solve = backend.solve
+    last = {}
+
+    def timed_solve(data):
+        t0 = time.perf_counter()
+        raw = orig_solve(data)
+        last["t"] = time.perf_counter() - t0
+        return raw
+
+    backend.solve = timed_solve
+    walls, clar, qp, st = run(ctrl, model, S, args.steps, qp_timer=lambda: last["t"])
+    results["dr closed-form  direct clarabel"] = (walls, clar)
+    summary("dr closed-form  direct clarabel", walls, clar, st,
+            extra=f" qp_e2e median {1e3 * np.median(qp):6.2f} ms")
+
+    w_nom = np.median(results["nominal  cvxpy"][0])
+    w_dr = np.median(results["dr closed-form  cvxpy"][0])
+    print(f"\nTARGET dr/nominal through cvxpy (wall medians): {w_dr / w_nom:.3f}  (<= 1.3)")
+    clar_med = np.median(clar)
+    print(f"TARGET direct path QP end-to-end / clarabel: {np.median(qp) / clar_med:.3f}  (<= 2)")
+    print(f"       direct path full solve() wall / clarabel: {np.median(walls) / clar_med:.3f}")
+
+    print("\ngeneral conic reformulation (cvxpy + Clarabel) vs closed form, per S:")
+    for s_atoms in (30, 100, 300):
+        cf = DRMPC(model, cfg, OBSTACLES, EDGES)
+        w_cf, c_cf, _, st_cf = run(cf, model, s_atoms, args.conic_steps)
+        co = DRMPC(model, cfg, OBSTACLES, EDGES, reformulation="conic")
+        t0 = time.perf_counter()
+        w_co, c_co, _, st_co = run(co, model, s_atoms, args.conic_steps)
+        total = time.perf_counter() - t0
+        print(f"S={s_atoms:4d}  conic wall median {1e3 * np.median(w_co):8.1f} ms, clarabel "
+              f"{1e3 * np.nanmedian(c_co):8.1f} ms  |  closed form wall "
+              f"{1e3 * np.median(w_cf):6.2f} ms, clarabel {1e3 * np.nanmedian(c_cf):6.2f} ms  "
+              f"(n={w_co.size}, loop {total:.1f} s; statuses conic {sorted(set(st_co))})")
+
+
+if __name__ == "__main__":
+    main()
