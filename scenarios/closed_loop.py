@@ -128,7 +128,8 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
             d_block = None
             d = np.zeros(2)
             rec.status[j] = "warmup"
-            rec.alpha[j] = learner.alpha if spec.learns else fixed_alpha
+            rec.alpha[j] = {"learned": learner.alpha, "fixed": fixed_alpha,
+                            "oracle": alpha_star}[spec.alpha_source]
         elif spec.kind == "open-loop":
             d_block = open_plan[k0:k0 + m]
             d = d_block[0]

@@ -56,3 +56,16 @@ def synthetic_result():
 @pytest.fixture
 def result_factory():
     return make_result
+
+
+@pytest.fixture
+def short_scenario(tmp_path):
+    """The default scenario cut to its first 3 s (60 MPC periods), as a file."""
+    from scenarios.library import DEFAULT_SCENARIO, library_path
+
+    text = library_path(DEFAULT_SCENARIO).read_text().replace("duration = 12.0",
+                                                              "duration = 3.0")
+    text = text.replace('name = "three_zones"', 'name = "short"')
+    path = tmp_path / "short.toml"
+    path.write_text(text)
+    return path
