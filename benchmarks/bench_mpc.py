@@ -12,7 +12,10 @@ Times:
   once by a zero-iteration solve, because after an in-place update Clarabel's ``solve_time``
   still contains the construction's setup);
 - ``qp_e2e`` (direct path only): data update + ``solver.solve()`` + extraction, i.e. the
-  end-to-end time of the QP path without linearization and tightening.
+  end-to-end time of the QP path without linearization and tightening;
+- ``wall of solver.solve()`` (direct path only): the Python wall time around Clarabel's solve
+  call, an upper bound of Clarabel's own time (the ``clarabel`` figure is a slight lower bound:
+  the zero-iteration calibration solve also pays for the initial factorization).
 
 Run: ``python benchmarks/bench_mpc.py`` (about 1-3 minutes on 2 cores).
 """
@@ -116,10 +119,17 @@ def main() -> None:
         return raw
 
     backend.solve = timed_solve
-    walls, clar, qp, st = run(ctrl, model, S, args.steps, qp_timer=lambda: last["t"])
+    call = []
+
+    def timers():
+        call.append(backend.last_solver_call_time)
+        return last["t"]
+
+    walls, clar, qp, st = run(ctrl, model, S, args.steps, qp_timer=timers)
     results["dr closed-form  direct clarabel"] = (walls, clar)
     summary("dr closed-form  direct clarabel", walls, clar, st,
-            extra=f" qp_e2e median {1e3 * np.median(qp):6.2f} ms")
+            extra=f" qp_e2e median {1e3 * np.median(qp):6.2f} ms, wall of solver.solve() "
+                  f"median {1e3 * np.median(call):6.2f} ms")
 
     w_nom = np.median(results["nominal  cvxpy"][0])
     w_dr = np.median(results["dr closed-form  cvxpy"][0])

@@ -134,6 +134,43 @@ def period_atoms(rho: np.ndarray, m: int) -> np.ndarray:
     return m * mean + np.sqrt(m) * (rho - mean)
 
 
+def convolution_atoms(rho: np.ndarray, m: int, n_atoms: int | None = None,
+                      seed: int = 0) -> np.ndarray:
+    """Period-noise atoms sampled from the m-fold convolution of the one-step empirical law.
+
+    Parameters
+    ----------
+    rho : numpy.ndarray
+        One-step residuals, shape ``(T, 3)``.
+    m : int
+        Plant steps per MPC period.
+    n_atoms : int or None
+        Number ``S`` of atoms; ``None`` uses ``T``.
+    seed : int
+        Seed of the resampling (the same indices at every call with the same sizes).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``omega_s = sum_{l<m} rho_{I(s, l)}`` with ``I`` i.i.d. uniform indices, shape
+        ``(S, 3)``: a sample of the law of a sum of ``m`` independent draws from the empirical
+        one-step distribution, the law to which the triangle-inequality radius ``m eps_hat``
+        refers (see ``docs/formulation.md``).
+    """
+    rho = np.asarray(rho, dtype=float)
+    T = rho.shape[0]
+    S = T if n_atoms is None else int(n_atoms)
+    idx = _convolution_indices(T, m, S, seed)
+    return rho[idx].sum(axis=1)
+
+
+@lru_cache(maxsize=16)
+def _convolution_indices(T: int, m: int, S: int, seed: int) -> np.ndarray:
+    idx = np.random.default_rng([seed, 7]).integers(0, T, size=(S, m))
+    idx.setflags(write=False)
+    return idx
+
+
 @lru_cache(maxsize=64)
 def _bootstrap_indices(n_atoms: int, horizon: int, seed: int) -> np.ndarray:
     """Resampling indices ``pi_l(s)``, shape ``(N, S)``; row 0 is the identity (cached)."""
@@ -150,7 +187,8 @@ def stage_ambiguity(
     A: np.ndarray,
     m: int,
     *,
-    radius_growth: str = "sqrt",
+    radius_growth: str = "constant",
+    period: str = "blocks",
     seed: int = 0,
 ) -> StageAmbiguity:
     """Propagate period-noise atoms and the radius over the horizon.
@@ -168,6 +206,9 @@ def stage_ambiguity(
         Plant steps per MPC period.
     radius_growth : {"sqrt", "linear", "constant"}
         Growth rule of the radius beyond stage 1.
+    period : {"blocks", "convolution"}
+        Period atoms from overlapping m-block sums of the residuals (:func:`period_atoms`) or
+        sampled from the m-fold convolution of their empirical law (:func:`convolution_atoms`).
     seed : int
         Seed of the bootstrap resampling (the same indices at every call with the same ``S``).
 
@@ -179,7 +220,14 @@ def stage_ambiguity(
         raise ConfigurationError(f"the one-step radius must be finite and >= 0, got {eps_hat}")
     A = np.asarray(A, dtype=float)
     horizon = A.shape[0]
-    omega = np.zeros((1, 3)) if rho is None else period_atoms(rho, m)
+    if rho is None:
+        omega = np.zeros((1, 3))
+    elif period == "blocks":
+        omega = period_atoms(rho, m)
+    elif period == "convolution":
+        omega = convolution_atoms(rho, m, seed=seed)
+    else:
+        raise ConfigurationError(f"period must be 'blocks' or 'convolution', got {period!r}")
     n_atoms = omega.shape[0]
     idx = _bootstrap_indices(n_atoms, horizon, seed)
     # e_1 = omega^(pi_0); e_{j+1} = A_j e_j + omega^(pi_j)  (row-vector form: e A_j^T)

@@ -53,6 +53,10 @@ class MPCConfig:
         the propagated atoms), ``"sqrt"`` is the planning margin ``eps_1 sqrt(sum ||Phi||^2)``,
         ``"linear"`` the triangle-inequality bound ``eps_1 sum ||Phi||``. Only stage 1 carries
         the learner's guarantee in every case; see ``docs/formulation.md`` for the choice.
+    period_atoms : {"blocks", "convolution"}
+        How the one-step residuals become period-noise atoms: overlapping m-block sums (keep
+        the residuals' serial correlation) or samples of the m-fold convolution of their
+        empirical law (the law the radius ``m eps_hat`` refers to).
     backend : {"cvxpy", "clarabel"}
         ``"cvxpy"`` re-solves a DPP cvxpy problem with Clarabel; ``"clarabel"`` assembles the QP
         once and updates Clarabel's data in place (closed-form tightenings only).
@@ -79,6 +83,7 @@ class MPCConfig:
     slack_penalty: float = 1e4
     cruise_speed: float = 1.0
     radius_growth: Literal["sqrt", "linear", "constant"] = "constant"
+    period_atoms: Literal["blocks", "convolution"] = "blocks"
     backend: Literal["cvxpy", "clarabel"] = "cvxpy"
     seed: int = 0
     max_iter: int = 200
@@ -109,6 +114,9 @@ class MPCConfig:
                 f"radius_growth must be 'sqrt', 'linear' or 'constant', got "
                 f"{self.radius_growth!r}"
             )
+        if self.period_atoms not in ("blocks", "convolution"):
+            raise ConfigurationError(
+                f"period_atoms must be 'blocks' or 'convolution', got {self.period_atoms!r}")
         if self.backend not in ("cvxpy", "clarabel"):
             raise ConfigurationError(f"backend must be 'cvxpy' or 'clarabel', got {self.backend!r}")
         if self.max_iter < 1:

@@ -68,7 +68,8 @@ class DRMPC(ConvexMPC):
         """Stage error atoms ``(N, S, 3)`` and radii ``(N,)`` along the linearization."""
         rho = None if ambiguity is None else residuals(ambiguity)
         return stage_ambiguity(rho, self._radius(ambiguity), lin.A, self.model.m,
-                               radius_growth=self.cfg.radius_growth, seed=self.cfg.seed)
+                               radius_growth=self.cfg.radius_growth,
+                               period=self.cfg.period_atoms, seed=self.cfg.seed)
 
     def _tightening(self, lin: Linearization, normals: np.ndarray,
                     ambiguity: AmbiguityLike | None) -> np.ndarray:

@@ -5,6 +5,7 @@ from drmpc.ambiguity import (
     AmbiguityLike,
     SimpleAmbiguity,
     _radius_gain,
+    convolution_atoms,
     period_atoms,
     residuals,
     stage_ambiguity,
@@ -31,7 +32,7 @@ def test_stage_one_atoms_are_the_period_atoms_and_radius_is_m_eps_hat():
     rng = np.random.default_rng(0)
     rho = rng.standard_normal((80, 3))
     A = np.tile(np.eye(3), (5, 1, 1))
-    sa = stage_ambiguity(rho, 0.01, A, 10)
+    sa = stage_ambiguity(rho, 0.01, A, 10, radius_growth="sqrt")
     assert np.allclose(sa.atoms[0], period_atoms(rho, 10))
     assert sa.eps[0] == pytest.approx(0.1)
 
@@ -103,3 +104,25 @@ def test_simple_ambiguity_satisfies_the_protocol_and_residuals_check_shapes():
     assert np.allclose(residuals(amb), 1.0)
     with pytest.raises(DimensionError):
         residuals(SimpleAmbiguity(atoms=np.ones((5, 2)), center=np.zeros(3), radius=0.1))
+
+
+def test_convolution_atoms_are_sums_of_m_residuals_with_the_right_moments_monte_carlo():
+    # residuals with mean mu and std 1 per axis; a sum of m = 5 independent draws has mean 5 mu
+    # and variance 5 (the empirical law's moments). With S = 4000 atoms the standard error of
+    # the mean is sqrt(5/4000) ~ 0.035 and of the variance ~ 5 sqrt(2/4000) ~ 0.11; we allow
+    # 0.15 and 0.5 (> 4 standard errors).
+    rng = np.random.default_rng(77)
+    mu = np.array([0.3, -0.2, 0.0])
+    rho = mu + rng.standard_normal((500, 3))
+    omega = convolution_atoms(rho, 5, n_atoms=4000, seed=1)
+    emp_mean, emp_var = rho.mean(axis=0), rho.var(axis=0)
+    assert omega.shape == (4000, 3)
+    assert np.allclose(omega.mean(axis=0), 5 * emp_mean, atol=0.15)
+    assert np.allclose(omega.var(axis=0), 5 * emp_var, atol=0.5)
+
+
+def test_convolution_period_rule_works_with_fewer_residuals_than_steps():
+    rho = np.array([[1.0, 0.0, 0.0], [3.0, 0.0, 0.0]])
+    sa = stage_ambiguity(rho, 0.0, np.tile(np.eye(3), (2, 1, 1)), 50, period="convolution")
+    # each atom is a sum of 50 residuals, each 1 or 3: the x-component lies in [50, 150]
+    assert np.all((sa.atoms[0, :, 0] >= 50) & (sa.atoms[0, :, 0] <= 150))
