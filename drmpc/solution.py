@@ -45,10 +45,14 @@ class MPCSolution:
     tightening : numpy.ndarray
         Margins ``tau_jk`` subtracted from the constraint offsets (m), shape ``(N, K)``.
     stage1_normals : numpy.ndarray
-        Unit normals of the constraints imposed on the position at stage 1, shape ``(K, 2)``.
+        Unit normals of the stage-1 chance constraints, shape ``(K, 2)``: the obstacles'
+        tangent half-spaces at the linearization point, then the road edges.
     stage1_offsets : numpy.ndarray
-        Offsets (m) of those constraints, ``normal . p_1 <= offset``, body radius and
-        tightening included, shape ``(K,)``.
+        Their offsets (m), shape ``(K,)``: the chance constraint is
+        ``P(normal . p_1 <= offset) >= 1 - beta`` for the realized robot centre ``p_1`` at the
+        next MPC instant (body radius included, tightening NOT subtracted). The closed loop
+        counts ``normal . p_1 > offset`` as a violation. The deterministic constraint imposed
+        on the planned position is ``normal . pbar_1 <= offset - tightening[0]``.
     solver_status : str
         The solver's raw status string (e.g. Clarabel's ``"Solved"``).
     message : str

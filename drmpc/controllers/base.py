@@ -164,7 +164,6 @@ class BaseMPC:
     def _finish(self, raw: RawSolve, data: StepData, alpha: np.ndarray,
                 t_start: float) -> MPCSolution:
         cfg = self.cfg
-        rhs1 = data.offsets[0] - data.tightening[0]
         if raw.ok:
             max_slack = float(raw.slack.max()) if raw.slack.size else 0.0
             status = "soft" if max_slack > cfg.slack_tol else raw.status
@@ -196,7 +195,7 @@ class BaseMPC:
             fallback=fallback,
             tightening=np.array(data.tightening),
             stage1_normals=np.array(data.normals[0]),
-            stage1_offsets=np.array(rhs1),
+            stage1_offsets=np.array(data.offsets[0]),
             solver_status=raw.solver_status,
             message=message,
         )
