@@ -215,7 +215,11 @@ class CvxpyLTVProblem:
         if self._setup_time is None:
             self._calibrate()
         try:
-            self.problem.solve(solver=cp.CLARABEL, warm_start=True, **clarabel_settings(self.cfg))
+            with warnings.catch_warnings():
+                # cvxpy warns on inaccurate solutions; the status carries that information
+                warnings.simplefilter("ignore", UserWarning)
+                self.problem.solve(solver=cp.CLARABEL, warm_start=True,
+                                   **clarabel_settings(self.cfg))
         except cp.error.SolverError as exc:
             return RawSolve(False, "solver_error", str(exc), None, None, None, np.nan, np.nan, -1)
         status = self.problem.status

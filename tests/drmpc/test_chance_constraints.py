@@ -7,7 +7,6 @@ drawn from the true noise (an oracle feed, so the empirical law is the only appr
 """
 
 import numpy as np
-import pytest
 
 from drmpc import (
     DRMPC,
@@ -43,7 +42,6 @@ def _closed_loop_violation_rate(ctrl, model, steps, seed):
     return viol / (steps - 10)
 
 
-@pytest.mark.slow
 def test_stage1_violation_rates_order_nominal_above_beta_above_sample_average_above_dr():
     model = UnicycleModel()
     beta = 0.1
