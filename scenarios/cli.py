@@ -184,34 +184,10 @@ def _write_comparison_outputs(out: Path, specs, console) -> None:
     """Comparison table, first-seed figures and report of a finished campaign."""
     from rich.table import Table
 
-    from scenarios.campaign import load_run_metrics, run_dir
-    from scenarios.errors import ResultFormatError
-    from scenarios.plots import save_comparison_figures
-    from scenarios.report import write_comparison, write_report
-    from scenarios.result import ClosedLoopResult
+    from scenarios.report import write_campaign_outputs
 
-    rows = load_run_metrics(out, specs)
-    table = write_comparison(rows, out)
-    figure_dirs = {}
-    by_scenario: dict[str, list] = {}
-    for spec in specs:
-        by_scenario.setdefault(spec.scenario_label, []).append(spec)
-    beta = None
-    with console.status("drawing comparison figures"):
-        for label, group in by_scenario.items():
-            first_seed = min(s.seed for s in group)
-            results = []
-            for spec in group:
-                if spec.seed == first_seed:
-                    try:
-                        results.append(ClosedLoopResult.load(run_dir(out, spec)))
-                    except ResultFormatError:
-                        continue
-            if results:
-                beta = results[0].beta
-                figure_dirs[label] = out / "figures" / label
-                save_comparison_figures(results, figure_dirs[label])
-        report = write_report(out, rows, table, figure_dirs, _machine(), beta)
+    with console.status("writing tables, figures and report"):
+        table, report, figure_dirs = write_campaign_outputs(out, specs, _machine())
     show = Table(title="comparison (pooled over seeds; full table in comparison.md)")
     cols = [("scenario", "{}"), ("controller", "{}"), ("n_runs", "{}"),
             ("collision_rate", "{:.2f}"), ("max_constraint_violation_rate", "{:.4f}"),

@@ -235,3 +235,55 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
     path = out / "report.md"
     path.write_text("\n".join(lines))
     return path
+
+
+def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str
+                           ) -> tuple[pd.DataFrame, Path, dict[str, Path]]:
+    """Comparison tables, first-seed figures and report of a finished campaign.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        Campaign directory.
+    specs : sequence of scenarios.campaign.RunSpec
+        The runs of the campaign (those not on disk are skipped).
+    machine : str
+        Description of the machine, written into the report.
+
+    Returns
+    -------
+    table : pandas.DataFrame
+        From :func:`aggregate`.
+    report : pathlib.Path
+        ``report.md``.
+    figure_dirs : dict
+        Scenario name -> directory of its comparison figures.
+    """
+    from scenarios.campaign import load_run_metrics, run_dir
+    from scenarios.errors import ResultFormatError
+    from scenarios.plots import save_comparison_figures
+    from scenarios.result import ClosedLoopResult
+
+    out = Path(out)
+    rows = load_run_metrics(out, specs)
+    table = write_comparison(rows, out)
+    by_scenario: dict[str, list] = {}
+    for spec in specs:
+        by_scenario.setdefault(spec.scenario_label, []).append(spec)
+    figure_dirs: dict[str, Path] = {}
+    beta = None
+    for label, group in by_scenario.items():
+        first_seed = min(s.seed for s in group)
+        results = []
+        for spec in group:
+            if spec.seed == first_seed:
+                try:
+                    results.append(ClosedLoopResult.load(run_dir(out, spec)))
+                except ResultFormatError:
+                    continue
+        if results:
+            beta = results[0].beta
+            figure_dirs[label] = out / "figures" / label
+            save_comparison_figures(results, figure_dirs[label])
+    report = write_report(out, rows, table, figure_dirs, machine, beta)
+    return table, report, figure_dirs

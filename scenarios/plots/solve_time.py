@@ -34,7 +34,7 @@ def plot_solve_times(results: Sequence, ax=None):
     for name, v in values.items():
         solver = next(r for r in results if r.controller == name).solve_time
         solver = solver[np.isfinite(solver)]
-        med_s = f", solver {1e3 * np.median(solver):.2f}" if solver.size else ""
+        med_s = f", solver {1e3 * np.median(solver):.2f} ms" if solver.size else ""
         ax.hist(v, bins=bins, histtype="step", lw=1.5, color=controller_color(name),
                 label=f"{name}: median {np.median(v):.2f} ms{med_s}")
     ax.set_xscale("log")
