@@ -45,14 +45,15 @@ class MPCSolution:
     tightening : numpy.ndarray
         Margins ``tau_jk`` subtracted from the constraint offsets (m), shape ``(N, K)``.
     stage1_normals : numpy.ndarray
-        Unit normals of the stage-1 chance constraints, shape ``(K, 2)``: the obstacles'
-        tangent half-spaces at the linearization point, then the road edges.
+        Unit normals of the stage-1 constraints, shape ``(K, 2)``: the obstacles' tangent
+        half-spaces at the linearization point, then the road edges.
     stage1_offsets : numpy.ndarray
-        Their offsets (m), shape ``(K,)``: the chance constraint is
-        ``P(normal . p_1 <= offset) >= 1 - beta`` for the realized robot centre ``p_1`` at the
-        next MPC instant (body radius included, tightening NOT subtracted). The closed loop
-        counts ``normal . p_1 > offset`` as a violation. The deterministic constraint imposed
-        on the planned position is ``normal . pbar_1 <= offset - tightening[0]``.
+        Offsets (m) of the constraints imposed on the planned (mean) robot centre at the next
+        MPC instant, ``normal . pbar_1 <= offset``, body radius and tightening included, shape
+        ``(K,)``. The chance constraint on the realized centre ``p_1`` is
+        ``P(normal . p_1 <= offset + tightening[0]) >= 1 - beta``, so the closed loop counts
+        ``normal . p_1 > stage1_offsets + tightening[0]`` as a violation (for
+        :class:`~drmpc.NominalMPC` the tightening is zero).
     solver_status : str
         The solver's raw status string (e.g. Clarabel's ``"Solved"``).
     message : str

@@ -195,7 +195,7 @@ class BaseMPC:
             fallback=fallback,
             tightening=np.array(data.tightening),
             stage1_normals=np.array(data.normals[0]),
-            stage1_offsets=np.array(data.offsets[0]),
+            stage1_offsets=np.array(data.offsets[0] - data.tightening[0]),
             solver_status=raw.solver_status,
             message=message,
         )

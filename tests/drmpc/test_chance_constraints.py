@@ -38,7 +38,8 @@ def _closed_loop_violation_rate(ctrl, model, steps, seed):
             x = model.step(x, d, ALPHA) + model.h * SIGMA * rng.standard_normal(3)
         if k >= 10:  # after the approach to the edge
             # the chance constraint: the realized centre against the untightened offsets
-            viol += bool(np.any(sol.stage1_normals @ x[:2] > sol.stage1_offsets))
+            bound = sol.stage1_offsets + sol.tightening[0]
+            viol += bool(np.any(sol.stage1_normals @ x[:2] > bound))
     return viol / (steps - 10)
 
 

@@ -75,18 +75,17 @@ def test_positive_radius_tightens_every_constraint_by_at_least_eps_over_beta(amb
     assert np.allclose(sol.tightening - sa_tau, eps[:, None] / small_cfg.beta)
 
 
-def test_stage1_constraints_are_the_untightened_tangent_half_spaces(model, small_cfg, obstacles,
+def test_stage1_constraints_are_the_tightened_tangent_half_spaces(model, small_cfg, obstacles,
                                                                   edges, ambiguity):
     ctrl = DRMPC(model, small_cfg, obstacles, edges)
     sol = ctrl.solve(X0, ALPHA, ambiguity, GOAL, D0)
     lin = model.linearize(X0, np.tile(D0, (small_cfg.horizon, 1)), ALPHA)
     normals, offsets = ctrl.constraint_geometry(lin.x_nom[1:, :2])
     assert np.allclose(sol.stage1_normals, normals[0])
-    assert np.allclose(sol.stage1_offsets, offsets[0])  # the chance constraint, untightened
-    # the planned stage-1 position satisfies the tightened constraints (no slack needed here)
+    assert np.allclose(sol.stage1_offsets, offsets[0] - sol.tightening[0])  # as imposed
+    # the planned stage-1 position satisfies them (no slack needed here)
     assert sol.max_slack <= 1e-6
-    assert np.all(sol.stage1_normals @ sol.plan_x[1, :2]
-                  <= sol.stage1_offsets - sol.tightening[0] + 1e-6)
+    assert np.all(sol.stage1_normals @ sol.plan_x[1, :2] <= sol.stage1_offsets + 1e-6)
 
 
 @pytest.mark.parametrize("cls", [NominalMPC, SampleAverageMPC, DRMPC])
