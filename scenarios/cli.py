@@ -188,20 +188,28 @@ def _write_comparison_outputs(out: Path, specs, console) -> None:
 
     with console.status("writing tables, figures and report"):
         table, report, figure_dirs = write_campaign_outputs(out, specs, _machine())
-    show = Table(title="comparison (pooled over seeds; full table in comparison.md)")
-    cols = [("scenario", "{}"), ("controller", "{}"), ("n_runs", "{}"),
-            ("collision_rate", "{:.2f}"), ("max_constraint_violation_rate", "{:.4f}"),
-            ("max_constraint_violation_ci", "{}"), ("binding_violation_rate", "{:.3f}"),
-            ("min_clearance_min", "{:.4f}"), ("time_to_goal_median", "{:.2f}"),
-            ("path_length_median", "{:.2f}"), ("wall_time_median", "{:.2f}")]
-    heads = ["scenario", "controller", "runs", "collision", "max viol.", "95% CI",
-             "viol. binding", "min clear. (m)", "t goal (s)", "length (m)", "solve (ms)"]
-    for h in heads:
-        show.add_column(h, justify="left" if h in ("scenario", "controller") else "right")
-    for _, r in table.iterrows():
-        show.add_row(*[(fmt.format(r[c]) if not (isinstance(r[c], float) and r[c] != r[c])
-                        else "–") for c, fmt in cols])
-    console.print(show)
+    for scenario, g in table.groupby("scenario", sort=False):
+        show = Table(title=f"{scenario}: {int(g['n_runs'].max())} paired seeds "
+                           "(full table: comparison.md)")
+        for head in ("controller", "coll.", "max viol.", "viol. bind.", "min clear. cm",
+                     "t goal s", "Δ length m", "solve ms"):
+            show.add_column(head, justify="left" if head == "controller" else "right",
+                            no_wrap=head == "controller")
+        for _, r in g.iterrows():
+            def num(value, fmt):
+                return "–" if value != value else fmt.format(value)
+            show.add_row(
+                r["controller"], f"{round(r['collision_rate'] * r['n_runs'])}/{r['n_runs']}",
+                num(r["max_constraint_violation_rate"], "{:.4f}"),
+                num(r["binding_violation_rate"], "{:.2f}"),
+                num(100 * r["min_clearance_min"], "{:.1f}"),
+                num(r["time_to_goal_median"], "{:.2f}"),
+                num(r["path_length_vs_baseline"], "{:+.2f}"),
+                num(r["wall_time_median"], "{:.1f}"))
+        console.print(show)
+    console.print("coll.: runs with any body penetration; max viol.: per-step violation rate "
+                  "of the worst chance constraint; viol. bind.: the same on steps where the "
+                  "plan rode the constraint; Δ length: paired median vs nominal.")
     console.print(f"report: {report.resolve()}")
     console.print(f"tables: {(out / 'comparison.md').resolve()}, "
                   f"{(out / 'comparison.csv').resolve()}, {(out / 'summary.csv').resolve()}")
@@ -294,7 +302,11 @@ def report_command(
     if not rows:
         raise _fail(FileNotFoundError(f"{out}: no finished runs under {out / 'runs'}"))
     write_summary(out)
-    specs = [RunSpec(r["scenario"], r["controller"], int(r["seed"])) for r in rows]
+    from scenarios.controllers import controller_names
+
+    order = {name: i for i, name in enumerate(controller_names())}
+    specs = sorted((RunSpec(r["scenario"], r["controller"], int(r["seed"])) for r in rows),
+                   key=lambda s: (s.scenario, order.get(s.controller, len(order)), s.seed))
     _write_comparison_outputs(out, specs, Console())
 
 
