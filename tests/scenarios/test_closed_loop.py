@@ -5,6 +5,7 @@ from scenarios.build import build_zone_map
 from scenarios.closed_loop import closed_loop, run_scenario
 from scenarios.config import load_scenario
 from scenarios.controllers import build_controller
+from scenarios.library import list_scenarios
 from scenarios.metrics import wilson_interval
 from scenarios.plant import UnicycleParams, paper_wheel_plan, unicycle_mean_step
 from scenarios.result import ClosedLoopResult
@@ -115,3 +116,15 @@ def test_drmpc_violation_rate_is_below_beta_and_nominal_collides_more():
     assert wilson_interval(viol, trials)[1] < sc.controller.beta
     assert coll_dr == 0
     assert coll_nom >= 3
+
+
+@pytest.mark.parametrize("entry", [e.name for e in list_scenarios()])
+def test_every_library_scenario_runs_its_default_controller(entry):
+    sc = load_scenario(entry)
+    data = sc.model_dump()
+    data["timing"]["duration"] = 1.0
+    short = type(sc).model_validate(data)
+    r = run_scenario(short, sc.controller.default, seed=0)
+    assert r.n_solves == 20 and len(r.t) == 20 * sc.timing.steps_per_period + 1
+    assert not r.collision
+    assert np.all(np.isfinite(r.x))
