@@ -1,10 +1,12 @@
 """Solve-time benchmark of the drmpc controllers (N = 20 stages, 3 obstacles, S = 300 atoms).
 
 Each controller runs its own closed loop on the learned model (alpha fixed, small additive
-noise) for ``--steps`` MPC periods; every step changes the data: the measured state, the
-previous input, the linearization and a fresh set of T = S + m - 1 one-step residual atoms
-(so that the m-block sums give S period atoms). The first solve (cvxpy compilation, solver
-construction) is excluded; medians and 90 % quantiles are over the remaining re-solves.
+noise) for ``--steps`` MPC periods, the four fast controllers interleaved period by period so
+that the load of the shared machine affects them alike; every step changes the data: the
+measured state, the previous input, the linearization and a fresh set of T = S + m - 1
+one-step residual atoms (so that the m-block sums give S period atoms). The first solve
+(cvxpy compilation, solver construction) is excluded; medians and 90 % quantiles are over the
+remaining re-solves.
 
 Times:
 - ``wall``: end-to-end ``solve`` (linearization, stage atoms, tightening, solve, extraction);
@@ -56,21 +58,41 @@ def ambiguity_stream(n_atoms: int, m: int, steps: int, seed: int):
         yield SimpleAmbiguity(atoms=atoms, center=center, radius=1e-4 * (1 + 0.2 * rng.random()))
 
 
-def run(ctrl, model, n_atoms: int, steps: int, seed: int = 0, qp_timer=None):
-    rng = np.random.default_rng(seed + 1)
-    x, d = np.zeros(3), np.zeros(2)
-    walls, clar, qp, statuses = [], [], [], []
+class _Loop:
+    """One controller's own closed loop, advanced one MPC period at a time."""
+
+    def __init__(self, ctrl, model, seed: int, qp_timer=None):
+        self.ctrl, self.model, self.qp_timer = ctrl, model, qp_timer
+        self.rng = np.random.default_rng(seed + 1)
+        self.x, self.d = np.zeros(3), np.zeros(2)
+        self.walls, self.clar, self.qp, self.statuses = [], [], [], []
+
+    def step(self, amb, record: bool) -> None:
+        sol = self.ctrl.solve(self.x, ALPHA, amb, GOAL, self.d)
+        if record:
+            self.walls.append(sol.wall_time)
+            self.clar.append(sol.solve_time)
+            self.statuses.append(sol.status)
+            if self.qp_timer is not None:
+                self.qp.append(self.qp_timer())
+        self.d = sol.d
+        self.x = self.model.period_map(self.x, self.d, ALPHA) + 1e-3 * self.rng.standard_normal(3)
+
+
+def run_interleaved(loops, model, n_atoms: int, steps: int, seed: int = 0):
+    """Advance every loop by one period in turn (so machine load hits all of them alike).
+
+    All loops see the same ambiguity sets; the first solve of each is not recorded.
+    """
     for k, amb in enumerate(ambiguity_stream(n_atoms, model.m, steps + 1, seed)):
-        sol = ctrl.solve(x, ALPHA, amb, GOAL, d)
-        if k > 0:
-            walls.append(sol.wall_time)
-            clar.append(sol.solve_time)
-            statuses.append(sol.status)
-            if qp_timer is not None:
-                qp.append(qp_timer())
-        d = sol.d
-        x = model.period_map(x, d, ALPHA) + 1e-3 * rng.standard_normal(3)
-    return np.array(walls), np.array(clar), np.array(qp), statuses
+        for loop in loops:
+            loop.step(amb, record=k > 0)
+    return [(np.array(lp.walls), np.array(lp.clar), np.array(lp.qp), lp.statuses)
+            for lp in loops]
+
+
+def run(ctrl, model, n_atoms: int, steps: int, seed: int = 0):
+    return run_interleaved([_Loop(ctrl, model, seed)], model, n_atoms, steps, seed)[0]
 
 
 def summary(name, walls, clar, statuses, extra=""):
@@ -97,43 +119,39 @@ def main() -> None:
     print(f"N={N}, obstacles={len(OBSTACLES)}, edges={len(EDGES)}, S={S} atoms, "
           f"m={model.m}, steps={args.steps}")
 
-    results = {}
-    for name, ctrl in [
-        ("nominal  cvxpy", NominalMPC(model, cfg, OBSTACLES, EDGES)),
-        ("dr closed-form  cvxpy", DRMPC(model, cfg, OBSTACLES, EDGES)),
-        ("nominal  direct clarabel", NominalMPC(model, cfg_cl, OBSTACLES, EDGES)),
-    ]:
-        walls, clar, _, st = run(ctrl, model, S, args.steps)
-        results[name] = (walls, clar)
-        summary(name, walls, clar, st)
-
-    ctrl = DRMPC(model, cfg_cl, OBSTACLES, EDGES)
-    backend = ctrl._backend
+    ctrl_dr_cl = DRMPC(model, cfg_cl, OBSTACLES, EDGES)
+    backend = ctrl_dr_cl._backend
     orig_solve = backend.solve
-    last = {}
+    last, call = {}, []
 
     def timed_solve(data):
         t0 = time.perf_counter()
         raw = orig_solve(data)
         last["t"] = time.perf_counter() - t0
+        call.append(backend.last_solver_call_time)
         return raw
 
     backend.solve = timed_solve
-    call = []
-
-    def timers():
-        call.append(backend.last_solver_call_time)
-        return last["t"]
-
-    walls, clar, qp, st = run(ctrl, model, S, args.steps, qp_timer=timers)
-    results["dr closed-form  direct clarabel"] = (walls, clar)
-    summary("dr closed-form  direct clarabel", walls, clar, st,
+    names = ["nominal  cvxpy", "dr closed-form  cvxpy", "nominal  direct clarabel",
+             "dr closed-form  direct clarabel"]
+    loops = [_Loop(NominalMPC(model, cfg, OBSTACLES, EDGES), model, 0),
+             _Loop(DRMPC(model, cfg, OBSTACLES, EDGES), model, 0),
+             _Loop(NominalMPC(model, cfg_cl, OBSTACLES, EDGES), model, 0),
+             _Loop(ctrl_dr_cl, model, 0, qp_timer=lambda: last["t"])]
+    out = run_interleaved(loops, model, S, args.steps)
+    results = dict(zip(names, out, strict=True))
+    for name in names[:3]:
+        walls, clar, _, st = results[name]
+        summary(name, walls, clar, st)
+    walls, clar, qp, st = results[names[3]]
+    summary(names[3], walls, clar, st,
             extra=f" qp_e2e median {1e3 * np.median(qp):6.2f} ms, wall of solver.solve() "
-                  f"median {1e3 * np.median(call):6.2f} ms")
+                  f"median {1e3 * np.median(call[1:]):6.2f} ms")
 
-    w_nom = np.median(results["nominal  cvxpy"][0])
-    w_dr = np.median(results["dr closed-form  cvxpy"][0])
-    print(f"\nTARGET dr/nominal through cvxpy (wall medians): {w_dr / w_nom:.3f}  (<= 1.3)")
+    w_nom, w_dr = results[names[0]][0], results[names[1]][0]
+    print(f"\nTARGET dr/nominal through cvxpy: ratio of wall medians "
+          f"{np.median(w_dr) / np.median(w_nom):.3f}, median of paired per-step ratios "
+          f"{np.median(w_dr / w_nom):.3f}  (<= 1.3)")
     clar_med = np.median(clar)
     print(f"TARGET direct path QP end-to-end / clarabel: {np.median(qp) / clar_med:.3f}  (<= 2)")
     print(f"       direct path full solve() wall / clarabel: {np.median(walls) / clar_med:.3f}")

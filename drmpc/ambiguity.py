@@ -231,7 +231,7 @@ def stage_ambiguity(
     n_atoms = omega.shape[0]
     idx = _bootstrap_indices(n_atoms, horizon, seed)
     # e_1 = omega^(pi_0); e_{j+1} = A_j e_j + omega^(pi_j)  (row-vector form: e A_j^T)
-    atoms = omega[idx]  # (N, S, 3), a fresh array
+    atoms = np.take(omega, idx, axis=0)  # (N, S, 3), a fresh array (take: faster than [idx])
     for j in range(1, horizon):
         atoms[j] += atoms[j - 1] @ A[j].T
     eps = float(m * eps_hat) * _radius_gain(A, radius_growth)

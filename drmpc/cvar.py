@@ -47,13 +47,9 @@ def empirical_cvar(losses: np.ndarray, beta: float) -> np.ndarray:
     frac = mass - k
     if frac < 1e-12:
         frac = 0.0
-    n_used = k + (1 if (frac > 0.0 and k < n_atoms) else 0)
-    # Only the n_used largest values matter: a partition costs O(S) instead of a full sort.
-    if n_used < n_atoms:
-        top = -np.partition(-losses, n_used - 1, axis=-1)[..., :n_used]
-    else:
-        top = losses
-    top = -np.sort(-top, axis=-1)
+    # One sort of the S numbers (for the S of an MPC, a few hundred, numpy's sort is faster
+    # than a partition); decreasing order as a reversed view.
+    top = np.sort(losses, axis=-1)[..., ::-1]
     total = top[..., :k].sum(axis=-1)
     if frac > 0.0 and k < n_atoms:
         total = total + frac * top[..., k]

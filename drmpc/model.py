@@ -102,18 +102,23 @@ class UnicycleModel:
 
     # ------------------------------------------------------------------ symbolic model
     def _step_expr(self, x: ca.SX, d: ca.SX, alpha: ca.SX) -> ca.SX:
-        """One plant step of ``sum_i alpha_i f^(i)`` as a CasADi expression."""
-        out = ca.SX.zeros(3)
-        for i, (e1, e2) in enumerate(self.e_list):
-            u1 = self.r / 2.0 * (d[0] + d[1] + e1)
-            u2 = self.r / (2.0 * self.R) * (d[0] - d[1] + e2)
-            fi = ca.vertcat(
-                x[0] + self.h * ca.cos(x[2]) * u1,
-                x[1] + self.h * ca.sin(x[2]) * u1,
-                x[2] - self.h * u2,
-            )
-            out = out + alpha[i] * fi
-        return out
+        """One plant step of ``sum_i alpha_i f^(i)`` as a CasADi expression.
+
+        Collected once: ``sum_i alpha_i f^(i)(x, d) = (sum_i alpha_i) x + h (cos(x3) U1,
+        sin(x3) U1, -U2)`` with ``U1 = sum_i alpha_i u1^(i)``, ``U2 = sum_i alpha_i u2^(i)``
+        (the predictors differ only in ``e``), which is the same function with one cos/sin.
+        """
+        e = np.asarray(self.e_list)
+        s_alpha = ca.sum1(alpha)
+        e1 = ca.dot(alpha, ca.DM(e[:, 0]))
+        e2 = ca.dot(alpha, ca.DM(e[:, 1]))
+        U1 = self.r / 2.0 * (s_alpha * (d[0] + d[1]) + e1)
+        U2 = self.r / (2.0 * self.R) * (s_alpha * (d[0] - d[1]) + e2)
+        return ca.vertcat(
+            s_alpha * x[0] + self.h * ca.cos(x[2]) * U1,
+            s_alpha * x[1] + self.h * ca.sin(x[2]) * U1,
+            s_alpha * x[2] - self.h * U2,
+        )
 
     def _build(self) -> None:
         x = ca.SX.sym("x", 3)
@@ -123,12 +128,12 @@ class UnicycleModel:
         xk = x
         for _ in range(self.steps_per_period):
             xk = step(xk, d, alpha)
-        xk = ca.cse(xk) if hasattr(ca, "cse") else xk
         F = ca.Function("F", [x, d, alpha], [xk], ["x", "d", "alpha"], ["x_next"])
+        outs = ca.cse([xk, ca.jacobian(xk, x), ca.jacobian(xk, d)])
         jac = ca.Function(
             "F_lin",
             [x, d, alpha],
-            [xk, ca.jacobian(xk, x), ca.jacobian(xk, d)],
+            outs,
             ["x", "d", "alpha"],
             ["x_next", "A", "B"],
         )
@@ -259,5 +264,6 @@ class UnicycleModel:
         X = np.asarray(X).T  # (N+1, 3)
         A = np.asarray(A).reshape(3, n, 3).transpose(1, 0, 2)
         B = np.asarray(B).reshape(3, n, 2).transpose(1, 0, 2)
-        c = X[1:] - np.einsum("nij,nj->ni", A, X[:-1]) - np.einsum("nij,nj->ni", B, d_nom)
+        c = (X[1:] - np.matmul(A, X[:-1, :, None])[..., 0]
+             - np.matmul(B, d_nom[:, :, None])[..., 0])
         return Linearization(x_nom=X, d_nom=d_nom.copy(), A=A, B=B, c=c)

@@ -108,10 +108,8 @@ def reference_headings(positions: np.ndarray, x0: np.ndarray, min_step: float = 
     seg = np.diff(pts, axis=0)  # segment into stage j from stage j-1
     length = np.linalg.norm(seg, axis=1)
     theta = np.arctan2(seg[:, 1], seg[:, 0])
-    out = np.empty(positions.shape[0])
-    last = x0[2]
-    for j in range(positions.shape[0]):
-        if length[j] >= min_step:
-            last = theta[j]
-        out[j] = last
+    # forward fill: each stage takes the direction of the last segment long enough to define one
+    valid = length >= min_step
+    last_valid = np.maximum.accumulate(np.where(valid, np.arange(valid.size), -1))
+    out = np.where(last_valid >= 0, theta[np.maximum(last_valid, 0)], x0[2])
     return x0[2] + np.angle(np.exp(1j * (out - x0[2])))

@@ -65,6 +65,9 @@ class BaseMPC:
             if not isinstance(e, HalfSpace):
                 raise ConfigurationError(f"edges must be HalfSpace, got {type(e).__name__}")
         self.K = len(self.obstacles) + len(self.edges)
+        # the road edges do not move: their stage constraints are computed once
+        self._edge_normals, self._edge_offsets = edge_constraints(
+            self.edges, cfg.body_radius, cfg.horizon)
         self._prev_plan_d: np.ndarray | None = None
         self._n_shifts = 0
 
@@ -90,7 +93,10 @@ class BaseMPC:
             Shape ``(N, K)`` (m), body radius included, no tightening.
         """
         n_o, b_o = linearize_obstacles(positions, self.obstacles, self.cfg.body_radius)
-        n_e, b_e = edge_constraints(self.edges, self.cfg.body_radius, positions.shape[0])
+        if positions.shape[0] == self.cfg.horizon:
+            n_e, b_e = self._edge_normals, self._edge_offsets
+        else:
+            n_e, b_e = edge_constraints(self.edges, self.cfg.body_radius, positions.shape[0])
         return np.concatenate([n_o, n_e], axis=1), np.concatenate([b_o, b_e], axis=1)
 
     def solve(
