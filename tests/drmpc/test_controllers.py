@@ -3,6 +3,8 @@ import dataclasses
 import cvxpy as cp
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from drmpc import (
     DRMPC,
@@ -252,3 +254,63 @@ def test_heading_reference_points_along_the_path_within_pi_of_the_robot():
     ref = np.array([[1.0, 0.0], [1.0, 1.0], [1.0, 1.001]])
     th = reference_headings(ref, np.array([0.0, 0.0, 2 * np.pi]))
     assert np.allclose(th, [2 * np.pi, 2 * np.pi + np.pi / 2, 2 * np.pi + np.pi / 2])
+
+
+# ---------------------------------------------------------------- property tests (hypothesis)
+
+_PROP = {}
+
+
+def _prop_controllers(model):
+    if not _PROP:
+        cfg = MPCConfig(horizon=6, beta=0.1, backend="clarabel")
+        obs = [Obstacle(center=(0.9, 0.2), radius=0.3), Obstacle(center=(1.4, -0.4), radius=0.2)]
+        edges = [HalfSpace((0, 1), 1.0), HalfSpace((0, -1), 1.0)]
+        _PROP.update(dr=DRMPC(model, cfg, obs, edges), sa=SampleAverageMPC(model, cfg, obs, edges),
+                     nom=NominalMPC(model, cfg, obs, edges))
+    for c in _PROP.values():
+        c.reset()
+    return _PROP
+
+
+_state = st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3), st.floats(-0.5, 0.5))
+_speeds = st.tuples(st.floats(0.0, 12.0), st.floats(0.0, 12.0))
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 10_000), _state, _speeds, st.floats(1e-4, 5e-3))
+def test_property_zero_radius_dr_equals_sample_average(model, seed, x0, d0, scale):
+    c = _prop_controllers(model)
+    rng = np.random.default_rng(seed)
+    atoms = scale * rng.standard_normal((80, 3))
+    amb0 = SimpleAmbiguity(atoms=atoms, center=np.zeros(3), radius=0.0)
+    amb1 = SimpleAmbiguity(atoms=atoms, center=np.zeros(3), radius=1e-3)
+    s_dr = c["dr"].solve(np.array(x0), ALPHA, amb0, GOAL, np.array(d0))
+    s_sa = c["sa"].solve(np.array(x0), ALPHA, amb1, GOAL, np.array(d0))
+    assert np.array_equal(s_dr.tightening, s_sa.tightening)
+    assert s_dr.status == s_sa.status
+    assert np.allclose(s_dr.plan_d, s_sa.plan_d, atol=1e-9)
+
+
+@settings(max_examples=15, deadline=None)
+@given(_state, _speeds)
+def test_property_single_zero_atom_dr_equals_nominal(model, x0, d0):
+    c = _prop_controllers(model)
+    amb = SimpleAmbiguity(atoms=np.ones((1, 3)), center=np.ones(3), radius=0.0)  # rho = 0
+    s_dr = c["dr"].solve(np.array(x0), ALPHA, amb, GOAL, np.array(d0))
+    s_nom = c["nom"].solve(np.array(x0), ALPHA, None, GOAL, np.array(d0))
+    assert not s_dr.tightening.any()
+    assert np.allclose(s_dr.plan_d, s_nom.plan_d, atol=1e-9)
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 10_000), st.floats(0.0, 2e-4), st.floats(0.0, 2e-4))
+def test_property_tightening_is_non_decreasing_in_the_radius(model, seed, r1, r2):
+    c = _prop_controllers(model)
+    rng = np.random.default_rng(seed)
+    atoms = 1e-3 * rng.standard_normal((80, 3))
+    lo, hi = sorted((r1, r2))
+    t_lo = c["dr"].solve(X0, ALPHA, SimpleAmbiguity(atoms, np.zeros(3), lo), GOAL, D0).tightening
+    c["dr"].reset()
+    t_hi = c["dr"].solve(X0, ALPHA, SimpleAmbiguity(atoms, np.zeros(3), hi), GOAL, D0).tightening
+    assert np.all(t_hi >= t_lo - 1e-12)
