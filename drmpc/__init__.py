@@ -14,7 +14,6 @@ from drmpc.errors import (
     DimensionError,
     DRMPCError,
     NotDPPError,
-    SolverFailure,
 )
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.model import Linearization, UnicycleModel
@@ -40,7 +39,6 @@ __all__ = [
     "Reference",
     "SampleAverageMPC",
     "SimpleAmbiguity",
-    "SolverFailure",
     "StageAmbiguity",
     "UnicycleModel",
     "closed_form_tightening",

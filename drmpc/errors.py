@@ -22,10 +22,3 @@ class DimensionError(DRMPCError, ValueError):
 
 class NotDPPError(DRMPCError):
     """The cvxpy problem built by a controller is not DPP, so it cannot be re-solved fast."""
-
-
-class SolverFailure(DRMPCError):
-    """The convex or nonlinear solver did not return a usable solution.
-
-    Raised only by the low-level solve helpers; controllers catch it and fall back.
-    """
