@@ -11,6 +11,7 @@ import numpy as np
 from drmpc.ambiguity import AmbiguityLike
 from drmpc.config import MPCConfig
 from drmpc.controllers.base import BaseMPC, as_vector
+from drmpc.errors import ConfigurationError
 from drmpc.fallback import shift_plan
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.ltv_problem import RawSolve, StepData
@@ -123,7 +124,7 @@ class NonlinearMPC(BaseMPC):
         x0 = as_vector(x0, 3, "x0")
         alpha = as_vector(alpha, self.model.p, "alpha")
         if reference is None:
-            raise ValueError("solve needs a reference: a Goal, a (2,) goal or a path")
+            raise ConfigurationError("solve needs a reference: a Goal, a (2,) goal or a path")
         if d_prev is None:
             d_prev = np.zeros(2) if self._prev_plan_d is None else self._prev_plan_d[0]
         d_prev = np.clip(as_vector(d_prev, 2, "d_prev"), cfg.vmin, cfg.v_max)
