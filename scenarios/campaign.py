@@ -115,6 +115,14 @@ def run_one(spec: RunSpec, out: str | Path, run_function: RunFunction | None = N
     return metrics
 
 
+def _remove_stale_tmp(out: Path, spec: RunSpec) -> None:
+    """Delete temporary directories left by a killed earlier attempt at ``spec``."""
+    final = run_dir(out, spec)
+    if final.parent.is_dir():
+        for stale in final.parent.glob(f".tmp-{final.name}-*"):
+            shutil.rmtree(stale, ignore_errors=True)
+
+
 def parse_seeds(text: str) -> list[int]:
     """Parse a seed list: ``"50"`` (seeds 0..49), ``"10:20"`` (10..19) or ``"1,5,7"``.
 
@@ -181,6 +189,7 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
                 on_done(spec, json.loads(done.read_text()))
         else:
             todo.append(spec)
+            _remove_stale_tmp(out, spec)
     if todo:
         if scheduler == "synchronous":
             for spec in todo:

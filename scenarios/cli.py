@@ -272,7 +272,9 @@ def compare_command(
         seed_list = parse_seeds(seeds)
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
-    specs = [RunSpec(str(s), c, k) for s in names for c in ctrl_names for k in seed_list]
+    # a file is passed to the workers by absolute path (they may run elsewhere)
+    names = [str(Path(n).resolve()) if Path(n).is_file() else n for n in names]
+    specs = [RunSpec(n, c, k) for n in names for c in ctrl_names for k in seed_list]
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     with Progress(TextColumn("[bold]campaign[/bold]"), BarColumn(), MofNCompleteColumn(),

@@ -96,3 +96,13 @@ def test_unreachable_scheduler_is_a_campaign_error(tmp_path):
     with pytest.raises(CampaignError, match="cannot connect"):
         run_campaign(_specs([0]), tmp_path, scheduler="tcp://127.0.0.1:1",
                      run_function=trivial_run)
+
+
+def test_resume_removes_temporaries_of_killed_runs(tmp_path):
+    spec = RunSpec("toy", "a", 7)
+    stale = run_dir(tmp_path, spec).parent / f".tmp-{run_dir(tmp_path, spec).name}-deadbeef"
+    stale.mkdir(parents=True)
+    (stale / "result.npz").write_bytes(b"partial")
+    run_campaign([spec], tmp_path, scheduler="synchronous", run_function=trivial_run)
+    assert not stale.exists()
+    assert (run_dir(tmp_path, spec) / "metrics.json").is_file()
