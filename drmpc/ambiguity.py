@@ -216,8 +216,8 @@ def stage_ambiguity(
     -------
     StageAmbiguity
     """
-    if eps_hat < 0 or not np.isfinite(eps_hat):
-        raise ConfigurationError(f"the one-step radius must be finite and >= 0, got {eps_hat}")
+    if eps_hat < 0:
+        raise ConfigurationError(f"the one-step radius must be >= 0, got {eps_hat}")
     A = np.asarray(A, dtype=float)
     horizon = A.shape[0]
     if rho is None:

@@ -20,7 +20,8 @@ class MPCSolution:
         ``"optimal"``: solved, all slacks zero; ``"optimal_inaccurate"``: solver reached
         reduced accuracy, slacks zero; ``"soft"``: solved but some constraint slack exceeds
         ``MPCConfig.slack_tol`` (the hard problem was infeasible or nearly so);
-        ``"fallback_shift"``: solver failed, the previous plan shifted by one period is used;
+        ``"fallback_shift"``: solver failed (or the ambiguity set gave a non-finite
+        tightening, e.g. an infinite radius), the previous plan shifted by one period is used;
         ``"fallback_brake"``: solver failed and no previous plan exists, wheel speeds move to
         zero within the rate limits.
     d : numpy.ndarray

@@ -151,7 +151,11 @@ class BaseMPC:
         data = StepData(x0=x0, lin=lin, reference=ref, heading=reference_headings(ref, x0),
                         d_prev=d_prev, normals=normals,
                         offsets=offsets, tightening=tau)
-        raw = self._solve_backend(data, ambiguity)
+        if np.all(np.isfinite(tau)):
+            raw = self._solve_backend(data, ambiguity)
+        else:  # e.g. an infinite radius or NaN atoms from the learner: do not feed the solver
+            raw = RawSolve(False, "failed", "non-finite tightening (check the ambiguity set)",
+                           None, None, None, np.nan, np.nan, -1)
         return self._finish(raw, data, alpha, t_start)
 
     # ------------------------------------------------------------------ hooks

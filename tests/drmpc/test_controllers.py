@@ -314,3 +314,14 @@ def test_property_tightening_is_non_decreasing_in_the_radius(model, seed, r1, r2
     c["dr"].reset()
     t_hi = c["dr"].solve(X0, ALPHA, SimpleAmbiguity(atoms, np.zeros(3), hi), GOAL, D0).tightening
     assert np.all(t_hi >= t_lo - 1e-12)
+
+
+@pytest.mark.parametrize("backend", ["cvxpy", "clarabel"])
+def test_non_finite_ambiguity_falls_back_instead_of_raising(model, small_cfg, obstacles, edges,
+                                                            backend):
+    ctrl = DRMPC(model, dataclasses.replace(small_cfg, backend=backend), obstacles, edges)
+    for amb in (SimpleAmbiguity(np.zeros((5, 3)), np.zeros(3), float("inf")),
+                SimpleAmbiguity(np.full((5, 3), np.nan), np.zeros(3), 1e-4)):
+        ctrl.reset()
+        sol = ctrl.solve(X0, ALPHA, amb, GOAL, D0)
+        assert sol.status == "fallback_brake" and "non-finite" in sol.solver_status
