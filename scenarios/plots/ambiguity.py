@@ -15,8 +15,9 @@ def plot_ambiguity(result, n_instants: int = 4):
     """Show where the ambiguity set sits and what it looks like at a few MPC instants.
 
     Top: the map with the plan at each chosen instant and, around the planned state one
-    period ahead, a circle of radius ``m * eps_hat`` (the stage-1 radius used by the DR-MPC
-    for the period's noise). Bottom: one panel per instant, zoomed on the one-step
+    period ahead, a circle whose radius is the largest stage-1 tightening (the margin the
+    controller keeps for the period's uncertainty: empirical CVaR of the period atoms plus
+    the Wasserstein term). Bottom: one panel per instant, zoomed on the one-step
     prediction: the empirical atoms (their ``(p_x, p_y)`` relative to the centre, mm) and
     the circle of radius ``eps_hat`` around the centre.
 
@@ -42,16 +43,17 @@ def plot_ambiguity(result, n_instants: int = 4):
     grid = fig.add_gridspec(2, len(pick), height_ratios=[1.2, 1.0])
     ax_map = fig.add_subplot(grid[0, :])
     plot_map([result], ax=ax_map, title=f"{result.scenario} / {result.controller}: "
-             "ambiguity set at a few instants")
-    m = result.steps_per_period
+             "ambiguity set at a few instants (circles: stage-1 margin)", legend_inside=True)
     for c, s in enumerate(pick):
         j = int(result.snapshot_index[s])
         plan = result.plan_x[j]
         colour = plt.cm.viridis(c / max(1, len(pick) - 1))
         ax_map.plot(plan[:, 0], plan[:, 1], color=colour, lw=1.0, ls="--", zorder=7)
+        margin = np.nanmax(result.stage1_tightening[j]) if np.isfinite(
+            result.stage1_tightening[j]).any() else 0.0
         if np.all(np.isfinite(plan[1, :2])):
-            ax_map.add_patch(Circle(plan[1, :2], m * result.snapshot_radius[s], fill=False,
-                                    color=colour, lw=1.2, zorder=7))
+            ax_map.add_patch(Circle(plan[1, :2], margin, fill=False, color=colour, lw=1.2,
+                                    zorder=7))
             ax_map.annotate(f"t={result.t_mpc[j]:.2f}s", plan[1, :2], fontsize=7,
                             color=colour, xytext=(4, 6), textcoords="offset points")
         ax = fig.add_subplot(grid[1, c])

@@ -36,7 +36,9 @@ def save_gif(result, path: str | Path, max_frames: int = 80, fps: int = 10) -> P
     path = Path(path)
     fig = plot_map([result])
     ax = fig.axes[0]
-    ax.lines[-0].set_alpha(0.25) if ax.lines else None
+    for line in ax.lines:  # the whole path stays as a faint preview under the trail
+        if line.get_label().startswith(result.controller):
+            line.set_alpha(0.2)
     col = controller_color(result.controller)
     body = Circle(result.x[0, :2], result.body_radius, color=col, alpha=0.8, zorder=8)
     ax.add_patch(body)

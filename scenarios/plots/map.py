@@ -12,7 +12,7 @@ from scenarios.plots._style import ZONE_COLORS, controller_color, new_axes, scen
 __all__ = ["plot_map"]
 
 
-def plot_map(results: Sequence, ax=None, title: str | None = None):
+def plot_map(results: Sequence, ax=None, title: str | None = None, legend_inside: bool = False):
     """Draw the scenario of ``results[0]`` and the path of every result.
 
     Parameters
@@ -21,6 +21,8 @@ def plot_map(results: Sequence, ax=None, title: str | None = None):
         Runs on the same scenario (e.g. one per controller, same seed).
     ax : matplotlib.axes.Axes, optional
     title : str, optional
+    legend_inside : bool
+        Put the legend inside the axes (for figures with several panels).
 
     Returns
     -------
@@ -57,6 +59,10 @@ def plot_map(results: Sequence, ax=None, title: str | None = None):
                             label="obstacle" if k == 0 else None))
         ax.add_patch(Circle((cx, cy), rad + first.body_radius, fill=False, ls=":", color="0.25",
                             zorder=3, label="obstacle + body radius" if k == 0 else None))
+    if sc is not None and sc.goal.path is not None:
+        path = np.asarray(sc.goal.path)
+        ax.plot(path[:, 0], path[:, 1], ls="--", color="0.45", lw=1.0, zorder=3,
+                label="reference path")
     for r in results:
         col = controller_color(r.controller)
         tag = "collision" if r.collision else f"min clearance {100 * r.min_clearance:.1f} cm"
@@ -75,7 +81,10 @@ def plot_map(results: Sequence, ax=None, title: str | None = None):
     ax.set_xlabel("p_x (m)")
     ax.set_ylabel("p_y (m)")
     ax.set_title(title or f"{first.scenario}: paths (seed {first.seed})")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    if legend_inside:
+        ax.legend(loc="lower right", fontsize=7, ncol=2, framealpha=0.85)
+    else:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     return fig
 
 
