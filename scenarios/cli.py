@@ -74,6 +74,13 @@ _SCENARIO_HELP = ("Library scenario name (see `drmpc scenarios`) or path to a sc
                   "file.")
 
 
+def _headless_plots() -> None:
+    """Draw into files only (the commands never open a window)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+
+
 def _machine() -> str:
     import os
 
@@ -165,6 +172,7 @@ def run_command(
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     written = ["result.npz", "result.json", "timeseries.csv", "metrics.json"]
     if figures:
+        _headless_plots()
         from scenarios.plots import save_run_figures
 
         with console.status("drawing figures"):
@@ -186,6 +194,7 @@ def _write_comparison_outputs(out: Path, specs, console) -> None:
 
     from scenarios.report import write_campaign_outputs
 
+    _headless_plots()
     with console.status("writing tables, figures and report"):
         table, report, figure_dirs = write_campaign_outputs(out, specs, _machine())
     for scenario, g in table.groupby("scenario", sort=False):

@@ -2,13 +2,9 @@
 
 from __future__ import annotations
 
-import matplotlib
+import matplotlib.pyplot as plt
 
-matplotlib.use("Agg", force=False)
-
-import matplotlib.pyplot as plt  # noqa: E402
-
-from scenarios.config import Scenario, parse_scenario  # noqa: E402
+from scenarios.config import Scenario, parse_scenario
 
 CONTROLLER_COLORS = {
     "nominal": "#d62728",
