@@ -70,6 +70,14 @@ def reproduce_paper(
 # Closed-loop commands: scenarios, run, compare, report (scenarios engineer).
 # --------------------------------------------------------------------------------------------
 
+app.info.epilog = (
+    "Start with `drmpc compare` (default scenario three_zones, 5 controllers, 10 paired "
+    "seeds; pictures in results/compare/report.md). SCENARIO is a library name (`drmpc "
+    "scenarios`) or a scenario .toml file; an invalid file is rejected with its file, field "
+    "and problem (exit code 2). Controllers: nominal, nominal-smooth, sample-average, drmpc, "
+    "oracle, nonlinear, open-loop. `drmpc COMMAND --help` explains each command."
+)
+
 _SCENARIO_HELP = ("Library scenario name (see `drmpc scenarios`) or path to a scenario .toml "
                   "file.")
 
@@ -101,24 +109,30 @@ def _fail(exc: Exception) -> typer.Exit:
 def scenarios_command() -> None:
     """List the scenarios shipped in the library (the default first)."""
     from rich.console import Console
-    from rich.table import Table
 
     from scenarios.config import load_scenario
-    from scenarios.library import DEFAULT_SCENARIO, list_scenarios
+    from scenarios.library import DEFAULT_SCENARIO, library_dir, list_scenarios
 
-    table = Table(title="drmpc scenario library (use the name wherever SCENARIO is asked)")
-    for col in ("name", "zones", "obstacles", "duration", "default controller", "description"):
-        table.add_column(col, overflow="fold")
+    console = Console()
+    console.print(f"scenario library ({library_dir()}); use a name wherever SCENARIO is "
+                  "asked, or copy a file and edit it\n")
     for entry in list_scenarios():
         sc = load_scenario(entry.path)
-        zones = ", ".join(f"{z.name} e=({z.e[0]:g},{z.e[1]:g})" for z in sc.zones) or "-"
-        name = entry.name + (" (default)" if entry.name == DEFAULT_SCENARIO else "")
-        table.add_row(name, zones, str(len(sc.obstacles)), f"{sc.timing.duration:g} s",
-                      sc.controller.default, entry.description)
-    Console().print(table)
+        zones = ", ".join(f"{z.name} e=({z.e[0]:g}, {z.e[1]:g})" for z in sc.zones) or "none"
+        tag = " [green](default)[/green]" if entry.name == DEFAULT_SCENARIO else ""
+        console.print(f"[bold]{entry.name}[/bold]{tag}: {entry.description}")
+        console.print(f"    zones: {zones}; {len(sc.obstacles)} obstacles; "
+                      f"{sc.timing.duration:g} s; controller for `drmpc run`: "
+                      f"{sc.controller.default}", highlight=False)
 
 
-@app.command("run")
+@app.command("run", help=(
+    "Run one closed loop and write its arrays, figures and metrics.json.\n\n"
+    "Writes result.npz + result.json (raw arrays; reload with "
+    "scenarios.ClosedLoopResult.load), timeseries.csv (one row per MPC instant), "
+    "metrics.json (collision, max_violation_rate, min_clearance, time_to_goal, "
+    "solve_time_median, ...) and map.png, ambiguity.png, learning.png, clearance.png, "
+    "solve_times.png (and run.gif with --gif)."))
 def run_command(
     scenario: Annotated[str, typer.Argument(help=_SCENARIO_HELP)] = "three_zones",
     controller: Annotated[str | None, typer.Option(
@@ -134,14 +148,7 @@ def run_command(
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write PNG figures.")
                        ] = True,
 ) -> None:
-    """Run one closed loop and write its arrays, figures and metrics.json.
-
-    Writes result.npz + result.json (raw arrays, reload with
-    scenarios.ClosedLoopResult.load), timeseries.csv (one row per MPC instant),
-    metrics.json (collision, max_violation_rate, min_clearance, time_to_goal,
-    solve_time_median, ...) and map.png, ambiguity.png, learning.png, clearance.png,
-    solve_times.png (and run.gif with --gif).
-    """
+    """Run one closed loop and write its arrays, figures and metrics.json."""
     import json
 
     from rich.console import Console
@@ -227,7 +234,16 @@ def _write_comparison_outputs(out: Path, specs, console) -> None:
                       "solve_times.png")
 
 
-@app.command("compare")
+@app.command("compare", help=(
+    "Compare controllers on paired seeds (every controller sees the same noise for a given "
+    "seed): a resumable campaign on Dask.\n\n"
+    "Every (scenario, controller, seed) run is written to OUT/runs/... as soon as it "
+    "finishes; run the same command again to resume a killed campaign (finished runs are "
+    "neither lost nor recomputed).\n\n"
+    "Writes summary.csv (one row per run), comparison.md and comparison.csv (pooled per "
+    "controller, Wilson 95% intervals), report.md with the rate plots, and "
+    "OUT/figures/<scenario>/ (map with every controller's path, clearance, solve-time "
+    "histogram, for the first seed)."))
 def compare_command(
     scenario: Annotated[list[str] | None, typer.Argument(
         help=_SCENARIO_HELP + " Several may be given.")] = None,
@@ -245,15 +261,7 @@ def compare_command(
     workers: Annotated[int, typer.Option("--workers", help="Workers of the local cluster.",
                                          min=1)] = 2,
 ) -> None:
-    """Compare controllers on paired seeds: a resumable campaign on Dask.
-
-    Every (scenario, controller, seed) run is written to OUT/runs/... as soon as it
-    finishes; run the same command again to resume a killed campaign (finished runs are
-    neither lost nor recomputed). Writes summary.csv (one row per run), comparison.md and
-    comparison.csv (pooled per controller, Wilson 95% intervals), report.md with the rate
-    plots, and OUT/figures/<scenario>/ (map with every controller's path, clearance,
-    solve-time histogram, for the first seed).
-    """
+    """Compare controllers on paired seeds: a resumable campaign on Dask."""
     from rich.console import Console
     from rich.progress import (
         BarColumn,
