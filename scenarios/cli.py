@@ -78,6 +78,8 @@ app.info.epilog = (
     "oracle, nonlinear, open-loop. `drmpc COMMAND --help` explains each command."
 )
 
+from scenarios.controllers import COMPARE_DEFAULT  # noqa: E402  (light: no solver import)
+
 _SCENARIO_HELP = ("Library scenario name (see `drmpc scenarios`) or path to a scenario .toml "
                   "file.")
 
@@ -239,7 +241,9 @@ def _write_comparison_outputs(out: Path, specs, console) -> None:
     "seed): a resumable campaign on Dask.\n\n"
     "Every (scenario, controller, seed) run is written to OUT/runs/... as soon as it "
     "finishes; run the same command again to resume a killed campaign (finished runs are "
-    "neither lost nor recomputed).\n\n"
+    "neither lost nor recomputed). With --scheduler the workers of that cluster run the "
+    "runs: they need this package installed and must see OUT and any scenario file at the "
+    "same path (a shared file system).\n\n"
     "Writes summary.csv (one row per run), comparison.md and comparison.csv (pooled per "
     "controller, Wilson 95% intervals), report.md with the rate plots, and "
     "OUT/figures/<scenario>/ (map with every controller's path, clearance, solve-time "
@@ -249,7 +253,7 @@ def compare_command(
         help=_SCENARIO_HELP + " Several may be given.")] = None,
     controllers: Annotated[str, typer.Option(
         "--controllers", help="Comma-separated controllers (see `drmpc run --help`).")
-    ] = "nominal,nominal-smooth,sample-average,drmpc,oracle",
+    ] = ",".join(COMPARE_DEFAULT),
     seeds: Annotated[str, typer.Option(
         "--seeds", help="Seeds: a count (10 = seeds 0..9), a range (10:20) or a list (1,5,7).")
     ] = "10",

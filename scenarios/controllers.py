@@ -27,8 +27,8 @@ import numpy as np
 from scenarios.config import Scenario
 from scenarios.errors import CampaignError
 
-__all__ = ["CONTROLLERS", "BuiltController", "ControllerSpec", "build_controller",
-           "controller_names", "mpc_config"]
+__all__ = ["COMPARE_DEFAULT", "CONTROLLERS", "BuiltController", "ControllerSpec",
+           "build_controller", "controller_names", "get_spec", "mpc_config", "oracle_atoms"]
 
 
 @dataclass(frozen=True)

@@ -373,6 +373,8 @@ class ClosedLoopResult:
         if meta.pop("format_version", None) != FORMAT_VERSION:
             raise ResultFormatError(f"{directory}: result written by another format version")
         meta["goal"] = np.asarray(meta["goal"], dtype=float)
+        if meta.get("run_wall_time") is None:  # NaN is stored as JSON null
+            meta["run_wall_time"] = float("nan")
         names = {f.name for f in fields(cls)}
         missing = names - set(meta) - set(arrays)
         if missing:
