@@ -50,14 +50,18 @@ class AmbiguityLike(Protocol):
 class SimpleAmbiguity:
     """A minimal :class:`AmbiguityLike` built from arrays (atoms from any source).
 
+    Shapes are checked when built. Non-finite values are accepted on purpose: they model a
+    faulty source, and the controllers answer them with their fallback (never with an
+    exception), see ``docs/formulation.md`` section 7.
+
     Attributes
     ----------
     atoms : numpy.ndarray
-        Atoms, shape ``(T, 3)``.
+        Atoms, shape ``(T, 3)``, ``T >= 1``.
     center : numpy.ndarray
         Centre, shape ``(3,)``.
     radius : float
-        One-step radius (m), >= 0.
+        One-step radius (m), >= 0 (``inf`` or ``nan`` make the controllers fall back).
     """
 
     atoms: np.ndarray
@@ -65,10 +69,22 @@ class SimpleAmbiguity:
     radius: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "atoms", np.atleast_2d(np.asarray(self.atoms, dtype=float)))
-        object.__setattr__(self, "center", np.asarray(self.center, dtype=float).reshape(-1))
-        if self.radius < 0:
+        try:
+            atoms = np.atleast_2d(np.asarray(self.atoms, dtype=float))
+            center = np.asarray(self.center, dtype=float).reshape(-1)
+            radius = float(self.radius)
+        except (TypeError, ValueError):
+            raise DimensionError("SimpleAmbiguity needs numeric atoms (T, 3), center (3,) and "
+                                 "radius") from None
+        if atoms.ndim != 2 or atoms.shape[1] != 3 or atoms.shape[0] < 1:
+            raise DimensionError(f"atoms must have shape (T, 3), T >= 1, got {atoms.shape}")
+        if center.shape != (3,):
+            raise DimensionError(f"center must have shape (3,), got {center.shape}")
+        if radius < 0:
             raise ConfigurationError(f"radius must be >= 0, got {self.radius}")
+        object.__setattr__(self, "atoms", atoms)
+        object.__setattr__(self, "center", center)
+        object.__setattr__(self, "radius", radius)
 
 
 @dataclass(frozen=True)
@@ -98,6 +114,9 @@ class StageAmbiguity:
 
 def residuals(ambiguity: AmbiguityLike) -> np.ndarray:
     """One-step residual atoms ``rho_k = atoms_k - center``, shape ``(T, 3)``."""
+    if not isinstance(ambiguity, AmbiguityLike):
+        raise DimensionError("ambiguity must have the attributes atoms (T, 3), center (3,) and "
+                             f"radius (the AmbiguityLike protocol), got {type(ambiguity).__name__}")
     atoms = np.asarray(ambiguity.atoms, dtype=float)
     center = np.asarray(ambiguity.center, dtype=float).reshape(-1)
     if atoms.ndim != 2 or atoms.shape[1] != 3 or atoms.shape[0] < 1:

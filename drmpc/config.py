@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from drmpc.errors import ConfigurationError
+from drmpc.validation import integer, real
 
 
 @dataclass(frozen=True)
@@ -90,25 +91,22 @@ class MPCConfig:
     slack_tol: float = 1e-6
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.horizon, int) and self.horizon >= 1):
-            raise ConfigurationError(f"horizon must be a positive integer, got {self.horizon!r}")
-        if not 0.0 < self.beta < 1.0:
-            raise ConfigurationError(f"beta must lie in (0, 1), got {self.beta}")
-        if self.body_radius < 0:
-            raise ConfigurationError(f"body_radius must be >= 0 m, got {self.body_radius}")
-        if self.v_max <= 0 or self.vmin >= self.v_max:
+        integer(self.horizon, "horizon", low=1)
+        real(self.beta, "beta", low=0.0, low_open=True, high=1.0)
+        if self.beta == 1.0:
+            raise ConfigurationError("beta must lie in (0, 1), got 1.0")
+        real(self.body_radius, "body_radius (m)", low=0.0)
+        real(self.v_max, "v_max (rad/s)", low=0.0, low_open=True)
+        if self.v_min is not None:
+            real(self.v_min, "v_min (rad/s)")
+        if self.vmin >= self.v_max:
             raise ConfigurationError(
-                f"need v_min < v_max and v_max > 0, got v_min={self.v_min}, v_max={self.v_max}"
-            )
-        if self.dv_max <= 0:
-            raise ConfigurationError(f"dv_max must be > 0 rad/s per period, got {self.dv_max}")
+                f"need v_min < v_max, got v_min={self.v_min}, v_max={self.v_max}")
+        real(self.dv_max, "dv_max (rad/s per period)", low=0.0, low_open=True)
         for name in ("w_track", "w_terminal", "w_effort", "w_smooth", "w_heading", "w_trust"):
-            if getattr(self, name) < 0:
-                raise ConfigurationError(f"{name} must be >= 0, got {getattr(self, name)}")
-        if self.slack_penalty <= 0:
-            raise ConfigurationError(f"slack_penalty must be > 0, got {self.slack_penalty}")
-        if self.cruise_speed <= 0:
-            raise ConfigurationError(f"cruise_speed must be > 0 m/s, got {self.cruise_speed}")
+            real(getattr(self, name), name, low=0.0)
+        real(self.slack_penalty, "slack_penalty", low=0.0, low_open=True)
+        real(self.cruise_speed, "cruise_speed (m/s)", low=0.0, low_open=True)
         if self.radius_growth not in ("sqrt", "linear", "constant"):
             raise ConfigurationError(
                 f"radius_growth must be 'sqrt', 'linear' or 'constant', got "
@@ -119,8 +117,9 @@ class MPCConfig:
                 f"period_atoms must be 'blocks' or 'convolution', got {self.period_atoms!r}")
         if self.backend not in ("cvxpy", "clarabel"):
             raise ConfigurationError(f"backend must be 'cvxpy' or 'clarabel', got {self.backend!r}")
-        if self.max_iter < 1:
-            raise ConfigurationError(f"max_iter must be >= 1, got {self.max_iter}")
+        integer(self.seed, "seed", low=0)
+        integer(self.max_iter, "max_iter", low=1)
+        real(self.slack_tol, "slack_tol (m)", low=0.0)
 
     @property
     def vmin(self) -> float:

@@ -10,7 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drmpc.errors import ConfigurationError, DimensionError
+from drmpc.errors import ConfigurationError
+from drmpc.validation import finite_array, real
 
 
 @dataclass(frozen=True)
@@ -29,13 +30,10 @@ class Obstacle:
     radius: float
 
     def __post_init__(self) -> None:
-        c = np.asarray(self.center, dtype=float)
-        if c.shape != (2,) or not np.all(np.isfinite(c)):
-            raise DimensionError(f"Obstacle.center must be 2 finite numbers, got {self.center!r}")
-        if not self.radius > 0:
-            raise ConfigurationError(f"Obstacle.radius must be > 0 m, got {self.radius}")
+        c = finite_array(self.center, (2,), "Obstacle.center (m)")
+        radius = real(self.radius, "Obstacle.radius (m)", low=0.0, low_open=True)
         object.__setattr__(self, "center", (float(c[0]), float(c[1])))
-        object.__setattr__(self, "radius", float(self.radius))
+        object.__setattr__(self, "radius", radius)
 
 
 @dataclass(frozen=True)
@@ -57,14 +55,13 @@ class HalfSpace:
     offset: float
 
     def __post_init__(self) -> None:
-        a = np.asarray(self.normal, dtype=float)
-        if a.shape != (2,) or not np.all(np.isfinite(a)):
-            raise DimensionError(f"HalfSpace.normal must be 2 finite numbers, got {self.normal!r}")
+        a = finite_array(self.normal, (2,), "HalfSpace.normal")
+        offset = real(self.offset, "HalfSpace.offset (m)")
         norm = float(np.linalg.norm(a))
         if norm == 0.0:
             raise ConfigurationError("HalfSpace.normal must be non-zero")
         object.__setattr__(self, "normal", (float(a[0] / norm), float(a[1] / norm)))
-        object.__setattr__(self, "offset", float(self.offset) / norm)
+        object.__setattr__(self, "offset", offset / norm)
 
     def contains(self, p: np.ndarray) -> np.ndarray:
         """Whether points satisfy the half-space.

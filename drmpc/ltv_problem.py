@@ -63,7 +63,8 @@ class RawSolve:
     ok : bool
         Whether the plan is usable.
     status : str
-        ``"optimal"`` or ``"optimal_inaccurate"`` when ``ok``.
+        ``"optimal"`` or ``"optimal_inaccurate"`` when ``ok``; otherwise ``"failed"``,
+        ``"solver_error"`` or ``"not_called"`` (the data were not finite).
     solver_status : str
         Raw solver status.
     X : numpy.ndarray or None

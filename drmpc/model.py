@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from drmpc.errors import ConfigurationError, DimensionError
+from drmpc.errors import DimensionError
+from drmpc.validation import integer, real
 
 
 @dataclass(frozen=True)
@@ -72,15 +73,19 @@ class UnicycleModel:
     _fn: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if self.h <= 0 or self.r <= 0 or self.R <= 0:
-            raise ConfigurationError(f"h, r, R must be > 0, got {self.h}, {self.r}, {self.R}")
-        e = np.asarray(self.e_list, dtype=float)
+        real(self.h, "h (s)", low=0.0, low_open=True)
+        real(self.r, "r (m)", low=0.0, low_open=True)
+        real(self.R, "R (m)", low=0.0, low_open=True)
+        try:
+            e = np.asarray(self.e_list, dtype=float)
+        except (TypeError, ValueError):
+            raise DimensionError(f"e_list must be numbers of shape (p, 2), got {self.e_list!r}"
+                                 ) from None
         if e.ndim != 2 or e.shape[1] != 2 or e.shape[0] < 1:
             raise DimensionError(f"e_list must have shape (p, 2), got {e.shape}")
-        if not (isinstance(self.steps_per_period, int) and self.steps_per_period >= 1):
-            raise ConfigurationError(
-                f"steps_per_period must be a positive integer, got {self.steps_per_period!r}"
-            )
+        if not np.all(np.isfinite(e)):
+            raise DimensionError(f"e_list must be finite, got {self.e_list!r}")
+        integer(self.steps_per_period, "steps_per_period", low=1)
         object.__setattr__(self, "e_list", tuple((float(a), float(b)) for a, b in e))
         self._build()
 

@@ -66,14 +66,20 @@ def reference_positions(
         goal = np.asarray(reference.position)
         speed = cruise_speed if reference.speed is None else reference.speed
     else:
-        arr = np.asarray(reference, dtype=float)
-        if arr.shape == (horizon + 1, 2):
-            return arr[1:].copy()
-        if arr.shape != (2,):
+        try:
+            arr = np.asarray(reference, dtype=float)
+        except (TypeError, ValueError):
+            raise DimensionError(f"reference must be a Goal, a (2,) goal or an ({horizon + 1}, "
+                                 f"2) path, got {reference!r}") from None
+        if arr.shape not in ((horizon + 1, 2), (2,)):
             raise DimensionError(
                 f"reference must be a Goal, a (2,) goal or an ({horizon + 1}, 2) path, "
                 f"got shape {arr.shape}"
             )
+        if not np.all(np.isfinite(arr)):
+            raise DimensionError(f"reference must be finite, got {arr}")
+        if arr.shape == (horizon + 1, 2):
+            return arr[1:].copy()
         goal, speed = arr, cruise_speed
     p0 = np.asarray(x0, dtype=float)[:2]
     delta = goal - p0

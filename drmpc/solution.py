@@ -56,9 +56,11 @@ class MPCSolution:
         ``normal . p_1 > stage1_offsets + tightening[0]`` as a violation (for
         :class:`~drmpc.NominalMPC` the tightening is zero).
     solver_status : str
-        The solver's raw status string (e.g. Clarabel's ``"Solved"``).
+        The solver's raw status string (e.g. Clarabel's ``"Solved"``); when the solver was not
+        called (a non-finite linearization or tightening), the reason instead.
     message : str
-        Why a fallback happened (empty otherwise).
+        Why a fallback happened (empty otherwise): ``"solver returned '<status>'"`` or
+        ``"solver not called: <reason>"``.
     """
 
     status: str

@@ -9,23 +9,30 @@ import numpy as np
 
 from drmpc.ambiguity import AmbiguityLike
 from drmpc.config import MPCConfig
-from drmpc.errors import ConfigurationError, DimensionError
+from drmpc.errors import ConfigurationError
 from drmpc.fallback import brake_plan, shift_plan
 from drmpc.geometry import HalfSpace, Obstacle, edge_constraints, linearize_obstacles
 from drmpc.ltv_problem import CvxpyLTVProblem, RawSolve, StepData
 from drmpc.model import Linearization, UnicycleModel
 from drmpc.reference import Goal, reference_headings, reference_positions
 from drmpc.solution import MPCSolution
+from drmpc.validation import finite_array
 
 
 def as_vector(value: object, size: int, name: str) -> np.ndarray:
     """Validate a finite float vector of a given length (raise :class:`DimensionError`)."""
-    arr = np.asarray(value, dtype=float).reshape(-1)
-    if arr.shape != (size,):
-        raise DimensionError(f"{name} must have shape ({size},), got {np.shape(value)}")
-    if not np.all(np.isfinite(arr)):
-        raise DimensionError(f"{name} must be finite, got {arr}")
-    return arr
+    return finite_array(value, (size,), name)
+
+
+def _is_finite(lin: Linearization) -> bool:
+    """Whether the roll-out and every Jacobian of a linearization are finite."""
+    return bool(np.isfinite(lin.x_nom).all() and np.isfinite(lin.A).all()
+                and np.isfinite(lin.B).all() and np.isfinite(lin.c).all())
+
+
+def _not_solved(reason: str) -> RawSolve:
+    """Return the result of a step on which the solver is not called (``reason`` says why)."""
+    return RawSolve(False, "not_called", reason, None, None, None, np.nan, np.nan, -1)
 
 
 class BaseMPC:
@@ -131,11 +138,50 @@ class BaseMPC:
             Never raises on solver failure: the status says what happened.
         """
         t_start = time.perf_counter()
+        x0, alpha, d_prev, lin, ref = self._prepare(x0, alpha, reference, d_prev)
+        lin_ok = _is_finite(lin)
+        # a non-finite roll-out (e.g. absurd weights) gives no usable linearization points:
+        # the geometry is then taken at the current position and no solver is called
+        positions = lin.x_nom[1:, :2] if lin_ok else np.tile(x0[:2], (self.cfg.horizon, 1))
+        normals, offsets = self.constraint_geometry(positions)
+        tau = (self._tightening(lin, normals, ambiguity) if lin_ok
+               else np.zeros(normals.shape[:2]))
+        data = StepData(x0=x0, lin=lin, reference=ref, heading=reference_headings(ref, x0),
+                        d_prev=d_prev, normals=normals,
+                        offsets=offsets, tightening=tau)
+        if not lin_ok:
+            raw = _not_solved("non-finite linearization (check alpha and x0)")
+        elif not np.all(np.isfinite(tau)):
+            # e.g. an infinite radius or NaN atoms from the learner: do not feed the solver
+            raw = _not_solved("non-finite tightening (check the ambiguity set)")
+        else:
+            raw = self._solve_backend(data, ambiguity)
+        return self._finish(raw, data, alpha, t_start)
+
+    def _prepare(self, x0: object, alpha: object, reference: object, d_prev: object
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Linearization, np.ndarray]:
+        """Validate the arguments of ``solve`` and linearize around the nominal plan.
+
+        Returns
+        -------
+        x0 : numpy.ndarray
+            Shape ``(3,)``.
+        alpha : numpy.ndarray
+            Weights of the model used, shape ``(p,)`` (``fixed_alpha`` if the controller has
+            one).
+        d_prev : numpy.ndarray
+            Wheel speeds of the last period, clipped to the bounds (rad/s), shape ``(2,)``.
+        lin : Linearization
+            Along the previous plan shifted by one period, or ``d_prev`` held.
+        ref : numpy.ndarray
+            Reference positions of stages 1..N (m), shape ``(N, 2)``.
+        """
         cfg = self.cfg
         x0 = as_vector(x0, 3, "x0")
         alpha = as_vector(alpha, self.model.p, "alpha")
         if reference is None:
             raise ConfigurationError("solve needs a reference: a Goal, a (2,) goal or a path")
+        ref = reference_positions(reference, x0, cfg.horizon, self.model.dt, cfg.cruise_speed)
         if d_prev is None:
             d_prev = np.zeros(2) if self._prev_plan_d is None else self._prev_plan_d[0]
         d_prev = np.clip(as_vector(d_prev, 2, "d_prev"), cfg.vmin, cfg.v_max)
@@ -144,19 +190,9 @@ class BaseMPC:
             d_nom = np.tile(d_prev, (cfg.horizon, 1))
         else:
             d_nom = shift_plan(self._prev_plan_d)
-        lin = self.model.linearize(x0, d_nom, alpha)
-        ref = reference_positions(reference, x0, cfg.horizon, self.model.dt, cfg.cruise_speed)
-        normals, offsets = self.constraint_geometry(lin.x_nom[1:, :2])
-        tau = self._tightening(lin, normals, ambiguity)
-        data = StepData(x0=x0, lin=lin, reference=ref, heading=reference_headings(ref, x0),
-                        d_prev=d_prev, normals=normals,
-                        offsets=offsets, tightening=tau)
-        if np.all(np.isfinite(tau)):
-            raw = self._solve_backend(data, ambiguity)
-        else:  # e.g. an infinite radius or NaN atoms from the learner: do not feed the solver
-            raw = RawSolve(False, "failed", "non-finite tightening (check the ambiguity set)",
-                           None, None, None, np.nan, np.nan, -1)
-        return self._finish(raw, data, alpha, t_start)
+        with np.errstate(over="ignore", invalid="ignore"):
+            lin = self.model.linearize(x0, d_nom, alpha)
+        return x0, alpha, d_prev, lin, ref
 
     # ------------------------------------------------------------------ hooks
     def _model_alpha(self, alpha: np.ndarray) -> np.ndarray:
@@ -189,8 +225,10 @@ class BaseMPC:
             else:
                 plan_d = brake_plan(data.d_prev, cfg.dv_max, cfg.horizon)
                 status, fallback = "fallback_brake", "brake"
-            plan_x = self.model.rollout(data.x0, plan_d, alpha)
-            message = f"solver returned {raw.solver_status!r}"
+            with np.errstate(over="ignore", invalid="ignore"):
+                plan_x = self.model.rollout(data.x0, plan_d, alpha)
+            message = (f"solver not called: {raw.solver_status}" if raw.status == "not_called"
+                       else f"solver returned {raw.solver_status!r}")
         self._prev_plan_d = np.array(plan_d)
         return MPCSolution(
             status=status,

@@ -10,13 +10,11 @@ import numpy as np
 
 from drmpc.ambiguity import AmbiguityLike
 from drmpc.config import MPCConfig
-from drmpc.controllers.base import BaseMPC, as_vector
-from drmpc.errors import ConfigurationError
-from drmpc.fallback import shift_plan
+from drmpc.controllers.base import BaseMPC, _is_finite, _not_solved
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.ltv_problem import RawSolve, StepData
 from drmpc.model import UnicycleModel
-from drmpc.reference import Goal, reference_headings, reference_positions
+from drmpc.reference import Goal, reference_headings
 from drmpc.solution import MPCSolution
 
 _IPOPT_OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -120,33 +118,26 @@ class NonlinearMPC(BaseMPC):
         See :meth:`drmpc.controllers.base.BaseMPC.solve`; ``ambiguity`` is ignored.
         """
         t_start = time.perf_counter()
-        cfg, N = self.cfg, self.cfg.horizon
-        x0 = as_vector(x0, 3, "x0")
-        alpha = as_vector(alpha, self.model.p, "alpha")
-        if reference is None:
-            raise ConfigurationError("solve needs a reference: a Goal, a (2,) goal or a path")
-        if d_prev is None:
-            d_prev = np.zeros(2) if self._prev_plan_d is None else self._prev_plan_d[0]
-        d_prev = np.clip(as_vector(d_prev, 2, "d_prev"), cfg.vmin, cfg.v_max)
-        d_nom = (np.tile(d_prev, (N, 1)) if self._prev_plan_d is None
-                 else shift_plan(self._prev_plan_d))
-        lin = self.model.linearize(x0, d_nom, alpha)
-        ref = reference_positions(reference, x0, N, self.model.dt, cfg.cruise_speed)
-        opti = self._opti
-        opti.set_value(self._p_x0, x0)
-        opti.set_value(self._p_alpha, alpha)
+        N = self.cfg.horizon
+        x0, alpha, d_prev, lin, ref = self._prepare(x0, alpha, reference, d_prev)
         heading = reference_headings(ref, x0)
-        opti.set_value(self._p_ref, ref.T)
-        opti.set_value(self._p_theta, heading[None, :])
-        opti.set_value(self._p_dprev, d_prev)
-        opti.set_initial(self._X, lin.x_nom.T)
-        opti.set_initial(self._D, d_nom.T)
-        if self._slack is not None:
-            opti.set_initial(self._slack, 0.0)
-        normals, offsets = self.constraint_geometry(lin.x_nom[1:, :2])
-        raw = self._run(opti)
-        if raw.ok:
-            normals, offsets = self.constraint_geometry(raw.X[1:, :2])
+        if not _is_finite(lin):
+            positions = np.tile(x0[:2], (N, 1))
+            raw = _not_solved("non-finite linearization (check alpha and x0)")
+        else:
+            opti = self._opti
+            opti.set_value(self._p_x0, x0)
+            opti.set_value(self._p_alpha, alpha)
+            opti.set_value(self._p_ref, ref.T)
+            opti.set_value(self._p_theta, heading[None, :])
+            opti.set_value(self._p_dprev, d_prev)
+            opti.set_initial(self._X, lin.x_nom.T)
+            opti.set_initial(self._D, lin.d_nom.T)
+            if self._slack is not None:
+                opti.set_initial(self._slack, 0.0)
+            raw = self._run(opti)
+            positions = raw.X[1:, :2] if raw.ok else lin.x_nom[1:, :2]
+        normals, offsets = self.constraint_geometry(positions)
         data = StepData(x0=x0, lin=lin, reference=ref, heading=heading,
                         d_prev=d_prev, normals=normals,
                         offsets=offsets, tightening=np.zeros((N, self.K)))

@@ -325,3 +325,37 @@ def test_non_finite_ambiguity_falls_back_instead_of_raising(model, small_cfg, ob
         ctrl.reset()
         sol = ctrl.solve(X0, ALPHA, amb, GOAL, D0)
         assert sol.status == "fallback_brake" and "non-finite" in sol.solver_status
+
+
+@pytest.mark.parametrize("backend", ["cvxpy", "clarabel"])
+def test_nan_radius_falls_back_to_the_shifted_plan_and_says_why(model, small_cfg, obstacles,
+                                                                edges, ambiguity, backend):
+    ctrl = DRMPC(model, dataclasses.replace(small_cfg, backend=backend), obstacles, edges)
+    first = ctrl.solve(X0, ALPHA, ambiguity, GOAL, D0)
+    assert first.solved
+    bad = SimpleAmbiguity(ambiguity.atoms, ambiguity.center, float("nan"))
+    sol = ctrl.solve(X0, ALPHA, bad, GOAL, first.d)
+    assert sol.status == "fallback_shift" and np.allclose(sol.d, first.plan_d[1])
+    assert sol.message.startswith("solver not called") and "tightening" in sol.message
+    assert np.isnan(sol.cost) and np.isnan(sol.max_slack)
+
+
+@pytest.mark.parametrize("cls", [NominalMPC, DRMPC])
+def test_weights_that_overflow_the_model_fall_back_without_calling_the_solver(model, small_cfg,
+                                                                              obstacles, edges,
+                                                                              ambiguity, cls):
+    ctrl = cls(model, small_cfg, obstacles, edges)
+    sol = ctrl.solve(X0, np.array([1e300, 0.4, 0.0]), ambiguity, GOAL, D0)
+    assert sol.status == "fallback_brake" and "linearization" in sol.message
+    assert sol.iterations == -1 and np.all(np.isfinite(sol.d))
+    assert np.allclose(sol.d, D0 - small_cfg.dv_max)  # braking at the rate limit: 8 -> 4
+    # the next, sane call solves normally
+    assert ctrl.solve(X0, ALPHA, ambiguity, GOAL, sol.d).solved
+
+
+def test_nonlinear_mpc_falls_back_on_weights_that_overflow_the_model(model, small_cfg):
+    from drmpc import NonlinearMPC
+
+    ctrl = NonlinearMPC(model, small_cfg, [Obstacle((1.0, 0.5), 0.2)])
+    sol = ctrl.solve(X0, np.array([1e300, 0.4, 0.0]), None, GOAL, D0)
+    assert sol.status == "fallback_brake" and "linearization" in sol.message

@@ -1,0 +1,102 @@
+"""Checks of user-facing arguments, raising the package's own exceptions.
+
+Every constructor and ``solve`` validates its arguments with these helpers, so a wrong value
+fails early with a :class:`~drmpc.errors.ConfigurationError` or
+:class:`~drmpc.errors.DimensionError` that names the argument, instead of a numpy, cvxpy or
+CasADi error from deep inside a solve.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+
+from drmpc.errors import ConfigurationError, DimensionError
+
+
+def real(value: object, name: str, *, low: float = -math.inf, low_open: bool = False,
+         high: float = math.inf) -> float:
+    """Return ``value`` as a finite float in the given range.
+
+    Parameters
+    ----------
+    value : object
+        The argument (a real number; bools are rejected).
+    name : str
+        Its name, for the message.
+    low : float
+        Lower bound (inclusive unless ``low_open``).
+    low_open : bool
+        Whether the lower bound is excluded.
+    high : float
+        Upper bound (inclusive).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ConfigurationError
+        If ``value`` is not a finite real number in the range.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigurationError(f"{name} must be a real number, got {value!r}")
+    v = float(value)
+    below = v <= low if low_open else v < low
+    if not math.isfinite(v) or below or v > high:
+        bound = "(" if low_open else "["
+        raise ConfigurationError(
+            f"{name} must be finite and lie in {bound}{low}, {high}], got {value!r}")
+    return v
+
+
+def integer(value: object, name: str, *, low: int) -> int:
+    """Return ``value`` as an int ``>= low`` (bools and floats are rejected).
+
+    Raises
+    ------
+    ConfigurationError
+        If ``value`` is not an integer ``>= low``.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
+        raise ConfigurationError(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def finite_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """Return ``value`` as a finite float array of the given shape.
+
+    Parameters
+    ----------
+    value : object
+        Array-like argument.
+    shape : tuple of int
+        Expected shape (a 1-d shape also accepts any array with that many elements, e.g. a
+        column vector).
+    name : str
+        Its name, for the message.
+
+    Returns
+    -------
+    numpy.ndarray
+
+    Raises
+    ------
+    DimensionError
+        If ``value`` is not numeric, has another shape, or holds a NaN or an infinity.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DimensionError(f"{name} must be numeric with shape {shape}, got {value!r}"
+                             ) from None
+    if len(shape) == 1:
+        arr = arr.reshape(-1)
+    if arr.shape != shape:
+        raise DimensionError(f"{name} must have shape {shape}, got {np.shape(value)}")
+    if not np.all(np.isfinite(arr)):
+        raise DimensionError(f"{name} must be finite, got {arr}")
+    return arr
