@@ -186,13 +186,17 @@ def run_command(
 
         with console.status("drawing figures"):
             written += [p.name for p in save_run_figures(result, out, gif=gif)]
-    ttg = metrics["time_to_goal"]
+    def show(key, fmt, scale=1.0, none="–"):
+        value = metrics[key]
+        return none if value is None else fmt.format(scale * value)
+
     console.print(
         f"[bold]{sc.name} / {name} / seed {seed}[/bold]: "
-        f"collision={metrics['collision']}  min_clearance={metrics['min_clearance']:.4f} m  "
-        f"max_violation_rate={metrics['max_violation_rate']:.4f}  "
-        f"time_to_goal={'not reached' if ttg is None else f'{ttg:.2f} s'}  "
-        f"solve_time_median={1e3 * (metrics['solve_time_median'] or float('nan')):.2f} ms  "
+        f"collision={metrics['collision']}  "
+        f"min_clearance={show('min_clearance', '{:.4f} m', none='no obstacle or edge')}  "
+        f"max_violation_rate={show('max_violation_rate', '{:.4f}')}  "
+        f"time_to_goal={show('time_to_goal', '{:.2f} s', none='not reached')}  "
+        f"solve_time_median={show('solve_time_median', '{:.2f} ms', 1e3, 'no solve')}  "
         f"wall={metrics['run_wall_time']:.2f} s for {result.t[-1]:.2f} s simulated")
     console.print(f"wrote {', '.join(written)} to {out.resolve()}")
 

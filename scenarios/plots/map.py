@@ -46,7 +46,9 @@ def plot_map(results: Sequence, ax=None, title: str | None = None, legend_inside
                 lo[1], hi[1] = (min(lo[1], bound - 0.3), hi[1]) if ny < 0 else \
                     (lo[1], max(hi[1], bound + 0.3))
     span = hi - lo
-    fig, ax = new_axes(ax, figsize=(min(14, 1.2 + 1.0 * span[0]), min(8, 1.5 + 1.0 * span[1])))
+    width = min(14.0, 4.5 + span[0])
+    height = min(8.0, 1.3 + (width - 3.8) * span[1] / span[0])
+    fig, ax = new_axes(ax, figsize=(width, height))
     if sc is not None:
         for i, z in enumerate(sc.zones):
             ax.add_patch(Polygon(z.vertices(), closed=True, alpha=0.45, lw=0,
@@ -65,7 +67,12 @@ def plot_map(results: Sequence, ax=None, title: str | None = None, legend_inside
                 label="reference path")
     for r in results:
         col = controller_color(r.controller)
-        tag = "collision" if r.collision else f"min clearance {100 * r.min_clearance:.1f} cm"
+        if r.collision:
+            tag = "collision"
+        elif np.isfinite(r.min_clearance):
+            tag = f"min clearance {100 * r.min_clearance:.1f} cm"
+        else:
+            tag = "no obstacle or edge"
         ax.plot(r.x[:, 0], r.x[:, 1], color=col, lw=1.6, zorder=4,
                 label=f"{r.controller} ({tag})")
         bad = r.min_clearance_t < 0
