@@ -5,7 +5,7 @@ Environments with Finite-sample Guarantees". See docs/learning.md.
 """
 
 from learning.ambiguity import AmbiguitySet
-from learning.errors import ConfigurationError, LearningError, ShapeError
+from learning.errors import ConfigurationError, LearningError, NonFiniteError, ShapeError
 from learning.estimators import Estimate
 from learning.learner import PLearner
 from learning.predictors import (
@@ -22,6 +22,7 @@ __all__ = [
     "Estimate",
     "FunctionPredictors",
     "LearningError",
+    "NonFiniteError",
     "PAPER_E",
     "PLearner",
     "PredictorSet",

@@ -16,3 +16,11 @@ class ConfigurationError(LearningError, ValueError):
 
 class ShapeError(LearningError, ValueError):
     """An array passed to the learner does not have the documented shape."""
+
+
+class NonFiniteError(LearningError, ValueError):
+    """An argument that must be finite (a state or an input) holds a NaN or an infinity.
+
+    Raised by :meth:`learning.PLearner.ambiguity_set`; :meth:`learning.PLearner.update`
+    never raises it (a non-finite measurement is rejected and counted instead).
+    """

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from typing import Literal
 
 import numpy as np
 
 from learning.ambiguity import AmbiguitySet
-from learning.errors import ConfigurationError, LearningError, ShapeError
+from learning.errors import ConfigurationError, LearningError, NonFiniteError, ShapeError
 from learning.estimators import DefaultEstimator, Estimate, PaperEstimator
 from learning.predictors import PredictorSet
 from learning.radius import data_driven_radius, eps_lemma
@@ -21,15 +22,47 @@ _isfinite = math.isfinite
 
 
 def _as_floats(v: object, size: int, name: str) -> list[float]:
+    """Return a measurement as a list of ``size`` floats (hot path: no numpy temporaries)."""
     if type(v) is np.ndarray:
-        out = v.tolist()
         if v.ndim != 1:
             raise ShapeError(f"{name} must have shape ({size},), got {v.shape}")
+        out = v.tolist()
     else:
-        out = [float(a) for a in v]  # type: ignore[union-attr]
+        try:
+            out = [float(a) for a in v]  # type: ignore[union-attr]
+        except (TypeError, ValueError):
+            raise ShapeError(f"{name} must be a sequence of {size} numbers, got {v!r}") from None
     if len(out) != size:
         raise ShapeError(f"{name} must have length {size}, got {len(out)}")
     return out
+
+
+def _finite_vector(v: object, size: int, name: str) -> np.ndarray:
+    """Return ``v`` as a finite float array of shape (size,) (ShapeError / NonFiniteError)."""
+    try:
+        arr = np.asarray(v, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ShapeError(f"{name} must be {size} numbers, got {v!r}") from None
+    if arr.shape != (size,):
+        raise ShapeError(f"{name} must have shape ({size},), got {np.shape(v)}")
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+def _real(value: object, name: str, low: float, high: float = math.inf, *,
+          open_low: bool = True, open_high: bool = True) -> float:
+    """Return ``value`` as a float in the given interval (ConfigurationError otherwise)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigurationError(f"{name} must be a real number, got {value!r}")
+    v = float(value)
+    ok_low = v > low if open_low else v >= low
+    ok_high = v < high if open_high else v <= high
+    if not (ok_low and ok_high and math.isfinite(v)):
+        lb, hb = ("(" if open_low else "["), (")" if open_high else "]")
+        raise ConfigurationError(f"{name} must be finite and lie in {lb}{low}, {high}{hb}, "
+                                 f"got {value!r}")
+    return v
 
 
 class PLearner:
@@ -74,8 +107,10 @@ class PLearner:
     -----
     Cost of :meth:`update`: O(p^2 n), independent of T0 (rolling compensated sums, see
     :class:`learning.window.RollingWindow`). ``alpha`` is solved lazily on access and cached
-    until the next update. Non-finite measurements are rejected (``update`` returns False)
-    and leave the learner unchanged.
+    until the next update. Non-finite measurements (or measurements so large that the
+    predictors or the window's per-sample terms overflow) are rejected (``update`` returns
+    False) and leave the learner unchanged; :meth:`ambiguity_set` raises
+    :class:`~learning.errors.NonFiniteError` for a non-finite ``d`` or ``x``.
     """
 
     def __init__(self, predictors: PredictorSet, T0: int = 300, beta: float = 0.05,
@@ -83,22 +118,21 @@ class PLearner:
                  mode: Literal["default", "paper"] = "default", delta: float = 0.05,
                  lam: float = 1e-8, alpha0: np.ndarray | None = None,
                  radius_rule: Literal["theorem", "data"] = "theorem") -> None:
-        if not isinstance(T0, int | np.integer) or T0 < 1:
+        if not isinstance(predictors, PredictorSet):
+            raise ConfigurationError(
+                f"predictors must be a PredictorSet (e.g. learning.unicycle_predictors()), got "
+                f"{type(predictors).__name__}")
+        if isinstance(T0, bool) or not isinstance(T0, numbers.Integral) or T0 < 1:
             raise ConfigurationError(f"T0 must be a positive integer, got {T0!r}")
-        if not 0.0 < beta < 1.0:
-            raise ConfigurationError(f"beta must lie in (0, 1), got {beta}")
-        if not 0.0 < delta < 1.0:
-            raise ConfigurationError(f"delta must lie in (0, 1), got {delta}")
-        if not (sigma > 0.0 and math.isfinite(sigma)):
-            raise ConfigurationError(f"sigma must be positive and finite, got {sigma}")
-        if theta < 0.0:
-            raise ConfigurationError(f"theta must be >= 0, got {theta}")
+        beta = _real(beta, "beta", 0.0, 1.0)
+        delta = _real(delta, "delta", 0.0, 1.0)
+        sigma = _real(sigma, "sigma", 0.0)
+        theta = _real(theta, "theta", 0.0, open_low=False)
+        lam = _real(lam, "lam", 0.0)
         if radius_rule not in ("theorem", "data"):
             raise ConfigurationError(
                 f"radius_rule must be 'theorem' or 'data', got {radius_rule!r}")
         self.radius_rule = radius_rule
-        if not lam > 0.0:
-            raise ConfigurationError(f"lam must be positive, got {lam}")
         self.predictors = predictors
         self.n, self.m, self.p = int(predictors.n), int(predictors.m), int(predictors.p)
         self.T0, self.beta, self.theta, self.sigma = int(T0), float(beta), float(theta), sigma
@@ -106,9 +140,10 @@ class PLearner:
         if alpha0 is None:
             alpha0 = np.zeros(self.p)
             alpha0[0] = 1.0
-        alpha0 = np.asarray(alpha0, dtype=float).reshape(-1)
-        if alpha0.shape != (self.p,):
-            raise ShapeError(f"alpha0 must have shape ({self.p},), got {alpha0.shape}")
+        try:
+            alpha0 = _finite_vector(alpha0, self.p, "alpha0")
+        except NonFiniteError as exc:
+            raise ConfigurationError(str(exc)) from None
         if mode == "paper":
             angle = tuple(getattr(predictors, "angle_components", ()))
             self._est: PaperEstimator | DefaultEstimator = PaperEstimator(
@@ -169,6 +204,10 @@ class PLearner:
                 self.n_rejected += 1
                 return False
         terms, extra = self._est.terms(F, xn)
+        for v in terms:  # an overflow here would poison the rolling sums (inf - inf)
+            if not _isfinite(v):
+                self.n_rejected += 1
+                return False
         row = F + xn
         if extra is not None:
             row.append(extra)
@@ -245,16 +284,12 @@ class PLearner:
         -------
         AmbiguitySet
         """
-        d = np.asarray(d, dtype=float).reshape(-1)
-        if d.shape != (self.m,):
-            raise ShapeError(f"d must have shape ({self.m},), got {d.shape}")
+        d = _finite_vector(d, self.m, "d")
         if x is None:
             if self._x_t is None:
                 raise LearningError("no state measured yet: pass x to ambiguity_set")
             x = np.array(self._x_t)
-        x = np.asarray(x, dtype=float).reshape(-1)
-        if x.shape != (self.n,):
-            raise ShapeError(f"x must have shape ({self.n},), got {x.shape}")
+        x = _finite_vector(x, self.n, "x")
         t_now = self._t if t is None else t
         est = self.estimate()
         alpha = est.alpha

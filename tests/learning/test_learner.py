@@ -226,3 +226,111 @@ def test_default_alpha_always_sums_to_one():
 def test_invalid_radius_rule_raises():
     with pytest.raises(ConfigurationError):
         PLearner(unicycle_predictors(), radius_rule="magic")
+
+
+@pytest.mark.parametrize("kwargs", [dict(T0=True), dict(T0=2.5), dict(beta=float("nan")),
+                                    dict(delta=0.0), dict(sigma=float("inf")),
+                                    dict(sigma="0.5"), dict(theta=float("nan")),
+                                    dict(theta=float("inf")), dict(lam=0.0),
+                                    dict(lam=float("inf")), dict(alpha0=[np.nan, 0.0, 1.0]),
+                                    dict(alpha0=[1.0, np.inf, 0.0], mode="paper")])
+def test_non_finite_or_mistyped_configuration_raises_configuration_error(kwargs):
+    with pytest.raises(ConfigurationError) as err:
+        PLearner(unicycle_predictors(), **kwargs)
+    assert next(k for k in kwargs if k != "mode") in str(err.value)
+
+
+def test_predictors_must_be_a_predictor_set():
+    with pytest.raises(ConfigurationError):
+        PLearner(None)
+    with pytest.raises(ConfigurationError):
+        PLearner(lambda t, x, d: x)
+
+
+def test_malformed_measurements_raise_shape_error_not_a_numpy_error():
+    L = PLearner(unicycle_predictors())
+    for bad in (["a", 0.0, 0.0], 1.0, [[0.0, 0.0, 0.0]], None):
+        with pytest.raises(ShapeError):
+            L.update(bad, np.zeros(2), np.zeros(3))
+    assert L.T == 0
+
+
+def test_overflowing_measurements_are_rejected_like_non_finite_ones():
+    pred, _, X, D = _paper_like_data(30)
+    L = PLearner(pred, T0=20)
+    for k in range(25):
+        L.update(X[k], D[k], X[k + 1])
+    before = L.alpha
+    # finite numbers whose predictions overflow to inf
+    assert not L.update(np.array([1e308, 0.0, 0.0]), np.array([1e308, 1e308]), X[26])
+    assert L.n_rejected == 1 and L.T == 20
+    np.testing.assert_array_equal(L.alpha, before)
+
+
+def test_ambiguity_set_rejects_a_non_finite_candidate_input_or_state():
+    from learning import NonFiniteError
+
+    pred, _, X, D = _paper_like_data(10)
+    L = PLearner(pred)
+    for k in range(10):
+        L.update(X[k], D[k], X[k + 1])
+    with pytest.raises(NonFiniteError):
+        L.ambiguity_set(np.array([np.nan, 10.0]))
+    with pytest.raises(NonFiniteError):
+        L.ambiguity_set(D[0], x=np.array([0.0, np.inf, 0.0]))
+    with pytest.raises(ShapeError):
+        L.ambiguity_set(np.zeros(3))
+    assert issubclass(NonFiniteError, LearningError)
+
+
+def test_paper_mode_gamma_c_H_and_confidence_follow_from_the_window_by_hand():
+    # Independent recomputation from the raw window: P_k, eta = max ||P_k f^(i)_k||,
+    # A = (1/T) sum <f^(j), P f^(i)>, sigma_min the smallest singular value above sigma,
+    # c = sigma e eta sqrt(n p) / sigma_min, gamma = n c + theta (Simulations section),
+    # H = (1/T) sum_i sum_k ||f^(i)_k - f^(i)_t|| (Theorem "ambiguityP"), and eq. "modgua".
+    pred, _, X, D = _paper_like_data(500, seed=4)
+    sigma, theta, beta, n, p = 5e-4, 0.01, 0.05, 3, 3
+    L = PLearner(pred, T0=200, mode="paper", sigma=sigma, theta=theta, beta=beta)
+    for k in range(500):
+        L.update(X[k], D[k], X[k + 1])
+    F, Xn = L.window()
+    Fw = pred.batch(np.arange(300, 500), X[300:500], D[300:500])   # the window, recomputed
+    np.testing.assert_allclose(F, Fw, rtol=0, atol=1e-15)
+    T = 200
+    mx = np.abs(Fw).max(axis=1)                                   # (T, n)
+    P = 1.0 / (math.sqrt(p) * mx)
+    P[:, 2] = 1.0
+    PF = Fw * P[:, None, :]
+    eta = np.linalg.norm(PF, axis=-1).max()
+    A = np.array([[np.sum(Fw[:, j] * PF[:, i]) / T for j in range(p)] for i in range(p)])
+    s = np.linalg.svd(A, compute_uv=False)
+    smin = s[s > sigma].min()
+    c = sigma * math.e * eta * math.sqrt(n * p) / smin
+    gamma = n * c + theta
+    d = np.array([10.5, 9.5])
+    amb = L.ambiguity_set(d)
+    est = L.estimate()
+    assert est.eta == pytest.approx(eta, rel=1e-12)
+    assert est.sigma_min == pytest.approx(smin, rel=1e-9)
+    assert est.c == pytest.approx(c, rel=1e-9)
+    assert amb.gamma == pytest.approx(gamma, rel=1e-9)
+    Ft = pred(500, X[500], d)
+    H = sum(np.linalg.norm(Fw[k, i] - Ft[i]) for k in range(T) for i in range(p)) / T
+    assert amb.H == pytest.approx(H, rel=1e-12)
+    expo = (n * c - gamma) ** 2 * T**2 / (2 * ((2 * T - 1) * c * gamma + n * c**2))
+    assert amb.confidence == pytest.approx((1 - beta) * (1 - math.exp(-expo)), rel=1e-9)
+
+
+def test_default_mode_H_is_the_predictor_difference_sum_by_hand():
+    pred, _, X, D = _paper_like_data(300, seed=6)
+    L = PLearner(pred, T0=100)
+    for k in range(300):
+        L.update(X[k], D[k], X[k + 1])
+    d = np.array([9.0, 11.0])
+    amb = L.ambiguity_set(d)
+    Fw = pred.batch(np.arange(200, 300), X[200:300], D[200:300])
+    Ft = pred(300, X[300], d)
+    H = sum(np.linalg.norm((Fw[k, i] - Fw[k, 0]) - (Ft[i] - Ft[0]))
+            for k in range(100) for i in (1, 2)) / 100
+    assert amb.H == pytest.approx(H, rel=1e-12)
+    assert amb.confidence == pytest.approx(1 - 0.05 - 0.05)
