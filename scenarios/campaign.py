@@ -176,7 +176,12 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
     Returns
     -------
     pandas.DataFrame
-        One row per spec, from :func:`write_summary`.
+        One row per finished spec, from :func:`write_summary`.
+
+    Raises
+    ------
+    CampaignError
+        If some runs raised; every other run has finished and is saved first.
     """
     specs = list(dict.fromkeys(specs))
     out = Path(out)
@@ -190,20 +195,33 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
         else:
             todo.append(spec)
             _remove_stale_tmp(out, spec)
+    failures: list[tuple[RunSpec, BaseException]] = []
     if todo:
         if scheduler == "synchronous":
             for spec in todo:
-                metrics = run_one(spec, out, run_function)
+                try:
+                    metrics = run_one(spec, out, run_function)
+                except Exception as err:  # reported below; the other runs go on
+                    failures.append((spec, err))
+                    continue
                 if on_done is not None:
                     on_done(spec, metrics)
         else:
-            _run_on_dask(todo, out, scheduler, n_workers, run_function, on_done)
-    return write_summary(out, specs)
+            failures = _run_on_dask(todo, out, scheduler, n_workers, run_function, on_done)
+    summary = write_summary(out, specs)
+    if failures:
+        spec, err = failures[0]
+        raise CampaignError(
+            f"{len(failures)} of {len(todo)} runs failed (the others are saved; fix and run "
+            f"again to resume); first: {spec.scenario_label}/{spec.controller}/seed "
+            f"{spec.seed}: {type(err).__name__}: {err}")
+    return summary
 
 
 def _run_on_dask(todo: Sequence[RunSpec], out: Path, scheduler: str | None, n_workers: int,
                  run_function: RunFunction | None,
-                 on_done: Callable[[RunSpec, dict[str, Any]], None] | None) -> None:
+                 on_done: Callable[[RunSpec, dict[str, Any]], None] | None
+                 ) -> list[tuple[RunSpec, BaseException]]:
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -222,11 +240,17 @@ def _run_on_dask(todo: Sequence[RunSpec], out: Path, scheduler: str | None, n_wo
         futures = {client.submit(run_one, spec, str(out.resolve()), run_function,
                                  key=f"run-{spec.scenario_label}-{spec.controller}-{spec.seed}-"
                                      f"{time.time_ns()}", pure=False): spec for spec in todo}
+        failures = []
         for future in as_completed(futures):
             spec = futures[future]
-            metrics = future.result()
+            try:
+                metrics = future.result()
+            except Exception as err:  # reported by the caller
+                failures.append((spec, err))
+                continue
             if on_done is not None:
                 on_done(spec, metrics)
+        return failures
     finally:
         client.close()
         if cluster is not None:

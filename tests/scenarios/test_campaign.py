@@ -61,18 +61,19 @@ def test_resumed_campaign_recomputes_nothing(tmp_path):
     assert len(seen) == 8  # progress reports the runs found on disk too
 
 
-def test_crashed_campaign_keeps_finished_runs_and_leaves_no_partial_run(tmp_path):
+def test_crashed_run_is_reported_after_the_others_finish_and_leaves_no_partial_run(tmp_path):
     specs = [RunSpec("toy", "a", 0), RunSpec("toy", "a", 99), RunSpec("toy", "a", 1)]
-    with pytest.raises(RuntimeError, match="simulated crash"):
+    with pytest.raises(CampaignError, match=r"1 of 3 runs failed.*seed 99.*simulated crash"):
         run_campaign(specs, tmp_path, scheduler="synchronous", run_function=trivial_run)
     assert (run_dir(tmp_path, specs[0]) / "metrics.json").is_file()
+    assert (run_dir(tmp_path, specs[2]) / "metrics.json").is_file()
     assert not run_dir(tmp_path, specs[1]).exists()
     leftovers = [p for p in run_dir(tmp_path, specs[0]).parent.iterdir() if p.name.startswith(".")]
     assert leftovers == []
-    # resume with the crashing seed removed: seed 0 is not run again
+    # resume with the crashing seed removed: nothing is run again
     run_campaign([specs[0], specs[2]], tmp_path, scheduler="synchronous",
                  run_function=trivial_run)
-    assert _calls(tmp_path).count("a:0") == 1
+    assert _calls(tmp_path).count("a:0") == 1 and _calls(tmp_path).count("a:1") == 1
 
 
 def test_run_one_returns_stored_metrics_without_rerunning(tmp_path):
@@ -90,6 +91,17 @@ def test_dask_local_cluster_runs_the_campaign(tmp_path):
         cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
     assert len(df) == 4
     assert sorted(_calls(tmp_path)) == ["a:0", "a:1", "b:0", "b:1"]
+
+
+def test_dask_campaign_reports_a_failed_run_after_the_others(tmp_path):
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    specs = [RunSpec("toy", "a", 0), RunSpec("toy", "a", 99), RunSpec("toy", "b", 1)]
+    try:
+        with pytest.raises(CampaignError, match="simulated crash"):
+            run_campaign(specs, tmp_path, n_workers=1, run_function=trivial_run)
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    assert (run_dir(tmp_path, specs[2]) / "metrics.json").is_file()
 
 
 def test_unreachable_scheduler_is_a_campaign_error(tmp_path):
