@@ -61,11 +61,14 @@ def result_factory():
 @pytest.fixture
 def short_scenario(tmp_path):
     """The default scenario cut to its first 3 s (60 MPC periods), as a file."""
+    import re
+
     from scenarios.library import DEFAULT_SCENARIO, library_path
 
-    text = library_path(DEFAULT_SCENARIO).read_text().replace("duration = 12.0",
-                                                              "duration = 3.0")
-    text = text.replace('name = "three_zones"', 'name = "short"')
+    original = library_path(DEFAULT_SCENARIO).read_text()
+    text = re.sub(r"(?m)^duration = .*$", "duration = 3.0", original)
+    text = re.sub(r'(?m)^name = ".*"$', 'name = "short"', text)
+    assert text.count("duration = 3.0") == 1 and 'name = "short"' in text
     path = tmp_path / "short.toml"
     path.write_text(text)
     return path
