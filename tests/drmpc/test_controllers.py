@@ -148,6 +148,12 @@ def test_slacks_are_zero_whenever_the_hard_problem_is_feasible(ambiguity_factory
     ctrl = DRMPC(model, cfg, obstacles, edges)
     hard = _hard_solution(ctrl, X0, amb, GOAL, D0)
     assert hard.status == cp.OPTIMAL  # the hard problem is feasible in these cases
+    # the premise of the exact-penalty theorem: the penalty weight exceeds the largest
+    # multiplier of the hard state constraints (the last N constraints of the problem)
+    duals = np.concatenate([np.atleast_1d(c.dual_value)
+                            for c in ctrl._backend.problem.constraints[-cfg.horizon:]])
+    # (measured: ~1e-10 at scale 1e-3, nothing active; 12.6 at scale 3e-3, against 1e4)
+    assert duals.max() < cfg.slack_penalty
     sol = ctrl.solve(X0, ALPHA, amb, GOAL, D0)
     assert sol.status == "optimal" and sol.max_slack <= 1e-7
     assert sol.cost == pytest.approx(hard.value, rel=1e-6)

@@ -3,7 +3,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drmpc.cvar import empirical_cvar
+from drmpc.cvar import empirical_cvar, empirical_cvar_weighted
 from drmpc.risk import closed_form_tightening, conic_worst_case_cvar, worst_case_cvar
 
 seeds = st.integers(0, 2**31 - 1)
@@ -57,18 +57,19 @@ def test_worst_case_bound_is_approached_by_moving_mass_far_along_a():
     target = worst_case_cvar(atoms @ a + c, eps, np.linalg.norm(a), beta)
     u = a / np.linalg.norm(a)
     S = atoms.shape[0]
-    gaps = []
+    losses = atoms @ a + c
+    spread = losses.max() - losses.min()
     for L in (1e2, 1e3, 1e4):
         delta = eps / L
+        assert delta <= min(1.0 / S, beta)  # the proof's condition on the moved mass
         pts = np.vstack([atoms, atoms[0] + L * u])
         w = np.full(S + 1, 1.0 / S)
         w[0] -= delta
         w[-1] = delta
-        from drmpc.cvar import empirical_cvar_weighted
         val = empirical_cvar_weighted(pts @ a + c, w, beta)
         assert val <= target + 1e-9  # never above the supremum
-        gaps.append(target - val)
-    assert gaps[-1] < 1e-2 and gaps[-1] < gaps[0]
+        # the proof's lower bound: CVaR^{Q_L} >= closed form - delta (l_max - l_min) / beta
+        assert target - val <= delta * spread / beta + 1e-9
 
 
 def test_chance_constraint_holds_for_distributions_in_the_ball_monte_carlo():
