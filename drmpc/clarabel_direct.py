@@ -97,10 +97,6 @@ class ClarabelDirectQP:
         """Column of ``d_j`` (j = 0..N-1)."""
         return self.nx + 2 * j
 
-    def isl(self, j: int) -> int:
-        """Column of the slacks of stage ``j + 1`` (j = 0..N-1)."""
-        return self.nx + self.nd + self.K * j
-
     # ------------------------------------------------------------------ matrices
     def _build_P(self) -> None:
         cfg, N = self.cfg, self.N

@@ -136,13 +136,6 @@ class RollingWindow:
         """
         return self._rows[: self._size, j]
 
-    def terms(self) -> list[tuple[float, ...]]:
-        """Per-sample terms of the samples held, oldest first (for reference computations)."""
-        if self._size < self.capacity:
-            return list(self._terms[: self._size])  # type: ignore[arg-type]
-        i = self._next
-        return list(self._terms[i:] + self._terms[:i])  # type: ignore[operator]
-
     def clear(self) -> None:
         """Drop every sample and reset the sums to zero."""
         self._terms = [None] * self.capacity

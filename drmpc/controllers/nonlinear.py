@@ -51,7 +51,6 @@ class NonlinearMPC(BaseMPC):
         edges: Sequence[HalfSpace] = (),
     ) -> None:
         super().__init__(model, cfg, obstacles, edges)
-        self._prev_plan_x: np.ndarray | None = None
         self._build()
 
     def _build(self) -> None:
@@ -99,11 +98,6 @@ class NonlinearMPC(BaseMPC):
                     {"print_level": 0, "sb": "yes", "max_iter": cfg.max_iter,
                      "tol": 1e-6, "acceptable_tol": 1e-4})
         self._opti, self._X, self._D = opti, X, D
-
-    def reset(self) -> None:
-        """Forget the previous plan and warm start."""
-        super().reset()
-        self._prev_plan_x = None
 
     def solve(
         self,
