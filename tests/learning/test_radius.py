@@ -114,9 +114,10 @@ def test_gamma_selfnormalized_is_infinite_for_singular_M():
 
 def test_gamma_selfnormalized_covers_the_least_squares_error_monte_carlo():
     # 400 independent least-squares problems with sigma-subGaussian (uniform) noise.
-    # Claim: ||e||_inf <= gamma with prob >= 1 - delta = 0.9. The bound is conservative;
-    # with 400 trials a true failure rate of 10% would give <= 2 failures with
-    # probability < 1e-30, so "failures <= 40" is a safe one-sided test.
+    # Claim: ||e||_inf <= gamma with prob >= 1 - delta = 0.9. One-sided binomial test: if the
+    # failure rate is at most 0.1, P(failures > 60) <= 1e-3 (scipy.stats.binom.ppf(0.999,
+    # 400, 0.1) = 60), while a rate of 0.2 would exceed 60 failures with prob 0.994.
+    # Measured with this seed: 0 failures, largest ||e||_inf / gamma = 0.68 (conservative).
     rng = np.random.default_rng(123)
     sigma, delta, lam = 0.3, 0.1, 1e-2
     fails = 0
@@ -129,7 +130,7 @@ def test_gamma_selfnormalized_covers_the_least_squares_error_monte_carlo():
         a = np.linalg.solve(M, G.T @ z)
         err = np.abs(np.concatenate([a - a_star, [np.sum(a - a_star)]])).max()
         fails += err > gamma_selfnormalized(M, sigma, lam, delta)
-    assert fails <= 40
+    assert fails <= 60
 
 
 def test_split_sample_w1_hand_computation_and_degenerate_sizes():
