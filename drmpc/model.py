@@ -33,9 +33,11 @@ class Linearization:
     d_nom : numpy.ndarray
         Nominal wheel speeds ``d_0..d_{N-1}`` (rad/s), shape ``(N, 2)``.
     A : numpy.ndarray
-        State Jacobians of the period map, shape ``(N, 3, 3)``.
+        State Jacobians of the period map, shape ``(N, 3, 3)`` (``A[j, :2, 2]`` in m/rad, the
+        rest dimensionless).
     B : numpy.ndarray
-        Input Jacobians of the period map (m s / rad ...), shape ``(N, 3, 2)``.
+        Input Jacobians of the period map, shape ``(N, 3, 2)``: rows 0-1 in m per rad/s,
+        row 2 in rad per rad/s.
     c : numpy.ndarray
         Affine terms ``F(x_j, d_j) - A_j x_j - B_j d_j``, shape ``(N, 3)``.
     """

@@ -144,7 +144,8 @@ def conic_worst_case_cvar(
     Returns
     -------
     float
-        Optimal value of the conic program of Mohajerin Esfahani and Kuhn (2018, Cor. 5.1).
+        Optimal value of the conic program of Mohajerin Esfahani and Kuhn (2018, Cor. 5.1);
+        ``nan`` if Clarabel does not report an optimal solution.
     """
     atoms = np.asarray(atoms, dtype=float)
     a = np.asarray(a, dtype=float)
@@ -156,4 +157,6 @@ def conic_worst_case_cvar(
     cons = [s >= atoms @ a + c - t, cp.norm(a, 2) <= lam]
     prob = cp.Problem(cp.Minimize(objective), cons)
     prob.solve(solver=cp.CLARABEL)
+    if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        return float("nan")
     return float(prob.value)
