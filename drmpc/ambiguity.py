@@ -114,7 +114,8 @@ class StageAmbiguity:
 
 def residuals(ambiguity: AmbiguityLike) -> np.ndarray:
     """One-step residual atoms ``rho_k = atoms_k - center``, shape ``(T, 3)``."""
-    if not isinstance(ambiguity, AmbiguityLike):
+    if not all(hasattr(ambiguity, a) for a in ("atoms", "center", "radius")):
+        # (not isinstance(.., AmbiguityLike): a runtime Protocol check costs ~15 us a call)
         raise DimensionError("ambiguity must have the attributes atoms (T, 3), center (3,) and "
                              f"radius (the AmbiguityLike protocol), got {type(ambiguity).__name__}")
     atoms = np.asarray(ambiguity.atoms, dtype=float)
