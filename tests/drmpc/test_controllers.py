@@ -365,3 +365,13 @@ def test_nonlinear_mpc_falls_back_on_weights_that_overflow_the_model(model, smal
     ctrl = NonlinearMPC(model, small_cfg, [Obstacle((1.0, 0.5), 0.2)])
     sol = ctrl.solve(X0, np.array([1e300, 0.4, 0.0]), None, GOAL, D0)
     assert sol.status == "fallback_brake" and "linearization" in sol.message
+
+
+@pytest.mark.parametrize("backend", ["cvxpy", "clarabel"])
+def test_one_nan_atom_among_many_still_falls_back(model, small_cfg, obstacles, edges, ambiguity,
+                                                  backend):
+    atoms = np.array(ambiguity.atoms)
+    atoms[17, 1] = np.nan
+    ctrl = DRMPC(model, dataclasses.replace(small_cfg, backend=backend), obstacles, edges)
+    sol = ctrl.solve(X0, ALPHA, SimpleAmbiguity(atoms, ambiguity.center, 1e-4), GOAL, D0)
+    assert sol.status == "fallback_brake" and "tightening" in sol.message

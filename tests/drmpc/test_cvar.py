@@ -77,3 +77,15 @@ def test_cvar_is_translation_equivariant_and_positively_homogeneous():
 def test_cvar_rejects_beta_outside_unit_interval():
     with pytest.raises(ConfigurationError):
         empirical_cvar(np.ones(3), 0.0)
+
+
+def test_a_single_nan_loss_makes_the_cvar_nan_not_silently_dropped():
+    # the controllers rely on it: a NaN atom must give a non-finite tightening (fallback)
+    losses = np.arange(1.0, 101.0)
+    losses[37] = np.nan
+    for beta in (0.05, 0.1, 0.5, 1.0):
+        assert np.isnan(empirical_cvar(losses, beta))
+    z = np.zeros((3, 50))
+    z[1, 4] = np.nan
+    out = empirical_cvar(z, 0.1)
+    assert np.isnan(out[1]) and np.all(out[[0, 2]] == 0.0)
