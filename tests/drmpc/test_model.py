@@ -90,3 +90,17 @@ def test_model_rejects_bad_inputs(model):
         UnicycleModel(steps_per_period=0)
     with pytest.raises(DimensionError):
         UnicycleModel(e_list=((0, 0, 0),))
+
+
+def test_model_agrees_with_the_learners_predictor_mixture(model):
+    # two independent implementations of eq. "unicycle" (CasADi here, plain floats in
+    # learning): the learned model sum_i alpha_i f^(i) must be the same function
+    from learning import unicycle_predictors
+
+    pred = unicycle_predictors(h=model.h, r=model.r, R=model.R, e=model.e_list)
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        x = rng.normal(size=3) * [3.0, 3.0, 2.0]
+        d = rng.uniform(-20, 20, size=2)
+        alpha = rng.normal(size=3)
+        assert np.allclose(model.step(x, d, alpha), alpha @ pred(0, x, d), rtol=0, atol=1e-12)
