@@ -39,8 +39,12 @@ class AmbiguitySet:
     alpha : numpy.ndarray, shape (p,)
         Weights used.
     confidence : float
-        Lower bound on the probability that the ball contains the true law
-        (paper mode: right-hand side of eq. "modgua").
+        The theorem's lower bound on the probability that the ball contains the true law
+        (paper mode: right-hand side of eq. "modgua"; default mode: ``1 - beta - delta``).
+        It rests on eps of Lemma "perfectenv" with the appendix constant, which is too small
+        at the paper's scale: measured coverage of the theorem radius is 0 % in default mode
+        (``benchmarks/coverage_learning.py``, docs/learning.md), so read it as the
+        theorem's claim, not as a measured frequency.
     T : int
         Number of window samples, ``min(t, T0)`` (accepted transitions).
     t : int
