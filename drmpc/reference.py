@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drmpc.errors import ConfigurationError, DimensionError
+from drmpc.errors import DimensionError
+from drmpc.validation import real
 
 
 @dataclass(frozen=True)
@@ -28,8 +29,9 @@ class Goal:
         g = np.asarray(self.position, dtype=float)
         if g.shape != (2,) or not np.all(np.isfinite(g)):
             raise DimensionError(f"Goal.position must be 2 finite numbers, got {self.position!r}")
-        if self.speed is not None and self.speed <= 0:
-            raise ConfigurationError(f"Goal.speed must be > 0 m/s, got {self.speed}")
+        if self.speed is not None:
+            object.__setattr__(self, "speed",
+                               real(self.speed, "Goal.speed (m/s)", low=0.0, low_open=True))
         object.__setattr__(self, "position", (float(g[0]), float(g[1])))
 
 

@@ -121,3 +121,9 @@ def test_every_error_derives_from_the_package_base_class():
         assert issubclass(exc, DRMPCError) and issubclass(exc, ValueError)
     with pytest.raises(DRMPCError):
         Goal(position=(1.0, 2.0, 3.0))
+
+
+@pytest.mark.parametrize("speed", [0.0, -1.0, NAN, INF, "fast"])
+def test_goal_rejects_a_non_positive_or_non_finite_speed(speed):
+    with pytest.raises(ConfigurationError):
+        Goal(position=(1.0, 2.0), speed=speed)
