@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
 
 from scenarios.config import (
@@ -10,9 +12,10 @@ from scenarios.config import (
     Scenario,
     UniformNoiseSpec,
 )
+from scenarios.errors import ScenarioError
 
-__all__ = ["build_learner", "build_noise", "build_plant", "build_zone_map", "learner_sigma",
-           "plant_rng", "zone_index"]
+__all__ = ["build_learner", "build_noise", "build_plant", "build_zone_map", "check_buildable",
+           "learner_sigma", "plant_rng", "zone_index"]
 
 _PLANT_STREAM = 0
 _ORACLE_STREAM = 1
@@ -70,7 +73,41 @@ def build_learner(scenario: Scenario):
     pred = unicycle_predictors(h=scenario.timing.h, r=scenario.robot.r, R=scenario.robot.R)
     ls = scenario.learner
     return PLearner(pred, T0=ls.T0, beta=ls.beta, theta=ls.theta, sigma=learner_sigma(scenario),
-                    mode=ls.mode)
+                    mode=ls.mode, radius_rule=ls.radius_rule)
+
+
+def check_buildable(scenario: Scenario, controllers: Iterable[str] = ()) -> None:
+    """Build what a run of ``scenario`` needs, turning setting errors into ScenarioError.
+
+    The schema checks each field; the learner's and the controllers' own constructors check
+    combinations of them (e.g. wheel-speed limits against the rate limit). Building the
+    learner and the ``MPCConfig`` is cheap, so the command line calls this before a run.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controllers : iterable of str
+        Controller names to check (unknown names raise ``CampaignError``).
+
+    Raises
+    ------
+    ScenarioError
+        If the learner or the controller settings are rejected.
+    """
+    from drmpc.errors import DRMPCError
+    from learning.errors import LearningError
+    from scenarios.controllers import get_spec, mpc_config
+
+    for name in controllers:
+        get_spec(name)
+    try:
+        build_learner(scenario)
+    except LearningError as err:
+        raise ScenarioError(f"{scenario.name}: learner settings rejected: {err}") from None
+    try:
+        mpc_config(scenario)
+    except DRMPCError as err:
+        raise ScenarioError(f"{scenario.name}: controller settings rejected: {err}") from None
 
 
 def zone_index(scenario: Scenario, positions: np.ndarray) -> np.ndarray:

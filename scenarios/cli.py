@@ -156,6 +156,7 @@ def run_command(
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+    from scenarios.build import check_buildable
     from scenarios.closed_loop import closed_loop
     from scenarios.config import load_scenario
     from scenarios.controllers import build_controller
@@ -165,6 +166,7 @@ def run_command(
     try:
         sc = load_scenario(scenario)
         name = controller or sc.controller.default
+        check_buildable(sc, [name])
         built = build_controller(name, sc, seed=seed)
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
@@ -280,20 +282,18 @@ def compare_command(
         TimeRemainingColumn,
     )
 
+    from scenarios.build import check_buildable
     from scenarios.campaign import RunSpec, parse_seeds, run_campaign
     from scenarios.config import load_scenario
-    from scenarios.controllers import get_spec
     from scenarios.errors import ScenarioPackageError
     from scenarios.library import DEFAULT_SCENARIO
 
     console = Console()
     names = scenario or [DEFAULT_SCENARIO]
     try:
-        for name in names:
-            load_scenario(name)
         ctrl_names = [c.strip() for c in controllers.split(",") if c.strip()]
-        for c in ctrl_names:
-            get_spec(c)
+        for name in names:
+            check_buildable(load_scenario(name), ctrl_names)
         seed_list = parse_seeds(seeds)
     except ScenarioPackageError as exc:
         raise _fail(exc) from None

@@ -207,6 +207,15 @@ class GoalSpec(_Model):
             raise ValueError("path needs at least 2 waypoints")
         return path
 
+    @model_validator(mode="after")
+    def _path_ends_at_goal(self) -> GoalSpec:
+        if self.path is not None:
+            end = self.path[-1]
+            if math.hypot(end[0] - self.position[0], end[1] - self.position[1]) > self.tolerance:
+                raise ValueError(f"path ends at {tuple(end)}, farther than tolerance "
+                                 f"{self.tolerance} m from position {tuple(self.position)}")
+        return self
+
 
 class RobotSpec(_Model):
     """The differential-drive robot of the paper's Simulations section."""
@@ -312,8 +321,12 @@ class TimingSpec(_Model):
 class LearnerSettings(_Model):
     """Settings of the P-Learning algorithm (paper, Algorithm 1)."""
 
-    mode: str = "default"
-    """Radius mode passed to ``learning.PLearner`` (``"default"`` = the paper's radius)."""
+    mode: Literal["default", "paper"] = "default"
+    """Estimator of ``learning.PLearner``: ``"paper"`` is the literal recipe of Theorem "proj",
+    ``"default"`` the sum-to-one least squares of ``docs/learning.md``."""
+    radius_rule: Literal["theorem", "data"] = "theorem"
+    """``"theorem"``: eps_hat = eps + gamma H; ``"data"``: the data-driven radius (Remark
+    "select_eps"; carries no theorem guarantee)."""
     T0: int = Field(default=300, ge=1)
     """Window length T0 (plant steps)."""
     beta: float = Field(default=0.05, gt=0.0, lt=1.0)

@@ -105,3 +105,32 @@ def test_edge_normals_are_normalized():
 
     e = EdgeSpec(normal=(0.0, 2.0), offset=3.0)
     assert e.normal == (0.0, 1.0) and e.offset == 1.5
+
+
+def test_path_must_end_at_the_goal(tmp_path):
+    text = _default_text().replace("[10.60, 0.055], [11.00, 0.000]]", "[10.60, 0.055]]")
+    assert text != _default_text()
+    with pytest.raises(ScenarioError, match=r"field 'goal'.*path ends at"):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_unknown_learner_mode_is_rejected(tmp_path):
+    text = _default_text().replace('mode = "default"', 'mode = "magic"')
+    with pytest.raises(ScenarioError, match=r"learner.mode"):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_settings_rejected_by_the_controller_become_scenario_errors(monkeypatch):
+    import scenarios.controllers
+    from drmpc.errors import ConfigurationError
+    from scenarios.build import check_buildable
+
+    sc = load_scenario("three_zones")
+    check_buildable(sc, ["drmpc", "nominal"])  # the library's settings are accepted
+
+    def reject(scenario, **kw):
+        raise ConfigurationError("dv_max too small for v_max")
+
+    monkeypatch.setattr(scenarios.controllers, "mpc_config", reject)
+    with pytest.raises(ScenarioError, match="three_zones: controller settings rejected: dv_max"):
+        check_buildable(sc, ["drmpc"])
