@@ -31,7 +31,7 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     [goal]
     position = [8.0, 0.0]
     tolerance = 0.2
-    # path = [[0.0, 0.0], [4.0, 0.5], [8.0, 0.0]]   optional reference path
+    path = [[0.0, 0.0], [4.0, 0.5], [8.0, 0.0]]   # optional reference path
 
     [robot]
     r = 0.15
@@ -50,7 +50,8 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     duration = 10.0
 
     [learner]
-    mode = "default"
+    mode = "default"                        # or "paper"
+    radius_rule = "theorem"                 # or "data" (no theorem guarantee)
     T0 = 300
     beta = 0.05
     theta = 0.01

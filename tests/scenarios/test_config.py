@@ -134,3 +134,17 @@ def test_settings_rejected_by_the_controller_become_scenario_errors(monkeypatch)
     monkeypatch.setattr(scenarios.controllers, "mpc_config", reject)
     with pytest.raises(ScenarioError, match="three_zones: controller settings rejected: dv_max"):
         check_buildable(sc, ["drmpc"])
+
+
+def test_the_documented_example_is_a_valid_scenario():
+    import textwrap
+
+    import scenarios.config as config
+    from scenarios.config import parse_scenario
+
+    doc = config.__doc__
+    start = doc.index("Example (the full set of fields")
+    block = doc[doc.index("::", start) + 2: doc.index("A file that does not follow")]
+    data = tomllib.loads(textwrap.dedent(block))
+    sc = parse_scenario(data, origin="docstring")
+    assert sc.name == "example" and sc.goal.path is not None and sc.learner.T0 == 300
