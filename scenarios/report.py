@@ -172,6 +172,35 @@ def write_comparison(rows: Sequence[dict[str, Any]], out: str | Path,
     return table
 
 
+def _summary_lines(g: pd.DataFrame, beta: float | None) -> list[str]:
+    """Write a few sentences answering "what does robustness buy, and what does it cost"."""
+    rows = g.set_index("controller")
+    if "drmpc" not in rows.index:
+        return []
+    d = rows.loc["drmpc"]
+    n = int(d["n_runs"])
+    text = [f"DR-MPC: {round(d['collision_rate'] * n)}/{n} runs with a collision"]
+    for other in ("nominal", "nominal-smooth", "sample-average", "nonlinear"):
+        if other in rows.index:
+            o = rows.loc[other]
+            text.append(f"{other} {round(o['collision_rate'] * o['n_runs'])}/{int(o['n_runs'])}")
+    lines = ["- " + "; ".join(text) + "."]
+    rate, lo, hi = (d["max_constraint_violation_rate"], d["max_constraint_violation_ci_low"],
+                    d["max_constraint_violation_ci_high"])
+    if np.isfinite(rate):
+        verdict = "" if beta is None else (" (at most beta)" if rate <= beta
+                                           else " (ABOVE beta)")
+        lines.append(f"- DR-MPC worst-constraint violation rate {rate:.4f}, Wilson 95% "
+                     f"[{lo:.4f}, {hi:.4f}]" + (f", beta = {beta}" if beta is not None else "")
+                     + verdict + ".")
+    if np.isfinite(d.get("time_to_goal_vs_baseline", math.nan)):
+        lines.append(f"- Price of robustness against {BASELINE} (paired medians): time to goal "
+                     f"{d['time_to_goal_vs_baseline']:+.3f} s, path length "
+                     f"{d['path_length_vs_baseline']:+.3f} m; minimum clearance "
+                     f"{100 * d['min_clearance_min']:.1f} cm (worst run).")
+    return lines + [""]
+
+
 def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.DataFrame,
                  figure_dirs: dict[str, Path], machine: str, beta: float | None = None) -> Path:
     """Write ``report.md``: what was run, the comparison tables and the figures.
@@ -216,7 +245,9 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
         "steps where the planned stage-1 position was on the constraint (the controller "
         "relied on it); *paired Δ* = median over seeds of (controller − nominal).", ""]
     for scenario, g in table.groupby("scenario", sort=False):
-        lines += [f"## {scenario}", "", markdown_table(g), ""]
+        lines += [f"## {scenario}", ""]
+        lines += _summary_lines(g, beta)
+        lines += [markdown_table(g), ""]
         fig = plot_campaign_rates(g, beta)
         rates_png = out / f"rates_{scenario}.png"
         fig.savefig(rates_png, dpi=110)
