@@ -91,7 +91,7 @@ class MPCConfig:
     slack_tol: float = 1e-6
 
     def __post_init__(self) -> None:
-        integer(self.horizon, "horizon", low=1)
+        object.__setattr__(self, "horizon", integer(self.horizon, "horizon", low=1))
         real(self.beta, "beta", low=0.0, low_open=True, high=1.0)
         if self.beta == 1.0:
             raise ConfigurationError("beta must lie in (0, 1), got 1.0")
@@ -117,8 +117,8 @@ class MPCConfig:
                 f"period_atoms must be 'blocks' or 'convolution', got {self.period_atoms!r}")
         if self.backend not in ("cvxpy", "clarabel"):
             raise ConfigurationError(f"backend must be 'cvxpy' or 'clarabel', got {self.backend!r}")
-        integer(self.seed, "seed", low=0)
-        integer(self.max_iter, "max_iter", low=1)
+        object.__setattr__(self, "seed", integer(self.seed, "seed", low=0))
+        object.__setattr__(self, "max_iter", integer(self.max_iter, "max_iter", low=1))
         real(self.slack_tol, "slack_tol (m)", low=0.0)
 
     @property

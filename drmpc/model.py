@@ -87,7 +87,8 @@ class UnicycleModel:
             raise DimensionError(f"e_list must have shape (p, 2), got {e.shape}")
         if not np.all(np.isfinite(e)):
             raise DimensionError(f"e_list must be finite, got {self.e_list!r}")
-        integer(self.steps_per_period, "steps_per_period", low=1)
+        object.__setattr__(self, "steps_per_period",
+                           integer(self.steps_per_period, "steps_per_period", low=1))
         object.__setattr__(self, "e_list", tuple((float(a), float(b)) for a, b in e))
         self._build()
 
