@@ -135,7 +135,17 @@ class BaseMPC:
         Returns
         -------
         MPCSolution
-            Never raises on solver failure: the status says what happened.
+            Never raises on solver failure, on a non-finite ambiguity set or on a non-finite
+            linearization: the status says what happened (``fallback_*``) and ``message`` why.
+
+        Raises
+        ------
+        DimensionError
+            If ``x0``, ``alpha``, ``d_prev`` or the reference has the wrong shape or a
+            non-finite entry, or ``ambiguity`` lacks ``atoms``/``center``/``radius`` or has
+            atoms of the wrong shape.
+        ConfigurationError
+            If ``reference`` is missing or the ambiguity radius is negative.
         """
         t_start = time.perf_counter()
         x0, alpha, d_prev, lin, ref = self._prepare(x0, alpha, reference, d_prev)
