@@ -71,3 +71,11 @@ def test_invalid_unicycle_parameters_raise_configuration_error():
         UnicyclePredictors(h=-1.0)
     with pytest.raises(ConfigurationError):
         UnicyclePredictors(e=())
+
+
+def test_function_predictor_of_the_wrong_output_shape_raises_shape_error():
+    from learning.errors import ShapeError
+
+    pred = FunctionPredictors((lambda t, x, d: x, lambda t, x, d: np.zeros(3)), n=2, m=1)
+    with pytest.raises(ShapeError):
+        pred(0.0, np.zeros(2), np.zeros(1))

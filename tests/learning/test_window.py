@@ -59,3 +59,13 @@ def test_rolling_sum_equals_the_correctly_rounded_sum_of_the_last_capacity_value
     exact = math.fsum(values[-cap:])
     scale = math.fsum(abs(v) for v in values) + 1.0
     assert abs(w.sums()[0] - exact) <= 4e-16 * scale
+
+
+def test_invalid_sizes_raise_configuration_error():
+    import pytest
+
+    from learning.errors import ConfigurationError
+
+    for args in ((0, 1, 1), (3, -1, 1), (3, 1, -1)):
+        with pytest.raises(ConfigurationError):
+            RollingWindow(*args)
