@@ -1,9 +1,11 @@
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from learning.errors import ConfigurationError
 from learning.window import RollingWindow
 
 
@@ -62,10 +64,6 @@ def test_rolling_sum_equals_the_correctly_rounded_sum_of_the_last_capacity_value
 
 
 def test_invalid_sizes_raise_configuration_error():
-    import pytest
-
-    from learning.errors import ConfigurationError
-
     for args in ((0, 1, 1), (3, -1, 1), (3, 1, -1)):
         with pytest.raises(ConfigurationError):
             RollingWindow(*args)
