@@ -85,6 +85,15 @@ def test_chance_constraint_holds_for_distributions_in_the_ball_monte_carlo():
     shifted = atoms + eps * a
     viol = np.mean(shifted @ a + c > 0)
     assert viol <= beta
+    # the near-worst-case laws of the proof (mass eps / L moved a distance L along a) are in
+    # the ball too: their violation probability must also stay <= beta
+    for L in (0.5, 10.0, 1e3):
+        delta = eps / L
+        pts = np.vstack([atoms, atoms[0] + L * a])
+        w = np.full(401, 1.0 / 400)
+        w[0] -= delta
+        w[-1] = delta
+        assert w[(pts @ a + c) > 0].sum() <= beta + 1e-12
     # and the robust constraint is not vacuous: without the tightening it would be violated
     assert np.mean(shifted @ a - np.quantile(atoms @ a, 0.95) > 0) > beta / 2
 
