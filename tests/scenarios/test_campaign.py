@@ -118,3 +118,14 @@ def test_resume_removes_temporaries_of_killed_runs(tmp_path):
     run_campaign([spec], tmp_path, scheduler="synchronous", run_function=trivial_run)
     assert not stale.exists()
     assert (run_dir(tmp_path, spec) / "metrics.json").is_file()
+
+
+def test_dask_campaign_runs_real_closed_loops(tmp_path, short_scenario):
+    from scenarios.result import ClosedLoopResult
+
+    specs = [RunSpec(str(short_scenario), "nominal", 0), RunSpec(str(short_scenario), "drmpc", 0)]
+    df = run_campaign(specs, tmp_path / "out", n_workers=1)
+    assert sorted(df["controller"]) == ["drmpc", "nominal"]
+    for spec in specs:
+        r = ClosedLoopResult.load(run_dir(tmp_path / "out", spec))
+        assert r.controller == spec.controller and r.n_solves == 60
