@@ -105,7 +105,7 @@ def summary(name, walls, clar, statuses, extra=""):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=60, help="re-solves per controller")
-    parser.add_argument("--conic-steps", type=int, default=12,
+    parser.add_argument("--conic-steps", type=int, default=50,
                         help="re-solves of the general conic form per S")
     parser.add_argument("--atoms", type=int, default=300)
     args = parser.parse_args()
