@@ -3,7 +3,7 @@
 The quantity the closed-form tightening needs (docs/formulation.md, section 4.2) is the 1-D
 W1 distance between the projections a^T e of the true law of ``x_{t+m} - xbar_1`` and of the
 stage-1 atoms, for unit normals ``a`` in the position plane. ``benchmarks/coverage_period.py``
-measures it at 118 steady-state instants per seed on the paper's open loop; this test checks
+measures it at 120 steady-state instants per seed on the paper's open loop; this test checks
 the same claim at a small size on a seed the benchmark did not use (seed 7, chosen before the
 test was first run). See the docstring of the coverage test for the binomial bound.
 """
