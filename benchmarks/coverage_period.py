@@ -1,7 +1,11 @@
 """Coverage of the DR-MPC's stage-1 ambiguity set: is W1(true period law, stage-1 atoms) <= eps_1?
 
 Usage: python benchmarks/coverage_period.py [--instants 120] [--change-instants 40] [--k 3]
-                                            [--seed 0]
+                                            [--seed 0] [--change-detection]
+
+``--change-detection`` gives the learner ``learning.ChangeDetection()`` (recent = 50,
+level = 1e-3, test every 10 updates, change point located on detection); everything else,
+the instants included, is the same as without it.
 
 Runs the paper's open-loop example (scenarios.paper defaults: zones, wheel plan, mixture noise,
 10 s) with a default-mode ``learning.PLearner`` (sigma = h * 0.5). At each selected instant t
@@ -45,7 +49,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from drmpc import DRMPC, MPCConfig, UnicycleModel
-from learning import PLearner, unicycle_predictors
+from learning import ChangeDetection, PLearner, unicycle_predictors
 from learning.radius import data_driven_radius
 from scenarios.metrics import wilson_interval
 from scenarios.noise import paper_noise
@@ -215,6 +219,8 @@ def main() -> None:
     ap.add_argument("--change-instants", type=int, default=40, help="after-zone-change instants")
     ap.add_argument("--k", type=int, default=3, help="true samples per atom (M = k S)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--change-detection", action="store_true",
+                    help="learner with learning.ChangeDetection() (default settings)")
     args = ap.parse_args()
     start = time.perf_counter()
     cfg = PaperConfig()
@@ -238,14 +244,16 @@ def main() -> None:
     print(f"settings: seed {args.seed}, paper open loop {cfg.seconds:g} s (K = {K} steps, "
           f"h = {p.h:g} s), learner mode 'default', T0 = {cfg.T0}, beta = {cfg.beta}, "
           f"sigma(h w) = {cfg.sigma:g}; DR-MPC m = {m}, N = {N}, beta = {beta_mpc}, "
-          f"MPCConfig defaults; k = {args.k} (M = k S)")
+          f"MPCConfig defaults; k = {args.k} (M = k S); change detection "
+          f"{ChangeDetection() if args.change_detection else 'off'}")
     print(f"zone changes at steps {changes}; {len(steady)} steady instants, {len(change)} "
           f"zone-change instants")
     print(f"self-check: vectorized period roll-out vs UnicyclePlant.mean_step loop, max abs "
           f"difference {check_rollout_against_plant(p, zones, noise, m):.1e}")
 
     L = PLearner(unicycle_predictors(p.h, p.r, p.R), T0=cfg.T0, beta=cfg.beta,
-                 theta=cfg.theta, sigma=cfg.sigma, mode="default")
+                 theta=cfg.theta, sigma=cfg.sigma, mode="default",
+                 change_detection=ChangeDetection() if args.change_detection else None)
     rng = np.random.default_rng(20_000 + args.seed)
     keys = ("w1", "ref", "bias", "w1d", "ref1d", "eps1", "eps1_data", "S", "lag")
     rec = {(g, r): {k: [] for k in keys} for g in ("steady", "zone-change") for r in RULES}
@@ -283,6 +291,8 @@ def main() -> None:
             out["ref1d"].append([w1_1d(y @ a, Y_fresh[:S] @ a) for a in dirs])
             out["eps1"].append(float(sa.eps[0]))
             out["eps1_data"].append(float(ctrl[r].stage_ambiguity(lin, amb_data).eps[0]))
+    if args.change_detection:
+        print(f"change detections: {L.n_changes} (last at t = {L.last_change_t})")
     print(f"learner's claimed one-step confidence (mean) {np.mean(conf):.3f}; a union bound over "
           f"the m = {m} steps of the period gives 1 - {m} (1 - conf) = "
           f"{1 - m * (1 - np.mean(conf)):.1f}, i.e. no stage-1 guarantee from the theorem")

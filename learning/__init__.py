@@ -5,6 +5,7 @@ Environments with Finite-sample Guarantees". See docs/learning.md.
 """
 
 from learning.ambiguity import AmbiguitySet
+from learning.change import ChangeDetection
 from learning.errors import ConfigurationError, LearningError, NonFiniteError, ShapeError
 from learning.estimators import Estimate
 from learning.learner import PLearner
@@ -18,6 +19,7 @@ from learning.predictors import (
 
 __all__ = [
     "AmbiguitySet",
+    "ChangeDetection",
     "ConfigurationError",
     "Estimate",
     "FunctionPredictors",

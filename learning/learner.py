@@ -10,6 +10,7 @@ from typing import Literal
 import numpy as np
 
 from learning.ambiguity import AmbiguitySet
+from learning.change import ChangeDetection, ChowDetector, locate_change
 from learning.errors import ConfigurationError, LearningError, NonFiniteError, ShapeError
 from learning.estimators import DefaultEstimator, Estimate, PaperEstimator
 from learning.predictors import PredictorSet
@@ -102,6 +103,12 @@ class PLearner:
         data-driven radius of :func:`learning.radius.data_driven_radius` (Remark
         "select_eps"; no theorem guarantee, ``confidence`` is then the theorem's value for
         the theorem radius and is not a guarantee for this one). See docs/learning.md.
+    change_detection : ChangeDetection or None, default None
+        Opt-in (default mode only): every ``change_detection.interval`` updates, test whether
+        the last ``recent`` transitions follow the same alpha as the rest of the window
+        (:mod:`learning.change`); on detection the older part of the window is dropped and
+        the event counted in :attr:`n_changes` and :attr:`last_change_t`. None (default):
+        no test, behaviour unchanged.
 
     Notes
     -----
@@ -117,7 +124,8 @@ class PLearner:
                  theta: float = 0.01, sigma: float = 5e-4,
                  mode: Literal["default", "paper"] = "default", delta: float = 0.05,
                  lam: float = 1e-8, alpha0: np.ndarray | None = None,
-                 radius_rule: Literal["theorem", "data"] = "theorem") -> None:
+                 radius_rule: Literal["theorem", "data"] = "theorem",
+                 change_detection: ChangeDetection | None = None) -> None:
         if not isinstance(predictors, PredictorSet):
             raise ConfigurationError(
                 f"predictors must be a PredictorSet (e.g. learning.unicycle_predictors()), got "
@@ -166,6 +174,26 @@ class PLearner:
         self._x_t: list[float] | None = None
         self._estimate: Estimate | None = None
         self.n_rejected = 0
+        self.change_detection = change_detection
+        self._cd: ChowDetector | None = None
+        self.n_changes = 0
+        self.last_change_t: int | None = None
+        if change_detection is not None:
+            if not isinstance(change_detection, ChangeDetection):
+                raise ConfigurationError(
+                    f"change_detection must be None or a learning.ChangeDetection, got "
+                    f"{type(change_detection).__name__}")
+            if mode != "default":
+                raise ConfigurationError(
+                    "change_detection is implemented for mode='default' only (its test uses "
+                    "the default estimator's least-squares statistics)")
+            if change_detection.recent >= self.T0:
+                raise ConfigurationError(
+                    f"change_detection.recent must be < T0 = {self.T0}, got "
+                    f"{change_detection.recent}")
+            if self.p < 2:
+                raise ConfigurationError("change_detection needs p >= 2 predictors")
+            self._cd = ChowDetector(change_detection, self.p - 1, self._est.n_sums, sigma)
 
     # ------------------------------------------------------------------ hot path
     def update(self, x: np.ndarray, d: np.ndarray, x_next: np.ndarray,
@@ -214,7 +242,28 @@ class PLearner:
         self._window.push(row, terms)
         self._x_t = xn
         self._estimate = None
+        if self._cd is not None and self._cd.push(terms):
+            self._check_change()
         return True
+
+    def _check_change(self) -> None:
+        """Run the change test; on detection keep only the new regime's transitions."""
+        cd = self._cd
+        win = self._window
+        if not cd.test(win.sums(), len(win)):
+            return
+        T = len(win)
+        cfg = cd.config
+        if cfg.locate:
+            terms = win.terms()
+            s = locate_change(np.array(terms), self.p - 1, cd.interval)
+            keep = T - s
+        else:
+            keep = cd.r
+        win.keep_last(keep)
+        cd.reset(win.terms())
+        self.n_changes += 1
+        self.last_change_t = self._t
 
     # ------------------------------------------------------------------ estimates
     @property
@@ -317,3 +366,5 @@ class PLearner:
         self._window.clear()
         self._x_t = None
         self._estimate = None
+        if self._cd is not None:
+            self._cd.reset()

@@ -136,6 +136,31 @@ class RollingWindow:
         """
         return self._rows[: self._size, j]
 
+    def terms(self) -> list[tuple[float, ...]]:
+        """Return the per-sample terms of the samples held, oldest first (list of tuples)."""
+        if self._size < self.capacity:
+            return list(self._terms[: self._size])  # type: ignore[arg-type]
+        i = self._next
+        return self._terms[i:] + self._terms[:i]  # type: ignore[return-value]
+
+    def keep_last(self, k: int) -> None:
+        """Drop every sample but the ``k`` most recent ones and re-sum exactly.
+
+        Parameters
+        ----------
+        k : int
+            Number of samples kept (clipped to ``[0, len(self)]``).
+        """
+        k = max(0, min(int(k), self._size))
+        rows = self.rows()[self._size - k:]
+        terms = self.terms()[self._size - k:]
+        self.clear()
+        self._rows[:k] = rows
+        self._terms[:k] = terms
+        self._size = k
+        self._next = k if k < self.capacity else 0
+        self.resum()
+
     def clear(self) -> None:
         """Drop every sample and reset the sums to zero."""
         self._terms = [None] * self.capacity

@@ -67,3 +67,26 @@ def test_invalid_sizes_raise_configuration_error():
     for args in ((0, 1, 1), (3, -1, 1), (3, 1, -1)):
         with pytest.raises(ConfigurationError):
             RollingWindow(*args)
+
+
+@pytest.mark.parametrize("pushes", [4, 7, 23])
+def test_keep_last_holds_the_newest_rows_in_order_and_sums_them_exactly(pushes):
+    cap = 7
+    w = RollingWindow(capacity=cap, width=1, n_sums=2)
+    for k in range(pushes):
+        w.push([float(k)], (float(k), 0.1 * k))
+    held = min(pushes, cap)
+    for keep in (held, 3, 1, 0):
+        w2 = RollingWindow(capacity=cap, width=1, n_sums=2)
+        for k in range(pushes):
+            w2.push([float(k)], (float(k), 0.1 * k))
+        w2.keep_last(keep)
+        newest = list(range(pushes - keep, pushes))
+        assert len(w2) == keep
+        np.testing.assert_array_equal(w2.rows()[:, 0], newest)
+        assert w2.terms() == [(float(k), 0.1 * k) for k in newest]
+        assert w2.sums() == [math.fsum(newest), math.fsum(0.1 * k for k in newest)]
+        # pushing continues normally and evicts the oldest kept sample first
+        for k in range(pushes, pushes + cap):
+            w2.push([float(k)], (float(k), 0.1 * k))
+        np.testing.assert_array_equal(w2.rows()[:, 0], range(pushes, pushes + cap))

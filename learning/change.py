@@ -1,0 +1,288 @@
+"""Opt-in change detection for the default estimator: a Chow-type test on the rolling sums.
+
+Null hypothesis: the whole window follows one alpha* (Assumption "predictor"). The window's
+T transitions are split into the ``old`` part (the first T - r) and the ``recent`` part (the
+last r). With the default estimator's statistics (``M = sum_k G_k^T G_k``,
+``v = sum_k G_k^T z_k``, see :mod:`learning.estimators`) and ``Q(M, v) = v^T M^{-1} v``, the
+reduction of the residual sum of squares obtained by fitting the two parts separately is
+
+    RSS_whole - RSS_old - RSS_recent = Q(M_old, v_old) + Q(M_recent, v_recent) - Q(M, v)
+
+(the ``sum z^T z`` terms cancel, so the rolling sums suffice). Under the null this equals
+``||P w||^2`` for the rank-q orthogonal projection ``P = P_old + P_recent - P_whole`` of the
+stacked noise ``w`` (q = p - 1 tail weights). For sigma-subGaussian noise with independent
+components (Assumption "subG") and regressors independent of the noise, the quadratic-form
+tail bound of Hsu, Kakade and Zhang (2012, Theorem 1; ``Sigma = P``: trace q, Frobenius^2 q,
+norm 1) gives
+
+    P( ||P w||^2 > sigma^2 (q + 2 sqrt(q L) + 2 L) ) <= exp(-L),   L = ln(1 / level),
+
+so the test "statistic / sigma^2 > q + 2 sqrt(q L) + 2 L" has false-alarm probability at most
+``level`` per test. (For Gaussian noise the statistic / sigma^2 is chi-square with q degrees of
+freedom, and this threshold is conservative: 23.2 against the chi-square quantile 13.8 for
+q = 2, level = 1e-3.)
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from learning.errors import ConfigurationError
+
+__all__ = ["ChangeDetection", "ChowDetector", "chow_statistic", "chow_threshold",
+           "locate_change"]
+
+
+@dataclass(frozen=True)
+class ChangeDetection:
+    """Settings of the opt-in change detection of :class:`learning.PLearner` (default mode).
+
+    Attributes
+    ----------
+    recent : int
+        Number r of most recent transitions tested against the rest of the window (>= 1,
+        and < T0, checked by the learner).
+    level : float
+        False-alarm probability of one test under the null, in (0, 1).
+    every : int or None
+        Run the test every ``every`` updates; None means ``max(1, recent // 5)``.
+    locate : bool
+        On detection, ``True`` keeps the transitions after the least-squares change point
+        (the split of the whole window that maximizes the same statistic,
+        :func:`locate_change`, each side at least ``every`` samples); ``False`` keeps exactly
+        the last ``recent`` transitions.
+    """
+
+    recent: int = 50
+    level: float = 1e-3
+    every: int | None = None
+    locate: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("recent", "every"):
+            v = getattr(self, name)
+            if v is None and name == "every":
+                continue
+            if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 1:
+                raise ConfigurationError(f"ChangeDetection.{name} must be a positive integer, "
+                                         f"got {v!r}")
+        lv = self.level
+        if (isinstance(lv, bool) or not isinstance(lv, numbers.Real)
+                or not (0.0 < float(lv) < 1.0)):
+            raise ConfigurationError(f"ChangeDetection.level must lie in (0, 1), got {lv!r}")
+        if not isinstance(self.locate, bool):
+            raise ConfigurationError(f"ChangeDetection.locate must be a bool, got "
+                                     f"{self.locate!r}")
+
+    @property
+    def interval(self) -> int:
+        """Updates between two tests."""
+        return int(self.every) if self.every is not None else max(1, int(self.recent) // 5)
+
+
+def chow_threshold(q: int, level: float) -> float:
+    """Threshold on ``statistic / sigma^2``: ``q + 2 sqrt(q L) + 2 L``, ``L = ln(1/level)``.
+
+    Parameters
+    ----------
+    q : int
+        Number of estimated parameters (the rank of the test's projection).
+    level : float
+        False-alarm probability per test.
+
+    Returns
+    -------
+    float
+        Dimensionless threshold.
+    """
+    L = math.log(1.0 / level)
+    return q + 2.0 * math.sqrt(q * L) + 2.0 * L
+
+
+def _quad_inv(upper: list[float], v: list[float], q: int) -> float | None:
+    """``v^T M^{-1} v`` for symmetric M given by its upper triangle (row-major), or None.
+
+    Plain-float Cholesky (q is tiny); None when M is not numerically positive definite.
+    """
+    Mm = [[0.0] * q for _ in range(q)]
+    idx = 0
+    for i in range(q):
+        for j in range(i, q):
+            Mm[i][j] = Mm[j][i] = upper[idx]
+            idx += 1
+    scale = max(abs(Mm[i][i]) for i in range(q))
+    if not scale > 0.0:
+        return None
+    Lc = [[0.0] * q for _ in range(q)]
+    for i in range(q):
+        for j in range(i + 1):
+            s = Mm[i][j]
+            for k in range(j):
+                s -= Lc[i][k] * Lc[j][k]
+            if i == j:
+                if s <= 1e-12 * scale:
+                    return None
+                Lc[i][i] = math.sqrt(s)
+            else:
+                Lc[i][j] = s / Lc[j][j]
+    out = 0.0
+    y = [0.0] * q
+    for i in range(q):
+        s = v[i]
+        for k in range(i):
+            s -= Lc[i][k] * y[k]
+        y[i] = s / Lc[i][i]
+        out += y[i] * y[i]
+    return out
+
+
+def chow_statistic(whole: list[float], recent: list[float], q: int) -> float | None:
+    """RSS reduction of the split fit, ``Q(M_old, v_old) + Q(M_rec, v_rec) - Q(M, v)``.
+
+    Parameters
+    ----------
+    whole, recent : list of float
+        Sums of the default estimator's per-sample terms (upper triangle of M, then v) over
+        the whole window and over its recent part; the old part is their difference.
+    q : int
+        Number of tail weights (p - 1).
+
+    Returns
+    -------
+    float or None
+        The statistic in squared state units (divide by sigma^2), None when one of the three
+        M is not positive definite (the test is not run).
+    """
+    k = q * (q + 1) // 2
+    old = [a - b for a, b in zip(whole, recent, strict=True)]
+    parts = []
+    for s in (old, recent, whole):
+        val = _quad_inv(s[:k], s[k:], q)
+        if val is None:
+            return None
+        parts.append(val)
+    return parts[0] + parts[1] - parts[2]
+
+
+def locate_change(terms: np.ndarray, q: int, min_size: int) -> int:
+    """Split of the window that maximizes the RSS reduction (least-squares change point).
+
+    Parameters
+    ----------
+    terms : numpy.ndarray, shape (T, n_sums)
+        Per-sample terms in window order (oldest first).
+    q : int
+        Number of tail weights.
+    min_size : int
+        Smallest admissible size of each side.
+
+    Returns
+    -------
+    int
+        s such that the window's samples ``s, ..., T - 1`` form the new regime;
+        ``T - min_size`` when no split with positive definite sides exists.
+    """
+    T = terms.shape[0]
+    k = q * (q + 1) // 2
+    C = np.cumsum(terms, axis=0)
+    tot = C[-1]
+    s = np.arange(min_size, T - min_size + 1)
+    if s.size == 0:
+        return max(T - min_size, 0)
+    A = C[s - 1]
+    B = tot[None, :] - A
+    iu = np.triu_indices(q)
+
+    def quad(S: np.ndarray) -> np.ndarray:
+        M = np.zeros((S.shape[0], q, q))
+        M[:, iu[0], iu[1]] = S[:, :k]
+        M[:, iu[1], iu[0]] = S[:, :k]
+        v = S[:, k:]
+        out = np.full(S.shape[0], -np.inf)
+        det_ok = np.linalg.eigvalsh(M)[:, 0] > 1e-12 * np.abs(M).max(axis=(1, 2))
+        if det_ok.any():
+            sol = np.linalg.solve(M[det_ok], v[det_ok][:, :, None])[:, :, 0]
+            out[det_ok] = np.einsum("ka,ka->k", v[det_ok], sol)
+        return out
+
+    gain = quad(A) + quad(B)
+    if not np.isfinite(gain).any():
+        return max(T - min_size, 0)
+    return int(s[int(np.argmax(gain))])
+
+
+class ChowDetector:
+    """Rolling sums of the last ``recent`` per-sample terms and the test on them.
+
+    Parameters
+    ----------
+    config : ChangeDetection
+    q : int
+        Number of tail weights of the default estimator (p - 1).
+    n_sums : int
+        Number of per-sample terms (q (q + 1) / 2 + q).
+    sigma : float
+        SubGaussian parameter of the additive noise, state units.
+    """
+
+    def __init__(self, config: ChangeDetection, q: int, n_sums: int, sigma: float) -> None:
+        self.config = config
+        self.q = q
+        self.n_sums = n_sums
+        self.r = int(config.recent)
+        self.interval = config.interval
+        self.threshold = chow_threshold(q, float(config.level)) * sigma * sigma
+        self.last_statistic = math.nan
+        self.n_tests = 0
+        self.reset()
+
+    def reset(self, terms: list[tuple[float, ...]] | None = None) -> None:
+        """Forget everything, or restart from the given terms (oldest first)."""
+        self._buf: deque[tuple[float, ...]] = deque(maxlen=self.r)
+        self._s = [0.0] * self.n_sums
+        self._since = 0
+        self._pushes = 0
+        for t in (terms or [])[-self.r:]:
+            self._buf.append(t)
+        self._resum()
+
+    def _resum(self) -> None:
+        for j in range(self.n_sums):
+            self._s[j] = math.fsum(t[j] for t in self._buf)
+        self._pushes = 0
+
+    def push(self, terms: tuple[float, ...]) -> bool:
+        """Add one sample's terms; return whether a test is due now."""
+        buf, s = self._buf, self._s
+        if len(buf) == self.r:
+            old = buf[0]
+            for j in range(self.n_sums):
+                s[j] += terms[j] - old[j]
+        else:
+            for j in range(self.n_sums):
+                s[j] += terms[j]
+        buf.append(terms)
+        self._pushes += 1
+        if self._pushes >= self.r:
+            self._resum()
+        self._since += 1
+        if self._since >= self.interval:
+            self._since = 0
+            return True
+        return False
+
+    def test(self, whole: list[float], T: int) -> bool:
+        """Whether the recent part differs from the old one (both must be non-empty)."""
+        if T <= self.r or len(self._buf) < self.r:
+            return False
+        stat = chow_statistic(whole, self._s, self.q)
+        if stat is None:
+            return False
+        self.n_tests += 1
+        self.last_statistic = stat
+        return stat > self.threshold
