@@ -107,8 +107,21 @@ def chow_threshold(q: int, level: float) -> float:
 def _quad_inv(upper: list[float], v: list[float], q: int) -> float | None:
     """``v^T M^{-1} v`` for symmetric M given by its upper triangle (row-major), or None.
 
-    Plain-float Cholesky (q is tiny); None when M is not numerically positive definite.
+    Closed form for q <= 2, plain-float Cholesky otherwise (q is tiny); None when M is not
+    numerically positive definite (a pivot <= 1e-12 times the largest diagonal entry).
     """
+    if q == 1:
+        return v[0] * v[0] / upper[0] if upper[0] > 0.0 else None
+    if q == 2:
+        a, b, c = upper
+        scale = a if a > c else c
+        if not (a > 1e-12 * scale and scale > 0.0):
+            return None
+        det = a * c - b * b
+        if not det > 1e-12 * scale * a:      # second Cholesky pivot det / a
+            return None
+        x, y = v
+        return (c * x * x - 2.0 * b * x * y + a * y * y) / det
     Mm = [[0.0] * q for _ in range(q)]
     idx = 0
     for i in range(q):

@@ -7,7 +7,7 @@ import pytest
 from scipy.stats import binom
 
 from learning import ChangeDetection, PLearner, unicycle_predictors
-from learning.change import chow_statistic, chow_threshold, locate_change
+from learning.change import _quad_inv, chow_statistic, chow_threshold, locate_change
 from learning.errors import ConfigurationError
 from learning.estimators import default_normal_equations
 
@@ -51,6 +51,21 @@ def test_threshold_is_the_hsu_kakade_zhang_quantile_by_hand():
     assert chow_threshold(2, 1e-3) == pytest.approx(2 + 2 * math.sqrt(2 * L) + 2 * L,
                                                     rel=1e-15)
     assert chow_threshold(2, 1e-3) == pytest.approx(23.249, abs=1e-3)
+
+
+@pytest.mark.parametrize("q", [1, 2, 3])
+def test_plain_float_quadratic_form_matches_numpy_and_refuses_singular_matrices(q):
+    rng = np.random.default_rng(q)
+    iu = np.triu_indices(q)
+    for _ in range(200):
+        A = rng.normal(size=(q, q + 2))
+        M = A @ A.T * 1e-6
+        v = rng.normal(size=q) * 1e-3
+        ref = float(v @ np.linalg.solve(M, v))
+        assert _quad_inv(list(M[iu]), list(v), q) == pytest.approx(ref, rel=1e-9)
+    u = rng.normal(size=q)
+    assert _quad_inv(list(np.outer(u, u)[iu]), list(u), q) is None or q == 1
+    assert _quad_inv([0.0] * (q * (q + 1) // 2), [1.0] * q, q) is None
 
 
 def test_statistic_from_rolling_sums_equals_rss_reduction_by_lstsq_on_the_raw_data():
