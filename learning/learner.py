@@ -110,6 +110,15 @@ class PLearner:
         the event counted in :attr:`n_changes` and :attr:`last_change_t`. None (default):
         no test, behaviour unchanged.
 
+    Attributes
+    ----------
+    n_rejected : int
+        Transitions rejected as non-finite or overflowing.
+    n_changes : int
+        Changes detected so far (always 0 without ``change_detection``).
+    last_change_t : int or None
+        :attr:`t` right after the update on which the last change was detected.
+
     Notes
     -----
     Cost of :meth:`update`: O(p^2 n), independent of T0 (rolling compensated sums, see
