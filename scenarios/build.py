@@ -68,12 +68,14 @@ def learner_sigma(scenario: Scenario) -> float:
 
 def build_learner(scenario: Scenario):
     """Return the ``learning.PLearner`` of the scenario on the paper's three predictors."""
-    from learning import PLearner, unicycle_predictors
+    from learning import ChangeDetection, PLearner, unicycle_predictors
 
     pred = unicycle_predictors(h=scenario.timing.h, r=scenario.robot.r, R=scenario.robot.R)
     ls = scenario.learner
+    cd = ls.change_detection
+    cd = None if cd is None else ChangeDetection(**cd.model_dump())
     return PLearner(pred, T0=ls.T0, beta=ls.beta, theta=ls.theta, sigma=learner_sigma(scenario),
-                    mode=ls.mode, radius_rule=ls.radius_rule)
+                    mode=ls.mode, radius_rule=ls.radius_rule, change_detection=cd)
 
 
 def check_buildable(scenario: Scenario, controllers: Iterable[str] = ()) -> None:

@@ -319,6 +319,23 @@ class TimingSpec(_Model):
         return int(round(self.duration / self.mpc_period))
 
 
+class ChangeDetectionSettings(_Model):
+    """Opt-in change detection of the learner (``learning.ChangeDetection``, default mode only).
+
+    A Chow-type test of "the last ``recent`` transitions follow the same alpha as the rest of
+    the window"; on detection the window is cut at the located change (``docs/learning.md``).
+    """
+
+    recent: int = Field(default=50, ge=1)
+    """Number of most recent transitions tested against the rest of the window (< T0)."""
+    level: float = Field(default=1e-3, gt=0.0, lt=1.0)
+    """False-alarm probability of one test under the paper's noise model."""
+    every: int | None = Field(default=None, ge=1)
+    """Test every ``every`` plant steps; omitted: ``max(1, recent // 5)``."""
+    locate: bool = True
+    """Keep the transitions after the least-squares change point (else the last ``recent``)."""
+
+
 class LearnerSettings(_Model):
     """Settings of the P-Learning algorithm (paper, Algorithm 1)."""
 
@@ -337,6 +354,8 @@ class LearnerSettings(_Model):
     sigma: float | None = Field(default=None, gt=0.0)
     """Sub-Gaussian parameter of the per-step noise ``h * w`` in metres; default
     ``h * noise.subgaussian_sigma``."""
+    change_detection: ChangeDetectionSettings | None = None
+    """Opt-in change detection (table ``[learner.change_detection]``); omitted: off."""
 
 
 class ControllerWeights(_Model):

@@ -148,3 +148,32 @@ def test_the_documented_example_is_a_valid_scenario():
     data = tomllib.loads(textwrap.dedent(block))
     sc = parse_scenario(data, origin="docstring")
     assert sc.name == "example" and sc.goal.path is not None and sc.learner.T0 == 300
+
+
+def _with_change_detection(extra):
+    text = _default_text()
+    assert "\n[learner]\n" in text
+    return text + "\n[learner.change_detection]\n" + extra
+
+
+def test_change_detection_table_reaches_the_learner(tmp_path):
+    from scenarios.build import build_learner
+
+    assert build_learner(load_scenario("three_zones")).change_detection is None
+    sc = load_scenario(_write(tmp_path, _with_change_detection("recent = 40\nlevel = 0.01\n")))
+    cd = build_learner(sc).change_detection
+    assert (cd.recent, cd.level, cd.locate) == (40, 0.01, True)
+
+
+def test_bad_change_detection_level_names_the_field(tmp_path):
+    with pytest.raises(ScenarioError, match=r"learner.change_detection.level"):
+        load_scenario(_write(tmp_path, _with_change_detection("level = 2.0\n")))
+
+
+def test_change_detection_in_paper_mode_is_a_scenario_error(tmp_path):
+    from scenarios.build import check_buildable
+
+    text = _with_change_detection("recent = 50\n").replace('mode = "default"', 'mode = "paper"')
+    sc = load_scenario(_write(tmp_path, text))
+    with pytest.raises(ScenarioError, match=r"learner settings rejected"):
+        check_buildable(sc)
