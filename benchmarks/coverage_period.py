@@ -11,7 +11,7 @@ Runs the paper's open-loop example (scenarios.paper defaults: zones, wheel plan,
 10 s) with a default-mode ``learning.PLearner`` (sigma = h * 0.5). At each selected instant t
 the learner's ambiguity set for the input d = D[t] is handed to the DR-MPC's own
 ``DRMPC.stage_ambiguity`` (the method its ``solve`` calls; it calls
-``drmpc.ambiguity.residuals`` and ``drmpc.ambiguity.stage_ambiguity``), along the
+``drmpc.ambiguity.residuals`` and ``drmpc.horizon.stage_ambiguity``), along the
 controller's linearization with d held over the horizon. Stage 1 is one MPC period
 (m = 50 plant steps) later: the controller models ``x_{t+m} - xbar_1`` (``xbar_1`` the learned
 model's m-step prediction, ``lin.x_nom[1]``) by the stage-1 atoms ``sa.atoms[0]`` and imposes

@@ -5,7 +5,7 @@
 ``learning`` or ``scenarios`` packages.
 """
 
-from drmpc.ambiguity import AmbiguityLike, SimpleAmbiguity, StageAmbiguity, stage_ambiguity
+from drmpc.ambiguity import AmbiguityLike, SimpleAmbiguity
 from drmpc.config import MPCConfig
 from drmpc.controllers import DRMPC, NominalMPC, NonlinearMPC, SampleAverageMPC
 from drmpc.cvar import empirical_cvar
@@ -16,6 +16,7 @@ from drmpc.errors import (
     NotDPPError,
 )
 from drmpc.geometry import HalfSpace, Obstacle
+from drmpc.horizon import StageAmbiguity, stage_ambiguity
 from drmpc.model import Linearization, UnicycleModel
 from drmpc.reference import Goal, Reference
 from drmpc.risk import closed_form_tightening, worst_case_cvar

@@ -7,11 +7,12 @@ from typing import Literal
 
 import numpy as np
 
-from drmpc.ambiguity import AmbiguityLike, StageAmbiguity, residuals, stage_ambiguity
+from drmpc.ambiguity import AmbiguityLike, residuals
 from drmpc.config import MPCConfig
 from drmpc.controllers.base import ConvexMPC
 from drmpc.errors import ConfigurationError
 from drmpc.geometry import HalfSpace, Obstacle
+from drmpc.horizon import StageAmbiguity, stage_ambiguity
 from drmpc.ltv_problem import CvxpyConicLTVProblem, RawSolve, StepData
 from drmpc.model import Linearization, UnicycleModel
 from drmpc.risk import closed_form_tightening
