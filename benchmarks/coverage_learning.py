@@ -27,24 +27,14 @@ import platform
 import time
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from learning import PLearner, unicycle_predictors
 from learning.radius import data_driven_radius
+from learning.wasserstein import w1_exact
 from scenarios.noise import paper_noise
 from scenarios.paper import PaperConfig
 from scenarios.plant import UnicyclePlant, paper_wheel_plan
 from scenarios.zones import paper_zone_map
-
-
-def w1_exact(samples: np.ndarray, atoms: np.ndarray) -> float:
-    """Exact W1 between M = k T equally weighted samples and T atoms (replicated k times)."""
-    k = samples.shape[0] // atoms.shape[0]
-    rep = np.repeat(atoms, k, axis=0)
-    diff = samples[:, None, :] - rep[None, :, :]
-    C = np.sqrt(np.einsum("ijn,ijn->ij", diff, diff))
-    r, c = linear_sum_assignment(C)
-    return float(C[r, c].mean())
 
 
 def main() -> None:

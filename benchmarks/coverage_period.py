@@ -46,11 +46,11 @@ import platform
 import time
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from drmpc import DRMPC, MPCConfig, UnicycleModel
 from learning import ChangeDetection, PLearner, unicycle_predictors
 from learning.radius import data_driven_radius
+from learning.wasserstein import w1_1d, w1_exact
 from scenarios.metrics import wilson_interval
 from scenarios.noise import paper_noise
 from scenarios.paper import PaperConfig
@@ -128,20 +128,6 @@ def check_rollout_against_plant(params, zones: ZoneMap, noise, m: int) -> float:
 
 
 # ---------------------------------------------------------------- distances
-def w1_exact(samples: np.ndarray, atoms: np.ndarray) -> float:
-    """Exact W1 between M = k S equally weighted samples and S atoms (replicated k times)."""
-    k = samples.shape[0] // atoms.shape[0]
-    rep = np.repeat(atoms, k, axis=0)
-    diff = samples[:, None, :] - rep[None, :, :]
-    C = np.sqrt(np.einsum("ijn,ijn->ij", diff, diff))
-    r, c = linear_sum_assignment(C)
-    return float(C[r, c].mean())
-
-
-def w1_1d(y: np.ndarray, z: np.ndarray) -> float:
-    """Exact 1-D W1 between M = k S samples y and S atoms z (replicated k times)."""
-    k = y.shape[0] // z.shape[0]
-    return float(np.mean(np.abs(np.sort(y) - np.sort(np.repeat(z, k)))))
 
 
 # ---------------------------------------------------------------- instants

@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from learning.errors import ConfigurationError
+from learning.wasserstein import w1_exact
 
 __all__ = [
     "eps_constant",
@@ -301,8 +302,6 @@ def split_sample_w1(residuals: np.ndarray, max_atoms: int = 400) -> float:
     float
         ``nan`` when T < 2.
     """
-    from scipy.optimize import linear_sum_assignment
-
     R = np.asarray(residuals, dtype=float)
     T = R.shape[0]
     if T < 2:
@@ -310,11 +309,7 @@ def split_sample_w1(residuals: np.ndarray, max_atoms: int = 400) -> float:
     if T > max_atoms:
         R = R[np.linspace(0, T - 1, max_atoms).astype(int)]
     half = R.shape[0] // 2
-    a, b = R[0: 2 * half: 2], R[1: 2 * half: 2]
-    diff = a[:, None, :] - b[None, :, :]
-    C = np.sqrt(np.einsum("ijn,ijn->ij", diff, diff))
-    r, c = linear_sum_assignment(C)
-    return float(C[r, c].mean())
+    return w1_exact(R[0: 2 * half: 2], R[1: 2 * half: 2])
 
 
 def data_driven_radius(amb: object, beta: float, sigma: float) -> float:

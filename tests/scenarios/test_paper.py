@@ -65,10 +65,9 @@ def test_literal_eps_under_covers_while_the_data_driven_radius_covers():
     # The documented finding of docs/learning.md, on 12 instants of one run (k = 2).
     # Expected d_W(true law, atoms) ~ 2e-4 m, literal eps 1.25e-4 m, data radius ~4e-4 m;
     # the margins (factor ~1.6 and ~2) are many times the spread of d_W across instants.
-    from scipy.optimize import linear_sum_assignment
-
     from learning import PLearner, unicycle_predictors
     from learning.radius import data_driven_radius
+    from learning.wasserstein import w1_exact
     from scenarios.noise import paper_noise
     from scenarios.plant import UnicycleParams, UnicyclePlant, paper_wheel_plan
     from scenarios.zones import paper_zone_map
@@ -86,10 +85,7 @@ def test_literal_eps_under_covers_while_the_data_driven_radius_covers():
             amb = L.ambiguity_set(D[k + 1])
             samples = plant.mean_step(X[k + 1], D[k + 1]) + 1e-3 * paper_noise().sample(rng,
                                                                                         600)
-            rep = np.repeat(amb.atoms, 2, axis=0)
-            C = np.linalg.norm(samples[:, None] - rep[None], axis=-1)
-            r, c = linear_sum_assignment(C)
-            w1 = C[r, c].mean()
+            w1 = w1_exact(samples, amb.atoms)
             covered_theorem.append(w1 <= amb.radius)
             covered_data.append(w1 <= data_driven_radius(amb, 0.05, 5e-4))
     assert len(covered_theorem) == 12

@@ -14,6 +14,7 @@ from scipy.stats import binom
 
 from drmpc import DRMPC, MPCConfig, UnicycleModel
 from learning import PLearner, unicycle_predictors
+from learning.wasserstein import w1_1d
 from scenarios.noise import paper_noise
 from scenarios.paper import PaperConfig
 from scenarios.plant import UnicyclePlant, paper_wheel_plan
@@ -48,11 +49,6 @@ def _period_rollout(params, zones, x, d, W):
         X = X + h * np.column_stack([np.cos(X[:, 2]) * u1, np.sin(X[:, 2]) * u1, -u2]) + h * w
     return X
 
-
-def _w1_1d(y, z):
-    """Exact 1-D W1 between M = k S samples and S atoms replicated k times."""
-    k = y.shape[0] // z.shape[0]
-    return float(np.mean(np.abs(np.sort(y) - np.sort(np.repeat(z, k)))))
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +128,7 @@ def test_stage1_ball_covers_the_projected_true_period_law_at_steady_state(paper_
         W = noise.sample(rng, m * K_SAMPLES * S).reshape(m, K_SAMPLES * S, 3)
         Y = _period_rollout(p, zones, X[t], D[t], W) - lin.x_nom[1]
         th = X[t, 2]
-        dist = [_w1_1d(Y @ a, atoms1 @ a) for a in
+        dist = [w1_1d(Y @ a, atoms1 @ a) for a in
                 (np.array([np.cos(th + np.radians(g)), np.sin(th + np.radians(g)), 0.0])
                  for g in DIRECTIONS_DEG)]
         covered.append(max(dist) <= eps1)
