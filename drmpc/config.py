@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from drmpc.errors import ConfigurationError
-from drmpc.validation import integer, real
+from robots.validation import integer, real
 
 
 @dataclass(frozen=True)

@@ -7,17 +7,21 @@ package's errors without catching programming errors. Solver failures inside
 
 from __future__ import annotations
 
+from robots.errors import ConfigurationError, ShapeError
+
+__all__ = ["ConfigurationError", "DRMPCError", "DimensionError", "NotDPPError", "ShapeError"]
+
 
 class DRMPCError(Exception):
-    """Base class of every exception raised by :mod:`drmpc`."""
+    """Base class of the errors specific to :mod:`drmpc`.
+
+    Argument errors are :class:`robots.errors.ConfigurationError` and
+    :class:`robots.errors.ShapeError`.
+    """
 
 
-class ConfigurationError(DRMPCError, ValueError):
-    """A configuration value or a constructor argument is invalid; the message says which."""
-
-
-class DimensionError(DRMPCError, ValueError):
-    """An array passed to the library has the wrong shape; the message gives the expected one."""
+# One class for one thing: the argument errors are the project's (robots.errors).
+DimensionError = ShapeError  # transitional name, to be removed with its uses
 
 
 class NotDPPError(DRMPCError):

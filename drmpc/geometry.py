@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drmpc.errors import ConfigurationError
-from drmpc.validation import finite_array, real
+from robots.validation import finite_array, real
 
 
 @dataclass(frozen=True)

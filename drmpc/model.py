@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from drmpc.errors import DimensionError
-from drmpc.validation import integer, real
+from robots.validation import integer, real
 
 
 @dataclass(frozen=True)

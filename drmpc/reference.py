@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drmpc.errors import DimensionError
-from drmpc.validation import real
+from robots.validation import real
 
 
 @dataclass(frozen=True)

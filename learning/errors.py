@@ -2,20 +2,17 @@
 
 from __future__ import annotations
 
+from robots.errors import ConfigurationError, ShapeError
+
+__all__ = ["ConfigurationError", "LearningError", "NonFiniteError", "ShapeError"]
+
 
 class LearningError(Exception):
-    """Base class of every error raised by :mod:`learning`."""
+    """Base class of the errors specific to :mod:`learning`.
 
-
-class ConfigurationError(LearningError, ValueError):
-    """A learner or predictor set was built with invalid parameters.
-
-    The message names the parameter and the admissible range.
+    Argument errors are :class:`robots.errors.ConfigurationError` and
+    :class:`robots.errors.ShapeError`.
     """
-
-
-class ShapeError(LearningError, ValueError):
-    """An array passed to the learner does not have the documented shape."""
 
 
 class NonFiniteError(LearningError, ValueError):

@@ -98,17 +98,18 @@ def check_buildable(scenario: Scenario, controllers: Iterable[str] = ()) -> None
     """
     from drmpc.errors import DRMPCError
     from learning.errors import LearningError
+    from robots.errors import ConfigurationError, ShapeError
     from scenarios.controllers import get_spec, mpc_config
 
     for name in controllers:
         get_spec(name)
     try:
         build_learner(scenario)
-    except LearningError as err:
+    except (LearningError, ConfigurationError, ShapeError) as err:
         raise ScenarioError(f"{scenario.name}: learner settings rejected: {err}") from None
     try:
         mpc_config(scenario)
-    except DRMPCError as err:
+    except (DRMPCError, ConfigurationError, ShapeError) as err:
         raise ScenarioError(f"{scenario.name}: controller settings rejected: {err}") from None
 
 

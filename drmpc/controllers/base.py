@@ -16,7 +16,7 @@ from drmpc.ltv_problem import CvxpyLTVProblem, RawSolve, StepData
 from drmpc.model import Linearization, UnicycleModel
 from drmpc.reference import Goal, reference_headings, reference_positions
 from drmpc.solution import MPCSolution
-from drmpc.validation import finite_array
+from robots.validation import finite_array
 
 
 def as_vector(value: object, size: int, name: str) -> np.ndarray:

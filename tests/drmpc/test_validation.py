@@ -116,10 +116,16 @@ def test_solve_rejects_an_object_that_is_not_an_ambiguity_set(model, small_cfg):
                                                                     D0)
 
 
-def test_every_error_derives_from_the_package_base_class():
+def test_argument_errors_are_the_projects_single_classes():
+    import learning.errors
+    import robots.errors
+
+    assert ConfigurationError is robots.errors.ConfigurationError
+    assert ConfigurationError is learning.errors.ConfigurationError
+    assert DimensionError is robots.errors.ShapeError is learning.errors.ShapeError
     for exc in (ConfigurationError, DimensionError):
-        assert issubclass(exc, DRMPCError) and issubclass(exc, ValueError)
-    with pytest.raises(DRMPCError):
+        assert issubclass(exc, ValueError) and not issubclass(exc, DRMPCError)
+    with pytest.raises(robots.errors.ShapeError):
         Goal(position=(1.0, 2.0, 3.0))
 
 

@@ -1,9 +1,9 @@
-"""Checks of user-facing arguments, raising the package's own exceptions.
+"""Checks of user-facing arguments, shared by every package of the project.
 
 Every constructor and ``solve`` validates its arguments with these helpers, so a wrong value
-fails early with a :class:`~drmpc.errors.ConfigurationError` or
-:class:`~drmpc.errors.DimensionError` that names the argument, instead of a numpy, cvxpy or
-CasADi error from deep inside a solve.
+fails early with a :class:`~robots.errors.ConfigurationError` or
+:class:`~robots.errors.ShapeError` that names the argument, instead of a numpy, cvxpy or
+CasADi error from deep inside a computation.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numbers
 
 import numpy as np
 
-from drmpc.errors import ConfigurationError, DimensionError
+from robots.errors import ConfigurationError, ShapeError
 
 
 def real(value: object, name: str, *, low: float = -math.inf, low_open: bool = False,
@@ -85,18 +85,18 @@ def finite_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray
 
     Raises
     ------
-    DimensionError
+    ShapeError
         If ``value`` is not numeric, has another shape, or holds a NaN or an infinity.
     """
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise DimensionError(f"{name} must be numeric with shape {shape}, got {value!r}"
+        raise ShapeError(f"{name} must be numeric with shape {shape}, got {value!r}"
                              ) from None
     if len(shape) == 1:
         arr = arr.reshape(-1)
     if arr.shape != shape:
-        raise DimensionError(f"{name} must have shape {shape}, got {np.shape(value)}")
+        raise ShapeError(f"{name} must have shape {shape}, got {np.shape(value)}")
     if not np.all(np.isfinite(arr)):
-        raise DimensionError(f"{name} must be finite, got {arr}")
+        raise ShapeError(f"{name} must be finite, got {arr}")
     return arr
