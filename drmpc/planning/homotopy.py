@@ -1,0 +1,198 @@
+"""Which side of each obstacle the planned path takes, and half-spaces that keep to it.
+
+The MPC replaces each circular obstacle by one half-space per stage (``normal . p <= offset``,
+the contract of :func:`drmpc.geometry.linearize_obstacles`). Taken as the tangent at the point
+of the disk nearest the linearization point ``q_j`` alone, a straight prediction through an
+obstacle yields a half-space that faces the robot and favours no side. Here the tangent point
+is chosen with the planned path: it is the point of the disk nearest the path's point
+``r_j`` corresponding to the stage, turned back towards ``q_j`` as far as needed to keep
+``q_j`` admissible, and no further than keeps ``r_j`` admissible (``r_j`` wins when both
+cannot hold). The path is in one homotopy class, so the half-spaces all open to its side.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+
+from drmpc.planning._paths import as_points, path_line
+from drmpc.planning.world import as_circles
+from robots.errors import ShapeError
+from robots.validation import real
+
+__all__ = ["obstacle_sides", "project_onto_path", "side_halfspaces"]
+
+
+def project_onto_path(path: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Nearest points of a polyline and their arc lengths.
+
+    Parameters
+    ----------
+    path : numpy.ndarray
+        Waypoints (m), shape ``(W, 2)``.
+    points : numpy.ndarray
+        Query points (m), shape ``(M, 2)``.
+
+    Returns
+    -------
+    feet : numpy.ndarray
+        The nearest point of the path to each query point (m), shape ``(M, 2)``.
+    s : numpy.ndarray
+        Arc length of each foot from the path's start (m), shape ``(M,)``.
+    """
+    path = as_points(path, "path")
+    pts = as_points(points, "points")
+    line = path_line(path)
+    if line is None:
+        return np.tile(path[0], (pts.shape[0], 1)), np.zeros(pts.shape[0])
+    s = shapely.line_locate_point(line, shapely.points(pts))
+    feet = shapely.get_coordinates(shapely.line_interpolate_point(line, s))
+    return feet, np.asarray(s, dtype=float)
+
+
+def obstacle_sides(path: np.ndarray, obstacles: object) -> np.ndarray:
+    """Return the side of the path on which each obstacle lies.
+
+    For each centre ``c`` the nearest point ``p`` of the path and the path's direction ``t``
+    there (at a waypoint, the mean of the two adjacent unit directions) give the sign of
+    ``t x (c - p)``.
+
+    Parameters
+    ----------
+    path : numpy.ndarray
+        Waypoints (m), shape ``(W, 2)``.
+    obstacles : sequence
+        ``((c_x, c_y), radius)`` pairs or objects with ``center`` and ``radius``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(K,)``, dtype int: ``+1`` the obstacle is on the path's left (the path goes
+        round it clockwise), ``-1`` on its right (anticlockwise), ``0`` when the path
+        does not pass it: its nearest point is the start or the end (the obstacle lies
+        behind the start or beyond the goal), or the path has zero length.
+    """
+    path = as_points(path, "path")
+    centers, _ = as_circles(obstacles)
+    out = np.zeros(centers.shape[0], dtype=int)
+    line = path_line(path)
+    if line is None or centers.shape[0] == 0:
+        return out
+    pts = shapely.get_coordinates(line)
+    seg = np.diff(pts, axis=0)
+    seg_len = np.linalg.norm(seg, axis=1)
+    unit = seg / seg_len[:, None]
+    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+    total = cum[-1]
+    s = np.asarray(shapely.line_locate_point(line, shapely.points(centers)), dtype=float)
+    feet = shapely.get_coordinates(shapely.line_interpolate_point(line, s))
+    tol = 1e-9 * max(total, 1.0)
+    for k in range(centers.shape[0]):
+        if s[k] <= tol or s[k] >= total - tol:
+            continue
+        i = int(np.clip(np.searchsorted(cum, s[k], side="right") - 1, 0, seg.shape[0] - 1))
+        t = unit[i]
+        if abs(s[k] - cum[i]) <= tol and i > 0:        # at waypoint i: between segments i-1, i
+            t = unit[i - 1] + unit[i]
+        elif abs(s[k] - cum[i + 1]) <= tol and i + 1 < seg.shape[0]:
+            t = unit[i] + unit[i + 1]
+        d = centers[k] - feet[k]
+        out[k] = int(np.sign(t[0] * d[1] - t[1] * d[0]))
+    return out
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    """Angles wrapped to ``[-pi, pi)`` (rad)."""
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def side_halfspaces(
+    positions: np.ndarray,
+    path: np.ndarray,
+    obstacles: object,
+    body_radius: float,
+    *,
+    margin: float = 0.0,
+    anchors: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Tangent half-spaces of the inflated obstacles that keep to the planned side.
+
+    Same contract as :func:`drmpc.geometry.linearize_obstacles`: for obstacle ``k`` at stage
+    ``j`` the half-space ``a . p <= a . c - rho`` (``rho = radius + body_radius + margin``)
+    is tangent to the inflated disk at ``c - rho a``, so it excludes the disk. A tangent
+    half-space with tangent point ``c + rho u(theta)`` contains a point ``x`` outside the disk
+    iff the angle between ``u(theta)`` and ``x - c`` is at most ``arccos(rho / ||x - c||)``;
+    each point thus admits an arc of tangent angles. The tangent angle is the direction of
+    the anchor ``r_j - c`` clipped to the arc of the linearization point ``q_j`` (so ``q_j``
+    stays admissible), then clipped to the arc of ``r_j`` (so ``r_j`` is always admissible).
+    If ``q_j`` is inside the disk, the tangent is at the point nearest ``r_j``; if ``r_j`` is
+    (an invalid path), the rule keeps ``q_j`` admissible only.
+
+    Parameters
+    ----------
+    positions : numpy.ndarray
+        Linearization points ``q_j`` of stages ``1..N`` (m), shape ``(N, 2)``, e.g. the
+        shifted previous plan.
+    path : numpy.ndarray
+        The planned path (m), shape ``(W, 2)``.
+    obstacles : sequence
+        ``K`` circles: ``((c_x, c_y), radius)`` pairs or objects with ``center``/``radius``.
+    body_radius : float
+        Robot radius (m) added to each radius.
+    margin : float
+        Further inflation (m), default 0 (the MPC's own constraint).
+    anchors : numpy.ndarray or None
+        The path's point ``r_j`` for each stage (m), shape ``(N, 2)``; ``None`` takes the
+        nearest point of the path to ``q_j``. Passing the stage reference of
+        :func:`~drmpc.planning.reference.plan_reference` is the other natural choice.
+
+    Returns
+    -------
+    normals : numpy.ndarray
+        Unit normals ``a``, shape ``(N, K, 2)``.
+    offsets : numpy.ndarray
+        Offsets ``a . c - rho`` (m), shape ``(N, K)``.
+    """
+    q = as_points(positions, "positions")
+    path = as_points(path, "path")
+    centers, radii = as_circles(obstacles)
+    body = real(body_radius, "body_radius (m)", low=0.0)
+    margin = real(margin, "margin (m)", low=0.0)
+    n_stage = q.shape[0]
+    if anchors is None:
+        r, _ = project_onto_path(path, q)
+    else:
+        r = as_points(anchors, "anchors")
+        if r.shape != q.shape:
+            raise ShapeError(f"anchors must have the shape of positions {q.shape}, "
+                             f"got {r.shape}")
+    if centers.shape[0] == 0:
+        return np.zeros((n_stage, 0, 2)), np.zeros((n_stage, 0))
+    rho = radii + body + margin                              # (K,)
+    dq = q[:, None, :] - centers[None]                       # (N, K, 2)
+    dr = r[:, None, :] - centers[None]
+    nq = np.linalg.norm(dq, axis=-1)
+    nr = np.linalg.norm(dr, axis=-1)
+    theta_q = np.arctan2(dq[..., 1], dq[..., 0])
+    theta_r = np.arctan2(dr[..., 1], dr[..., 0])
+    # half-width of the admissible arc of each point (NaN: inside the disk, no arc)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        phi_q = np.where(nq > rho, np.arccos(np.clip(rho / nq, -1.0, 1.0)), np.nan)
+        phi_r = np.where(nr > rho, np.arccos(np.clip(rho / nr, -1.0, 1.0)), np.nan)
+    q_at_c = nq < 1e-12
+    r_at_c = nr < 1e-12
+    # the anchor's direction, or q's if the anchor sits on the centre; pi (normal +x, as in
+    # linearize_obstacles) if both do
+    target = np.where(r_at_c, np.where(q_at_c, np.pi, theta_q), theta_r)
+    has_q = np.isfinite(phi_q)
+    theta1 = np.where(
+        has_q, theta_q + np.clip(_wrap(target - theta_q), -np.nan_to_num(phi_q),
+                                 np.nan_to_num(phi_q)), target)
+    has_r = np.isfinite(phi_r) & ~r_at_c
+    theta = np.where(
+        has_r, theta_r + np.clip(_wrap(theta1 - theta_r), -np.nan_to_num(phi_r),
+                                 np.nan_to_num(phi_r)), theta1)
+    u = np.stack([np.cos(theta), np.sin(theta)], axis=-1)    # centre -> tangent point
+    normals = -u
+    offsets = np.einsum("nki,ki->nk", normals, centers) - rho[None, :]
+    return normals, offsets

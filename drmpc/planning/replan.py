@@ -1,0 +1,155 @@
+"""When to plan again: the path is blocked, the robot is off it, or its progress stalled."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.ops import substring
+
+from drmpc.planning._paths import as_points, path_line
+from drmpc.planning.homotopy import project_onto_path
+from drmpc.planning.plan import Plan
+from drmpc.planning.world import FinishLine, as_circles
+from robots.errors import ConfigurationError
+from robots.validation import real
+
+__all__ = ["ReplanCheck", "check_replan"]
+
+
+@dataclass(frozen=True)
+class ReplanCheck:
+    """Verdict of :func:`check_replan` and the figures behind it.
+
+    Attributes
+    ----------
+    blocked : bool
+        The rest of the path (from the robot's foot on it to its end) comes closer than
+        ``radius + body_radius`` to an obstacle centre, or the straight segment from the
+        robot to its foot does (the robot is on the other side of an obstacle).
+    stalled : bool
+        Over the last ``window`` seconds the foot advanced less than ``min_speed * window``
+        metres along the path, the robot not being at the goal.
+    off_path : bool
+        The robot is farther than ``max_deviation`` metres from the path.
+    progress : float
+        Arc length gained over the window (m); ``nan`` if the history is shorter.
+    deviation : float
+        Distance from the robot to the path (m).
+    s : float
+        Arc length of the robot's foot on the path (m).
+    at_goal : bool
+        Within ``goal_tolerance`` of the path's end, or past the finish line.
+    cpu_time : float
+        CPU time of the check (s, ``time.thread_time``).
+    wall_time : float
+        Wall time of the check (s).
+    """
+
+    blocked: bool
+    stalled: bool
+    off_path: bool
+    progress: float
+    deviation: float
+    s: float
+    at_goal: bool
+    cpu_time: float
+    wall_time: float
+
+    @property
+    def replan(self) -> bool:
+        """Whether any criterion asks for a new plan."""
+        return self.blocked or self.stalled or self.off_path
+
+    @property
+    def reasons(self) -> tuple[str, ...]:
+        """Names of the criteria that hold (``"blocked"``, ``"stalled"``, ``"off_path"``)."""
+        return tuple(name for name in ("blocked", "stalled", "off_path") if getattr(self, name))
+
+
+def check_replan(
+    plan: Plan,
+    positions: np.ndarray,
+    dt: float,
+    obstacles: object = (),
+    body_radius: float = 0.0,
+    *,
+    window: float = 1.0,
+    min_speed: float = 0.1,
+    max_deviation: float = 0.5,
+    goal_tolerance: float = 0.2,
+) -> ReplanCheck:
+    """Whether the robot should plan again, from its recent positions.
+
+    Parameters
+    ----------
+    plan : Plan
+        The current plan (with a path).
+    positions : numpy.ndarray
+        Robot positions (m) since the plan was made (or at least the last ``window``
+        seconds of them), oldest first, one every ``dt`` seconds, shape ``(M, 2)`` (states
+        ``(M, 3)`` are accepted; the last row is the present).
+    dt : float
+        Time between two rows of ``positions`` (s), e.g. the MPC period.
+    obstacles : sequence
+        The obstacles now: ``((c_x, c_y), radius)`` pairs or objects with ``center`` and
+        ``radius`` (m), e.g. the map's, or a map that changed since the plan.
+    body_radius : float
+        Robot radius (m).
+    window : float
+        Length of the stall window (s).
+    min_speed : float
+        Slowest progress along the path that is not a stall (m/s).
+    max_deviation : float
+        Largest distance to the path that is not off the path (m).
+    goal_tolerance : float
+        Distance to the path's end within which the robot is at the goal (m).
+
+    Returns
+    -------
+    ReplanCheck
+    """
+    c0, w0 = time.thread_time(), time.perf_counter()
+    if not isinstance(plan, Plan) or not plan.ok:
+        raise ConfigurationError("plan must be a Plan with a path (status OK)")
+    pos = np.asarray(positions, dtype=float)
+    if pos.ndim == 2 and pos.shape[1] == 3:
+        pos = pos[:, :2]
+    pos = as_points(pos, "positions")
+    dt = real(dt, "dt (s)", low=0.0, low_open=True)
+    window = real(window, "window (s)", low=0.0, low_open=True)
+    min_speed = real(min_speed, "min_speed (m/s)", low=0.0)
+    max_deviation = real(max_deviation, "max_deviation (m)", low=0.0)
+    goal_tolerance = real(goal_tolerance, "goal_tolerance (m)", low=0.0)
+    centers, radii = as_circles(obstacles)
+    body = real(body_radius, "body_radius (m)", low=0.0)
+    path = plan.path
+    n_back = int(round(window / dt))
+    hist = pos[-(n_back + 1):]
+    feet, s_all = project_onto_path(path, hist)
+    p, foot, s = hist[-1], feet[-1], float(s_all[-1])
+    deviation = float(np.linalg.norm(p - foot))
+    line = path_line(path)
+    total = 0.0 if line is None else float(line.length)
+    if isinstance(plan.goal, FinishLine):
+        at_goal = plan.goal.reached(p) or total - s <= goal_tolerance
+    else:
+        at_goal = bool(np.linalg.norm(p - path[-1]) <= goal_tolerance)
+    progress = float(s - s_all[0]) if hist.shape[0] == n_back + 1 else float("nan")
+    stalled = bool(np.isfinite(progress) and progress < min_speed * window and not at_goal)
+    blocked = False
+    if centers.shape[0]:
+        limit = radii + body
+        disks = shapely.points(centers)
+        pieces = [shapely.LineString([p, foot])] if deviation > 0.0 else []
+        if line is not None and s < total:
+            pieces.append(substring(line, s, total))
+        for piece in pieces:
+            if np.any(shapely.distance(piece, disks) < limit):
+                blocked = True
+                break
+    return ReplanCheck(blocked=blocked, stalled=stalled, off_path=deviation > max_deviation,
+                       progress=progress, deviation=deviation, s=s, at_goal=bool(at_goal),
+                       cpu_time=time.thread_time() - c0, wall_time=time.perf_counter() - w0)

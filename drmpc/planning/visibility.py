@@ -1,0 +1,591 @@
+"""Shortest paths on a visibility graph of the inflated obstacles (shapely + networkx).
+
+Representation
+--------------
+Each obstacle, inflated by ``body_radius + clearance`` to radius ``rho``, is replaced by the
+regular ``n``-gon that circumscribes the disk (apothem ``rho``; vertices at
+``rho / cos(pi / n)``), so a segment that misses the polygon keeps at least ``rho`` from the
+centre. The graph's nodes are the vertices of slightly larger copies of these polygons
+(``rho + 1e-6`` m), those inside the road strip and outside every other polygon, plus, when
+zones have costs, points along the zone boundaries (spacing ``zone_spacing``). Two nodes are
+joined when the segment between them misses every polygon (``shapely.STRtree`` query with the
+``intersects`` predicate); between obstacle vertices only segments tangent to both polygons
+are tested (the others are never on a shortest path). The road is convex (an intersection of
+half-planes), so segments between nodes inside it stay inside it. An edge weighs its length
+plus ``(cost - 1)`` times the length inside each zone (shapely intersections). The start and
+the goal are joined at query time and ``networkx.astar_path`` finds the path.
+
+Without zone costs this is the shortest path around the polygons: between the shortest path
+around the disks of radius ``rho`` and the one around the disks of radius
+``rho / cos(pi / n)``. With zone costs it is the cheapest path through the graph's nodes, an
+approximation of the weighted-region optimum that refines with ``zone_spacing``.
+
+The graph of the map is built once (``Planner(...)``); the connections of a goal are cached,
+so a replan from a new position only joins that position (``O(V)`` segment tests).
+"""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+
+import networkx as nx
+import numpy as np
+import shapely
+from shapely.ops import nearest_points
+
+from drmpc.planning._paths import dedupe
+from drmpc.planning.homotopy import obstacle_sides
+from drmpc.planning.plan import Plan, PlanStatus
+from drmpc.planning.replan import ReplanCheck, check_replan
+from drmpc.planning.world import FinishLine, PlanningMap
+from robots.errors import ConfigurationError, ShapeError
+from robots.validation import finite_array
+
+__all__ = ["Planner", "plan_path"]
+
+#: Gap (m) between the polygons the path must miss and the polygons that carry the nodes.
+_TOL = 1e-6
+#: Width (m) within which a segment counts as riding a zone boundary.
+_EPS = 1e-7
+_START, _GOAL = -1, -2
+_GOAL_CACHE = 8
+
+
+def _circumscribed(centers: np.ndarray, rho: np.ndarray, n: int) -> np.ndarray:
+    """Vertices of the regular n-gons of apothem ``rho`` around ``centers``, (K, n, 2)."""
+    ang = 2.0 * np.pi * np.arange(n) / n
+    unit = np.column_stack([np.cos(ang), np.sin(ang)])
+    return centers[:, None, :] + (rho / np.cos(np.pi / n))[:, None, None] * unit[None]
+
+
+def _halfplane_polygon(normal: np.ndarray, limit: float, box: shapely.Polygon
+                       ) -> shapely.Geometry:
+    """``{p : normal . p <= limit}`` clipped to ``box`` (a polygon, possibly empty)."""
+    x0, y0, x1, y1 = box.bounds
+    big = 4.0 * (abs(x0) + abs(x1) + abs(y0) + abs(y1) + abs(limit) + 1.0)
+    foot = normal * limit
+    t = np.array([-normal[1], normal[0]])
+    quad = shapely.Polygon([foot + big * t, foot - big * t, foot - big * t - big * normal,
+                            foot + big * t - big * normal])
+    return shapely.intersection(quad, box)
+
+
+class Planner:
+    """Collision-free paths on one map, built once and queried many times.
+
+    Parameters
+    ----------
+    world : PlanningMap
+        Obstacles, road edges, body radius, clearance and zone costs.
+
+    Attributes
+    ----------
+    world : PlanningMap
+    build_cpu_time : float
+        CPU time (s, ``time.thread_time``) spent building the map's graph.
+    build_wall_time : float
+        Wall time (s) of the same.
+    n_nodes : int
+        Nodes of the map's graph (without start and goal).
+    n_edges : int
+        Edges of the map's graph.
+
+    Notes
+    -----
+    Not thread-safe: a query adds the start to a cached graph and removes it afterwards.
+    """
+
+    def __init__(self, world: PlanningMap) -> None:
+        if not isinstance(world, PlanningMap):
+            raise ConfigurationError(f"world must be a PlanningMap, got {type(world).__name__}")
+        c0, w0 = time.thread_time(), time.perf_counter()
+        self.world = world
+        n = world.segments
+        rho = world.inflated_radii
+        centers = world.centers
+        self._hard = shapely.polygons(_circumscribed(centers, rho, n))  # paths must miss these
+        self._tree = shapely.STRtree(self._hard)
+        self._node_polys = shapely.polygons(_circumscribed(centers, rho + _TOL, n))
+        self._zones = self._zone_regions()
+        self._cost_geoms, self._cost_weights = self._cost_terms()
+        self._zone_tree = (shapely.STRtree(self._cost_geoms) if self._cost_geoms.size
+                           else None)
+        self._min_cost = float(min(1.0, *world.zone_costs)) if world.zone_costs.size else 1.0
+        xy, prev, nxt = self._candidate_nodes()
+        valid = self._valid_nodes(xy)
+        self._xy, self._prev, self._next = xy[valid], prev[valid], nxt[valid]
+        self._graph = nx.Graph()
+        self._graph.add_nodes_from(range(self._xy.shape[0]))
+        i, j = np.triu_indices(self._xy.shape[0], 1)
+        keep = self._tangent(i, self._xy[j]) & self._tangent(j, self._xy[i])
+        i, j = i[keep], j[keep]
+        free = ~self._blocked(self._xy[i], self._xy[j])
+        i, j = i[free], j[free]
+        w = self._costs(self._xy[i], self._xy[j])
+        self._graph.add_weighted_edges_from(zip(i.tolist(), j.tolist(), w.tolist(), strict=True))
+        self._edges = np.column_stack([i, j]) if i.size else np.zeros((0, 2), dtype=int)
+        self._goal_cache: OrderedDict = OrderedDict()
+        self.build_cpu_time = time.thread_time() - c0
+        self.build_wall_time = time.perf_counter() - w0
+
+    @property
+    def n_nodes(self) -> int:
+        """Nodes of the map's graph (without start and goal)."""
+        return int(self._graph.number_of_nodes())
+
+    @property
+    def n_edges(self) -> int:
+        """Edges of the map's graph."""
+        return int(self._graph.number_of_edges())
+
+    # ------------------------------------------------------------------ construction
+    def _zone_regions(self) -> list:
+        """Zones made disjoint (the first listed wins), as shapely geometries."""
+        regions, covered = [], shapely.Polygon()
+        for i, poly in enumerate(self.world.zone_polygons):
+            g = shapely.Polygon(poly)
+            if not g.is_valid:
+                raise ConfigurationError(f"zones[{i}].polygon is not a simple polygon "
+                                         f"({shapely.is_valid_reason(g)})")
+            regions.append(shapely.difference(g, covered))
+            covered = shapely.union(covered, g)
+        return regions
+
+    def _cost_terms(self) -> tuple[np.ndarray, np.ndarray]:
+        """Geometries ``G_t`` and weights ``w_t`` with ``cost = length + sum_t w_t |s & G_t|``.
+
+        The cost of a point is its zone's cost inside a zone, 1 outside, and on a boundary
+        the lower of the two sides (so riding a boundary costs the cheaper side, once). The
+        interiors are the zones shrunk by ``_EPS``, the boundaries pieces grown by it, so a
+        segment along a boundary counts as on it wherever rounding puts it.
+        """
+        costs = self.world.zone_costs
+        geoms, weights = [], []
+        rings = [shapely.boundary(r) for r in self._zones]
+        for i, region in enumerate(self._zones):
+            geoms.append(shapely.buffer(region, -_EPS, join_style="mitre"))
+            weights.append(costs[i] - 1.0)
+            others = [rings[j] for j in range(len(rings)) if j != i]
+            alone = shapely.difference(rings[i], shapely.union_all(others)) if others \
+                else rings[i]
+            geoms.append(shapely.buffer(alone, _EPS, cap_style="flat", join_style="mitre"))
+            weights.append(min(costs[i], 1.0) - 1.0)
+            for j in range(i + 1, len(rings)):
+                shared = shapely.intersection(rings[i], rings[j])
+                if shapely.length(shared) > 0.0:
+                    geoms.append(shapely.buffer(shared, _EPS, cap_style="flat",
+                                                join_style="mitre"))
+                    weights.append(min(costs[i], costs[j]) - 1.0)
+        keep = [k for k, g in enumerate(geoms) if not g.is_empty and weights[k] != 0.0]
+        return (np.array([geoms[k] for k in keep], dtype=object),
+                np.array([weights[k] for k in keep], dtype=float))
+
+    def _candidate_nodes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Polygon vertices with their neighbours, then zone-boundary points (NaN neighbours)."""
+        k, n = self.world.n_obstacles, self.world.segments
+        verts = shapely.get_coordinates(self._node_polys).reshape(k, n + 1, 2)[:, :n]
+        prev = np.roll(verts, 1, axis=1).reshape(-1, 2)
+        nxt = np.roll(verts, -1, axis=1).reshape(-1, 2)
+        xy = [verts.reshape(-1, 2)]
+        pv, nv = [prev], [nxt]
+        spacing = self.world.zone_spacing
+        for region in self._zones:
+            for ring in shapely.get_parts(shapely.boundary(region)):
+                ring_pts = shapely.get_coordinates(ring)
+                length = ring.length
+                m = max(int(np.ceil(length / spacing)), 1)
+                along = shapely.get_coordinates(
+                    shapely.line_interpolate_point(ring, np.linspace(0.0, length, m + 1)))
+                pts = np.unique(np.vstack([ring_pts, along]), axis=0)
+                xy.append(pts)
+                pv.append(np.full_like(pts, np.nan))
+                nv.append(np.full_like(pts, np.nan))
+        return np.vstack(xy), np.vstack(pv), np.vstack(nv)
+
+    def _in_road(self, pts: np.ndarray, slack: float) -> np.ndarray:
+        """Whether points keep ``body_radius + edge_clearance + slack`` from every edge."""
+        w = self.world
+        if w.edge_normals.shape[0] == 0:
+            return np.ones(pts.shape[0], dtype=bool)
+        return np.all(pts @ w.edge_normals.T <= w.edge_limits - slack, axis=1)
+
+    def _hits_polygon(self, pts: np.ndarray) -> np.ndarray:
+        """Whether points touch or lie inside an inflated obstacle polygon."""
+        hit = np.zeros(pts.shape[0], dtype=bool)
+        if pts.shape[0] and len(self._hard):
+            idx = self._tree.query(shapely.points(pts), predicate="intersects")
+            hit[idx[0]] = True
+        return hit
+
+    def _valid_nodes(self, pts: np.ndarray) -> np.ndarray:
+        return self._in_road(pts, _TOL) & ~self._hits_polygon(pts)
+
+    def _tangent(self, i: np.ndarray, other: np.ndarray) -> np.ndarray:
+        """Whether segments from nodes ``i`` towards ``other`` are tangent to their polygons.
+
+        Tangent: both polygon neighbours of the node lie on one side of the segment's line
+        (the other segments enter the polygon or are never on a shortest path); always true
+        for zone nodes.
+        """
+        p, a, b = self._xy[i], self._prev[i], self._next[i]
+        d = other - p
+        d = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-300)
+        ca = d[:, 0] * (a[:, 1] - p[:, 1]) - d[:, 1] * (a[:, 0] - p[:, 0])
+        cb = d[:, 0] * (b[:, 1] - p[:, 1]) - d[:, 1] * (b[:, 0] - p[:, 0])
+        return np.isnan(ca) | (ca * cb >= -1e-12)
+
+    def _blocked(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Whether the segments ``a -> b`` (shape (M, 2) each) touch an obstacle polygon."""
+        hit = np.zeros(a.shape[0], dtype=bool)
+        if a.shape[0] and len(self._hard):
+            lines = shapely.linestrings(np.stack([a, b], axis=1))
+            idx = self._tree.query(lines, predicate="intersects")
+            hit[idx[0]] = True
+        return hit
+
+    def _costs(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Zone-weighted lengths of the segments ``a -> b`` (m), shape (M,)."""
+        cost = np.linalg.norm(b - a, axis=-1)
+        if self._zone_tree is not None and a.shape[0]:
+            lines = shapely.linestrings(np.stack([a, b], axis=1))
+            li, gi = self._zone_tree.query(lines, predicate="intersects")
+            if li.size:
+                inside = shapely.length(shapely.intersection(lines[li], self._cost_geoms[gi]))
+                np.add.at(cost, li, self._cost_weights[gi] * inside)
+        return cost
+
+    # ------------------------------------------------------------------ queries
+    def _free_region(self, points: np.ndarray) -> shapely.Geometry:
+        """Free space at node level, in a box around the map and ``points``."""
+        x0, x1, y0, y1 = self.world.extent()
+        lo = np.minimum(points.min(axis=0), [x0, y0])
+        hi = np.maximum(points.max(axis=0), [x1, y1])
+        pad = 1.0 + float(self.world.inflated_radii.max(initial=0.0))
+        region = shapely.box(lo[0] - pad, lo[1] - pad, hi[0] + pad, hi[1] + pad)
+        for a, lim in zip(self.world.edge_normals, self.world.edge_limits, strict=True):
+            region = shapely.intersection(region, _halfplane_polygon(a, lim - 2 * _TOL,
+                                                                     region))
+        if len(self._node_polys):
+            region = shapely.difference(region, shapely.union_all(self._node_polys))
+        return region
+
+    def _collides(self, p: np.ndarray) -> bool:
+        """Whether the body at ``p`` overlaps an obstacle or crosses a road edge."""
+        w = self.world
+        if np.any(np.linalg.norm(w.centers - p, axis=1) < w.radii + w.body_radius):
+            return True
+        return bool(np.any(w.edge_normals @ p > w.edge_offsets - w.body_radius))
+
+    def _escape(self, p: np.ndarray, other: np.ndarray) -> np.ndarray | None:
+        """Return the nearest point outside the clearance margin.
+
+        None if there is none, or if the straight way out collides (body radius alone).
+        """
+        region = self._free_region(np.vstack([p, other]))
+        if region.is_empty:
+            return None
+        e = np.asarray(nearest_points(region, shapely.Point(p))[0].coords[0])
+        w = self.world
+        seg = shapely.LineString([p, e])
+        if w.n_obstacles and np.any(
+                shapely.distance(seg, shapely.points(w.centers)) < w.radii + w.body_radius):
+            return None
+        if self._hits_polygon(e[None])[0] or not self._in_road(e[None], 0.0)[0]:
+            return None
+        return e
+
+    def _needs_escape(self, p: np.ndarray) -> bool:
+        return bool(self._hits_polygon(p[None])[0] or not self._in_road(p[None], 0.0)[0])
+
+    def _goal_graph(self, goal: np.ndarray | FinishLine) -> tuple[nx.Graph, dict]:
+        """Return the map's graph joined to the goal (cached) and the exit point per node."""
+        key = ("line", goal.x) if isinstance(goal, FinishLine) else ("point", *goal.tolist())
+        if key in self._goal_cache:
+            self._goal_cache.move_to_end(key)
+            return self._goal_cache[key]
+        xy = self._xy
+        if isinstance(goal, FinishLine):
+            before = np.flatnonzero(xy[:, 0] < goal.x)
+            graph = self._graph.subgraph(before.tolist()).copy()
+            exits: dict = {}
+            self._join_line(graph, exits, before, goal.x)
+            # edges of the map that cross the line end there
+            if self._edges.shape[0]:
+                e = self._edges
+                xi, xj = xy[e[:, 0], 0], xy[e[:, 1], 0]
+                for u_col, w_col, mask in ((0, 1, (xi < goal.x) & (xj >= goal.x)),
+                                           (1, 0, (xj < goal.x) & (xi >= goal.x))):
+                    u, w = e[mask, u_col], e[mask, w_col]
+                    self._join_crossings(graph, exits, u, xy[u], xy[w], goal.x)
+        else:
+            graph = self._graph.copy()
+            exits = {}
+            nodes = np.arange(xy.shape[0])
+            keep = self._tangent(nodes, np.broadcast_to(goal, xy.shape))
+            nodes = nodes[keep]
+            g = np.broadcast_to(goal, (nodes.size, 2))
+            free = ~self._blocked(xy[nodes], g)
+            nodes = nodes[free]
+            w = self._costs(xy[nodes], g[free])
+            graph.add_node(_GOAL)
+            graph.add_weighted_edges_from(
+                (int(u), _GOAL, float(c)) for u, c in zip(nodes, w, strict=True))
+        self._goal_cache[key] = (graph, exits)
+        if len(self._goal_cache) > _GOAL_CACHE:
+            self._goal_cache.popitem(last=False)
+        return graph, exits
+
+    def _join_line(self, graph: nx.Graph, exits: dict, ids: np.ndarray, x_line: float,
+                   pts: np.ndarray | None = None) -> None:
+        """Join nodes ``ids`` (coordinates ``pts``) to the goal by horizontal segments."""
+        pts = self._xy[ids] if pts is None else pts
+        if ids.size == 0:
+            graph.add_node(_GOAL)
+            return
+        ends = np.column_stack([np.full(ids.size, x_line), pts[:, 1]])
+        ok = self._in_road(ends, 0.0) & ~self._blocked(pts, ends)
+        self._add_exits(graph, exits, ids[ok], pts[ok], ends[ok])
+
+    def _join_crossings(self, graph: nx.Graph, exits: dict, ids: np.ndarray, a: np.ndarray,
+                        b: np.ndarray, x_line: float) -> None:
+        """Join ``ids`` (at ``a``) to the goal along free segments ``a -> b`` across the line.
+
+        Each segment is cut where it crosses the line.
+        """
+        if ids.size == 0:
+            return
+        t = (x_line - a[:, 0]) / (b[:, 0] - a[:, 0])
+        ends = a + t[:, None] * (b - a)
+        ends[:, 0] = x_line
+        self._add_exits(graph, exits, ids, a, ends)
+
+    def _add_exits(self, graph: nx.Graph, exits: dict, ids: np.ndarray, a: np.ndarray,
+                   ends: np.ndarray) -> None:
+        graph.add_node(_GOAL)
+        if ids.size == 0:
+            return
+        cost = self._costs(a, ends)
+        for u, c, e in zip(ids.tolist(), cost.tolist(), ends, strict=True):
+            if not graph.has_edge(u, _GOAL) or c < graph[u][_GOAL]["weight"]:
+                graph.add_edge(u, _GOAL, weight=c)
+                exits[u] = e.copy()
+
+    def _join_start(self, graph: nx.Graph, exits: dict, s: np.ndarray,
+                    goal: np.ndarray | FinishLine) -> None:
+        """Add the start node to ``graph`` (joined to the map's nodes and the goal)."""
+        xy = self._xy
+        nodes = np.arange(xy.shape[0])
+        nodes = nodes[self._tangent(nodes, np.broadcast_to(s, xy.shape))]
+        src = np.broadcast_to(s, (nodes.size, 2))
+        free = ~self._blocked(src, xy[nodes])
+        nodes = nodes[free]
+        graph.add_node(_START)
+        if isinstance(goal, FinishLine):
+            before = xy[nodes, 0] < goal.x
+            u = nodes[before]
+            cost = self._costs(src[: u.size], xy[u])
+            graph.add_weighted_edges_from(
+                zip([_START] * u.size, u.tolist(), cost.tolist(), strict=True))
+            past = nodes[~before]
+            one = np.array([_START])
+            self._join_line(graph, exits, one, goal.x, s[None])
+            self._join_crossings(graph, exits, np.full(past.size, _START),
+                                 np.broadcast_to(s, (past.size, 2)), xy[past], goal.x)
+        else:
+            cost = self._costs(src, xy[nodes])
+            graph.add_weighted_edges_from(
+                zip([_START] * nodes.size, nodes.tolist(), cost.tolist(), strict=True))
+            if not self._blocked(s[None], goal[None])[0]:
+                graph.add_edge(_START, _GOAL, weight=float(self._costs(s[None], goal[None])[0]))
+
+    def plan(self, start: np.ndarray, goal: np.ndarray | FinishLine) -> Plan:
+        """Plan a collision-free path from ``start`` to ``goal``.
+
+        Parameters
+        ----------
+        start : numpy.ndarray
+            Start position (m), shape ``(2,)``, or a state ``(p_x, p_y, theta)``.
+        goal : numpy.ndarray or FinishLine
+            Goal point (m), shape ``(2,)``, or a finish line ``p_x >= x``.
+
+        Returns
+        -------
+        Plan
+            ``status`` says whether there is a path; never raises for an unreachable or
+            occupied start or goal. Every segment keeps ``radius + body_radius + clearance``
+            from every obstacle centre and ``body_radius + edge_clearance`` inside every
+            edge, except an escape segment (``Plan.escape_start``/``escape_goal``).
+
+        Raises
+        ------
+        ShapeError
+            If ``start`` or ``goal`` has the wrong shape or is not finite.
+        """
+        return self._plan(start, goal, replan=False)
+
+    def replan(self, plan: Plan, position: np.ndarray) -> Plan:
+        """Plan again from ``position`` to the goal of ``plan``.
+
+        Reuses the map's graph and the goal's connections (built by earlier calls), so only
+        the new start is joined.
+
+        Parameters
+        ----------
+        plan : Plan
+            The current plan (its goal is kept).
+        position : numpy.ndarray
+            Current position (m), shape ``(2,)``, or the state ``(3,)``.
+
+        Returns
+        -------
+        Plan
+            With ``replan=True`` and its own ``cpu_time``/``wall_time``.
+        """
+        if not isinstance(plan, Plan):
+            raise ConfigurationError(f"plan must be a Plan, got {type(plan).__name__}")
+        return self._plan(position, plan.goal, replan=True)
+
+    def check(self, plan: Plan, positions: np.ndarray, dt: float, **criteria: float
+              ) -> ReplanCheck:
+        """:func:`~drmpc.planning.replan.check_replan` against this map's obstacles.
+
+        Parameters
+        ----------
+        plan : Plan
+            The current plan.
+        positions : numpy.ndarray
+            Recent positions (m), shape ``(M, 2)``, one every ``dt`` seconds.
+        dt : float
+            Their spacing in time (s).
+        **criteria : float
+            ``window``, ``min_speed``, ``max_deviation``, ``goal_tolerance`` of
+            :func:`~drmpc.planning.replan.check_replan`.
+
+        Returns
+        -------
+        ReplanCheck
+        """
+        w = self.world
+        return check_replan(plan, positions, dt, w.circles, w.body_radius,
+                            **criteria)
+
+    def _plan(self, start: object, goal: object, replan: bool) -> Plan:
+        c0, w0 = time.thread_time(), time.perf_counter()
+        flat = np.asarray(start, dtype=float).reshape(-1)
+        if flat.size not in (2, 3):
+            raise ShapeError(f"start must have shape (2,) or (3,), got {np.shape(start)}")
+        s = finite_array(flat[:2], (2,), "start (m)")
+        if not isinstance(goal, FinishLine):
+            goal = finite_array(goal, (2,), "goal (m)")
+        k = self.world.n_obstacles
+
+        def done(status: PlanStatus, path: np.ndarray | None = None, cost: float = np.inf,
+                 esc_s: bool = False, esc_g: bool = False, nodes: int = 0, edges: int = 0
+                 ) -> Plan:
+            if path is None:
+                path, length, sides = np.zeros((0, 2)), np.inf, np.zeros(k, dtype=int)
+            else:
+                length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+                sides = (obstacle_sides(path, self.world.circles)
+                         if k else np.zeros(0, dtype=int))
+            path.setflags(write=False)
+            return Plan(status=status, path=path, start=s, goal=goal, length=length, cost=cost,
+                        sides=sides, escape_start=esc_s, escape_goal=esc_g, replan=replan,
+                        cpu_time=time.thread_time() - c0, wall_time=time.perf_counter() - w0,
+                        n_nodes=nodes, n_edges=edges)
+
+        if self._collides(s):
+            return done(PlanStatus.START_IN_COLLISION)
+        if isinstance(goal, FinishLine) and goal.reached(s):
+            return done(PlanStatus.OK, np.vstack([s, s]), 0.0)
+        other = np.array([goal.x, s[1]]) if isinstance(goal, FinishLine) else goal
+        head = [s]
+        if self._needs_escape(s):
+            e = self._escape(s, other)
+            if e is None:
+                return done(PlanStatus.START_IN_COLLISION)
+            head.append(e)
+        tail: list = []
+        g = goal
+        if not isinstance(goal, FinishLine):
+            if self._collides(goal):
+                return done(PlanStatus.GOAL_IN_COLLISION)
+            if self._needs_escape(goal):
+                e = self._escape(goal, s)
+                if e is None:
+                    return done(PlanStatus.GOAL_IN_COLLISION)
+                tail = [goal]
+                g = e
+        s_search = head[-1]
+        if isinstance(goal, FinishLine) and goal.reached(s_search):
+            path = dedupe(np.vstack(head))
+            path = np.vstack([path, path[-1:]]) if path.shape[0] == 1 else path
+            return done(PlanStatus.OK, path, float(self._path_cost(path)), len(head) > 1)
+
+        graph, exits = self._goal_graph(g)
+        start_exits: dict = {}
+        self._join_start(graph, start_exits, s_search, g)
+        try:
+            if isinstance(g, FinishLine):
+                def h(u: int, _t: int) -> float:
+                    x = s_search[0] if u == _START else (g.x if u == _GOAL else self._xy[u, 0])
+                    return self._min_cost * max(g.x - x, 0.0)
+            else:
+                def h(u: int, _t: int) -> float:
+                    p = s_search if u == _START else (g if u == _GOAL else self._xy[u])
+                    return self._min_cost * float(np.hypot(*(g - p)))
+            try:
+                nodes = nx.astar_path(graph, _START, _GOAL, heuristic=h, weight="weight")
+                cost = float(nx.path_weight(graph, nodes, weight="weight"))
+            except nx.NetworkXNoPath:
+                nodes = None
+            n_nodes, n_edges = graph.number_of_nodes(), graph.number_of_edges()
+        finally:
+            graph.remove_node(_START)
+        if nodes is None:
+            return done(PlanStatus.NO_PATH, nodes=n_nodes, edges=n_edges)
+        pts = [*head]
+        for u in nodes[1:-1]:
+            pts.append(self._xy[u])
+        last = nodes[-2]
+        if isinstance(g, FinishLine):
+            pts.append(start_exits[last] if last == _START else exits[last])
+        else:
+            pts.append(g)
+        pts.extend(tail)
+        path = dedupe(np.vstack(pts))
+        if path.shape[0] == 1:
+            path = np.vstack([path, path])
+        cost += self._path_cost(np.vstack(head))
+        if tail:
+            cost += self._path_cost(np.vstack([g, *tail]))
+        return done(PlanStatus.OK, path, cost, len(head) > 1, bool(tail), n_nodes, n_edges)
+
+    def _path_cost(self, pts: np.ndarray) -> float:
+        if pts.shape[0] < 2:
+            return 0.0
+        return float(self._costs(pts[:-1], pts[1:]).sum())
+
+
+def plan_path(start: np.ndarray, goal: np.ndarray | FinishLine, world: PlanningMap) -> Plan:
+    """One plan on a map built for it (the build time is included in the plan's times).
+
+    Parameters
+    ----------
+    start : numpy.ndarray
+        Start position (m), shape ``(2,)``, or a state ``(3,)``.
+    goal : numpy.ndarray or FinishLine
+        Goal point (m), shape ``(2,)``, or a finish line.
+    world : PlanningMap
+        The map.
+
+    Returns
+    -------
+    Plan
+    """
+    c0, w0 = time.thread_time(), time.perf_counter()
+    plan = Planner(world).plan(start, goal)
+    object.__setattr__(plan, "cpu_time", time.thread_time() - c0)
+    object.__setattr__(plan, "wall_time", time.perf_counter() - w0)
+    return plan

@@ -1,0 +1,231 @@
+"""The planner's map: circles, road edges and zone costs as plain, validated data.
+
+Nothing here depends on the rest of :mod:`drmpc`: obstacles are ``(center, radius)`` pairs,
+road edges ``(normal, offset)`` pairs meaning ``normal . p <= offset`` for the robot centre
+``p`` (m), zones ``(polygon, cost)`` pairs. Objects with ``center``/``radius`` or
+``normal``/``offset`` attributes (e.g. :class:`drmpc.Obstacle`, :class:`drmpc.HalfSpace`)
+are accepted as well.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from robots.errors import ConfigurationError, ShapeError
+from robots.validation import finite_array, integer, real
+
+__all__ = ["FinishLine", "PlanningMap", "as_circles"]
+
+
+@dataclass(frozen=True)
+class FinishLine:
+    """A goal set ``p_x >= x``: any point past the vertical line ``p_x = x`` (m).
+
+    Attributes
+    ----------
+    x : float
+        Abscissa of the line (m).
+    """
+
+    x: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "x", real(self.x, "FinishLine.x (m)"))
+
+    def reached(self, p: np.ndarray) -> bool:
+        """Whether the point ``p`` (m, shape ``(2,)``) lies in the goal set."""
+        return bool(np.asarray(p, dtype=float)[0] >= self.x)
+
+
+def _pairs(items: object, name: str, first: str, second: str) -> tuple[np.ndarray, np.ndarray]:
+    """Split ``[(vec2, scalar), ...]`` or objects with the two attributes into arrays."""
+    if items is None:
+        items = ()
+    if not isinstance(items, Sequence) and not isinstance(items, np.ndarray):
+        raise ConfigurationError(f"{name} must be a sequence of ({first}, {second}) pairs, "
+                                 f"got {items!r}")
+    vecs, vals = [], []
+    for i, item in enumerate(items):
+        if hasattr(item, first) and hasattr(item, second):
+            v, s = getattr(item, first), getattr(item, second)
+        else:
+            try:
+                v, s = item
+            except (TypeError, ValueError):
+                raise ConfigurationError(
+                    f"{name}[{i}] must be a ({first}, {second}) pair, got {item!r}") from None
+        vecs.append(finite_array(v, (2,), f"{name}[{i}].{first}"))
+        vals.append(real(s, f"{name}[{i}].{second}"))
+    return (np.array(vecs, dtype=float).reshape(-1, 2), np.array(vals, dtype=float))
+
+
+def as_circles(obstacles: object, name: str = "obstacles") -> tuple[np.ndarray, np.ndarray]:
+    """Centres and radii of circular obstacles given as plain data.
+
+    Parameters
+    ----------
+    obstacles : sequence
+        ``((c_x, c_y), radius)`` pairs, or objects with ``center`` and ``radius`` (m).
+    name : str
+        Argument name for the error messages.
+
+    Returns
+    -------
+    centers : numpy.ndarray
+        Shape ``(K, 2)`` (m).
+    radii : numpy.ndarray
+        Shape ``(K,)`` (m), each ``> 0``.
+
+    Raises
+    ------
+    ConfigurationError
+        If an entry is not such a pair or a radius is not positive.
+    ShapeError
+        If a centre is not two finite numbers.
+    """
+    centers, radii = _pairs(obstacles, name, "center", "radius")
+    if np.any(radii <= 0.0):
+        raise ConfigurationError(f"{name}: every radius must be > 0 (m), got {radii}")
+    return centers, radii
+
+
+@dataclass(frozen=True, eq=False)
+class PlanningMap:
+    """Geometry the planner works on (metres throughout).
+
+    Parameters
+    ----------
+    obstacles : sequence
+        ``K`` circles, each ``((c_x, c_y), radius)`` or an object with ``center`` and
+        ``radius``; radius ``> 0`` (m), without the robot's body.
+    edges : sequence
+        ``E`` road edges, each ``((n_x, n_y), offset)`` or an object with ``normal`` and
+        ``offset``: the robot centre must satisfy ``n . p <= offset`` before the body radius
+        is taken off. The normal is normalized (the offset scaled with it). No edges: an
+        unbounded plane.
+    body_radius : float
+        Robot radius (m), ``>= 0``.
+    clearance : float
+        Extra distance (m) the path keeps from every obstacle beyond the body radius.
+    edge_clearance : float or None
+        Extra distance (m) the path keeps from every road edge beyond the body radius;
+        ``None`` takes ``clearance``.
+    zones : sequence
+        ``(polygon, cost)`` pairs: ``polygon`` has shape ``(V >= 3, 2)`` (m, a simple polygon,
+        either orientation), ``cost > 0`` multiplies the length travelled inside it (1 outside
+        every zone). Where zones overlap the first one listed counts (as in
+        ``scenarios.zones.ZoneMap``). Zones of cost 1 change nothing and are dropped.
+    segments : int
+        Sides of the polygon that circumscribes each inflated circle (``>= 8``); the path is
+        at most ``1/cos(pi/segments) - 1`` longer than around the true circle (0.5 % for 32).
+    zone_spacing : float
+        Spacing (m) of the extra graph nodes placed along zone boundaries, where a path of
+        least cost may bend.
+
+    Attributes
+    ----------
+    centers : numpy.ndarray
+        Shape ``(K, 2)`` (m).
+    radii : numpy.ndarray
+        Shape ``(K,)`` (m).
+    edge_normals : numpy.ndarray
+        Unit normals, shape ``(E, 2)``.
+    edge_offsets : numpy.ndarray
+        Shape ``(E,)`` (m).
+    zone_polygons : tuple of numpy.ndarray
+        Each of shape ``(V, 2)`` (m), costs different from 1 only.
+    zone_costs : numpy.ndarray
+        Shape ``(Z,)``.
+    """
+
+    obstacles: Sequence = ()
+    edges: Sequence = ()
+    body_radius: float = 0.0
+    clearance: float = 0.1
+    edge_clearance: float | None = None
+    zones: Sequence = ()
+    segments: int = 32
+    zone_spacing: float = 0.5
+
+    def __post_init__(self) -> None:
+        centers, radii = as_circles(self.obstacles)
+        normals, offsets = _pairs(self.edges, "edges", "normal", "offset")
+        norm = np.linalg.norm(normals, axis=1)
+        if np.any(norm == 0.0):
+            raise ConfigurationError("edges: every normal must be non-zero")
+        body = real(self.body_radius, "body_radius (m)", low=0.0)
+        clearance = real(self.clearance, "clearance (m)", low=0.0)
+        edge_clearance = (clearance if self.edge_clearance is None
+                          else real(self.edge_clearance, "edge_clearance (m)", low=0.0))
+        polys, costs = [], []
+        for i, zone in enumerate(() if self.zones is None else self.zones):
+            try:
+                poly, cost = zone
+            except (TypeError, ValueError):
+                raise ConfigurationError(
+                    f"zones[{i}] must be a (polygon, cost) pair, got {zone!r}") from None
+            try:
+                poly = np.asarray(poly, dtype=float)
+            except (TypeError, ValueError):
+                raise ShapeError(f"zones[{i}].polygon must be numeric (V, 2), got {poly!r}"
+                                 ) from None
+            if poly.ndim != 2 or poly.shape[1] != 2 or poly.shape[0] < 3:
+                raise ShapeError(f"zones[{i}].polygon must have shape (V >= 3, 2), "
+                                 f"got {poly.shape}")
+            if not np.all(np.isfinite(poly)):
+                raise ShapeError(f"zones[{i}].polygon must be finite")
+            cost = real(cost, f"zones[{i}].cost", low=0.0, low_open=True)
+            if cost != 1.0:
+                polys.append(poly.copy())
+                costs.append(cost)
+        set_ = object.__setattr__
+        set_(self, "centers", centers)
+        set_(self, "radii", radii)
+        set_(self, "edge_normals", normals / norm[:, None] if normals.size else normals)
+        set_(self, "edge_offsets", offsets / norm if offsets.size else offsets)
+        set_(self, "body_radius", body)
+        set_(self, "clearance", clearance)
+        set_(self, "edge_clearance", edge_clearance)
+        set_(self, "zone_polygons", tuple(polys))
+        set_(self, "zone_costs", np.array(costs, dtype=float))
+        set_(self, "segments", integer(self.segments, "segments", low=8))
+        set_(self, "zone_spacing", real(self.zone_spacing, "zone_spacing (m)", low=0.0,
+                                        low_open=True))
+        for arr in (centers, radii, self.edge_normals, self.edge_offsets, self.zone_costs):
+            arr.setflags(write=False)
+
+    @property
+    def n_obstacles(self) -> int:
+        """Number of obstacles ``K``."""
+        return int(self.radii.size)
+
+    @property
+    def circles(self) -> list[tuple[np.ndarray, float]]:
+        """The obstacles as ``(center, radius)`` pairs (m), the input of the free functions."""
+        return [(c, float(r)) for c, r in zip(self.centers, self.radii, strict=True)]
+
+    @property
+    def inflated_radii(self) -> np.ndarray:
+        """Radii the path keeps from each centre: ``radius + body_radius + clearance`` (m)."""
+        return self.radii + self.body_radius + self.clearance
+
+    @property
+    def edge_limits(self) -> np.ndarray:
+        """Offsets (m) the path keeps on each edge: ``offset - body_radius - edge_clearance``."""
+        return self.edge_offsets - self.body_radius - self.edge_clearance
+
+    def extent(self) -> tuple[float, float, float, float]:
+        """Bounding box ``(xmin, xmax, ymin, ymax)`` (m) of the inflated obstacles and zones.
+
+        ``(0, 0, 0, 0)`` for a map with neither.
+        """
+        pts = [self.centers - self.inflated_radii[:, None],
+               self.centers + self.inflated_radii[:, None], *self.zone_polygons]
+        allp = np.vstack([np.zeros((0, 2)), *pts])
+        if allp.size == 0:
+            return (0.0, 0.0, 0.0, 0.0)
+        lo, hi = allp.min(axis=0), allp.max(axis=0)
+        return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
