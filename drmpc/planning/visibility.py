@@ -378,8 +378,8 @@ class Planner:
         nodes = np.arange(xy.shape[0])
         nodes = nodes[self._tangent(nodes, np.broadcast_to(s, xy.shape))]
         src = np.broadcast_to(s, (nodes.size, 2))
-        free = ~self._blocked(src, xy[nodes])
-        nodes = nodes[free]
+        nodes = nodes[~self._blocked(src, xy[nodes])]
+        src = np.broadcast_to(s, (nodes.size, 2))
         graph.add_node(_START)
         if isinstance(goal, FinishLine):
             before = xy[nodes, 0] < goal.x
