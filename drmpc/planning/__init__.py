@@ -17,17 +17,19 @@ on nothing else in :mod:`drmpc`:
 from drmpc.planning.homotopy import obstacle_sides, project_onto_path, side_halfspaces
 from drmpc.planning.plan import Plan, PlanStatus
 from drmpc.planning.reference import path_progress, plan_reference, reference_states
-from drmpc.planning.replan import ReplanCheck, check_replan
+from drmpc.planning.replan import ReplanCheck, ReplanCriteria, check_replan
 from drmpc.planning.visibility import Planner, plan_path
-from drmpc.planning.world import FinishLine, PlanningMap, as_circles
+from drmpc.planning.world import Circles, FinishLine, PlanningMap, as_circles
 
 __all__ = [
+    "Circles",
     "FinishLine",
     "Plan",
     "PlanStatus",
     "Planner",
     "PlanningMap",
     "ReplanCheck",
+    "ReplanCriteria",
     "as_circles",
     "check_replan",
     "obstacle_sides",

@@ -13,9 +13,8 @@ cannot hold). The path is in one homotopy class, so the half-spaces all open to 
 from __future__ import annotations
 
 import numpy as np
-import shapely
 
-from drmpc.planning._paths import as_points, path_line
+from drmpc.planning._paths import as_points, dedupe, project
 from drmpc.planning.world import as_circles
 from robots.errors import ShapeError
 from robots.validation import real
@@ -38,16 +37,11 @@ def project_onto_path(path: np.ndarray, points: np.ndarray) -> tuple[np.ndarray,
     feet : numpy.ndarray
         The nearest point of the path to each query point (m), shape ``(M, 2)``.
     s : numpy.ndarray
-        Arc length of each foot from the path's start (m), shape ``(M,)``.
+        Arc length of each foot from the path's start (m), shape ``(M,)``; where two points
+        of the path are equally near, the earlier one.
     """
-    path = as_points(path, "path")
-    pts = as_points(points, "points")
-    line = path_line(path)
-    if line is None:
-        return np.tile(path[0], (pts.shape[0], 1)), np.zeros(pts.shape[0])
-    s = shapely.line_locate_point(line, shapely.points(pts))
-    feet = shapely.get_coordinates(shapely.line_interpolate_point(line, s))
-    return feet, np.asarray(s, dtype=float)
+    feet, s, _, _ = project(dedupe(as_points(path, "path")), as_points(points, "points"))
+    return feet, s
 
 
 def obstacle_sides(path: np.ndarray, obstacles: object) -> np.ndarray:
@@ -72,29 +66,22 @@ def obstacle_sides(path: np.ndarray, obstacles: object) -> np.ndarray:
         does not pass it: its nearest point is the start or the end (the obstacle lies
         behind the start or beyond the goal), or the path has zero length.
     """
-    path = as_points(path, "path")
+    path = dedupe(as_points(path, "path"))
     centers, _ = as_circles(obstacles)
     out = np.zeros(centers.shape[0], dtype=int)
-    line = path_line(path)
-    if line is None or centers.shape[0] == 0:
+    if path.shape[0] < 2 or centers.shape[0] == 0:
         return out
-    pts = shapely.get_coordinates(line)
-    seg = np.diff(pts, axis=0)
-    seg_len = np.linalg.norm(seg, axis=1)
-    unit = seg / seg_len[:, None]
-    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
-    total = cum[-1]
-    s = np.asarray(shapely.line_locate_point(line, shapely.points(centers)), dtype=float)
-    feet = shapely.get_coordinates(shapely.line_interpolate_point(line, s))
-    tol = 1e-9 * max(total, 1.0)
+    feet, s, seg, cum = project(path, centers)
+    unit = np.diff(path, axis=0) / np.diff(cum)[:, None]
+    tol = 1e-9 * max(cum[-1], 1.0)
     for k in range(centers.shape[0]):
-        if s[k] <= tol or s[k] >= total - tol:
+        if s[k] <= tol or s[k] >= cum[-1] - tol:
             continue
-        i = int(np.clip(np.searchsorted(cum, s[k], side="right") - 1, 0, seg.shape[0] - 1))
+        i = seg[k]
         t = unit[i]
         if abs(s[k] - cum[i]) <= tol and i > 0:        # at waypoint i: between segments i-1, i
             t = unit[i - 1] + unit[i]
-        elif abs(s[k] - cum[i + 1]) <= tol and i + 1 < seg.shape[0]:
+        elif abs(s[k] - cum[i + 1]) <= tol and i + 1 < unit.shape[0]:
             t = unit[i] + unit[i + 1]
         d = centers[k] - feet[k]
         out[k] = int(np.sign(t[0] * d[1] - t[1] * d[0]))
@@ -126,7 +113,7 @@ def side_halfspaces(
     the anchor ``r_j - c`` clipped to the arc of the linearization point ``q_j`` (so ``q_j``
     stays admissible), then clipped to the arc of ``r_j`` (so ``r_j`` is always admissible).
     If ``q_j`` is inside the disk, the tangent is at the point nearest ``r_j``; if ``r_j`` is
-    (an invalid path), the rule keeps ``q_j`` admissible only.
+    (not a point of a valid plan), it is the plain tangent at the point nearest ``q_j``.
 
     Parameters
     ----------
@@ -154,13 +141,13 @@ def side_halfspaces(
         Offsets ``a . c - rho`` (m), shape ``(N, K)``.
     """
     q = as_points(positions, "positions")
-    path = as_points(path, "path")
+    path = dedupe(as_points(path, "path"))
     centers, radii = as_circles(obstacles)
     body = real(body_radius, "body_radius (m)", low=0.0)
     margin = real(margin, "margin (m)", low=0.0)
     n_stage = q.shape[0]
     if anchors is None:
-        r, _ = project_onto_path(path, q)
+        r = project(path, q)[0]
     else:
         r = as_points(anchors, "anchors")
         if r.shape != q.shape:
@@ -171,28 +158,21 @@ def side_halfspaces(
     rho = radii + body + margin                              # (K,)
     dq = q[:, None, :] - centers[None]                       # (N, K, 2)
     dr = r[:, None, :] - centers[None]
-    nq = np.linalg.norm(dq, axis=-1)
-    nr = np.linalg.norm(dr, axis=-1)
-    theta_q = np.arctan2(dq[..., 1], dq[..., 0])
+    nq = np.hypot(dq[..., 0], dq[..., 1])
+    nr = np.hypot(dr[..., 0], dr[..., 1])
+    # q on the centre: normal +x as in linearize_obstacles, i.e. tangent angle pi
+    theta_q = np.where(nq < 1e-12, np.pi, np.arctan2(dq[..., 1], dq[..., 0]))
     theta_r = np.arctan2(dr[..., 1], dr[..., 0])
-    # half-width of the admissible arc of each point (NaN: inside the disk, no arc)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        phi_q = np.where(nq > rho, np.arccos(np.clip(rho / nq, -1.0, 1.0)), np.nan)
-        phi_r = np.where(nr > rho, np.arccos(np.clip(rho / nr, -1.0, 1.0)), np.nan)
-    q_at_c = nq < 1e-12
-    r_at_c = nr < 1e-12
-    # the anchor's direction, or q's if the anchor sits on the centre; pi (normal +x, as in
-    # linearize_obstacles) if both do
-    target = np.where(r_at_c, np.where(q_at_c, np.pi, theta_q), theta_r)
-    has_q = np.isfinite(phi_q)
-    theta1 = np.where(
-        has_q, theta_q + np.clip(_wrap(target - theta_q), -np.nan_to_num(phi_q),
-                                 np.nan_to_num(phi_q)), target)
-    has_r = np.isfinite(phi_r) & ~r_at_c
-    theta = np.where(
-        has_r, theta_r + np.clip(_wrap(theta1 - theta_r), -np.nan_to_num(phi_r),
-                                 np.nan_to_num(phi_r)), theta1)
-    u = np.stack([np.cos(theta), np.sin(theta)], axis=-1)    # centre -> tangent point
-    normals = -u
-    offsets = np.einsum("nki,ki->nk", normals, centers) - rho[None, :]
+    # half-width of the admissible arc of each point; pi (no restriction) inside the disk
+    phi_q = np.where(nq > rho, np.arccos(np.minimum(rho / np.maximum(nq, 1e-300), 1.0)),
+                     np.pi)
+    r_in = nr <= rho
+    phi_r = np.where(r_in, np.pi, np.arccos(np.minimum(rho / np.maximum(nr, 1e-300), 1.0)))
+    target = np.where(r_in, theta_q, theta_r)
+    theta1 = theta_q + np.minimum(np.maximum(_wrap(target - theta_q), -phi_q), phi_q)
+    theta = theta_r + np.minimum(np.maximum(_wrap(theta1 - theta_r), -phi_r), phi_r)
+    normals = np.empty((*theta.shape, 2))                    # minus (centre -> tangent point)
+    normals[..., 0] = -np.cos(theta)
+    normals[..., 1] = -np.sin(theta)
+    offsets = normals[..., 0] * centers[:, 0] + normals[..., 1] * centers[:, 1] - rho
     return normals, offsets

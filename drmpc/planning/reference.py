@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drmpc.planning._paths import as_points, dedupe
-from drmpc.planning.homotopy import project_onto_path
+from drmpc.planning._paths import as_points, dedupe, project
 from robots.validation import finite_array, integer, real
 
 __all__ = ["path_progress", "plan_reference", "reference_states"]
@@ -27,23 +26,22 @@ def path_progress(path: np.ndarray, position: np.ndarray) -> float:
     float
         In ``[0, length of the path]``.
     """
-    p = np.asarray(position, dtype=float).reshape(-1)[:2]
-    _, s = project_onto_path(path, finite_array(p, (2,), "position (m)")[None])
-    return float(s[0])
+    p = finite_array(np.asarray(position, dtype=float).reshape(-1)[:2], (2,), "position (m)")
+    return float(project(dedupe(as_points(path, "path")), p[None])[1][0])
 
 
-def _stage_arc(path: np.ndarray, position: object, horizon: object, dt: object,
-               speed: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _stage_arc(path: object, position: object, horizon: object, dt: object,
+               speed: object) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Return the cleaned path, its waypoint arc lengths, and stage arc lengths and segments."""
     path = dedupe(as_points(path, "path"))
     p = finite_array(np.asarray(position, dtype=float).reshape(-1)[:2], (2,), "position (m)")
     n = integer(horizon, "horizon", low=1)
     step = (real(dt, "dt (s)", low=0.0, low_open=True)
             * real(speed, "speed (m/s)", low=0.0, low_open=True))
-    seg_len = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
-    _, s0 = project_onto_path(path, p[None])
+    _, s0, _, cum = project(path, p[None])
     s = s0[0] + step * np.arange(1, n + 1)
-    return path, cum, s
+    seg = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, max(path.shape[0] - 2, 0))
+    return path, cum, s, seg
 
 
 def plan_reference(path: np.ndarray, position: np.ndarray, horizon: int, dt: float,
@@ -76,15 +74,17 @@ def plan_reference(path: np.ndarray, position: np.ndarray, horizon: int, dt: flo
         Shape ``(N, 2)`` (m). ``drmpc``'s controllers take a path of shape ``(N + 1, 2)``
         whose row 0 is ignored: ``numpy.vstack([position[:2], reference])``.
     """
-    path, cum, s = _stage_arc(path, position, horizon, dt, speed)
+    return _positions(*_stage_arc(path, position, horizon, dt, speed), extend)
+
+
+def _positions(path: np.ndarray, cum: np.ndarray, s: np.ndarray, seg: np.ndarray,
+               extend: bool) -> np.ndarray:
     if path.shape[0] == 1:
         return np.tile(path[0], (s.size, 1))
-    sc = np.minimum(s, cum[-1])
-    out = np.column_stack([np.interp(sc, cum, path[:, 0]), np.interp(sc, cum, path[:, 1])])
-    if extend:
-        d = path[-1] - path[-2]
-        out += (s - sc)[:, None] * (d / np.linalg.norm(d))
-    return out
+    d = path[seg + 1] - path[seg]
+    length = cum[seg + 1] - cum[seg]
+    along = s - cum[seg] if extend else np.minimum(s, cum[-1]) - cum[seg]
+    return path[seg] + (along / length)[:, None] * d
 
 
 def reference_states(path: np.ndarray, position: np.ndarray, horizon: int, dt: float,
@@ -109,8 +109,8 @@ def reference_states(path: np.ndarray, position: np.ndarray, horizon: int, dt: f
     numpy.ndarray
         Shape ``(N, 3)``: ``(p_x, p_y, theta)`` in m, m, rad.
     """
-    pos = plan_reference(path, position, horizon, dt, speed, extend=extend)
-    clean, cum, s = _stage_arc(path, position, horizon, dt, speed)
+    clean, cum, s, seg = _stage_arc(path, position, horizon, dt, speed)
+    pos = _positions(clean, cum, s, seg, extend)
     if heading is None:
         flat = np.asarray(position, dtype=float).reshape(-1)
         heading = float(flat[2]) if flat.size >= 3 else 0.0
@@ -118,8 +118,7 @@ def reference_states(path: np.ndarray, position: np.ndarray, horizon: int, dt: f
     if clean.shape[0] == 1:
         theta = np.full(s.size, heading)
     else:
-        seg = np.diff(clean, axis=0)
-        i = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, seg.shape[0] - 1)
-        theta = np.arctan2(seg[i, 1], seg[i, 0])
+        d = clean[seg + 1] - clean[seg]
+        theta = np.arctan2(d[:, 1], d[:, 0])
     theta = heading + np.angle(np.exp(1j * (theta - heading)))
     return np.column_stack([pos, theta])

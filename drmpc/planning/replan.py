@@ -7,16 +7,51 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from shapely.ops import substring
 
-from drmpc.planning._paths import as_points, path_line
-from drmpc.planning.homotopy import project_onto_path
+from drmpc.planning._paths import as_points, dedupe, project
 from drmpc.planning.plan import Plan
 from drmpc.planning.world import FinishLine, as_circles
 from robots.errors import ConfigurationError
 from robots.validation import real
 
-__all__ = ["ReplanCheck", "check_replan"]
+__all__ = ["ReplanCheck", "ReplanCriteria", "check_replan"]
+
+
+@dataclass(frozen=True)
+class ReplanCriteria:
+    """Thresholds of :func:`check_replan`, validated once.
+
+    Attributes
+    ----------
+    window : float
+        Length of the stall window (s).
+    min_speed : float
+        Slowest progress along the path that is not a stall (m/s): the robot stalls if it
+        advances less than ``min_speed * window`` metres over ``window`` seconds.
+    max_deviation : float
+        Largest distance to the path that is not off the path (m).
+    goal_tolerance : float
+        Distance to the path's end within which the robot is at the goal and cannot stall
+        (m).
+    """
+
+    window: float = 1.0
+    min_speed: float = 0.1
+    max_deviation: float = 0.5
+    goal_tolerance: float = 0.2
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "window", real(self.window, "ReplanCriteria.window (s)",
+                                                low=0.0, low_open=True))
+        object.__setattr__(self, "min_speed", real(self.min_speed,
+                                                   "ReplanCriteria.min_speed (m/s)", low=0.0))
+        object.__setattr__(self, "max_deviation", real(
+            self.max_deviation, "ReplanCriteria.max_deviation (m)", low=0.0))
+        object.__setattr__(self, "goal_tolerance", real(
+            self.goal_tolerance, "ReplanCriteria.goal_tolerance (m)", low=0.0))
+
+
+_DEFAULT = ReplanCriteria()
 
 
 @dataclass(frozen=True)
@@ -75,11 +110,7 @@ def check_replan(
     dt: float,
     obstacles: object = (),
     body_radius: float = 0.0,
-    *,
-    window: float = 1.0,
-    min_speed: float = 0.1,
-    max_deviation: float = 0.5,
-    goal_tolerance: float = 0.2,
+    criteria: ReplanCriteria = _DEFAULT,
 ) -> ReplanCheck:
     """Whether the robot should plan again, from its recent positions.
 
@@ -98,14 +129,8 @@ def check_replan(
         ``radius`` (m), e.g. the map's, or a map that changed since the plan.
     body_radius : float
         Robot radius (m).
-    window : float
-        Length of the stall window (s).
-    min_speed : float
-        Slowest progress along the path that is not a stall (m/s).
-    max_deviation : float
-        Largest distance to the path that is not off the path (m).
-    goal_tolerance : float
-        Distance to the path's end within which the robot is at the goal (m).
+    criteria : ReplanCriteria
+        The thresholds (default: 1 s window, 0.1 m/s, 0.5 m, 0.2 m).
 
     Returns
     -------
@@ -119,37 +144,34 @@ def check_replan(
         pos = pos[:, :2]
     pos = as_points(pos, "positions")
     dt = real(dt, "dt (s)", low=0.0, low_open=True)
-    window = real(window, "window (s)", low=0.0, low_open=True)
-    min_speed = real(min_speed, "min_speed (m/s)", low=0.0)
-    max_deviation = real(max_deviation, "max_deviation (m)", low=0.0)
-    goal_tolerance = real(goal_tolerance, "goal_tolerance (m)", low=0.0)
+    if not isinstance(criteria, ReplanCriteria):
+        raise ConfigurationError(f"criteria must be a ReplanCriteria, got "
+                                 f"{type(criteria).__name__}")
+    window, min_speed = criteria.window, criteria.min_speed
+    max_deviation, goal_tolerance = criteria.max_deviation, criteria.goal_tolerance
     centers, radii = as_circles(obstacles)
     body = real(body_radius, "body_radius (m)", low=0.0)
-    path = plan.path
+    path = dedupe(plan.path)
     n_back = int(round(window / dt))
-    hist = pos[-(n_back + 1):]
-    feet, s_all = project_onto_path(path, hist)
-    p, foot, s = hist[-1], feet[-1], float(s_all[-1])
-    deviation = float(np.linalg.norm(p - foot))
-    line = path_line(path)
-    total = 0.0 if line is None else float(line.length)
+    full = pos.shape[0] >= n_back + 1
+    ends = pos[[-(n_back + 1), -1]] if full else pos[-1:]    # window start (if any), now
+    feet, s_all, seg, cum = project(path, ends)
+    p, foot, s = ends[-1], feet[-1], float(s_all[-1])
+    deviation = float(np.hypot(*(p - foot)))
+    total = float(cum[-1])
     if isinstance(plan.goal, FinishLine):
         at_goal = plan.goal.reached(p) or total - s <= goal_tolerance
     else:
-        at_goal = bool(np.linalg.norm(p - path[-1]) <= goal_tolerance)
-    progress = float(s - s_all[0]) if hist.shape[0] == n_back + 1 else float("nan")
+        at_goal = bool(np.hypot(*(p - path[-1])) <= goal_tolerance)
+    progress = float(s - s_all[0]) if full else float("nan")
     stalled = bool(np.isfinite(progress) and progress < min_speed * window and not at_goal)
     blocked = False
     if centers.shape[0]:
-        limit = radii + body
-        disks = shapely.points(centers)
-        pieces = [shapely.LineString([p, foot])] if deviation > 0.0 else []
-        if line is not None and s < total:
-            pieces.append(substring(line, s, total))
-        for piece in pieces:
-            if np.any(shapely.distance(piece, disks) < limit):
-                blocked = True
-                break
+        # robot -> foot -> rest of the path, as one polyline
+        rest = dedupe(np.vstack([p, foot, path[seg[-1] + 1:]]))
+        geom = shapely.LineString(rest) if rest.shape[0] > 1 else shapely.Point(rest[0])
+        blocked = bool(np.any(shapely.distance(geom, shapely.points(centers))
+                              < radii + body))
     return ReplanCheck(blocked=blocked, stalled=stalled, off_path=deviation > max_deviation,
                        progress=progress, deviation=deviation, s=s, at_goal=bool(at_goal),
                        cpu_time=time.thread_time() - c0, wall_time=time.perf_counter() - w0)

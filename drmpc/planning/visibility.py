@@ -37,7 +37,7 @@ from shapely.ops import nearest_points
 from drmpc.planning._paths import dedupe
 from drmpc.planning.homotopy import obstacle_sides
 from drmpc.planning.plan import Plan, PlanStatus
-from drmpc.planning.replan import ReplanCheck, check_replan
+from drmpc.planning.replan import ReplanCheck, ReplanCriteria, check_replan
 from drmpc.planning.world import FinishLine, PlanningMap
 from robots.errors import ConfigurationError, ShapeError
 from robots.validation import finite_array
@@ -112,14 +112,13 @@ class Planner:
         self._zone_tree = (shapely.STRtree(self._cost_geoms) if self._cost_geoms.size
                            else None)
         self._min_cost = float(min(1.0, *world.zone_costs)) if world.zone_costs.size else 1.0
-        xy, prev, nxt = self._candidate_nodes()
+        xy, radial = self._candidate_nodes()
         valid = self._valid_nodes(xy)
-        self._xy, self._prev, self._next = xy[valid], prev[valid], nxt[valid]
+        self._xy, self._radial = xy[valid], radial[valid]
+        self._cos = float(np.cos(np.pi / n))
         self._graph = nx.Graph()
         self._graph.add_nodes_from(range(self._xy.shape[0]))
-        i, j = np.triu_indices(self._xy.shape[0], 1)
-        keep = self._tangent(i, self._xy[j]) & self._tangent(j, self._xy[i])
-        i, j = i[keep], j[keep]
+        i, j = self._tangent_pairs()
         free = ~self._blocked(self._xy[i], self._xy[j])
         i, j = i[free], j[free]
         w = self._costs(self._xy[i], self._xy[j])
@@ -181,14 +180,13 @@ class Planner:
         return (np.array([geoms[k] for k in keep], dtype=object),
                 np.array([weights[k] for k in keep], dtype=float))
 
-    def _candidate_nodes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Polygon vertices with their neighbours, then zone-boundary points (NaN neighbours)."""
+    def _candidate_nodes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Polygon vertices, then zone-boundary points; unit radial directions (NaN: zone)."""
         k, n = self.world.n_obstacles, self.world.segments
         verts = shapely.get_coordinates(self._node_polys).reshape(k, n + 1, 2)[:, :n]
-        prev = np.roll(verts, 1, axis=1).reshape(-1, 2)
-        nxt = np.roll(verts, -1, axis=1).reshape(-1, 2)
-        xy = [verts.reshape(-1, 2)]
-        pv, nv = [prev], [nxt]
+        radial = verts - self.world.centers[:, None, :]
+        radial /= np.linalg.norm(radial, axis=-1, keepdims=True)
+        xy, rad = [verts.reshape(-1, 2)], [radial.reshape(-1, 2)]
         spacing = self.world.zone_spacing
         for region in self._zones:
             for ring in shapely.get_parts(shapely.boundary(region)):
@@ -199,9 +197,8 @@ class Planner:
                     shapely.line_interpolate_point(ring, np.linspace(0.0, length, m + 1)))
                 pts = np.unique(np.vstack([ring_pts, along]), axis=0)
                 xy.append(pts)
-                pv.append(np.full_like(pts, np.nan))
-                nv.append(np.full_like(pts, np.nan))
-        return np.vstack(xy), np.vstack(pv), np.vstack(nv)
+                rad.append(np.full_like(pts, np.nan))
+        return np.vstack(xy), np.vstack(rad)
 
     def _in_road(self, pts: np.ndarray, slack: float) -> np.ndarray:
         """Whether points keep ``body_radius + edge_clearance + slack`` from every edge."""
@@ -224,16 +221,26 @@ class Planner:
     def _tangent(self, i: np.ndarray, other: np.ndarray) -> np.ndarray:
         """Whether segments from nodes ``i`` towards ``other`` are tangent to their polygons.
 
-        Tangent: both polygon neighbours of the node lie on one side of the segment's line
-        (the other segments enter the polygon or are never on a shortest path); always true
-        for zone nodes.
+        The line through a vertex of a regular n-gon supports the polygon iff its normal is
+        within ``pi / n`` of the vertex's radial direction ``u``, i.e. iff
+        ``|d x u| >= cos(pi / n)`` for its unit direction ``d`` (the other segments enter
+        the polygon or are never on a shortest path). Always true for zone nodes.
         """
-        p, a, b = self._xy[i], self._prev[i], self._next[i]
-        d = other - p
-        d = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-300)
-        ca = d[:, 0] * (a[:, 1] - p[:, 1]) - d[:, 1] * (a[:, 0] - p[:, 0])
-        cb = d[:, 0] * (b[:, 1] - p[:, 1]) - d[:, 1] * (b[:, 0] - p[:, 0])
-        return np.isnan(ca) | (ca * cb >= -1e-12)
+        u = self._radial[i]
+        d = other - self._xy[i]
+        cross = np.abs(d[:, 0] * u[:, 1] - d[:, 1] * u[:, 0])
+        norm = np.hypot(d[:, 0], d[:, 1])
+        return np.isnan(cross) | (cross >= (self._cos - 1e-9) * norm)
+
+    def _tangent_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """Node pairs ``i < j`` whose segment is tangent at both ends (see :meth:`_tangent`)."""
+        xy, u = self._xy, self._radial
+        dx = xy[None, :, 0] - xy[:, None, 0]           # (V, V): from node i (row) to j
+        dy = xy[None, :, 1] - xy[:, None, 1]
+        cross = np.abs(dx * u[:, None, 1] - dy * u[:, None, 0])
+        ok = (cross >= (self._cos - 1e-9) * np.hypot(dx, dy)) | np.isnan(u[:, None, 0])
+        ok &= ok.T
+        return np.nonzero(np.triu(ok, 1))
 
     def _blocked(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Whether the segments ``a -> b`` (shape (M, 2) each) touch an obstacle polygon."""
@@ -446,8 +453,8 @@ class Planner:
             raise ConfigurationError(f"plan must be a Plan, got {type(plan).__name__}")
         return self._plan(position, plan.goal, replan=True)
 
-    def check(self, plan: Plan, positions: np.ndarray, dt: float, **criteria: float
-              ) -> ReplanCheck:
+    def check(self, plan: Plan, positions: np.ndarray, dt: float,
+              criteria: ReplanCriteria | None = None) -> ReplanCheck:
         """:func:`~drmpc.planning.replan.check_replan` against this map's obstacles.
 
         Parameters
@@ -458,9 +465,8 @@ class Planner:
             Recent positions (m), shape ``(M, 2)``, one every ``dt`` seconds.
         dt : float
             Their spacing in time (s).
-        **criteria : float
-            ``window``, ``min_speed``, ``max_deviation``, ``goal_tolerance`` of
-            :func:`~drmpc.planning.replan.check_replan`.
+        criteria : ReplanCriteria or None
+            Thresholds; ``None`` takes the defaults.
 
         Returns
         -------
@@ -468,7 +474,7 @@ class Planner:
         """
         w = self.world
         return check_replan(plan, positions, dt, w.circles, w.body_radius,
-                            **criteria)
+                            ReplanCriteria() if criteria is None else criteria)
 
     def _plan(self, start: object, goal: object, replan: bool) -> Plan:
         c0, w0 = time.thread_time(), time.perf_counter()

@@ -17,7 +17,7 @@ import numpy as np
 from robots.errors import ConfigurationError, ShapeError
 from robots.validation import finite_array, integer, real
 
-__all__ = ["FinishLine", "PlanningMap", "as_circles"]
+__all__ = ["Circles", "FinishLine", "PlanningMap", "as_circles"]
 
 
 @dataclass(frozen=True)
@@ -38,6 +38,45 @@ class FinishLine:
     def reached(self, p: np.ndarray) -> bool:
         """Whether the point ``p`` (m, shape ``(2,)``) lies in the goal set."""
         return bool(np.asarray(p, dtype=float)[0] >= self.x)
+
+
+@dataclass(frozen=True, eq=False)
+class Circles:
+    """Circular obstacles as two arrays, validated once (a fast input of the free functions).
+
+    Iterating yields ``(center, radius)`` pairs, so a ``Circles`` goes wherever a sequence
+    of pairs does.
+
+    Parameters
+    ----------
+    centers : numpy.ndarray
+        Shape ``(K, 2)`` (m).
+    radii : numpy.ndarray
+        Shape ``(K,)`` (m), each ``> 0``.
+    """
+
+    centers: np.ndarray
+    radii: np.ndarray
+
+    def __post_init__(self) -> None:
+        c = np.array(self.centers, dtype=float).reshape(-1, 2) if np.size(self.centers) else \
+            np.zeros((0, 2))
+        r = np.array(self.radii, dtype=float).reshape(-1)
+        if c.shape[0] != r.shape[0]:
+            raise ShapeError(f"Circles: {c.shape[0]} centres but {r.shape[0]} radii")
+        if not (np.isfinite(c).all() and np.isfinite(r).all()) or np.any(r <= 0.0):
+            raise ConfigurationError("Circles: centres must be finite and radii finite, > 0")
+        c.setflags(write=False)
+        r.setflags(write=False)
+        object.__setattr__(self, "centers", c)
+        object.__setattr__(self, "radii", r)
+
+    def __len__(self) -> int:
+        return int(self.radii.size)
+
+    def __iter__(self):
+        """Yield ``(center, radius)`` pairs."""
+        return iter([(c, float(r)) for c, r in zip(self.centers, self.radii, strict=True)])
 
 
 def _pairs(items: object, name: str, first: str, second: str) -> tuple[np.ndarray, np.ndarray]:
@@ -86,6 +125,8 @@ def as_circles(obstacles: object, name: str = "obstacles") -> tuple[np.ndarray, 
     ShapeError
         If a centre is not two finite numbers.
     """
+    if isinstance(obstacles, Circles):
+        return obstacles.centers, obstacles.radii
     centers, radii = _pairs(obstacles, name, "center", "radius")
     if np.any(radii <= 0.0):
         raise ConfigurationError(f"{name}: every radius must be > 0 (m), got {radii}")
@@ -182,6 +223,7 @@ class PlanningMap:
                 polys.append(poly.copy())
                 costs.append(cost)
         set_ = object.__setattr__
+        set_(self, "_circles", Circles(centers, radii))
         set_(self, "centers", centers)
         set_(self, "radii", radii)
         set_(self, "edge_normals", normals / norm[:, None] if normals.size else normals)
@@ -203,9 +245,9 @@ class PlanningMap:
         return int(self.radii.size)
 
     @property
-    def circles(self) -> list[tuple[np.ndarray, float]]:
-        """The obstacles as ``(center, radius)`` pairs (m), the input of the free functions."""
-        return [(c, float(r)) for c, r in zip(self.centers, self.radii, strict=True)]
+    def circles(self) -> Circles:
+        """The obstacles (m), in the form the free functions take fastest."""
+        return self._circles
 
     @property
     def inflated_radii(self) -> np.ndarray:

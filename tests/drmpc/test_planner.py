@@ -17,6 +17,7 @@ from drmpc.planning import (
     Planner,
     PlanningMap,
     PlanStatus,
+    ReplanCriteria,
     check_replan,
     obstacle_sides,
     path_progress,
@@ -395,7 +396,7 @@ def test_stall_needs_a_full_window_of_too_little_progress():
     assert not planner.check(plan, moving, dt).stalled
     assert planner.check(plan, moving, dt).progress == pytest.approx(1.0)
     assert planner.check(plan, creeping, dt).stalled
-    assert not planner.check(plan, creeping, dt, min_speed=0.04).stalled
+    assert not planner.check(plan, creeping, dt, ReplanCriteria(min_speed=0.04)).stalled
     short = planner.check(plan, still[:10], dt)
     assert not short.stalled and math.isnan(short.progress)
     at_goal = planner.check(plan, np.tile([9.9, 0.0], (21, 1)), dt)
@@ -417,7 +418,8 @@ def test_off_path_and_blocked_criteria():
     assert not behind.blocked                                   # already past it
     # the robot is on the other side of an obstacle from its path
     wall = [((3.0, 0.5), 0.3)]
-    across = check_replan(plan, np.array([[3.0, 1.1]]), dt, wall, 0.2, max_deviation=2.0)
+    across = check_replan(plan, np.array([[3.0, 1.1]]), dt, wall, 0.2,
+                          ReplanCriteria(max_deviation=2.0))
     assert across.blocked and not across.off_path
     assert across.cpu_time >= 0.0 and across.wall_time >= 0.0
 
