@@ -10,7 +10,9 @@ clearance, a field of 25 random obstacles), one repetition times, interleaved:
 - ``replan``: ``Planner.replan`` from a position 0.3 m off the path (goal joins cached);
 - ``check``: ``check_replan`` on the last 1 s of positions (21 at dt = 0.05 s);
 - ``step``: what the MPC needs every period from the plan: ``plan_reference`` plus
-  ``side_halfspaces`` for N = 20 stages;
+  ``side_halfspaces`` for N = 20 stages (anchors: the projections of the linearization
+  points; the MPC's own ``reference_positions`` plus ``linearize_obstacles``, which this
+  replaces, cost about 25 us);
 - ``grid``: the contender, a cost grid of 5 cm cells searched by
   ``skimage.graph.MCP_Geometric`` then shortcut by shapely line-of-sight (only if
   scikit-image is installed; it is not a dependency of the project).
@@ -18,7 +20,8 @@ clearance, a field of 25 random obstacles), one repetition times, interleaved:
 Medians over ``--reps`` repetitions (default 50) of ``time.thread_time`` (CPU) and
 ``time.perf_counter`` (wall), in milliseconds. The last table turns them into the planner's
 share of a 12 s closed loop (240 periods of 50 ms), against the 0.5-1 s of CPU such a run
-costs: one build, one plan, ``--replans`` replans, and a check and a step every period.
+costs: planning proper (one build, one plan, ``--replans`` replans, a check every
+``--check-every`` periods) and, separately, the per-period step.
 
 Run: ``python benchmarks/bench_planner.py`` (about a minute).
 """
@@ -234,9 +237,9 @@ def run(cases: list[Case], reps: int, with_grid: bool):
             t["check"][1].append(w)
 
             def step(pl=plan, q=pos, cs=case):
-                ref = plan_reference(pl.path, q, HORIZON, DT, SPEED, extend=pl.finish_line)
-                return side_halfspaces(ref, pl.path, cs.world.circles, cs.world.body_radius,
-                                       anchors=ref)
+                ref = plan_reference(pl, q, HORIZON, DT, SPEED, extend=pl.finish_line)
+                lag = ref - 0.1      # stands for the shifted previous plan
+                return side_halfspaces(lag, pl, cs.world.circles, cs.world.body_radius)
 
             _, c, w = timed(step)
             t["step"][0].append(c)
@@ -258,10 +261,13 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=50)
     ap.add_argument("--replans", type=int, default=5,
                     help="replans assumed per closed-loop run in the budget table")
+    ap.add_argument("--check-every", type=int, default=5,
+                    help="periods between two replan checks in the budget table")
+    ap.add_argument("--no-grid", action="store_true", help="skip the grid contender")
     args = ap.parse_args()
     try:
         import skimage  # noqa: F401
-        with_grid = True
+        with_grid = not args.no_grid
     except ImportError:
         with_grid = False
         print("scikit-image not installed: the grid contender is skipped")
@@ -284,20 +290,24 @@ def main() -> None:
         print(f"{case.name:<22}{planner.n_nodes:>6}{planner.n_edges:>6}{plan.length:>8.3f}"
               f"{glen:>9.3f}{cells}{esc}")
     periods = int(round(12.0 / DT))
-    print(f"\nplanner CPU in a 12 s closed loop ({periods} periods): build + plan + "
-          f"{args.replans} replans + {periods} x (check + step), and with the check every "
-          f"10th period")
-    print(f"{'map':<22}{'once (ms)':>10}{'per period':>11}{'total':>9}{'% of 0.5 s':>11}"
-          f"{'% of 1 s':>9}{'check/10':>10}{'%0.5 s':>8}")
+    every = args.check_every
+    print(f"\nCPU in a 12 s closed loop ({periods} periods of {DT} s), ms. planning = build + "
+          f"plan + {args.replans} replans + a check every {every} periods; steps = "
+          f"{periods} x step (reference + half-spaces, replacing the MPC's own ~25 us); "
+          f"% of the 0.5-1 s such a run costs")
+    print(f"{'map':<22}{'build+plan':>11}{'replans':>9}{'checks':>8}{'planning':>10}"
+          f"{'% of 0.5 s':>11}{'% of 1 s':>9}{'steps':>8}{'% of 0.5 s':>11}{'% of 1 s':>9}")
     for case, _plan, planner, _, t in rows:
         if planner is None:
             continue
-        once = med(t["build"][0]) + med(t["plan"][0]) + args.replans * med(t["replan"][0])
-        per = med(t["check"][0]) + med(t["step"][0])
-        total = once + periods * per
-        sparse = once + periods * (med(t["step"][0]) + med(t["check"][0]) / 10)
-        print(f"{case.name:<22}{once:>10.2f}{per:>11.3f}{total:>9.1f}{total / 5:>11.1f}"
-              f"{total / 10:>9.1f}{sparse:>10.1f}{sparse / 5:>8.1f}")
+        first = med(t["build"][0]) + med(t["plan"][0])
+        replans = args.replans * med(t["replan"][0])
+        checks = periods // every * med(t["check"][0])
+        planning = first + replans + checks
+        steps = periods * med(t["step"][0])
+        print(f"{case.name:<22}{first:>11.2f}{replans:>9.2f}{checks:>8.2f}{planning:>10.2f}"
+              f"{planning / 5:>11.2f}{planning / 10:>9.2f}{steps:>8.1f}{steps / 5:>11.1f}"
+              f"{steps / 10:>9.1f}")
 
 
 if __name__ == "__main__":

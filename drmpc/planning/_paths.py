@@ -46,43 +46,72 @@ def path_line(path: np.ndarray) -> shapely.LineString | None:
     return shapely.LineString(pts)
 
 
-def project(path: np.ndarray, points: np.ndarray
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Nearest points of a deduplicated polyline (numpy, all points at once).
+class Track:
+    """A deduplicated polyline with its segment arrays, for repeated projections.
 
     Parameters
     ----------
     path : numpy.ndarray
-        Waypoints without repeats (m), shape ``(W, 2)``.
-    points : numpy.ndarray
-        Query points (m), shape ``(M, 2)``.
-
-    Returns
-    -------
-    feet : numpy.ndarray
-        Shape ``(M, 2)`` (m).
-    s : numpy.ndarray
-        Arc length of each foot (m), shape ``(M,)``; the first segment wins a tie.
-    seg : numpy.ndarray
-        Index of the segment holding each foot, shape ``(M,)``.
-    cum : numpy.ndarray
-        Arc length at each waypoint (m), shape ``(W,)``.
+        Waypoints without repeats (m), shape ``(W >= 1, 2)``.
     """
-    if path.shape[0] < 2:
+
+    __slots__ = ("path", "ax", "ay", "dx", "dy", "len2", "seg_len", "cum")
+
+    def __init__(self, path: np.ndarray) -> None:
+        self.path = path
+        self.ax, self.ay = path[:-1, 0], path[:-1, 1]
+        self.dx, self.dy = path[1:, 0] - self.ax, path[1:, 1] - self.ay
+        self.len2 = self.dx * self.dx + self.dy * self.dy
+        self.seg_len = np.sqrt(self.len2)
+        self.cum = np.concatenate(([0.0], np.cumsum(self.seg_len)))
+
+    @property
+    def length(self) -> float:
+        """Total arc length (m)."""
+        return float(self.cum[-1])
+
+    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Nearest points of the polyline (numpy, all points at once).
+
+        Parameters
+        ----------
+        points : numpy.ndarray
+            Query points (m), shape ``(M, 2)``.
+
+        Returns
+        -------
+        feet : numpy.ndarray
+            Shape ``(M, 2)`` (m).
+        s : numpy.ndarray
+            Arc length of each foot (m), shape ``(M,)``; the first segment wins a tie.
+        seg : numpy.ndarray
+            Index of the segment holding each foot, shape ``(M,)``.
+        """
         m = points.shape[0]
-        return np.tile(path[0], (m, 1)), np.zeros(m), np.zeros(m, dtype=int), np.zeros(1)
-    ax, ay = path[:-1, 0], path[:-1, 1]
-    dx, dy = path[1:, 0] - ax, path[1:, 1] - ay
-    len2 = dx * dx + dy * dy
-    seg_len = np.sqrt(len2)
-    cum = np.empty(path.shape[0])
-    cum[0] = 0.0
-    np.cumsum(seg_len, out=cum[1:])
-    wx = points[:, 0, None] - ax
-    wy = points[:, 1, None] - ay
-    t = np.minimum(np.maximum((wx * dx + wy * dy) / len2, 0.0), 1.0)
-    ox, oy = wx - t * dx, wy - t * dy
-    i = (ox * ox + oy * oy).argmin(axis=1)
-    ti = t[np.arange(points.shape[0]), i]
-    feet = np.column_stack([ax[i] + ti * dx[i], ay[i] + ti * dy[i]])
-    return feet, cum[i] + ti * seg_len[i], i, cum
+        if self.path.shape[0] < 2:
+            return np.tile(self.path[0], (m, 1)), np.zeros(m), np.zeros(m, dtype=int)
+        dx, dy = self.dx, self.dy
+        wx = points[:, 0, None] - self.ax
+        wy = points[:, 1, None] - self.ay
+        t = np.minimum(np.maximum((wx * dx + wy * dy) / self.len2, 0.0), 1.0)
+        ox, oy = wx - t * dx, wy - t * dy
+        i = (ox * ox + oy * oy).argmin(axis=1)
+        ti = t[np.arange(m), i]
+        feet = np.column_stack([self.ax[i] + ti * dx[i], self.ay[i] + ti * dy[i]])
+        return feet, self.cum[i] + ti * self.seg_len[i], i
+
+
+def as_track(path: object, name: str = "path") -> Track:
+    """Return the :class:`Track` of a path array, of a ``Plan`` (cached) or of a Track.
+
+    Raises
+    ------
+    ShapeError
+        If an array is given and it is not a finite ``(W >= 1, 2)`` array.
+    """
+    if isinstance(path, Track):
+        return path
+    cached = getattr(path, "track", None)
+    if isinstance(cached, Track):
+        return cached
+    return Track(dedupe(as_points(path, name)))

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drmpc.planning._paths import as_points, dedupe, project
+from drmpc.planning._paths import as_points, as_track
 from drmpc.planning.world import as_circles
 from robots.errors import ShapeError
 from robots.validation import real
@@ -40,7 +40,7 @@ def project_onto_path(path: np.ndarray, points: np.ndarray) -> tuple[np.ndarray,
         Arc length of each foot from the path's start (m), shape ``(M,)``; where two points
         of the path are equally near, the earlier one.
     """
-    feet, s, _, _ = project(dedupe(as_points(path, "path")), as_points(points, "points"))
+    feet, s, _ = as_track(path).project(as_points(points, "points"))
     return feet, s
 
 
@@ -66,13 +66,14 @@ def obstacle_sides(path: np.ndarray, obstacles: object) -> np.ndarray:
         does not pass it: its nearest point is the start or the end (the obstacle lies
         behind the start or beyond the goal), or the path has zero length.
     """
-    path = dedupe(as_points(path, "path"))
+    track = as_track(path)
     centers, _ = as_circles(obstacles)
     out = np.zeros(centers.shape[0], dtype=int)
-    if path.shape[0] < 2 or centers.shape[0] == 0:
+    if track.path.shape[0] < 2 or centers.shape[0] == 0:
         return out
-    feet, s, seg, cum = project(path, centers)
-    unit = np.diff(path, axis=0) / np.diff(cum)[:, None]
+    feet, s, seg = track.project(centers)
+    cum = track.cum
+    unit = np.column_stack([track.dx, track.dy]) / track.seg_len[:, None]
     tol = 1e-9 * max(cum[-1], 1.0)
     for k in range(centers.shape[0]):
         if s[k] <= tol or s[k] >= cum[-1] - tol:
@@ -120,9 +121,9 @@ def side_halfspaces(
     positions : numpy.ndarray
         Linearization points ``q_j`` of stages ``1..N`` (m), shape ``(N, 2)``, e.g. the
         shifted previous plan.
-    path : numpy.ndarray
-        The planned path (m), shape ``(W, 2)``.
-    obstacles : sequence
+    path : numpy.ndarray or Plan
+        The planned path (m), shape ``(W, 2)``, or the plan.
+    obstacles : sequence or Circles
         ``K`` circles: ``((c_x, c_y), radius)`` pairs or objects with ``center``/``radius``.
     body_radius : float
         Robot radius (m) added to each radius.
@@ -141,13 +142,13 @@ def side_halfspaces(
         Offsets ``a . c - rho`` (m), shape ``(N, K)``.
     """
     q = as_points(positions, "positions")
-    path = dedupe(as_points(path, "path"))
+    track = as_track(path)
     centers, radii = as_circles(obstacles)
     body = real(body_radius, "body_radius (m)", low=0.0)
     margin = real(margin, "margin (m)", low=0.0)
     n_stage = q.shape[0]
     if anchors is None:
-        r = project(path, q)[0]
+        r = track.project(q)[0]
     else:
         r = as_points(anchors, "anchors")
         if r.shape != q.shape:
@@ -156,19 +157,19 @@ def side_halfspaces(
     if centers.shape[0] == 0:
         return np.zeros((n_stage, 0, 2)), np.zeros((n_stage, 0))
     rho = radii + body + margin                              # (K,)
-    dq = q[:, None, :] - centers[None]                       # (N, K, 2)
-    dr = r[:, None, :] - centers[None]
-    nq = np.hypot(dq[..., 0], dq[..., 1])
-    nr = np.hypot(dr[..., 0], dr[..., 1])
+    # linearization points (rows :N) and anchors (rows N:) relative to each centre
+    both = np.concatenate([q, r])
+    dx = both[:, 0, None] - centers[:, 0]                    # (2N, K)
+    dy = both[:, 1, None] - centers[:, 1]
+    dist = np.hypot(dx, dy)
+    angle = np.arctan2(dy, dx)
+    # half-width of the admissible arc of tangent angles; pi (no restriction) inside the disk
+    phi = np.where(dist > rho, np.arccos(np.minimum(rho / np.maximum(dist, 1e-300), 1.0)),
+                   np.pi)
     # q on the centre: normal +x as in linearize_obstacles, i.e. tangent angle pi
-    theta_q = np.where(nq < 1e-12, np.pi, np.arctan2(dq[..., 1], dq[..., 0]))
-    theta_r = np.arctan2(dr[..., 1], dr[..., 0])
-    # half-width of the admissible arc of each point; pi (no restriction) inside the disk
-    phi_q = np.where(nq > rho, np.arccos(np.minimum(rho / np.maximum(nq, 1e-300), 1.0)),
-                     np.pi)
-    r_in = nr <= rho
-    phi_r = np.where(r_in, np.pi, np.arccos(np.minimum(rho / np.maximum(nr, 1e-300), 1.0)))
-    target = np.where(r_in, theta_q, theta_r)
+    theta_q = np.where(dist[:n_stage] < 1e-12, np.pi, angle[:n_stage])
+    theta_r, phi_q, phi_r = angle[n_stage:], phi[:n_stage], phi[n_stage:]
+    target = np.where(dist[n_stage:] <= rho, theta_q, theta_r)
     theta1 = theta_q + np.minimum(np.maximum(_wrap(target - theta_q), -phi_q), phi_q)
     theta = theta_r + np.minimum(np.maximum(_wrap(theta1 - theta_r), -phi_r), phi_r)
     normals = np.empty((*theta.shape, 2))                    # minus (centre -> tangent point)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
+from functools import cached_property
 
 import numpy as np
 
+from drmpc.planning._paths import Track, dedupe
 from drmpc.planning.world import FinishLine
 
 __all__ = ["Plan", "PlanStatus"]
@@ -88,6 +90,14 @@ class Plan:
     def ok(self) -> bool:
         """Whether a path was found."""
         return self.status is PlanStatus.OK
+
+    @cached_property
+    def track(self) -> Track | None:
+        """The path's segment arrays, computed once (None without a path).
+
+        The free functions that take a path also take the plan and then use these.
+        """
+        return Track(dedupe(self.path)) if self.ok else None
 
     @property
     def finish_line(self) -> bool:

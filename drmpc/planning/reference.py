@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drmpc.planning._paths import as_points, dedupe, project
+from drmpc.planning._paths import Track, as_track
 from robots.validation import finite_array, integer, real
 
 __all__ = ["path_progress", "plan_reference", "reference_states"]
@@ -15,8 +15,8 @@ def path_progress(path: np.ndarray, position: np.ndarray) -> float:
 
     Parameters
     ----------
-    path : numpy.ndarray
-        Waypoints (m), shape ``(W, 2)``.
+    path : numpy.ndarray or Plan
+        Waypoints (m), shape ``(W, 2)``, or the plan.
     position : numpy.ndarray
         Robot position (m), shape ``(2,)``, or a state ``(3,)`` whose first two entries are
         the position.
@@ -27,21 +27,19 @@ def path_progress(path: np.ndarray, position: np.ndarray) -> float:
         In ``[0, length of the path]``.
     """
     p = finite_array(np.asarray(position, dtype=float).reshape(-1)[:2], (2,), "position (m)")
-    return float(project(dedupe(as_points(path, "path")), p[None])[1][0])
+    return float(as_track(path).project(p[None])[1][0])
 
 
 def _stage_arc(path: object, position: object, horizon: object, dt: object,
-               speed: object) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Return the cleaned path, its waypoint arc lengths, and stage arc lengths and segments."""
-    path = dedupe(as_points(path, "path"))
+               speed: object) -> tuple[Track, np.ndarray]:
+    """Return the path's track and the arc lengths of stages ``1..N`` (m)."""
+    track = as_track(path)
     p = finite_array(np.asarray(position, dtype=float).reshape(-1)[:2], (2,), "position (m)")
     n = integer(horizon, "horizon", low=1)
     step = (real(dt, "dt (s)", low=0.0, low_open=True)
             * real(speed, "speed (m/s)", low=0.0, low_open=True))
-    _, s0, _, cum = project(path, p[None])
-    s = s0[0] + step * np.arange(1, n + 1)
-    seg = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, max(path.shape[0] - 2, 0))
-    return path, cum, s, seg
+    s0 = track.project(p[None])[1][0]
+    return track, s0 + step * np.arange(1, n + 1)
 
 
 def plan_reference(path: np.ndarray, position: np.ndarray, horizon: int, dt: float,
@@ -53,8 +51,8 @@ def plan_reference(path: np.ndarray, position: np.ndarray, horizon: int, dt: flo
 
     Parameters
     ----------
-    path : numpy.ndarray
-        Waypoints (m), shape ``(W, 2)`` (``Plan.path``).
+    path : numpy.ndarray or Plan
+        Waypoints (m), shape ``(W, 2)``, or the plan (faster: its segments are cached).
     position : numpy.ndarray
         Robot position (m), shape ``(2,)``, or a state ``(3,)``.
     horizon : int
@@ -77,14 +75,15 @@ def plan_reference(path: np.ndarray, position: np.ndarray, horizon: int, dt: flo
     return _positions(*_stage_arc(path, position, horizon, dt, speed), extend)
 
 
-def _positions(path: np.ndarray, cum: np.ndarray, s: np.ndarray, seg: np.ndarray,
-               extend: bool) -> np.ndarray:
+def _positions(track: Track, s: np.ndarray, extend: bool) -> np.ndarray:
+    path, cum = track.path, track.cum
     if path.shape[0] == 1:
         return np.tile(path[0], (s.size, 1))
-    d = path[seg + 1] - path[seg]
-    length = cum[seg + 1] - cum[seg]
-    along = s - cum[seg] if extend else np.minimum(s, cum[-1]) - cum[seg]
-    return path[seg] + (along / length)[:, None] * d
+    out = np.column_stack([np.interp(s, cum, path[:, 0]), np.interp(s, cum, path[:, 1])])
+    if extend and s[-1] > cum[-1]:
+        beyond = np.maximum(s - cum[-1], 0.0) / track.seg_len[-1]
+        out += beyond[:, None] * np.array([track.dx[-1], track.dy[-1]])
+    return out
 
 
 def reference_states(path: np.ndarray, position: np.ndarray, horizon: int, dt: float,
@@ -109,16 +108,16 @@ def reference_states(path: np.ndarray, position: np.ndarray, horizon: int, dt: f
     numpy.ndarray
         Shape ``(N, 3)``: ``(p_x, p_y, theta)`` in m, m, rad.
     """
-    clean, cum, s, seg = _stage_arc(path, position, horizon, dt, speed)
-    pos = _positions(clean, cum, s, seg, extend)
+    track, s = _stage_arc(path, position, horizon, dt, speed)
+    pos = _positions(track, s, extend)
     if heading is None:
         flat = np.asarray(position, dtype=float).reshape(-1)
         heading = float(flat[2]) if flat.size >= 3 else 0.0
     heading = real(heading, "heading (rad)")
-    if clean.shape[0] == 1:
+    if track.path.shape[0] == 1:
         theta = np.full(s.size, heading)
     else:
-        d = clean[seg + 1] - clean[seg]
-        theta = np.arctan2(d[:, 1], d[:, 0])
+        seg = np.minimum(np.searchsorted(track.cum, s, side="right") - 1, track.dx.size - 1)
+        theta = np.arctan2(track.dy[seg], track.dx[seg])
     theta = heading + np.angle(np.exp(1j * (theta - heading)))
     return np.column_stack([pos, theta])

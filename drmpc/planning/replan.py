@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from drmpc.planning._paths import as_points, dedupe, project
+from drmpc.planning._paths import as_points, dedupe
 from drmpc.planning.plan import Plan
 from drmpc.planning.world import FinishLine, as_circles
 from robots.errors import ConfigurationError
@@ -151,14 +151,15 @@ def check_replan(
     max_deviation, goal_tolerance = criteria.max_deviation, criteria.goal_tolerance
     centers, radii = as_circles(obstacles)
     body = real(body_radius, "body_radius (m)", low=0.0)
-    path = dedupe(plan.path)
+    track = plan.track
+    path = track.path
     n_back = int(round(window / dt))
     full = pos.shape[0] >= n_back + 1
     ends = pos[[-(n_back + 1), -1]] if full else pos[-1:]    # window start (if any), now
-    feet, s_all, seg, cum = project(path, ends)
+    feet, s_all, seg = track.project(ends)
     p, foot, s = ends[-1], feet[-1], float(s_all[-1])
     deviation = float(np.hypot(*(p - foot)))
-    total = float(cum[-1])
+    total = track.length
     if isinstance(plan.goal, FinishLine):
         at_goal = plan.goal.reached(p) or total - s <= goal_tolerance
     else:

@@ -480,6 +480,21 @@ def test_planned_reference_keeps_the_clearance():
     np.testing.assert_allclose(ref[-1], [8.0, 0.0])
 
 
+def test_a_plan_stands_for_its_path_in_every_free_function():
+    world, plan, q = head_on()
+    circles = world.circles
+    for a, b in ((plan_reference(plan, q[0], 12, 0.05, 1.5),
+                  plan_reference(plan.path, q[0], 12, 0.05, 1.5)),
+                 (reference_states(plan, q[0], 12, 0.05, 1.5),
+                  reference_states(plan.path, q[0], 12, 0.05, 1.5)),
+                 (side_halfspaces(q, plan, circles, 0.2)[0],
+                  side_halfspaces(q, plan.path, list(circles), 0.2)[0]),
+                 (project_onto_path(plan, q)[1], project_onto_path(plan.path, q)[1]),
+                 (obstacle_sides(plan, circles), obstacle_sides(plan.path, list(circles)))):
+        np.testing.assert_array_equal(a, b)
+    assert path_progress(plan, q[3]) == path_progress(plan.path, q[3])
+
+
 def test_plan_path_includes_the_build_in_its_time():
     world = PlanningMap(obstacles=[((3.0, 0.0), 0.5)], body_radius=0.2)
     plan = plan_path([0.0, 0.0], [6.0, 0.0], world)
