@@ -3,6 +3,7 @@ half-spaces, replanning criteria and the time-parametrized reference."""
 
 import math
 
+import cvxpy as cp
 import numpy as np
 import pytest
 import shapely
@@ -12,6 +13,7 @@ from scipy import ndimage
 
 from drmpc.geometry import Obstacle, linearize_obstacles
 from drmpc.planning import (
+    Circles,
     FinishLine,
     Plan,
     Planner,
@@ -27,6 +29,7 @@ from drmpc.planning import (
     reference_states,
     side_halfspaces,
 )
+from drmpc.reference import reference_positions
 from robots.errors import ConfigurationError, ShapeError
 
 ROAD = [((0.0, 1.0), 2.0), ((0.0, -1.0), 2.0)]
@@ -373,6 +376,53 @@ def test_half_space_keeps_the_anchor_and_the_point_whenever_a_tangent_can(qx, qy
             assert a @ q[0] <= b + 1e-9
 
 
+def point_robot_loop(use_plan, steps=120, n=15, dt=0.1, v=1.0):
+    """Receding-horizon QP for a point robot (x+ = x + u, ||u|| <= v dt) driving head-on at
+    a disk: tracking either the straight line to the goal with the plain tangents at the
+    shifted previous plan, or the planned path with the side half-spaces."""
+    world = PlanningMap(obstacles=[((4.0, 0.0), 0.5)], edges=ROAD, body_radius=0.2,
+                        clearance=0.1)
+    goal = np.array([8.0, 0.0])
+    plan = Planner(world).plan([0.0, 0.0], goal)
+    X, U = cp.Variable((n + 1, 2)), cp.Variable((n, 2))
+    x0, R = cp.Parameter(2), cp.Parameter((n, 2))
+    A, B = cp.Parameter((n, 2)), cp.Parameter(n)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(X[1:] - R) + 0.1 * cp.sum_squares(U)),
+                      [X[0] == x0, X[1:] == X[:-1] + U, cp.norm(U, 2, axis=1) <= v * dt,
+                       cp.sum(cp.multiply(A, X[1:]), axis=1) <= B])
+    x, prev, traj = np.zeros(2), None, [np.zeros(2)]
+    for _ in range(steps):
+        q = (x + np.outer(np.arange(1, n + 1), [v * dt, 0.0]) if prev is None
+             else np.vstack([prev[2:], prev[-1:]]))
+        if use_plan:
+            ref = plan_reference(plan, x, n, dt, v)
+            a, b = side_halfspaces(q, plan, world.circles, world.body_radius)
+        else:
+            ref = reference_positions(goal, np.r_[x, 0.0], n, dt, v)
+            a, b = linearize_obstacles(q, (Obstacle((4.0, 0.0), 0.5),), world.body_radius)
+        x0.value, R.value, A.value, B.value = x, ref, a[:, 0], b[:, 0]
+        prob.solve(solver=cp.CLARABEL)
+        assert prob.status == "optimal"
+        prev = X.value
+        x = prev[1]
+        traj.append(x)
+        if np.linalg.norm(x - goal) < 0.05:
+            break
+    return np.array(traj), plan
+
+
+def test_head_on_point_robot_passes_on_the_planned_side_and_stalls_without_the_plan():
+    plain, _ = point_robot_loop(use_plan=False)
+    assert np.linalg.norm(plain[-1] - [8.0, 0.0]) > 4.0          # stuck before the disk
+    assert plain[-1, 0] < 3.4
+    ours, plan = point_robot_loop(use_plan=True)
+    assert np.linalg.norm(ours[-1] - [8.0, 0.0]) < 0.05          # at the goal
+    dist = min_clearance(ours, [[4.0, 0.0]])[0]
+    assert dist >= 0.7 - 1e-6                                    # never inside the body disk
+    beside = ours[np.argmin(np.abs(ours[:, 0] - 4.0))]
+    assert np.sign(beside[1]) == -np.sign(plan.sides[0])         # on the planned side
+
+
 def test_half_spaces_without_obstacles_have_zero_columns():
     n, b = side_halfspaces(np.zeros((4, 2)), np.array([[0, 0], [1, 0]]), [], 0.2)
     assert n.shape == (4, 0, 2) and b.shape == (4, 0)
@@ -441,6 +491,42 @@ def test_replan_starts_at_the_robot_keeps_the_goal_and_records_its_time():
     assert line.ok and line.finish_line and line.path[-1, 0] == pytest.approx(9.0)
     with pytest.raises(ConfigurationError, match="plan"):
         planner.replan("plan", [0.0, 0.0])
+
+
+def test_replan_criteria_are_validated():
+    with pytest.raises(ConfigurationError, match="window"):
+        ReplanCriteria(window=0.0)
+    with pytest.raises(ConfigurationError, match="max_deviation"):
+        ReplanCriteria(max_deviation=-1.0)
+    world, planner, plan = straight_plan()
+    with pytest.raises(ConfigurationError, match="ReplanCriteria"):
+        check_replan(plan, np.zeros((3, 2)), 0.05, world.circles, 0.2, {"window": 1.0})
+    with pytest.raises(ShapeError, match="positions"):
+        check_replan(plan, np.zeros((3, 4)), 0.05)
+
+
+def test_finish_line_stall_check_counts_the_line_as_the_goal():
+    world = PlanningMap(edges=ROAD, body_radius=0.2)
+    planner = Planner(world)
+    plan = planner.plan([0.0, 0.0], FinishLine(5.0))
+    np.testing.assert_allclose(plan.path, [[0.0, 0.0], [5.0, 0.0]])
+    past = planner.check(plan, np.tile([5.3, 0.4], (21, 1)), 0.05)
+    assert past.at_goal and not past.stalled
+    before = planner.check(plan, np.tile([4.0, 0.0], (21, 1)), 0.05)
+    assert before.stalled and not before.at_goal
+
+
+def test_circles_validate_once_and_iterate_as_pairs():
+    circles = Circles([[1.0, 2.0], [3.0, 4.0]], [0.5, 0.25])
+    pairs = list(circles)
+    assert len(circles) == 2 and pairs[1][1] == 0.25
+    np.testing.assert_array_equal(pairs[0][0], [1.0, 2.0])
+    world = PlanningMap(obstacles=circles, body_radius=0.2)
+    np.testing.assert_array_equal(world.circles.centers, circles.centers)
+    with pytest.raises(ShapeError, match="radii"):
+        Circles([[1.0, 2.0]], [0.5, 0.5])
+    with pytest.raises(ConfigurationError, match="radii"):
+        Circles([[1.0, 2.0]], [0.0])
 
 
 def test_check_replan_rejects_a_failed_plan():
