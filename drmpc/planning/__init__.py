@@ -12,6 +12,18 @@ on nothing else in :mod:`drmpc`:
   and MPC half-spaces that keep to it (:mod:`drmpc.planning.homotopy`).
 - :func:`plan_reference` and :func:`reference_states`: stage targets ``(N, 2)`` and poses
   ``(N, 3)`` along the path at a cruise speed (:mod:`drmpc.planning.reference`).
+
+In a closed loop (one planner per run; times in ``Plan.cpu_time``/``wall_time``)::
+
+    planner = Planner(PlanningMap(obstacles, edges, body_radius=0.2, clearance=0.1))
+    plan = planner.plan(x0, goal)                    # goal: (2,) or FinishLine(x)
+    every period, state x, linearization points q (N, 2) (the shifted previous plan):
+        ref = plan_reference(plan, x, N, dt, speed, extend=plan.finish_line)   # (N, 2)
+        normals, offsets = side_halfspaces(q, plan, planner.world.circles, body_radius)
+        ... MPC with reference vstack([x[:2], ref]) and these obstacle half-spaces ...
+    every few periods, with the positions since the last (re)plan:
+        if planner.check(plan, positions, dt).replan:
+            plan = planner.replan(plan, x)
 """
 
 from drmpc.planning.homotopy import obstacle_sides, project_onto_path, side_halfspaces

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import time
 from collections import OrderedDict
+from dataclasses import replace
 
 import networkx as nx
 import numpy as np
@@ -592,6 +593,4 @@ def plan_path(start: np.ndarray, goal: np.ndarray | FinishLine, world: PlanningM
     """
     c0, w0 = time.thread_time(), time.perf_counter()
     plan = Planner(world).plan(start, goal)
-    object.__setattr__(plan, "cpu_time", time.thread_time() - c0)
-    object.__setattr__(plan, "wall_time", time.perf_counter() - w0)
-    return plan
+    return replace(plan, cpu_time=time.thread_time() - c0, wall_time=time.perf_counter() - w0)
