@@ -11,11 +11,13 @@ clearance, a field of 25 random obstacles), one repetition times, interleaved:
 - ``check``: ``check_replan`` on the last 1 s of positions (21 at dt = 0.05 s);
 - ``step``: what the MPC needs every period from the plan: ``plan_reference`` plus
   ``side_halfspaces`` for N = 20 stages (anchors: the projections of the linearization
-  points; the MPC's own ``reference_positions`` plus ``linearize_obstacles``, which this
-  replaces, cost about 25 us);
+  points);
 - ``grid``: the contender, a cost grid of 5 cm cells searched by
   ``skimage.graph.MCP_Geometric`` then shortcut by shapely line-of-sight (only if
   scikit-image is installed; it is not a dependency of the project).
+
+A hot loop on the default map then times the per-period functions with warm caches, next to
+the MPC's own ``reference_positions`` and ``linearize_obstacles`` that they replace.
 
 Medians over ``--reps`` repetitions (default 50) of ``time.thread_time`` (CPU) and
 ``time.perf_counter`` (wall), in milliseconds. The last table turns them into the planner's
@@ -38,6 +40,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 
+from drmpc.geometry import Obstacle, linearize_obstacles
 from drmpc.planning import (
     FinishLine,
     Planner,
@@ -46,6 +49,7 @@ from drmpc.planning import (
     plan_reference,
     side_halfspaces,
 )
+from drmpc.reference import reference_positions
 
 LIBRARY = Path(__file__).resolve().parents[1] / "scenarios" / "library"
 BODY, CLEARANCE = 0.2, 0.1
@@ -252,6 +256,40 @@ def run(cases: list[Case], reps: int, with_grid: bool):
     return rows
 
 
+def hot_loop(cases: list[Case], calls: int = 2000) -> None:
+    """Per-call CPU of the per-period functions in a tight loop (warm caches), default map."""
+    case = next(c for c in cases if c.name == "three_zones")
+    planner = Planner(case.world)
+    plan = planner.plan(case.start, case.goal)
+    pos = probes(plan, case.world)[0]
+    hist = pos + np.outer(np.linspace(-0.5, 0.0, 21), [1.0, 0.0])
+    ref = plan_reference(plan, pos, HORIZON, DT, SPEED)
+    lag = ref - 0.1
+    circles = case.world.circles
+    obstacles = tuple(Obstacle(tuple(c), r) for c, r in circles)
+    contenders = {
+        "plan_reference(plan)": lambda: plan_reference(plan, pos, HORIZON, DT, SPEED),
+        "side_halfspaces(plan)": lambda: side_halfspaces(lag, plan, circles, BODY),
+        "side_halfspaces(anchors=ref)": lambda: side_halfspaces(lag, plan, circles, BODY,
+                                                                anchors=ref),
+        "check_replan": lambda: check_replan(plan, hist, DT, circles, BODY),
+        "MPC's reference_positions": lambda: reference_positions(
+            case.goal, np.r_[pos, 0.0], HORIZON, DT, SPEED),
+        "MPC's linearize_obstacles": lambda: linearize_obstacles(lag, obstacles, BODY),
+    }
+    times = {k: [] for k in contenders}
+    for _ in range(calls // 100):          # interleaved blocks of 100 calls
+        for name, fn in contenders.items():
+            c = time.thread_time()
+            for _ in range(100):
+                fn()
+            times[name].append((time.thread_time() - c) / 100)
+    print(f"\nhot loop on three_zones (N = {HORIZON}), us of CPU per call, median of "
+          f"{calls // 100} blocks of 100:")
+    for name, t in times.items():
+        print(f"  {name:<32}{1e6 * float(np.median(t)):8.1f}")
+
+
 def med(x):
     return 1e3 * float(np.median(x)) if x else float("nan")
 
@@ -289,11 +327,12 @@ def main() -> None:
         esc = " (escape)" if plan.escape_start else ""
         print(f"{case.name:<22}{planner.n_nodes:>6}{planner.n_edges:>6}{plan.length:>8.3f}"
               f"{glen:>9.3f}{cells}{esc}")
+    hot_loop(library_cases())
     periods = int(round(12.0 / DT))
     every = args.check_every
     print(f"\nCPU in a 12 s closed loop ({periods} periods of {DT} s), ms. planning = build + "
           f"plan + {args.replans} replans + a check every {every} periods; steps = "
-          f"{periods} x step (reference + half-spaces, replacing the MPC's own ~25 us); "
+          f"{periods} x step (reference + half-spaces, in place of the MPC's own, hot loop above); "
           f"% of the 0.5-1 s such a run costs")
     print(f"{'map':<22}{'build+plan':>11}{'replans':>9}{'checks':>8}{'planning':>10}"
           f"{'% of 0.5 s':>11}{'% of 1 s':>9}{'steps':>8}{'% of 0.5 s':>11}{'% of 1 s':>9}")
