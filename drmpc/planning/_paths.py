@@ -1,9 +1,8 @@
-"""Private helpers: polylines given as arrays, checked, projected onto, as LineStrings."""
+"""Private helpers: polylines given as arrays, checked, and projected onto."""
 
 from __future__ import annotations
 
 import numpy as np
-import shapely
 
 from robots.errors import ShapeError
 
@@ -36,14 +35,6 @@ def dedupe(path: np.ndarray) -> np.ndarray:
     keep[0] = True
     keep[1:] = (path[1:] != path[:-1]).any(axis=1)
     return path[keep]
-
-
-def path_line(path: np.ndarray) -> shapely.LineString | None:
-    """Return the path as a LineString, or None if it has zero length."""
-    pts = dedupe(path)
-    if pts.shape[0] < 2:
-        return None
-    return shapely.LineString(pts)
 
 
 class Track:
