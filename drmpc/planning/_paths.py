@@ -1,0 +1,108 @@
+"""Private helpers: polylines given as arrays, checked, and projected onto."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robots.errors import ShapeError
+
+
+def as_points(value: object, name: str) -> np.ndarray:
+    """Return ``value`` as a finite float array of shape ``(W >= 1, 2)`` (m).
+
+    Raises
+    ------
+    ShapeError
+        Naming ``name`` if the value is not numeric, has another shape or is not finite.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ShapeError(f"{name} must be numeric with shape (W >= 1, 2), got {value!r}"
+                         ) from None
+    if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 1:
+        raise ShapeError(f"{name} must have shape (W >= 1, 2), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ShapeError(f"{name} must be finite")
+    return arr
+
+
+def dedupe(path: np.ndarray) -> np.ndarray:
+    """Drop repeated consecutive waypoints (at least one row remains)."""
+    if path.shape[0] < 2:
+        return path
+    keep = np.empty(path.shape[0], dtype=bool)
+    keep[0] = True
+    keep[1:] = (path[1:] != path[:-1]).any(axis=1)
+    return path[keep]
+
+
+class Track:
+    """A deduplicated polyline with its segment arrays, for repeated projections.
+
+    Parameters
+    ----------
+    path : numpy.ndarray
+        Waypoints without repeats (m), shape ``(W >= 1, 2)``.
+    """
+
+    __slots__ = ("path", "ax", "ay", "dx", "dy", "len2", "seg_len", "cum")
+
+    def __init__(self, path: np.ndarray) -> None:
+        self.path = path
+        self.ax, self.ay = path[:-1, 0], path[:-1, 1]
+        self.dx, self.dy = path[1:, 0] - self.ax, path[1:, 1] - self.ay
+        self.len2 = self.dx * self.dx + self.dy * self.dy
+        self.seg_len = np.sqrt(self.len2)
+        self.cum = np.concatenate(([0.0], np.cumsum(self.seg_len)))
+
+    @property
+    def length(self) -> float:
+        """Total arc length (m)."""
+        return float(self.cum[-1])
+
+    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Nearest points of the polyline (numpy, all points at once).
+
+        Parameters
+        ----------
+        points : numpy.ndarray
+            Query points (m), shape ``(M, 2)``.
+
+        Returns
+        -------
+        feet : numpy.ndarray
+            Shape ``(M, 2)`` (m).
+        s : numpy.ndarray
+            Arc length of each foot (m), shape ``(M,)``; the first segment wins a tie.
+        seg : numpy.ndarray
+            Index of the segment holding each foot, shape ``(M,)``.
+        """
+        m = points.shape[0]
+        if self.path.shape[0] < 2:
+            return np.tile(self.path[0], (m, 1)), np.zeros(m), np.zeros(m, dtype=int)
+        dx, dy = self.dx, self.dy
+        wx = points[:, 0, None] - self.ax
+        wy = points[:, 1, None] - self.ay
+        t = np.minimum(np.maximum((wx * dx + wy * dy) / self.len2, 0.0), 1.0)
+        ox, oy = wx - t * dx, wy - t * dy
+        i = (ox * ox + oy * oy).argmin(axis=1)
+        ti = t[np.arange(m), i]
+        feet = np.column_stack([self.ax[i] + ti * dx[i], self.ay[i] + ti * dy[i]])
+        return feet, self.cum[i] + ti * self.seg_len[i], i
+
+
+def as_track(path: object, name: str = "path") -> Track:
+    """Return the :class:`Track` of a path array, of a ``Plan`` (cached) or of a Track.
+
+    Raises
+    ------
+    ShapeError
+        If an array is given and it is not a finite ``(W >= 1, 2)`` array.
+    """
+    if isinstance(path, Track):
+        return path
+    cached = getattr(path, "track", None)
+    if isinstance(cached, Track):
+        return cached
+    return Track(dedupe(as_points(path, name)))
