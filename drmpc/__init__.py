@@ -1,31 +1,27 @@
-"""Model predictive controllers for the unicycle, one of them distributionally robust.
+"""Model predictive controllers for a learned robot model, one of them distributionally robust.
 
-``drmpc`` consumes any object with ``atoms`` ``(T, 3)``, ``center`` ``(3,)`` and ``radius``
-(the :class:`AmbiguityLike` protocol), e.g. ``learning.AmbiguitySet``; it never imports the
-``learning`` or ``scenarios`` packages.
+``drmpc`` consumes any object with ``residuals`` ``(T, n)`` and ``radius`` (the
+:class:`AmbiguityLike` protocol), e.g. ``learning.AmbiguitySet``; it never imports the
+``learning`` or ``scenarios`` packages. The robot comes from :mod:`robots` through a
+:class:`ParametricModel` (:class:`UnicycleModel` for the paper's robot).
 """
 
 from drmpc.ambiguity import AmbiguityLike, SimpleAmbiguity
 from drmpc.config import MPCConfig
 from drmpc.controllers import DRMPC, NominalMPC, NonlinearMPC, SampleAverageMPC
 from drmpc.cvar import empirical_cvar
-from drmpc.errors import (
-    ConfigurationError,
-    DimensionError,
-    DRMPCError,
-    NotDPPError,
-)
+from drmpc.errors import ConfigurationError, DRMPCError, NotDPPError, ShapeError
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.horizon import StageAmbiguity, stage_ambiguity
-from drmpc.model import Linearization, UnicycleModel
+from drmpc.model import Linearization, ParametricModel, UnicycleModel
 from drmpc.reference import Goal, Reference
 from drmpc.risk import closed_form_tightening, worst_case_cvar
 from drmpc.solution import MPCSolution
+from drmpc.warm_start import WarmStart
 
 __all__ = [
     "AmbiguityLike",
     "ConfigurationError",
-    "DimensionError",
     "DRMPC",
     "DRMPCError",
     "Goal",
@@ -37,11 +33,14 @@ __all__ = [
     "NonlinearMPC",
     "NotDPPError",
     "Obstacle",
+    "ParametricModel",
     "Reference",
     "SampleAverageMPC",
+    "ShapeError",
     "SimpleAmbiguity",
     "StageAmbiguity",
     "UnicycleModel",
+    "WarmStart",
     "closed_form_tightening",
     "empirical_cvar",
     "stage_ambiguity",

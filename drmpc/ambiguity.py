@@ -1,19 +1,24 @@
-"""The interface through which ``drmpc`` takes an ambiguity set from any source.
+"""The interface through which ``drmpc`` takes a one-step ambiguity set from any source.
 
-An ambiguity set is anything with ``atoms`` (T, 3), ``center`` (3,) and ``radius`` (the
+An ambiguity set is anything with ``residuals`` (T, n) and ``radius`` (the
 :class:`AmbiguityLike` protocol): ``learning.AmbiguitySet`` satisfies it, and so does
-:class:`SimpleAmbiguity` for atoms from elsewhere. :func:`residuals` turns it into the one-step
-residual atoms ``rho_k = atoms_k - center`` that :mod:`drmpc.horizon` carries over the horizon.
+:class:`SimpleAmbiguity` for residuals from elsewhere. The residuals are the one-step errors
+``rho_k = x_{k+1} - sum_i alpha_i f^(i)_k`` of the learned model (state units, oldest first);
+the ball of radius ``eps_hat`` around their empirical law is the learner's statement about
+the next one-step error. :mod:`drmpc.horizon` carries both over the horizon.
 """
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from drmpc.errors import ConfigurationError, DimensionError
+from drmpc.errors import ConfigurationError, ShapeError
+
+__all__ = ["AmbiguityLike", "SimpleAmbiguity", "read_ambiguity"]
 
 
 @runtime_checkable
@@ -22,70 +27,97 @@ class AmbiguityLike(Protocol):
 
     Attributes
     ----------
-    atoms : numpy.ndarray
-        Empirical atoms of the next state, shape ``(T, 3)``, oldest window sample first.
-    center : numpy.ndarray
-        Learned mean prediction of the next state, shape ``(3,)``.
+    residuals : numpy.ndarray
+        One-step residual atoms ``x_{k+1} - sum_i alpha_i f^(i)_k``, shape ``(T, n)``,
+        oldest first, state units.
     radius : float
-        One-step Wasserstein radius ``eps_hat`` (m).
+        One-step type-1 Wasserstein radius ``eps_hat`` (m), >= 0.
     """
 
-    atoms: np.ndarray
-    center: np.ndarray
+    residuals: np.ndarray
     radius: float
+
+
+def _radius(value: object, name: str) -> float:
+    """Check a radius: a real number >= 0 (``inf`` and ``nan`` pass: a faulty source)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigurationError(f"{name} must be a real number (m), got {value!r}")
+    radius = float(value)
+    if radius < 0:
+        raise ConfigurationError(f"{name} must be >= 0 (m), got {value!r}")
+    return radius
+
+
+def _residuals(value: object, name: str, n: int | None) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ShapeError(f"{name} must be numeric of shape (T, n), got "
+                         f"{type(value).__name__}") from None
+    if arr.ndim != 2 or arr.shape[0] < 1 or (n is not None and arr.shape[1] != n):
+        want = "(T, n)" if n is None else f"(T, {n})"
+        raise ShapeError(f"{name} must have shape {want}, T >= 1, got {arr.shape}")
+    return arr
 
 
 @dataclass(frozen=True)
 class SimpleAmbiguity:
-    """A minimal :class:`AmbiguityLike` built from arrays (atoms from any source).
+    """A minimal :class:`AmbiguityLike` built from arrays (residuals from any source).
 
-    Shapes are checked when built. Non-finite values are accepted on purpose: they model a
-    faulty source, and the controllers answer them with their fallback (never with an
-    exception), see ``docs/formulation.md`` section 7.
+    Shapes and types are checked when built. Non-finite values are accepted on purpose: they
+    model a faulty source, and the controllers answer them with their fallback (never with
+    an exception), see ``docs/formulation.md`` section 7.
 
     Attributes
     ----------
-    atoms : numpy.ndarray
-        Atoms, shape ``(T, 3)``, ``T >= 1``.
-    center : numpy.ndarray
-        Centre, shape ``(3,)``.
+    residuals : numpy.ndarray
+        One-step residual atoms, shape ``(T, n)``, ``T >= 1`` (a 1-d array is one atom).
     radius : float
-        One-step radius (m), >= 0 (``inf`` or ``nan`` make the controllers fall back).
+        One-step radius ``eps_hat`` (m), >= 0 (``inf`` or ``nan`` make the controllers fall
+        back).
     """
 
-    atoms: np.ndarray
-    center: np.ndarray
+    residuals: np.ndarray
     radius: float
 
     def __post_init__(self) -> None:
-        try:
-            atoms = np.atleast_2d(np.asarray(self.atoms, dtype=float))
-            center = np.asarray(self.center, dtype=float).reshape(-1)
-            radius = float(self.radius)
-        except (TypeError, ValueError):
-            raise DimensionError("SimpleAmbiguity needs numeric atoms (T, 3), center (3,) and "
-                                 "radius") from None
-        if atoms.ndim != 2 or atoms.shape[1] != 3 or atoms.shape[0] < 1:
-            raise DimensionError(f"atoms must have shape (T, 3), T >= 1, got {atoms.shape}")
-        if center.shape != (3,):
-            raise DimensionError(f"center must have shape (3,), got {center.shape}")
-        if radius < 0:
-            raise ConfigurationError(f"radius must be >= 0, got {self.radius}")
-        object.__setattr__(self, "atoms", atoms)
-        object.__setattr__(self, "center", center)
-        object.__setattr__(self, "radius", radius)
+        res = self.residuals
+        if np.ndim(res) == 1:
+            res = np.asarray(res)[None, :]
+        object.__setattr__(self, "residuals",
+                           _residuals(res, "SimpleAmbiguity.residuals", None))
+        object.__setattr__(self, "radius", _radius(self.radius, "SimpleAmbiguity.radius"))
 
 
-def residuals(ambiguity: AmbiguityLike) -> np.ndarray:
-    """One-step residual atoms ``rho_k = atoms_k - center``, shape ``(T, 3)``."""
-    if not all(hasattr(ambiguity, a) for a in ("atoms", "center", "radius")):
+def read_ambiguity(ambiguity: object, n: int) -> tuple[np.ndarray, float]:
+    """Validate an ambiguity set and return its residuals and radius.
+
+    Parameters
+    ----------
+    ambiguity : AmbiguityLike
+        The set.
+    n : int
+        State dimension of the controller's model.
+
+    Returns
+    -------
+    residuals : numpy.ndarray
+        Shape ``(T, n)``.
+    radius : float
+        ``eps_hat`` (m), possibly ``inf`` or ``nan`` (the controllers then fall back).
+
+    Raises
+    ------
+    ShapeError
+        If ``ambiguity`` lacks ``residuals``/``radius`` or its residuals are not a numeric
+        ``(T, n)`` array.
+    ConfigurationError
+        If its radius is not a real number or is negative.
+    """
+    if not (hasattr(ambiguity, "residuals") and hasattr(ambiguity, "radius")):
         # (not isinstance(.., AmbiguityLike): a runtime Protocol check costs ~15 us a call)
-        raise DimensionError("ambiguity must have the attributes atoms (T, 3), center (3,) and "
-                             f"radius (the AmbiguityLike protocol), got {type(ambiguity).__name__}")
-    atoms = np.asarray(ambiguity.atoms, dtype=float)
-    center = np.asarray(ambiguity.center, dtype=float).reshape(-1)
-    if atoms.ndim != 2 or atoms.shape[1] != 3 or atoms.shape[0] < 1:
-        raise DimensionError(f"ambiguity.atoms must have shape (T, 3), T >= 1, got {atoms.shape}")
-    if center.shape != (3,):
-        raise DimensionError(f"ambiguity.center must have shape (3,), got {center.shape}")
-    return atoms - center
+        raise ShapeError("ambiguity must have the attributes residuals (T, n) and radius (the "
+                         f"AmbiguityLike protocol), got {type(ambiguity).__name__}")
+    radius = _radius(ambiguity.radius, "ambiguity.radius")
+    return _residuals(ambiguity.residuals, "ambiguity.residuals", n), radius
+

@@ -23,12 +23,13 @@ class MPCConfig:
         Radius of the robot's disk (m), added to every obstacle radius and subtracted from every
         road-edge offset.
     v_max : float
-        Upper bound of each wheel speed (rad/s).
-    v_min : float or None
-        Lower bound of each wheel speed (rad/s); ``None`` means ``-v_max``.
+        Upper bound of each input component (wheel speed, rad/s, for the unicycle).
+    v_min : float
+        Lower bound of each input component; ``None`` when built means ``-v_max``, and the
+        built config holds the number (so ``cfg.v_min`` is always the bound used).
     dv_max : float
-        Largest change of each wheel speed from one MPC period to the next (rad/s per period),
-        also relative to the speeds applied in the last period.
+        Largest change of each input component from one MPC period to the next (rad/s per
+        period for the unicycle), also relative to the input applied in the last period.
     w_track : float
         Weight of the squared position error to the reference at stages 1..N (1/m^2).
     w_terminal : float
@@ -58,9 +59,10 @@ class MPCConfig:
         How the one-step residuals become period-noise atoms: overlapping m-block sums (keep
         the residuals' serial correlation) or samples of the m-fold convolution of their
         empirical law (the law the radius ``m eps_hat`` refers to).
-    backend : {"cvxpy", "clarabel"}
-        ``"cvxpy"`` re-solves a DPP cvxpy problem with Clarabel; ``"clarabel"`` assembles the QP
-        once and updates Clarabel's data in place (closed-form tightenings only).
+    backend : {"clarabel", "cvxpy"}
+        ``"clarabel"`` (default) assembles the QP once and updates Clarabel's data in place;
+        ``"cvxpy"`` re-solves a DPP cvxpy problem with Clarabel, the reference that tests the
+        direct path, and the only backend of the general conic reformulation.
     seed : int
         Seed of the bootstrap resampling of period-noise atoms over the horizon.
     max_iter : int
@@ -85,7 +87,7 @@ class MPCConfig:
     cruise_speed: float = 1.0
     radius_growth: Literal["sqrt", "linear", "constant"] = "constant"
     period_atoms: Literal["blocks", "convolution"] = "blocks"
-    backend: Literal["cvxpy", "clarabel"] = "cvxpy"
+    backend: Literal["clarabel", "cvxpy"] = "clarabel"
     seed: int = 0
     max_iter: int = 200
     slack_tol: float = 1e-6
@@ -97,9 +99,9 @@ class MPCConfig:
             raise ConfigurationError("beta must lie in (0, 1), got 1.0")
         real(self.body_radius, "body_radius (m)", low=0.0)
         real(self.v_max, "v_max (rad/s)", low=0.0, low_open=True)
-        if self.v_min is not None:
-            real(self.v_min, "v_min (rad/s)")
-        if self.vmin >= self.v_max:
+        v_min = -self.v_max if self.v_min is None else real(self.v_min, "v_min (rad/s)")
+        object.__setattr__(self, "v_min", v_min)
+        if self.v_min >= self.v_max:
             raise ConfigurationError(
                 f"need v_min < v_max, got v_min={self.v_min}, v_max={self.v_max}")
         real(self.dv_max, "dv_max (rad/s per period)", low=0.0, low_open=True)
@@ -115,13 +117,8 @@ class MPCConfig:
         if self.period_atoms not in ("blocks", "convolution"):
             raise ConfigurationError(
                 f"period_atoms must be 'blocks' or 'convolution', got {self.period_atoms!r}")
-        if self.backend not in ("cvxpy", "clarabel"):
-            raise ConfigurationError(f"backend must be 'cvxpy' or 'clarabel', got {self.backend!r}")
+        if self.backend not in ("clarabel", "cvxpy"):
+            raise ConfigurationError(f"backend must be 'clarabel' or 'cvxpy', got {self.backend!r}")
         object.__setattr__(self, "seed", integer(self.seed, "seed", low=0))
         object.__setattr__(self, "max_iter", integer(self.max_iter, "max_iter", low=1))
         real(self.slack_tol, "slack_tol (m)", low=0.0)
-
-    @property
-    def vmin(self) -> float:
-        """Lower wheel-speed bound actually used (rad/s)."""
-        return -self.v_max if self.v_min is None else self.v_min

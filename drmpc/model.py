@@ -1,25 +1,39 @@
-"""The differential-drive model of the paper's Simulations section, written once in CasADi.
+"""The learned model ``sum_i alpha_i f^(i)`` of a robot and its MPC period map, in CasADi.
 
-One plant step (h seconds) of predictor ``i`` is
+Predictor ``i`` is the robot's plant step with road parameter ``e^(i)``,
+``f^(i)(x, d) = f(x, d, e^(i))`` (Assumption "predictor" of the paper), and the learned
+model is ``f_alpha = sum_i alpha_i f^(i)``. The MPC period holds the input for
+``steps_per_period`` plant steps; its period map ``F(x, d; alpha)`` is
 
-    x1+ = x1 + h cos(x3) u1,   x2+ = x2 + h sin(x3) u1,   x3+ = x3 - h u2,
-    u1 = r/2 (v_l + v_r + e1^(i)),   u2 = r/(2R) (v_l - v_r + e2^(i)),
+* the robot's exact closed form (:class:`robots.model.HeldInputMap`) evaluated at
+  ``e = sum_i alpha_i e^(i)`` when ``sum_i alpha_i = 1`` (the default learner mode): the robot
+  is affine in ``e``, so ``f_alpha`` is then the robot itself with that road parameter;
+* the ``steps_per_period``-fold composition of ``f_alpha`` otherwise (paper mode), or when
+  the robot has no closed form.
 
-and the learned model is ``f = sum_i alpha_i f^(i)`` (Assumption "predictor" of the paper).
-The MPC period holds the wheel speeds for ``m = steps_per_period`` plant steps; the m-fold
-composition ``F`` and its Jacobians are generated symbolically and evaluated along a whole plan
-in one CasADi call.
+Both are generated from the robot's one definition (:mod:`robots`), with their Jacobians, and
+evaluated along a whole plan in one CasADi call.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from drmpc.errors import DimensionError
-from robots.validation import integer, real
+from drmpc.errors import ConfigurationError, ShapeError
+from robots.model import HeldInputMap, RobotModel
+from robots.namespace import casadi_namespace
+from robots.unicycle import Unicycle
+from robots.validation import finite_array, integer
+
+__all__ = ["Linearization", "ParametricModel", "UnicycleModel", "SUM_ALPHA_TOL"]
+
+#: ``|sum(alpha) - 1|`` up to which the closed-form period map is used. The map of the
+#: mixture then differs from the composed one by at most about
+#: ``steps_per_period * |sum(alpha) - 1| * |x|`` (1e-10 m at 50 steps and 2 m).
+SUM_ALPHA_TOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -29,17 +43,15 @@ class Linearization:
     Attributes
     ----------
     x_nom : numpy.ndarray
-        Nominal states ``x_0..x_N``, shape ``(N + 1, 3)``.
+        Nominal states ``x_0..x_N``, shape ``(N + 1, n)``.
     d_nom : numpy.ndarray
-        Nominal wheel speeds ``d_0..d_{N-1}`` (rad/s), shape ``(N, 2)``.
+        Nominal inputs ``d_0..d_{N-1}``, shape ``(N, n_input)``.
     A : numpy.ndarray
-        State Jacobians of the period map, shape ``(N, 3, 3)`` (``A[j, :2, 2]`` in m/rad, the
-        rest dimensionless).
+        State Jacobians of the period map, shape ``(N, n, n)``.
     B : numpy.ndarray
-        Input Jacobians of the period map, shape ``(N, 3, 2)``: rows 0-1 in m per rad/s,
-        row 2 in rad per rad/s.
+        Input Jacobians of the period map, shape ``(N, n, n_input)``.
     c : numpy.ndarray
-        Affine terms ``F(x_j, d_j) - A_j x_j - B_j d_j``, shape ``(N, 3)``.
+        Affine terms ``F(x_j, d_j) - A_j x_j - B_j d_j``, shape ``(N, n)``.
     """
 
     x_nom: np.ndarray
@@ -48,10 +60,278 @@ class Linearization:
     B: np.ndarray
     c: np.ndarray
 
+    def is_finite(self) -> bool:
+        """Whether the roll-out and every Jacobian are finite."""
+        return bool(np.isfinite(self.x_nom).all() and np.isfinite(self.A).all()
+                    and np.isfinite(self.B).all() and np.isfinite(self.c).all())
 
-@dataclass(frozen=True)
-class UnicycleModel:
-    """Unicycle with wheel-speed inputs and learned predictor weights as parameters.
+
+class ParametricModel:
+    """A robot's learned model with the predictor weights ``alpha`` as parameters.
+
+    Parameters
+    ----------
+    robot : robots.RobotModel
+        The physical model (one plant step ``f(x, d, e)``).
+    e_list : sequence of sequence of float
+        Road parameters ``e^(i)`` of the ``p`` predictors, shape ``(p, robot.n_road)``.
+    steps_per_period : int
+        Plant steps per MPC period (input held).
+
+    Raises
+    ------
+    ConfigurationError
+        If ``robot`` is not a :class:`robots.RobotModel` or ``steps_per_period < 1``.
+    ShapeError
+        If ``e_list`` is not a finite ``(p, n_road)`` array with ``p >= 1``.
+    """
+
+    def __init__(self, robot: RobotModel, e_list: object, steps_per_period: int = 50) -> None:
+        if not isinstance(robot, RobotModel):
+            raise ConfigurationError(
+                f"robot must satisfy robots.RobotModel, got {type(robot).__name__}")
+        self.robot = robot
+        try:
+            e = np.asarray(e_list, dtype=float)
+        except (TypeError, ValueError):
+            raise ShapeError(f"e_list must be numbers of shape (p, {robot.n_road}), got "
+                             f"{e_list!r}") from None
+        if e.ndim != 2 or e.shape[1] != robot.n_road or e.shape[0] < 1:
+            raise ShapeError(f"e_list must have shape (p, {robot.n_road}), p >= 1, got "
+                             f"{e.shape}")
+        finite_array(e, e.shape, "e_list")
+        self.E = e
+        self.E.setflags(write=False)
+        self.e_list = tuple(tuple(float(v) for v in row) for row in e)
+        self.steps_per_period = integer(steps_per_period, "steps_per_period", low=1)
+        self._fn: dict = {}
+        self._build()
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def p(self) -> int:
+        """Number of predictors."""
+        return self.E.shape[0]
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return self.robot.n
+
+    @property
+    def n_input(self) -> int:
+        """Input dimension."""
+        return self.robot.n_input
+
+    @property
+    def h(self) -> float:
+        """Plant step (s)."""
+        return self.robot.h
+
+    @property
+    def dt(self) -> float:
+        """MPC period ``steps_per_period * h`` (s)."""
+        return self.steps_per_period * self.robot.h
+
+    @property
+    def position_components(self) -> tuple[int, int]:
+        """State components of the position that the stage constraints act on."""
+        return tuple(self.robot.position_components)
+
+    @property
+    def heading_component(self) -> int | None:
+        """State component the heading reference tracks (``None``: no heading term)."""
+        return self.robot.heading_component
+
+    @property
+    def has_closed_form(self) -> bool:
+        """Whether the robot provides an exact held-input map (used when sum(alpha) = 1)."""
+        return isinstance(self.robot, HeldInputMap)
+
+    def uses_closed_form(self, alpha: np.ndarray) -> bool:
+        """Whether the period map at these weights is the closed form (else the composition)."""
+        return self.has_closed_form and abs(float(np.sum(alpha)) - 1.0) <= SUM_ALPHA_TOL
+
+    # ------------------------------------------------------------------ symbolic model
+    def mixture_step_expr(self, x: ca.SX, d: ca.SX, alpha: ca.SX) -> ca.SX:
+        """Return one plant step of ``sum_i alpha_i f^(i)`` as a CasADi expression ``(n, 1)``."""
+        ns = casadi_namespace()
+        return sum(alpha[i] * self.robot.step(x, d, ca.DM(self.E[i]), ns)
+                   for i in range(self.p))
+
+    def period_map_expr(self, x: ca.SX, d: ca.SX, alpha: ca.SX, closed_form: bool) -> ca.SX:
+        """Return the period map as a CasADi expression ``(n, 1)``.
+
+        Parameters
+        ----------
+        x, d, alpha : casadi.SX or casadi.MX
+            State ``(n,)``, input ``(n_input,)`` and weights ``(p,)``.
+        closed_form : bool
+            The robot's exact held-input map at ``e = E^T alpha`` (valid when
+            ``sum(alpha) = 1``) rather than the composition of ``steps_per_period`` steps.
+        """
+        if closed_form:
+            if not self.has_closed_form:
+                raise ConfigurationError(
+                    f"{type(self.robot).__name__} has no closed-form held-input map")
+            e_bar = ca.mtimes(ca.DM(self.E.T), alpha)
+            return self.robot.held_input_map(x, d, e_bar, self.steps_per_period,
+                                             casadi_namespace())
+        step = self._fn["step"]
+        xk = x
+        for _ in range(self.steps_per_period):
+            xk = step(xk, d, alpha)
+        return xk
+
+    def _build(self) -> None:
+        n, nu, p = self.n, self.n_input, self.p
+        x, d, alpha = ca.SX.sym("x", n), ca.SX.sym("d", nu), ca.SX.sym("alpha", p)
+        self._fn["step"] = ca.Function(
+            "step", [x, d, alpha], [ca.cse(self.mixture_step_expr(x, d, alpha))])
+        for closed in ((False, True) if self.has_closed_form else (False,)):
+            xk = self.period_map_expr(x, d, alpha, closed)
+            names = (["x", "d", "alpha"], ["x_next"])
+            self._fn["F", closed] = ca.Function("F", [x, d, alpha], [xk], *names)
+            outs = ca.cse([xk, ca.jacobian(xk, x), ca.jacobian(xk, d)])
+            self._fn["F_lin", closed] = ca.Function(
+                "F_lin", [x, d, alpha], outs, ["x", "d", "alpha"], ["x_next", "A", "B"])
+
+    def _along(self, n_stages: int, closed: bool) -> ca.Function:
+        """Roll out ``F`` from ``x0`` over ``n_stages`` held inputs, linearized at each stage."""
+        key = ("along", n_stages, closed)
+        if key not in self._fn:
+            x0 = ca.MX.sym("x0", self.n)
+            D = ca.MX.sym("D", self.n_input, n_stages)
+            alpha = ca.MX.sym("alpha", self.p)
+            lin = self._fn["F_lin", closed]
+            xs, As, Bs = [x0], [], []
+            for j in range(n_stages):
+                xn, Aj, Bj = lin(xs[-1], D[:, j], alpha)
+                xs.append(xn)
+                As.append(Aj)
+                Bs.append(Bj)
+            self._fn[key] = ca.Function(
+                "along", [x0, D, alpha], [ca.hcat(xs), ca.hcat(As), ca.hcat(Bs)])
+        return self._fn[key]
+
+    # ------------------------------------------------------------------ numeric API
+    def casadi_period_map(self, closed_form: bool = False) -> ca.Function:
+        """CasADi function ``F(x (n,), d (n_input,), alpha (p,)) -> x_next (n,)``.
+
+        ``closed_form=True`` is valid only for weights with ``sum(alpha) = 1``.
+        """
+        return self._fn["F", bool(closed_form)]
+
+    @property
+    def casadi_step(self) -> ca.Function:
+        """CasADi function of one plant step ``(x, d, alpha) -> x_next``."""
+        return self._fn["step"]
+
+    def check_alpha(self, alpha: object) -> np.ndarray:
+        """Return ``alpha`` as a float array of shape ``(p,)`` (raise :class:`ShapeError`)."""
+        a = np.asarray(alpha, dtype=float).reshape(-1)
+        if a.shape != (self.p,):
+            raise ShapeError(f"alpha must have shape ({self.p},), got {np.shape(alpha)}")
+        return a
+
+    def step(self, x: np.ndarray, d: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+        """One plant step of the learned model (no noise).
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            State, shape ``(n,)``.
+        d : numpy.ndarray
+            Input, shape ``(n_input,)``.
+        alpha : numpy.ndarray
+            Predictor weights, shape ``(p,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Next state, shape ``(n,)``.
+        """
+        return np.asarray(self._fn["step"](x, d, self.check_alpha(alpha))).reshape(self.n)
+
+    def period_map(self, x: np.ndarray, d: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+        """State after one MPC period (input held), shape ``(n,)``."""
+        a = self.check_alpha(alpha)
+        return np.asarray(self._fn["F", self.uses_closed_form(a)](x, d, a)).reshape(self.n)
+
+    def jacobians(
+        self, x: np.ndarray, d: np.ndarray, alpha: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Period map and its Jacobians at one point.
+
+        Returns
+        -------
+        x_next : numpy.ndarray
+            ``F(x, d)``, shape ``(n,)``.
+        A : numpy.ndarray
+            ``dF/dx``, shape ``(n, n)``.
+        B : numpy.ndarray
+            ``dF/dd``, shape ``(n, n_input)``.
+        """
+        a = self.check_alpha(alpha)
+        xn, A, B = self._fn["F_lin", self.uses_closed_form(a)](x, d, a)
+        return np.asarray(xn).reshape(self.n), np.asarray(A), np.asarray(B)
+
+    def rollout(self, x0: np.ndarray, d_plan: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+        """States under a sequence of period inputs.
+
+        Parameters
+        ----------
+        x0 : numpy.ndarray
+            Initial state, shape ``(n,)``.
+        d_plan : numpy.ndarray
+            Input of each period, shape ``(N, n_input)``.
+        alpha : numpy.ndarray
+            Predictor weights, shape ``(p,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            States ``x_0..x_N``, shape ``(N + 1, n)``.
+        """
+        return self.linearize(x0, d_plan, alpha).x_nom
+
+    def linearize(self, x0: np.ndarray, d_nom: np.ndarray, alpha: np.ndarray) -> Linearization:
+        """Roll out the nominal inputs from ``x0`` and linearize the period map along them.
+
+        Parameters
+        ----------
+        x0 : numpy.ndarray
+            Measured state, shape ``(n,)``.
+        d_nom : numpy.ndarray
+            Nominal inputs, shape ``(N, n_input)``.
+        alpha : numpy.ndarray
+            Predictor weights, shape ``(p,)``.
+
+        Returns
+        -------
+        Linearization
+            The LTV model; ``x_nom`` is dynamically consistent, so ``c_j`` is exact there.
+        """
+        n, nu = self.n, self.n_input
+        d_nom = np.asarray(d_nom, dtype=float)
+        if d_nom.ndim != 2 or d_nom.shape[1] != nu:
+            raise ShapeError(f"d_nom must have shape (N, {nu}), got {d_nom.shape}")
+        x0 = np.asarray(x0, dtype=float).reshape(-1)
+        if x0.shape != (n,):
+            raise ShapeError(f"x0 must have shape ({n},), got {x0.shape}")
+        a = self.check_alpha(alpha)
+        N = d_nom.shape[0]
+        X, A, B = self._along(N, self.uses_closed_form(a))(x0, d_nom.T, a)
+        X = np.asarray(X).T  # (N+1, n)
+        A = np.asarray(A).reshape(n, N, n).transpose(1, 0, 2)
+        B = np.asarray(B).reshape(n, N, nu).transpose(1, 0, 2)
+        c = (X[1:] - np.matmul(A, X[:-1, :, None])[..., 0]
+             - np.matmul(B, d_nom[:, :, None])[..., 0])
+        return Linearization(x_nom=X, d_nom=d_nom.copy(), A=A, B=B, c=c)
+
+
+class UnicycleModel(ParametricModel):
+    """The paper's unicycle (:class:`robots.Unicycle`) with learned predictor weights.
 
     Parameters
     ----------
@@ -64,214 +344,24 @@ class UnicycleModel:
     e_list : tuple of tuple of float
         Road parameters ``e^(i) = (e1, e2)`` of the ``p`` predictors (rad/s).
     steps_per_period : int
-        Number ``m`` of plant steps per MPC period (wheel speeds held).
+        Plant steps per MPC period (wheel speeds held).
     """
 
-    h: float = 1e-3
-    r: float = 0.15
-    R: float = 0.4
-    e_list: tuple[tuple[float, float], ...] = ((0.0, 0.0), (10.0, 0.0), (0.0, 10.0))
-    steps_per_period: int = 50
-    _fn: dict = field(default_factory=dict, init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        real(self.h, "h (s)", low=0.0, low_open=True)
-        real(self.r, "r (m)", low=0.0, low_open=True)
-        real(self.R, "R (m)", low=0.0, low_open=True)
-        try:
-            e = np.asarray(self.e_list, dtype=float)
-        except (TypeError, ValueError):
-            raise DimensionError(f"e_list must be numbers of shape (p, 2), got {self.e_list!r}"
-                                 ) from None
-        if e.ndim != 2 or e.shape[1] != 2 or e.shape[0] < 1:
-            raise DimensionError(f"e_list must have shape (p, 2), got {e.shape}")
-        if not np.all(np.isfinite(e)):
-            raise DimensionError(f"e_list must be finite, got {self.e_list!r}")
-        object.__setattr__(self, "steps_per_period",
-                           integer(self.steps_per_period, "steps_per_period", low=1))
-        object.__setattr__(self, "e_list", tuple((float(a), float(b)) for a, b in e))
-        self._build()
-
-    # ------------------------------------------------------------------ properties
-    @property
-    def p(self) -> int:
-        """Number of predictors."""
-        return len(self.e_list)
+    def __init__(self, h: float = 1e-3, r: float = 0.15, R: float = 0.4,
+                 e_list: object = ((0.0, 0.0), (10.0, 0.0), (0.0, 10.0)),
+                 steps_per_period: int = 50) -> None:
+        super().__init__(Unicycle(h=h, r=r, R=R), e_list, steps_per_period)
 
     @property
-    def m(self) -> int:
-        """Plant steps per MPC period."""
-        return self.steps_per_period
+    def r(self) -> float:
+        """Wheel radius (m)."""
+        return self.robot.r
 
     @property
-    def dt(self) -> float:
-        """MPC period ``m h`` (s)."""
-        return self.steps_per_period * self.h
+    def R(self) -> float:
+        """Distance between the wheels (m)."""
+        return self.robot.R
 
-    # ------------------------------------------------------------------ symbolic model
-    def _step_expr(self, x: ca.SX, d: ca.SX, alpha: ca.SX) -> ca.SX:
-        """One plant step of ``sum_i alpha_i f^(i)`` as a CasADi expression.
-
-        Collected once: ``sum_i alpha_i f^(i)(x, d) = (sum_i alpha_i) x + h (cos(x3) U1,
-        sin(x3) U1, -U2)`` with ``U1 = sum_i alpha_i u1^(i)``, ``U2 = sum_i alpha_i u2^(i)``
-        (the predictors differ only in ``e``), which is the same function with one cos/sin.
-        """
-        e = np.asarray(self.e_list)
-        s_alpha = ca.sum1(alpha)
-        e1 = ca.dot(alpha, ca.DM(e[:, 0]))
-        e2 = ca.dot(alpha, ca.DM(e[:, 1]))
-        U1 = self.r / 2.0 * (s_alpha * (d[0] + d[1]) + e1)
-        U2 = self.r / (2.0 * self.R) * (s_alpha * (d[0] - d[1]) + e2)
-        return ca.vertcat(
-            s_alpha * x[0] + self.h * ca.cos(x[2]) * U1,
-            s_alpha * x[1] + self.h * ca.sin(x[2]) * U1,
-            s_alpha * x[2] - self.h * U2,
-        )
-
-    def _build(self) -> None:
-        x = ca.SX.sym("x", 3)
-        d = ca.SX.sym("d", 2)
-        alpha = ca.SX.sym("alpha", self.p)
-        step = ca.Function("step", [x, d, alpha], [self._step_expr(x, d, alpha)])
-        xk = x
-        for _ in range(self.steps_per_period):
-            xk = step(xk, d, alpha)
-        F = ca.Function("F", [x, d, alpha], [xk], ["x", "d", "alpha"], ["x_next"])
-        outs = ca.cse([xk, ca.jacobian(xk, x), ca.jacobian(xk, d)])
-        jac = ca.Function(
-            "F_lin",
-            [x, d, alpha],
-            outs,
-            ["x", "d", "alpha"],
-            ["x_next", "A", "B"],
-        )
-        self._fn["step"] = step
-        self._fn["F"] = F
-        self._fn["F_lin"] = jac
-
-    def _along(self, n: int) -> ca.Function:
-        """Roll out ``F`` from ``x0`` over ``n`` held inputs and linearize at every stage."""
-        key = ("along", n)
-        if key not in self._fn:
-            x0 = ca.MX.sym("x0", 3)
-            D = ca.MX.sym("D", 2, n)
-            alpha = ca.MX.sym("alpha", self.p)
-            lin = self._fn["F_lin"]
-            xs, As, Bs = [x0], [], []
-            for j in range(n):
-                xn, Aj, Bj = lin(xs[-1], D[:, j], alpha)
-                xs.append(xn)
-                As.append(Aj)
-                Bs.append(Bj)
-            self._fn[key] = ca.Function(
-                "along", [x0, D, alpha], [ca.hcat(xs), ca.hcat(As), ca.hcat(Bs)]
-            )
-        return self._fn[key]
-
-    # ------------------------------------------------------------------ numeric API
-    @property
-    def casadi_period_map(self) -> ca.Function:
-        """CasADi function ``F(x (3,), d (2,), alpha (p,)) -> x_next (3,)`` of one MPC period."""
-        return self._fn["F"]
-
-    @property
-    def casadi_step(self) -> ca.Function:
-        """CasADi function of one plant step ``(x, d, alpha) -> x_next``."""
-        return self._fn["step"]
-
-    def _check_alpha(self, alpha: np.ndarray) -> np.ndarray:
-        a = np.asarray(alpha, dtype=float).reshape(-1)
-        if a.shape != (self.p,):
-            raise DimensionError(f"alpha must have shape ({self.p},), got {np.shape(alpha)}")
-        return a
-
-    def step(self, x: np.ndarray, d: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-        """One plant step of the learned model (no noise).
-
-        Parameters
-        ----------
-        x : numpy.ndarray
-            State ``(p_x, p_y, theta)`` (m, m, rad), shape ``(3,)``.
-        d : numpy.ndarray
-            Wheel speeds ``(v_l, v_r)`` (rad/s), shape ``(2,)``.
-        alpha : numpy.ndarray
-            Predictor weights, shape ``(p,)``.
-
-        Returns
-        -------
-        numpy.ndarray
-            Next state, shape ``(3,)``.
-        """
-        return np.asarray(self._fn["step"](x, d, self._check_alpha(alpha))).reshape(3)
-
-    def period_map(self, x: np.ndarray, d: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-        """State after one MPC period (``m`` plant steps with ``d`` held), shape ``(3,)``."""
-        return np.asarray(self._fn["F"](x, d, self._check_alpha(alpha))).reshape(3)
-
-    def jacobians(
-        self, x: np.ndarray, d: np.ndarray, alpha: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Period map and its Jacobians at one point.
-
-        Returns
-        -------
-        x_next : numpy.ndarray
-            ``F(x, d)``, shape ``(3,)``.
-        A : numpy.ndarray
-            ``dF/dx``, shape ``(3, 3)``.
-        B : numpy.ndarray
-            ``dF/dd``, shape ``(3, 2)``.
-        """
-        xn, A, B = self._fn["F_lin"](x, d, self._check_alpha(alpha))
-        return np.asarray(xn).reshape(3), np.asarray(A), np.asarray(B)
-
-    def rollout(self, x0: np.ndarray, d_plan: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-        """States under a sequence of period inputs.
-
-        Parameters
-        ----------
-        x0 : numpy.ndarray
-            Initial state, shape ``(3,)``.
-        d_plan : numpy.ndarray
-            Wheel speeds of each period (rad/s), shape ``(N, 2)``.
-        alpha : numpy.ndarray
-            Predictor weights, shape ``(p,)``.
-
-        Returns
-        -------
-        numpy.ndarray
-            States ``x_0..x_N``, shape ``(N + 1, 3)``.
-        """
-        return self.linearize(x0, d_plan, alpha).x_nom
-
-    def linearize(self, x0: np.ndarray, d_nom: np.ndarray, alpha: np.ndarray) -> Linearization:
-        """Roll out the nominal inputs from ``x0`` and linearize the period map along them.
-
-        Parameters
-        ----------
-        x0 : numpy.ndarray
-            Measured state, shape ``(3,)``.
-        d_nom : numpy.ndarray
-            Nominal wheel speeds (rad/s), shape ``(N, 2)``.
-        alpha : numpy.ndarray
-            Predictor weights, shape ``(p,)``.
-
-        Returns
-        -------
-        Linearization
-            The LTV model; ``x_nom`` is dynamically consistent, so ``c_j`` is exact there.
-        """
-        d_nom = np.asarray(d_nom, dtype=float)
-        if d_nom.ndim != 2 or d_nom.shape[1] != 2:
-            raise DimensionError(f"d_nom must have shape (N, 2), got {d_nom.shape}")
-        x0 = np.asarray(x0, dtype=float).reshape(-1)
-        if x0.shape != (3,):
-            raise DimensionError(f"x0 must have shape (3,), got {x0.shape}")
-        n = d_nom.shape[0]
-        X, A, B = self._along(n)(x0, d_nom.T, self._check_alpha(alpha))
-        X = np.asarray(X).T  # (N+1, 3)
-        A = np.asarray(A).reshape(3, n, 3).transpose(1, 0, 2)
-        B = np.asarray(B).reshape(3, n, 2).transpose(1, 0, 2)
-        c = (X[1:] - np.matmul(A, X[:-1, :, None])[..., 0]
-             - np.matmul(B, d_nom[:, :, None])[..., 0])
-        return Linearization(x_nom=X, d_nom=d_nom.copy(), A=A, B=B, c=c)
+    def __repr__(self) -> str:
+        return (f"UnicycleModel(h={self.h}, r={self.r}, R={self.R}, e_list={self.e_list}, "
+                f"steps_per_period={self.steps_per_period})")

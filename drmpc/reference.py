@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drmpc.errors import DimensionError
+from drmpc.errors import ShapeError
 from robots.validation import real
 
 
@@ -28,7 +28,7 @@ class Goal:
     def __post_init__(self) -> None:
         g = np.asarray(self.position, dtype=float)
         if g.shape != (2,) or not np.all(np.isfinite(g)):
-            raise DimensionError(f"Goal.position must be 2 finite numbers, got {self.position!r}")
+            raise ShapeError(f"Goal.position must be 2 finite numbers, got {self.position!r}")
         if self.speed is not None:
             object.__setattr__(self, "speed",
                                real(self.speed, "Goal.speed (m/s)", low=0.0, low_open=True))
@@ -40,7 +40,7 @@ Reference = Goal
 
 
 def reference_positions(
-    reference: Goal | np.ndarray, x0: np.ndarray, horizon: int, dt: float, cruise_speed: float
+    reference: Goal | np.ndarray, p0: np.ndarray, horizon: int, dt: float, cruise_speed: float
 ) -> np.ndarray:
     """Positions to track at stages 1..N.
 
@@ -49,8 +49,8 @@ def reference_positions(
     reference : Goal or numpy.ndarray
         A :class:`Goal`, a goal position of shape ``(2,)``, or a path of shape ``(N + 1, 2)``
         whose row ``j`` is the target at stage ``j`` (row 0, the present, is ignored).
-    x0 : numpy.ndarray
-        Current state, shape ``(3,)``.
+    p0 : numpy.ndarray
+        Current position (m), shape ``(2,)``.
     horizon : int
         ``N``.
     dt : float
@@ -71,19 +71,19 @@ def reference_positions(
         try:
             arr = np.asarray(reference, dtype=float)
         except (TypeError, ValueError):
-            raise DimensionError(f"reference must be a Goal, a (2,) goal or an ({horizon + 1}, "
+            raise ShapeError(f"reference must be a Goal, a (2,) goal or an ({horizon + 1}, "
                                  f"2) path, got {reference!r}") from None
         if arr.shape not in ((horizon + 1, 2), (2,)):
-            raise DimensionError(
+            raise ShapeError(
                 f"reference must be a Goal, a (2,) goal or an ({horizon + 1}, 2) path, "
                 f"got shape {arr.shape}"
             )
         if not np.all(np.isfinite(arr)):
-            raise DimensionError(f"reference must be finite, got {arr}")
+            raise ShapeError(f"reference must be finite, got {arr}")
         if arr.shape == (horizon + 1, 2):
             return arr[1:].copy()
         goal, speed = arr, cruise_speed
-    p0 = np.asarray(x0, dtype=float)[:2]
+    p0 = np.asarray(p0, dtype=float)
     delta = goal - p0
     dist = float(np.linalg.norm(delta))
     if dist < 1e-12:
@@ -92,16 +92,18 @@ def reference_positions(
     return p0 + along[:, None] * (delta / dist)
 
 
-def reference_headings(positions: np.ndarray, x0: np.ndarray, min_step: float = 0.02
-                       ) -> np.ndarray:
+def reference_headings(positions: np.ndarray, p0: np.ndarray, theta0: float,
+                       min_step: float = 0.02) -> np.ndarray:
     """Headings along the reference, unwrapped to the current heading.
 
     Parameters
     ----------
     positions : numpy.ndarray
         Reference positions at stages 1..N (m), shape ``(N, 2)``.
-    x0 : numpy.ndarray
-        Current state, shape ``(3,)``.
+    p0 : numpy.ndarray
+        Current position (m), shape ``(2,)``.
+    theta0 : float
+        Current heading (rad).
     min_step : float
         Segments shorter than this (m) do not define a heading; they inherit the previous one,
         the current heading for the first stage (so a robot at its goal is not asked to turn).
@@ -109,15 +111,15 @@ def reference_headings(positions: np.ndarray, x0: np.ndarray, min_step: float = 
     Returns
     -------
     numpy.ndarray
-        ``theta_ref_j`` (rad), shape ``(N,)``, each within pi of the current heading ``x0[2]``.
+        ``theta_ref_j`` (rad), shape ``(N,)``, each within pi of the current heading.
     """
-    x0 = np.asarray(x0, dtype=float)
-    pts = np.vstack([x0[:2], positions])
+    theta0 = float(theta0)
+    pts = np.vstack([np.asarray(p0, dtype=float), positions])
     seg = np.diff(pts, axis=0)  # segment into stage j from stage j-1
     length = np.linalg.norm(seg, axis=1)
     theta = np.arctan2(seg[:, 1], seg[:, 0])
     # forward fill: each stage takes the direction of the last segment long enough to define one
     valid = length >= min_step
     last_valid = np.maximum.accumulate(np.where(valid, np.arange(valid.size), -1))
-    out = np.where(last_valid >= 0, theta[np.maximum(last_valid, 0)], x0[2])
-    return x0[2] + np.angle(np.exp(1j * (out - x0[2])))
+    out = np.where(last_valid >= 0, theta[np.maximum(last_valid, 0)], theta0)
+    return theta0 + np.angle(np.exp(1j * (out - theta0)))

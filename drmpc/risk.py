@@ -50,24 +50,29 @@ def worst_case_cvar(losses: np.ndarray, eps: float | np.ndarray, a_norm: float |
 
 
 def closed_form_tightening(
-    normals: np.ndarray, stage_atoms: np.ndarray, eps: np.ndarray, beta: float
+    normals: np.ndarray, stage_atoms: np.ndarray, eps: np.ndarray, beta: float,
+    position_components: tuple[int, ...] = (0, 1),
 ) -> np.ndarray:
     """Tightening ``tau_jk`` of every half-space constraint at every stage.
 
     The constraint ``a . p_j <= b`` on the true position ``p_j = pbar_j + e_j`` holds with
     worst-case CVaR <= 0 over the ball iff ``a . pbar_j <= b - tau_j`` with
-    ``tau_j = CVaR_beta(a^T e_j) + eps_j ||a|| / beta`` (``a`` embedded as ``(a, 0)`` in R^3).
+    ``tau_j = CVaR_beta(a^T e_j) + eps_j ||a|| / beta`` (``a`` embedded in the state space on
+    the position components, zero on the others).
 
     Parameters
     ----------
     normals : numpy.ndarray
         Constraint normals ``a_jk``, shape ``(N, K, 2)``.
     stage_atoms : numpy.ndarray
-        Error atoms ``e_j^(s)`` of the state at stages 1..N (m, m, rad), shape ``(N, S, 3)``.
+        Error atoms ``e_j^(s)`` of the state at stages 1..N (state units), shape
+        ``(N, S, n)``.
     eps : numpy.ndarray
         Radius of each stage (m), shape ``(N,)``.
     beta : float
         Tail probability in (0, 1).
+    position_components : tuple of int
+        The two state components of the position (``(0, 1)`` for the unicycle).
 
     Returns
     -------
@@ -75,7 +80,9 @@ def closed_form_tightening(
         ``tau`` (m), shape ``(N, K)``.
     """
     normals = np.asarray(normals, dtype=float)
-    losses = np.matmul(normals, stage_atoms[..., :2].transpose(0, 2, 1))  # (N, K, S)
+    i, k = position_components
+    pos = stage_atoms[..., i:k + 1] if k == i + 1 else stage_atoms[..., [i, k]]  # (N, S, 2)
+    losses = np.matmul(normals, pos.transpose(0, 2, 1))  # (N, K, S)
     a_norm = np.linalg.norm(normals, axis=-1)
     return worst_case_cvar(losses, np.asarray(eps)[:, None], a_norm, beta)
 

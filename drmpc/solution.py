@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,16 +26,17 @@ class MPCSolution:
         ``"fallback_brake"``: solver failed and no previous plan exists, wheel speeds move to
         zero within the rate limits.
     d : numpy.ndarray
-        Wheel speeds to apply now (rad/s), shape ``(2,)``.
+        Input to apply now (wheel speeds, rad/s, for the unicycle), shape ``(n_input,)``.
     plan_x : numpy.ndarray
-        Planned states ``x_0..x_N``, shape ``(N + 1, 3)``.
+        Planned states ``x_0..x_N``, shape ``(N + 1, n)``.
     plan_d : numpy.ndarray
-        Planned wheel speeds ``d_0..d_{N-1}`` (rad/s), shape ``(N, 2)``.
+        Planned inputs ``d_0..d_{N-1}``, shape ``(N, n_input)``; a fallback plan respects the
+        input bounds and the rate limit relative to the last input.
     cost : float
         Objective value of the convex (or nonlinear) problem; ``nan`` for a fallback.
     solve_time : float
         The solver's own time for this solve (s): Clarabel's ``solve_time`` minus its setup
-        time, or IPOPT's wall time; ``nan`` if unavailable.
+        time, or IPOPT's ``t_wall_total``; ``nan`` if unavailable.
     iterations : int
         Solver iterations (``-1`` if unavailable).
     wall_time : float
@@ -56,11 +58,14 @@ class MPCSolution:
         ``normal . p_1 > stage1_offsets + tightening[0]`` as a violation (for
         :class:`~drmpc.NominalMPC` the tightening is zero).
     solver_status : str
-        The solver's raw status string (e.g. Clarabel's ``"Solved"``); when the solver was not
-        called (a non-finite linearization or tightening), the reason instead.
+        The solver's own status string (e.g. Clarabel's ``"Solved"``); empty when no solver
+        ran (a non-finite linearization or tightening) or the solver raised.
     message : str
-        Why a fallback happened (empty otherwise): ``"solver returned '<status>'"`` or
-        ``"solver not called: <reason>"``.
+        Why a fallback happened (empty otherwise): ``"solver returned '<status>'"``,
+        ``"solver raised: <error>"`` or ``"solver not called: <reason>"``.
+    cpu_time : float
+        CPU time of the calling thread spent in ``solve`` (s, ``time.thread_time``), immune
+        to descheduling on a loaded machine, unlike ``wall_time``.
     """
 
     status: str
@@ -78,6 +83,7 @@ class MPCSolution:
     stage1_offsets: np.ndarray
     solver_status: str = ""
     message: str = ""
+    cpu_time: float = math.nan
 
     @property
     def solved(self) -> bool:

@@ -19,10 +19,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from learning.errors import ConfigurationError, ShapeError
+from robots.model import RobotModel
+from robots.namespace import NUMPY, PYMATH
+from robots.unicycle import Unicycle
 
 __all__ = [
     "PredictorSet",
     "FunctionPredictors",
+    "RobotPredictors",
     "UnicyclePredictors",
     "unicycle_predictors",
     "PAPER_E",
@@ -149,11 +153,93 @@ class FunctionPredictors(PredictorSet):
         return out
 
 
+class _RobotPredictorSet(PredictorSet):
+    """Predictors ``f^(i)(t, x, d) = f(x, d, e^(i))`` of a :class:`robots.RobotModel`.
+
+    Subclasses provide the attributes ``robot`` and ``e`` (the road parameters, a tuple of
+    ``p`` tuples of ``robot.n_road`` floats).
+    """
+
+    robot: RobotModel
+    e: tuple[tuple[float, ...], ...]
+
+    @property
+    def E(self) -> np.ndarray:
+        """Road parameters as an array, shape (p, n_road)."""
+        return np.array(self.e, dtype=float)
+
+    def alpha_star(self, e_true: Sequence[float]) -> np.ndarray:
+        """Weights alpha* that reproduce the model with road parameter ``e_true`` exactly.
+
+        The robot model is affine in e (the paper's unicycle is), so
+        ``sum_i alpha_i f^(i) = f(., ., e_true)`` for every (x, d) iff ``sum_i alpha_i = 1``
+        and ``sum_i alpha_i e^(i) = e_true``. Among the solutions the minimum-norm one is
+        returned (unique when the road parameters are affinely independent and
+        ``p = n_road + 1``, as in the paper).
+
+        Parameters
+        ----------
+        e_true : sequence of float, length n_road
+            True road parameter (rad/s for the unicycle).
+
+        Returns
+        -------
+        numpy.ndarray, shape (p,)
+        """
+        Aeq = np.vstack([np.ones(self.p), self.E.T])
+        rhs = np.concatenate([[1.0], np.asarray(e_true, dtype=float).reshape(-1)])
+        return np.linalg.lstsq(Aeq, rhs, rcond=None)[0]
+
+    def batch(self, t: np.ndarray, X: np.ndarray, D: np.ndarray) -> np.ndarray:  # noqa: D102
+        X = np.asarray(X, dtype=float).reshape(-1, self.n)
+        D = np.asarray(D, dtype=float).reshape(-1, self.m)
+        # components broadcast to (K, p): states and inputs along K, road parameters along p
+        return self.robot.step(X.T[:, :, None], D.T[:, :, None], self.E.T[:, None, :], NUMPY)
+
+    def flat(self, t: float, x: Sequence[float], d: Sequence[float]) -> list[float]:  # noqa: D102
+        step = self.robot.step
+        return [float(v) for e in self.e for v in step(x, d, e, PYMATH)]
+
+
 @dataclass(frozen=True)
-class UnicyclePredictors(PredictorSet):
+class RobotPredictors(_RobotPredictorSet):
+    """The predictors of any robot model: ``f^(i) = robot.step(., ., e^(i))``.
+
+    Parameters
+    ----------
+    robot : robots.RobotModel
+        The physical model (``robots.Unicycle``, or a new robot).
+    e : sequence of sequence of float
+        The road parameters e^(i) of the p predictors, each of length ``robot.n_road``.
+    """
+
+    robot: RobotModel
+    e: tuple[tuple[float, ...], ...]
+    n: int = field(init=False)
+    m: int = field(init=False)
+    p: int = field(init=False)
+    angle_components: tuple[int, ...] = field(init=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.robot, RobotModel):
+            raise ConfigurationError(
+                f"robot must satisfy robots.RobotModel, got {type(self.robot).__name__}")
+        e = tuple(tuple(float(v) for v in ei) for ei in self.e)
+        if len(e) < 1 or any(len(ei) != self.robot.n_road for ei in e):
+            raise ConfigurationError(
+                f"RobotPredictors needs p >= 1 road parameters of length {self.robot.n_road}")
+        object.__setattr__(self, "e", e)
+        object.__setattr__(self, "n", int(self.robot.n))
+        object.__setattr__(self, "m", int(self.robot.n_input))
+        object.__setattr__(self, "p", len(e))
+        object.__setattr__(self, "angle_components", tuple(self.robot.angle_components))
+
+
+@dataclass(frozen=True)
+class UnicyclePredictors(_RobotPredictorSet):
     """The differential-drive predictors of the Simulations section (eq. "unicycle", w = 0).
 
-    Predictor i is::
+    Predictor i is :class:`robots.Unicycle` with road parameter e^(i)::
 
         x1+ = x1 + h cos(x3) u1,   x2+ = x2 + h sin(x3) u1,   x3+ = x3 - h u2,
         u1 = r/2 (v_l + v_r + e1^(i)),   u2 = r/(2R) (v_l - v_r + e2^(i)).
@@ -181,56 +267,25 @@ class UnicyclePredictors(PredictorSet):
     m: int = field(init=False, default=2)
     p: int = field(init=False)
     angle_components: tuple[int, ...] = field(init=False, default=(2,))
+    robot: Unicycle = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if not (self.h > 0 and self.r > 0 and self.R > 0):
-            raise ConfigurationError(
-                f"h, r, R must be positive, got h={self.h}, r={self.r}, R={self.R}")
+        try:
+            robot = Unicycle(h=self.h, r=self.r, R=self.R)
+        except ConfigurationError as exc:
+            raise ConfigurationError(f"UnicyclePredictors: {exc}") from None
         e = tuple((float(a), float(b)) for a, b in self.e)
         if len(e) < 1:
             raise ConfigurationError("UnicyclePredictors needs at least one road parameter e")
+        object.__setattr__(self, "robot", robot)
         object.__setattr__(self, "e", e)
         object.__setattr__(self, "p", len(e))
 
-    @property
-    def E(self) -> np.ndarray:
-        """Road parameters as an array, shape (p, 2), rad/s."""
-        return np.array(self.e, dtype=float)
-
-    def alpha_star(self, e_true: Sequence[float]) -> np.ndarray:
-        """Weights alpha* that reproduce the model with road parameter ``e_true`` exactly.
-
-        The model is affine in e, so ``sum_i alpha_i f^(i) = f`` for every (x, d) iff
-        ``sum_i alpha_i = 1`` and ``sum_i alpha_i e^(i) = e_true``. Among the solutions the
-        minimum-norm one is returned (unique when the p = 3 road parameters are affinely
-        independent, as in the paper).
-
-        Parameters
-        ----------
-        e_true : sequence of float, length 2
-            True road parameter (e1, e2), rad/s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (p,)
-        """
-        Aeq = np.vstack([np.ones(self.p), self.E.T])
-        rhs = np.array([1.0, float(e_true[0]), float(e_true[1])])
-        return np.linalg.lstsq(Aeq, rhs, rcond=None)[0]
-
-    def batch(self, t: np.ndarray, X: np.ndarray, D: np.ndarray) -> np.ndarray:  # noqa: D102
-        X = np.asarray(X, dtype=float).reshape(-1, 3)
-        D = np.asarray(D, dtype=float).reshape(-1, 2)
-        E = self.E
-        u1 = 0.5 * self.r * (D[:, 0:1] + D[:, 1:2] + E[None, :, 0])          # (K, p)
-        u2 = 0.5 * self.r / self.R * (D[:, 0:1] - D[:, 1:2] + E[None, :, 1])  # (K, p)
-        out = np.empty((X.shape[0], self.p, 3))
-        out[:, :, 0] = X[:, 0:1] + self.h * np.cos(X[:, 2:3]) * u1
-        out[:, :, 1] = X[:, 1:2] + self.h * np.sin(X[:, 2:3]) * u1
-        out[:, :, 2] = X[:, 2:3] - self.h * u2
-        return out
-
     def flat(self, t: float, x: Sequence[float], d: Sequence[float]) -> list[float]:  # noqa: D102
+        # Deliberate hot-path copy of robots.Unicycle.step for PLearner.update: one cos/sin
+        # shared by the p predictors and no per-predictor call (measured 1.0 us against 5.7 us
+        # for the generic _RobotPredictorSet.flat); tests/learning/test_predictors.py checks
+        # that it equals the generic definition.
         x1, x2, x3 = x
         vl, vr = d
         hc = self.h * math.cos(x3)

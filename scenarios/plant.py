@@ -14,11 +14,13 @@ every controller, however the calls are interleaved.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from robots.errors import ConfigurationError
+from robots.namespace import PYMATH
+from robots.unicycle import Unicycle
 from scenarios.errors import ScenarioError
 from scenarios.noise import Noise
 from scenarios.zones import ZoneMap
@@ -43,15 +45,19 @@ class UnicycleParams:
     h: float = 1e-3
     r: float = 0.15
     R: float = 0.4
+    robot: Unicycle = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if not (self.h > 0 and self.r > 0 and self.R > 0):
-            raise ScenarioError(f"UnicycleParams must be positive, got {self}")
+        try:
+            object.__setattr__(self, "robot", Unicycle(h=self.h, r=self.r, R=self.R))
+        except ConfigurationError as exc:
+            raise ScenarioError(f"UnicycleParams must be positive, got {self}: {exc}"
+                                ) from None
 
 
 def unicycle_mean_step(params: UnicycleParams, x: np.ndarray, d: np.ndarray,
                        e: np.ndarray) -> np.ndarray:
-    """Noise-free step ``f_e(x, d)`` of eq. "unicycle".
+    """Noise-free step ``f_e(x, d)`` of eq. "unicycle" (:class:`robots.Unicycle`).
 
     Parameters
     ----------
@@ -67,11 +73,7 @@ def unicycle_mean_step(params: UnicycleParams, x: np.ndarray, d: np.ndarray,
     -------
     numpy.ndarray, shape (3,)
     """
-    h, r, R = params.h, params.r, params.R
-    u1 = 0.5 * r * (d[0] + d[1] + e[0])
-    u2 = 0.5 * r / R * (d[0] - d[1] + e[1])
-    return np.array([x[0] + h * math.cos(x[2]) * u1, x[1] + h * math.sin(x[2]) * u1,
-                     x[2] - h * u2])
+    return params.robot.step(x, d, e, PYMATH)
 
 
 def paper_wheel_plan(K: int, h: float = 1e-3) -> np.ndarray:

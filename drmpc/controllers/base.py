@@ -1,38 +1,62 @@
-"""The shared solve loop of the sequential convex controllers."""
+"""The one solve loop of every controller, and its hooks.
+
+:meth:`BaseMPC.solve` is a template method: validate the arguments and linearize around the
+nominal plan (:meth:`BaseMPC._prepare`), build the stage constraints and their tightening
+(:meth:`BaseMPC._step_data`), hand one :class:`~drmpc.backend.StepData` to the backend and
+turn its :class:`~drmpc.backend.RawSolve` into an :class:`~drmpc.MPCSolution`, or into a
+fallback plan (:meth:`BaseMPC._finish`). Subclasses fill in hooks only:
+
+* ``_make_backend()``: the solver backend, built once;
+* ``_read_ambiguity(ambiguity)``: validate the ambiguity set (default: ignored);
+* ``_tightening(lin, normals, ambiguity)``: the margins (:class:`~drmpc.backend.Tightening`);
+* ``_solve_backend(data)``: which backend solves this data (default: the one built);
+* ``_model_alpha(alpha)``: the weights of the model (e.g. fixed ones);
+* ``_stage1_constraints(raw, data)``: the stage-1 half-spaces reported to the caller.
+"""
 
 from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from drmpc.ambiguity import AmbiguityLike
+from drmpc.backend import Backend, RawSolve, StepData, Tightening
 from drmpc.config import MPCConfig
+from drmpc.cost import MPCCost
 from drmpc.errors import ConfigurationError
-from drmpc.fallback import brake_plan, shift_plan
+from drmpc.fallback import brake_plan, rate_limited, shift_plan
 from drmpc.geometry import HalfSpace, Obstacle, edge_constraints, linearize_obstacles
-from drmpc.ltv_problem import CvxpyLTVProblem, RawSolve, StepData
-from drmpc.model import Linearization, UnicycleModel
+from drmpc.layout import DecisionLayout
+from drmpc.model import Linearization, ParametricModel
 from drmpc.reference import Goal, reference_headings, reference_positions
 from drmpc.solution import MPCSolution
+from drmpc.warm_start import WarmStart
 from robots.validation import finite_array
+
+__all__ = ["BaseMPC", "ConvexMPC"]
 
 
 def as_vector(value: object, size: int, name: str) -> np.ndarray:
-    """Validate a finite float vector of a given length (raise :class:`DimensionError`)."""
+    """Validate a finite float vector of a given length (raise ``ShapeError``)."""
     return finite_array(value, (size,), name)
 
 
-def _is_finite(lin: Linearization) -> bool:
-    """Whether the roll-out and every Jacobian of a linearization are finite."""
-    return bool(np.isfinite(lin.x_nom).all() and np.isfinite(lin.A).all()
-                and np.isfinite(lin.B).all() and np.isfinite(lin.c).all())
+@dataclass(frozen=True)
+class _Prepared:
+    """The validated arguments of one ``solve`` and the linearization around the nominal."""
 
-
-def _not_solved(reason: str) -> RawSolve:
-    """Return the result of a step on which the solver is not called (``reason`` says why)."""
-    return RawSolve(False, "not_called", reason, None, None, None, np.nan, np.nan, -1)
+    x0: np.ndarray
+    alpha: np.ndarray
+    d_prev: np.ndarray
+    reference: np.ndarray
+    heading: np.ndarray | None
+    lin: Linearization
+    ambiguity: Any
+    warm_start: WarmStart | None
 
 
 class BaseMPC:
@@ -40,27 +64,34 @@ class BaseMPC:
 
     Parameters
     ----------
-    model : UnicycleModel
-        The parameterized model (the learned weights are passed to ``solve``).
+    model : ParametricModel
+        The parameterized model of a robot (the learned weights are passed to ``solve``),
+        e.g. :class:`~drmpc.UnicycleModel`.
     cfg : MPCConfig
         Controller settings.
     obstacles : sequence of Obstacle
-        Static circular obstacles.
+        Static circular obstacles, on the model's position components.
     edges : sequence of HalfSpace
         Road edges ``normal . p <= offset``.
     """
 
     def __init__(
         self,
-        model: UnicycleModel,
+        model: ParametricModel,
         cfg: MPCConfig,
         obstacles: Sequence[Obstacle] = (),
         edges: Sequence[HalfSpace] = (),
     ) -> None:
-        if not isinstance(model, UnicycleModel):
-            raise ConfigurationError(f"model must be a UnicycleModel, got {type(model).__name__}")
+        if not isinstance(model, ParametricModel):
+            raise ConfigurationError(
+                f"model must be a ParametricModel (e.g. UnicycleModel), got "
+                f"{type(model).__name__}")
         if not isinstance(cfg, MPCConfig):
             raise ConfigurationError(f"cfg must be an MPCConfig, got {type(cfg).__name__}")
+        if len(model.position_components) != 2:
+            raise ConfigurationError(
+                f"the model must state two position components, got "
+                f"{model.position_components}")
         self.model = model
         self.cfg = cfg
         self.obstacles = tuple(obstacles)
@@ -72,11 +103,14 @@ class BaseMPC:
             if not isinstance(e, HalfSpace):
                 raise ConfigurationError(f"edges must be HalfSpace, got {type(e).__name__}")
         self.K = len(self.obstacles) + len(self.edges)
+        self.layout = DecisionLayout(cfg.horizon, model.n, model.n_input, self.K)
+        self._pos = list(model.position_components)
         # the road edges do not move: their stage constraints are computed once
         self._edge_normals, self._edge_offsets = edge_constraints(
             self.edges, cfg.body_radius, cfg.horizon)
         self._prev_plan_d: np.ndarray | None = None
         self._n_shifts = 0
+        self._backend: Backend = self._make_backend()
 
     # ------------------------------------------------------------------ public
     def reset(self) -> None:
@@ -90,14 +124,14 @@ class BaseMPC:
         Parameters
         ----------
         positions : numpy.ndarray
-            Linearization points of stages 1..N (m), shape ``(N, 2)``.
+            Linearization points of the stages (m), shape ``(N_s, 2)``.
 
         Returns
         -------
         normals : numpy.ndarray
-            Shape ``(N, K, 2)``.
+            Shape ``(N_s, K, 2)``.
         offsets : numpy.ndarray
-            Shape ``(N, K)`` (m), body radius included, no tightening.
+            Shape ``(N_s, K)`` (m), body radius included, no tightening.
         """
         n_o, b_o = linearize_obstacles(positions, self.obstacles, self.cfg.body_radius)
         if positions.shape[0] == self.cfg.horizon:
@@ -113,24 +147,29 @@ class BaseMPC:
         ambiguity: AmbiguityLike | None = None,
         reference: Goal | np.ndarray | None = None,
         d_prev: np.ndarray | None = None,
+        warm_start: WarmStart | None = None,
     ) -> MPCSolution:
         """Plan from the measured state and return the input to apply now.
 
         Parameters
         ----------
         x0 : numpy.ndarray
-            Measured state ``(p_x, p_y, theta)`` now, shape ``(3,)``.
+            Measured state now, shape ``(n,)`` (``(p_x, p_y, theta)`` for the unicycle).
         alpha : numpy.ndarray
             Learned predictor weights, shape ``(p,)``.
         ambiguity : AmbiguityLike or None
-            One-step ambiguity set (atoms ``(T, 3)``, center ``(3,)``, radius in m); ignored by
-            :class:`~drmpc.NominalMPC`; ``None`` means a single zero atom and radius 0.
+            One-step ambiguity set (``residuals`` ``(T, n)``, ``radius`` in m); ignored by
+            :class:`~drmpc.NominalMPC` and :class:`~drmpc.NonlinearMPC`; ``None`` means a
+            single zero residual and radius 0.
         reference : Goal or numpy.ndarray
             A goal (``Goal`` or ``(2,)``) or a path ``(N + 1, 2)`` (m).
         d_prev : numpy.ndarray or None
-            Wheel speeds applied in the last period (rad/s), shape ``(2,)``; ``None`` uses the
-            first input of the previous solution, or zeros. Values outside the speed bounds
-            are clipped to them (so the rate limits stay satisfiable).
+            Input applied in the last period, shape ``(n_input,)``; ``None`` uses the first
+            input of the previous solution, or zeros. Values outside the bounds are clipped to
+            them (so the rate limits stay satisfiable).
+        warm_start : WarmStart or None
+            An initial guess of the plan, e.g. from a path planner (see :class:`WarmStart`
+            for what each controller uses); ``None``: the previous plan shifted by one period.
 
         Returns
         -------
@@ -140,85 +179,87 @@ class BaseMPC:
 
         Raises
         ------
-        DimensionError
-            If ``x0``, ``alpha``, ``d_prev`` or the reference has the wrong shape or a
-            non-finite entry, or ``ambiguity`` lacks ``atoms``/``center``/``radius`` or has
-            atoms of the wrong shape.
+        ShapeError
+            If ``x0``, ``alpha``, ``d_prev``, the reference or the warm start has the wrong
+            shape or a non-finite entry, or ``ambiguity`` lacks ``residuals``/``radius`` or
+            has residuals of the wrong shape.
         ConfigurationError
-            If ``reference`` is missing or the ambiguity radius is negative.
+            If ``reference`` is missing or the ambiguity radius is not a number >= 0.
         """
-        t_start = time.perf_counter()
-        x0, alpha, d_prev, lin, ref = self._prepare(x0, alpha, reference, d_prev)
-        lin_ok = _is_finite(lin)
-        # a non-finite roll-out (e.g. absurd weights) gives no usable linearization points:
-        # the geometry is then taken at the current position and no solver is called
-        positions = lin.x_nom[1:, :2] if lin_ok else np.tile(x0[:2], (self.cfg.horizon, 1))
-        normals, offsets = self.constraint_geometry(positions)
-        tau = (self._tightening(lin, normals, ambiguity) if lin_ok
-               else np.zeros(normals.shape[:2]))
-        data = StepData(x0=x0, lin=lin, reference=ref, heading=reference_headings(ref, x0),
-                        d_prev=d_prev, normals=normals,
-                        offsets=offsets, tightening=tau)
-        if not lin_ok:
-            raw = _not_solved("non-finite linearization (check alpha and x0)")
-        elif not np.all(np.isfinite(tau)):
-            # e.g. an infinite radius or NaN atoms from the learner: do not feed the solver
-            raw = _not_solved("non-finite tightening (check the ambiguity set)")
-        else:
-            raw = self._solve_backend(data, ambiguity)
-        return self._finish(raw, data, alpha, t_start)
+        t_start, c_start = time.perf_counter(), time.thread_time()
+        step = self._prepare(x0, alpha, ambiguity, reference, d_prev, warm_start)
+        data, reason = self._step_data(step)
+        raw = RawSolve.not_called(reason) if reason else self._solve_backend(data)
+        return self._finish(raw, data, t_start, c_start)
 
-    def _prepare(self, x0: object, alpha: object, reference: object, d_prev: object
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Linearization, np.ndarray]:
+    # ------------------------------------------------------------------ the template
+    def _prepare(self, x0: object, alpha: object, ambiguity: object, reference: object,
+                 d_prev: object, warm_start: object) -> _Prepared:
         """Validate the arguments of ``solve`` and linearize around the nominal plan.
 
-        Returns
-        -------
-        x0 : numpy.ndarray
-            Shape ``(3,)``.
-        alpha : numpy.ndarray
-            Weights of the model used, shape ``(p,)`` (``fixed_alpha`` if the controller has
-            one).
-        d_prev : numpy.ndarray
-            Wheel speeds of the last period, clipped to the bounds (rad/s), shape ``(2,)``.
-        lin : Linearization
-            Along the previous plan shifted by one period, or ``d_prev`` held.
-        ref : numpy.ndarray
-            Reference positions of stages 1..N (m), shape ``(N, 2)``.
+        The nominal inputs are ``warm_start.inputs`` if given, else the previous plan shifted
+        by one period and made admissible from ``d_prev`` (:func:`drmpc.fallback.rate_limited`),
+        else ``d_prev`` held.
         """
-        cfg = self.cfg
-        x0 = as_vector(x0, 3, "x0")
-        alpha = as_vector(alpha, self.model.p, "alpha")
+        cfg, model = self.cfg, self.model
+        x0 = as_vector(x0, model.n, "x0")
+        alpha = self._model_alpha(as_vector(alpha, model.p, "alpha"))
         if reference is None:
             raise ConfigurationError("solve needs a reference: a Goal, a (2,) goal or a path")
-        ref = reference_positions(reference, x0, cfg.horizon, self.model.dt, cfg.cruise_speed)
+        p0 = x0[self._pos]
+        ref = reference_positions(reference, p0, cfg.horizon, model.dt, cfg.cruise_speed)
+        hc = model.heading_component
+        heading = None if hc is None else reference_headings(ref, p0, x0[hc])
         if d_prev is None:
-            d_prev = np.zeros(2) if self._prev_plan_d is None else self._prev_plan_d[0]
-        d_prev = np.clip(as_vector(d_prev, 2, "d_prev"), cfg.vmin, cfg.v_max)
-        alpha = self._model_alpha(alpha)
-        if self._prev_plan_d is None:
+            d_prev = np.zeros(model.n_input) if self._prev_plan_d is None else \
+                self._prev_plan_d[0]
+        d_prev = np.clip(as_vector(d_prev, model.n_input, "d_prev"), cfg.v_min, cfg.v_max)
+        if warm_start is not None:
+            if not isinstance(warm_start, WarmStart):
+                raise ConfigurationError(
+                    f"warm_start must be a WarmStart, got {type(warm_start).__name__}")
+            warm_start.checked(cfg.horizon, model.n, model.n_input)
+        amb = self._read_ambiguity(ambiguity)
+        if warm_start is not None and warm_start.inputs is not None:
+            d_nom = np.array(warm_start.inputs)
+        elif self._prev_plan_d is None:
             d_nom = np.tile(d_prev, (cfg.horizon, 1))
         else:
-            d_nom = shift_plan(self._prev_plan_d)
+            d_nom = self._shifted(d_prev)
         with np.errstate(over="ignore", invalid="ignore"):
-            lin = self.model.linearize(x0, d_nom, alpha)
-        return x0, alpha, d_prev, lin, ref
+            lin = model.linearize(x0, d_nom, alpha)
+        return _Prepared(x0=x0, alpha=alpha, d_prev=d_prev, reference=ref, heading=heading,
+                         lin=lin, ambiguity=amb, warm_start=warm_start)
 
-    # ------------------------------------------------------------------ hooks
-    def _model_alpha(self, alpha: np.ndarray) -> np.ndarray:
-        return alpha
+    def _step_data(self, step: _Prepared) -> tuple[StepData, str]:
+        """Stage constraints and tightening; the reason not to call the solver, or ``""``."""
+        lin = step.lin
+        lin_ok = lin.is_finite()
+        # a non-finite roll-out (e.g. absurd weights) gives no usable linearization points:
+        # the geometry is then taken at the current position and no solver is called
+        positions = (lin.x_nom[1:, self._pos] if lin_ok
+                     else np.tile(step.x0[self._pos], (self.cfg.horizon, 1)))
+        normals, offsets = self.constraint_geometry(positions)
+        tight = (self._tightening(lin, normals, step.ambiguity) if lin_ok
+                 else Tightening(tau=np.zeros(normals.shape[:2])))
+        data = StepData(x0=step.x0, alpha=step.alpha, lin=lin, reference=step.reference,
+                        heading=step.heading, d_prev=step.d_prev, normals=normals,
+                        offsets=offsets, tightening=tight, warm_start=step.warm_start)
+        if not lin_ok:
+            return data, "non-finite linearization (check alpha and x0)"
+        if not np.all(np.isfinite(tight.tau)):
+            # e.g. an infinite radius or NaN atoms from the learner: do not feed the solver
+            return data, "non-finite tightening (check the ambiguity set)"
+        return data, ""
 
-    def _tightening(
-        self, lin: Linearization, normals: np.ndarray, ambiguity: AmbiguityLike | None
-    ) -> np.ndarray:
-        raise NotImplementedError
+    def _shifted(self, d_prev: np.ndarray) -> np.ndarray:
+        """Return the previous plan shifted by one period, admissible from ``d_prev``."""
+        cfg = self.cfg
+        return rate_limited(shift_plan(self._prev_plan_d), d_prev, cfg.v_min, cfg.v_max,
+                            cfg.dv_max)
 
-    def _solve_backend(self, data: StepData, ambiguity: AmbiguityLike | None) -> RawSolve:
-        raise NotImplementedError
-
-    # ------------------------------------------------------------------ result
-    def _finish(self, raw: RawSolve, data: StepData, alpha: np.ndarray,
-                t_start: float) -> MPCSolution:
+    def _finish(self, raw: RawSolve, data: StepData, t_start: float,
+                c_start: float) -> MPCSolution:
         cfg = self.cfg
         if raw.ok:
             max_slack = float(raw.slack.max()) if raw.slack.size else 0.0
@@ -229,17 +270,20 @@ class BaseMPC:
         else:
             max_slack, cost = np.nan, np.nan
             if self._prev_plan_d is not None and self._n_shifts < cfg.horizon - 1:
-                plan_d = shift_plan(self._prev_plan_d)
+                plan_d = self._shifted(data.d_prev)
                 status, fallback = "fallback_shift", "shift"
                 self._n_shifts += 1
             else:
-                plan_d = brake_plan(data.d_prev, cfg.dv_max, cfg.horizon)
+                plan_d = brake_plan(data.d_prev, cfg.v_min, cfg.v_max, cfg.dv_max,
+                                    cfg.horizon)
                 status, fallback = "fallback_brake", "brake"
             with np.errstate(over="ignore", invalid="ignore"):
-                plan_x = self.model.rollout(data.x0, plan_d, alpha)
-            message = (f"solver not called: {raw.solver_status}" if raw.status == "not_called"
-                       else f"solver returned {raw.solver_status!r}")
+                plan_x = self.model.rollout(data.x0, plan_d, data.alpha)
+            message = {"not_called": f"solver not called: {raw.reason}",
+                       "solver_error": f"solver raised: {raw.reason}"}.get(
+                raw.status, f"solver returned {raw.solver_status!r}")
         self._prev_plan_d = np.array(plan_d)
+        normals1, offsets1 = self._stage1_constraints(raw, data)
         return MPCSolution(
             status=status,
             d=np.array(plan_d[0]),
@@ -251,34 +295,51 @@ class BaseMPC:
             wall_time=time.perf_counter() - t_start,
             max_slack=max_slack,
             fallback=fallback,
-            tightening=np.array(data.tightening),
-            stage1_normals=np.array(data.normals[0]),
-            stage1_offsets=np.array(data.offsets[0] - data.tightening[0]),
+            tightening=np.array(data.tau),
+            stage1_normals=np.array(normals1),
+            stage1_offsets=np.array(offsets1),
             solver_status=raw.solver_status,
             message=message,
+            cpu_time=time.thread_time() - c_start,
         )
+
+    # ------------------------------------------------------------------ hooks
+    def _make_backend(self) -> Backend:
+        raise NotImplementedError
+
+    def _model_alpha(self, alpha: np.ndarray) -> np.ndarray:
+        return alpha
+
+    def _read_ambiguity(self, ambiguity: object) -> Any:
+        """Validate ``ambiguity`` into what ``_tightening`` reads (default: ignored)."""
+        return None
+
+    def _tightening(self, lin: Linearization, normals: np.ndarray,
+                    ambiguity: Any) -> Tightening:
+        return Tightening(tau=np.zeros(normals.shape[:2]))
+
+    def _solve_backend(self, data: StepData) -> RawSolve:
+        return self._backend.solve(data)
+
+    def _stage1_constraints(self, raw: RawSolve,
+                            data: StepData) -> tuple[np.ndarray, np.ndarray]:
+        """Stage-1 half-spaces as imposed on the planned centre: ``(K, 2)`` and ``(K,)``."""
+        return data.normals[0], data.offsets[0] - data.tau[0]
+
+    def _cost(self, trust: bool) -> MPCCost:
+        return MPCCost(self.cfg, self.layout, self.model.position_components,
+                       self.model.heading_component, trust=trust)
 
 
 class ConvexMPC(BaseMPC):
     """Sequential convex MPC whose stage constraints are tightened half-spaces.
 
-    Subclasses only decide the tightening; the problem (cvxpy or direct Clarabel) is shared.
+    Subclasses only decide the tightening; the backend is the direct Clarabel QP
+    (``cfg.backend = "clarabel"``, the default) or the cvxpy reference problem.
     """
 
-    def __init__(
-        self,
-        model: UnicycleModel,
-        cfg: MPCConfig,
-        obstacles: Sequence[Obstacle] = (),
-        edges: Sequence[HalfSpace] = (),
-    ) -> None:
-        super().__init__(model, cfg, obstacles, edges)
-        if cfg.backend == "clarabel":
-            from drmpc.clarabel_direct import ClarabelDirectQP
+    def _make_backend(self) -> Backend:
+        from drmpc.backends import ClarabelQP, CvxpyLTVProblem
 
-            self._backend = ClarabelDirectQP(cfg, self.K)
-        else:
-            self._backend = CvxpyLTVProblem(cfg, self.K)
-
-    def _solve_backend(self, data: StepData, ambiguity: AmbiguityLike | None) -> RawSolve:
-        return self._backend.solve(data)
+        cls = ClarabelQP if self.cfg.backend == "clarabel" else CvxpyLTVProblem
+        return cls(self.cfg, self._cost(trust=True))

@@ -7,15 +7,17 @@ from typing import Literal
 
 import numpy as np
 
-from drmpc.ambiguity import AmbiguityLike, residuals
+from drmpc.ambiguity import AmbiguityLike, read_ambiguity
+from drmpc.backend import RawSolve, StepData, Tightening
 from drmpc.config import MPCConfig
 from drmpc.controllers.base import ConvexMPC
 from drmpc.errors import ConfigurationError
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.horizon import StageAmbiguity, stage_ambiguity
-from drmpc.ltv_problem import CvxpyConicLTVProblem, RawSolve, StepData
-from drmpc.model import Linearization, UnicycleModel
+from drmpc.model import Linearization, ParametricModel
 from drmpc.risk import closed_form_tightening
+
+__all__ = ["DRMPC", "SampleAverageMPC"]
 
 
 class DRMPC(ConvexMPC):
@@ -29,10 +31,10 @@ class DRMPC(ConvexMPC):
 
     Parameters
     ----------
-    model : UnicycleModel
-        The parameterized model.
+    model : ParametricModel
+        The parameterized model (e.g. :class:`~drmpc.UnicycleModel`).
     cfg : MPCConfig
-        Controller settings (``cfg.backend`` picks cvxpy or the direct Clarabel path).
+        Controller settings (``cfg.backend`` picks the direct Clarabel path or cvxpy).
     obstacles : sequence of Obstacle
         Static circular obstacles.
     edges : sequence of HalfSpace
@@ -40,12 +42,13 @@ class DRMPC(ConvexMPC):
     reformulation : {"closed_form", "conic"}
         ``"closed_form"``: the deterministic tightening ``CVaR + eps ||a|| / beta`` (fast);
         ``"conic"``: the general conic program of Mohajerin Esfahani and Kuhn (2018,
-        Cor. 5.1), size growing with the number of atoms ``S`` (reference; cvxpy only).
+        Cor. 5.1), size growing with the number of atoms ``S`` (reference; needs
+        ``cfg.backend = "cvxpy"``).
     """
 
     def __init__(
         self,
-        model: UnicycleModel,
+        model: ParametricModel,
         cfg: MPCConfig,
         obstacles: Sequence[Obstacle] = (),
         edges: Sequence[HalfSpace] = (),
@@ -55,45 +58,65 @@ class DRMPC(ConvexMPC):
             raise ConfigurationError(
                 f"reformulation must be 'closed_form' or 'conic', got {reformulation!r}")
         if reformulation == "conic" and cfg.backend != "cvxpy":
-            raise ConfigurationError("the conic reformulation needs backend='cvxpy'")
+            raise ConfigurationError("the conic reformulation is built with cvxpy: set "
+                                     "MPCConfig(backend='cvxpy')")
         super().__init__(model, cfg, obstacles, edges)
         self.reformulation = reformulation
-        self._conic: dict[int, CvxpyConicLTVProblem] = {}
-        self.last_stage_ambiguity: StageAmbiguity | None = None
+        self._conic: dict = {}
 
-    def _radius(self, ambiguity: AmbiguityLike | None) -> float:
-        return 0.0 if ambiguity is None else float(ambiguity.radius)
+    def _one_step_radius(self, radius: float) -> float:
+        """Return the one-step radius ``eps_hat`` used (m)."""
+        return radius
+
+    def _read_ambiguity(self, ambiguity: object) -> tuple[np.ndarray, float] | None:
+        if ambiguity is None:
+            return None
+        return read_ambiguity(ambiguity, self.model.n)
 
     def stage_ambiguity(self, lin: Linearization,
                         ambiguity: AmbiguityLike | None) -> StageAmbiguity:
-        """Stage error atoms ``(N, S, 3)`` and radii ``(N,)`` along the linearization."""
-        rho = None if ambiguity is None else residuals(ambiguity)
-        return stage_ambiguity(rho, self._radius(ambiguity), lin.A, self.model.m,
-                               radius_growth=self.cfg.radius_growth,
-                               period=self.cfg.period_atoms, seed=self.cfg.seed)
+        """Stage error atoms ``(N, S, n)`` and radii ``(N,)`` along the linearization.
+
+        Raises
+        ------
+        ShapeError, ConfigurationError
+            If ``ambiguity`` is malformed (see :func:`drmpc.ambiguity.read_ambiguity`).
+        """
+        return self._stage_ambiguity(lin, self._read_ambiguity(ambiguity))
+
+    def _stage_ambiguity(self, lin: Linearization,
+                         amb: tuple[np.ndarray, float] | None) -> StageAmbiguity:
+        rho, radius = (None, 0.0) if amb is None else amb
+        cfg = self.cfg
+        return stage_ambiguity(rho, self._one_step_radius(radius), lin.A,
+                               self.model.steps_per_period, radius_growth=cfg.radius_growth,
+                               period=cfg.period_atoms, seed=cfg.seed)
 
     def _tightening(self, lin: Linearization, normals: np.ndarray,
-                    ambiguity: AmbiguityLike | None) -> np.ndarray:
-        sa = self.stage_ambiguity(lin, ambiguity)
-        self.last_stage_ambiguity = sa
-        return closed_form_tightening(normals, sa.atoms, sa.eps, self.cfg.beta)
+                    ambiguity: tuple[np.ndarray, float] | None) -> Tightening:
+        sa = self._stage_ambiguity(lin, ambiguity)
+        tau = closed_form_tightening(normals, sa.atoms, sa.eps, self.cfg.beta,
+                                     self.model.position_components)
+        return Tightening(tau=tau, stage_ambiguity=sa)
 
-    def _solve_backend(self, data: StepData, ambiguity: AmbiguityLike | None) -> RawSolve:
+    def _solve_backend(self, data: StepData) -> RawSolve:
         if self.reformulation == "closed_form" or self.K == 0:
             return self._backend.solve(data)
-        sa = self.last_stage_ambiguity
-        prob = self._conic.get(sa.n_atoms)
-        if prob is None:
-            prob = self._conic[sa.n_atoms] = CvxpyConicLTVProblem(self.cfg, self.K, sa.n_atoms)
-        prob.set_atoms(sa.atoms, sa.eps)
-        return prob.solve(data)
+        from drmpc.backends import CvxpyConicLTVProblem
+
+        n_atoms = data.tightening.stage_ambiguity.n_atoms
+        if n_atoms not in self._conic:
+            self._conic[n_atoms] = CvxpyConicLTVProblem(self.cfg, self._cost(trust=True),
+                                                        n_atoms)
+        return self._conic[n_atoms].solve(data)
 
 
 class SampleAverageMPC(DRMPC):
     """Empirical-CVaR MPC over the atoms: the DR-MPC with radius zero.
 
-    Parameters are those of :class:`DRMPC`; the ambiguity set's radius is ignored.
+    Parameters are those of :class:`DRMPC`; the ambiguity set's radius is ignored (but
+    validated).
     """
 
-    def _radius(self, ambiguity: AmbiguityLike | None) -> float:
+    def _one_step_radius(self, radius: float) -> float:
         return 0.0

@@ -6,11 +6,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from drmpc.ambiguity import AmbiguityLike
 from drmpc.config import MPCConfig
 from drmpc.controllers.base import ConvexMPC, as_vector
 from drmpc.geometry import HalfSpace, Obstacle
-from drmpc.model import Linearization, UnicycleModel
+from drmpc.model import ParametricModel
+
+__all__ = ["NominalMPC"]
 
 
 class NominalMPC(ConvexMPC):
@@ -18,8 +19,8 @@ class NominalMPC(ConvexMPC):
 
     Parameters
     ----------
-    model : UnicycleModel
-        The parameterized model.
+    model : ParametricModel
+        The parameterized model (e.g. :class:`~drmpc.UnicycleModel`).
     cfg : MPCConfig
         Controller settings.
     obstacles : sequence of Obstacle
@@ -34,7 +35,7 @@ class NominalMPC(ConvexMPC):
 
     def __init__(
         self,
-        model: UnicycleModel,
+        model: ParametricModel,
         cfg: MPCConfig,
         obstacles: Sequence[Obstacle] = (),
         edges: Sequence[HalfSpace] = (),
@@ -46,7 +47,3 @@ class NominalMPC(ConvexMPC):
 
     def _model_alpha(self, alpha: np.ndarray) -> np.ndarray:
         return alpha if self.fixed_alpha is None else self.fixed_alpha
-
-    def _tightening(self, lin: Linearization, normals: np.ndarray,
-                    ambiguity: AmbiguityLike | None) -> np.ndarray:
-        return np.zeros(normals.shape[:2])

@@ -1,0 +1,193 @@
+"""The closed-form MPC QP assembled once for Clarabel, with data updated in place (default).
+
+Same problem as :class:`drmpc.backends.cvxpy_ltv.CvxpyLTVProblem` (see
+``docs/formulation.md``), in Clarabel's standard form
+``min 1/2 z'Pz + q'z  s.t.  A z + s = b, s in {0}^{nN} x R_+^M`` with ``z`` ordered as in
+:mod:`drmpc.layout`. ``P`` comes from :meth:`drmpc.cost.MPCCost.clarabel_P` and is fixed;
+the sparsity pattern of ``A`` is fixed at build time (the Jacobian and normal blocks are
+stored dense, explicit zeros included) so that every solve only overwrites ``q``, the
+non-zeros of ``A`` and ``b``; presolve is off, which Clarabel requires for in-place updates.
+"""
+
+from __future__ import annotations
+
+import time
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+from drmpc.backend import RawSolve, StepData
+from drmpc.config import MPCConfig
+from drmpc.cost import MPCCost
+
+__all__ = ["ClarabelQP"]
+
+
+class _Triplets:
+    """Accumulates COO entries block by block and remembers where each block lives."""
+
+    def __init__(self) -> None:
+        self.rows: list[np.ndarray] = []
+        self.cols: list[np.ndarray] = []
+        self.vals: list[np.ndarray] = []
+        self.size = 0
+
+    def add(self, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray | float) -> slice:
+        rows = np.asarray(rows, dtype=np.int64).ravel()
+        cols = np.asarray(cols, dtype=np.int64).ravel()
+        vals = np.broadcast_to(np.asarray(vals, dtype=float), rows.shape).ravel()
+        self.rows.append(rows)
+        self.cols.append(cols)
+        self.vals.append(vals.copy())
+        start = self.size
+        self.size += rows.size
+        return slice(start, self.size)
+
+    def to_csc(self, shape: tuple[int, int]) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
+        """CSC matrix keeping explicit zeros, the COO values and the COO->CSC permutation."""
+        rows = np.concatenate(self.rows)
+        cols = np.concatenate(self.cols)
+        vals = np.concatenate(self.vals)
+        order = np.lexsort((rows, cols))
+        key = cols[order] * shape[0] + rows[order]
+        if np.any(np.diff(key) == 0):
+            raise RuntimeError("duplicate entries in the Clarabel matrix pattern")
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=shape[1]))])
+        mat = sp.csc_matrix((vals[order], rows[order], indptr), shape=shape)
+        return mat, vals, order
+
+
+class ClarabelQP:
+    """Direct Clarabel path for the nominal, sample-average and closed-form DR problems.
+
+    Parameters
+    ----------
+    cfg : MPCConfig
+        Controller settings.
+    cost : MPCCost
+        The cost (its layout gives ``N``, ``n``, ``n_input`` and ``K``).
+    """
+
+    def __init__(self, cfg: MPCConfig, cost: MPCCost) -> None:
+        self.cfg, self.cost = cfg, cost
+        self.layout = cost.layout
+        i, k = cost.position_components
+        self._pos = np.array([i, k])
+        self.P = cost.clarabel_P()
+        self._build_A()
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.presolve_enable = False
+        settings.max_iter = 0
+        b0 = np.zeros(self.m_rows)
+        b0[self.n_eq:] = 1.0
+        self.solver = clarabel.DefaultSolver(self.P, cost.c.copy(), self.A, b0, self.cones,
+                                             settings)
+        # Calibrate Clarabel's setup time (see CvxpyLTVProblem._calibrate).
+        self.setup_time = float(self.solver.solve().solve_time)
+        settings.max_iter = cfg.max_iter
+        self.solver.update(settings=settings)
+        self.last_solver_call_time = np.nan
+        self.last_solver_call_cpu = np.nan
+
+    # ------------------------------------------------------------------ matrices
+    def _build_A(self) -> None:
+        L = self.layout
+        N, n, K = L.horizon, L.n, L.n_constraints
+        nd = L.n_d
+        t = _Triplets()
+        # Dynamics (zero cone): x_{j+1} - A_j x_j - B_j d_j = c_j  (x_0 moved to b).
+        t.add(np.arange(L.n_x), np.arange(L.n_x), 1.0)
+        a_rows, a_cols, b_rows, b_cols = [], [], [], []
+        for j in range(N):
+            r = n * j + np.arange(n)
+            if j >= 1:
+                a_rows.append(np.repeat(r, n))
+                a_cols.append(np.tile(L.x(j) + np.arange(n), n))
+            b_rows.append(np.repeat(r, L.n_input))
+            b_cols.append(np.tile(L.d(j) + np.arange(L.n_input), n))
+        self._slc_A = (t.add(np.concatenate(a_rows), np.concatenate(a_cols), 1.0)
+                       if N > 1 else slice(0, 0))
+        self._slc_B = t.add(np.concatenate(b_rows), np.concatenate(b_cols), 1.0)
+        row = self.n_eq = L.n_x
+        # Stage constraints: G_jk . p_{j+1} - s_jk <= rhs_jk, and -s <= 0.
+        if K:
+            g_rows = row + np.repeat(np.arange(N * K), 2)
+            g_cols = np.concatenate(
+                [np.tile(L.x(j + 1) + self._pos, K) for j in range(N)])
+            self._slc_G = t.add(g_rows, g_cols, 1.0)
+            slacks = L.slack0 + np.arange(N * K)
+            t.add(row + np.arange(N * K), slacks, -1.0)
+            row += N * K
+            t.add(row + np.arange(N * K), slacks, -1.0)
+            row += N * K
+        # Bounds: d <= v_max, -d <= -v_min.
+        dcols = L.n_x + np.arange(nd)
+        self._row_bounds = row
+        t.add(row + np.arange(nd), dcols, 1.0)
+        row += nd
+        t.add(row + np.arange(nd), dcols, -1.0)
+        row += nd
+        # Rates: d_0 - d_prev, d_j - d_{j-1} within +-dv_max.
+        self._row_rate = row
+        nu = L.n_input
+        for sign in (1.0, -1.0):
+            t.add(row + np.arange(nd), dcols, sign)
+            if N > 1:
+                t.add(row + nu + np.arange(nd - nu), dcols[:-nu], -sign)
+            row += nd
+        self.m_rows = row
+        self.A, self._A_vals, self._A_order = t.to_csc((self.m_rows, L.size))
+        self.cones = [clarabel.ZeroConeT(self.n_eq), clarabel.NonnegativeConeT(row - self.n_eq)]
+        # Constant part of b.
+        cfg = self.cfg
+        b = np.zeros(self.m_rows)
+        r = self._row_bounds
+        b[r:r + nd] = cfg.v_max
+        b[r + nd:r + 2 * nd] = -cfg.v_min
+        b[self._row_rate:self._row_rate + 2 * nd] = cfg.dv_max
+        self._b_const = b
+
+    # ------------------------------------------------------------------ solving
+    def _update_data(self, data: StepData) -> float:
+        L = self.layout
+        N, K, nd, nu = L.horizon, L.n_constraints, L.n_d, L.n_input
+        lin = data.lin
+        vals = self._A_vals
+        if N > 1:
+            vals[self._slc_A] = -lin.A[1:].reshape(-1)
+        vals[self._slc_B] = -lin.B.reshape(-1)
+        if K:
+            vals[self._slc_G] = data.normals.reshape(-1)
+        b = self._b_const.copy()
+        c = lin.c.copy()
+        c[0] += lin.A[0] @ data.x0
+        b[:self.n_eq] = c.reshape(-1)
+        if K:
+            b[self.n_eq:self.n_eq + N * K] = (data.offsets - data.tau).reshape(-1)
+        r = self._row_rate
+        b[r:r + nu] += data.d_prev
+        b[r + nd:r + nd + nu] -= data.d_prev
+        g = self.cost.targets(reference=data.reference, heading=data.heading,
+                              d_prev=data.d_prev, d_nom=lin.d_nom)
+        q, const = self.cost.clarabel_q(g)
+        self.solver.update(q=q, A=vals[self._A_order], b=b)
+        return const
+
+    def solve(self, data: StepData) -> RawSolve:
+        """Update the data in place and solve; never raises on solver failure."""
+        const = self._update_data(data)
+        t0, c0 = time.perf_counter(), time.thread_time()
+        sol = self.solver.solve()
+        self.last_solver_call_cpu = time.thread_time() - c0
+        self.last_solver_call_time = time.perf_counter() - t0
+        status = str(sol.status)
+        solve_time = max(float(sol.solve_time) - self.setup_time, 0.0)
+        if status not in ("Solved", "AlmostSolved"):
+            return RawSolve.failed(status, solve_time=solve_time, iterations=sol.iterations)
+        X, D, slack = self.layout.split(sol.x)
+        return RawSolve.solved(accurate=status == "Solved", solver_status=status,
+                               X=np.vstack([data.x0, X]), D=D, slack=slack,
+                               cost=float(sol.obj_val) + const, solve_time=solve_time,
+                               iterations=sol.iterations)
