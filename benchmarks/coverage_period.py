@@ -218,7 +218,7 @@ def main() -> None:
     D = paper_wheel_plan(K, p.h)
     X = plant.simulate(np.zeros(3), D)
     model = UnicycleModel(h=p.h, r=p.r, R=p.R)
-    m = model.m
+    m = model.steps_per_period
     ctrl = {rule: DRMPC(model, MPCConfig(period_atoms=rule)) for rule in RULES}
     N = ctrl["blocks"].cfg.horizon
     beta_mpc = ctrl["blocks"].cfg.beta

@@ -198,10 +198,8 @@ def _feed(alpha_source, ambiguity_source, learner, pred, alpha_star, fixed_alpha
         return alpha, None
     if ambiguity_source == "learned":
         return alpha, learner.ambiguity_set(d_prev, x=x)
-    center = alpha_star @ pred(k, x, d_prev)
-    atoms = center[None, :] + oracle_atoms(orng, noise, h, T0)
-    return alpha, SimpleAmbiguity(atoms=atoms, center=center, radius=eps_lemma(T0, beta, sigma,
-                                                                               3))
+    residuals = oracle_atoms(orng, noise, h, T0)
+    return alpha, SimpleAmbiguity(residuals=residuals, radius=eps_lemma(T0, beta, sigma, 3))
 
 
 class _Recorder:
@@ -262,11 +260,13 @@ class _Recorder:
             getattr(self, name)[j] = getattr(amb, name, np.nan)
         if snapshot:
             atoms = np.full((self.T0, 3), np.nan)
-            a = np.asarray(amb.atoms, dtype=float)[-self.T0:]
+            # a set without centre (drmpc.SimpleAmbiguity) is stored as residuals around 0
+            a = np.asarray(getattr(amb, "atoms", amb.residuals), dtype=float)[-self.T0:]
             atoms[: len(a)] = a
             self.snapshot_index.append(j)
             self.snapshot_atoms.append(atoms)
-            self.snapshot_center.append(np.asarray(amb.center, dtype=float))
+            self.snapshot_center.append(np.asarray(getattr(amb, "center", np.zeros(3)),
+                                                   dtype=float))
             self.snapshot_radius.append(float(amb.radius))
 
     def arrays(self, J: int) -> dict[str, np.ndarray]:

@@ -74,8 +74,9 @@ class CvxpyLTVProblem:
             cons.append(self.X[j + 1] == A_j @ self.X[j] + B_j @ self.D[j] + self.c[j])
         cons += self._input_constraints()
         self.slack = cp.Variable((N, self.K), nonneg=True, name="slack") if self.K else None
-        if self.K:
-            cons += self._state_constraints()
+        #: the stage constraints (their duals are the multipliers of the exact penalty)
+        self.state_constraints = self._state_constraints() if self.K else []
+        cons += self.state_constraints
         self.problem = cp.Problem(cp.Minimize(self._cost()), cons)
         if not self.problem.is_dpp():
             raise NotDPPError(f"{type(self).__name__}: the cvxpy problem is not DPP")

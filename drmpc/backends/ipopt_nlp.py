@@ -45,11 +45,17 @@ class IpoptNLP:
         Static circular obstacles (exact disks).
     edges : sequence of HalfSpace
         Road edges.
+    closed_form : bool or None
+        Force the period map's form (``None``: the closed form exactly when
+        ``model.uses_closed_form(alpha)``; ``False``: always the composition, e.g. to check
+        the closed form against it).
     """
 
     def __init__(self, model: ParametricModel, cfg: MPCConfig, cost: MPCCost,
-                 obstacles: Sequence[Obstacle], edges: Sequence[HalfSpace]) -> None:
+                 obstacles: Sequence[Obstacle], edges: Sequence[HalfSpace],
+                 closed_form: bool | None = None) -> None:
         self.model, self.cfg, self.cost = model, cfg, cost
+        self.closed_form = closed_form
         self.obstacles, self.edges = tuple(obstacles), tuple(edges)
         self.layout = L = cost.layout
         self._solvers: dict[bool, ca.Function] = {}
@@ -126,7 +132,8 @@ class IpoptNLP:
 
     def solve(self, data: StepData) -> RawSolve:
         """Solve the NLP; never raises on solver failure."""
-        closed = self.model.uses_closed_form(data.alpha)
+        closed = (self.model.uses_closed_form(data.alpha) if self.closed_form is None
+                  else self.closed_form)
         solver = self.solver(closed)
         g = self.cost.targets(reference=data.reference, heading=data.heading,
                               d_prev=data.d_prev, d_nom=data.lin.d_nom)
@@ -143,6 +150,10 @@ class IpoptNLP:
         if status not in _IPOPT_OK:
             return RawSolve.failed(status, solve_time=t_solver, iterations=iters)
         X, D, slack = self.layout.split(np.asarray(out["x"]).reshape(-1))
+        # IPOPT relaxes the bounds by ~1e-8: slacks of -1e-8 times the penalty would shift
+        # its objective by ~1e-3; report the cost of the plan returned (slacks clipped at 0)
+        slack = np.maximum(slack, 0.0)
+        cost = self.cost.value(self.layout.stack(X, D, slack), g)
         return RawSolve.solved(accurate=status == "Solve_Succeeded", solver_status=status,
-                               X=np.vstack([data.x0, X]), D=D, slack=slack,
-                               cost=float(out["f"]), solve_time=t_solver, iterations=iters)
+                               X=np.vstack([data.x0, X]), D=D, slack=slack, cost=cost,
+                               solve_time=t_solver, iterations=iters)

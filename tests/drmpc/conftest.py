@@ -1,4 +1,4 @@
-"""Small fixtures for the drmpc tests: a model, a config, obstacles and seeded atoms."""
+"""Small fixtures for the drmpc tests: a model, a config, obstacles and seeded residuals."""
 
 import numpy as np
 import pytest
@@ -28,11 +28,10 @@ def edges():
 
 
 def make_ambiguity(seed=0, T=120, scale=5e-4, radius=1e-4, bias=(0.0, 0.0, 0.0)):
-    """Atoms from a seeded RNG: one-step residuals of std ``scale`` plus a bias, around 0."""
+    """Residuals from a seeded RNG: one-step residuals of std ``scale`` plus a bias."""
     rng = np.random.default_rng(seed)
-    center = np.array([0.3, -0.1, 0.05])
-    atoms = center + np.asarray(bias) + scale * rng.standard_normal((T, 3))
-    return SimpleAmbiguity(atoms=atoms, center=center, radius=radius)
+    residuals = np.asarray(bias) + scale * rng.standard_normal((T, 3))
+    return SimpleAmbiguity(residuals=residuals, radius=radius)
 
 
 @pytest.fixture

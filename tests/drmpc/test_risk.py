@@ -98,17 +98,21 @@ def test_chance_constraint_holds_for_distributions_in_the_ball_monte_carlo():
     assert np.mean(shifted @ a - np.quantile(atoms @ a, 0.95) > 0) > beta / 2
 
 
-def test_tightening_uses_only_the_position_part_of_the_error_atoms():
-    rng = np.random.default_rng(0)
-    atoms = rng.standard_normal((3, 25, 3))
-    normals = rng.standard_normal((3, 2, 2))
-    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
-    eps = np.array([0.0, 0.1, 0.2])
-    tau = closed_form_tightening(normals, atoms, eps, 0.1)
-    j, k = 2, 1
-    expected = empirical_cvar(atoms[j, :, :2] @ normals[j, k], 0.1) + eps[j] / 0.1
-    assert tau.shape == (3, 2)
-    assert tau[j, k] == pytest.approx(expected)
-    atoms2 = atoms.copy()
-    atoms2[..., 2] += 5.0
-    assert np.allclose(closed_form_tightening(normals, atoms2, eps, 0.1), tau)
+def test_tightening_by_hand_uses_only_the_position_components():
+    # stage 1: atoms whose x-components are 1..10 (y = 0), normal (1, 0), beta = 0.25: the
+    # tail mass 2.5 atoms gives CVaR = (10 + 9 + 0.5 * 8) / 2.5 = 9.2; eps = 0.1 adds
+    # eps ||a|| / beta = 0.4. Stage 2: normal (0, -1) on y-components 1..10: CVaR of -y = -1.8
+    # (tail: -1, -2, half of -3), plus 0.2 / 0.25 = 0.8.
+    vals = np.arange(1.0, 11.0)
+    atoms = np.zeros((2, 10, 3))
+    atoms[0, :, 0] = vals
+    atoms[1, :, 1] = vals
+    atoms[..., 2] = np.linspace(-5, 5, 10)  # heading errors: must not matter
+    normals = np.array([[[1.0, 0.0]], [[0.0, -1.0]]])
+    tau = closed_form_tightening(normals, atoms, np.array([0.1, 0.2]), 0.25)
+    assert tau.shape == (2, 1)
+    assert np.allclose(tau[:, 0], [9.2 + 0.4, -(1 + 2 + 0.5 * 3) / 2.5 + 0.8])
+    # the same atoms with the position stored in components (1, 2) of a larger state
+    moved = np.concatenate([atoms[..., 2:], atoms[..., :2]], axis=-1)  # (heading, x, y)
+    assert np.allclose(closed_form_tightening(normals, moved, np.array([0.1, 0.2]), 0.25,
+                                              position_components=(1, 2)), tau)

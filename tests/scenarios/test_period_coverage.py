@@ -98,7 +98,7 @@ def test_stage1_ball_covers_the_projected_true_period_law_at_steady_state(paper_
     assert binom.cdf(X_min - 1, 30, q_low) <= 3e-4
 
     model = UnicycleModel(h=p.h, r=p.r, R=p.R)
-    m = model.m
+    m = model.steps_per_period
     ctrl = DRMPC(model, MPCConfig(period_atoms="blocks"))
     N = ctrl.cfg.horizon
     names = [getattr(zones.zone_at(q), "name", None) for q in X[:, :2]]
