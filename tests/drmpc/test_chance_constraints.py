@@ -96,9 +96,10 @@ def test_double_integrator_stage1_violation_is_at_the_cvar_level_not_above_not_f
     mean_active = {k: v[0][v[1]].mean() for k, v in r.items()}
     for p, _, violated in r.values():
         _check_calibration(p, violated)
-    # Measured over 12 seed sets of one run (100 periods, ~10 with the stage-1 edge active):
-    # active-period means nominal 0.50-0.56, sample average 0.033-0.115 (mean 0.058),
-    # DR 0.010-0.053 (mean 0.022); six runs are pooled here.
+    # Measured with seed offsets 1-8 (six runs of 100 periods pooled, ~10 % of the periods
+    # with the edge binding at stage 1): active-period means nominal 0.52-0.54, sample average
+    # 0.049-0.067, DR 0.017-0.033; calibration |z| <= 2.1. (One run alone: sample average
+    # 0.033-0.115.)
     # The nominal plans on the edge: whenever it binds, a coin flip (exactly 1/2, linear model).
     assert mean_active["NominalMPC"] == pytest.approx(0.5, abs=0.06)
     assert r["NominalMPC"][2].mean() > BETA + 0.05  # and it violates far more than beta
@@ -123,8 +124,8 @@ def test_unicycle_violation_probabilities_order_nominal_sample_average_dr(seed_o
     means = {k: v[0].mean() for k, v in r.items()}
     for p, _, violated in r.values():
         _check_calibration(p, violated)
-    # Measured (3 seed sets of one run): all-period means nominal 0.16-0.21, sample average
-    # 0.005-0.009, DR 0.002-0.004. At the periods where the edge binds at stage 1 the sample
+    # Measured with seed offsets 1-8 (four runs pooled): all-period means nominal 0.18-0.22,
+    # sample average 0.004-0.009, DR 0.0014-0.0038; calibration |z| <= 2.1. At the periods where the edge binds at stage 1 the sample
     # average reaches 0.10-0.12, above beta: the second-order error of the one linearization
     # per period (a turn of up to 0.08 rad within a period) moves the realized mean ~0.4 s
     # outwards; several convexifications per period would remove it.
