@@ -55,8 +55,12 @@ def rate_limited(targets: np.ndarray, d_prev: np.ndarray, v_min: float, v_max: f
         Shape ``(N, n_input)``.
     """
     targets = np.asarray(targets, dtype=float)
-    out = np.empty_like(targets)
     prev = np.asarray(d_prev, dtype=float)
+    steps = np.diff(np.vstack([prev, targets]), axis=0)
+    if (np.all(targets <= v_max) and np.all(targets >= v_min)
+            and np.all(np.abs(steps) <= dv_max)):
+        return targets.copy()  # already admissible (the usual shifted plan): nothing to clip
+    out = np.empty_like(targets)
     for j in range(targets.shape[0]):
         prev = np.clip(targets[j], np.maximum(prev - dv_max, v_min),
                        np.minimum(prev + dv_max, v_max))

@@ -104,6 +104,8 @@ class ParametricModel:
         self.E.setflags(write=False)
         self.e_list = tuple(tuple(float(v) for v in row) for row in e)
         self.steps_per_period = integer(steps_per_period, "steps_per_period", low=1)
+        # (a runtime Protocol check costs ~90 us: done once)
+        self._has_closed_form = isinstance(robot, HeldInputMap)
         self._fn: dict = {}
         self._build()
 
@@ -146,11 +148,11 @@ class ParametricModel:
     @property
     def has_closed_form(self) -> bool:
         """Whether the robot provides an exact held-input map (used when sum(alpha) = 1)."""
-        return isinstance(self.robot, HeldInputMap)
+        return self._has_closed_form
 
     def uses_closed_form(self, alpha: np.ndarray) -> bool:
         """Whether the period map at these weights is the closed form (else the composition)."""
-        return self.has_closed_form and abs(float(np.sum(alpha)) - 1.0) <= SUM_ALPHA_TOL
+        return self._has_closed_form and abs(float(np.sum(alpha)) - 1.0) <= SUM_ALPHA_TOL
 
     # ------------------------------------------------------------------ symbolic model
     def mixture_step_expr(self, x: ca.SX, d: ca.SX, alpha: ca.SX) -> ca.SX:
