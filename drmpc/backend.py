@@ -161,3 +161,7 @@ class Backend(Protocol):
     def solve(self, data: StepData) -> RawSolve:
         """Solve with this call's data; never raise on a solver failure (return it)."""
         ...
+
+    def reset(self) -> None:
+        """Forget what was kept from earlier solves (e.g. multipliers for a warm start)."""
+        ...

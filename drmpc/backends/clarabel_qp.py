@@ -175,6 +175,9 @@ class ClarabelQP:
         self.solver.update(q=q, A=vals[self._A_order], b=b)
         return const
 
+    def reset(self) -> None:
+        """Nothing to forget: every solve starts from Clarabel's own initial point."""
+
     def solve(self, data: StepData) -> RawSolve:
         """Update the data in place and solve; never raises on solver failure."""
         const = self._update_data(data)

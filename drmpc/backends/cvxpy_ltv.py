@@ -141,6 +141,9 @@ class CvxpyLTVProblem:
         stats = self.problem.solver_stats
         self._setup_time = float(stats.solve_time) if stats is not None else 0.0
 
+    def reset(self) -> None:
+        """Nothing to forget: every solve starts from Clarabel's own initial point."""
+
     def solve(self, data: StepData) -> RawSolve:
         """Set the parameters and solve; never raises on solver failure."""
         self._set_parameters(data)

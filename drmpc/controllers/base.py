@@ -117,6 +117,7 @@ class BaseMPC:
         """Forget the previous plan (the next call linearizes around ``d_prev`` held)."""
         self._prev_plan_d = None
         self._n_shifts = 0
+        self._backend.reset()
 
     def constraint_geometry(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Half-spaces of every stage: obstacles linearized at ``positions``, then edges.
@@ -269,6 +270,7 @@ class BaseMPC:
             self._n_shifts = 0
         else:
             max_slack, cost = np.nan, np.nan
+            self._backend.reset()  # what it kept belongs to a plan no longer followed
             if self._prev_plan_d is not None and self._n_shifts < cfg.horizon - 1:
                 plan_d = self._shifted(data.d_prev)
                 status, fallback = "fallback_shift", "shift"

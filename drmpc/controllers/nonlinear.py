@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+
 import numpy as np
 
 from drmpc.backend import Backend, RawSolve, StepData
+from drmpc.config import MPCConfig
 from drmpc.controllers.base import BaseMPC
+from drmpc.geometry import HalfSpace, Obstacle
+from drmpc.model import ParametricModel
 
 __all__ = ["NonlinearMPC"]
 
@@ -18,7 +23,8 @@ class NonlinearMPC(BaseMPC):
     ``||p_j - c|| >= radius + body_radius - slack``, road edges
     ``a . p_j <= b - body_radius + slack``; the cost is the one of the convex controllers
     without the trust-region term (:class:`drmpc.cost.MPCCost`). IPOPT starts from the
-    ``warm_start`` given to ``solve``, else from the previous plan shifted by one period. No
+    ``warm_start`` given to ``solve``, else from the previous plan shifted by one period, and
+    from the previous multipliers shifted likewise (``warm_start_duals``). No
     tightening: ``tightening`` is zero and ``stage1_*`` report the obstacles' tangent
     half-spaces at the planned stage-1 position (the exact constraint is the disk, which the
     closed loop can check directly). The backend is :class:`drmpc.backends.IpoptNLP`.
@@ -33,13 +39,33 @@ class NonlinearMPC(BaseMPC):
         Static circular obstacles.
     edges : sequence of HalfSpace
         Road edges.
+    ipopt_options : mapping or None
+        IPOPT options replacing the defaults (see :class:`drmpc.backends.IpoptNLP`), e.g.
+        ``{"tol": 1e-10}``.
+    warm_start_duals : bool
+        Start IPOPT from the previous solution's multipliers shifted by one period (default;
+        2-3 iterations instead of 7-8 on the benchmark), retrying cold if that fails.
     """
+
+    def __init__(
+        self,
+        model: ParametricModel,
+        cfg: MPCConfig,
+        obstacles: Sequence[Obstacle] = (),
+        edges: Sequence[HalfSpace] = (),
+        ipopt_options: Mapping[str, object] | None = None,
+        warm_start_duals: bool = True,
+    ) -> None:
+        self.ipopt_options = dict(ipopt_options or {})
+        self.warm_start_duals = bool(warm_start_duals)
+        super().__init__(model, cfg, obstacles, edges)
 
     def _make_backend(self) -> Backend:
         from drmpc.backends import IpoptNLP
 
         return IpoptNLP(self.model, self.cfg, self._cost(trust=False), self.obstacles,
-                        self.edges)
+                        self.edges, ipopt_options=self.ipopt_options,
+                        warm_start_duals=self.warm_start_duals)
 
     def _stage1_constraints(self, raw: RawSolve,
                             data: StepData) -> tuple[np.ndarray, np.ndarray]:

@@ -125,10 +125,11 @@ def test_unicycle_violation_probabilities_order_nominal_sample_average_dr(seed_o
     for p, _, violated in r.values():
         _check_calibration(p, violated)
     # Measured with seed offsets 1-8 (four runs pooled): all-period means nominal 0.18-0.22,
-    # sample average 0.004-0.009, DR 0.0014-0.0038; calibration |z| <= 2.1. At the periods where the edge binds at stage 1 the sample
-    # average reaches 0.10-0.12, above beta: the second-order error of the one linearization
-    # per period (a turn of up to 0.08 rad within a period) moves the realized mean ~0.4 s
-    # outwards; several convexifications per period would remove it.
+    # sample average 0.004-0.009, DR 0.0014-0.0038; calibration |z| <= 2.1. At the periods
+    # where the edge binds at stage 1 the sample average reaches 0.10-0.12, above beta: the
+    # second-order error of the one linearization per period (a turn of up to 0.08 rad within
+    # a period) moves the realized mean ~0.4 s outwards; several convexifications per period
+    # would remove it.
     assert means["NominalMPC"] > 0.1
     assert means["SampleAverageMPC"] < means["NominalMPC"] / 5
     assert means["DRMPC"] < means["SampleAverageMPC"]

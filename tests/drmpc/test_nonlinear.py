@@ -100,3 +100,27 @@ def test_nonlinear_mpc_falls_back_when_ipopt_hits_its_iteration_limit(model):
     assert sol.status == "fallback_brake" and sol.fallback == "brake"
     assert sol.solver_status == "Maximum_Iterations_Exceeded"
     assert np.allclose(sol.d, 10.0 - cfg.dv_max)
+
+
+def test_the_shifted_multipliers_warm_start_reaches_the_cold_optimum_in_fewer_iterations(model):
+    cfg = MPCConfig(horizon=12)
+    warm = NonlinearMPC(model, cfg, OBS, EDGES)
+    cold = NonlinearMPC(model, cfg, OBS, EDGES, warm_start_duals=False)
+    x, d = np.zeros(3), D0
+    it_warm, it_cold = [], []
+    for _ in range(8):
+        sw = warm.solve(x, ALPHA, None, GOAL, d)
+        sc = cold.solve(x, ALPHA, None, GOAL, d)
+        assert sw.solved and sc.solved
+        assert sw.cost == pytest.approx(sc.cost, rel=1e-5)
+        it_warm.append(sw.iterations)
+        it_cold.append(sc.iterations)
+        d = sc.d
+        x = model.period_map(x, d, ALPHA)
+    assert it_warm[0] == it_cold[0]  # nothing to start from on the first call
+    assert sum(it_warm[1:]) < 0.7 * sum(it_cold[1:])
+    # after reset the next solve starts cold again
+    warm.reset()
+    again = warm.solve(x, ALPHA, None, GOAL, d)
+    fresh = NonlinearMPC(model, cfg, OBS, EDGES).solve(x, ALPHA, None, GOAL, d)
+    assert again.iterations == fresh.iterations
