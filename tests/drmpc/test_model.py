@@ -1,3 +1,4 @@
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -38,11 +39,12 @@ def test_closed_form_period_map_equals_the_composed_map_when_alpha_sums_to_one(m
     x = np.array([2.0, -1.0, 0.3])
     assert np.allclose(model.period_map(x, d, alpha), _composed_period(x, d, alpha),
                        rtol=0, atol=1e-12)
-    # and its Jacobians equal those of the composed map (the CasADi functions of both forms)
-    xa, Aa, Ba = model._fn["F_lin", True](x, d, alpha)
-    xb, Ab, Bb = model._fn["F_lin", False](x, d, alpha)
-    for a, b in ((xa, xb), (Aa, Ab), (Ba, Bb)):
-        assert np.allclose(np.asarray(a), np.asarray(b), rtol=0, atol=1e-12)
+    # and its Jacobians equal those of the composed map (both forms' CasADi functions)
+    xs, ds = ca.SX.sym("x", 3), ca.SX.sym("d", 2)
+    jac = [ca.Function("J", [xs, ds], [ca.jacobian(
+        model.casadi_period_map(closed_form=c)(xs, ds, alpha), ca.vertcat(xs, ds))])(x, d)
+        for c in (True, False)]
+    assert np.allclose(np.asarray(jac[0]), np.asarray(jac[1]), rtol=0, atol=1e-12)
 
 
 def test_weights_that_do_not_sum_to_one_use_the_composed_map(model):

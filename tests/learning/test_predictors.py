@@ -1,18 +1,15 @@
-import math
-
 import numpy as np
 import pytest
 
 from learning import FunctionPredictors, UnicyclePredictors, unicycle_predictors
 from learning.errors import ConfigurationError
+from learning.predictors import RobotPredictors
+from robots import PYMATH, Unicycle
 
 
-def _model(x, d, e, h=1e-3, r=0.15, R=0.4):
-    """Eq. "unicycle" with w = 0, written out by hand."""
-    u1 = r / 2 * (d[0] + d[1] + e[0])
-    u2 = r / (2 * R) * (d[0] - d[1] + e[1])
-    return np.array([x[0] + h * math.cos(x[2]) * u1, x[1] + h * math.sin(x[2]) * u1,
-                     x[2] - h * u2])
+def _model(x, d, e):
+    """Eq. "unicycle" with w = 0: the project's one definition (tested in tests/robots)."""
+    return Unicycle(h=1e-3, r=0.15, R=0.4).step(x, d, e, PYMATH)
 
 
 def test_unicycle_predictors_match_the_papers_model_for_each_road_parameter():
@@ -79,3 +76,20 @@ def test_function_predictor_of_the_wrong_output_shape_raises_shape_error():
     pred = FunctionPredictors((lambda t, x, d: x, lambda t, x, d: np.zeros(3)), n=2, m=1)
     with pytest.raises(ShapeError):
         pred(0.0, np.zeros(2), np.zeros(1))
+
+
+def test_the_hot_path_flat_equals_the_generic_robot_definition():
+    # UnicyclePredictors.flat is a deliberate hot-path copy of robots.Unicycle.step (one
+    # cos/sin for all predictors): it must equal the generic RobotPredictors path
+    fast = unicycle_predictors(h=2e-3, r=0.2, R=0.5, e=((0, 0), (3, -1), (-2, 4), (1, 1)))
+    generic = RobotPredictors(Unicycle(h=2e-3, r=0.2, R=0.5), fast.e)
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        x = (rng.normal(size=3) * [10, 10, 7]).tolist()
+        d = (rng.normal(size=2) * 20).tolist()
+        np.testing.assert_allclose(fast.flat(0, x, d), generic.flat(0, x, d), rtol=1e-15,
+                                   atol=1e-15)
+    X, D = rng.normal(size=(6, 3)), rng.normal(size=(6, 2))
+    np.testing.assert_array_equal(fast.batch(np.arange(6), X, D),
+                                  generic.batch(np.arange(6), X, D))
+    assert (generic.n, generic.m, generic.p, generic.angle_components) == (3, 2, 4, (2,))

@@ -3,6 +3,7 @@ import math
 import numpy as np
 
 from learning import unicycle_predictors
+from robots import PYMATH, Unicycle
 from scenarios.noise import GaussianNoise, paper_noise
 from scenarios.plant import UnicycleParams, UnicyclePlant, paper_wheel_plan
 from scenarios.zones import ZoneMap, paper_zone_map
@@ -14,13 +15,13 @@ def _plant(seed=0, noise=None, zones=None, **kw):
 
 
 def test_mean_step_is_the_papers_model_with_the_zone_parameter():
+    # the model itself is robots.Unicycle (its formula is tested by hand in tests/robots):
+    # here, that the plant applies it with the road parameter of the zone at the position
     plant = _plant()
     x, d = np.array([7.0, 0.1, 0.3]), np.array([9.0, 11.0])   # sandy: e = (-6, 0)
-    u1 = 0.15 / 2 * (9 + 11 - 6)
-    u2 = 0.15 / 0.8 * (9 - 11 + 0)
-    expected = [7 + 1e-3 * math.cos(0.3) * u1, 0.1 + 1e-3 * math.sin(0.3) * u1,
-                0.3 - 1e-3 * u2]
-    np.testing.assert_allclose(plant.mean_step(x, d), expected, rtol=0, atol=1e-15)
+    expected = Unicycle(h=1e-3, r=0.15, R=0.4).step(x, d, (-6.0, 0.0), PYMATH)
+    np.testing.assert_allclose(plant.mean_step(x, d), expected, rtol=0, atol=0)
+    assert not np.allclose(plant.mean_step(x, d), Unicycle().step(x, d, (0.0, 0.0)))
 
 
 def test_alpha_star_combination_of_predictors_reproduces_the_plant_in_each_zone():
