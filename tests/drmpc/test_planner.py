@@ -398,7 +398,7 @@ def point_robot_loop(use_plan, steps=120, n=15, dt=0.1, v=1.0):
             ref = plan_reference(plan, x, n, dt, v)
             a, b = side_halfspaces(q, plan, world.circles, world.body_radius)
         else:
-            ref = reference_positions(goal, np.r_[x, 0.0], n, dt, v)
+            ref = reference_positions(goal, x, n, dt, v)
             a, b = linearize_obstacles(q, (Obstacle((4.0, 0.0), 0.5),), world.body_radius)
         x0.value, R.value, A.value, B.value = x, ref, a[:, 0], b[:, 0]
         prob.solve(solver=cp.CLARABEL)
