@@ -3,18 +3,18 @@
 Every controller is a :mod:`drmpc` controller plus a *feed*: where its weights ``alpha``
 and its ambiguity set come from.
 
-============== ======================= ============== =================================
-name           controller              alpha          ambiguity set
-============== ======================= ============== =================================
-nominal        ``drmpc.NominalMPC``    learned        none (certainty equivalent)
-nominal-smooth ``drmpc.NominalMPC``    fixed (1,0,0)  none; does not learn
-sample-average ``drmpc.SampleAverageMPC`` learned     learned atoms, radius unused
-drmpc          ``drmpc.DRMPC``         learned        learned atoms and radius eps_hat
-oracle         ``drmpc.DRMPC``         alpha* of zone atoms drawn from the true noise,
-                                                      radius eps(T0, beta) of the Lemma
-nonlinear      ``drmpc.NonlinearMPC``  learned        none (IPOPT, certainty equivalent)
-open-loop      the paper's wheel plan  learned        none (no solve)
-============== ======================= ============== =================================
+============== ========================== ============== =================================
+name           controller                 alpha          ambiguity set
+============== ========================== ============== =================================
+nominal        ``drmpc.NominalMPC``       learned        none (certainty equivalent)
+nominal-smooth ``drmpc.NominalMPC``       fixed (1,0,0)  none; does not learn
+sample-average ``drmpc.SampleAverageMPC`` learned        learned atoms, radius unused
+drmpc          ``drmpc.DRMPC``            learned        learned atoms and radius eps_hat
+oracle         ``drmpc.DRMPC``            alpha* of zone atoms drawn from the true noise,
+                                                         radius eps(T0, beta) of the Lemma
+nonlinear      ``drmpc.NonlinearMPC``     learned        none (IPOPT, certainty equivalent)
+open-loop      the paper's wheel plan     learned        none (no solve)
+============== ========================== ============== =================================
 """
 
 from __future__ import annotations
