@@ -22,7 +22,14 @@ DOCS = Path(__file__).resolve().parent
 ROOT = DOCS.parent
 sys.path.insert(0, str(DOCS / "_ext"))
 sys.path.insert(0, str(ROOT))      # the packages import whether or not they are pip-installed
-os.environ.setdefault("MPLBACKEND", "Agg")
+# The notebooks' kernels inherit this environment: without MPLBACKEND they draw with
+# ipykernel's inline backend, whose figures are the notebooks' outputs (with Agg, which CI
+# exports for the tests, they would draw nothing). This process draws nothing and uses Agg.
+os.environ.pop("MPLBACKEND", None)
+
+import matplotlib  # noqa: E402
+
+matplotlib.use("Agg")
 
 import drmpc_api  # noqa: E402
 
@@ -82,6 +89,7 @@ html_title = "drmpc"
 html_static_path = ["_static"]
 html_theme_options = {
     "navigation_with_keys": False,
+    "header_links_before_dropdown": 4,
     "show_toc_level": 2,
     "secondary_sidebar_items": ["page-toc"],
     "footer_start": ["copyright"],
@@ -101,7 +109,9 @@ name without a file is skipped (``reliability.md`` may or may not exist yet)."""
 def guide_pages() -> list[str]:
     """Return the Guide's pages: the ``docs/*.md`` files in :data:`GUIDE_ORDER` first."""
     present = sorted(p.stem for p in DOCS.glob("*.md") if p.stem != "index")
-    return [n for n in GUIDE_ORDER if n in present] + [n for n in present if n not in GUIDE_ORDER]
+    ordered = [n for n in GUIDE_ORDER if n in present] + [n for n in present
+                                                          if n not in GUIDE_ORDER]
+    return [f"/docs/{n}" for n in ordered]
 
 
 def _write_api_pages(app) -> None:
@@ -110,8 +120,8 @@ def _write_api_pages(app) -> None:
 
 
 def _fill_guide(app, docname, source) -> None:
-    """Replace the ``GUIDE_PAGES`` line of the index by the Guide's pages."""
-    if docname == root_doc:
+    """Replace the ``GUIDE_PAGES`` line of the Guide's toctree by its pages."""
+    if docname == "docs/guide/index":
         source[0] = source[0].replace("GUIDE_PAGES", "\n".join(guide_pages()))
 
 
