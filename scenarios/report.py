@@ -18,7 +18,8 @@ import pandas as pd
 
 from scenarios.metrics import wilson_interval
 
-__all__ = ["aggregate", "markdown_table", "write_comparison", "write_report"]
+__all__ = ["aggregate", "markdown_table", "summary_lines", "write_campaign_outputs",
+           "write_comparison", "write_report"]
 
 BASELINE = "nominal"
 """Controller against which the paired price of robustness is computed."""
@@ -172,8 +173,22 @@ def write_comparison(rows: Sequence[dict[str, Any]], out: str | Path,
     return table
 
 
-def _summary_lines(g: pd.DataFrame, beta: float | None) -> list[str]:
-    """Write a few sentences answering "what does robustness buy, and what does it cost"."""
+def summary_lines(g: pd.DataFrame, beta: float | None) -> list[str]:
+    """Write a few sentences answering "what does robustness buy, and what does it cost".
+
+    Parameters
+    ----------
+    g : pandas.DataFrame
+        One scenario's rows of :func:`aggregate`.
+    beta : float or None
+        Risk level of the chance constraints.
+
+    Returns
+    -------
+    list of str
+        Markdown bullet lines (``"- ..."``) and a closing blank line; empty without a
+        ``drmpc`` row.
+    """
     rows = g.set_index("controller")
     if "drmpc" not in rows.index:
         return []
@@ -231,7 +246,9 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
     lines = ["# drmpc comparison report", "",
              f"{len(rows)} runs; seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} seeds), paired: "
              "every controller sees the same noise realization for a given seed.",
-             f"Machine: {machine}.", ""]
+             f"Machine: {machine}.", "",
+             "The same report as one page with sortable tables and each run's figures: "
+             "[report.html](report.html).", ""]
     if beta is not None:
         lines += [f"Chance constraints are imposed with beta = {beta}: a robust controller "
                   f"should show a violation rate at most {beta}.", ""]
@@ -246,7 +263,7 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
         "relied on it); *paired Δ* = median over seeds of (controller − nominal).", ""]
     for scenario, g in table.groupby("scenario", sort=False):
         lines += [f"## {scenario}", ""]
-        lines += _summary_lines(g, beta)
+        lines += summary_lines(g, beta)
         lines += [markdown_table(g), ""]
         fig = plot_campaign_rates(g, beta)
         rates_png = out / f"rates_{scenario}.png"
@@ -270,7 +287,10 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
 
 def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str
                            ) -> tuple[pd.DataFrame, Path, dict[str, Path]]:
-    """Comparison tables, first-seed figures and report of a finished campaign.
+    """Comparison tables, first-seed figures and reports of a finished campaign.
+
+    Writes ``comparison.csv``/``.md``, ``figures/<scenario>/``, ``rates_<scenario>.png``,
+    ``report.md`` and ``report.html`` (:func:`scenarios.html_report.write_html_report`).
 
     Parameters
     ----------
@@ -292,6 +312,7 @@ def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str
     """
     from scenarios.campaign import load_run_metrics, run_dir
     from scenarios.errors import ResultFormatError
+    from scenarios.html_report import write_html_report
     from scenarios.plots import save_comparison_figures
     from scenarios.result import ClosedLoopResult
 
@@ -317,4 +338,5 @@ def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str
             figure_dirs[label] = out / "figures" / label
             save_comparison_figures(results, figure_dirs[label])
     report = write_report(out, rows, table, figure_dirs, machine, beta)
+    write_html_report(out, rows, table, figure_dirs, machine, beta)
     return table, report, figure_dirs

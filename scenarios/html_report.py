@@ -1,0 +1,509 @@
+"""The campaign report as one self-contained HTML page, ``report.html``.
+
+Written by :func:`write_html_report` beside ``report.md`` (``drmpc compare`` and ``drmpc
+report`` call it through :func:`scenarios.report.write_campaign_outputs`). The page opens from
+the file system without a server or network: the figures are embedded as PNG data URIs, the
+style and the script (sorting, drill-down) are inline, and nothing is fetched. It is rendered
+by jinja2 from ``scenarios/templates/``.
+
+For each scenario the page shows the summary sentences, the comparison table (sortable; the
+rates with their Wilson 95% intervals), the rate figure, the map with every controller's path
+(first seed), the sections that the slots return, the first seed's clearance and solve-time
+comparisons, and the table of runs. Clicking a run opens its drill-down: its metrics and its
+map, clearance, learning and solve-time figures. Those figures are drawn for at most
+:data:`DRILLDOWN_MAX_RUNS` runs of the campaign (:func:`drilldown_runs`: notable runs first,
+then the lowest seeds), at :data:`DRILLDOWN_DPI`; the other runs show the ``drmpc run``
+command that draws them. That keeps the page near 4 MB and the drawing near 0.6 s of CPU per
+drilled-down run.
+
+Slots (each returns nothing until the feature it shows exists; the page renders whatever they
+return, in place, see :class:`ReportSection`):
+
+* :func:`calibration_section` (issue 7): violation rate when binding against beta, per
+  controller, and the margin ratio;
+* :func:`frontier_section` (issue 7): the risk-performance frontier of a campaign over several
+  betas (``drmpc compare ... --betas``);
+* :func:`planned_path_of` (issue 8): the reference planner's path of a run, drawn on the
+  run's map in the drill-down (the campaign map is :func:`scenarios.plots.plot_map`'s, which
+  draws the planned path itself once it has one).
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import math
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+__all__ = [
+    "DRILLDOWN_DPI",
+    "DRILLDOWN_MAX_RUNS",
+    "CampaignView",
+    "ReportFigure",
+    "ReportSection",
+    "calibration_section",
+    "drilldown_runs",
+    "frontier_section",
+    "planned_path_of",
+    "write_html_report",
+]
+
+DRILLDOWN_MAX_RUNS = 30
+"""Runs of a campaign whose drill-down figures are drawn and embedded."""
+
+DRILLDOWN_DPI = 55
+"""Resolution of the drill-down figures, dots per inch (about 80 KB per run in PNG)."""
+
+RUN_COLUMNS = (
+    ("controller", "controller", "{}", 1.0),
+    ("seed", "seed", "{:d}", 1.0),
+    ("collision", "collision", "{}", 1.0),
+    ("min_clearance", "min clearance (cm)", "{:.1f}", 100.0),
+    ("max_violation_rate", "max violation rate", "{:.4f}", 1.0),
+    ("binding_count", "binding steps", "{:d}", 1.0),
+    ("binding_violation_count", "violations when binding", "{:d}", 1.0),
+    ("reached_goal", "reached goal", "{}", 1.0),
+    ("time_to_goal", "time to goal (s)", "{:.2f}", 1.0),
+    ("path_length", "path length (m)", "{:.2f}", 1.0),
+    ("stalled", "stalled", "{}", 1.0),
+    ("progress", "progress", "{:.2f}", 1.0),
+    ("replans", "replans", "{:d}", 1.0),
+    ("solve_time_median", "solver time (ms)", "{:.2f}", 1e3),
+    ("wall_time_median", "solve wall (ms)", "{:.2f}", 1e3),
+    ("wall_time_p95", "solve wall p95 (ms)", "{:.2f}", 1e3),
+    ("fallback_count", "fallbacks", "{:d}", 1.0),
+    ("eps_hat_median", "median eps_hat (mm)", "{:.3f}", 1e3),
+)
+"""Columns of the table of runs: metric key, header, format, scale. Keys absent from every
+run's ``metrics.json`` are left out (``stalled``, ``progress``, ``replans`` arrive with issue 8)."""
+
+
+@dataclass(frozen=True)
+class ReportFigure:
+    """A figure embedded in the page.
+
+    Attributes
+    ----------
+    title : str
+        Shown above the image and as its alternative text.
+    data_uri : str
+        ``data:image/png;base64,...``.
+    caption : str
+        Optional sentence below the image.
+    """
+
+    title: str
+    data_uri: str
+    caption: str = ""
+
+    @classmethod
+    def from_png(cls, path: str | Path, title: str, caption: str = "") -> ReportFigure:
+        """Embed a PNG file."""
+        data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
+        return cls(title, f"data:image/png;base64,{data}", caption)
+
+    @classmethod
+    def from_matplotlib(cls, fig, title: str, caption: str = "", dpi: float = 80,
+                        close: bool = True) -> ReportFigure:
+        """Embed a matplotlib figure as PNG (closed afterwards unless ``close=False``)."""
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", dpi=dpi)
+        if close:
+            import matplotlib.pyplot as plt
+
+            plt.close(fig)
+        data = base64.b64encode(buffer.getvalue()).decode("ascii")
+        return cls(title, f"data:image/png;base64,{data}", caption)
+
+
+@dataclass(frozen=True)
+class ReportSection:
+    """What a slot returns: a titled block of one scenario's part of the page.
+
+    Attributes
+    ----------
+    title : str
+        Heading of the block.
+    text : sequence of str
+        Paragraphs (plain text; escaped).
+    figures : sequence of ReportFigure
+    table : pandas.DataFrame, optional
+        Shown as a sortable table (numbers with 4 significant digits, NaN as ``–``).
+    """
+
+    title: str
+    text: Sequence[str] = ()
+    figures: Sequence[ReportFigure] = ()
+    table: pd.DataFrame | None = None
+
+
+@dataclass(frozen=True)
+class CampaignView:
+    """What a slot is given: one scenario of a finished campaign.
+
+    Attributes
+    ----------
+    out : pathlib.Path
+        Campaign directory (runs under ``out/runs/<scenario>/<controller>/seed_<seed>``,
+        see :func:`scenarios.campaign.run_dir`).
+    scenario : str
+        Scenario label.
+    rows : list of dict
+        ``metrics.json`` of every finished run of this scenario.
+    table : pandas.DataFrame
+        This scenario's rows of :func:`scenarios.report.aggregate`.
+    beta : float or None
+        Risk level of the chance constraints of the runs (None if unknown).
+    figure_dir : pathlib.Path or None
+        Folder of this scenario's first-seed comparison figures.
+    """
+
+    out: Path
+    scenario: str
+    rows: list[dict[str, Any]]
+    table: pd.DataFrame
+    beta: float | None = None
+    figure_dir: Path | None = None
+
+
+def calibration_section(view: CampaignView) -> ReportSection | None:
+    """Slot (issue 7): the calibration of the chance constraints, where it was computed.
+
+    Expected: for each controller, the violation rate when binding (Wilson 95%) against
+    beta, and the stage-1 margin divided by the oracle-needed margin. Today the campaigns
+    run one beta and record no oracle margin, so there is nothing to show.
+
+    Parameters
+    ----------
+    view : CampaignView
+
+    Returns
+    -------
+    ReportSection or None
+        None: the block is left out of the page.
+    """
+    return None
+
+
+def frontier_section(view: CampaignView) -> ReportSection | None:
+    """Slot (issue 7): the risk-performance frontier of a campaign over several betas.
+
+    Expected: collision rate, violation rate and time to goal against beta for each
+    controller, from campaigns run with ``drmpc compare ... --betas 0.02,0.05,0.1`` (the
+    runs' metrics then carry their beta). Today a campaign has one beta.
+
+    Parameters
+    ----------
+    view : CampaignView
+
+    Returns
+    -------
+    ReportSection or None
+        None: the block is left out of the page.
+    """
+    return None
+
+
+SLOTS: tuple[Callable[[CampaignView], ReportSection | None], ...] = (
+    calibration_section, frontier_section)
+"""The slot functions, in the order their blocks appear (after the map)."""
+
+
+def planned_path_of(result) -> np.ndarray | None:
+    """Slot (issue 8): the reference planner's path of a run, or None.
+
+    Parameters
+    ----------
+    result : scenarios.result.ClosedLoopResult
+
+    Returns
+    -------
+    numpy.ndarray of shape (P, 2), or None
+        Waypoints in metres, drawn dashed on the run's map in the drill-down. Today no run
+        has a planner, so None.
+    """
+    path = getattr(result, "planned_path", None)
+    return None if path is None else np.asarray(path, dtype=float).reshape(-1, 2)
+
+
+def _finite(value) -> bool:
+    try:
+        return value is not None and math.isfinite(float(value))
+    except (TypeError, ValueError):
+        return False
+
+
+def _cell(value, fmt: str, scale: float = 1.0) -> dict[str, str]:
+    """Return a table cell: the text shown and the key it sorts by (blank sorts last)."""
+    if isinstance(value, bool | np.bool_):
+        return {"text": "yes" if value else "no", "sort": "1" if value else "0"}
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return {"text": "–", "sort": ""}
+    if isinstance(value, int | float | np.integer | np.floating):
+        scaled = float(value) * scale
+        try:
+            text = fmt.format(int(round(scaled)) if fmt.endswith("d}") else scaled)
+        except (ValueError, TypeError):
+            text = str(value)
+        return {"text": text, "sort": repr(scaled)}
+    return {"text": str(value), "sort": str(value)}
+
+
+def comparison_columns(table: pd.DataFrame) -> list[tuple[str, str, str, str | None]]:
+    """Columns of the HTML comparison table, from :data:`scenarios.report.COMPARISON_COLUMNS`.
+
+    The ``*_ci`` text columns are dropped; a rate ``<name>_rate`` whose table has
+    ``<name>_ci_low`` and ``<name>_ci_high`` shows its interval in the same cell.
+
+    Returns
+    -------
+    list of tuple
+        ``(key, header, format, interval_base or None)``.
+    """
+    from scenarios.report import COMPARISON_COLUMNS
+
+    out = []
+    for key, head, fmt in COMPARISON_COLUMNS:
+        if key.endswith("_ci") or key not in table.columns:
+            continue
+        base = key.removesuffix("_rate") if key.endswith("_rate") else None
+        if base is not None and not {f"{base}_ci_low", f"{base}_ci_high"} <= set(table.columns):
+            base = None
+        out.append((key, head + (" [95% CI]" if base else ""), fmt, base))
+    return out
+
+
+def _comparison_rows(table: pd.DataFrame, columns) -> list[list[dict[str, str]]]:
+    rows = []
+    for _, r in table.iterrows():
+        cells = []
+        for key, _head, fmt, base in columns:
+            cell = _cell(r[key], fmt)
+            if base is not None and _finite(r[key]):
+                lo, hi = r[f"{base}_ci_low"], r[f"{base}_ci_high"]
+                if _finite(lo) and _finite(hi):
+                    digits = max(3, len(fmt.format(0.0).split(".")[-1]))
+                    cell["interval"] = f"[{lo:.{digits}f}, {hi:.{digits}f}]"
+            cells.append(cell)
+        rows.append(cells)
+    return rows
+
+
+def _generic_table(frame: pd.DataFrame) -> dict[str, Any]:
+    """Return a slot's DataFrame as headers and cells (4 significant digits)."""
+    heads = [str(c) for c in frame.columns]
+    rows = [[_cell(v, "{:.4g}") for v in r] for r in frame.itertuples(index=False)]
+    return {"heads": heads, "rows": rows}
+
+
+def run_id(scenario: str, controller: str, seed: int) -> str:
+    """HTML id of a run's drill-down (``run-three_zones-drmpc-3``)."""
+    return "run-" + re.sub(r"[^A-Za-z0-9_-]+", "_", f"{scenario}-{controller}-{seed}")
+
+
+def _notable(row: dict[str, Any]) -> bool:
+    return bool(row.get("collision")) or not bool(row.get("reached_goal", True)) or bool(
+        row.get("stalled")) or int(row.get("fallback_count") or 0) > 0
+
+
+def drilldown_runs(rows: Sequence[dict[str, Any]], limit: int = DRILLDOWN_MAX_RUNS
+                   ) -> set[tuple[str, str, int]]:
+    """Choose the runs whose drill-down figures are drawn.
+
+    Notable runs first (a collision, the goal not reached, stalled, a fallback), at most half
+    of ``limit``, lowest seeds first; then every run of the lowest seeds, seed by seed, while
+    a whole seed (all its controllers) still fits.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Per-run metrics (``scenario``, ``controller``, ``seed``, ...).
+    limit : int
+        Largest number of runs chosen.
+
+    Returns
+    -------
+    set of tuple
+        ``(scenario, controller, seed)``.
+    """
+    def key(r):
+        return (str(r["scenario"]), str(r["controller"]), int(r["seed"]))
+
+    chosen: set[tuple[str, str, int]] = set()
+    notable = sorted((r for r in rows if _notable(r)), key=lambda r: (int(r["seed"]), key(r)))
+    for r in notable[: limit // 2]:
+        chosen.add(key(r))
+    by_seed: dict[int, list] = {}
+    for r in rows:
+        by_seed.setdefault(int(r["seed"]), []).append(key(r))
+    for seed in sorted(by_seed):
+        new = [k for k in by_seed[seed] if k not in chosen]
+        if len(chosen) + len(new) > limit:
+            break
+        chosen.update(new)
+    return chosen
+
+
+def _run_figures(out: Path, row: dict[str, Any], dpi: float) -> list[ReportFigure]:
+    """Map, clearance, learning and solve-time figures of one run (empty if unreadable)."""
+    from scenarios.campaign import RunSpec, run_dir
+    from scenarios.errors import ResultFormatError
+    from scenarios.plots import plot_clearance, plot_learning, plot_map, plot_solve_times
+    from scenarios.result import ClosedLoopResult
+
+    spec = RunSpec(str(row["scenario"]), str(row["controller"]), int(row["seed"]))
+    try:
+        result = ClosedLoopResult.load(run_dir(out, spec))
+    except (ResultFormatError, OSError):
+        return []
+    fig = plot_map([result])
+    planned = planned_path_of(result)
+    if planned is not None:
+        fig.axes[0].plot(planned[:, 0], planned[:, 1], ls="--", lw=1.2, color="k",
+                         label="planned path")
+    return [
+        ReportFigure.from_matplotlib(fig, "map", dpi=dpi),
+        ReportFigure.from_matplotlib(plot_clearance([result]), "clearance", dpi=dpi),
+        ReportFigure.from_matplotlib(plot_learning(result), "learning", dpi=dpi),
+        ReportFigure.from_matplotlib(plot_solve_times([result]), "solve times", dpi=dpi),
+    ]
+
+
+def _run_metrics(row: dict[str, Any]) -> list[tuple[str, str]]:
+    """Return the run's scalar metrics as (name, text) pairs for the drill-down."""
+    out = []
+    for name, value in row.items():
+        if isinstance(value, list | dict) or name in ("scenario", "controller", "seed"):
+            continue
+        out.append((name, _cell(value, "{:.6g}")["text"]))
+    return out
+
+
+def _scenario_context(out: Path, label: str, rows: list[dict[str, Any]], table: pd.DataFrame,
+                      figure_dir: Path | None, beta: float | None, drilled: set,
+                      dpi: float) -> dict[str, Any]:
+    from scenarios.report import summary_lines
+
+    columns = comparison_columns(table)
+    figures = []
+    rates = out / f"rates_{label}.png"
+    if rates.is_file():
+        figures.append(ReportFigure.from_png(
+            rates, "collision and violation rates (95% intervals)",
+            "Collision rate over runs; per-step violation rates of the worst constraint and "
+            "when binding, pooled over seeds; min clearance (median, bar to the worst run)."))
+    first = {}
+    if figure_dir is not None:
+        for name, title in (("map.png", "map: every controller's path (first seed)"),
+                            ("clearance.png", "clearance over time (first seed)"),
+                            ("solve_times.png", "solve times (first seed)")):
+            if (figure_dir / name).is_file():
+                first[name] = ReportFigure.from_png(figure_dir / name, title)
+    view = CampaignView(out, label, rows, table, beta, figure_dir)
+    slots = [s for s in (slot(view) for slot in SLOTS) if s is not None]
+    slot_blocks = [{"title": s.title, "text": list(s.text), "figures": list(s.figures),
+                    "table": None if s.table is None else _generic_table(s.table)}
+                   for s in slots]
+    present = [c for c in RUN_COLUMNS if any(c[0] in r for r in rows)]
+    order = {name: i for i, name in enumerate(table["controller"])}
+    runs = []
+    for r in sorted(rows, key=lambda r: (order.get(r["controller"], len(order)),
+                                         int(r["seed"]))):
+        key = (label, str(r["controller"]), int(r["seed"]))
+        runs.append({
+            "id": run_id(*key), "controller": r["controller"], "seed": int(r["seed"]),
+            "cells": [_cell(r.get(k), fmt, scale) for k, _h, fmt, scale in present],
+            "figures": _run_figures(out, r, dpi) if key in drilled else [],
+            "metrics": _run_metrics(r),
+            "command": f"drmpc run {label} -c {r['controller']} -s {int(r['seed'])} "
+                       f"-o results/{label}_{r['controller']}_{int(r['seed'])}",
+        })
+    summary = [line.removeprefix("- ") for line in summary_lines(table, beta) if line]
+    return {
+        "label": label, "n_seeds": len({int(r["seed"]) for r in rows}),
+        "summary": summary,
+        "comparison": {"heads": [c[1] for c in columns],
+                       "rows": _comparison_rows(table, columns)},
+        "rates": figures, "map": first.get("map.png"),
+        "first_seed": [first[n] for n in ("clearance.png", "solve_times.png") if n in first],
+        "slots": slot_blocks,
+        "run_heads": [h for _k, h, _f, _s in present], "runs": runs,
+        "n_drilled": sum(bool(run["figures"]) for run in runs),
+    }
+
+
+@dataclass
+class _Page:
+    title: str
+    facts: list[str] = field(default_factory=list)
+    scenarios: list[dict[str, Any]] = field(default_factory=list)
+
+
+def write_html_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.DataFrame,
+                      figure_dirs: dict[str, Path], machine: str, beta: float | None = None,
+                      *, max_drilldown_runs: int = DRILLDOWN_MAX_RUNS,
+                      dpi: float = DRILLDOWN_DPI) -> Path:
+    """Write ``report.html``: one self-contained page for the campaign in ``out``.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        Campaign directory (``rates_<scenario>.png`` and the runs are read from it).
+    rows : sequence of dict
+        Per-run metrics (``metrics.json`` of each finished run).
+    table : pandas.DataFrame
+        From :func:`scenarios.report.aggregate`.
+    figure_dirs : dict
+        Scenario label -> folder of its first-seed comparison figures.
+    machine : str
+        Description of the machine, shown in the header.
+    beta : float, optional
+        Risk level of the chance constraints.
+    max_drilldown_runs : int
+        At most this many runs get drill-down figures (:func:`drilldown_runs`).
+    dpi : float
+        Resolution of the drill-down figures.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out / "report.html"``.
+    """
+    import jinja2
+
+    out = Path(out)
+    rows = list(rows)
+    env = jinja2.Environment(loader=jinja2.PackageLoader("scenarios", "templates"),
+                             autoescape=jinja2.select_autoescape(["html", "j2"]),
+                             undefined=jinja2.StrictUndefined, trim_blocks=True,
+                             lstrip_blocks=True)
+    seeds = sorted({int(r["seed"]) for r in rows})
+    controllers = list(dict.fromkeys(str(r["controller"]) for r in rows))
+    page = _Page("drmpc campaign report")
+    if rows:
+        page.facts = [f"{len(rows)} runs: {len(controllers)} controllers "
+                      f"({', '.join(controllers)}) × {len(seeds)} seeds "
+                      f"({seeds[0]}..{seeds[-1]}), paired: every controller sees the same "
+                      "noise for a given seed.", f"Machine: {machine}."]
+        if beta is not None:
+            page.facts.append(f"Chance constraints at beta = {beta:g}: a robust controller "
+                              f"should violate at most a fraction {beta:g} of the time.")
+    drilled = drilldown_runs(rows, max_drilldown_runs)
+    if not table.empty:
+        for label, g in table.groupby("scenario", sort=False):
+            mine = [r for r in rows if str(r["scenario"]) == label]
+            d = figure_dirs.get(label)
+            page.scenarios.append(_scenario_context(
+                out, str(label), mine, g.reset_index(drop=True),
+                None if d is None else Path(d), beta, drilled, dpi))
+    html = env.get_template("report.html.j2").render(page=page, beta=beta)
+    path = out / "report.html"
+    path.write_text(html, encoding="utf-8")
+    return path
