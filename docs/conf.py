@@ -1,6 +1,7 @@
 """Sphinx configuration of the drmpc documentation site.
 
-Build (from the repository root; ``pip install -e ".[docs]"`` first)::
+Build (from the repository root; ``pip install -e ".[docs]"`` first), then open
+``docs/_build/html/index.html``::
 
     python -m sphinx -W --keep-going -c docs . docs/_build/html
 
@@ -53,7 +54,8 @@ extensions = [
 
 root_doc = "docs/index"
 include_patterns = ["docs/**", "notebooks/*.ipynb", "scenarios/README.md"]
-exclude_patterns = ["docs/_build", "docs/_templates", "docs/_ext", "**/.ipynb_checkpoints",
+exclude_patterns = ["docs/_build", "docs/_templates", "docs/_ext", "docs/_extra",
+                    "**/.ipynb_checkpoints",
                     ".venv", "results"]
 templates_path = [str(DOCS / "_templates")]   # absolute: autosummary reads it from srcdir
 source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
@@ -86,7 +88,8 @@ nitpick_ignore_regex = [
 # --- HTML -----------------------------------------------------------------------------------
 html_theme = "pydata_sphinx_theme"
 html_title = "drmpc"
-html_static_path = ["_static"]
+html_static_path = []
+html_extra_path = ["_extra"]          # index.html at the top of the output, to docs/index.html
 html_theme_options = {
     "navigation_with_keys": False,
     "header_links_before_dropdown": 4,
