@@ -13,8 +13,8 @@ comparisons, and the table of runs. Clicking a run opens its drill-down: its met
 map, clearance, learning and solve-time figures. Those figures are drawn for at most
 :data:`DRILLDOWN_MAX_RUNS` runs of the campaign (:func:`drilldown_runs`: notable runs first,
 then the lowest seeds), at :data:`DRILLDOWN_DPI`; the other runs show the ``drmpc run``
-command that draws them. That keeps the page near 4 MB and the drawing near 0.6 s of CPU per
-drilled-down run.
+command that draws them. Each drilled-down run costs about 0.6 s of CPU (matplotlib) and
+90 KB of page; the README's campaign (5 controllers x 10 seeds) gives a page of about 2.5 MB.
 
 Slots (each returns nothing until the feature it shows exists; the page renders whatever they
 return, in place, see :class:`ReportSection`):
@@ -55,7 +55,7 @@ __all__ = [
     "write_html_report",
 ]
 
-DRILLDOWN_MAX_RUNS = 30
+DRILLDOWN_MAX_RUNS = 20
 """Runs of a campaign whose drill-down figures are drawn and embedded."""
 
 DRILLDOWN_DPI = 55
