@@ -22,7 +22,9 @@ from pathlib import Path
 DOCS = Path(__file__).resolve().parent
 ROOT = DOCS.parent
 sys.path.insert(0, str(DOCS / "_ext"))
-sys.path.insert(0, str(ROOT))      # the packages import whether or not they are pip-installed
+sys.path.insert(0, str(ROOT))      # the packages import whether or not they are pip-installed,
+os.environ["PYTHONPATH"] = os.pathsep.join(   # here and in the notebooks' kernels
+    [str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
 # The notebooks' kernels inherit this environment: without MPLBACKEND they draw with
 # ipykernel's inline backend, whose figures are the notebooks' outputs (with Agg, which CI
 # exports for the tests, they would draw nothing). This process draws nothing and uses Agg.

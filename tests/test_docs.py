@@ -244,3 +244,56 @@ def test_schema_page_lists_every_key_of_every_table(site):
             f"no section lists exactly the keys of {model.__name__}: {sorted(fields)}"
     schema = json.loads((site.html / "scenario.schema.json").read_text())
     assert schema == Scenario.model_json_schema()
+
+
+# --- the generators, without a build (fast) ---------------------------------------------------
+
+@pytest.fixture(scope="module")
+def ext():
+    """The site's own Sphinx extensions (docs/_ext), imported like conf.py does."""
+    pytest.importorskip("sphinx", reason="pip install -e '.[docs]'")
+    sys.path.insert(0, str(REPO_ROOT / "docs" / "_ext"))
+    try:
+        import drmpc_api
+        import scenario_schema
+
+        yield drmpc_api, scenario_schema
+    finally:
+        sys.path.remove(str(REPO_ROOT / "docs" / "_ext"))
+
+
+def test_each_object_is_documented_once_under_the_name_users_import(ext):
+    drmpc_api, _ = ext
+    assert drmpc_api.documented_name("learning.learner.PLearner") == "learning.PLearner"
+    assert drmpc_api.documented_name("learning.learner.PLearner.update") == \
+        "learning.PLearner.update"
+    # ConfigurationError is defined in robots.errors and re-exported by learning and drmpc
+    assert drmpc_api.documented_name("drmpc.ConfigurationError") == "robots.ConfigurationError"
+    # the package attribute scenarios.closed_loop is the function, the page is the module's
+    assert drmpc_api.documented_name("scenarios.closed_loop") == \
+        "scenarios.closed_loop.closed_loop"
+    assert drmpc_api.documented_name("numpy.ndarray") is None
+    here = [m.name for m in drmpc_api.module_members("learning") if m.here]
+    assert "PLearner" in here and "ConfigurationError" not in here
+    # every module of the packages gets a page, private ones excepted
+    modules = drmpc_api.all_modules()
+    assert "scenarios.report" in modules and "scenarios.plots.map" in modules
+    assert not [m for m in modules if "._" in m]
+
+
+def test_schema_generator_covers_every_key_with_its_type_and_default(ext):
+    from scenarios.config import Scenario
+
+    _, schema = ext
+    sections = schema.schema_sections()
+    assert [s.title for s in sections][:3] == ["top-level keys", "[road]", "[[road.edges]]"]
+    text = "\n".join(line for s in sections for line in s.body)
+    for model in _models(Scenario):
+        for name in model.model_fields:
+            assert f"``{name}``" in text, (model.__name__, name)
+    robot = next(s for s in sections if s.title == "[robot]").body
+    row = robot.index("   * - ``wheel_speed_min``")
+    assert robot[row + 1:row + 4] == ["     - float", "     - omitted", "     -  "]
+    learner = next(s for s in sections if s.title == "[learner]").body
+    row = learner.index("   * - ``beta``")
+    assert learner[row + 1:row + 4] == ["     - float", "     - ``0.05``", "     - > 0.0, < 1.0"]
