@@ -8,9 +8,10 @@ Build (from the repository root; ``pip install -e ".[docs]"`` first), then open
 The source directory is the repository root, restricted by ``include_patterns`` to
 ``docs/``, ``notebooks/*.ipynb`` and ``scenarios/README.md``, so that the notebooks and the
 package README are published from where they live (no copies). myst-nb executes every
-notebook at each build (``nb_execution_mode = "force"``) and a failing cell fails the build;
-``-D nb_execution_mode=off`` previews the prose without executing. ``tests/test_docs.py``
-runs this build with ``-W``: the tests execute the notebooks through it.
+notebook at each build (``nb_execution_mode = "force"``); with ``-W`` a failing cell fails
+the build, with its traceback; ``-D nb_execution_mode=off`` previews the prose without
+executing. ``tests/test_docs.py`` runs this build with ``-W``: the tests execute the
+notebooks through it.
 """
 
 from __future__ import annotations
@@ -67,7 +68,9 @@ myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
 nb_execution_mode = "force"
 nb_execution_timeout = 300          # seconds per cell: catches a hang, not a slow machine
-nb_execution_raise_on_error = True  # a failing cell fails the build
+# A failing cell is a warning that shows the cell and its traceback; -W (the README's command,
+# tests/test_docs.py, CI) makes it fail the build, after reporting every failing notebook.
+nb_execution_raise_on_error = False
 nb_execution_show_tb = True
 nb_execution_in_temp = True         # notebooks never write into notebooks/
 nb_merge_streams = True
