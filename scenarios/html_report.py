@@ -427,7 +427,8 @@ def _scenario_context(out: Path, label: str, rows: list[dict[str, Any]], table: 
         })
     summary = [line.removeprefix("- ") for line in summary_lines(table, beta) if line]
     return {
-        "label": label, "n_seeds": len({int(r["seed"]) for r in rows}),
+        "label": label, "anchor": "scenario-" + re.sub(r"[^A-Za-z0-9_-]+", "_", label),
+        "n_seeds": len({int(r["seed"]) for r in rows}),
         "summary": summary,
         "comparison": {"heads": [c[1] for c in columns],
                        "rows": _comparison_rows(table, columns)},

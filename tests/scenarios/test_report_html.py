@@ -34,8 +34,11 @@ from scenarios.html_report import (
     run_id,
 )
 
-bs4 = pytest.importorskip("bs4", reason="beautifulsoup4 comes with the docs extra: "
-                                        "pip install -e '.[dev]'")
+if os.environ.get("DRMPC_REQUIRE_BROWSER") == "1":
+    import bs4  # CI: a missing parser is a failure, not a skip
+else:
+    bs4 = pytest.importorskip("bs4", reason="beautifulsoup4 comes with the docs extra: "
+                                            "pip install -e '.[dev]'")
 
 CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update",
