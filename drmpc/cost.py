@@ -7,16 +7,16 @@ With the decision vector ``z`` of :mod:`drmpc.layout`, the cost is
 ``G`` a fixed sparse matrix, ``g`` the data-dependent targets and ``c`` the exact-penalty
 weights of the slacks. Stacked rows of ``G z - g`` (each term's rows scaled by ``sqrt(w)``):
 
-=========  ========================================  ==================
+=========  ==========================================  ==================================
 term       rows (stages j = 1..N, periods l = 0..N-1)  weight
-=========  ========================================  ==================
+=========  ==========================================  ==================================
 track      ``p_j - ref_j``                              ``w_track``
 terminal   ``p_N - ref_N``                              ``w_terminal``
 heading    ``theta_j - theta_ref_j``                    ``w_heading``
 effort     ``d_l``                                      ``w_effort``
 smooth     ``d_0 - d_prev``, ``d_l - d_{l-1}``          ``w_smooth``
 trust      ``d_l - d_nom_l``                            ``w_trust`` (convex controllers)
-=========  ========================================  ==================
+=========  ==========================================  ==================================
 
 plus ``slack_penalty * sum(slack)``. ``p_j`` are the robot's position components and
 ``theta_j`` its heading component (no heading term for a robot without one). From this one

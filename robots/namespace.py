@@ -61,8 +61,13 @@ def _stack_numpy(components: Sequence[Any]) -> np.ndarray:
     return np.stack(np.broadcast_arrays(*components), axis=-1)
 
 
+def _stack_float(components: Sequence[float]) -> np.ndarray:
+    """Return the components of one point as a float array, shape ``(n,)``."""
+    return np.array(components, dtype=float)
+
+
 #: Python floats (one point; the plant's hot path).
-PYMATH = MathNamespace("math", math.cos, math.sin, _sinc_float, np.array)
+PYMATH = MathNamespace("math", math.cos, math.sin, _sinc_float, _stack_float)
 
 #: numpy arrays broadcast against each other (batches).
 NUMPY = MathNamespace("numpy", np.cos, np.sin, lambda x: np.sinc(np.asarray(x) / np.pi),
