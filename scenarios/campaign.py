@@ -1,9 +1,19 @@
-"""Campaigns: many (scenario, controller, seed) runs on Dask, resumable.
+"""Campaigns: many (scenario, controller, seed) runs on Dask, resumable, keyed by content.
 
-Each run is written to ``<out>/runs/<scenario>/<controller>/seed_<seed>/`` the moment it
+Each run is keyed by ``(scenario digest, controller, seed)`` (:mod:`scenarios.runspec`) and
+written to ``<out>/runs/<name>-<digest[:12]>/<controller>/seed_<seed>/`` the moment it
 finishes, first into a temporary directory that is then renamed, so a directory holding
-``metrics.json`` is always a complete run. Starting the same campaign again skips every run
-already on disk: a killed campaign resumes without losing or recomputing anything.
+``metrics.json`` is always a complete run. Its ``metrics.json`` records the key and the
+code version that computed it (:mod:`scenarios.versioning`).
+
+Starting the same campaign again skips every run already on disk with the same key and
+code version: a killed campaign resumes without losing or recomputing anything. Runs of
+another code version are never mixed in: the campaign refuses, or recomputes them with
+``recompute_stale=True``. Unreadable run folders are quarantined and recomputed
+(:mod:`scenarios.integrity`). Repeated runs are run and counted once.
+
+Each run can have a wall-time limit; a run past it is recorded as timed out (it appears in
+the tables as such) and is retried only under a larger limit.
 
 The runs execute on a Dask cluster: a local cluster of ``n_workers`` processes by default,
 an existing scheduler when given its address, or in this process (``"synchronous"``, for
@@ -13,72 +23,88 @@ tests and single runs).
 from __future__ import annotations
 
 import json
+import logging
 import os
 import shutil
 import time
 import uuid
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
-from scenarios.errors import CampaignError
+from scenarios.config import load_scenario
+from scenarios.errors import CampaignError, ResultFormatError
+from scenarios.integrity import (
+    campaign_lock,
+    check_run_files,
+    discover_specs,
+    inspect_runs,
+    quarantine,
+    read_manifest,
+    timed_out_retry,
+    write_manifest,
+)
+from scenarios.runspec import RunSpec, dedupe, plan_runs, resolve, run_dir
 
-__all__ = ["RunSpec", "load_run_metrics", "parse_seeds", "run_campaign", "run_dir",
-           "run_one", "write_summary"]
+__all__ = ["MAX_SEEDS", "RunSpec", "load_run_metrics", "parse_seeds", "plan_runs",
+           "run_campaign", "run_dir", "run_one", "write_summary"]
+
+log = logging.getLogger(__name__)
 
 RunFunction = Callable[["RunSpec", Path], dict[str, Any]]
 """Signature of a run function: ``(spec, directory) -> metrics``; it must write its
-artefacts (at least nothing, at most anything) into ``directory``."""
+artefacts (at least nothing, at most anything) into ``directory``. It may call
+:func:`scenarios.timeout.check` to honour the run's wall-time limit."""
 
-
-@dataclass(frozen=True)
-class RunSpec:
-    """One run of a campaign.
-
-    Attributes
-    ----------
-    scenario : str
-        Library name or path of the scenario file.
-    controller : str
-        Controller name (see :func:`scenarios.controllers.controller_names`).
-    seed : int
-        Seed of the noise realization.
-    """
-
-    scenario: str
-    controller: str
-    seed: int
-
-    @property
-    def scenario_label(self) -> str:
-        """Name used for the output directory (the file stem for a path)."""
-        return Path(self.scenario).stem if self.scenario.endswith(".toml") else self.scenario
-
-
-def run_dir(out: str | Path, spec: RunSpec) -> Path:
-    """Directory of a finished run: ``<out>/runs/<scenario>/<controller>/seed_<seed>``."""
-    return Path(out) / "runs" / spec.scenario_label / spec.controller / f"seed_{spec.seed:04d}"
+MAX_SEEDS = 100_000
+"""Most seeds one ``--seeds`` argument may name (the list is built in memory)."""
 
 
 def default_run_function(spec: RunSpec, directory: Path) -> dict[str, Any]:
     """Run one closed loop and save its arrays (no figures) into ``directory``."""
     from scenarios.closed_loop import run_scenario
+    from scenarios.timeout import progress_check
+    from scenarios.versioning import scenario_digest
 
-    result = run_scenario(spec.scenario, spec.controller, spec.seed)
+    scenario = spec.config
+    if scenario is None:  # a spec read back from a manifest: the file must be unchanged
+        scenario = load_scenario(spec.scenario)
+        if spec.digest is not None and scenario_digest(scenario) != spec.digest:
+            raise CampaignError(f"{spec.scenario}: changed since the campaign was planned")
+    result = run_scenario(scenario, spec.controller, spec.seed, progress=progress_check)
     result.save(directory)
     return result.metrics
 
 
-def run_one(spec: RunSpec, out: str | Path, run_function: RunFunction | None = None
-            ) -> dict[str, Any]:
+def _stored(final: Path, spec: RunSpec, version: str, wall_limit: float | None
+            ) -> dict[str, Any] | None:
+    """Metrics of a valid run of ``spec`` and ``version`` at ``final``, else None.
+
+    A run recorded as timed out under a smaller limit than ``wall_limit`` does not count.
+    """
+    if not (final / "metrics.json").is_file():
+        return None
+    try:
+        metrics = check_run_files(final)
+    except ResultFormatError:
+        return None
+    found = (metrics["scenario_digest"], metrics["controller"], metrics["seed"])
+    if found != spec.key or metrics["code_version"] != version or \
+            timed_out_retry(metrics, wall_limit):
+        return None
+    return metrics
+
+
+def run_one(spec: RunSpec, out: str | Path, run_function: RunFunction | None = None,
+            wall_limit: float | None = None) -> dict[str, Any]:
     """Execute one run and commit it atomically to :func:`run_dir`.
 
     The run writes into a fresh temporary sibling directory; ``metrics.json`` is written
     last and the directory is then renamed into place, so a partially written run is never
-    mistaken for a finished one.
+    mistaken for a finished one. A valid run of the same key and code version already in
+    place is returned without running; anything else in place is quarantined first.
 
     Parameters
     ----------
@@ -87,27 +113,53 @@ def run_one(spec: RunSpec, out: str | Path, run_function: RunFunction | None = N
         Campaign directory.
     run_function : callable, optional
         ``(spec, directory) -> metrics``; default :func:`default_run_function`.
+    wall_limit : float, optional
+        Wall-time limit of the run, s. A run past it is recorded as timed out:
+        ``metrics.json`` with ``timed_out = true``, ``wall_limit`` and the periods done.
 
     Returns
     -------
     dict
         The run's metrics (as written to ``metrics.json``).
     """
+    from scenarios.timeout import RunTimeout, deadline
+    from scenarios.versioning import code_version
+
+    spec = resolve(spec)
+    version = code_version()
+    out = Path(out)
     final = run_dir(out, spec)
-    if (final / "metrics.json").is_file():
-        return json.loads((final / "metrics.json").read_text())
+    stored = _stored(final, spec, version, wall_limit)
+    if stored is not None:
+        return stored
     run_function = run_function or default_run_function
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = final.parent / f".tmp-{final.name}-{uuid.uuid4().hex[:8]}"
     tmp.mkdir()
     try:
-        metrics = dict(run_function(spec, tmp))
-        metrics.setdefault("scenario", spec.scenario_label)
+        start = time.perf_counter()
+        with deadline(wall_limit):
+            try:
+                metrics = dict(run_function(spec, tmp))
+                metrics["timed_out"] = False
+            except RunTimeout as stop:
+                shutil.rmtree(tmp)
+                tmp.mkdir()
+                metrics = {"timed_out": True, "wall_limit": stop.limit,
+                           "run_wall_time": time.perf_counter() - start,
+                           "periods_done": stop.done, "periods_total": stop.total}
+                log.warning("%s timed out: %s", spec.describe(), stop)
+        metrics["scenario"] = spec.scenario_label
         metrics["controller"] = spec.controller
         metrics["seed"] = spec.seed
+        metrics["scenario_digest"] = spec.key[0]
+        metrics["code_version"] = version
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2))
-        if final.exists():  # a stale incomplete directory without metrics.json
-            shutil.rmtree(final)
+        if final.exists():
+            again = _stored(final, spec, version, wall_limit)
+            if again is not None:  # the same run committed meanwhile (a retried task)
+                return again
+            quarantine(out, final, f"{final}: replaced by a new run of the same key")
         os.replace(tmp, final)
     finally:
         if tmp.exists():
@@ -126,38 +178,65 @@ def _remove_stale_tmp(out: Path, spec: RunSpec) -> None:
 def parse_seeds(text: str) -> list[int]:
     """Parse a seed list: ``"50"`` (seeds 0..49), ``"10:20"`` (10..19) or ``"1,5,7"``.
 
+    At most :data:`MAX_SEEDS` seeds. Repeated seeds are kept here (the campaign drops
+    them with a warning).
+
     Raises
     ------
     CampaignError
-        If the text is none of these forms.
+        If the text is none of these forms, names no seed, a negative seed or too many.
     """
+    raw = text
     text = text.strip()
+    form = "expected a count (50), a range (10:20) or a list (1,5,7)"
     try:
         if "," in text:
-            seeds = [int(s) for s in text.split(",") if s.strip()]
+            parts = [s.strip() for s in text.split(",")]
+            if len(parts) > MAX_SEEDS:
+                raise OverflowError
+            seeds = [int(s) for s in parts if s]
         elif ":" in text:
             lo, hi = (int(s) for s in text.split(":", 1))
+            if hi - lo > MAX_SEEDS:
+                raise OverflowError
             seeds = list(range(lo, hi))
         else:
-            seeds = list(range(int(text)))
+            n = int(text)
+            if n > MAX_SEEDS:
+                raise OverflowError
+            seeds = list(range(n))
     except ValueError:
-        raise CampaignError(f"--seeds {text!r}: expected a count (50), a range (10:20) or a "
-                            "list (1,5,7)") from None
-    if not seeds or any(s < 0 for s in seeds):
-        raise CampaignError(f"--seeds {text!r}: need at least one non-negative seed")
+        raise CampaignError(f"--seeds {raw!r}: {form}") from None
+    except OverflowError:
+        raise CampaignError(f"--seeds {raw!r}: more than {MAX_SEEDS} seeds") from None
+    if not seeds:
+        raise CampaignError(f"--seeds {raw!r}: names no seed ({form})")
+    if any(s < 0 for s in seeds):
+        raise CampaignError(f"--seeds {raw!r}: seeds must be non-negative")
     return seeds
+
+
+def _stale_message(out: Path, stale: Sequence[tuple[RunSpec, str]], version: str) -> str:
+    versions = sorted({v for _, v in stale})
+    return (f"{out}: {len(stale)} run(s) were computed by code version "
+            f"{', '.join(versions)}, not the installed {version} (first: "
+            f"{stale[0][0].describe()}); they are not mixed with new runs. Run again with "
+            "--recompute-stale to recompute them (the old ones move to quarantine/), or "
+            "choose another --out")
 
 
 def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
                  scheduler: str | None = None, n_workers: int = 2,
                  run_function: RunFunction | None = None,
-                 on_done: Callable[[RunSpec, dict[str, Any]], None] | None = None
+                 on_done: Callable[[RunSpec, dict[str, Any]], None] | None = None,
+                 wall_limit: float | None = None, recompute_stale: bool = False
                  ) -> pd.DataFrame:
     """Run every spec not already on disk and return the summary of all of them.
 
     Parameters
     ----------
     specs : iterable of RunSpec
+        Repeats (same key) are dropped with a warning.
     out : str or pathlib.Path
         Campaign directory (created if needed).
     scheduler : str, optional
@@ -172,6 +251,10 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
     on_done : callable, optional
         Called in this process as ``on_done(spec, metrics)`` for every run, including the
         ones found on disk (progress bars).
+    wall_limit : float, optional
+        Per-run wall-time limit, s (None: none).
+    recompute_stale : bool
+        Recompute runs found on disk that another code version computed (default: refuse).
 
     Returns
     -------
@@ -181,63 +264,122 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
     Raises
     ------
     CampaignError
-        If some runs raised; every other run has finished and is saved first.
+        If runs of another code version are on disk (and ``recompute_stale`` is False),
+        another campaign holds the folder, or some runs raised (every other run has
+        finished and is saved first).
     """
-    specs = list(dict.fromkeys(specs))
+    from scenarios.versioning import code_version
+
+    specs = dedupe(specs)
+    if not specs:
+        raise CampaignError("no runs to do")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    todo = []
-    for spec in specs:
-        done = run_dir(out, spec) / "metrics.json"
-        if done.is_file():
-            if on_done is not None:
-                on_done(spec, json.loads(done.read_text()))
-        else:
-            todo.append(spec)
+    version = code_version()
+    with campaign_lock(out):
+        state = inspect_runs(out, specs, code_version=version, wall_limit=wall_limit,
+                             retry_timeouts=True)
+        if state.stale and not recompute_stale:
+            raise CampaignError(_stale_message(out, state.stale, version))
+        for spec, old in state.stale:
+            quarantine(out, run_dir(out, spec), f"computed by code version {old}, "
+                       f"recomputed by {version}")
+        write_manifest(out, specs, version, wall_limit)
+        if on_done is not None:
+            for spec, metrics in state.done:
+                on_done(spec, metrics)
+        todo = state.todo
+        for spec in todo:
             _remove_stale_tmp(out, spec)
-    failures: list[tuple[RunSpec, BaseException]] = []
-    if todo:
-        if scheduler == "synchronous":
-            for spec in todo:
-                try:
-                    metrics = run_one(spec, out, run_function)
-                except Exception as err:  # reported below; the other runs go on
-                    failures.append((spec, err))
-                    continue
-                if on_done is not None:
-                    on_done(spec, metrics)
-        else:
-            failures = _run_on_dask(todo, out, scheduler, n_workers, run_function, on_done)
-    summary = write_summary(out, specs)
+        failures: list[tuple[RunSpec, BaseException]] = []
+        foreign: list[tuple[RunSpec, str]] = []
+
+        def finished(spec: RunSpec, metrics: dict[str, Any]) -> None:
+            if metrics.get("code_version") != version:
+                foreign.append((spec, str(metrics.get("code_version"))))
+            if on_done is not None:
+                on_done(spec, metrics)
+
+        if todo:
+            if scheduler == "synchronous":
+                for spec in todo:
+                    try:
+                        metrics = run_one(spec, out, run_function, wall_limit)
+                    except Exception as err:  # reported below; the other runs go on
+                        failures.append((spec, err))
+                        continue
+                    finished(spec, metrics)
+            else:
+                failures = _run_on_dask(todo, out, scheduler, n_workers, run_function,
+                                        finished, wall_limit)
+        summary = write_summary(out, specs)
     if failures:
         spec, err = failures[0]
         raise CampaignError(
             f"{len(failures)} of {len(todo)} runs failed (the others are saved; fix and run "
-            f"again to resume); first: {spec.scenario_label}/{spec.controller}/seed "
-            f"{spec.seed}: {type(err).__name__}: {err}")
+            f"again to resume); first: {spec.describe()}: {type(err).__name__}: {err}")
+    if foreign:
+        raise CampaignError(
+            f"{len(foreign)} run(s) were computed by workers running code version "
+            f"{foreign[0][1]}, not this process's {version}: install the same drmpc on the "
+            "workers (these runs are not in the tables)")
     return summary
+
+
+def _start_local_cluster(n_workers: int):
+    """Start a local cluster whose workers ignore the terminal's Ctrl-C.
+
+    A Ctrl-C in the terminal reaches the whole process group; the workers are stopped by
+    this process instead, so they never print tracebacks of their own. SIGINT is blocked
+    in this thread while the workers are spawned (they inherit the mask), and a Ctrl-C
+    that arrives meanwhile is delivered (as KeyboardInterrupt) once the mask is restored.
+    """
+    import signal
+
+    from distributed import LocalCluster
+
+    blocked = hasattr(signal, "pthread_sigmask")
+    if blocked:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    cluster = None
+    try:
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=40)
+    finally:
+        if blocked:
+            try:
+                signal.pthread_sigmask(signal.SIG_SETMASK, old)
+            except KeyboardInterrupt:
+                if cluster is not None:
+                    cluster.close()
+                raise
+    return cluster
 
 
 def _run_on_dask(todo: Sequence[RunSpec], out: Path, scheduler: str | None, n_workers: int,
                  run_function: RunFunction | None,
-                 on_done: Callable[[RunSpec, dict[str, Any]], None] | None
-                 ) -> list[tuple[RunSpec, BaseException]]:
-    from distributed import Client, LocalCluster, as_completed
+                 finished: Callable[[RunSpec, dict[str, Any]], None],
+                 wall_limit: float | None) -> list[tuple[RunSpec, BaseException]]:
+    from distributed import Client, as_completed
 
     cluster = None
-    if scheduler is None:
-        if n_workers < 1:
-            raise CampaignError(f"--workers must be >= 1, got {n_workers}")
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40)
-        client = Client(cluster)
-    else:
-        try:
-            client = Client(scheduler, timeout=10)
-        except OSError as err:
-            raise CampaignError(f"--scheduler {scheduler}: cannot connect: {err}") from None
+    client = None
     try:
-        futures = {client.submit(run_one, spec, str(out.resolve()), run_function,
+        if scheduler is None:
+            if n_workers < 1:
+                raise CampaignError(f"--workers must be >= 1, got {n_workers}")
+            cluster = _start_local_cluster(n_workers)
+            client = Client(cluster)
+        else:
+            from scenarios.preflight import probe_scheduler
+
+            probe_scheduler(scheduler)
+            try:
+                client = Client(scheduler, timeout=10)
+            except (OSError, MemoryError, ValueError, TypeError) as err:
+                raise CampaignError(f"--scheduler {scheduler}: cannot connect: "
+                                    f"{type(err).__name__}: {err}") from None
+        futures = {client.submit(run_one, spec, str(out.resolve()), run_function, wall_limit,
                                  key=f"run-{spec.scenario_label}-{spec.controller}-{spec.seed}-"
                                      f"{time.time_ns()}", pure=False): spec for spec in todo}
         failures = []
@@ -248,27 +390,60 @@ def _run_on_dask(todo: Sequence[RunSpec], out: Path, scheduler: str | None, n_wo
             except Exception as err:  # reported by the caller
                 failures.append((spec, err))
                 continue
-            if on_done is not None:
-                on_done(spec, metrics)
+            finished(spec, metrics)
         return failures
     finally:
-        client.close()
+        if client is not None:
+            client.close()
         if cluster is not None:
             cluster.close()
 
 
-def load_run_metrics(out: str | Path, specs: Iterable[RunSpec] | None = None) -> list[dict]:
-    """Read ``metrics.json`` of the given specs (default: every finished run under ``out``)."""
-    out = Path(out)
+def _specs_of(out: Path, specs: Iterable[RunSpec] | None) -> tuple[list[RunSpec], str | None]:
+    """Return the specs and the code version the tables of ``out`` are built from."""
+    manifest = read_manifest(out)
     if specs is None:
-        paths = sorted((out / "runs").glob("*/*/seed_*/metrics.json"))
-    else:
-        paths = [run_dir(out, s) / "metrics.json" for s in specs]
-    rows = []
-    for path in paths:
-        if path.is_file():
-            rows.append(json.loads(path.read_text()))
-    return rows
+        manifest = manifest or discover_specs(out)
+        return manifest.specs, manifest.code_version or None
+    specs = dedupe(specs)
+    if manifest is not None and {s.key for s in specs} <= {s.key for s in manifest.specs}:
+        return specs, manifest.code_version
+    from scenarios.versioning import code_version
+
+    return specs, code_version()
+
+
+def load_run_metrics(out: str | Path, specs: Iterable[RunSpec] | None = None) -> list[dict]:
+    """Read the metrics of the valid, current runs of a campaign.
+
+    Only runs whose key and code version match are returned; unreadable run folders are
+    quarantined (with a warning naming the bad file), runs of another version or not on
+    disk are left out with a warning.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        Campaign directory.
+    specs : iterable of RunSpec, optional
+        The runs (repeats dropped). Default: those of the folder's manifest
+        (``campaign.json``), or, without one, every keyed run found under ``out/runs``.
+
+    Returns
+    -------
+    list of dict
+        One ``metrics.json`` per run, in the order of ``specs``.
+    """
+    out = Path(out)
+    specs, version = _specs_of(out, specs)
+    state = inspect_runs(out, specs, code_version=version)
+    if state.stale:
+        log.warning("%d run(s) of another code version are left out of the tables (first: "
+                    "%s)", len(state.stale), state.stale[0][0].describe())
+    missing = len(state.missing) + len(state.retry)
+    if missing:
+        log.warning("%d of %d run(s) are not on disk and are left out of the tables; run "
+                    "`drmpc compare` again to complete them", missing, len(specs))
+    return [metrics for _, metrics in state.done]
 
 
 def write_summary(out: str | Path, specs: Iterable[RunSpec] | None = None) -> pd.DataFrame:
@@ -277,7 +452,7 @@ def write_summary(out: str | Path, specs: Iterable[RunSpec] | None = None) -> pd
     Returns
     -------
     pandas.DataFrame
-        One row per finished run; scalar metrics as columns (lists and dicts as JSON text).
+        One row per valid run; scalar metrics as columns (lists and dicts as JSON text).
     """
     out = Path(out)
     rows = []

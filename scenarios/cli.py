@@ -1,21 +1,107 @@
-"""The ``drmpc`` command line (console script ``drmpc = scenarios.cli:main``)."""
+"""The ``drmpc`` command line (console script ``drmpc = scenarios.cli:main``).
+
+Conventions: an input error (a scenario file, an option) prints one line per problem that
+names the file and field or the option, and exits with code 2 before anything is written;
+Ctrl-C exits with code 130 (finished runs are kept); ``--json`` prints machine-readable
+output on stdout (everything else goes to stderr); ``-v/--verbose`` and ``-q/--quiet`` set
+the level of the libraries' ``logging`` (warnings by default); ``drmpc --version``.
+"""
 
 from __future__ import annotations
 
+import json
+import logging
+import math
 import platform
+import sys
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
 app = typer.Typer(help="drmpc: P-Learning of uncertain environments and a DR-CVaR MPC.",
-                  no_args_is_help=True, add_completion=False)
+                  no_args_is_help=True, add_completion=False, rich_markup_mode=None)
+
+LIBRARY_LOGGERS = ("scenarios", "learning", "drmpc", "robots")
+"""Loggers of the libraries, configured by ``-v/--verbose`` and ``-q/--quiet``."""
+
+
+class _StderrHandler(logging.Handler):
+    """Write records to the current ``sys.stderr`` (test runners replace it)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            sys.stderr.write(self.format(record) + "\n")
+        except Exception:  # noqa: BLE001  (logging must never raise)
+            self.handleError(record)
+
+
+class _Formatter(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        prefix = "" if record.levelno == logging.INFO else f"{record.levelname.lower()}: "
+        return prefix + record.getMessage()
+
+
+_HANDLER = _StderrHandler()
+_HANDLER.setFormatter(_Formatter())
+
+
+def configure_logging(verbose: int = 0, quiet: bool = False) -> None:
+    """Route the libraries' logging to stderr at the level the flags ask for.
+
+    Parameters
+    ----------
+    verbose : int
+        0: warnings; 1: also progress (info); 2 or more: debug.
+    quiet : bool
+        Errors only (wins over ``verbose``).
+    """
+    level = logging.ERROR if quiet else max(logging.DEBUG, logging.WARNING - 10 * verbose)
+    for name in LIBRARY_LOGGERS:
+        logger = logging.getLogger(name)
+        logger.setLevel(level)
+        if _HANDLER not in logger.handlers:
+            logger.addHandler(_HANDLER)
+        logger.propagate = False
+
+
+def _version_callback(value: bool) -> None:
+    if value:
+        from importlib.metadata import PackageNotFoundError, version
+
+        from scenarios.versioning import code_version
+
+        try:
+            v = version("drmpc")
+        except PackageNotFoundError:
+            v = "unknown"
+        typer.echo(f"drmpc {v} (code version {code_version()})")
+        raise typer.Exit()
+
+
+Verbose = Annotated[int, typer.Option("--verbose", "-v", count=True,
+                                      help="More messages on stderr (-v progress, -vv debug).")]
+Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="Errors only.")]
 
 
 @app.callback()
-def _root() -> None:
+def _root(
+    version: Annotated[bool, typer.Option("--version", callback=_version_callback,
+                                          is_eager=True, help="Print the version and exit.")
+                       ] = False,
+    verbose: Verbose = 0,
+    quiet: Quiet = False,
+) -> None:
     """Drmpc: P-Learning of uncertain environments and a DR-CVaR MPC."""
+    configure_logging(verbose, quiet)
+
+
+def _command_logging(verbose: int, quiet: bool) -> None:
+    """Apply a command's own ``-v``/``-q`` (otherwise those given before it hold)."""
+    if verbose or quiet:
+        configure_logging(verbose, quiet)
+
 
 
 @app.command("reproduce-paper")
@@ -73,15 +159,22 @@ def reproduce_paper(
 app.info.epilog = (
     "Start with `drmpc compare` (default scenario three_zones, 5 controllers, 10 paired "
     "seeds; pictures in results/compare/report.md). SCENARIO is a library name (`drmpc "
-    "scenarios`) or a scenario .toml file; an invalid file is rejected with its file, field "
-    "and problem (exit code 2). Controllers: nominal, nominal-smooth, sample-average, drmpc, "
-    "oracle, nonlinear, open-loop. `drmpc COMMAND --help` explains each command."
+    "scenarios`) or a scenario .toml file; an invalid file or option is rejected with one "
+    "line naming the file and field or the option (exit code 2), before anything is "
+    "written. Controllers: nominal, nominal-smooth, sample-average, drmpc, oracle, "
+    "nonlinear, open-loop. `drmpc COMMAND --help` explains each command."
 )
 
 from scenarios.controllers import COMPARE_DEFAULT  # noqa: E402  (light: no solver import)
 
 _SCENARIO_HELP = ("Library scenario name (see `drmpc scenarios`) or path to a scenario .toml "
                   "file.")
+DEFAULT_RUN_TIMEOUT = 1800.0
+"""Default per-run wall-time limit of ``drmpc compare``, s."""
+EXIT_INPUT = 2
+"""Exit code of an input error (file, field or option)."""
+EXIT_INTERRUPTED = 130
+"""Exit code after Ctrl-C."""
 
 
 def _headless_plots() -> None:
@@ -97,35 +190,106 @@ def _machine() -> str:
     return f"{platform.platform()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
 
 
-def _fail(exc: Exception) -> typer.Exit:
-    """Print an input error (no traceback) and return the exit with code 2."""
-    import sys
+def _fail(exc: BaseException, code: int = EXIT_INPUT) -> typer.Exit:
+    """Print an error (one plain line per problem, no traceback); return the exit."""
+    for line in str(exc).splitlines() or [type(exc).__name__]:
+        sys.stderr.write(f"error: {line}\n")
+    return typer.Exit(code=code)
 
-    from rich.console import Console
 
-    Console(file=sys.stderr).print(f"[red]error:[/red] {exc}", markup=True, highlight=False)
-    return typer.Exit(code=2)
+def _interrupted(out: Path | None) -> typer.Exit:
+    where = f"; finished runs are kept in {out} and the same command resumes" if out else ""
+    sys.stderr.write(f"interrupted{where}\n")
+    return typer.Exit(code=EXIT_INTERRUPTED)
+
+
+def _jsonable(value: Any) -> Any:
+    """Plain JSON values: NaN and inf become null, numpy scalars Python numbers."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, str):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _print_json(data: Any) -> None:
+    sys.stdout.write(json.dumps(_jsonable(data), indent=2) + "\n")
+
+
+def parse_controllers(text: str) -> list[str]:
+    """Parse ``--controllers``: comma-separated known names (repeats kept for the warning).
+
+    Raises
+    ------
+    CampaignError
+        If no name is given or one is unknown.
+    """
+    from scenarios.controllers import get_spec
+    from scenarios.errors import CampaignError
+
+    names = [c.strip() for c in text.split(",") if c.strip()]
+    if not names:
+        raise CampaignError(f"--controllers {text!r}: names no controller (e.g. "
+                            f"--controllers {','.join(COMPARE_DEFAULT[:2])})")
+    for name in names:
+        try:
+            get_spec(name)
+        except CampaignError as err:
+            raise CampaignError(f"--controllers: {err}") from None
+    return names
 
 
 @app.command("scenarios")
-def scenarios_command() -> None:
+def scenarios_command(
+    as_json: Annotated[bool, typer.Option("--json", help="Print the list as JSON.")] = False,
+    verbose: Verbose = 0,
+    quiet: Quiet = False,
+) -> None:
     """List the scenarios shipped in the library (the default first)."""
     from rich.console import Console
 
     from scenarios.config import load_scenario
+    from scenarios.errors import ScenarioPackageError
     from scenarios.library import DEFAULT_SCENARIO, library_dir, list_scenarios
 
-    console = Console()
+    _command_logging(verbose, quiet)
+    entries = []
+    for entry in list_scenarios():
+        item: dict[str, Any] = {"name": entry.name, "description": entry.description,
+                                "path": str(entry.path), "default": entry.name ==
+                                DEFAULT_SCENARIO}
+        try:
+            sc = load_scenario(entry.path)
+        except ScenarioPackageError as err:
+            item["error"] = str(err)
+        else:
+            item.update({
+                "zones": [{"name": z.name, "e": list(z.e)} for z in sc.zones],
+                "obstacles": len(sc.obstacles), "duration": sc.timing.duration,
+                "goal": list(sc.goal.position), "has_path": sc.goal.path is not None,
+                "controller_default": sc.controller.default})
+        entries.append(item)
+    if as_json:
+        _print_json({"library": str(library_dir()), "scenarios": entries})
+        return
+    console = Console(highlight=False)
     console.print(f"scenario library ({library_dir()}); use a name wherever SCENARIO is "
                   "asked, or copy a file and edit it\n")
-    for entry in list_scenarios():
-        sc = load_scenario(entry.path)
-        zones = ", ".join(f"{z.name} e=({z.e[0]:g}, {z.e[1]:g})" for z in sc.zones) or "none"
-        tag = " [green](default)[/green]" if entry.name == DEFAULT_SCENARIO else ""
-        console.print(f"[bold]{entry.name}[/bold]{tag}: {entry.description}")
-        console.print(f"    zones: {zones}; {len(sc.obstacles)} obstacles; "
-                      f"{sc.timing.duration:g} s; controller for `drmpc run`: "
-                      f"{sc.controller.default}", highlight=False)
+    for item in entries:
+        tag = " [green](default)[/green]" if item["default"] else ""
+        console.print(f"[bold]{item['name']}[/bold]{tag}: {item['description']}")
+        if "error" in item:
+            console.print(f"    [red]invalid:[/red] {item['error']}")
+            continue
+        zones = ", ".join(f"{z['name']} e=({z['e'][0]:g}, {z['e'][1]:g})"
+                          for z in item["zones"]) or "none"
+        console.print(f"    zones: {zones}; {item['obstacles']} obstacles; "
+                      f"{item['duration']:g} s; controller for `drmpc run`: "
+                      f"{item['controller_default']}")
 
 
 @app.command("run", help=(
@@ -142,52 +306,68 @@ def run_command(
         "drmpc, oracle, nonlinear, open-loop. Default: the scenario's [controller] default."
     )] = None,
     seed: Annotated[int, typer.Option("--seed", "-s", help="Seed of the noise realization.",
-                                      min=0)] = 0,
+                                      min=0, max=2**63 - 1)] = 0,
     out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path(
         "results/run"),
     gif: Annotated[bool, typer.Option("--gif/--no-gif", help="Also write an animated GIF.")
                    ] = False,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write PNG figures.")
                        ] = True,
+    verbose: Verbose = 0,
+    quiet: Quiet = False,
 ) -> None:
     """Run one closed loop and write its arrays, figures and metrics.json."""
-    import json
-
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from scenarios.build import check_buildable
     from scenarios.closed_loop import closed_loop
     from scenarios.config import load_scenario
-    from scenarios.controllers import build_controller
-    from scenarios.errors import ScenarioPackageError
+    from scenarios.controllers import build_controller, get_spec
+    from scenarios.errors import CampaignError, ScenarioPackageError
+    from scenarios.preflight import check_output_dir
 
-    console = Console()
+    _command_logging(verbose, quiet)
+    console = Console(highlight=False, quiet=quiet)
     try:
         sc = load_scenario(scenario)
-        name = controller or sc.controller.default
+        name = sc.controller.default if controller is None else controller.strip()
+        try:
+            get_spec(name)
+        except CampaignError as err:
+            raise CampaignError(f"--controller: {err}") from None
         check_buildable(sc, [name])
+        check_output_dir(out)
         built = build_controller(name, sc, seed=seed)
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
-    with Progress(TextColumn(f"{sc.name} / {name} / seed {seed}"), BarColumn(),
-                  TextColumn("{task.completed}/{task.total} MPC periods"),
-                  TimeRemainingColumn(), console=console, transient=True) as bar:
-        task = bar.add_task("run", total=sc.timing.n_periods)
-        result = closed_loop(sc, built, seed,
-                             progress=lambda j, total: bar.update(task, completed=j))
-    out.mkdir(parents=True, exist_ok=True)
-    result.save(out)
-    result.to_dataframe().to_csv(out / "timeseries.csv")
-    metrics = result.metrics
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    written = ["result.npz", "result.json", "timeseries.csv", "metrics.json"]
-    if figures:
-        _headless_plots()
-        from scenarios.plots import save_run_figures
+    except KeyboardInterrupt:
+        raise _interrupted(None) from None
+    try:
+        with Progress(TextColumn(f"{sc.name} / {name} / seed {seed}"), BarColumn(),
+                      TextColumn("{task.completed}/{task.total} MPC periods"),
+                      TimeRemainingColumn(), console=console, transient=True) as bar:
+            task = bar.add_task("run", total=sc.timing.n_periods)
+            result = closed_loop(sc, built, seed,
+                                 progress=lambda j, total: bar.update(task, completed=j))
+    except KeyboardInterrupt:
+        raise _interrupted(None) from None
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        result.save(out)
+        result.to_dataframe().to_csv(out / "timeseries.csv")
+        metrics = result.metrics
+        (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+        written = ["result.npz", "result.json", "timeseries.csv", "metrics.json"]
+        if figures:
+            _headless_plots()
+            from scenarios.plots import save_run_figures
 
-        with console.status("drawing figures"):
-            written += [p.name for p in save_run_figures(result, out, gif=gif)]
+            with console.status("drawing figures"):
+                written += [p.name for p in save_run_figures(result, out, gif=gif)]
+    except OSError as exc:
+        raise _fail(f"--out {out}: cannot write: {exc}", code=1) from None
+
     def show(key, fmt, scale=1.0, none="–"):
         value = metrics[key]
         return none if value is None else fmt.format(scale * value)
@@ -203,57 +383,92 @@ def run_command(
     console.print(f"wrote {', '.join(written)} to {out.resolve()}")
 
 
-def _write_comparison_outputs(out: Path, specs, console) -> None:
+def _count(value: Any, n: Any) -> str:
+    """``"k/n"`` from a rate and a count (``"–"`` when there were no runs)."""
+    try:
+        return f"{round(float(value) * int(n))}/{int(n)}"
+    except (TypeError, ValueError, OverflowError):
+        return "–"
+
+
+def _write_comparison_outputs(out: Path, specs, console, as_json: bool = False) -> None:
     """Comparison table, first-seed figures and report of a finished campaign."""
     from rich.table import Table
 
     from scenarios.report import write_campaign_outputs
+    from scenarios.versioning import code_version
 
     _headless_plots()
     with console.status("writing tables, figures and report"):
         table, report, figure_dirs = write_campaign_outputs(out, specs, _machine())
+    files = {"report": str(report.resolve()),
+             "comparison_md": str((out / "comparison.md").resolve()),
+             "comparison_csv": str((out / "comparison.csv").resolve()),
+             "summary_csv": str((out / "summary.csv").resolve()),
+             "figures": {k: str(Path(d).resolve()) for k, d in figure_dirs.items()}}
+    if as_json:
+        _print_json({"out": str(out.resolve()), "code_version": code_version(),
+                     "runs": len(specs),
+                     "comparison": table.to_dict(orient="records") if not table.empty else [],
+                     "files": files})
+        return
+    if table.empty:
+        console.print("no finished runs to compare")
+        return
     for scenario, g in table.groupby("scenario", sort=False):
         show = Table(title=f"{scenario}: {int(g['n_runs'].max())} paired seeds "
                            "(full table: comparison.md)")
-        for head in ("controller", "coll.", "max viol.", "viol. bind.", "min clear. cm",
-                     "t goal s", "Δ length m", "solve ms"):
+        heads = ["controller", "coll.", "max viol.", "viol. bind.", "min clear. cm",
+                 "t goal s", "Δ length m", "solve ms"]
+        timed = "timed_out" in g and g["timed_out"].fillna(0).sum() > 0
+        if timed:
+            heads.append("timed out")
+        for head in heads:
             show.add_column(head, justify="left" if head == "controller" else "right",
                             no_wrap=head == "controller")
         for _, r in g.iterrows():
             def num(value, fmt):
-                return "–" if value != value else fmt.format(value)
-            show.add_row(
-                r["controller"], f"{round(r['collision_rate'] * r['n_runs'])}/{r['n_runs']}",
-                num(r["max_constraint_violation_rate"], "{:.4f}"),
-                num(r["binding_violation_rate"], "{:.2f}"),
-                num(100 * r["min_clearance_min"], "{:.1f}"),
-                num(r["time_to_goal_median"], "{:.2f}"),
-                num(r["path_length_vs_baseline"], "{:+.2f}"),
-                num(r["wall_time_median"], "{:.1f}"))
+                try:
+                    return "–" if value != value else fmt.format(value)
+                except (TypeError, ValueError):
+                    return "–"
+            cells = [
+                r["controller"], _count(r["collision_rate"], r["n_runs"]),
+                num(r.get("max_constraint_violation_rate"), "{:.4f}"),
+                num(r.get("binding_violation_rate"), "{:.2f}"),
+                num(100 * r.get("min_clearance_min", math.nan), "{:.1f}"),
+                num(r.get("time_to_goal_median"), "{:.2f}"),
+                num(r.get("path_length_vs_baseline"), "{:+.2f}"),
+                num(r.get("wall_time_median"), "{:.1f}")]
+            if timed:
+                cells.append(str(int(r.get("timed_out", 0) or 0)))
+            show.add_row(*cells)
         console.print(show)
     console.print("coll.: runs with any body penetration; max viol.: per-step violation rate "
                   "of the worst chance constraint; viol. bind.: the same on steps where the "
                   "plan rode the constraint; Δ length: paired median vs nominal.")
-    console.print(f"report: {report.resolve()}")
-    console.print(f"tables: {(out / 'comparison.md').resolve()}, "
-                  f"{(out / 'comparison.csv').resolve()}, {(out / 'summary.csv').resolve()}")
-    for label, d in figure_dirs.items():
-        console.print(f"figures ({label}): {d.resolve()}/map.png, clearance.png, "
-                      "solve_times.png")
+    console.print(f"report: {files['report']}")
+    console.print(f"tables: {files['comparison_md']}, {files['comparison_csv']}, "
+                  f"{files['summary_csv']}")
+    for label, d in files["figures"].items():
+        console.print(f"figures ({label}): {d}/map.png, clearance.png, solve_times.png")
 
 
 @app.command("compare", help=(
     "Compare controllers on paired seeds (every controller sees the same noise for a given "
     "seed): a resumable campaign on Dask.\n\n"
     "Every (scenario, controller, seed) run is written to OUT/runs/... as soon as it "
-    "finishes; run the same command again to resume a killed campaign (finished runs are "
-    "neither lost nor recomputed). With --scheduler the workers of that cluster run the "
-    "runs: they need this package installed and must see OUT and any scenario file at the "
-    "same path (a shared file system).\n\n"
+    "finishes, keyed by the scenario's content (a digest) and recording the code version; "
+    "run the same command again to resume a killed campaign (finished runs are neither lost "
+    "nor recomputed). Runs of another code version are never mixed in: the command refuses "
+    "(or recomputes them with --recompute-stale). Repeated seeds, controllers or scenarios "
+    "are run and counted once. A run past --run-timeout is recorded as timed out. With "
+    "--scheduler the workers of that cluster run the runs: they need the same drmpc "
+    "installed.\n\n"
     "Writes summary.csv (one row per run), comparison.md and comparison.csv (pooled per "
-    "controller, Wilson 95% intervals), report.md with the rate plots, and "
-    "OUT/figures/<scenario>/ (map with every controller's path, clearance, solve-time "
-    "histogram, for the first seed)."))
+    "controller, Wilson 95% intervals), report.md with the rate plots, campaign.json (the "
+    "runs of this campaign, for `drmpc report`) and OUT/figures/<scenario>/ (map with every "
+    "controller's path, clearance, solve-time histogram, for the first seed)."))
 def compare_command(
     scenario: Annotated[list[str] | None, typer.Argument(
         help=_SCENARIO_HELP + " Several may be given.")] = None,
@@ -269,7 +484,21 @@ def compare_command(
         "--scheduler", help="Address of a running Dask scheduler (tcp://host:8786); "
         "'synchronous' runs in this process. Default: a local cluster of --workers.")] = None,
     workers: Annotated[int, typer.Option("--workers", help="Workers of the local cluster.",
-                                         min=1)] = 2,
+                                         min=1, max=1024)] = 2,
+    run_timeout: Annotated[float, typer.Option(
+        "--run-timeout", help="Wall-time limit of one run, s (0: none). A run past it is "
+        "recorded as timed out, and retried only under a larger limit.")
+    ] = DEFAULT_RUN_TIMEOUT,
+    recompute_stale: Annotated[bool, typer.Option(
+        "--recompute-stale", help="Recompute runs in OUT computed by another code version "
+        "(default: refuse).")] = False,
+    max_runs: Annotated[int, typer.Option(
+        "--max-runs", help="Refuse campaigns of more runs than this.", min=1)] = 10_000,
+    as_json: Annotated[bool, typer.Option(
+        "--json", help="Print the comparison as JSON on stdout (progress on stderr).")
+    ] = False,
+    verbose: Verbose = 0,
+    quiet: Quiet = False,
 ) -> None:
     """Compare controllers on paired seeds: a resumable campaign on Dask."""
     from rich.console import Console
@@ -283,58 +512,107 @@ def compare_command(
     )
 
     from scenarios.build import check_buildable
-    from scenarios.campaign import RunSpec, parse_seeds, run_campaign
-    from scenarios.config import load_scenario
-    from scenarios.errors import ScenarioPackageError
+    from scenarios.campaign import parse_seeds, plan_runs, run_campaign
+    from scenarios.errors import CampaignError, ScenarioPackageError
     from scenarios.library import DEFAULT_SCENARIO
+    from scenarios.preflight import (
+        check_output_dir,
+        check_run_count,
+        parse_scheduler,
+        probe_scheduler,
+    )
 
-    console = Console()
+    _command_logging(verbose, quiet)
+    console = Console(stderr=as_json, highlight=False, quiet=quiet)
     names = scenario or [DEFAULT_SCENARIO]
+    remote = scheduler is not None and scheduler.strip() != "synchronous"
     try:
-        ctrl_names = [c.strip() for c in controllers.split(",") if c.strip()]
-        for name in names:
-            check_buildable(load_scenario(name), ctrl_names)
+        ctrl_names = parse_controllers(controllers)
         seed_list = parse_seeds(seeds)
+        if not (math.isfinite(run_timeout) and run_timeout >= 0):
+            raise CampaignError(f"--run-timeout {run_timeout}: give seconds >= 0 (0: none)")
+        if remote:
+            parse_scheduler(scheduler)
+        specs = plan_runs(names, ctrl_names, seed_list)
+        configs = {s.key[0]: s.config for s in specs}
+        for config in configs.values():
+            check_buildable(config, sorted(set(ctrl_names)))
+        seconds = sum(c.timing.duration for c in configs.values()) / len(configs)
+        check_run_count(len(specs), max_runs, seconds, 1 if scheduler == "synchronous"
+                        else workers)
+        check_output_dir(out)
+        if remote:
+            probe_scheduler(scheduler)
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
-    # a file is passed to the workers by absolute path (they may run elsewhere)
-    names = [str(Path(n).resolve()) if Path(n).is_file() else n for n in names]
-    specs = [RunSpec(n, c, k) for n in names for c in ctrl_names for k in seed_list]
-    out.mkdir(parents=True, exist_ok=True)
+    except KeyboardInterrupt:
+        raise _interrupted(None) from None
     t0 = time.perf_counter()
-    with Progress(TextColumn("[bold]campaign[/bold]"), BarColumn(), MofNCompleteColumn(),
-                  TextColumn("runs"), TimeElapsedColumn(), TimeRemainingColumn(),
-                  console=console) as bar:
-        task = bar.add_task("runs", total=len(specs))
-        try:
-            run_campaign(specs, out, scheduler=scheduler, n_workers=workers,
-                         on_done=lambda spec, m: bar.advance(task))
-        except ScenarioPackageError as exc:
-            raise _fail(exc) from None
+    try:
+        with Progress(TextColumn("[bold]campaign[/bold]"), BarColumn(), MofNCompleteColumn(),
+                      TextColumn("runs"), TimeElapsedColumn(), TimeRemainingColumn(),
+                      console=console) as bar:
+            task = bar.add_task("runs", total=len(specs))
+            run_campaign(specs, out, scheduler=scheduler.strip() if scheduler else None,
+                         n_workers=workers, on_done=lambda spec, m: bar.advance(task),
+                         wall_limit=run_timeout or None, recompute_stale=recompute_stale)
+    except ScenarioPackageError as exc:
+        raise _fail(exc) from None
+    except KeyboardInterrupt:
+        raise _interrupted(out) from None
     console.print(f"{len(specs)} runs done in {time.perf_counter() - t0:.1f} s "
                   f"({_machine()})")
-    _write_comparison_outputs(out, specs, console)
+    _write_comparison_outputs(out, specs, console, as_json)
 
 
 @app.command("report")
 def report_command(
     out: Annotated[Path, typer.Argument(help="Campaign directory written by `drmpc compare`.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the comparison as JSON.")
+                       ] = False,
+    verbose: Verbose = 0,
+    quiet: Quiet = False,
 ) -> None:
-    """Rebuild summary.csv, the comparison tables, figures and report.md from finished runs."""
+    """Rebuild summary.csv, the comparison tables, figures and report.md from finished runs.
+
+    The runs are those of the folder's last campaign (campaign.json). A run folder whose
+    files cannot be read is moved to OUT/quarantine/ (named in a warning) and left out.
+    """
     from rich.console import Console
 
-    from scenarios.campaign import RunSpec, load_run_metrics, write_summary
+    from scenarios.campaign import load_run_metrics
+    from scenarios.errors import CampaignError, ScenarioPackageError
+    from scenarios.integrity import discover_specs, read_manifest, write_manifest
+    from scenarios.preflight import check_output_dir
 
-    rows = load_run_metrics(out)
-    if not rows:
-        raise _fail(FileNotFoundError(f"{out}: no finished runs under {out / 'runs'}"))
-    write_summary(out)
-    from scenarios.controllers import controller_names
-
-    order = {name: i for i, name in enumerate(controller_names())}
-    specs = sorted((RunSpec(r["scenario"], r["controller"], int(r["seed"])) for r in rows),
-                   key=lambda s: (s.scenario, order.get(s.controller, len(order)), s.seed))
-    _write_comparison_outputs(out, specs, Console())
+    _command_logging(verbose, quiet)
+    console = Console(stderr=as_json, highlight=False, quiet=quiet)
+    try:
+        if "\x00" in str(out) or not out.exists():
+            raise CampaignError(f"{out}: no such folder")
+        if not out.is_dir():
+            raise CampaignError(f"{out}: not a folder (give the --out of `drmpc compare`)")
+        manifest = read_manifest(out)
+        rebuilt = manifest is None
+        if rebuilt:
+            manifest = discover_specs(out)
+        if not manifest.specs:
+            raise CampaignError(f"{out}: no finished runs under {out / 'runs'}")
+        check_output_dir(out, "OUT")
+    except ScenarioPackageError as exc:
+        raise _fail(exc) from None
+    try:
+        if rebuilt:
+            write_manifest(out, manifest.specs, manifest.code_version, None)
+            logging.getLogger("scenarios").warning(
+                "%s: no campaign.json; rebuilt it from the %d keyed runs found",
+                out, len(manifest.specs))
+        if not load_run_metrics(out):
+            raise CampaignError(f"{out}: none of the {len(manifest.specs)} runs of its "
+                                "campaign is on disk and readable")
+        _write_comparison_outputs(out, manifest.specs, console, as_json)
+    except ScenarioPackageError as exc:
+        raise _fail(exc) from None
 
 
 def main() -> None:

@@ -6,6 +6,10 @@ zones with their parameter ``e = (e1, e2)``, circular obstacles, the start pose 
 of the learner and of the controller. Every length is in metres, every angle in radians,
 every time in seconds, wheel speeds in rad/s.
 
+Every number is strict (``horizon = true`` or ``T0 = "300"`` is refused), finite (no
+``nan`` or ``inf``) and bounded; the bounds and their reasons are in
+:mod:`scenarios.schema_types` and ``docs/reliability.md``.
+
 Example (the full set of fields; see ``scenarios/library/*.toml`` for real files)::
 
     name = "example"
@@ -19,7 +23,11 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     name = "slippery"
     e = [4.0, 0.0]
     rectangle = [2.0, 4.0, -1.0, 1.0]      # xmin, xmax, ymin, ymax
-    # or: polygon = [[x0, y0], [x1, y1], ...]
+
+    [[zones]]
+    name = "sandy"
+    e = [-6.0, 0.0]
+    polygon = [[4.0, -1.0], [6.0, -1.0], [6.0, 1.0], [4.0, 1.0]]   # or a rectangle
 
     [[obstacles]]
     center = [3.0, 0.2]
@@ -35,9 +43,10 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
 
     [robot]
     r = 0.15
-    R = 0.4
+    R = 0.4                                 # distance between the wheels
     body_radius = 0.2
     wheel_speed_max = 20.0
+    wheel_speed_min = -20.0                 # default -wheel_speed_max; 0 forbids reversing
 
     [noise]                                 # the paper's w; the plant adds h * w
     kind = "mixture"
@@ -48,6 +57,7 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     h = 0.001
     mpc_period = 0.05
     duration = 10.0
+    stop_at_goal = true
 
     [learner]
     mode = "default"                        # or "paper"
@@ -55,20 +65,35 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     T0 = 300
     beta = 0.05
     theta = 0.01
-    # sigma = 5e-4      sub-Gaussian parameter of h * w; default h * noise.subgaussian_sigma
+    sigma = 5e-4                            # sub-Gaussian parameter of h * w (optional)
+
+    [learner.change_detection]             # optional; omitted: off
+    recent = 50
+    level = 1e-3
+    every = 10
+    locate = true
 
     [controller]
     horizon = 20
     beta = 0.05
     cruise_speed = 1.5
+    dv_max = 4.0
+    radius_growth = "constant"              # or "sqrt", "linear"
+    backend = "cvxpy"                       # or "clarabel"
+    default = "drmpc"
     [controller.weights]
     track = 10.0
     terminal = 20.0
     effort = 1e-4
     smooth = 1e-2
+    trust = 1e-2
+    slack = 1e4
 
 A file that does not follow the schema raises :class:`~scenarios.errors.ScenarioError`
-whose message names the file, the field and what is wrong.
+whose message names the file, the field and what is wrong, one line per problem.
+
+Adding a field: see :mod:`scenarios.schema_types` (strict bounded types, the lint that a
+test runs, and the corpus that mutates every numeric field of the example above).
 """
 
 from __future__ import annotations
@@ -82,11 +107,54 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from scenarios.errors import ScenarioError
+from scenarios.schema_types import (
+    MAX_CHECK_EVERY,
+    MAX_COMPONENTS,
+    MAX_COORDINATE,
+    MAX_DURATION,
+    MAX_EDGES,
+    MAX_FILE_BYTES,
+    MAX_H,
+    MAX_HORIZON,
+    MAX_LENGTH,
+    MAX_MPC_PERIOD,
+    MAX_NAME,
+    MAX_NOISE,
+    MAX_OBSTACLES,
+    MAX_PERIODS,
+    MAX_PLANT_STEPS,
+    MAX_RATE,
+    MAX_SIGMA,
+    MAX_SLACK_PENALTY,
+    MAX_SPEED,
+    MAX_STEPS_PER_PERIOD,
+    MAX_T0,
+    MAX_TEXT,
+    MAX_THETA,
+    MAX_VERTICES,
+    MAX_WAYPOINTS,
+    MAX_WEIGHT,
+    MAX_WHEEL_RADIUS,
+    MAX_WHEEL_SPEED,
+    MAX_ZONES,
+    NAME_PATTERN,
+    Angle,
+    Coordinate,
+    Flag,
+    Integer,
+    Name,
+    Point,
+    Real,
+    Text,
+    WheelSpeed,
+)
 
 __all__ = [
+    "ChangeDetectionSettings",
     "ControllerSettings",
     "ControllerWeights",
     "EdgeSpec",
+    "FieldError",
     "GaussianNoiseSpec",
     "GoalSpec",
     "LearnerSettings",
@@ -104,7 +172,27 @@ __all__ = [
     "parse_scenario",
 ]
 
-Vec2 = tuple[float, float]
+Vec2 = Point
+"""A point or 2-vector of the plane, metres (bounded coordinates)."""
+
+MAX_ERROR_LINES = 20
+"""At most this many problems are listed (the rest are counted)."""
+
+
+class FieldError(ValueError):
+    """A cross-field problem attributed to one field of the model that raises it.
+
+    Parameters
+    ----------
+    field : str
+        Dotted path of the field, relative to the model whose validator raises.
+    message : str
+        What is wrong.
+    """
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(message)
+        self.field = field
 
 
 class _Model(BaseModel):
@@ -118,39 +206,43 @@ class EdgeSpec(_Model):
 
     normal: Vec2
     """Outward normal of the edge (any length; stored normalized to unit length)."""
-    offset: float
+    offset: Coordinate
     """Offset in metres, so that the admissible side is ``normal . p <= offset``."""
 
     @model_validator(mode="after")
     def _normalize(self) -> EdgeSpec:
         norm = math.hypot(*self.normal)
-        if not norm > 0.0 or not math.isfinite(norm):
-            raise ValueError("normal must be a finite, non-zero 2-vector")
+        if not norm > 1e-9:
+            raise FieldError("normal", "must be a non-zero 2-vector")
         if norm != 1.0:
+            offset = self.offset / norm
+            if abs(offset) > MAX_COORDINATE:
+                raise FieldError("offset", f"offset / |normal| = {offset:g} m exceeds the "
+                                 f"coordinate bound {MAX_COORDINATE:g} m")
             object.__setattr__(self, "normal", (self.normal[0] / norm, self.normal[1] / norm))
-            object.__setattr__(self, "offset", self.offset / norm)
+            object.__setattr__(self, "offset", offset)
         return self
 
 
 class RoadSpec(_Model):
     """The road: its edges and the parameter ``e`` outside every zone."""
 
-    edges: list[EdgeSpec] = Field(default_factory=list)
+    edges: list[EdgeSpec] = Field(default_factory=list, max_length=MAX_EDGES)
     """Road edges as half-planes; the robot's body must stay inside all of them."""
-    default_e: Vec2 = (0.0, 0.0)
+    default_e: tuple[WheelSpeed, WheelSpeed] = (0.0, 0.0)
     """Road parameter ``e = (e1, e2)`` (rad/s) outside every zone (smooth road: (0, 0))."""
 
 
 class ZoneSpec(_Model):
     """A road zone: a polygon (or rectangle) with its parameter ``e = (e1, e2)``."""
 
-    name: str = Field(min_length=1)
+    name: Text = Field(min_length=1, max_length=MAX_NAME)
     """Name shown in legends (e.g. ``"slippery"``)."""
-    e: Vec2
+    e: tuple[WheelSpeed, WheelSpeed]
     """Road parameter ``(e1, e2)`` in rad/s added to the wheel speeds inside the zone."""
-    rectangle: tuple[float, float, float, float] | None = None
+    rectangle: tuple[Coordinate, Coordinate, Coordinate, Coordinate] | None = None
     """``(xmin, xmax, ymin, ymax)`` in metres; give this or ``polygon``."""
-    polygon: list[Vec2] | None = None
+    polygon: list[Vec2] | None = Field(default=None, max_length=MAX_VERTICES)
     """Vertices ``(V, 2)`` in metres, in order; give this or ``rectangle``."""
 
     @model_validator(mode="after")
@@ -160,10 +252,16 @@ class ZoneSpec(_Model):
         if self.rectangle is not None:
             xmin, xmax, ymin, ymax = self.rectangle
             if not (xmin < xmax and ymin < ymax):
-                raise ValueError("rectangle must be (xmin, xmax, ymin, ymax) with xmin < xmax "
-                                 "and ymin < ymax")
-        if self.polygon is not None and len(self.polygon) < 3:
-            raise ValueError("polygon needs at least 3 vertices")
+                raise FieldError("rectangle", "must be (xmin, xmax, ymin, ymax) with "
+                                 "xmin < xmax and ymin < ymax")
+        if self.polygon is not None:
+            if len(self.polygon) < 3:
+                raise FieldError("polygon", "needs at least 3 vertices")
+            v = np.asarray(self.polygon, dtype=float)
+            area = 0.5 * abs(float(np.dot(v[:, 0], np.roll(v[:, 1], -1))
+                                   - np.dot(v[:, 1], np.roll(v[:, 0], -1))))
+            if not area > 0.0:
+                raise FieldError("polygon", "has zero area (its vertices are collinear)")
         return self
 
     def vertices(self) -> np.ndarray:
@@ -179,14 +277,14 @@ class ObstacleSpec(_Model):
 
     center: Vec2
     """Centre in metres."""
-    radius: float = Field(gt=0.0)
+    radius: Real = Field(gt=0.0, le=MAX_LENGTH)
     """Radius in metres (the robot's body radius is added by the controller)."""
 
 
 class StartSpec(_Model):
     """The initial pose of the robot."""
 
-    pose: tuple[float, float, float]
+    pose: tuple[Coordinate, Coordinate, Angle]
     """``(p_x, p_y, theta)`` in metres, metres, radians."""
 
 
@@ -194,10 +292,11 @@ class GoalSpec(_Model):
     """The goal position, its tolerance and an optional reference path."""
 
     position: Vec2
-    """Goal position in metres."""
-    tolerance: float = Field(default=0.2, gt=0.0)
+    """Goal position in metres; the robot's body must fit there (inside the road, clear of
+    every obstacle)."""
+    tolerance: Real = Field(default=0.2, gt=0.0, le=MAX_LENGTH)
     """The goal counts as reached once the robot's centre is within this distance (m)."""
-    path: list[Vec2] | None = None
+    path: list[Vec2] | None = Field(default=None, max_length=MAX_WAYPOINTS)
     """Optional reference path (waypoints, metres) that the controller tracks; it should end
     at ``position``. Without it the controller is given the goal itself."""
 
@@ -213,7 +312,7 @@ class GoalSpec(_Model):
         if self.path is not None:
             end = self.path[-1]
             if math.hypot(end[0] - self.position[0], end[1] - self.position[1]) > self.tolerance:
-                raise ValueError(f"path ends at {tuple(end)}, farther than tolerance "
+                raise FieldError("path", f"path ends at {tuple(end)}, farther than tolerance "
                                  f"{self.tolerance} m from position {tuple(self.position)}")
         return self
 
@@ -221,15 +320,15 @@ class GoalSpec(_Model):
 class RobotSpec(_Model):
     """The differential-drive robot of the paper's Simulations section."""
 
-    r: float = Field(default=0.15, gt=0.0)
+    r: Real = Field(default=0.15, gt=0.0, le=MAX_WHEEL_RADIUS)
     """Wheel radius in metres."""
-    R: float = Field(default=0.4, gt=0.0)
-    """Half the axle length in metres (the paper's R)."""
-    body_radius: float = Field(default=0.2, ge=0.0)
+    R: Real = Field(default=0.4, gt=0.0, le=MAX_LENGTH)
+    """Distance between the wheels in metres (the paper's R; paper: 0.4)."""
+    body_radius: Real = Field(default=0.2, ge=0.0, le=MAX_LENGTH)
     """Radius of the disc that must not touch obstacles or road edges, metres."""
-    wheel_speed_max: float = Field(default=20.0, gt=0.0)
+    wheel_speed_max: Real = Field(default=20.0, gt=0.0, le=MAX_WHEEL_SPEED)
     """Upper limit of each wheel speed, rad/s."""
-    wheel_speed_min: float | None = None
+    wheel_speed_min: WheelSpeed | None = None
     """Lower limit of each wheel speed, rad/s (default ``-wheel_speed_max``)."""
 
     @model_validator(mode="after")
@@ -237,7 +336,7 @@ class RobotSpec(_Model):
         if self.wheel_speed_min is None:
             object.__setattr__(self, "wheel_speed_min", -self.wheel_speed_max)
         if not self.wheel_speed_min < self.wheel_speed_max:
-            raise ValueError("wheel_speed_min must be below wheel_speed_max")
+            raise FieldError("wheel_speed_min", "must be below wheel_speed_max")
         return self
 
 
@@ -245,7 +344,7 @@ class GaussianNoiseSpec(_Model):
     """Zero-mean Gaussian ``w`` with independent components of standard deviation sigma."""
 
     kind: Literal["gaussian"]
-    sigma: float = Field(gt=0.0)
+    sigma: Real = Field(gt=0.0, le=MAX_NOISE)
     """Standard deviation of each component of ``w`` (m/s, m/s, rad/s)."""
 
 
@@ -253,7 +352,7 @@ class UniformNoiseSpec(_Model):
     """Zero-mean uniform ``w`` on the cube ``[-half_width, half_width]^3``."""
 
     kind: Literal["uniform"]
-    half_width: float = Field(gt=0.0)
+    half_width: Real = Field(gt=0.0, le=MAX_NOISE)
     """Half width of the support of each component of ``w``."""
 
 
@@ -264,18 +363,18 @@ class MixtureNoiseSpec(_Model):
     """A mixture of Gaussian and uniform components (the paper's noise)."""
 
     kind: Literal["mixture"]
-    components: list[ComponentSpec] = Field(min_length=1)
+    components: list[ComponentSpec] = Field(min_length=1, max_length=MAX_COMPONENTS)
     """The mixture's components."""
-    weights: list[float]
+    weights: list[Annotated[Real, Field(ge=0.0, le=1.0)]] = Field(max_length=MAX_COMPONENTS)
     """Mixture weights, one per component, non-negative, summing to 1."""
 
     @model_validator(mode="after")
     def _weights(self) -> MixtureNoiseSpec:
         if len(self.weights) != len(self.components):
-            raise ValueError(f"weights has {len(self.weights)} entries but there are "
+            raise FieldError("weights", f"has {len(self.weights)} entries but there are "
                              f"{len(self.components)} components")
-        if any(w < 0 for w in self.weights) or abs(sum(self.weights) - 1.0) > 1e-9:
-            raise ValueError("weights must be non-negative and sum to 1")
+        if abs(math.fsum(self.weights) - 1.0) > 1e-9:
+            raise FieldError("weights", "must be non-negative and sum to 1")
         return self
 
 
@@ -285,27 +384,41 @@ NoiseSpec = Annotated[
 
 
 class TimingSpec(_Model):
-    """Plant step, MPC period and duration."""
+    """Plant step, MPC period and duration (their ratios are bounded too)."""
 
-    h: float = Field(default=1e-3, gt=0.0)
+    h: Real = Field(default=1e-3, ge=1e-5, le=MAX_H)
     """Plant (and learning) step in seconds (paper: 1e-3)."""
-    mpc_period: float = Field(default=0.05, gt=0.0)
-    """Time between two MPC solves in seconds; an integer multiple of ``h``."""
-    duration: float = Field(default=10.0, gt=0.0)
-    """Simulated time in seconds; an integer multiple of ``mpc_period``."""
-    stop_at_goal: bool = True
+    mpc_period: Real = Field(default=0.05, gt=0.0, le=MAX_MPC_PERIOD)
+    """Time between two MPC solves in seconds; an integer multiple of ``h``, at most
+    ``MAX_STEPS_PER_PERIOD`` plant steps."""
+    duration: Real = Field(default=10.0, gt=0.0, le=MAX_DURATION)
+    """Simulated time in seconds; an integer multiple of ``mpc_period``, at most
+    ``MAX_PERIODS`` periods and ``MAX_PLANT_STEPS`` plant steps."""
+    stop_at_goal: Flag = True
     """End the run when the goal is reached (the metrics then cover the drive only)."""
 
     @model_validator(mode="after")
     def _multiples(self) -> TimingSpec:
         m = self.mpc_period / self.h
+        if m > MAX_STEPS_PER_PERIOD:
+            raise FieldError("mpc_period", f"mpc_period / h = {m:.4g} plant steps per period "
+                             f"exceeds {MAX_STEPS_PER_PERIOD} (the per-run time limit is "
+                             "checked once per period)")
         if abs(m - round(m)) > 1e-6 * max(1.0, m) or round(m) < 1:
-            raise ValueError(f"mpc_period ({self.mpc_period}) must be an integer multiple of "
-                             f"h ({self.h})")
+            raise FieldError("mpc_period", f"mpc_period ({self.mpc_period}) must be an "
+                             f"integer multiple of h ({self.h})")
         j = self.duration / self.mpc_period
+        if j > MAX_PERIODS:
+            raise FieldError("duration", f"duration / mpc_period = {j:.4g} MPC periods "
+                             f"exceeds {MAX_PERIODS} (run time: one QP per period)")
         if abs(j - round(j)) > 1e-6 * max(1.0, j) or round(j) < 1:
-            raise ValueError(f"duration ({self.duration}) must be an integer multiple of "
-                             f"mpc_period ({self.mpc_period})")
+            raise FieldError("duration", f"duration ({self.duration}) must be an integer "
+                             f"multiple of mpc_period ({self.mpc_period})")
+        k = round(j) * round(m)
+        if k > MAX_PLANT_STEPS:
+            raise FieldError("duration", f"duration / h = {k} plant steps exceeds "
+                             f"{MAX_PLANT_STEPS} (memory: states and clearances of every "
+                             "plant step)")
         return self
 
     @property
@@ -326,13 +439,13 @@ class ChangeDetectionSettings(_Model):
     the window"; on detection the window is cut at the located change (``docs/learning.md``).
     """
 
-    recent: int = Field(default=50, ge=1)
+    recent: Integer = Field(default=50, ge=1, le=MAX_T0)
     """Number of most recent transitions tested against the rest of the window (< T0)."""
-    level: float = Field(default=1e-3, gt=0.0, lt=1.0)
+    level: Real = Field(default=1e-3, gt=0.0, lt=1.0)
     """False-alarm probability of one test under the paper's noise model."""
-    every: int | None = Field(default=None, ge=1)
+    every: Integer | None = Field(default=None, ge=1, le=MAX_CHECK_EVERY)
     """Test every ``every`` plant steps; omitted: ``max(1, recent // 5)``."""
-    locate: bool = True
+    locate: Flag = True
     """Keep the transitions after the least-squares change point (else the last ``recent``)."""
 
 
@@ -345,13 +458,13 @@ class LearnerSettings(_Model):
     radius_rule: Literal["theorem", "data"] = "theorem"
     """``"theorem"``: eps_hat = eps + gamma H; ``"data"``: the data-driven radius (Remark
     "select_eps"; carries no theorem guarantee)."""
-    T0: int = Field(default=300, ge=1)
+    T0: Integer = Field(default=300, ge=1, le=MAX_T0)
     """Window length T0 (plant steps)."""
-    beta: float = Field(default=0.05, gt=0.0, lt=1.0)
+    beta: Real = Field(default=0.05, gt=0.0, lt=1.0)
     """Confidence level beta of the ambiguity set."""
-    theta: float = Field(default=0.01, ge=0.0)
+    theta: Real = Field(default=0.01, ge=0.0, le=MAX_THETA)
     """Margin theta added to gamma (paper: 0.01)."""
-    sigma: float | None = Field(default=None, gt=0.0)
+    sigma: Real | None = Field(default=None, gt=0.0, le=MAX_SIGMA)
     """Sub-Gaussian parameter of the per-step noise ``h * w`` in metres; default
     ``h * noise.subgaussian_sigma``."""
     change_detection: ChangeDetectionSettings | None = None
@@ -361,51 +474,62 @@ class LearnerSettings(_Model):
 class ControllerWeights(_Model):
     """Weights of the MPC cost (all non-negative; omitted ones take ``drmpc.MPCConfig``'s)."""
 
-    track: float | None = Field(default=None, ge=0.0)
+    track: Real | None = Field(default=None, ge=0.0, le=MAX_WEIGHT)
     """Weight of the squared position error to the reference at stages 1..N (1/m^2)."""
-    terminal: float | None = Field(default=None, ge=0.0)
+    terminal: Real | None = Field(default=None, ge=0.0, le=MAX_WEIGHT)
     """Extra weight of the squared position error at stage N (1/m^2)."""
-    effort: float | None = Field(default=None, ge=0.0)
+    effort: Real | None = Field(default=None, ge=0.0, le=MAX_WEIGHT)
     """Weight of the squared wheel speeds (1/(rad/s)^2)."""
-    smooth: float | None = Field(default=None, ge=0.0)
+    smooth: Real | None = Field(default=None, ge=0.0, le=MAX_WEIGHT)
     """Weight of the squared change of wheel speeds between periods (1/(rad/s)^2)."""
-    trust: float | None = Field(default=None, ge=0.0)
+    trust: Real | None = Field(default=None, ge=0.0, le=MAX_WEIGHT)
     """Weight of the deviation from the linearization point (1/(rad/s)^2)."""
-    slack: float | None = Field(default=None, gt=0.0)
+    slack: Real | None = Field(default=None, gt=0.0, le=MAX_SLACK_PENALTY)
     """Exact L1 penalty of constraint slacks (1/m)."""
 
 
 class ControllerSettings(_Model):
     """Settings shared by every MPC controller of a scenario (mapped onto ``MPCConfig``)."""
 
-    horizon: int = Field(default=20, ge=1)
+    horizon: Integer = Field(default=20, ge=1, le=MAX_HORIZON)
     """Horizon N in MPC periods."""
-    beta: float = Field(default=0.05, gt=0.0, lt=1.0)
+    beta: Real = Field(default=0.05, gt=0.0, lt=1.0)
     """Risk level beta of the CVaR chance constraints (P(violation) <= beta)."""
     weights: ControllerWeights = Field(default_factory=ControllerWeights)
     """Cost weights."""
-    cruise_speed: float | None = Field(default=None, gt=0.0)
+    cruise_speed: Real | None = Field(default=None, gt=0.0, le=MAX_SPEED)
     """Speed (m/s) of the reference towards the goal or along ``goal.path``."""
-    dv_max: float | None = Field(default=None, gt=0.0)
+    dv_max: Real | None = Field(default=None, gt=0.0, le=MAX_RATE)
     """Largest change of a wheel speed from one period to the next (rad/s)."""
     radius_growth: Literal["constant", "sqrt", "linear"] | None = None
     """How the ambiguity radius grows over the horizon (see ``drmpc.MPCConfig``)."""
     backend: Literal["cvxpy", "clarabel"] | None = None
     """Solver path of the convex controllers (see ``drmpc.MPCConfig``)."""
-    default: str = "drmpc"
+    default: Text = Field(default="drmpc", max_length=MAX_NAME)
     """Controller used by ``drmpc run`` when ``--controller`` is not given."""
+
+    @field_validator("default")
+    @classmethod
+    def _known_controller(cls, name: str) -> str:
+        from scenarios.controllers import CONTROLLERS
+
+        if name not in CONTROLLERS:
+            raise ValueError(f"unknown controller {name!r}; choose from "
+                             f"{', '.join(CONTROLLERS)}")
+        return name
 
 
 class Scenario(_Model):
     """A complete, validated scenario (see the module docstring for the file format)."""
 
-    name: str = Field(min_length=1)
-    """Short name (library scenarios use their file stem)."""
-    description: str = ""
+    name: Name
+    """Short name, also a directory name of campaign outputs (``NAME_PATTERN``: letters,
+    digits, ``_ . -``); library scenarios use their file stem."""
+    description: Text = Field(default="", max_length=MAX_TEXT)
     """One-line description."""
     road: RoadSpec = Field(default_factory=RoadSpec)
-    zones: list[ZoneSpec] = Field(default_factory=list)
-    obstacles: list[ObstacleSpec] = Field(default_factory=list)
+    zones: list[ZoneSpec] = Field(default_factory=list, max_length=MAX_ZONES)
+    obstacles: list[ObstacleSpec] = Field(default_factory=list, max_length=MAX_OBSTACLES)
     start: StartSpec
     goal: GoalSpec
     robot: RobotSpec = Field(default_factory=RobotSpec)
@@ -417,16 +541,32 @@ class Scenario(_Model):
     @model_validator(mode="after")
     def _geometry(self) -> Scenario:
         p0 = np.asarray(self.start.pose[:2])
+        goal = np.asarray(self.goal.position)
         body = self.robot.body_radius
         for i, ob in enumerate(self.obstacles):
             if np.hypot(*(p0 - ob.center)) < ob.radius + body:
-                raise ValueError(f"start.pose: the robot's body overlaps obstacles[{i}]")
-            if np.hypot(*(np.asarray(self.goal.position) - ob.center)) < ob.radius:
-                raise ValueError(f"goal.position lies inside obstacles[{i}]")
+                raise FieldError("start.pose", f"the robot's body overlaps obstacles[{i}]")
+            if np.hypot(*(goal - ob.center)) < ob.radius + body:
+                raise FieldError("goal.position", f"the robot's body at the goal overlaps "
+                                 f"obstacles[{i}] (the goal cannot be reached)")
         for i, edge in enumerate(self.road.edges):
             if float(np.dot(edge.normal, p0)) > edge.offset - body:
-                raise ValueError(f"start.pose: the robot's body crosses road.edges[{i}]")
+                raise FieldError("start.pose", f"the robot's body crosses road.edges[{i}]")
+            if float(np.dot(edge.normal, goal)) > edge.offset - body:
+                raise FieldError("goal.position", f"lies outside the road: the robot's body "
+                                 f"at the goal crosses road.edges[{i}] (the goal cannot be "
+                                 "reached)")
         return self
+
+
+def _short(value: object, limit: int = 60) -> str:
+    """``repr`` of a value, clipped to ``limit`` characters."""
+    return _clip(repr(value), limit)
+
+
+def _clip(text: str, limit: int = 120) -> str:
+    """``text`` clipped to ``limit`` characters."""
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def format_validation_error(err: ValidationError, origin: str) -> str:
@@ -442,10 +582,13 @@ def format_validation_error(err: ValidationError, origin: str) -> str:
     Returns
     -------
     str
-        One line per problem.
+        One line per problem (at most :data:`MAX_ERROR_LINES`, then a count of the rest).
+        Each line names the file, the field and the problem, and the offending value where
+        it is a scalar.
     """
     lines = []
-    for problem in err.errors():
+    problems = err.errors()
+    for problem in problems[:MAX_ERROR_LINES]:
         loc = ""
         for part in problem["loc"]:
             if isinstance(part, int):
@@ -454,11 +597,20 @@ def format_validation_error(err: ValidationError, origin: str) -> str:
                 continue  # discriminator tag inserted by pydantic, not a field
             else:
                 loc += ("." if loc else "") + str(part)
+        cause = (problem.get("ctx") or {}).get("error")
+        if isinstance(cause, FieldError):
+            loc += ("." if loc else "") + cause.field
         msg = problem["msg"].removeprefix("Value error, ")
         if problem["type"] == "extra_forbidden":
             msg = "unknown field (check its spelling against the documented schema)"
+        value = problem.get("input")
+        if problem["type"] not in ("missing", "extra_forbidden", "value_error") and \
+                isinstance(value, bool | int | float | str):
+            msg += f" (got {_short(value)})"
         field = f"field '{loc}'" if loc else "top level"
         lines.append(f"{origin}: {field}: {msg}")
+    if len(problems) > MAX_ERROR_LINES:
+        lines.append(f"{origin}: and {len(problems) - MAX_ERROR_LINES} more problems")
     return "\n".join(lines)
 
 
@@ -485,6 +637,33 @@ def parse_scenario(data: dict, origin: str = "<scenario>") -> Scenario:
         return Scenario.model_validate(data)
     except ValidationError as err:
         raise ScenarioError(format_validation_error(err, origin)) from None
+    except RecursionError:
+        raise ScenarioError(f"{origin}: top level: nested too deeply") from None
+
+
+def _resolve(text: str) -> Path:
+    """Return the file named by ``text``: an existing file, else a library scenario."""
+    from scenarios.library import library_path, list_scenarios
+
+    if "\x00" in text:
+        raise ScenarioError(f"{text!r}: a scenario path or name cannot contain NUL")
+    path = Path(text)
+    try:
+        exists, is_file = path.exists(), path.is_file()
+    except OSError as err:  # e.g. a name too long for the file system
+        raise ScenarioError(f"{_clip(text)}: cannot be read: {err.strerror}") from None
+    if is_file:
+        return path
+    if exists:
+        raise ScenarioError(f"{_clip(text)}: not a regular file (a scenario is a .toml file)")
+    lib = library_path(text)
+    if lib is not None:
+        return lib
+    if text.endswith(".toml") or "/" in text or "\\" in text or text.startswith("."):
+        raise ScenarioError(f"{_clip(text)}: no such file")
+    names = ", ".join(s.name for s in list_scenarios())
+    raise ScenarioError(f"{_clip(text)}: neither a file nor a library scenario "
+                        f"(library: {names})")
 
 
 def load_scenario(path_or_name: str | Path) -> Scenario:
@@ -503,27 +682,29 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
     Raises
     ------
     ScenarioError
-        If the file does not exist, is not valid TOML or does not follow the schema; the
-        message names the file, the field and what is wrong.
+        If the file does not exist, is larger than ``MAX_FILE_BYTES``, is not valid
+        UTF-8 TOML or does not follow the schema; the message names the file, the field and
+        what is wrong.
     """
-    from scenarios.library import library_path, list_scenarios
-
-    text = str(path_or_name)
-    path = Path(text)
-    if not path.is_file():
-        lib = library_path(text)
-        if lib is None:
-            if text.endswith(".toml") or "/" in text:
-                raise ScenarioError(f"{text}: no such file")
-            names = ", ".join(s.name for s in list_scenarios())
-            raise ScenarioError(f"{text}: neither a file nor a library scenario "
-                                f"(library: {names})")
-        path = lib
+    path = _resolve(str(path_or_name))
     try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ScenarioError(f"{path}: top level: file of {size} bytes exceeds "
+                                f"{MAX_FILE_BYTES} (a scenario is a few kB)")
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from None
     except (OSError, UnicodeDecodeError) as err:
         raise ScenarioError(f"{path}: cannot be read: {err}") from None
-    data.setdefault("name", path.stem)
+    except RecursionError:
+        raise ScenarioError(f"{path}: not valid TOML: nested too deeply") from None
+    if "name" not in data:
+        import re
+
+        if not re.fullmatch(NAME_PATTERN, path.stem) or len(path.stem) > MAX_NAME:
+            raise ScenarioError(f"{path}: field 'name': missing, and the file stem "
+                                f"{_short(path.stem)} is not a valid name (letters, digits, "
+                                "_ . -; set name = \"...\")")
+        data["name"] = path.stem
     return parse_scenario(data, origin=str(path))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,9 +38,17 @@ def library_dir() -> Path:
 
 
 def library_path(name: str) -> Path | None:
-    """Return the file of library scenario ``name``, or None if there is none."""
+    """Return the file of library scenario ``name``, or None if there is none.
+
+    Only a plain name (``NAME_PATTERN`` of :mod:`scenarios.schema_types`: no ``/``, no
+    ``..``) can name a library scenario, so a name never reaches outside the library.
+    """
+    from scenarios.schema_types import MAX_NAME, NAME_PATTERN
+
+    if len(name) > MAX_NAME or not re.fullmatch(NAME_PATTERN, name) or ".." in name:
+        return None
     path = library_dir() / f"{name}.toml"
-    return path if path.is_file() else None
+    return path if path.is_file() and path.parent == library_dir() else None
 
 
 def list_scenarios() -> list[LibraryEntry]:

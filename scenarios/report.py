@@ -26,6 +26,7 @@ BASELINE = "nominal"
 COMPARISON_COLUMNS = (
     ("controller", "controller", "{}"),
     ("n_runs", "runs", "{:d}"),
+    ("timed_out", "timed out", "{:d}"),
     ("collision_rate", "collision rate", "{:.2f}"),
     ("collision_ci", "95% CI", "{}"),
     ("max_constraint_violation_rate", "max violation rate", "{:.4f}"),
@@ -76,10 +77,19 @@ def aggregate(rows: Sequence[dict[str, Any]], baseline: str = BASELINE) -> pd.Da
     pandas.DataFrame
         Columns: see :data:`COMPARISON_COLUMNS` (and their raw interval bounds).
     """
+    from scenarios.integrity import split_timed_out  # timed-out runs: counted, not pooled
+
+    rows, timed_out = split_timed_out(rows)
     df = pd.DataFrame(list(rows))
+    nan_row = {k: math.nan for k, _, _ in COMPARISON_COLUMNS} | {
+        f"{k}_ci_{e}": math.nan for k in ("collision", "max_constraint_violation",
+                                           "binding_violation") for e in ("low", "high")}
+    out = [nan_row | {"scenario": s, "controller": c, "n_runs": 0, "timed_out": n,
+                      "collision_ci": "–", "max_constraint_violation_ci": "–"}
+           for (s, c), n in timed_out.items() if df.empty or not (
+               (df["scenario"] == s) & (df["controller"] == c)).any()]
     if df.empty:
-        return pd.DataFrame()
-    out = []
+        return pd.DataFrame(out)
     for (scenario, controller), g in df.groupby(["scenario", "controller"], sort=False):
         n = len(g)
         n_coll = int(g["collision"].astype(bool).sum())
@@ -103,6 +113,7 @@ def aggregate(rows: Sequence[dict[str, Any]], baseline: str = BASELINE) -> pd.Da
         soft = sum(int(sc.get("soft", 0)) for sc in g["status_counts"])
         row = {
             "scenario": scenario, "controller": controller, "n_runs": n,
+            "timed_out": timed_out.get((scenario, controller), 0),
             "collision_rate": n_coll / n, "collision_ci_low": c_lo, "collision_ci_high": c_hi,
             "collision_ci": _ci_text(c_lo, c_hi),
             "max_constraint_violation_rate": v_rate, "worst_constraint": worst,
@@ -179,6 +190,8 @@ def _summary_lines(g: pd.DataFrame, beta: float | None) -> list[str]:
         return []
     d = rows.loc["drmpc"]
     n = int(d["n_runs"])
+    if n == 0:  # every DR-MPC run timed out
+        return [f"- DR-MPC: all {int(d['timed_out'])} runs timed out.", ""]
     text = [f"DR-MPC: {round(d['collision_rate'] * n)}/{n} runs with a collision"]
     for other in ("nominal", "nominal-smooth", "sample-average", "nonlinear"):
         if other in rows.index:
@@ -292,8 +305,8 @@ def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str
     """
     from scenarios.campaign import load_run_metrics, run_dir
     from scenarios.errors import ResultFormatError
+    from scenarios.integrity import load_result
     from scenarios.plots import save_comparison_figures
-    from scenarios.result import ClosedLoopResult
 
     out = Path(out)
     rows = load_run_metrics(out, specs)
@@ -309,7 +322,7 @@ def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str
         for spec in group:
             if spec.seed == first_seed:
                 try:
-                    results.append(ClosedLoopResult.load(run_dir(out, spec)))
+                    results.append(load_result(run_dir(out, spec)))
                 except ResultFormatError:
                     continue
         if results:
