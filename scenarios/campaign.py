@@ -26,6 +26,7 @@ import json
 import logging
 import os
 import shutil
+import sys
 import time
 import uuid
 from collections.abc import Callable, Iterable, Sequence
@@ -326,34 +327,60 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
     return summary
 
 
-def _start_local_cluster(n_workers: int):
-    """Start a local cluster whose workers ignore the terminal's Ctrl-C.
+WORKER_LOG = "workers.log"
+"""File (in the campaign folder) that receives the local workers' stderr."""
 
-    A Ctrl-C in the terminal reaches the whole process group; the workers are stopped by
-    this process instead, so they never print tracebacks of their own. SIGINT is blocked
-    in this thread while the workers are spawned (they inherit the mask), and a Ctrl-C
-    that arrives meanwhile is delivered (as KeyboardInterrupt) once the mask is restored.
+
+def _start_local_cluster(n_workers: int, log_path: Path):
+    """Start a local Dask cluster that a Ctrl-C can interrupt without tracebacks.
+
+    A Ctrl-C in the terminal reaches the whole process group, the worker processes too,
+    and a worker interrupted while it starts prints a traceback of its own. The workers
+    are therefore spawned with their stderr on ``log_path`` (this process's stderr is
+    pointed there while the cluster starts, and restored after). The cluster is built in
+    a helper thread so that the main thread stays interruptible; on Ctrl-C it waits for
+    the start to end, closes whatever started, and re-raises KeyboardInterrupt.
     """
-    import signal
+    import threading
 
     from distributed import LocalCluster
 
-    blocked = hasattr(signal, "pthread_sigmask")
-    if blocked:
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    cluster = None
+    box: dict[str, Any] = {}
+
+    def build() -> None:
+        try:
+            box["cluster"] = LocalCluster(n_workers=n_workers, threads_per_worker=1,
+                                          processes=True, dashboard_address=":0",
+                                          silence_logs=40)
+        except BaseException as err:  # noqa: BLE001  (reported by the main thread)
+            box["error"] = err
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with open(log_path, "ab") as log:
+        os.dup2(log.fileno(), 2)
     try:
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40)
+        thread = threading.Thread(target=build, name="drmpc-cluster-start", daemon=True)
+        thread.start()
+        try:
+            while thread.is_alive():
+                thread.join(0.1)
+        except KeyboardInterrupt:
+            thread.join(60.0)
+            if "cluster" in box:
+                box["cluster"].close()
+            raise
     finally:
-        if blocked:
-            try:
-                signal.pthread_sigmask(signal.SIG_SETMASK, old)
-            except KeyboardInterrupt:
-                if cluster is not None:
-                    cluster.close()
-                raise
-    return cluster
+        sys.stderr.flush()
+        os.dup2(saved, 2)
+        os.close(saved)
+    if "error" in box:
+        err = box["error"]
+        if isinstance(err, KeyboardInterrupt):
+            raise err
+        raise CampaignError(f"the local Dask cluster did not start ({type(err).__name__}: "
+                            f"{err}); see {log_path}") from None
+    return box["cluster"]
 
 
 def _run_on_dask(todo: Sequence[RunSpec], out: Path, scheduler: str | None, n_workers: int,
@@ -368,7 +395,7 @@ def _run_on_dask(todo: Sequence[RunSpec], out: Path, scheduler: str | None, n_wo
         if scheduler is None:
             if n_workers < 1:
                 raise CampaignError(f"--workers must be >= 1, got {n_workers}")
-            cluster = _start_local_cluster(n_workers)
+            cluster = _start_local_cluster(n_workers, out / WORKER_LOG)
             client = Client(cluster)
         else:
             from scenarios.preflight import probe_scheduler

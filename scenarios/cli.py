@@ -556,13 +556,13 @@ def compare_command(
             run_campaign(specs, out, scheduler=scheduler.strip() if scheduler else None,
                          n_workers=workers, on_done=lambda spec, m: bar.advance(task),
                          wall_limit=run_timeout or None, recompute_stale=recompute_stale)
+        console.print(f"{len(specs)} runs done in {time.perf_counter() - t0:.1f} s "
+                      f"({_machine()})")
+        _write_comparison_outputs(out, specs, console, as_json)
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     except KeyboardInterrupt:
         raise _interrupted(out) from None
-    console.print(f"{len(specs)} runs done in {time.perf_counter() - t0:.1f} s "
-                  f"({_machine()})")
-    _write_comparison_outputs(out, specs, console, as_json)
 
 
 @app.command("report")
@@ -613,6 +613,8 @@ def report_command(
         _write_comparison_outputs(out, manifest.specs, console, as_json)
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
+    except KeyboardInterrupt:
+        raise _interrupted(None) from None
 
 
 def main() -> None:

@@ -470,6 +470,18 @@ class LearnerSettings(_Model):
     change_detection: ChangeDetectionSettings | None = None
     """Opt-in change detection (table ``[learner.change_detection]``); omitted: off."""
 
+    @model_validator(mode="after")
+    def _change_detection(self) -> LearnerSettings:
+        cd = self.change_detection
+        if cd is not None:
+            if self.mode != "default":
+                raise FieldError("change_detection", "is implemented for mode = \"default\" "
+                                 "only (its test uses the default estimator's statistics)")
+            if cd.recent >= self.T0:
+                raise FieldError("change_detection.recent", f"must be below T0 = {self.T0}, "
+                                 f"got {cd.recent}")
+        return self
+
 
 class ControllerWeights(_Model):
     """Weights of the MPC cost (all non-negative; omitted ones take ``drmpc.MPCConfig``'s)."""

@@ -1,8 +1,10 @@
 import tomllib
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from scenarios.config import load_scenario
+from scenarios.config import load_scenario, parse_scenario
 from scenarios.errors import ScenarioError
 from scenarios.library import DEFAULT_SCENARIO, list_scenarios
 
@@ -58,7 +60,7 @@ def test_unknown_field_is_rejected_as_a_spelling_mistake(tmp_path):
 
 def test_mixture_weights_must_sum_to_one(tmp_path):
     text = _default_text().replace("weights = [0.5, 0.5]", "weights = [0.5, 0.6]")
-    with pytest.raises(ScenarioError, match=r"field 'noise'.*sum to 1"):
+    with pytest.raises(ScenarioError, match=r"field 'noise.weights'.*sum to 1"):
         load_scenario(_write(tmp_path, text))
 
 
@@ -70,7 +72,7 @@ def test_unknown_noise_kind_is_rejected(tmp_path):
 
 def test_mpc_period_must_be_a_multiple_of_h(tmp_path):
     text = _default_text().replace("mpc_period = 0.05", "mpc_period = 0.0505")
-    with pytest.raises(ScenarioError, match=r"timing.*integer multiple"):
+    with pytest.raises(ScenarioError, match=r"field 'timing.mpc_period'.*integer multiple"):
         load_scenario(_write(tmp_path, text))
 
 
@@ -110,7 +112,7 @@ def test_edge_normals_are_normalized():
 def test_path_must_end_at_the_goal(tmp_path):
     text = _default_text().replace("[10.60, 0.055], [11.00, 0.000]]", "[10.60, 0.055]]")
     assert text != _default_text()
-    with pytest.raises(ScenarioError, match=r"field 'goal'.*path ends at"):
+    with pytest.raises(ScenarioError, match=r"field 'goal.path'.*path ends at"):
         load_scenario(_write(tmp_path, text))
 
 
@@ -120,20 +122,50 @@ def test_unknown_learner_mode_is_rejected(tmp_path):
         load_scenario(_write(tmp_path, text))
 
 
-def test_settings_rejected_by_the_controller_become_scenario_errors(monkeypatch):
-    import scenarios.controllers
-    from drmpc.errors import ConfigurationError
+# issue 11: the former test here replaced mpc_config by a mock that raises, a path that a
+# valid scenario cannot reach. What can fail: every controller section within the schema's
+# bounds must be accepted by drmpc.MPCConfig (else the schema misses a rule and the user
+# gets "controller settings rejected" instead of the field), checked over many draws.
+@settings(max_examples=300, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_every_in_bounds_controller_section_is_accepted_by_mpc_config(data):
     from scenarios.build import check_buildable
+    from scenarios.config import ControllerSettings, ControllerWeights
+    from scenarios.schema_types import MAX_HORIZON, MAX_WHEEL_SPEED
 
-    sc = load_scenario("three_zones")
-    check_buildable(sc, ["drmpc", "nominal"])  # the library's settings are accepted
+    def real(info, lo=None, hi=None):
+        meta = {type(m).__name__: m for m in info.metadata}
+        low = meta["Ge"].ge if "Ge" in meta else meta["Gt"].gt
+        high = meta["Le"].le if "Le" in meta else meta["Lt"].lt
+        return data.draw(st.one_of(st.none(), st.floats(low, high, allow_nan=False,
+                                                        exclude_min="Gt" in meta,
+                                                        exclude_max="Lt" in meta)))
 
-    def reject(scenario, **kw):
-        raise ConfigurationError("dv_max too small for v_max")
+    weights = {k: real(f) for k, f in ControllerWeights.model_fields.items()}
+    fields = ControllerSettings.model_fields
+    controller = {"horizon": data.draw(st.integers(1, MAX_HORIZON)),
+                  "beta": data.draw(st.floats(1e-6, 1 - 1e-6)),
+                  "cruise_speed": real(fields["cruise_speed"]),
+                  "dv_max": real(fields["dv_max"]),
+                  "radius_growth": data.draw(st.sampled_from([None, "constant", "sqrt",
+                                                              "linear"])),
+                  "backend": data.draw(st.sampled_from([None, "cvxpy", "clarabel"])),
+                  "weights": {k: v for k, v in weights.items() if v is not None}}
+    vmax = data.draw(st.floats(1e-3, MAX_WHEEL_SPEED))
+    vmin = data.draw(st.floats(-MAX_WHEEL_SPEED, vmax, exclude_max=True))
+    doc = tomllib.loads(_default_text())
+    doc["controller"] = {k: v for k, v in controller.items() if v is not None}
+    doc["robot"] |= {"wheel_speed_max": vmax, "wheel_speed_min": vmin}
+    sc = parse_scenario(doc, "drawn")
+    check_buildable(sc, ["drmpc", "nominal"])  # raises ScenarioError if MPCConfig refuses
 
-    monkeypatch.setattr(scenarios.controllers, "mpc_config", reject)
-    with pytest.raises(ScenarioError, match="three_zones: controller settings rejected: dv_max"):
-        check_buildable(sc, ["drmpc"])
+
+def test_learner_combinations_are_named_by_the_schema(tmp_path):
+    text = _with_change_detection("recent = 300\n")
+    with pytest.raises(ScenarioError, match=r"field 'learner.change_detection.recent': must "
+                                            r"be below T0 = 300"):
+        load_scenario(_write(tmp_path, text))
 
 
 def test_the_documented_example_is_a_valid_scenario():
@@ -170,10 +202,105 @@ def test_bad_change_detection_level_names_the_field(tmp_path):
         load_scenario(_write(tmp_path, _with_change_detection("level = 2.0\n")))
 
 
-def test_change_detection_in_paper_mode_is_a_scenario_error(tmp_path):
-    from scenarios.build import check_buildable
-
+def test_change_detection_in_paper_mode_is_refused_with_its_field(tmp_path):
     text = _with_change_detection("recent = 50\n").replace('mode = "default"', 'mode = "paper"')
-    sc = load_scenario(_write(tmp_path, text))
-    with pytest.raises(ScenarioError, match=r"learner settings rejected"):
-        check_buildable(sc)
+    with pytest.raises(ScenarioError, match=r"field 'learner.change_detection': is "
+                                            r"implemented for mode = \"default\" only"):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_the_schema_has_no_unbounded_field():
+    from scenarios.config import Scenario
+    from scenarios.schema_types import unbounded_fields
+
+    assert unbounded_fields(Scenario) == []
+
+
+def test_the_field_lint_finds_what_it_is_for():
+    from typing import Annotated
+
+    from pydantic import BaseModel, Field
+
+    from scenarios.schema_types import Integer, Real, Text, unbounded_fields
+
+    class Inner(BaseModel):
+        loose: float = 0.0
+
+    class Bad(BaseModel):
+        open_above: Real = Field(0.0, ge=0.0)
+        lax_int: Annotated[int, Field(ge=0, le=3)] = 0
+        ok_int: Integer = Field(0, ge=0, le=3)
+        flag: bool = False
+        items: list[Integer] = Field(default_factory=list)
+        text: Text = ""
+        pair: tuple[Real, Real] | None = None
+        inner: Inner = Inner()
+
+    problems = "\n".join(unbounded_fields(Bad))
+    for expected in ("open_above: float lacks upper bound", "lax_int: int lacks strict",
+                     "flag: bool is not strict", "items: list without max_length",
+                     "items[i]: int lacks lower bound, upper bound", "text: str without "
+                     "max_length", "pair[0]: float lacks lower bound", "inner.loose: float "
+                     "lacks strict, finite"):
+        assert expected in problems, expected
+    assert "ok_int" not in problems
+
+
+def test_the_limits_table_matches_the_constants():
+    import scenarios.schema_types as st_mod
+
+    assert len({lim.name for lim in st_mod.LIMITS}) == len(st_mod.LIMITS)
+    for lim in st_mod.LIMITS:
+        assert getattr(st_mod, lim.name) == lim.value and lim.reason and lim.applies_to
+    constants = {n for n in dir(st_mod) if n.startswith(("MAX_", "MIN_"))}
+    assert constants == {lim.name for lim in st_mod.LIMITS}
+
+
+def test_robot_R_is_the_distance_between_the_wheels_and_the_example_shows_wheel_speed_min():
+    import scenarios.config as config
+    from scenarios.config import RobotSpec
+
+    assert "distance between the wheels" in RobotSpec.model_fields["R"].description.lower()
+    assert "wheel_speed_min = " in config.__doc__
+
+
+def test_the_documented_example_sets_every_field_of_the_schema():
+    """The generated corpus mutates the example's fields: it must hold all of them."""
+    import textwrap
+
+    import scenarios.config as config
+    from scenarios.config import Scenario
+
+    doc = config.__doc__
+    start = doc.index("Example (the full set of fields")
+    block = doc[doc.index("::", start) + 2: doc.index("A file that does not follow")]
+    data = tomllib.loads(textwrap.dedent(block))
+
+    def paths(model, prefix=""):
+        for name, info in model.model_fields.items():
+            yield prefix + name, info
+
+    def present(data, model, prefix=""):
+        missing = []
+        for name, info in model.model_fields.items():
+            if isinstance(data, list):
+                items = data
+            else:
+                items = [data]
+            if not any(name in d for d in items if isinstance(d, dict)):
+                missing.append(prefix + name)
+                continue
+            sub = [d[name] for d in items if isinstance(d, dict) and name in d]
+            ann = info.annotation
+            for arg in (getattr(ann, "__args__", None) or (ann,)):
+                inner = getattr(arg, "__args__", None)
+                for cand in (inner or (arg,)):
+                    if isinstance(cand, type) and issubclass(cand, config.BaseModel) and \
+                            cand.__name__ not in ("GaussianNoiseSpec", "UniformNoiseSpec",
+                                                  "MixtureNoiseSpec"):
+                        flat = [x for v in sub for x in (v if isinstance(v, list) else [v])]
+                        missing += present(flat, cand, prefix + name + ".")
+        return missing
+
+    assert present(data, Scenario) == []
+    assert {"rectangle", "polygon"} <= {k for z in data["zones"] for k in z}
