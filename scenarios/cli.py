@@ -63,7 +63,6 @@ def configure_logging(verbose: int = 0, quiet: bool = False) -> None:
         logger.setLevel(level)
         if _HANDLER not in logger.handlers:
             logger.addHandler(_HANDLER)
-        logger.propagate = False
 
 
 def _version_callback(value: bool) -> None:
@@ -337,8 +336,8 @@ def run_command(
         except CampaignError as err:
             raise CampaignError(f"--controller: {err}") from None
         check_buildable(sc, [name])
-        check_output_dir(out)
         built = build_controller(name, sc, seed=seed)
+        check_output_dir(out)
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     except KeyboardInterrupt:
@@ -540,9 +539,9 @@ def compare_command(
         seconds = sum(c.timing.duration for c in configs.values()) / len(configs)
         check_run_count(len(specs), max_runs, seconds, 1 if scheduler == "synchronous"
                         else workers)
-        check_output_dir(out)
         if remote:
             probe_scheduler(scheduler)
+        check_output_dir(out)  # last: its probe touches the nearest existing folder
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     except KeyboardInterrupt:

@@ -615,6 +615,9 @@ def format_validation_error(err: ValidationError, origin: str) -> str:
         msg = problem["msg"].removeprefix("Value error, ")
         if problem["type"] == "extra_forbidden":
             msg = "unknown field (check its spelling against the documented schema)"
+        elif problem["type"] == "string_pattern_mismatch":
+            msg = ("must consist of letters, digits, '_', '.' and '-' and start with a letter "
+                   "or digit (it names an output folder)")
         value = problem.get("input")
         if problem["type"] not in ("missing", "extra_forbidden", "value_error") and \
                 isinstance(value, bool | int | float | str):
@@ -704,7 +707,11 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
         if size > MAX_FILE_BYTES:
             raise ScenarioError(f"{path}: top level: file of {size} bytes exceeds "
                                 f"{MAX_FILE_BYTES} (a scenario is a few kB)")
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        if text.startswith("\ufeff"):
+            raise ScenarioError(f"{path}: not valid TOML: it starts with a byte-order mark "
+                                "(save it as UTF-8 without BOM)")
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from None
     except (OSError, UnicodeDecodeError) as err:

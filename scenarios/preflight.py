@@ -126,7 +126,8 @@ def parse_scheduler(address: str) -> tuple[str, str, int]:
         parts = urlsplit(text)
         port = parts.port
     except ValueError as err:
-        raise CampaignError(f"--scheduler {address}: bad port ({err}); {hint}") from None
+        raise CampaignError(f"--scheduler {address}: malformed address ({err}); {hint}"
+                            ) from None
     if parts.path not in ("", "/") or parts.query or parts.fragment:
         raise CampaignError(f"--scheduler {address}: an address has no path or query; {hint}")
     if not parts.hostname:

@@ -32,7 +32,7 @@ def test_invalid_scenario_file_exits_2_naming_file_and_field(tmp_path):
 
 
 def test_unknown_controller_and_bad_seeds_exit_2(short_scenario, tmp_path):
-    r1 = runner.invoke(app, ["run", str(short_scenario), "-c", "magic"])
+    r1 = runner.invoke(app, ["run", str(short_scenario), "-c", "magic", "-o", str(tmp_path)])
     assert r1.exit_code == 2 and "unknown controller" in r1.output
     r2 = runner.invoke(app, ["compare", str(short_scenario), "--seeds", "many",
                              "--out", str(tmp_path)])
@@ -62,7 +62,7 @@ def test_compare_writes_tables_and_report_and_resumes(short_scenario, tmp_path):
     for name in ("summary.csv", "comparison.csv", "comparison.md", "report.md",
                  "figures/short/map.png", "rates_short.png"):
         assert (out / name).is_file(), name
-    runs = sorted((out / "runs").glob("short/*/seed_*/metrics.json"))
+    runs = sorted((out / "runs").glob("short-*/*/seed_*/metrics.json"))
     assert len(runs) == 4
     stamps = [p.stat().st_mtime_ns for p in runs]
     again = runner.invoke(app, args)
@@ -70,3 +70,104 @@ def test_compare_writes_tables_and_report_and_resumes(short_scenario, tmp_path):
     assert [p.stat().st_mtime_ns for p in runs] == stamps  # nothing recomputed
     table = (out / "comparison.md").read_text()
     assert "| nominal |" in table and "| drmpc |" in table
+
+
+def test_version_names_the_package_and_the_code_version():
+    from scenarios.versioning import code_version
+
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0
+    assert result.output.startswith("drmpc ") and code_version() in result.output
+
+
+def test_scenarios_json_lists_the_library_as_data():
+    from scenarios.library import list_scenarios
+
+    result = runner.invoke(app, ["scenarios", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    names = [s["name"] for s in data["scenarios"]]
+    assert names == [e.name for e in list_scenarios()]
+    first = data["scenarios"][0]
+    assert first["default"] is True and first["obstacles"] == 2 and first["duration"] == 12.0
+    assert {z["name"] for z in first["zones"]} == {"slippery", "sandy"}
+
+
+def test_compare_json_is_the_comparison_and_nothing_else_on_stdout(short_scenario, tmp_path):
+    import pandas as pd
+
+    out = tmp_path / "cmp"
+    result = runner.invoke(app, ["compare", str(short_scenario), "--controllers",
+                                 "nominal,drmpc", "--seeds", "1", "--scheduler", "synchronous",
+                                 "--out", str(out), "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)  # stdout holds exactly one JSON document
+    table = pd.read_csv(out / "comparison.csv")
+    assert [r["controller"] for r in data["comparison"]] == list(table["controller"])
+    for row, (_, ref) in zip(data["comparison"], table.iterrows(), strict=True):
+        assert row["n_runs"] == ref["n_runs"] == 1
+        assert row["collision_rate"] == ref["collision_rate"]
+    assert data["runs"] == 2 and data["files"]["report"].endswith("report.md")
+    again = runner.invoke(app, ["report", str(out), "--json"])
+    assert again.exit_code == 0, again.output
+    assert json.loads(again.stdout)["comparison"] == data["comparison"]
+
+
+def test_verbosity_flags_set_the_libraries_logging_level():
+    import logging
+
+    from scenarios.cli import configure_logging
+
+    levels = {}
+    for args in ([], ["-v"], ["-vv"], ["--quiet"], ["-v", "--quiet"]):
+        runner.invoke(app, [*args, "scenarios", "--json"])
+        levels[" ".join(args)] = logging.getLogger("learning").getEffectiveLevel()
+    assert levels == {"": logging.WARNING, "-v": logging.INFO, "-vv": logging.DEBUG,
+                      "--quiet": logging.ERROR, "-v --quiet": logging.ERROR}
+    configure_logging()
+
+
+def test_warnings_of_the_libraries_reach_stderr_and_quiet_silences_them(short_scenario,
+                                                                        tmp_path):
+    args = ["compare", str(short_scenario), "--controllers", "nominal,nominal", "--seeds",
+            "1,1", "--scheduler", "synchronous"]
+    loud = runner.invoke(app, [*args, "--out", str(tmp_path / "a")])
+    assert loud.exit_code == 0, loud.output
+    assert "warning: --controllers: ignored 1 repeated value(s) (nominal)" in loud.stderr
+    assert "warning: --seeds: ignored 1 repeated value(s) (1)" in loud.stderr
+    quiet = runner.invoke(app, ["--quiet", *args, "--out", str(tmp_path / "b")])
+    assert quiet.exit_code == 0 and "warning" not in quiet.stderr
+
+
+def test_no_print_in_library_code():
+    """Libraries log (stdlib logging); only the command line writes to the terminal."""
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    offenders = []
+    for package in ("robots", "learning", "drmpc", "scenarios"):
+        for path in (root / package).rglob("*.py"):
+            if path.name == "cli.py":
+                continue
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "print":
+                    offenders.append(f"{path.relative_to(root)}:{node.lineno}")
+    assert offenders == []
+
+
+def test_run_checks_the_output_folder_before_simulating(short_scenario, tmp_path, monkeypatch):
+    import importlib
+
+    loop_module = importlib.import_module("scenarios.closed_loop")
+
+    def must_not_run(*a, **k):
+        raise AssertionError("simulated before checking --out")
+
+    monkeypatch.setattr(loop_module, "closed_loop", must_not_run)
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    result = runner.invoke(app, ["run", str(short_scenario), "-o", str(blocker / "sub")])
+    assert result.exit_code == 2
+    assert f"error: --out {blocker / 'sub'}: cannot be created, {blocker} is a file" in \
+        result.stderr
