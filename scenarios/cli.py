@@ -191,8 +191,10 @@ def _machine() -> str:
 
 def _fail(exc: BaseException, code: int = EXIT_INPUT) -> typer.Exit:
     """Print an error (one plain line per problem, no traceback); return the exit."""
-    for line in str(exc).splitlines() or [type(exc).__name__]:
-        sys.stderr.write(f"error: {line}\n")
+    from scenarios.errors import printable
+
+    for line in str(exc).split("\n") or [type(exc).__name__]:
+        sys.stderr.write(f"error: {printable(line)}\n")
     return typer.Exit(code=code)
 
 

@@ -106,7 +106,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from scenarios.errors import ScenarioError
+from scenarios.errors import ScenarioError, printable
 from scenarios.schema_types import (
     MAX_CHECK_EVERY,
     MAX_COMPONENTS,
@@ -576,8 +576,9 @@ def _short(value: object, limit: int = 60) -> str:
     return _clip(repr(value), limit)
 
 
-def _clip(text: str, limit: int = 120) -> str:
-    """``text`` clipped to ``limit`` characters."""
+def _clip(text: str, limit: int = 400) -> str:
+    """``text`` escaped (:func:`~scenarios.errors.printable`), clipped to ``limit`` characters."""
+    text = printable(text)
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
@@ -623,7 +624,7 @@ def format_validation_error(err: ValidationError, origin: str) -> str:
                 isinstance(value, bool | int | float | str):
             msg += f" (got {_short(value)})"
         field = f"field '{loc}'" if loc else "top level"
-        lines.append(f"{origin}: {field}: {msg}")
+        lines.append(printable(f"{origin}: {field}: {msg}"))
     if len(problems) > MAX_ERROR_LINES:
         lines.append(f"{origin}: and {len(problems) - MAX_ERROR_LINES} more problems")
     return "\n".join(lines)
@@ -702,28 +703,29 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
         what is wrong.
     """
     path = _resolve(str(path_or_name))
+    where = _clip(str(path))
     try:
         size = path.stat().st_size
         if size > MAX_FILE_BYTES:
-            raise ScenarioError(f"{path}: top level: file of {size} bytes exceeds "
+            raise ScenarioError(f"{where}: top level: file of {size} bytes exceeds "
                                 f"{MAX_FILE_BYTES} (a scenario is a few kB)")
         text = path.read_text(encoding="utf-8")
         if text.startswith("\ufeff"):
-            raise ScenarioError(f"{path}: not valid TOML: it starts with a byte-order mark "
+            raise ScenarioError(f"{where}: not valid TOML: it starts with a byte-order mark "
                                 "(save it as UTF-8 without BOM)")
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+        raise ScenarioError(f"{where}: not valid TOML: {err}") from None
     except (OSError, UnicodeDecodeError) as err:
-        raise ScenarioError(f"{path}: cannot be read: {err}") from None
+        raise ScenarioError(f"{where}: cannot be read: {err}") from None
     except RecursionError:
-        raise ScenarioError(f"{path}: not valid TOML: nested too deeply") from None
+        raise ScenarioError(f"{where}: not valid TOML: nested too deeply") from None
     if "name" not in data:
         import re
 
         if not re.fullmatch(NAME_PATTERN, path.stem) or len(path.stem) > MAX_NAME:
-            raise ScenarioError(f"{path}: field 'name': missing, and the file stem "
+            raise ScenarioError(f"{where}: field 'name': missing, and the file stem "
                                 f"{_short(path.stem)} is not a valid name (letters, digits, "
                                 "_ . -; set name = \"...\")")
         data["name"] = path.stem
-    return parse_scenario(data, origin=str(path))
+    return parse_scenario(data, origin=where)

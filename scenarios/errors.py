@@ -7,7 +7,8 @@ exit code 2 instead of a traceback.
 
 from __future__ import annotations
 
-__all__ = ["CampaignError", "ResultFormatError", "ScenarioError", "ScenarioPackageError"]
+__all__ = ["CampaignError", "ResultFormatError", "ScenarioError", "ScenarioPackageError",
+           "printable"]
 
 
 class ScenarioPackageError(Exception):
@@ -28,3 +29,15 @@ class ResultFormatError(ScenarioPackageError, ValueError):
 
 class CampaignError(ScenarioPackageError, RuntimeError):
     """A campaign cannot be run as asked (unknown controller, bad seed list, bad output)."""
+
+
+def printable(text: str) -> str:
+    """Escape every non-printable character (newline, NUL, escape, ...) of ``text``.
+
+    Messages hold names and values from files and the command line; escaped, each problem
+    stays on one line and cannot drive the terminal.
+    """
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+                   for c in text)

@@ -34,7 +34,7 @@ SCHEMES = ("tcp", "tls", "ws", "wss")
 ``tcp``)."""
 CONNECT_TIMEOUT = 5.0
 """Seconds to open the TCP connection to a scheduler."""
-HANDSHAKE_TIMEOUT = 5.0
+HANDSHAKE_TIMEOUT = 3.0
 """Seconds to wait for the scheduler's handshake frame."""
 MAX_HANDSHAKE_BYTES = 1 << 20
 """A Dask handshake is well under 1 kB; a larger announced frame is not Dask."""

@@ -192,8 +192,9 @@ def test_command_line_misuse(case, sandbox):
 
 # a representative subset as real processes: exit status, stderr and the file system as a
 # user sees them (one file per class, and the misuses that involve sockets or devices)
-SUBPROCESS_FILES = ["nonfinite/timing-duration-minus-inf.toml", "strict/controller-horizon-bool.toml",
-                    "bounds/obstacles-10000.toml", "geometry/goal-outside-road-no-path.toml",
+SUBPROCESS_FILES = ["nonfinite/timing-duration-minus-inf.toml",
+                    "strict/controller-horizon-bool.toml", "bounds/obstacles-10000.toml",
+                    "geometry/goal-outside-road-no-path.toml",
                     "names/name-climb.toml", "structure/misspelt-field.toml",
                     "files/deeply-nested.toml"]
 SUBPROCESS_CLI = ["compare-scheduler-plain-http-server", "compare-scheduler-non-dask-service",
