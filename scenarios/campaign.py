@@ -464,13 +464,24 @@ def load_run_metrics(out: str | Path, specs: Iterable[RunSpec] | None = None) ->
     specs, version = _specs_of(out, specs)
     state = inspect_runs(out, specs, code_version=version)
     if state.stale:
-        log.warning("%d run(s) of another code version are left out of the tables (first: "
-                    "%s)", len(state.stale), state.stale[0][0].describe())
+        _warn_once(out, f"{len(state.stale)} run(s) of another code version are left out of "
+                   f"the tables (first: {state.stale[0][0].describe()})")
     missing = len(state.missing) + len(state.retry)
     if missing:
-        log.warning("%d of %d run(s) are not on disk and are left out of the tables; run "
-                    "`drmpc compare` again to complete them", missing, len(specs))
+        _warn_once(out, f"{missing} of {len(specs)} run(s) are not on disk and are left out "
+                   "of the tables; run `drmpc compare` again to complete them")
     return [metrics for _, metrics in state.done]
+
+
+_WARNED: set[tuple[str, str]] = set()
+
+
+def _warn_once(out: Path, message: str) -> None:
+    """Log a warning about ``out`` once per process (tables read the runs several times)."""
+    key = (str(out.resolve()), message)
+    if key not in _WARNED:
+        _WARNED.add(key)
+        log.warning("%s", message)
 
 
 def write_summary(out: str | Path, specs: Iterable[RunSpec] | None = None) -> pd.DataFrame:

@@ -581,7 +581,7 @@ def report_command(
     """
     from rich.console import Console
 
-    from scenarios.campaign import load_run_metrics
+    from scenarios.campaign import load_run_metrics, write_summary
     from scenarios.errors import CampaignError, ScenarioPackageError
     from scenarios.integrity import discover_specs, read_manifest, write_manifest
     from scenarios.preflight import check_output_dir
@@ -611,6 +611,7 @@ def report_command(
         if not load_run_metrics(out):
             raise CampaignError(f"{out}: none of the {len(manifest.specs)} runs of its "
                                 "campaign is on disk and readable")
+        write_summary(out)
         _write_comparison_outputs(out, manifest.specs, console, as_json)
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
