@@ -26,7 +26,6 @@ BASELINE = "nominal"
 COMPARISON_COLUMNS = (
     ("controller", "controller", "{}"),
     ("n_runs", "runs", "{:d}"),
-    ("timed_out", "timed out", "{:d}"),
     ("collision_rate", "collision rate", "{:.2f}"),
     ("collision_ci", "95% CI", "{}"),
     ("max_constraint_violation_rate", "max violation rate", "{:.4f}"),
@@ -48,6 +47,7 @@ COMPARISON_COLUMNS = (
     ("soft_total", "soft solves", "{:d}"),
     ("alpha_error_mean", "mean alpha error", "{:.3f}"),
     ("eps_hat_median", "median eps_hat (mm)", "{:.3f}"),
+    ("timed_out", "timed out (not in the other columns)", "{:d}"),
 )
 
 

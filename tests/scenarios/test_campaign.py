@@ -249,7 +249,8 @@ def test_timed_out_runs_appear_in_the_comparison_table(tmp_path):
             {"scenario": "s", "controller": "nominal", "seed": 0, "timed_out": True}]
     table = aggregate(rows)
     assert list(table["timed_out"]) == [1, 1] and list(table["n_runs"]) == [0, 0]
-    assert "| drmpc | 0 | 1 |" in markdown_table(table)
+    assert markdown_table(table).splitlines()[2].startswith("| drmpc | 0 |")
+    assert markdown_table(table).splitlines()[2].endswith("| 1 |")
 
 
 def test_crashed_run_is_reported_after_the_others_finish_and_leaves_no_partial_run(
