@@ -290,6 +290,9 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
             for spec, metrics in state.done:
                 on_done(spec, metrics)
         todo = state.todo
+        log.info("%s: %d run(s), %d on disk, %d to run%s (code version %s)", out, len(specs),
+                 len(state.done), len(todo), "" if not todo else " on " + (
+                     scheduler or f"a local cluster of {n_workers} worker(s)"), version)
         for spec in todo:
             _remove_stale_tmp(out, spec)
         failures: list[tuple[RunSpec, BaseException]] = []

@@ -48,6 +48,7 @@ __all__ = [
     "Real",
     "Text",
     "WheelSpeed",
+    "limits_table",
     "unbounded_fields",
 ]
 
@@ -336,3 +337,13 @@ def unbounded_fields(model: type[BaseModel]) -> list[str]:
     out: list[str] = []
     _walk(model, "", out, {model})
     return out
+
+
+def limits_table() -> str:
+    """Return :data:`LIMITS` as the markdown table of ``docs/reliability.md``."""
+    lines = ["| limit | value | unit | bounds | reason |", "|---|---|---|---|---|"]
+    for lim in LIMITS:
+        value = f"{lim.value:,}" if isinstance(lim.value, int) else f"{lim.value:g}"
+        lines.append(f"| `{lim.name}` | {value} | {lim.unit} | {lim.applies_to} | "
+                     f"{lim.reason} |")
+    return "\n".join(lines)

@@ -171,3 +171,18 @@ def test_run_checks_the_output_folder_before_simulating(short_scenario, tmp_path
     assert result.exit_code == 2
     assert f"error: --out {blocker / 'sub'}: cannot be created, {blocker} is a file" in \
         result.stderr
+
+
+def test_report_works_when_the_name_differs_from_the_file_stem(short_scenario, tmp_path):
+    other = tmp_path / "file_stem.toml"
+    other.write_text(short_scenario.read_text().replace('name = "short"',
+                                                        'name = "another_name"'))
+    out = tmp_path / "cmp"
+    first = runner.invoke(app, ["compare", str(other), "--controllers", "nominal", "--seeds",
+                                "1", "--scheduler", "synchronous", "--out", str(out)])
+    assert first.exit_code == 0, first.output
+    table = (out / "comparison.md").read_text()
+    report = runner.invoke(app, ["report", str(out)])
+    assert report.exit_code == 0, report.output
+    assert (out / "comparison.md").read_text() == table and "another_name" in table
+    assert (out / "figures" / "another_name" / "map.png").is_file()

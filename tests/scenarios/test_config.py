@@ -304,3 +304,12 @@ def test_the_documented_example_sets_every_field_of_the_schema():
 
     assert present(data, Scenario) == []
     assert {"rectangle", "polygon"} <= {k for z in data["zones"] for k in z}
+
+
+def test_docs_reliability_tabulates_every_limit():
+    from pathlib import Path
+
+    from scenarios.schema_types import limits_table
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "reliability.md").read_text()
+    assert limits_table() in doc
