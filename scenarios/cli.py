@@ -23,6 +23,9 @@ import typer
 app = typer.Typer(help="drmpc: P-Learning of uncertain environments and a DR-CVaR MPC.",
                   no_args_is_help=True, add_completion=False, rich_markup_mode=None)
 
+MAX_PAPER_SECONDS = 1000.0
+"""Longest simulated time of ``drmpc reproduce-paper`` (schema_types.MAX_PLANT_STEPS at 1 ms)."""
+
 LIBRARY_LOGGERS = ("scenarios", "learning", "drmpc", "robots")
 """Loggers of the libraries, configured by ``-v/--verbose`` and ``-q/--quiet``."""
 
@@ -109,8 +112,8 @@ def reproduce_paper(
         "results/paper"),
     seconds: Annotated[float, typer.Option("--seconds", help="Simulated time per run, s.")
                        ] = 10.0,
-    seeds: Annotated[int, typer.Option("--seeds", help="Number of noise seeds (0..N-1).")
-                     ] = 5,
+    seeds: Annotated[int, typer.Option("--seeds", help="Number of noise seeds (0..N-1).",
+                                       min=1, max=1000)] = 5,
     modes: Annotated[str, typer.Option("--modes", help="Comma-separated learner modes: "
                                                        "default, paper.")] = "default,paper",
     figures: Annotated[bool, typer.Option("--figures/--no-figures",
@@ -120,19 +123,31 @@ def reproduce_paper(
     from rich.console import Console
     from rich.table import Table
 
-    from scenarios.errors import ScenarioPackageError
+    from scenarios.errors import CampaignError, ScenarioPackageError
     from scenarios.paper import PaperConfig, reproduce
+    from scenarios.preflight import check_output_dir
 
     console = Console()
     console = Console(width=max(console.width, 130))
     try:
-        config = PaperConfig(seconds=seconds, seeds=tuple(range(seeds)),
-                             modes=tuple(m.strip() for m in modes.split(",") if m.strip()))
+        if not (math.isfinite(seconds) and 0 < seconds <= MAX_PAPER_SECONDS):
+            raise CampaignError(f"--seconds {seconds}: give a simulated time in (0, "
+                                f"{MAX_PAPER_SECONDS:g}] s (memory: one state per 1 ms)")
+        mode_list = tuple(m.strip() for m in modes.split(",") if m.strip())
+        if not mode_list or not set(mode_list) <= {"default", "paper"}:
+            raise CampaignError(f"--modes {modes!r}: comma-separated learner modes among "
+                                "default, paper")
+        config = PaperConfig(seconds=seconds, seeds=tuple(range(seeds)), modes=mode_list)
+        check_output_dir(out)
+    except ScenarioPackageError as exc:
+        raise _fail(exc) from None
+    try:
         t0 = time.perf_counter()
         res = reproduce(config, out, figures=figures)
     except ScenarioPackageError as exc:
-        console.print(f"[red]error:[/red] {exc}")
-        raise typer.Exit(code=2) from exc
+        raise _fail(exc) from None
+    except KeyboardInterrupt:
+        raise _interrupted(None) from None
     table = Table(title=f"P-Learning, open-loop paper example: {seconds:g} s, "
                         f"{seeds} seed(s), T0={config.T0} (means over seeds)")
     cols = {"mode": "mode", "zone": "zone", "steps": "steps",
@@ -189,7 +204,7 @@ def _machine() -> str:
     return f"{platform.platform()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
 
 
-def _fail(exc: BaseException, code: int = EXIT_INPUT) -> typer.Exit:
+def _fail(exc: BaseException | str, code: int = EXIT_INPUT) -> typer.Exit:
     """Print an error (one plain line per problem, no traceback); return the exit."""
     from scenarios.errors import printable
 
