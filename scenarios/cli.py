@@ -596,9 +596,8 @@ def report_command(
     """
     from rich.console import Console
 
-    from scenarios.campaign import load_run_metrics, write_summary
     from scenarios.errors import CampaignError, ScenarioPackageError
-    from scenarios.integrity import discover_specs, read_manifest, write_manifest
+    from scenarios.integrity import campaign_lock, discover_specs, read_manifest
     from scenarios.preflight import check_output_dir
 
     _command_logging(verbose, quiet)
@@ -618,20 +617,30 @@ def report_command(
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     try:
-        if rebuilt:
-            write_manifest(out, manifest.specs, manifest.code_version, None)
-            logging.getLogger("scenarios").warning(
-                "%s: no campaign.json; rebuilt it from the %d keyed runs found",
-                out, len(manifest.specs))
-        if not load_run_metrics(out):
-            raise CampaignError(f"{out}: none of the {len(manifest.specs)} runs of its "
-                                "campaign is on disk and readable")
-        write_summary(out)
-        _write_comparison_outputs(out, manifest.specs, console, as_json)
+        with campaign_lock(out):  # not while a campaign writes to the same folder
+            _report(out, manifest, rebuilt, console, as_json)
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     except KeyboardInterrupt:
         raise _interrupted(None) from None
+
+
+def _report(out: Path, manifest, rebuilt: bool, console, as_json: bool) -> None:
+    """Body of ``drmpc report`` once its arguments are checked (under the folder's lock)."""
+    from scenarios.campaign import load_run_metrics, write_summary
+    from scenarios.errors import CampaignError
+    from scenarios.integrity import write_manifest
+
+    if rebuilt:
+        write_manifest(out, manifest.specs, manifest.code_version, None)
+        logging.getLogger("scenarios").warning(
+            "%s: no campaign.json; rebuilt it from the %d keyed runs found", out,
+            len(manifest.specs))
+    if not load_run_metrics(out):
+        raise CampaignError(f"{out}: none of the {len(manifest.specs)} runs of its campaign "
+                            "is on disk and readable")
+    write_summary(out)
+    _write_comparison_outputs(out, manifest.specs, console, as_json)
 
 
 def main() -> None:
