@@ -40,6 +40,7 @@ PRESENTATION_MODULES = (
     "scenarios/campaign.py",
     "scenarios/integrity.py",
     "scenarios/preflight.py",
+    "scenarios/runspec.py",
     "scenarios/versioning.py",
     "scenarios/timeout.py",
     "scenarios/library.py",
