@@ -228,7 +228,8 @@ class RoadSpec(_Model):
     """The road: its edges and the parameter ``e`` outside every zone."""
 
     edges: list[EdgeSpec] = Field(default_factory=list, max_length=MAX_EDGES)
-    """Road edges as half-planes; the robot's body must stay inside all of them."""
+    """Road edges as half-planes; the robot's body must stay inside all of them. At most
+    ``MAX_EDGES`` (16): each is a constraint at every stage of every QP."""
     default_e: tuple[WheelSpeed, WheelSpeed] = (0.0, 0.0)
     """Road parameter ``e = (e1, e2)`` (rad/s) outside every zone (smooth road: (0, 0))."""
 
@@ -297,8 +298,9 @@ class GoalSpec(_Model):
     tolerance: Real = Field(default=0.2, gt=0.0, le=MAX_LENGTH)
     """The goal counts as reached once the robot's centre is within this distance (m)."""
     path: list[Vec2] | None = Field(default=None, max_length=MAX_WAYPOINTS)
-    """Optional reference path (waypoints, metres) that the controller tracks; it should end
-    at ``position``. Without it the controller is given the goal itself."""
+    """Optional reference path (waypoints, metres) that the controller tracks; it ends within
+    ``tolerance`` of ``position``; at most ``MAX_WAYPOINTS`` (10,000, projected onto at every
+    period). Without it the controller is given the goal itself."""
 
     @field_validator("path")
     @classmethod
@@ -387,13 +389,15 @@ class TimingSpec(_Model):
     """Plant step, MPC period and duration (their ratios are bounded too)."""
 
     h: Real = Field(default=1e-3, ge=1e-5, le=MAX_H)
-    """Plant (and learning) step in seconds (paper: 1e-3)."""
+    """Plant (and learning) step in seconds (paper: 1e-3), in [1e-5, 0.1]: the Euler step of
+    the model must be small, and ``duration / h`` is bounded (memory, run time)."""
     mpc_period: Real = Field(default=0.05, gt=0.0, le=MAX_MPC_PERIOD)
     """Time between two MPC solves in seconds; an integer multiple of ``h``, at most
     ``MAX_STEPS_PER_PERIOD`` plant steps."""
     duration: Real = Field(default=10.0, gt=0.0, le=MAX_DURATION)
-    """Simulated time in seconds; an integer multiple of ``mpc_period``, at most
-    ``MAX_PERIODS`` periods and ``MAX_PLANT_STEPS`` plant steps."""
+    """Simulated time in seconds, at most 3600; an integer multiple of ``mpc_period``, at
+    most ``MAX_PERIODS`` (20,000) periods (run time: one QP each) and ``MAX_PLANT_STEPS``
+    (1e6) plant steps (memory: the states and clearances of every step, 0.4 GB)."""
     stop_at_goal: Flag = True
     """End the run when the goal is reached (the metrics then cover the drive only)."""
 
@@ -459,7 +463,8 @@ class LearnerSettings(_Model):
     """``"theorem"``: eps_hat = eps + gamma H; ``"data"``: the data-driven radius (Remark
     "select_eps"; carries no theorem guarantee)."""
     T0: Integer = Field(default=300, ge=1, le=MAX_T0)
-    """Window length T0 (plant steps)."""
+    """Window length T0 (plant steps), at most ``MAX_T0`` (5000): every DR-MPC solve holds
+    N C T0 floats (memory and time)."""
     beta: Real = Field(default=0.05, gt=0.0, lt=1.0)
     """Confidence level beta of the ambiguity set."""
     theta: Real = Field(default=0.01, ge=0.0, le=MAX_THETA)
@@ -504,7 +509,8 @@ class ControllerSettings(_Model):
     """Settings shared by every MPC controller of a scenario (mapped onto ``MPCConfig``)."""
 
     horizon: Integer = Field(default=20, ge=1, le=MAX_HORIZON)
-    """Horizon N in MPC periods."""
+    """Horizon N in MPC periods, at most ``MAX_HORIZON`` (100): the QP grows like N times
+    the number of constraints (solve time), the DR-MPC's atoms like N T0 (memory)."""
     beta: Real = Field(default=0.05, gt=0.0, lt=1.0)
     """Risk level beta of the CVaR chance constraints (P(violation) <= beta)."""
     weights: ControllerWeights = Field(default_factory=ControllerWeights)
@@ -541,7 +547,10 @@ class Scenario(_Model):
     """One-line description."""
     road: RoadSpec = Field(default_factory=RoadSpec)
     zones: list[ZoneSpec] = Field(default_factory=list, max_length=MAX_ZONES)
+    """Road zones, first listed wins; at most ``MAX_ZONES`` (32, looked up every plant step)."""
     obstacles: list[ObstacleSpec] = Field(default_factory=list, max_length=MAX_OBSTACLES)
+    """Circular obstacles; at most ``MAX_OBSTACLES`` (32): each is a constraint at every
+    stage of every QP."""
     start: StartSpec
     goal: GoalSpec
     robot: RobotSpec = Field(default_factory=RobotSpec)
