@@ -355,12 +355,15 @@ def _run_figures(out: Path, row: dict[str, Any], dpi: float) -> list[ReportFigur
     """Map, clearance, learning and solve-time figures of one run (empty if unreadable)."""
     from scenarios.campaign import RunSpec, run_dir
     from scenarios.errors import ResultFormatError
+    from scenarios.integrity import load_result
     from scenarios.plots import plot_clearance, plot_learning, plot_map, plot_solve_times
-    from scenarios.result import ClosedLoopResult
 
-    spec = RunSpec(str(row["scenario"]), str(row["controller"]), int(row["seed"]))
+    name = str(row["scenario"])
+    digest = row.get("scenario_digest")
+    spec = RunSpec(name, str(row["controller"]), int(row["seed"]),
+                   digest=None if digest is None else str(digest), name=name)
     try:
-        result = ClosedLoopResult.load(run_dir(out, spec))
+        result = load_result(run_dir(out, spec))
     except (ResultFormatError, OSError):
         return []
     fig = plot_map([result])
