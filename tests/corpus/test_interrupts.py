@@ -88,11 +88,11 @@ def test_ctrl_c_while_the_local_cluster_starts(tmp_path, delay):
 
 def test_ctrl_c_during_a_single_run(tmp_path):
     (tmp_path / "long.toml").write_text(
-        TINY.replace("duration = 0.2", "duration = 120.0\nstop_at_goal = false"))
+        TINY.replace("duration = 0.2", "duration = 900.0\nstop_at_goal = false"))
     out = tmp_path / "run"
     start = time.monotonic()
 
-    def running():  # imports and the build take 2-4 s; the run itself takes > 20 s
+    def running():  # imports and the build take 2-4 s; 900 s of driving takes far longer than 8 s
         return time.monotonic() - start > 8.0
 
     code, _, err, left = interrupt(["run", "long.toml", "-c", "nominal", "-o", str(out)],
