@@ -116,15 +116,7 @@ def check_buildable(scenario: Scenario, controllers: Iterable[str] = ()) -> None
 def zone_index(scenario: Scenario, positions: np.ndarray) -> np.ndarray:
     """Index of the zone containing each position (-1: default road), shape ``(K,)``.
 
-    Vectorized with :class:`matplotlib.path.Path`; the first listed zone wins, as in
-    ``ZoneMap.zone_at``. Points exactly on a zone boundary may be classified differently
-    from ``Zone.contains`` (used only for figures and zone-change marks).
+    The plant's own lookup (:meth:`scenarios.zones.ZoneMap.index_at`, vectorized): closed
+    zones, the first listed zone wins.
     """
-    from matplotlib.path import Path as MplPath
-
-    p = np.asarray(positions, dtype=float)[:, :2]
-    out = np.full(len(p), -1, dtype=int)
-    for i, z in reversed(list(enumerate(scenario.zones))):
-        inside = MplPath(z.vertices()).contains_points(p, radius=1e-12)
-        out[inside] = i
-    return out
+    return build_zone_map(scenario).index_at(positions)

@@ -1,4 +1,14 @@
-"""Road zones: polygons of the plane, each with its road parameter e = (e1, e2)."""
+"""Road zones: polygons of the plane, each with its road parameter e = (e1, e2).
+
+Boundary convention (one for the whole project): a zone is a **closed** polygon. A point on
+an edge or a vertex belongs to the zone, where "on an edge" means that the orientation
+determinant ``(b - a) x (p - a)`` of the edge ``a -> b`` is exactly ``0.0`` in floating point
+and ``p`` lies in the edge's bounding box (so a point that the rounding of its coordinates
+moves off a slanted edge is judged by its rounded value). Interior points follow the even-odd
+rule. Where zones overlap, the first listed zone wins. :func:`points_in_polygon` is the one
+implementation; :meth:`Zone.contains` (the plant's lookup, every plant step) and
+:meth:`ZoneMap.index_at` (the zone of every recorded state, for the figures) both use it.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +19,37 @@ import numpy as np
 
 from scenarios.errors import ScenarioError
 
-__all__ = ["Zone", "ZoneMap", "paper_zone_map", "PAPER_ZONES"]
+__all__ = ["PAPER_ZONES", "Zone", "ZoneMap", "paper_zone_map", "points_in_polygon"]
+
+
+def points_in_polygon(vertices: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Which points lie in the closed polygon (boundary included; module docstring).
+
+    Parameters
+    ----------
+    vertices : numpy.ndarray, shape (V, 2)
+        Vertices in order (either orientation), metres, ``V >= 3``.
+    points : numpy.ndarray, shape (K, 2) or (2,)
+        Points, metres.
+
+    Returns
+    -------
+    numpy.ndarray of bool, shape (K,)
+    """
+    v = np.asarray(vertices, dtype=float)
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    ax, ay = v[:, 0], v[:, 1]
+    bx, by = np.roll(ax, -1), np.roll(ay, -1)
+    x, y = p[:, :1], p[:, 1:]                                  # (K, 1) against (V,) edges
+    cross = (bx - ax) * (y - ay) - (by - ay) * (x - ax)
+    on_edge = ((cross == 0.0) & (np.minimum(ax, bx) <= x) & (x <= np.maximum(ax, bx))
+               & (np.minimum(ay, by) <= y) & (y <= np.maximum(ay, by)))
+    # even-odd rule on a ray towards +x; an edge counts when exactly one end is above y
+    straddles = (ay > y) != (by > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_cross = ax + (y - ay) * (bx - ax) / (by - ay)
+    crossings = np.count_nonzero(straddles & (x < x_cross), axis=1)
+    return on_edge.any(axis=1) | (crossings % 2 == 1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -23,15 +63,15 @@ class Zone:
     e : tuple of float
         Road parameter (e1, e2) of eq. "unicycle", rad/s.
     polygon : numpy.ndarray, shape (V, 2)
-        Vertices in metres, in order (either orientation), V >= 3. Points on the boundary
-        belong to the zone.
+        Vertices in metres, in order (either orientation), V >= 3. The zone is closed:
+        points on the boundary belong to it (module docstring).
     """
 
     name: str
     e: tuple[float, float]
     polygon: np.ndarray
     _bbox: tuple[float, float, float, float] = field(init=False, repr=False)
-    _edges: tuple[tuple[float, float, float, float], ...] = field(init=False, repr=False)
+    _is_box: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         poly = np.array(self.polygon, dtype=float)
@@ -49,10 +89,13 @@ class Zone:
         lo, hi = poly.min(axis=0), poly.max(axis=0)
         object.__setattr__(self, "_bbox", (float(lo[0]), float(hi[0]), float(lo[1]),
                                            float(hi[1])))
-        pts = poly.tolist()
-        edges = tuple((pts[i][0], pts[i][1], pts[(i + 1) % len(pts)][0],
-                       pts[(i + 1) % len(pts)][1]) for i in range(len(pts)))
-        object.__setattr__(self, "_edges", edges)
+        # an axis-aligned rectangle is its own bounding box: the closed box test is then the
+        # exact answer of points_in_polygon, without its per-call numpy overhead (~40 us)
+        corners = {(a, b) for a in (lo[0].item(), hi[0].item())
+                   for b in (lo[1].item(), hi[1].item())}
+        box = (len(poly) == 4 and {tuple(v) for v in poly.tolist()} == corners
+               and all(np.count_nonzero(poly[i] == poly[i - 1]) == 1 for i in range(4)))
+        object.__setattr__(self, "_is_box", bool(box))
 
     @classmethod
     def rectangle(cls, name: str, e: Sequence[float], xmin: float, xmax: float, ymin: float,
@@ -64,23 +107,16 @@ class Zone:
         return cls(name, (float(e[0]), float(e[1])), poly)
 
     def contains(self, p: Sequence[float]) -> bool:
-        """Whether the point p = (p_x, p_y) (metres) lies in the zone (boundary included)."""
+        """Whether the point p = (p_x, p_y) (metres) lies in the closed zone."""
         x, y = float(p[0]), float(p[1])
         x0, x1, y0, y1 = self._bbox
-        if x < x0 or x > x1 or y < y0 or y > y1:
+        if x < x0 or x > x1 or y < y0 or y > y1:   # also False for NaN
             return False
-        inside = False
-        for ax, ay, bx, by in self._edges:
-            # on-boundary test
-            cross = (bx - ax) * (y - ay) - (by - ay) * (x - ax)
-            if (cross == 0.0 and min(ax, bx) <= x <= max(ax, bx)
-                    and min(ay, by) <= y <= max(ay, by)):
-                return True
-            if (ay > y) != (by > y):
-                xi = ax + (y - ay) * (bx - ax) / (by - ay)
-                if x < xi:
-                    inside = not inside
-        return inside
+        return self._is_box or bool(points_in_polygon(self.polygon, (x, y))[0])
+
+    def contains_points(self, points: np.ndarray) -> np.ndarray:
+        """:meth:`contains` for many points at once, shape ``(K, 2)`` -> bool ``(K,)``."""
+        return points_in_polygon(self.polygon, points)
 
 
 @dataclass(frozen=True)
@@ -112,6 +148,25 @@ class ZoneMap:
         """Road parameter at p, shape (2,), rad/s."""
         z = self.zone_at(p)
         return np.array(z.e if z is not None else self.default_e, dtype=float)
+
+    def index_at(self, points: np.ndarray) -> np.ndarray:
+        """Index of the first zone containing each point (-1: none), vectorized.
+
+        Parameters
+        ----------
+        points : numpy.ndarray, shape (K, 2) or (K, n >= 2)
+            Positions (only the first two columns are read), metres.
+
+        Returns
+        -------
+        numpy.ndarray of int, shape (K,)
+            ``zones.index(zone_at(p))`` for each point, -1 outside every zone.
+        """
+        p = np.asarray(points, dtype=float).reshape(len(points), -1)[:, :2]
+        out = np.full(len(p), -1, dtype=int)
+        for i in reversed(range(len(self.zones))):   # the first listed zone is written last
+            out[self.zones[i].contains_points(p)] = i
+        return out
 
 
 #: Zone layout of the open-loop reproduction: (name, e, xmin, xmax), all with y in [-2, 2].
