@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.stats import norm
+from scipy.stats import binomtest
 
 __all__ = [
     "clearance",
@@ -103,12 +103,12 @@ def violation_rates(violated: np.ndarray, imposed: np.ndarray) -> np.ndarray:
 
 
 def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion.
+    """Wilson score interval of a binomial proportion (``scipy.stats.binomtest``).
 
     Parameters
     ----------
     successes : int
-        Number of events (e.g. violations).
+        Number of events (e.g. violations), ``0 <= successes <= trials``.
     trials : int
         Number of trials.
     confidence : float
@@ -121,12 +121,9 @@ def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tu
     """
     if trials <= 0:
         return (math.nan, math.nan)
-    z = float(norm.ppf(0.5 + confidence / 2.0))
-    phat = successes / trials
-    denom = 1.0 + z * z / trials
-    centre = (phat + z * z / (2 * trials)) / denom
-    half = z * math.sqrt(phat * (1 - phat) / trials + z * z / (4 * trials * trials)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    ci = binomtest(int(successes), int(trials)).proportion_ci(confidence_level=confidence,
+                                                              method="wilson")
+    return (float(ci.low), float(ci.high))
 
 
 def time_to_goal(t: np.ndarray, positions: np.ndarray, goal: np.ndarray,

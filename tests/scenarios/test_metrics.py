@@ -35,12 +35,27 @@ def test_violation_counts_only_imposed_constraints():
     assert m.violation_rates(violated, imposed).tolist() == [0.5, 1.0]
 
 
-def test_wilson_interval_matches_scipy():
+def test_wilson_interval_matches_a_hand_computation():
+    # Wilson (1927): centre (k + z^2/2) / (n + z^2), half-width
+    # z sqrt(n) / (n + z^2) * sqrt(phat (1 - phat) + z^2 / (4 n)), z = Phi^-1(0.975)
+    z = 1.959963984540054
     for k, n in [(0, 50), (3, 100), (50, 50), (17, 400)]:
+        phat = k / n
+        centre = (k + z * z / 2) / (n + z * z)
+        half = z * math.sqrt(n) / (n + z * z) * math.sqrt(phat * (1 - phat) + z * z / (4 * n))
         lo, hi = m.wilson_interval(k, n)
-        ref = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
-        assert lo == pytest.approx(ref.low, abs=1e-12)
-        assert hi == pytest.approx(ref.high, abs=1e-12)
+        assert lo == pytest.approx(max(0.0, centre - half), abs=1e-12)
+        assert hi == pytest.approx(min(1.0, centre + half), abs=1e-12)
+    # one worked number: 3 of 100 -> [0.01025, 0.08452]
+    assert m.wilson_interval(3, 100) == pytest.approx((0.010255, 0.084519), abs=1e-6)
+
+
+def test_wilson_interval_is_scipys_and_honours_the_confidence_level():
+    lo90, hi90 = m.wilson_interval(17, 400, confidence=0.90)
+    ref = binomtest(17, 400).proportion_ci(confidence_level=0.90, method="wilson")
+    assert (lo90, hi90) == (ref.low, ref.high)
+    lo95, hi95 = m.wilson_interval(17, 400)
+    assert lo95 < lo90 < 17 / 400 < hi90 < hi95
 
 
 def test_wilson_interval_of_no_trials_is_nan():
