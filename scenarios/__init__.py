@@ -2,10 +2,10 @@
 
 Public API::
 
-    from scenarios import load_scenario, run_scenario, ClosedLoopResult
+    from scenarios import ClosedLoopResult, load_scenario, run_metrics, run_scenario, to_dataframe
     sc = load_scenario("three_zones")            # a library name or a .toml path
     result = run_scenario(sc, "drmpc", seed=0)   # plant + learner + controller, paired noise
-    result.metrics, result.to_dataframe(), result.save("out"), ClosedLoopResult.load("out")
+    run_metrics(result), to_dataframe(result), result.save("out"), ClosedLoopResult.load("out")
 
 Campaigns: :func:`scenarios.campaign.run_campaign`; figures: :mod:`scenarios.plots`;
 the command line: ``drmpc --help`` (:mod:`scenarios.cli`).
@@ -16,8 +16,10 @@ from scenarios.closed_loop import closed_loop, run_scenario
 from scenarios.config import Scenario, load_scenario
 from scenarios.controllers import CONTROLLERS, build_controller, controller_names
 from scenarios.errors import CampaignError, ResultFormatError, ScenarioError, ScenarioPackageError
+from scenarios.evaluation import run_metrics
 from scenarios.library import DEFAULT_SCENARIO, list_scenarios
 from scenarios.result import ClosedLoopResult
+from scenarios.timeseries import to_dataframe
 
 __all__ = [
     "CONTROLLERS",
@@ -35,5 +37,7 @@ __all__ = [
     "list_scenarios",
     "load_scenario",
     "run_campaign",
+    "run_metrics",
     "run_scenario",
+    "to_dataframe",
 ]

@@ -66,10 +66,11 @@ def run_dir(out: str | Path, spec: RunSpec) -> Path:
 def default_run_function(spec: RunSpec, directory: Path) -> dict[str, Any]:
     """Run one closed loop and save its arrays (no figures) into ``directory``."""
     from scenarios.closed_loop import run_scenario
+    from scenarios.evaluation import run_metrics
 
     result = run_scenario(spec.scenario, spec.controller, spec.seed)
     result.save(directory)
-    return result.metrics
+    return run_metrics(result)
 
 
 def run_one(spec: RunSpec, out: str | Path, run_function: RunFunction | None = None

@@ -161,6 +161,8 @@ def run_command(
     from scenarios.config import load_scenario
     from scenarios.controllers import build_controller
     from scenarios.errors import ScenarioPackageError
+    from scenarios.evaluation import run_metrics
+    from scenarios.timeseries import to_dataframe
 
     console = Console()
     try:
@@ -178,8 +180,8 @@ def run_command(
                              progress=lambda j, total: bar.update(task, completed=j))
     out.mkdir(parents=True, exist_ok=True)
     result.save(out)
-    result.to_dataframe().to_csv(out / "timeseries.csv")
-    metrics = result.metrics
+    to_dataframe(result).to_csv(out / "timeseries.csv")
+    metrics = run_metrics(result)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     written = ["result.npz", "result.json", "timeseries.csv", "metrics.json"]
     if figures:

@@ -1,39 +1,90 @@
-"""The controllers a user can compare, and how the closed loop feeds each of them.
+"""The controllers a user can compare: a policy and a feed for each name.
 
-Every controller is a :mod:`drmpc` controller plus a *feed*: where its weights ``alpha``
-and its ambiguity set come from.
+Every controller is a *policy* (:mod:`scenarios.policies`: what decides the wheel speeds,
+usually a :mod:`drmpc` controller) and a *feed* (:mod:`scenarios.feeds`: where its weights
+``alpha`` and its ambiguity set come from, and whether the learner runs), both chosen here,
+once, when the controller is built.
 
-============== ======================= ============== =================================
-name           controller              alpha          ambiguity set
-============== ======================= ============== =================================
-nominal        ``drmpc.NominalMPC``    learned        none (certainty equivalent)
-nominal-smooth ``drmpc.NominalMPC``    fixed (1,0,0)  none; does not learn
-sample-average ``drmpc.SampleAverageMPC`` learned     learned atoms, radius unused
-drmpc          ``drmpc.DRMPC``         learned        learned atoms and radius eps_hat
-oracle         ``drmpc.DRMPC``         alpha* of zone atoms drawn from the true noise,
-                                                      radius eps(T0, beta) of the Lemma
-nonlinear      ``drmpc.NonlinearMPC``  learned        none (IPOPT, certainty equivalent)
-open-loop      the paper's wheel plan  learned        none (no solve)
-============== ======================= ============== =================================
+============== ========================== ================ ===============================
+name           policy                     feed             alpha; ambiguity set
+============== ========================== ================ ===============================
+nominal        ``drmpc.NominalMPC``       LearnedMeanFeed  learned; none
+nominal-smooth ``drmpc.NominalMPC``       FixedMeanFeed    (1, 0, 0); none; no learning
+sample-average ``drmpc.SampleAverageMPC`` LearnedSetFeed   learned; learned atoms, radius
+                                                           unused
+drmpc          ``drmpc.DRMPC``            LearnedSetFeed   learned; learned atoms and
+                                                           radius eps_hat
+oracle         ``drmpc.DRMPC``            OracleFeed       alpha* of the zone; atoms of the
+                                                           true noise, radius of the Lemma
+nonlinear      ``drmpc.NonlinearMPC``     LearnedMeanFeed  learned; none (IPOPT)
+open-loop      the paper's wheel plan     LearnedMeanFeed  learned (recorded only); none
+============== ========================== ================ ===============================
+
+A new controller is one :class:`ControllerSpec` in :data:`CONTROLLERS`: a policy factory
+``(scenario, seed) -> Policy`` (for a :mod:`drmpc` class, ``partial(mpc_policy, "Name")``)
+and a feed factory ``scenario -> Feed``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
-
-import numpy as np
+from functools import partial
+from typing import Any
 
 from scenarios.config import Scenario
 from scenarios.errors import CampaignError
+from scenarios.feeds import Feed, FixedMeanFeed, LearnedMeanFeed, LearnedSetFeed, OracleFeed
+from scenarios.policies import MPCPolicy, OpenLoopPolicy, Policy
 
 __all__ = ["COMPARE_DEFAULT", "CONTROLLERS", "BuiltController", "ControllerSpec",
-           "build_controller", "controller_names", "get_spec", "mpc_config", "oracle_atoms"]
+           "build_controller", "controller_names", "get_spec", "mpc_config", "mpc_policy",
+           "open_loop_policy"]
+
+
+def mpc_policy(class_name: str, scenario: Scenario, seed: int) -> MPCPolicy:
+    """Build the :mod:`drmpc` controller ``class_name`` for ``scenario``, tracking its reference.
+
+    Parameters
+    ----------
+    class_name : str
+        Name of the controller class in :mod:`drmpc` (e.g. ``"DRMPC"``).
+    scenario : Scenario
+    seed : int
+        Seed of the controller's own randomness (bootstrap of horizon atoms).
+
+    Returns
+    -------
+    MPCPolicy
+    """
+    import drmpc
+    from learning import PAPER_E
+    from scenarios.reference import ScenarioReference
+
+    t = scenario.timing
+    model = drmpc.UnicycleModel(h=t.h, r=scenario.robot.r, R=scenario.robot.R,
+                                e_list=tuple(tuple(float(v) for v in e) for e in PAPER_E),
+                                steps_per_period=t.steps_per_period)
+    obstacles = [drmpc.Obstacle(center=o.center, radius=o.radius) for o in scenario.obstacles]
+    edges = [drmpc.HalfSpace(normal=e.normal, offset=e.offset) for e in scenario.road.edges]
+    controller = getattr(drmpc, class_name)(model, mpc_config(scenario, seed=int(seed)),
+                                            obstacles=obstacles, edges=edges)
+    reference = ScenarioReference.for_scenario(scenario, controller.cfg.cruise_speed)
+    return MPCPolicy(controller, reference, t.steps_per_period)
+
+
+def open_loop_policy(scenario: Scenario, seed: int) -> OpenLoopPolicy:
+    """Play the paper's open-loop wheel plan ``v = 10 -/+ 0.5 sin(20 h pi k)`` over the run."""
+    from scenarios.plant import paper_wheel_plan
+
+    t = scenario.timing
+    return OpenLoopPolicy(paper_wheel_plan(t.n_periods * t.steps_per_period, t.h),
+                          t.steps_per_period)
 
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """A named controller and how the closed loop feeds it.
+    """A named controller: how its policy and its feed are built.
 
     Attributes
     ----------
@@ -41,43 +92,39 @@ class ControllerSpec:
         Name used on the command line.
     description : str
         One line for ``drmpc --help`` and the reports.
-    kind : {"nominal", "sample-average", "drmpc", "nonlinear", "open-loop"}
-        Which :mod:`drmpc` controller (or none) is built.
-    alpha_source : {"learned", "fixed", "oracle"}
-        Learned by ``PLearner``, fixed to ``(1, 0, 0)`` (the smooth-road model), or the true
-        ``alpha*`` of the zone the robot is in.
-    ambiguity_source : {"none", "learned", "oracle"}
-        No ambiguity set, the learner's, or one with atoms drawn from the true noise.
-    learns : bool
-        Whether the learner runs during the loop.
+    policy : callable
+        ``policy(scenario, seed) -> Policy``.
+    feed : callable
+        ``feed(scenario) -> Feed``.
     """
 
     name: str
     description: str
-    kind: Literal["nominal", "sample-average", "drmpc", "nonlinear", "open-loop"]
-    alpha_source: Literal["learned", "fixed", "oracle"]
-    ambiguity_source: Literal["none", "learned", "oracle"]
-    learns: bool = True
+    policy: Callable[[Scenario, int], Policy]
+    feed: Callable[[Scenario], Feed]
 
 
 CONTROLLERS: dict[str, ControllerSpec] = {
     spec.name: spec for spec in (
         ControllerSpec("nominal", "nominal MPC on the learned mean model (certainty "
-                       "equivalent)", "nominal", "learned", "none"),
+                       "equivalent)", partial(mpc_policy, "NominalMPC"),
+                       LearnedMeanFeed.for_scenario),
         ControllerSpec("nominal-smooth", "nominal MPC on the fixed smooth-road model "
-                       "alpha = (1, 0, 0); does not learn", "nominal", "fixed", "none",
-                       learns=False),
+                       "alpha = (1, 0, 0); does not learn", partial(mpc_policy, "NominalMPC"),
+                       FixedMeanFeed.for_scenario),
         ControllerSpec("sample-average", "sample-average CVaR MPC: learned atoms, radius 0",
-                       "sample-average", "learned", "learned"),
+                       partial(mpc_policy, "SampleAverageMPC"), LearnedSetFeed.for_scenario),
         ControllerSpec("drmpc", "Wasserstein DR-CVaR MPC on the learned ambiguity set",
-                       "drmpc", "learned", "learned"),
+                       partial(mpc_policy, "DRMPC"), LearnedSetFeed.for_scenario),
         ControllerSpec("oracle", "DR-CVaR MPC fed alpha* of the current zone and atoms "
-                       "drawn from the true noise", "drmpc", "oracle", "oracle"),
+                       "drawn from the true noise", partial(mpc_policy, "DRMPC"),
+                       OracleFeed.for_scenario),
         ControllerSpec("nonlinear", "nonlinear nominal MPC (CasADi + IPOPT) on the learned "
-                       "mean model", "nonlinear", "learned", "none"),
+                       "mean model", partial(mpc_policy, "NonlinearMPC"),
+                       LearnedMeanFeed.for_scenario),
         ControllerSpec("open-loop", "the paper's open-loop wheel-speed plan "
-                       "v = 10 -/+ 0.5 sin(20 h pi t); no solve", "open-loop", "learned",
-                       "none"),
+                       "v = 10 -/+ 0.5 sin(20 h pi t); no solve", open_loop_policy,
+                       LearnedMeanFeed.for_scenario),
     )
 }
 """Every controller by name."""
@@ -138,21 +185,20 @@ def mpc_config(scenario: Scenario, **overrides: Any):
 
 @dataclass(frozen=True)
 class BuiltController:
-    """A controller built for one scenario.
+    """A controller built for one scenario (reusable across seeds).
 
     Attributes
     ----------
     spec : ControllerSpec
-    controller : object or None
-        The :mod:`drmpc` controller (``None`` for the open loop); has
-        ``solve(x0, alpha, ambiguity, reference, d_prev) -> MPCSolution``.
-    e_list : tuple of (float, float)
-        Road parameters of the predictors (the paper's ``e^(i)``).
+    policy : Policy
+        Decides each period's inputs (reset at the start of every run).
+    feed : Feed
+        Gives the policy its ``alpha`` and ambiguity set.
     """
 
     spec: ControllerSpec
-    controller: Any
-    e_list: tuple[tuple[float, float], ...]
+    policy: Policy
+    feed: Feed
 
 
 def build_controller(name: str, scenario: Scenario, seed: int = 0) -> BuiltController:
@@ -170,32 +216,5 @@ def build_controller(name: str, scenario: Scenario, seed: int = 0) -> BuiltContr
     -------
     BuiltController
     """
-    from drmpc import (
-        DRMPC,
-        HalfSpace,
-        NominalMPC,
-        NonlinearMPC,
-        Obstacle,
-        SampleAverageMPC,
-        UnicycleModel,
-    )
-    from learning import PAPER_E
-
     spec = get_spec(name)
-    e_list = tuple(tuple(float(v) for v in e) for e in PAPER_E)
-    if spec.kind == "open-loop":
-        return BuiltController(spec, None, e_list)
-    t = scenario.timing
-    model = UnicycleModel(h=t.h, r=scenario.robot.r, R=scenario.robot.R, e_list=e_list,
-                          steps_per_period=t.steps_per_period)
-    cfg = mpc_config(scenario, seed=int(seed))
-    obstacles = [Obstacle(center=o.center, radius=o.radius) for o in scenario.obstacles]
-    edges = [HalfSpace(normal=e.normal, offset=e.offset) for e in scenario.road.edges]
-    cls = {"nominal": NominalMPC, "sample-average": SampleAverageMPC, "drmpc": DRMPC,
-           "nonlinear": NonlinearMPC}[spec.kind]
-    return BuiltController(spec, cls(model, cfg, obstacles=obstacles, edges=edges), e_list)
-
-
-def oracle_atoms(rng: np.random.Generator, noise, h: float, T: int) -> np.ndarray:
-    """Residual atoms ``h * w`` drawn from the true noise, shape ``(T, 3)``, state units."""
-    return h * np.asarray(noise.sample(rng, T), dtype=float)
+    return BuiltController(spec, spec.policy(scenario, int(seed)), spec.feed(scenario))

@@ -2,9 +2,71 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
+
 import numpy as np
 
-__all__ = ["path_reference"]
+from scenarios.instant import Instant
+
+if TYPE_CHECKING:
+    from scenarios.config import Scenario
+
+__all__ = ["Reference", "ScenarioReference", "path_reference"]
+
+
+class Reference(Protocol):
+    """What an MPC tracks: ``reference(now)`` at each instant (a planner is one)."""
+
+    def reset(self) -> None:
+        """Forget the state of a previous run (a reference is reused across seeds)."""
+        ...
+
+    def __call__(self, now: Instant) -> np.ndarray:
+        """Return a goal, shape ``(2,)``, or stage positions, shape ``(N + 1, 2)``, metres."""
+        ...
+
+
+@dataclass(frozen=True, eq=False)
+class ScenarioReference:
+    """The scenario's goal, or the points of its path ahead of the robot.
+
+    Attributes
+    ----------
+    goal : numpy.ndarray, shape (2,)
+        Goal position, metres (tracked when there is no path).
+    path : numpy.ndarray or None, shape (W, 2)
+        Reference path, metres.
+    horizon : int
+        Stages ``N`` of the controller.
+    spacing : float
+        Arc length between stage targets along the path, metres (cruise speed times the MPC
+        period).
+    """
+
+    goal: np.ndarray
+    path: np.ndarray | None
+    horizon: int
+    spacing: float
+
+    @classmethod
+    def for_scenario(cls, scenario: Scenario, cruise_speed: float) -> ScenarioReference:
+        """Return the reference of ``scenario`` for a controller at ``cruise_speed`` m/s."""
+        t = scenario.timing
+        path = scenario.goal.path
+        return cls(goal=np.asarray(scenario.goal.position, dtype=float),
+                   path=None if path is None else np.asarray(path, dtype=float),
+                   horizon=scenario.controller.horizon,
+                   spacing=cruise_speed * t.h * t.steps_per_period)
+
+    def reset(self) -> None:
+        """Nothing to forget."""
+
+    def __call__(self, now: Instant) -> np.ndarray:
+        """Return the goal, or :func:`path_reference` from the measured position."""
+        if self.path is None:
+            return self.goal
+        return path_reference(self.path, now.x[:2], self.horizon, self.spacing)
 
 
 def path_reference(path: np.ndarray, position: np.ndarray, horizon: int, spacing: float

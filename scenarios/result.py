@@ -1,4 +1,4 @@
-"""The result of one closed-loop run: raw arrays, metrics, save/load, DataFrame.
+"""The result of one closed-loop run: its raw arrays and their file format.
 
 Two time axes, each on the first axis of its arrays:
 
@@ -6,39 +6,53 @@ Two time axes, each on the first axis of its arrays:
 * MPC instants ``j = 0..J-1`` (every ``m`` plant steps, ``K = J m``): everything else.
 
 Saved as ``result.npz`` (arrays, loaded with ``allow_pickle=False``) plus ``result.json``
-(metadata); never pickled.
+(metadata); never pickled. What the arrays mean as metrics (collision, violations, ...) is
+defined in :mod:`scenarios.evaluation`; the table of one row per MPC instant in
+:mod:`scenarios.timeseries`.
+
+File format versions: 2 (written) stores the ambiguity snapshots as residuals and has the
+``extra`` arrays; 1 (read) stored atoms and centre, converted on load.
 """
 
 from __future__ import annotations
 
 import json
+import zipfile
+import zlib
 from dataclasses import dataclass, field, fields
-from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
-from scenarios import metrics as _m
 from scenarios.errors import ResultFormatError
 
-__all__ = ["FORMAT_VERSION", "ClosedLoopResult"]
+__all__ = ["FORMAT_VERSION", "PER_INSTANT_FIELDS", "ClosedLoopResult", "jsonable"]
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 """Version of the on-disk format written by :meth:`ClosedLoopResult.save`."""
 
-_BINDING_TOL = 1e-3
-"""A constraint counts as binding when the planned stage-1 position is within 1 mm of it."""
+READABLE_VERSIONS = (1, 2)
+"""Versions :meth:`ClosedLoopResult.load` reads."""
+
+_EXTRA_PREFIX = "extra."
+"""Prefix of the ``extra`` arrays' names in ``result.npz``."""
 
 _META_FIELDS = ("scenario", "controller", "seed", "h", "steps_per_period", "body_radius",
                 "beta", "goal", "goal_tolerance", "zone_names", "constraint_names",
                 "run_wall_time", "info")
+"""Fields stored in ``result.json``; every other field is an array of ``result.npz``."""
+
+PER_INSTANT_FIELDS = ("d", "alpha", "alpha_star", "eps_hat", "eps", "gamma", "H",
+                      "confidence", "cost", "solve_time", "wall_time", "max_slack",
+                      "iterations", "status", "fallback", "stage1_normals", "stage1_offsets",
+                      "stage1_tightening", "plan_x")
+"""Arrays with one row per MPC instant (the recorder fills them)."""
 
 
 @dataclass(frozen=True, eq=False)
 class ClosedLoopResult:
-    """Raw arrays of a closed-loop run and the metrics computed from them.
+    """Raw arrays of a closed-loop run (time on the first axis) and their file format.
 
     Attributes
     ----------
@@ -92,15 +106,20 @@ class ClosedLoopResult:
         Planned states.
     snapshot_index : numpy.ndarray of int, shape (S,)
         MPC instants at which the ambiguity set was stored.
-    snapshot_atoms : numpy.ndarray, shape (S, T, 3)
-    snapshot_center : numpy.ndarray, shape (S, 3)
+    snapshot_residuals : numpy.ndarray, shape (S, T0, 3)
+        Its one-step residual atoms ``x_{k+1} - sum_i alpha_i f^(i)_k`` (metres, oldest
+        first, NaN rows while the window is not full).
     snapshot_radius : numpy.ndarray, shape (S,)
+        Its one-step radius ``eps_hat``, metres.
     constraint_names : list of str
         Label of each of the ``C`` constraints.
     run_wall_time : float
         Wall-clock time of the whole run, seconds.
     info : dict
         Free JSON-serializable metadata (the scenario as a dict, versions, ...).
+    extra : dict of str to numpy.ndarray
+        Further per-MPC-instant arrays, shape ``(J, ...)``, recorded from
+        ``Decision.extra`` (float with NaN, or str with "", where an instant recorded none).
     """
 
     scenario: str
@@ -139,14 +158,14 @@ class ClosedLoopResult:
     stage1_tightening: np.ndarray
     plan_x: np.ndarray
     snapshot_index: np.ndarray
-    snapshot_atoms: np.ndarray
-    snapshot_center: np.ndarray
+    snapshot_residuals: np.ndarray
     snapshot_radius: np.ndarray
     constraint_names: list[str] = field(default_factory=list)
     run_wall_time: float = float("nan")
     info: dict[str, Any] = field(default_factory=dict)
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
 
-    # ---------------------------------------------------------------- derived arrays
+    # ---------------------------------------------------------------- time axes
     @property
     def n_solves(self) -> int:
         """Number of MPC instants ``J``."""
@@ -168,167 +187,6 @@ class ClosedLoopResult:
         m = self.steps_per_period
         return self.x[m: (self.n_solves + 1) * m: m]
 
-    @cached_property
-    def clearance(self) -> np.ndarray:
-        """Body clearance to each obstacle and edge at each plant step, ``(K + 1, M + E)``."""
-        return _m.clearance(self.x[:, :2], self.obstacles, self.edges, self.body_radius)
-
-    @property
-    def min_clearance_t(self) -> np.ndarray:
-        """Smallest clearance over obstacles and edges at each plant step, ``(K + 1,)``."""
-        c = self.clearance
-        return c.min(axis=1) if c.shape[1] else np.full(len(self.t), np.inf)
-
-    @cached_property
-    def _violations(self) -> tuple[np.ndarray, np.ndarray]:
-        bound = self.stage1_offsets + np.nan_to_num(self.stage1_tightening)
-        return _m.constraint_violations(self.stage1_normals, bound, self.x_next_mpc[:, :2])
-
-    @property
-    def violated(self) -> np.ndarray:
-        """Violations of the imposed chance constraints, bool ``(J, C)``."""
-        return self._violations[0]
-
-    @property
-    def imposed(self) -> np.ndarray:
-        """Where a chance constraint was imposed, bool ``(J, C)``."""
-        return self._violations[1]
-
-    @property
-    def binding(self) -> np.ndarray:
-        """Where the plan's stage-1 position sits on (or beyond) an imposed constraint.
-
-        ``normal . plan_x[j, 1, :2] >= offset - 1 mm``: the controller relied on that
-        constraint at that instant. Bool, shape ``(J, C)``.
-        """
-        p1 = self.plan_x[:, 1, :2] if self.plan_x.shape[1] > 1 else np.full((self.n_solves, 2),
-                                                                              np.nan)
-        lhs = np.einsum("jkc,jc->jk", np.nan_to_num(self.stage1_normals), np.nan_to_num(p1))
-        ok = self.imposed & np.all(np.isfinite(p1), axis=1)[:, None]
-        return ok & (lhs >= np.nan_to_num(self.stage1_offsets) - _BINDING_TOL)
-
-    @property
-    def alpha_error(self) -> np.ndarray:
-        """``||alpha - alpha*||_inf`` at each MPC instant, shape ``(J,)``."""
-        return np.max(np.abs(self.alpha - self.alpha_star), axis=1)
-
-    # ---------------------------------------------------------------- metrics
-    @property
-    def collision(self) -> bool:
-        """Whether the body penetrated an obstacle or a road edge at any plant step."""
-        return bool(np.any(self.min_clearance_t < 0.0))
-
-    @property
-    def min_clearance(self) -> float:
-        """Smallest body clearance over the run, metres (negative: penetration)."""
-        return float(np.min(self.min_clearance_t))
-
-    @property
-    def violation_rates(self) -> np.ndarray:
-        """Per-constraint violation rate over the MPC instants, shape ``(C,)``."""
-        return _m.violation_rates(self.violated, self.imposed)
-
-    @property
-    def max_violation_rate(self) -> float:
-        """Largest per-constraint violation rate (0 if no constraint was ever imposed)."""
-        rates = self.violation_rates
-        rates = rates[np.isfinite(rates)]
-        return float(rates.max()) if rates.size else 0.0
-
-    @property
-    def time_to_goal(self) -> float | None:
-        """First time (s) the centre is within ``goal_tolerance`` of the goal, or None."""
-        return _m.time_to_goal(self.t, self.x[:, :2], self.goal, self.goal_tolerance)
-
-    @property
-    def path_length(self) -> float:
-        """Length of the driven path, metres."""
-        return _m.path_length(self.x[:, :2])
-
-    @property
-    def control_effort(self) -> float:
-        """``sum_j ||d_j||^2 * period``, (rad/s)^2 s."""
-        return float(np.sum(self.d ** 2) * self.h * self.steps_per_period)
-
-    @property
-    def metrics(self) -> dict[str, Any]:
-        """All scalar metrics as a JSON-serializable dict."""
-        viol, imp = self.violated, self.imposed
-        ttg = self.time_to_goal
-        collision_steps = np.flatnonzero(self.min_clearance_t < 0.0)
-        statuses, counts = np.unique(self.status.astype(str), return_counts=True)
-        out: dict[str, Any] = {
-            "scenario": self.scenario,
-            "controller": self.controller,
-            "seed": int(self.seed),
-            "collision": self.collision,
-            "collision_time": float(self.t[collision_steps[0]]) if collision_steps.size
-            else None,
-            "min_clearance": self.min_clearance,
-            "max_violation_rate": self.max_violation_rate,
-            "violation_rates": [None if not np.isfinite(r) else float(r)
-                                for r in self.violation_rates],
-            "violation_count": int(viol.sum()),
-            "violation_trials": int(imp.sum()),
-            "violation_count_per_constraint": [int(v) for v in viol.sum(axis=0)],
-            "binding_count": int(self.binding.sum()),
-            "binding_violation_count": int((viol & self.binding).sum()),
-            "binding_violation_rate": float((viol & self.binding).sum() / self.binding.sum())
-            if self.binding.any() else None,
-            "violation_trials_per_constraint": [int(v) for v in imp.sum(axis=0)],
-            "reached_goal": ttg is not None,
-            "time_to_goal": ttg,
-            "path_length": self.path_length,
-            "duration": float(self.t[-1]),
-            "cost": float(np.nansum(self.cost)),
-            "control_effort": self.control_effort,
-            "n_solves": self.n_solves,
-            "fallback_count": int(np.sum(self.fallback)),
-            "status_counts": {str(s): int(c) for s, c in zip(statuses, counts, strict=True)},
-            "max_slack": float(np.max(self.max_slack[np.isfinite(self.max_slack)]))
-            if np.isfinite(self.max_slack).any() else None,
-            "run_wall_time": float(self.run_wall_time),
-            "realtime_factor": float(self.run_wall_time / self.t[-1]) if self.t[-1] > 0
-            else None,
-        }
-        out.update(_m.summary_stats(self.solve_time, "solve_time"))
-        out.update(_m.summary_stats(self.wall_time, "wall_time"))
-        out.update(_m.summary_stats(self.alpha_error, "alpha_error"))
-        out.update(_m.summary_stats(self.eps_hat, "eps_hat"))
-        return _jsonable(out)
-
-    # ---------------------------------------------------------------- tables
-    def to_dataframe(self) -> pd.DataFrame:
-        """One row per MPC instant: time, state, input, learning, solver and clearance.
-
-        Returns
-        -------
-        pandas.DataFrame
-            Columns ``t, p_x, p_y, theta, v_l, v_r, alpha_1..p, alpha_star_1..p,
-            alpha_error, eps_hat, eps, gamma, H, confidence, cost, solve_time, wall_time,
-            iterations, status, fallback, max_slack, n_violated, min_clearance`` indexed by
-            the MPC instant ``j``.
-        """
-        xm = self.x_mpc
-        cols: dict[str, Any] = {"t": self.t_mpc, "p_x": xm[:, 0], "p_y": xm[:, 1],
-                                "theta": xm[:, 2], "v_l": self.d[:, 0], "v_r": self.d[:, 1]}
-        for i in range(self.alpha.shape[1]):
-            cols[f"alpha_{i + 1}"] = self.alpha[:, i]
-        for i in range(self.alpha_star.shape[1]):
-            cols[f"alpha_star_{i + 1}"] = self.alpha_star[:, i]
-        cols["alpha_error"] = self.alpha_error
-        for name in ("eps_hat", "eps", "gamma", "H", "confidence", "cost", "solve_time",
-                     "wall_time", "iterations", "status", "fallback", "max_slack"):
-            cols[name] = getattr(self, name)
-        cols["n_violated"] = self.violated.sum(axis=1)
-        m = self.steps_per_period
-        mc = self.min_clearance_t[: self.n_solves * m].reshape(self.n_solves, m).min(axis=1) \
-            if self.n_solves else np.zeros(0)
-        cols["min_clearance"] = mc
-        df = pd.DataFrame(cols)
-        df.index.name = "j"
-        return df
-
     # ---------------------------------------------------------------- persistence
     def save(self, directory: str | Path) -> Path:
         """Write ``result.npz`` and ``result.json`` into ``directory`` (created if needed).
@@ -342,54 +200,114 @@ class ClosedLoopResult:
         directory.mkdir(parents=True, exist_ok=True)
         arrays = {}
         for f in fields(self):
-            if f.name in _META_FIELDS:
+            if f.name in _META_FIELDS or f.name == "extra":
                 continue
             value = getattr(self, f.name)
             arrays[f.name] = np.asarray(value).astype(str) if f.name == "status" \
                 else np.asarray(value)
+        arrays.update({_EXTRA_PREFIX + k: np.asarray(v) for k, v in self.extra.items()})
         np.savez_compressed(directory / "result.npz", **arrays)
         meta = {name: getattr(self, name) for name in _META_FIELDS}
         meta["format_version"] = FORMAT_VERSION
-        (directory / "result.json").write_text(json.dumps(_jsonable(meta), indent=2))
+        (directory / "result.json").write_text(json.dumps(jsonable(meta), indent=2))
         return directory
 
     @classmethod
     def load(cls, directory: str | Path) -> ClosedLoopResult:
-        """Read a result written by :meth:`save`.
+        """Read a result written by :meth:`save` (format versions 1 and 2).
 
         Raises
         ------
         ResultFormatError
-            If a file is missing or was written by an incompatible version.
+            Naming the file, if a file is missing, truncated, of another format version,
+            lacks a field or holds arrays of inconsistent lengths.
         """
         directory = Path(directory)
+        meta = _read_meta(directory / "result.json")
+        arrays, extra = _read_arrays(directory / "result.npz")
+        if "snapshot_residuals" not in arrays and {"snapshot_atoms",
+                                                   "snapshot_center"} <= set(arrays):
+            # format 1 stored atoms and their centre; the residuals are their difference
+            arrays["snapshot_residuals"] = (arrays.pop("snapshot_atoms")
+                                            - arrays.pop("snapshot_center")[:, None, :])
+        array_names = [f.name for f in fields(cls) if f.name not in (*_META_FIELDS, "extra")]
+        for name, present, wanted in (("result.json", meta, _META_FIELDS),
+                                      ("result.npz", arrays, array_names)):
+            missing = [n for n in wanted if n not in present]
+            if missing:
+                raise ResultFormatError(f"{directory / name}: missing fields {missing}")
         try:
-            meta = json.loads((directory / "result.json").read_text())
-            with np.load(directory / "result.npz", allow_pickle=False) as npz:
-                arrays = {k: npz[k] for k in npz.files}
-        except (OSError, ValueError) as err:
-            raise ResultFormatError(f"{directory}: cannot read a closed-loop result: {err}") \
+            meta["goal"] = np.asarray(meta["goal"], dtype=float).reshape(2)
+            for key, kind in (("seed", int), ("h", float), ("steps_per_period", int),
+                              ("body_radius", float), ("beta", float),
+                              ("goal_tolerance", float)):
+                meta[key] = kind(meta[key])
+            # NaN is stored as JSON null
+            meta["run_wall_time"] = float("nan") if meta["run_wall_time"] is None \
+                else float(meta["run_wall_time"])
+        except (TypeError, ValueError) as err:
+            raise ResultFormatError(f"{directory / 'result.json'}: bad metadata: {err}") \
                 from None
-        if meta.pop("format_version", None) != FORMAT_VERSION:
-            raise ResultFormatError(f"{directory}: result written by another format version")
-        meta["goal"] = np.asarray(meta["goal"], dtype=float)
-        if meta.get("run_wall_time") is None:  # NaN is stored as JSON null
-            meta["run_wall_time"] = float("nan")
-        names = {f.name for f in fields(cls)}
-        missing = names - set(meta) - set(arrays)
-        if missing:
-            raise ResultFormatError(f"{directory}: missing fields {sorted(missing)}")
-        return cls(**meta, **{k: v for k, v in arrays.items() if k in names})
+        result = cls(**{k: meta[k] for k in _META_FIELDS},
+                     **{k: arrays[k] for k in array_names}, extra=extra)
+        _check_lengths(result, directory / "result.npz")
+        return result
 
 
-def _jsonable(obj: Any) -> Any:
-    """Convert numpy scalars/arrays and non-finite floats into plain JSON values."""
+def _read_meta(path: Path) -> dict[str, Any]:
+    """Read the metadata of ``result.json``, its format version checked and removed."""
+    try:
+        meta = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        raise ResultFormatError(f"{path}: cannot read a closed-loop result: {err}") from None
+    if not isinstance(meta, dict):
+        raise ResultFormatError(f"{path}: not a closed-loop result (a JSON object is needed)")
+    version = meta.pop("format_version", None)
+    if version not in READABLE_VERSIONS:
+        raise ResultFormatError(f"{path}: result written by format version {version!r}; this "
+                                f"version of drmpc reads {READABLE_VERSIONS}")
+    return meta
+
+
+def _read_arrays(path: Path) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Read the arrays of ``result.npz``: the fields, and the ``extra`` arrays."""
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as err:
+        raise ResultFormatError(f"{path}: cannot read a closed-loop result: {err}") from None
+    extra = {k[len(_EXTRA_PREFIX):]: arrays.pop(k) for k in list(arrays)
+             if k.startswith(_EXTRA_PREFIX)}
+    return arrays, extra
+
+
+def _check_lengths(result: ClosedLoopResult, path: Path) -> None:
+    """Check that every array has the length of its time axis (``K + 1`` or ``J``)."""
+    K1, J = len(result.t), len(result.d)
+    plant = {"x": result.x, "zone": result.zone}
+    per_instant = {f.name: getattr(result, f.name) for f in fields(result)
+                   if f.name in PER_INSTANT_FIELDS}
+    per_instant.update({f"extra.{k}": v for k, v in result.extra.items()})
+    bad = [f"{k} has {len(v)} rows, not {K1}" for k, v in plant.items() if len(v) != K1]
+    bad += [f"{k} has {len(np.atleast_1d(v))} rows, not {J}" for k, v in per_instant.items()
+            if len(np.atleast_1d(v)) != J]
+    if K1 != J * result.steps_per_period + 1:
+        bad.append(f"t has {K1} plant steps, not J m + 1 = {J * result.steps_per_period + 1}")
+    if bad:
+        raise ResultFormatError(f"{path}: inconsistent arrays: {'; '.join(bad)}")
+
+
+def jsonable(obj: Any) -> Any:
+    """Convert numpy scalars/arrays and non-finite floats into plain JSON values.
+
+    NaN and infinities become ``None`` (JSON ``null``); tuples become lists.
+    """
     if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
+        return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
+        return [jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
+        return jsonable(obj.tolist())
     if isinstance(obj, np.bool_ | bool):
         return bool(obj)
     if isinstance(obj, np.integer):

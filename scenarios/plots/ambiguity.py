@@ -57,12 +57,11 @@ def plot_ambiguity(result, n_instants: int = 4):
             ax_map.annotate(f"t={result.t_mpc[j]:.2f}s", plan[1, :2], fontsize=7,
                             color=colour, xytext=(4, 6), textcoords="offset points")
         ax = fig.add_subplot(grid[1, c])
-        atoms = result.snapshot_atoms[s]
-        atoms = atoms[np.all(np.isfinite(atoms), axis=1)]
-        centre = result.snapshot_center[s]
-        rel = 1e3 * (atoms[:, :2] - centre[:2])
+        residuals = result.snapshot_residuals[s]
+        residuals = residuals[np.all(np.isfinite(residuals), axis=1)]
+        rel = 1e3 * residuals[:, :2]
         ax.scatter(rel[:, 0], rel[:, 1], s=5, color=colour, alpha=0.6,
-                   label=f"{len(atoms)} atoms")
+                   label=f"{len(residuals)} atoms")
         rad = 1e3 * result.snapshot_radius[s]
         ax.add_patch(Circle((0, 0), rad, fill=False, color="k", lw=1.2,
                             label=f"eps_hat = {rad:.2f} mm"))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from scenarios.evaluation import min_clearance_t
 from scenarios.plots._style import controller_color, new_axes
 
 __all__ = ["plot_clearance"]
@@ -22,13 +23,14 @@ def plot_clearance(results: Sequence, ax=None):
     matplotlib.figure.Figure
     """
     fig, ax = new_axes(ax, figsize=(8, 3.5))
-    for r in results:
-        ax.plot(r.t, 100 * r.min_clearance_t, color=controller_color(r.controller), lw=1.2,
-                label=f"{r.controller} (min {100 * r.min_clearance:.1f} cm)")
+    clearances = [min_clearance_t(r) for r in results]
+    for r, c in zip(results, clearances, strict=True):
+        ax.plot(r.t, 100 * c, color=controller_color(r.controller), lw=1.2,
+                label=f"{r.controller} (min {100 * c.min():.1f} cm)")
     ax.axhline(0.0, color="k", lw=1.2)
     ax.axhspan(ax.get_ylim()[0], 0.0, color="#d62728", alpha=0.08, lw=0)
     ax.set_ylim(bottom=min(-2.0, ax.get_ylim()[0]))
-    top = max(100 * float(r.min_clearance_t.max()) for r in results)
+    top = max(100 * float(c.max()) for c in clearances)
     ax.set_ylim(top=min(top * 1.05, 60.0))
     ax.set_xlabel("t (s)")
     ax.set_ylabel("clearance (cm)")

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.patches import Circle, Polygon
 
+from scenarios.evaluation import min_clearance_t
 from scenarios.plots._style import ZONE_COLORS, controller_color, new_axes, scenario_of
 
 __all__ = ["plot_map"]
@@ -67,15 +68,16 @@ def plot_map(results: Sequence, ax=None, title: str | None = None, legend_inside
                 label="reference path")
     for r in results:
         col = controller_color(r.controller)
-        if r.collision:
+        clearance = min_clearance_t(r)
+        if clearance.min() < 0:
             tag = "collision"
-        elif np.isfinite(r.min_clearance):
-            tag = f"min clearance {100 * r.min_clearance:.1f} cm"
+        elif np.isfinite(clearance.min()):
+            tag = f"min clearance {100 * clearance.min():.1f} cm"
         else:
             tag = "no obstacle or edge"
         ax.plot(r.x[:, 0], r.x[:, 1], color=col, lw=1.6, zorder=4,
                 label=f"{r.controller} ({tag})")
-        bad = r.min_clearance_t < 0
+        bad = clearance < 0
         if bad.any():
             ax.plot(r.x[bad, 0], r.x[bad, 1], "x", color=col, ms=5, zorder=5)
     x0 = first.x[0]

@@ -41,8 +41,9 @@ def make_result(J=20, m=5, seed=0, controller="synthetic", obstacles=None, y_off
         fallback=np.array([False] * (J - 1) + [True]), stage1_normals=normals,
         stage1_offsets=offsets, stage1_tightening=np.zeros_like(offsets),
         plan_x=np.zeros((J, 4, 3)),
-        snapshot_index=np.array([0, J - 1]), snapshot_atoms=np.zeros((2, 6, 3)),
-        snapshot_center=np.zeros((2, 3)), snapshot_radius=np.array([0.1, 0.2]),
+        snapshot_index=np.array([0, J - 1]),
+        snapshot_residuals=np.arange(36.0).reshape(2, 6, 3) * 1e-4,
+        snapshot_radius=np.array([0.1, 0.2]),
         constraint_names=["edge_y", "wall_x"], run_wall_time=0.5,
         info={"note": "synthetic"},
     )

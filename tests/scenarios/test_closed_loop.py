@@ -5,10 +5,12 @@ from scenarios.build import build_zone_map
 from scenarios.closed_loop import closed_loop, run_scenario
 from scenarios.config import load_scenario
 from scenarios.controllers import build_controller
+from scenarios.evaluation import alpha_error, run_metrics
+from scenarios.feeds import OracleFeed
 from scenarios.library import list_scenarios
-from scenarios.metrics import wilson_interval
 from scenarios.plant import UnicycleParams, paper_wheel_plan, unicycle_mean_step
 from scenarios.result import ClosedLoopResult
+from scenarios.timeseries import to_dataframe
 
 
 def _realized_noise(result, scenario):
@@ -46,29 +48,76 @@ def test_drmpc_run_holds_its_invariants(short_scenario):
     assert set(r.status[1:]) <= {"optimal", "optimal_inaccurate", "soft", "fallback_shift",
                                  "fallback_brake"}
     assert np.all(np.isfinite(r.solve_time[1:])) and np.all(np.isfinite(r.eps_hat[1:]))
-    assert not r.collision
+    assert not run_metrics(r)["collision"]
     assert r.stage1_offsets.shape == (r.n_solves, len(sc.obstacles) + len(sc.road.edges))
     assert np.all(r.stage1_tightening[1:] >= 0)
-    assert r.snapshot_atoms.shape[1:] == (sc.learner.T0, 3) and len(r.snapshot_index) >= 2
+    assert r.snapshot_residuals.shape[1:] == (sc.learner.T0, 3)
+    np.testing.assert_array_equal(r.snapshot_index, np.arange(1, r.n_solves, 10))
+    np.testing.assert_array_equal(r.snapshot_radius, r.eps_hat[r.snapshot_index])
 
 
 def test_real_run_survives_save_and_load(tmp_path, short_scenario):
     r = run_scenario(short_scenario, "sample-average", seed=1)
     r.save(tmp_path)
     back = ClosedLoopResult.load(tmp_path)
-    assert back.metrics == r.metrics
-    assert back.to_dataframe().equals(r.to_dataframe())
+    assert run_metrics(back) == run_metrics(r)
+    assert to_dataframe(back).equals(to_dataframe(r))
+
+
+def _replay_learner(sc, r):
+    """A fresh learner fed the run's transitions; yields (j, learner) at each MPC instant."""
+    from scenarios.build import build_learner
+
+    learner, m = build_learner(sc), r.steps_per_period
+    for j in range(r.n_solves):
+        yield j, learner
+        for k in range(j * m, (j + 1) * m):
+            learner.update(r.x[k], r.d[j], r.x[k + 1])
+
+
+@pytest.mark.parametrize("mode", ["default", "paper"])
+def test_drmpc_is_fed_the_learners_alpha_and_the_set_of_the_held_input(short_scenario, mode):
+    """The lag of LearnedSetFeed, seen from the outside: eps_hat[j] is the radius of the set
+    for d[j - 1] (the input held over the last period), not for d[j] (the one chosen).
+
+    In paper mode H depends on d, so the two radii differ and the test can tell them apart;
+    in default mode H is built on differences of predictors, which for the unicycle do not
+    depend on d: there the lag changes nothing (asserted, so that a change is noticed).
+    """
+    sc = load_scenario(short_scenario)
+    data = sc.model_dump()
+    data["learner"]["mode"] = mode
+    sc = type(sc).model_validate(data)
+    r = run_scenario(sc, "drmpc", seed=0)
+    held, chosen = [], []
+    for j, learner in _replay_learner(sc, r):
+        np.testing.assert_array_equal(r.alpha[j], learner.alpha)
+        if j >= 1:
+            held.append(learner.ambiguity_set(r.d[j - 1], x=r.x_mpc[j]).radius)
+            chosen.append(learner.ambiguity_set(r.d[j], x=r.x_mpc[j]).radius)
+    held, chosen = np.array(held), np.array(chosen)
+    assert np.all(np.isfinite(held)) and len(held) == r.n_solves - 1
+    np.testing.assert_array_equal(r.eps_hat[1:], held)
+    relative = np.abs(chosen - held) / held
+    if mode == "paper":
+        assert relative.max() > 1e-4
+    else:
+        assert relative.max() < 1e-9
 
 
 def test_feeds_match_the_controller_table(short_scenario):
     sc = load_scenario(short_scenario)
     oracle = run_scenario(sc, "oracle", seed=0)
     np.testing.assert_allclose(oracle.alpha, oracle.alpha_star, atol=1e-12)
+    np.testing.assert_array_equal(oracle.eps_hat[1:], OracleFeed.for_scenario(sc).radius)
+    assert np.all(np.isnan(oracle.gamma))          # not the learner's set
     smooth = run_scenario(sc, "nominal-smooth", seed=0)
     assert np.all(smooth.alpha == [1.0, 0.0, 0.0])
-    assert np.all(np.isnan(smooth.eps_hat))
-    drmpc = run_scenario(sc, "drmpc", seed=0)
-    assert not np.allclose(drmpc.alpha[-1], [1.0, 0.0, 0.0])  # it learned the slippery zone?
+    assert np.all(np.isnan(smooth.eps_hat)) and len(smooth.snapshot_index) == 0
+    nominal = run_scenario(sc, "nominal", seed=0)
+    for j, learner in _replay_learner(sc, nominal):
+        np.testing.assert_array_equal(nominal.alpha[j], learner.alpha)
+    assert np.all(np.isnan(nominal.eps_hat)) and np.all(nominal.stage1_tightening[1:] == 0)
 
 
 def test_open_loop_plays_the_paper_plan():
@@ -81,7 +130,8 @@ def test_open_loop_plays_the_paper_plan():
     j = int(1.0 / sc.timing.mpc_period)
     np.testing.assert_allclose(r.alpha_star[j:2 * j], [[0.6, 0.4, 0.0]] * j, atol=1e-12)
     # a learner not fed the plant's transitions would stay at (1, 0, 0): error 0.4
-    assert np.median(r.alpha_error[j:2 * j]) < 0.1
+    assert np.median(alpha_error(r)[j:2 * j]) < 0.1
+    assert set(r.status) == {"open-loop"}
 
 
 def test_run_stops_when_the_goal_is_reached():
@@ -91,31 +141,88 @@ def test_run_stops_when_the_goal_is_reached():
     m = sc.timing.steps_per_period
     dist = np.linalg.norm(r.x[::m, :2] - r.goal, axis=1)
     assert dist[-1] <= sc.goal.tolerance < dist[-2]
-    assert r.time_to_goal is not None and r.time_to_goal <= r.t[-1]
+    ttg = run_metrics(r)["time_to_goal"]
+    assert ttg is not None and r.t[-1] - r.t_mpc[1] <= ttg <= r.t[-1]
+
+
+# Moments of the per-seed statistics below, measured on seeds 0..49 of three_zones (nominal
+# and drmpc, paired), printed by `python benchmarks/campaign_default.py --controllers
+# nominal,drmpc`: (mean, standard deviation) in metres or seconds.
+MOMENTS = {
+    "clearance_gain": (0.1461, 0.0053),   # drmpc min clearance - nominal min clearance
+    "dr_clearance": (0.1415, 0.0051),     # drmpc min clearance
+    "length_excess": (0.1978, 0.0288),    # drmpc path length - nominal path length
+    "time_excess": (-0.0101, 0.0300),     # drmpc time to goal - nominal time to goal
+}
+N_SEEDS, SEED_BASE = 10, 10_000       # seeds disjoint from the 0..49 the moments came from
+
+
+def _cantelli(stat: str, threshold: float, n: int = 1) -> float:
+    """Bound on P(the mean of n draws is beyond threshold), from the measured moments.
+
+    One-sided Chebyshev (Cantelli): P(M - mu >= t) <= s^2 / (s^2 + n t^2) for the mean M of
+    n independent draws of standard deviation s, t = |threshold - mu|.
+    """
+    mu, sd = MOMENTS[stat]
+    t = abs(threshold - mu)
+    return sd * sd / (sd * sd + n * t * t)
+
+
+# P(Bin(10, q) <= 3) for the nominal collision probability q >= 0.786 (Wilson 95 % lower
+# bound of its 45 collisions in 50 runs on seeds 0..49), and P(Bin(10, p) >= 5) for the
+# probability p <= 0.0713 (upper bound of 0 of 50) that a DR-MPC run exceeds beta
+_FALSE_ALARM = (_cantelli("clearance_gain", 0.10, N_SEEDS) + 0.00133
+                + N_SEEDS * _cantelli("dr_clearance", 0.0)
+                + _cantelli("dr_clearance", 0.25, N_SEEDS)
+                + _cantelli("length_excess", 0.35, N_SEEDS)
+                + _cantelli("time_excess", 0.20, N_SEEDS) + 0.00034)
 
 
 @pytest.mark.slow
-def test_drmpc_violation_rate_is_below_beta_and_nominal_collides_more():
-    """Monte Carlo over 6 paired seeds of the default scenario.
+@pytest.mark.statistical(false_alarm=0.025)
+def test_drmpc_is_safer_than_nominal_at_a_bounded_price(seed_offset):
+    """Paired runs of nominal and DR-MPC on three_zones, 10 seeds.
 
-    Claim: the DR-MPC's pooled violation rate of its worst chance constraint has a Wilson
-    95% upper bound below beta = 0.05, and the nominal MPC collides in more runs.
+    Claims. Safety, strictly ordered: the paired gain in minimum clearance averages >= 10 cm,
+    the nominal MPC collides in >= 4 of 10 runs (so the ordering is a real safety gain),
+    no DR-MPC run collides, and the DR-MPC's per-run violation rate of its worst chance
+    constraint is <= beta in >= 6 of 10 runs. Not excessively conservative: its mean minimum
+    clearance is <= 25 cm, its paired path-length excess averages <= 0.35 m and its paired
+    time-to-goal excess <= 0.2 s (a run that never arrives counts as infinitely late). A
+    DR-MPC that drove like the nominal one fails the first claims; one whose margin blew up,
+    or that stopped short, fails the last ones.
+
+    False alarm: at most 0.025 (union bound of the terms of ``_FALSE_ALARM``, checked below),
+    distribution-free given the moments of ``MOMENTS``; the largest term is ten times the
+    Cantelli bound 1.3e-3 of one DR-MPC run colliding (its minimum clearance is 27.7
+    standard deviations above zero).
     """
+    assert _FALSE_ALARM <= 0.025
     sc = load_scenario("three_zones")
-    dr = build_controller("drmpc", sc)
-    nom = build_controller("nominal", sc)
-    viol = trials = 0
-    coll_dr = coll_nom = 0
-    for seed in range(6):
-        r = closed_loop(sc, dr, seed)
-        v, n = r.violated.sum(axis=0), r.imposed.sum(axis=0)
-        k = int(np.argmax(v / np.maximum(n, 1)))
-        viol, trials = viol + int(v[k]), trials + int(n[k])
-        coll_dr += r.collision
-        coll_nom += closed_loop(sc, nom, seed).collision
-    assert wilson_interval(viol, trials)[1] < sc.controller.beta
-    assert coll_dr == 0
-    assert coll_nom >= 3
+    beta = sc.controller.beta
+    built = {name: build_controller(name, sc) for name in ("nominal", "drmpc")}
+    runs = {name: [] for name in built}
+    for i in range(N_SEEDS):
+        seed = SEED_BASE + seed_offset * N_SEEDS + i
+        for name, ctrl in built.items():
+            runs[name].append(run_metrics(closed_loop(sc, ctrl, seed)))
+    nom, dr = runs["nominal"], runs["drmpc"]
+
+    def paired(key, missing=np.inf):
+        return np.array([(missing if b[key] is None else b[key])
+                         - (missing if a[key] is None else a[key])
+                         for a, b in zip(nom, dr, strict=True)])
+
+    dr_clearance = np.array([r["min_clearance"] for r in dr])
+    summary = {"clearance gain": paired("min_clearance"), "dr clearance": dr_clearance,
+               "nominal collisions": sum(r["collision"] for r in nom)}
+    assert paired("min_clearance").mean() >= 0.10, summary
+    assert sum(r["collision"] for r in nom) >= 4, summary
+    assert not any(r["collision"] for r in dr) and dr_clearance.min() > 0.0, summary
+    assert sum(r["max_violation_rate"] <= beta for r in dr) >= 6, summary
+    assert dr_clearance.mean() <= 0.25, summary
+    assert paired("path_length").mean() <= 0.35, paired("path_length")
+    assert paired("time_to_goal").mean() <= 0.20, paired("time_to_goal")
 
 
 @pytest.mark.parametrize("entry", [e.name for e in list_scenarios()])
@@ -126,5 +233,5 @@ def test_every_library_scenario_runs_its_default_controller(entry):
     short = type(sc).model_validate(data)
     r = run_scenario(short, sc.controller.default, seed=0)
     assert r.n_solves == 20 and len(r.t) == 20 * sc.timing.steps_per_period + 1
-    assert not r.collision
+    assert not run_metrics(r)["collision"]
     assert np.all(np.isfinite(r.x))

@@ -6,6 +6,7 @@ import dataclasses  # noqa: E402
 
 import pytest  # noqa: E402
 
+from scenarios.evaluation import run_metrics  # noqa: E402
 from scenarios.plots import (  # noqa: E402
     plot_ambiguity,
     plot_clearance,
@@ -56,7 +57,7 @@ def test_run_figures_and_gif_are_written(tmp_path, two_results):
 def test_campaign_rates_figure_from_aggregate(two_results):
     from scenarios.plots.campaign import plot_campaign_rates
 
-    rows = [r.metrics for r in two_results]
+    rows = [run_metrics(r) for r in two_results]
     table = aggregate(rows)
     assert list(table["controller"]) == ["nominal", "drmpc"]
     assert table.loc[0, "collision_rate"] == 1.0 and table.loc[1, "collision_rate"] == 0.0

@@ -1,50 +1,45 @@
+"""ClosedLoopResult: the container and its file format (metrics: test_evaluation.py)."""
+
+import dataclasses
 import json
+import shutil
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from scenarios.errors import ResultFormatError
-from scenarios.result import ClosedLoopResult
+from scenarios.evaluation import run_metrics
+from scenarios.result import FORMAT_VERSION, ClosedLoopResult
+from scenarios.timeseries import to_dataframe
+
+V1 = Path(__file__).parent / "data" / "result_v1"
 
 
-def test_metrics_of_synthetic_run_match_hand_values(synthetic_result):
-    r = synthetic_result
-    met = r.metrics
-    # y = 0, edges at |y| <= 1, body 0.2 -> clearance 0.8 everywhere, no obstacle
-    assert met["collision"] is False
-    assert met["min_clearance"] == pytest.approx(0.8)
-    # constraint 0 imposed at 19 of 20 steps, never violated; constraint 1 broken 5 times of 20
-    assert met["violation_rates"] == [0.0, 0.25]
-    assert met["max_violation_rate"] == 0.25
-    assert met["violation_count"] == 5 and met["violation_trials"] == 39
-    # x = t (1 m/s): goal at 0.75 with tolerance 0.1 reached at t = 0.65
-    assert met["time_to_goal"] == pytest.approx(0.65)
-    assert met["path_length"] == pytest.approx(1.0)
-    assert met["fallback_count"] == 1
-    assert met["status_counts"] == {"fallback": 1, "optimal": 19}
-    assert met["alpha_error_max"] == pytest.approx(0.1)
-    assert met["solve_time_median"] == pytest.approx(1.5e-3)
-    # 20 periods of 0.05 s with d = (10, 10): 20 * 200 * 0.05
-    assert met["control_effort"] == pytest.approx(200.0)
-    json.dumps(met)  # plain JSON
+def _assert_same_result(a: ClosedLoopResult, b: ClosedLoopResult) -> None:
+    for f in dataclasses.fields(ClosedLoopResult):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if f.name == "extra":
+            assert x.keys() == y.keys()
+            for k in x:
+                np.testing.assert_array_equal(x[k], y[k])
+        elif isinstance(x, np.ndarray):
+            assert x.shape == y.shape, f.name
+            np.testing.assert_array_equal(x, y, err_msg=f.name)
+        else:
+            assert x == y or (x != x and y != y), f.name     # NaN run_wall_time
 
 
-def test_collision_detected_when_body_touches_obstacle(result_factory):
-    r = result_factory(obstacles=[[0.5, 0.2, 0.05]])  # passes at distance 0.2 < 0.05 + 0.2
-    assert r.collision
-    assert r.min_clearance == pytest.approx(0.2 - 0.05 - 0.2)
-    assert r.metrics["collision_time"] is not None
-
-
-def test_save_load_round_trip_keeps_every_array(tmp_path, synthetic_result):
-    r = synthetic_result
+def test_save_load_round_trip_keeps_every_field(tmp_path, synthetic_result):
+    r = dataclasses.replace(synthetic_result, extra={
+        "level": np.arange(20.0), "note": np.array(["a"] * 19 + [""])})
     r.save(tmp_path / "run")
     back = ClosedLoopResult.load(tmp_path / "run")
-    assert back.metrics == r.metrics
-    for name in ("x", "t", "stage1_offsets", "status", "snapshot_atoms", "fallback"):
-        np.testing.assert_array_equal(getattr(back, name), getattr(r, name))
-    assert back.info == {"note": "synthetic"}
-    assert back.constraint_names == ["edge_y", "wall_x"]
+    _assert_same_result(back, r)
+    assert back.extra["note"].dtype.kind == "U"
+    written = json.loads((tmp_path / "run" / "result.json").read_text())["format_version"]
+    assert written == FORMAT_VERSION == 2
 
 
 def test_saved_result_contains_no_pickle(tmp_path, synthetic_result):
@@ -53,39 +48,83 @@ def test_saved_result_contains_no_pickle(tmp_path, synthetic_result):
         assert all(npz[k].dtype != object for k in npz.files)
 
 
-def test_loading_a_missing_result_raises_format_error(tmp_path):
-    with pytest.raises(ResultFormatError, match="cannot read"):
-        ClosedLoopResult.load(tmp_path)
+def test_time_axes_index_the_plant_steps_at_the_mpc_instants(synthetic_result):
+    r = synthetic_result            # J = 20 instants of m = 5 steps, h = 0.01 s
+    assert r.n_solves == 20
+    np.testing.assert_allclose(r.t_mpc, 0.05 * np.arange(20))
+    np.testing.assert_array_equal(r.x_mpc, r.x[0:100:5])
+    np.testing.assert_array_equal(r.x_next_mpc, r.x[5:101:5])
 
 
-def test_dataframe_has_one_row_per_mpc_instant(synthetic_result):
-    df = synthetic_result.to_dataframe()
-    assert len(df) == synthetic_result.n_solves
-    assert {"t", "p_x", "alpha_1", "eps_hat", "solve_time", "min_clearance"} <= set(df.columns)
-    assert df["t"].iloc[1] == pytest.approx(0.05)
-    assert df["n_violated"].sum() == 5
+def test_a_format_1_file_of_the_previous_code_loads_with_the_same_metrics_and_table():
+    """tests/scenarios/data/README.md: written by the code before format 2."""
+    r = ClosedLoopResult.load(V1)
+    assert json.loads((V1 / "result.json").read_text())["format_version"] == 1
+    assert run_metrics(r) == json.loads((V1 / "metrics.json").read_text())
+    old = pd.read_csv(V1 / "timeseries.csv", index_col="j")
+    pd.testing.assert_frame_equal(to_dataframe(r), old, check_dtype=False)
+    # format 1 stored atoms and their centre: the residuals are their difference
+    assert r.snapshot_residuals.shape == (2, 300, 3)
+    with np.load(V1 / "result.npz") as npz:
+        expected = npz["snapshot_atoms"] - npz["snapshot_center"][:, None, :]
+    np.testing.assert_array_equal(r.snapshot_residuals, expected)
+    assert np.nanmax(np.abs(r.snapshot_residuals)) < 5e-3   # residuals are ~h * w, a few mm
+    assert r.extra == {}
 
 
-def test_binding_marks_constraints_the_plan_rides(result_factory):
-    r = result_factory()
-    plan = r.plan_x.copy()
-    plan[:, 1, 1] = 0.5  # planned stage-1 position exactly on the constraint p_y <= 0.5
-    import dataclasses
-
-    r2 = dataclasses.replace(r, plan_x=plan)
-    assert r2.binding[:, 0].sum() == r2.n_solves - 1  # not imposed at step 0
-    assert r2.metrics["binding_count"] >= r2.n_solves - 1
-    assert r2.metrics["binding_violation_count"] == 0
+def _write(tmp_path, synthetic_result):
+    d = tmp_path / "run"
+    synthetic_result.save(d)
+    return d
 
 
-def test_violation_is_judged_against_the_untightened_bound(result_factory):
-    import dataclasses
+def _truncate(path: Path) -> None:
+    path.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 2])
 
-    r = result_factory()
-    # constraint 1 is broken by 1 cm at the last 5 steps; a 2 cm tightening means the
-    # plan was held 2 cm inside, and the chance constraint's bound is offset + tightening
-    tight = np.zeros_like(r.stage1_offsets)
-    tight[:, 1] = 0.02
-    r2 = dataclasses.replace(r, stage1_tightening=tight)
-    assert r.violated[:, 1].sum() == 5
-    assert r2.violated[:, 1].sum() == 0
+
+def _edit_meta(d: Path, **changes) -> None:
+    meta = json.loads((d / "result.json").read_text())
+    meta.update(changes)
+    meta = {k: v for k, v in meta.items() if v is not ...}
+    (d / "result.json").write_text(json.dumps(meta))
+
+
+def _drop_array(d: Path, name: str) -> None:
+    with np.load(d / "result.npz") as npz:
+        arrays = {k: npz[k] for k in npz.files if k != name}
+    np.savez(d / "result.npz", **arrays)
+
+
+def _shorten_array(d: Path, name: str) -> None:
+    with np.load(d / "result.npz") as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    arrays[name] = arrays[name][:-1]
+    np.savez(d / "result.npz", **arrays)
+
+
+@pytest.mark.parametrize(("damage", "file", "message"), [
+    (lambda d: shutil.rmtree(d), "result.json", "cannot read"),
+    (lambda d: (d / "result.npz").unlink(), "result.npz", "cannot read"),
+    (lambda d: _truncate(d / "result.npz"), "result.npz", "cannot read"),
+    (lambda d: _truncate(d / "result.json"), "result.json", "cannot read"),
+    (lambda d: (d / "result.json").write_text("[1, 2]"), "result.json", "JSON object"),
+    (lambda d: _edit_meta(d, format_version=99), "result.json", "format version 99"),
+    (lambda d: _edit_meta(d, format_version=...), "result.json", "format version None"),
+    (lambda d: _edit_meta(d, goal=...), "result.json", "missing fields ['goal']"),
+    (lambda d: _edit_meta(d, seed="x"), "result.json", "bad metadata"),
+    (lambda d: _drop_array(d, "stage1_offsets"), "result.npz",
+     "missing fields ['stage1_offsets']"),
+    (lambda d: _shorten_array(d, "cost"), "result.npz", "cost has 19 rows, not 20"),
+    (lambda d: _shorten_array(d, "x"), "result.npz", "x has 100 rows, not 101"),
+], ids=["no directory", "no npz", "truncated npz", "truncated json", "json list",
+        "future version", "no version", "missing meta field", "bad seed", "missing array",
+        "short per-instant array", "short plant array"])
+def test_a_bad_result_raises_a_format_error_naming_the_file(tmp_path, synthetic_result,
+                                                            damage, file, message):
+    d = _write(tmp_path, synthetic_result)
+    damage(d)
+    with pytest.raises(ResultFormatError) as info:
+        ClosedLoopResult.load(d)
+    text = str(info.value)
+    assert text.startswith(str(d / file)) and message in text, text
+

@@ -1,0 +1,209 @@
+"""Evaluation of a run: its metrics, as functions of a :class:`~scenarios.result.ClosedLoopResult`.
+
+Two layers. The per-step quantities (:func:`body_clearance`, :func:`violations`,
+:func:`binding`, :func:`alpha_error`) say what a collision, a violation and a binding
+constraint are; they are built on the array formulas of :mod:`scenarios.metrics`. The metric
+groups turn them into the scalars of ``metrics.json``: each group is a function
+``result -> dict`` and :func:`run_metrics` merges the groups of :data:`METRICS` in order.
+Adding a metric is adding a group (or a key to one) and listing it in :data:`METRICS`; a
+group may read ``result.extra`` for values that a feed or a policy recorded. The keys are
+read by the campaign report and the command line: keep them stable.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from scenarios import metrics as _m
+from scenarios.result import ClosedLoopResult, jsonable
+
+__all__ = ["BINDING_TOL", "METRICS", "alpha_error", "binding", "body_clearance",
+           "chance_constraint_metrics", "drive_metrics", "identity_metrics",
+           "learning_metrics", "min_clearance_t", "run_metrics", "safety_metrics",
+           "solver_metrics", "violations"]
+
+BINDING_TOL = 1e-3
+"""A constraint is binding when the planned stage-1 position is within 1 mm of it (m)."""
+
+MetricGroup = Callable[[ClosedLoopResult], dict[str, Any]]
+"""A function of a result returning some of the scalar metrics of ``metrics.json``."""
+
+
+# ------------------------------------------------------------------ per-step quantities
+def body_clearance(result: ClosedLoopResult) -> np.ndarray:
+    """Body clearance to each obstacle and edge at each plant step, ``(K + 1, M + E)``, m."""
+    return _m.clearance(result.x[:, :2], result.obstacles, result.edges, result.body_radius)
+
+
+def min_clearance_t(result: ClosedLoopResult) -> np.ndarray:
+    """Smallest clearance over obstacles and edges at each plant step, ``(K + 1,)``, m.
+
+    ``inf`` where the scenario has no obstacle and no edge; negative: penetration.
+    """
+    c = body_clearance(result)
+    return c.min(axis=1) if c.shape[1] else np.full(len(result.t), np.inf)
+
+
+def violations(result: ClosedLoopResult) -> tuple[np.ndarray, np.ndarray]:
+    """Violations of the imposed chance constraints, and where they were imposed.
+
+    The chance constraint imposed at instant ``j`` is ``P(normal . p <= offset +
+    tightening) >= 1 - beta`` for the realized centre ``p`` at instant ``j + 1``, so a
+    violation is ``normal . p > stage1_offsets + stage1_tightening``.
+
+    Returns
+    -------
+    violated, imposed : numpy.ndarray of bool, shape (J, C)
+    """
+    bound = result.stage1_offsets + np.nan_to_num(result.stage1_tightening)
+    return _m.constraint_violations(result.stage1_normals, bound, result.x_next_mpc[:, :2])
+
+
+def binding(result: ClosedLoopResult) -> np.ndarray:
+    """Where the plan's stage-1 position sits on (or beyond) an imposed constraint.
+
+    ``normal . plan_x[j, 1, :2] >= offset - BINDING_TOL``: the controller relied on that
+    constraint at that instant. Bool, shape ``(J, C)``.
+    """
+    J = result.n_solves
+    p1 = result.plan_x[:, 1, :2] if result.plan_x.shape[1] > 1 else np.full((J, 2), np.nan)
+    lhs = np.einsum("jkc,jc->jk", np.nan_to_num(result.stage1_normals), np.nan_to_num(p1))
+    imposed = violations(result)[1]
+    ok = imposed & np.all(np.isfinite(p1), axis=1)[:, None]
+    return ok & (lhs >= np.nan_to_num(result.stage1_offsets) - BINDING_TOL)
+
+
+def alpha_error(result: ClosedLoopResult) -> np.ndarray:
+    """``||alpha - alpha*||_inf`` at each MPC instant, shape ``(J,)``."""
+    return np.max(np.abs(result.alpha - result.alpha_star), axis=1)
+
+
+# ------------------------------------------------------------------ metric groups
+def identity_metrics(result: ClosedLoopResult) -> dict[str, Any]:
+    """``scenario``, ``controller``, ``seed``: the run's key."""
+    return {"scenario": result.scenario, "controller": result.controller,
+            "seed": int(result.seed)}
+
+
+def safety_metrics(result: ClosedLoopResult) -> dict[str, Any]:
+    """Return ``collision``, ``collision_time`` and ``min_clearance``.
+
+    A collision is any plant step with the body in an obstacle or across an edge; its first
+    time in seconds; the minimum clearance in metres (negative: penetration).
+    """
+    clearance = min_clearance_t(result)
+    steps = np.flatnonzero(clearance < 0.0)
+    return {"collision": bool(steps.size),
+            "collision_time": float(result.t[steps[0]]) if steps.size else None,
+            "min_clearance": float(np.min(clearance))}
+
+
+def chance_constraint_metrics(result: ClosedLoopResult) -> dict[str, Any]:
+    """Violations of the imposed chance constraints, per constraint and when binding.
+
+    ``violation_rates`` per constraint (violations over the instants it was imposed; None if
+    never), their maximum ``max_violation_rate`` (0 if none was imposed), the pooled counts,
+    and the counts restricted to the instants where the plan rode the constraint.
+    """
+    viol, imp = violations(result)
+    bind = binding(result)
+    rates = _m.violation_rates(viol, imp)
+    finite = rates[np.isfinite(rates)]
+    n_bind = int(bind.sum())
+    n_bind_viol = int((viol & bind).sum())
+    return {
+        "max_violation_rate": float(finite.max()) if finite.size else 0.0,
+        "violation_rates": [float(r) if np.isfinite(r) else None for r in rates],
+        "violation_count": int(viol.sum()),
+        "violation_trials": int(imp.sum()),
+        "violation_count_per_constraint": [int(v) for v in viol.sum(axis=0)],
+        "binding_count": n_bind,
+        "binding_violation_count": n_bind_viol,
+        "binding_violation_rate": n_bind_viol / n_bind if n_bind else None,
+        "violation_trials_per_constraint": [int(v) for v in imp.sum(axis=0)],
+    }
+
+
+def drive_metrics(result: ClosedLoopResult) -> dict[str, Any]:
+    """Return the metrics of the drive.
+
+    Reaching the goal (first time within tolerance, s), path length (m), duration (s),
+    summed optimal cost, control effort ``sum_j ||d_j||^2 m h`` ((rad/s)^2 s).
+    """
+    ttg = _m.time_to_goal(result.t, result.x[:, :2], result.goal, result.goal_tolerance)
+    return {
+        "reached_goal": ttg is not None,
+        "time_to_goal": ttg,
+        "path_length": _m.path_length(result.x[:, :2]),
+        "duration": float(result.t[-1]),
+        "cost": float(np.nansum(result.cost)),
+        "control_effort": float(np.sum(result.d ** 2) * result.h * result.steps_per_period),
+    }
+
+
+def solver_metrics(result: ClosedLoopResult) -> dict[str, Any]:
+    """Return the solver's metrics.
+
+    Solves, fallbacks, statuses, the largest slack (m), the run's wall time (s), its
+    real-time factor, and statistics of the solver's and of ``solve``'s times (s).
+    """
+    statuses, counts = np.unique(result.status.astype(str), return_counts=True)
+    slack = result.max_slack[np.isfinite(result.max_slack)]
+    out: dict[str, Any] = {
+        "n_solves": result.n_solves,
+        "fallback_count": int(np.sum(result.fallback)),
+        "status_counts": {str(s): int(c) for s, c in zip(statuses, counts, strict=True)},
+        "max_slack": float(slack.max()) if slack.size else None,
+        "run_wall_time": float(result.run_wall_time),
+        "realtime_factor": float(result.run_wall_time / result.t[-1]) if result.t[-1] > 0
+        else None,
+    }
+    out.update(_m.summary_stats(result.solve_time, "solve_time"))
+    out.update(_m.summary_stats(result.wall_time, "wall_time"))
+    return out
+
+
+def learning_metrics(result: ClosedLoopResult) -> dict[str, Any]:
+    """Statistics of ``||alpha - alpha*||_inf`` and of the radius ``eps_hat`` (m)."""
+    out = _m.summary_stats(alpha_error(result), "alpha_error")
+    out.update(_m.summary_stats(result.eps_hat, "eps_hat"))
+    return out
+
+
+METRICS: tuple[MetricGroup, ...] = (identity_metrics, safety_metrics,
+                                    chance_constraint_metrics, drive_metrics, solver_metrics,
+                                    learning_metrics)
+"""The groups of ``metrics.json``, in the order of its keys."""
+
+
+def run_metrics(result: ClosedLoopResult, groups: Sequence[MetricGroup] = METRICS
+                ) -> dict[str, Any]:
+    """All scalar metrics of a run as a JSON-serializable dict (``metrics.json``).
+
+    Parameters
+    ----------
+    result : ClosedLoopResult
+    groups : sequence of callables
+        Metric groups, merged in order (default :data:`METRICS`).
+
+    Returns
+    -------
+    dict
+        NaN and infinities as None.
+
+    Raises
+    ------
+    ValueError
+        If two groups define the same key.
+    """
+    out: dict[str, Any] = {}
+    for group in groups:
+        values = group(result)
+        clash = set(values) & set(out)
+        if clash:
+            raise ValueError(f"metric group {group.__name__} redefines {sorted(clash)}")
+        out.update(values)
+    return jsonable(out)

@@ -1,0 +1,127 @@
+"""Policies: what turns an instant, ``alpha`` and an ambiguity set into a period's inputs.
+
+A policy wraps what decides the wheel speeds: a :mod:`drmpc` controller
+(:class:`MPCPolicy`) or a precomputed plan (:class:`OpenLoopPolicy`). It returns a
+:class:`Decision`: the input of every plant step of the period, a status, the controller's
+``MPCSolution`` if there is one, and any per-instant values to record (``extra``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Protocol
+
+import numpy as np
+
+from scenarios.instant import Instant
+from scenarios.reference import Reference
+
+__all__ = ["Decision", "MPCPolicy", "OpenLoopPolicy", "Policy", "warmup_decision"]
+
+
+@dataclass(frozen=True, eq=False)
+class Decision:
+    """What is applied over one MPC period.
+
+    Attributes
+    ----------
+    inputs : numpy.ndarray, shape (m, 2)
+        Wheel speeds of each plant step of the period, rad/s.
+    status : str
+        ``MPCSolution.status``, or ``"warmup"`` / ``"open-loop"`` when nothing was solved.
+    solution : drmpc.MPCSolution or None
+        The controller's solution (None when nothing was solved).
+    extra : mapping of str to scalar or array
+        Per-instant values recorded into ``ClosedLoopResult.extra`` under their key (e.g. a
+        planner's replan flag, the constraint level a controller kept).
+    """
+
+    inputs: np.ndarray
+    status: str
+    solution: Any = None
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def d(self) -> np.ndarray:
+        """Input recorded for the period (its first plant step's), shape ``(2,)``."""
+        return self.inputs[0]
+
+
+def warmup_decision(m: int) -> Decision:
+    """``d = 0`` held for the ``m`` plant steps of a warm-up period, status ``"warmup"``."""
+    return Decision(np.zeros((m, 2)), "warmup")
+
+
+class Policy(Protocol):
+    """Decides the inputs of each MPC period."""
+
+    warmup_periods: int
+    """Periods at the start during which ``d = 0`` is applied without calling :meth:`decide`."""
+
+    def reset(self) -> None:
+        """Forget everything from a previous run (the policy is reused across seeds)."""
+        ...
+
+    def decide(self, now: Instant, alpha: np.ndarray, ambiguity: Any) -> Decision:
+        """Return the inputs of the period starting at ``now``."""
+        ...
+
+
+@dataclass(frozen=True, eq=False)
+class MPCPolicy:
+    """A :mod:`drmpc` controller tracking a reference, its input held over the period.
+
+    Attributes
+    ----------
+    controller : object
+        Has ``solve(x0, alpha, ambiguity, reference, d_prev) -> MPCSolution`` and ``reset()``.
+    reference : scenarios.reference.Reference
+        ``reference(now)`` gives the controller's reference at an instant (a goal ``(2,)``
+        or positions ``(N + 1, 2)``, metres), e.g. a
+        :class:`~scenarios.reference.ScenarioReference`.
+    m : int
+        Plant steps per MPC period.
+    warmup_periods : int
+        Warm-up periods (default 1: every controller's first solve sees ``m`` transitions).
+    """
+
+    controller: Any
+    reference: Reference
+    m: int
+    warmup_periods: int = 1
+
+    def reset(self) -> None:
+        """Reset the controller (its previous plan) and the reference (a planner's state)."""
+        self.controller.reset()
+        self.reference.reset()
+
+    def decide(self, now: Instant, alpha: np.ndarray, ambiguity: Any) -> Decision:
+        """Solve at ``now`` and hold the first input of the plan for the period."""
+        sol = self.controller.solve(now.x, alpha, ambiguity, self.reference(now), now.d_held)
+        d = np.asarray(sol.d, dtype=float)
+        return Decision(np.broadcast_to(d, (self.m, 2)), str(sol.status), sol)
+
+
+@dataclass(frozen=True, eq=False)
+class OpenLoopPolicy:
+    """A precomputed wheel-speed plan, played step by step (no solve, no warm-up).
+
+    Attributes
+    ----------
+    plan : numpy.ndarray, shape (K, 2)
+        Wheel speeds of every plant step of the run, rad/s.
+    m : int
+        Plant steps per MPC period.
+    """
+
+    plan: np.ndarray
+    m: int
+    warmup_periods: ClassVar[int] = 0
+
+    def reset(self) -> None:
+        """Nothing to forget."""
+
+    def decide(self, now: Instant, alpha: np.ndarray, ambiguity: Any) -> Decision:
+        """Return the plan's inputs for the plant steps ``k .. k + m - 1``."""
+        return Decision(self.plan[now.k: now.k + self.m], "open-loop")
