@@ -88,6 +88,17 @@ def main() -> None:
         reached = a.loc[common, "reached_goal"].astype(bool)
         print(f"DR-MPC reached the goal in {int(reached.sum())}/{len(common)} runs; nominal in "
               f"{int(b.loc[common, 'reached_goal'].astype(bool).sum())}/{len(common)}")
+        # the moments behind tests/scenarios/test_closed_loop.py (MOMENTS there)
+        print("per-seed moments (mean, sd) for test_closed_loop.MOMENTS:")
+        for label, x in (
+                ("clearance_gain", a.loc[common, "min_clearance"] - b.loc[common, "min_clearance"]),
+                ("dr_clearance", a.loc[common, "min_clearance"]),
+                ("length_excess", a.loc[common, "path_length"] - b.loc[common, "path_length"]),
+                ("time_excess", pd.to_numeric(a.loc[common, "time_to_goal"])
+                 - pd.to_numeric(b.loc[common, "time_to_goal"]))):
+            x = pd.to_numeric(x).to_numpy(float)
+            print(f"  {label:15s} ({np.nanmean(x):.4f}, {np.nanstd(x, ddof=1):.4f}) over "
+                  f"{np.isfinite(x).sum()} seeds, range [{np.nanmin(x):+.4f}, {np.nanmax(x):+.4f}]")
     print(f"\nreport: {report.resolve()}")
 
 

@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from learning import ChangeDetection, PLearner, unicycle_predictors
-from scenarios.paper import PaperConfig, _trajectory
+from scenarios.paper import PaperConfig, paper_trajectory
 from scenarios.zones import paper_zone_map
 
 cfg = PaperConfig()
@@ -28,7 +28,7 @@ variants = {"off": None, "cd(locate)": ChangeDetection(),
 res = {v: [] for v in variants}
 start = time.perf_counter()
 for seed in seeds:
-    X, D = _trajectory(cfg, seed, zones)
+    X, D = paper_trajectory(cfg, seed, zones)
     K = D.shape[0]
     names = np.array([getattr(zones.zone_at(X[k, :2]), "name", "outside") for k in range(K)])
     astar = np.array([pred.alpha_star(zones.e_at(X[k, :2])) for k in range(K)])
