@@ -21,6 +21,7 @@ import numpy as np
 from scenarios.closed_loop import closed_loop
 from scenarios.config import load_scenario
 from scenarios.controllers import build_controller
+from scenarios.evaluation import run_metrics
 from scenarios.library import DEFAULT_SCENARIO
 
 
@@ -55,7 +56,7 @@ def main() -> None:
               f"(RTF {wall / r.t[-1]:.3f}); solve() total {solve_wall:.3f} s of which "
               f"solver {solver:.3f} s; plant + learner + loop {wall - solve_wall:.3f} s; "
               f"median solve {1e3 * np.nanmedian(r.wall_time):.2f} ms, "
-              f"collision={r.collision}")
+              f"collision={run_metrics(r)['collision']}")
     walls = np.array(walls)
     print(f"wall time for 10 s simulated: median {np.median(walls):.3f} s, "
           f"max {walls.max():.3f} s over {args.seeds} seeds; target <= 2 s: "

@@ -22,6 +22,7 @@ import numpy as np
 from scenarios.closed_loop import closed_loop
 from scenarios.config import ChangeDetectionSettings, load_scenario
 from scenarios.controllers import build_controller
+from scenarios.evaluation import alpha_error, run_metrics
 from scenarios.metrics import wilson_interval
 
 
@@ -43,12 +44,14 @@ def main() -> None:
             coll, viol, trials, err, clear = 0, 0, 0, [], []
             for seed in range(args.seeds):
                 r = closed_loop(sc, ctrl, seed)
-                coll += bool(r.collision)
-                v, n = r.violated.sum(axis=0), r.imposed.sum(axis=0)
+                met = run_metrics(r)
+                coll += bool(met["collision"])
+                v = np.array(met["violation_count_per_constraint"])
+                n = np.array(met["violation_trials_per_constraint"])
                 k = int(np.argmax(v / np.maximum(n, 1)))
                 viol, trials = viol + int(v[k]), trials + int(n[k])
-                err.append(float(np.nanmean(r.alpha_error[1:])))
-                clear.append(r.min_clearance)
+                err.append(float(np.nanmean(alpha_error(r)[1:])))
+                clear.append(met["min_clearance"])
             lo, hi = wilson_interval(viol, max(trials, 1))
             print(f"{name:8s} {label:16s}: collisions {coll}/{args.seeds}, worst-constraint "
                   f"violations {viol}/{trials} [{lo:.4f}, {hi:.4f}], mean alpha error per run "

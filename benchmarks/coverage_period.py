@@ -62,33 +62,6 @@ RULES = ("blocks", "convolution")
 
 
 # ---------------------------------------------------------------- true law of x_{t+m}
-def _rectangle(zone) -> tuple[float, float, float, float] | None:
-    """(xmin, xmax, ymin, ymax) if the zone is an axis-aligned rectangle, else None."""
-    P = np.asarray(zone.polygon, dtype=float)
-    xs, ys = np.unique(P[:, 0]), np.unique(P[:, 1])
-    if P.shape[0] != 4 or xs.size != 2 or ys.size != 2:
-        return None
-    return float(xs[0]), float(xs[1]), float(ys[0]), float(ys[1])
-
-
-def e_at_many(zones: ZoneMap, P: np.ndarray) -> np.ndarray:
-    """Road parameter at many positions, shape (M, 2): ``ZoneMap.e_at`` row by row.
-
-    Axis-aligned rectangles (the paper's zones) are tested vectorized (boundary included, first
-    zone wins, as ``ZoneMap.zone_at``); any other polygon falls back to ``ZoneMap.e_at``.
-    """
-    rects = [_rectangle(z) for z in zones.zones]
-    if any(r is None for r in rects):
-        return np.array([zones.e_at(p) for p in P])
-    E = np.tile(np.asarray(zones.default_e, dtype=float), (P.shape[0], 1))
-    todo = np.ones(P.shape[0], dtype=bool)
-    for z, (x0, x1, y0, y1) in zip(zones.zones, rects, strict=True):
-        inside = todo & (P[:, 0] >= x0) & (P[:, 0] <= x1) & (P[:, 1] >= y0) & (P[:, 1] <= y1)
-        E[inside] = z.e
-        todo &= ~inside
-    return E
-
-
 def period_rollout(params, zones: ZoneMap, x: np.ndarray, d: np.ndarray,
                    W: np.ndarray) -> np.ndarray:
     """Plant states after ``m`` steps from x with d held: ``x+ = f_e(x, d) + h w``.
@@ -105,7 +78,7 @@ def period_rollout(params, zones: ZoneMap, x: np.ndarray, d: np.ndarray,
     h, r, R = params.h, params.r, params.R
     X = np.repeat(np.asarray(x, dtype=float)[None], W.shape[1], axis=0)
     for w in W:
-        e = e_at_many(zones, X[:, :2])
+        e = zones.e_at_many(X[:, :2])
         u1 = 0.5 * r * (d[0] + d[1] + e[:, 0])
         u2 = 0.5 * r / R * (d[0] - d[1] + e[:, 1])
         X = X + h * np.column_stack([np.cos(X[:, 2]) * u1, np.sin(X[:, 2]) * u1, -u2]) + h * w

@@ -168,6 +168,11 @@ class ZoneMap:
             out[self.zones[i].contains_points(p)] = i
         return out
 
+    def e_at_many(self, points: np.ndarray) -> np.ndarray:
+        """:meth:`e_at` of many points at once, shape ``(K, 2)`` -> ``(K, 2)``, rad/s."""
+        table = np.array([*(z.e for z in self.zones), self.default_e], dtype=float)
+        return table[self.index_at(points)]   # index -1 (no zone) is the default's row
+
 
 #: Zone layout of the open-loop reproduction: (name, e, xmin, xmax), all with y in [-2, 2].
 #: The paper's wheel plan drives along +x at 1.8 m/s (slippery), 1.05 m/s (sandy) and

@@ -26,24 +26,12 @@ K_SAMPLES = 4           # true samples per atom (M = k S)
 PER_ZONE = 10           # steady-state instants per zone (30 in all)
 
 
-def _e_at_rectangles(zones, P):
-    """Vectorized ZoneMap.e_at for axis-aligned rectangular zones (first zone wins)."""
-    E = np.tile(np.asarray(zones.default_e, dtype=float), (P.shape[0], 1))
-    todo = np.ones(P.shape[0], dtype=bool)
-    for z in zones.zones:
-        lo, hi = z.polygon.min(axis=0), z.polygon.max(axis=0)
-        inside = todo & np.all((P >= lo) & (P <= hi), axis=1)
-        E[inside] = z.e
-        todo &= ~inside
-    return E
-
-
 def _period_rollout(params, zones, x, d, W):
     """m plant steps from x with d held, vectorized over the samples of W (m, M, 3)."""
     h, r, R = params.h, params.r, params.R
     X = np.repeat(np.asarray(x, dtype=float)[None], W.shape[1], axis=0)
     for w in W:
-        e = _e_at_rectangles(zones, X[:, :2])
+        e = zones.e_at_many(X[:, :2])
         u1 = 0.5 * r * (d[0] + d[1] + e[:, 0])
         u2 = 0.5 * r / R * (d[0] - d[1] + e[:, 1])
         X = X + h * np.column_stack([np.cos(X[:, 2]) * u1, np.sin(X[:, 2]) * u1, -u2]) + h * w

@@ -120,3 +120,12 @@ def test_zone_index_of_a_scenario_is_the_plants_lookup():
     expected = [next((i for i, z in enumerate(zm.zones) if z.contains(p)), -1) for p in P]
     np.testing.assert_array_equal(zone_index(sc, P), expected)
     assert zone_index(sc, np.array([[6.3, 0.0]]))[0] == 0   # shared edge: first zone wins
+
+
+def test_e_at_many_is_e_at_row_by_row_with_the_default_outside():
+    a = Zone.rectangle("a", (1.0, 2.0), 0, 2, 0, 2)
+    b = Zone("b", (3.0, 4.0), np.array([[1.0, 0.0], [3.0, 0.0], [3.0, 2.0]]))
+    zm = ZoneMap((a, b), default_e=(9.0, 8.0))
+    P = _grid_with_boundaries(-0.5, 3.5, 9)
+    np.testing.assert_array_equal(zm.e_at_many(P), [zm.e_at(p) for p in P])
+    assert {tuple(e) for e in zm.e_at_many(P)} == {(1.0, 2.0), (3.0, 4.0), (9.0, 8.0)}
