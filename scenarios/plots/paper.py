@@ -31,6 +31,14 @@ def _shade_zones(ax, run) -> None:
                    lw=0, label=name)
 
 
+def _zoned_axes(run, figsize=(7, 3.5)):
+    """Return ``(fig, ax)``: one time axis shaded by zone."""
+    fig = Figure(figsize=figsize)
+    ax = fig.subplots()
+    _shade_zones(ax, run)
+    return fig, ax
+
+
 def plot_paper_path(run, zones: ZoneMap | None = None) -> Figure:
     """Draw the zones, the plan's noise-free path and the actual one (Fig. "vec_plan")."""
     zones = zones or paper_zone_map()
@@ -72,9 +80,7 @@ def plot_paper_alpha(run) -> Figure:
 
 def plot_paper_alpha_error(run) -> Figure:
     """Plot ``||alpha - alpha*||_inf`` against its bound gamma (Fig. "vec_epsilon")."""
-    fig = Figure(figsize=(7, 3.5))
-    ax = fig.subplots()
-    _shade_zones(ax, run)
+    fig, ax = _zoned_axes(run)
     ax.semilogy(run.time, run.alpha_error, lw=0.8, label="||alpha - alpha*||_inf")
     ax.semilogy(run.time, np.where(np.isfinite(run.gamma), run.gamma, np.nan), "k-", lw=1,
                 label="gamma")
@@ -86,9 +92,7 @@ def plot_paper_alpha_error(run) -> Figure:
 
 def plot_paper_radius(run) -> Figure:
     """Plot the radius ``eps_hat = eps + gamma H`` and its parts (Fig. "vec_epsilon")."""
-    fig = Figure(figsize=(7, 3.5))
-    ax = fig.subplots()
-    _shade_zones(ax, run)
+    fig, ax = _zoned_axes(run)
     ax.semilogy(run.time, np.where(np.isfinite(run.eps_hat), run.eps_hat, np.nan), lw=1,
                 label="eps_hat = eps + gamma H")
     ax.semilogy(run.time, run.eps + run.alpha_error * run.H, "r-", lw=0.6, alpha=0.7,

@@ -19,13 +19,13 @@ def _cantelli(mean: float, sd: float, threshold: float, n: int = 1) -> float:
 # ||alpha - alpha*||_inf / gamma there); the fewest steps spent in a zone. (mean, sd) over
 # seeds 0..39, printed by `python benchmarks/paper_tracking_moments.py`.
 TRACKING_MOMENTS = {"mean_err": (0.04327, 0.006245), "q95_ratio": (0.4119, 0.06445),
-                    "steps": (3330.0, 33.6)}
+                    "steps": (3308.0, 18.03)}
 N_TRACK, TRACK_BASE = 4, 20_000
 ALPHA_STAR = {"slippery": [0.6, 0.4, 0.0], "sandy": [1.6, -0.6, 0.0], "smooth": [1.0, 0.0, 0.0]}
 """alpha* of the zones (e = (4, 0), (-6, 0), (0, 0) among e^(i) = (0, 0), (10, 0), (0, 10))."""
 TRACK_FALSE_ALARM = (_cantelli(*TRACKING_MOMENTS["mean_err"], 0.08, N_TRACK)
                      + _cantelli(*TRACKING_MOMENTS["q95_ratio"], 1.0, N_TRACK)
-                     + 3 * N_TRACK * _cantelli(*TRACKING_MOMENTS["steps"], 1000.0))
+                     + N_TRACK * _cantelli(*TRACKING_MOMENTS["steps"], 1000.0))
 
 
 @pytest.mark.statistical(false_alarm=0.015)
@@ -110,7 +110,7 @@ def test_literal_eps_under_covers_while_the_data_driven_radius_covers(seed_offse
 
     Expected d_W(true law, atoms) ~ 2e-4 m, literal eps 1.25e-4 m, data radius ~4e-4 m.
     Over seeds 0..19 (`python benchmarks/paper_tracking_moments.py`) the smallest ratio
-    d_W / radius over the 12 instants has mean 1.63, sd 0.03 (threshold 1: Cantelli 2.3e-3)
+    d_W / radius over the 12 instants has mean 1.63, sd 0.029 (threshold 1: Cantelli 2.1e-3)
     and the largest d_W / data radius mean 0.57, sd 0.025 (threshold 1: 3.4e-3).
     """
     from learning import PLearner, unicycle_predictors
