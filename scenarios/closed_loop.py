@@ -89,7 +89,8 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
     m, J_max = timing.steps_per_period, timing.n_periods
     goal, tolerance = np.asarray(scenario.goal.position, dtype=float), scenario.goal.tolerance
     plant, learner = build_plant(scenario, seed), build_learner(scenario)
-    run = Sources(learner, learner.predictors, Truth(plant.noise, oracle_rng(seed), timing.h))
+    run = Sources(learner=learner, predictors=learner.predictors,
+                  truth=Truth(noise=plant.noise, rng=oracle_rng(seed), h=timing.h))
     feed, policy = controller.feed, controller.policy
     policy.reset()  # a controller reused across seeds must not carry its last plan over
     recorder = Recorder(scenario, run.predictors.p, snapshot_every)
@@ -101,13 +102,17 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
     for j in range(J_max):
         k0 = j * m
         x = X[k0].copy()
-        now = Instant(j, k0, x, d_held, run.predictors.alpha_star(plant.zones.e_at(x[:2])))
+        now = Instant(j=j, k=k0, x=x, d_held=d_held,
+                      alpha_star=run.predictors.alpha_star(plant.zones.e_at(x[:2])))
         alpha = feed.alpha(now, run)
         if j < policy.warmup_periods:
             ambiguity, decision = None, warmup_decision(m)
         else:
             ambiguity = feed.ambiguity(now, run)
             decision = policy.decide(now, alpha, ambiguity)
+        if np.shape(decision.inputs) != (m, 2):
+            raise ValueError(f"{controller.spec.name}: a decision holds inputs of shape "
+                             f"{np.shape(decision.inputs)}, not (m, 2) = ({m}, 2)")
         recorder.record(now, alpha, ambiguity, decision)
         for k, d in enumerate(decision.inputs, start=k0):
             X[k + 1] = plant.step(X[k], d)

@@ -21,13 +21,14 @@ open-loop      the paper's wheel plan     LearnedMeanFeed  learned (recorded onl
 ============== ========================== ================ ===============================
 
 A new controller is one :class:`ControllerSpec` in :data:`CONTROLLERS`: a policy factory
-``(scenario, seed) -> Policy`` (for a :mod:`drmpc` class, ``partial(mpc_policy, "Name")``)
-and a feed factory ``scenario -> Feed``.
+``(scenario, seed) -> Policy`` (for a :mod:`drmpc` class, ``partial(mpc_policy, "Name")``;
+``partial(mpc_policy, "Name", extra=lambda sol: {...})`` also records values of each
+solution) and a feed factory ``scenario -> Feed``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import partial
 from typing import Any
@@ -42,7 +43,8 @@ __all__ = ["COMPARE_DEFAULT", "CONTROLLERS", "BuiltController", "ControllerSpec"
            "open_loop_policy"]
 
 
-def mpc_policy(class_name: str, scenario: Scenario, seed: int) -> MPCPolicy:
+def mpc_policy(class_name: str, scenario: Scenario, seed: int,
+               extra: Callable[[Any], Mapping[str, Any]] | None = None) -> MPCPolicy:
     """Build the :mod:`drmpc` controller ``class_name`` for ``scenario``, tracking its reference.
 
     Parameters
@@ -52,6 +54,8 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int) -> MPCPolicy:
     scenario : Scenario
     seed : int
         Seed of the controller's own randomness (bootstrap of horizon atoms).
+    extra : callable, optional
+        ``extra(solution) -> {name: value}`` recorded per instant (``MPCPolicy.extra``).
 
     Returns
     -------
@@ -70,7 +74,7 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int) -> MPCPolicy:
     controller = getattr(drmpc, class_name)(model, mpc_config(scenario, seed=int(seed)),
                                             obstacles=obstacles, edges=edges)
     reference = ScenarioReference.for_scenario(scenario, controller.cfg.cruise_speed)
-    return MPCPolicy(controller, reference, t.steps_per_period)
+    return MPCPolicy(controller, reference, t.steps_per_period, extra=extra)
 
 
 def open_loop_policy(scenario: Scenario, seed: int) -> OpenLoopPolicy:

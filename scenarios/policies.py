@@ -8,7 +8,7 @@ A policy wraps what decides the wheel speeds: a :mod:`drmpc` controller
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Protocol
 
@@ -84,12 +84,16 @@ class MPCPolicy:
         Plant steps per MPC period.
     warmup_periods : int
         Warm-up periods (default 1: every controller's first solve sees ``m`` transitions).
+    extra : callable, optional
+        ``extra(solution) -> {name: value}``: values of each solution to record per instant
+        (``ClosedLoopResult.extra``), e.g. which constraint level held.
     """
 
     controller: Any
     reference: Reference
     m: int
     warmup_periods: int = 1
+    extra: Callable[[Any], Mapping[str, Any]] | None = None
 
     def reset(self) -> None:
         """Reset the controller (its previous plan) and the reference (a planner's state)."""
@@ -100,7 +104,8 @@ class MPCPolicy:
         """Solve at ``now`` and hold the first input of the plan for the period."""
         sol = self.controller.solve(now.x, alpha, ambiguity, self.reference(now), now.d_held)
         d = np.asarray(sol.d, dtype=float)
-        return Decision(np.broadcast_to(d, (self.m, 2)), str(sol.status), sol)
+        extra = {} if self.extra is None else self.extra(sol)
+        return Decision(np.broadcast_to(d, (self.m, 2)), str(sol.status), sol, extra)
 
 
 @dataclass(frozen=True, eq=False)

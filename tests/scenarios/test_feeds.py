@@ -138,9 +138,11 @@ def test_mpc_policy_holds_the_first_input_and_passes_the_held_one_as_d_prev():
     x0, alpha, amb, ref, d_prev = ctrl.args
     np.testing.assert_array_equal(d_prev, now.d_held)
     np.testing.assert_array_equal(ref, [2.0, 3.0])
-    assert amb == "amb" and policy.warmup_periods == 1
+    assert amb == "amb" and policy.warmup_periods == 1 and decision.extra == {}
     policy.reset()
     assert ctrl.resets == 1 and Ref.resets == 1
+    picky = MPCPolicy(ctrl, Ref(), m=5, extra=lambda sol: {"held_d0": sol.d[0]})
+    assert picky.decide(now, np.array([1.0, 0, 0]), None).extra == {"held_d0": 3.0}
 
 
 def test_open_loop_policy_plays_its_plan_step_by_step_without_warmup():
@@ -201,3 +203,38 @@ def test_a_new_feed_and_policy_run_through_the_loop_and_their_extras_are_recorde
     back = ClosedLoopResult.load(tmp_path)
     np.testing.assert_array_equal(back.extra["mode"], r.extra["mode"])
     assert run_metrics(back) == run_metrics(r)
+
+
+def test_a_policy_that_returns_the_wrong_number_of_inputs_is_refused(one_second):
+    from scenarios.closed_loop import closed_loop
+    from scenarios.controllers import BuiltController, ControllerSpec
+
+    class Short:
+        warmup_periods = 0
+
+        def reset(self):
+            pass
+
+        def decide(self, now, alpha, ambiguity):
+            return Decision(np.zeros((49, 2)), "short")
+
+    spec = ControllerSpec("short", "test policy", lambda sc, seed: Short(),
+                          LearnedMeanFeed.for_scenario)
+    with pytest.raises(ValueError, match=r"short: .* shape \(49, 2\), not \(m, 2\) = \(50, 2\)"):
+        closed_loop(one_second, BuiltController(spec, Short(), LearnedMeanFeed()), seed=0)
+
+
+def test_mpc_policy_extra_records_a_value_of_every_solution(one_second):
+    from functools import partial
+
+    from scenarios.closed_loop import closed_loop
+    from scenarios.controllers import BuiltController, ControllerSpec, mpc_policy
+
+    spec = ControllerSpec("nominal-iter", "nominal, recording its iterations",
+                          partial(mpc_policy, "NominalMPC",
+                                  extra=lambda sol: {"iters": sol.iterations}),
+                          LearnedMeanFeed.for_scenario)
+    built = BuiltController(spec, spec.policy(one_second, 0), spec.feed(one_second))
+    r = closed_loop(one_second, built, seed=0)
+    np.testing.assert_array_equal(r.extra["iters"][1:], r.iterations[1:])
+    assert np.isnan(r.extra["iters"][0]) and np.all(r.iterations[1:] > 0)
