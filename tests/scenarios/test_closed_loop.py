@@ -146,13 +146,14 @@ def test_run_stops_when_the_goal_is_reached():
 
 
 # Moments of the per-seed statistics below, measured on seeds 0..49 of three_zones (nominal
-# and drmpc, paired), printed by `python benchmarks/campaign_default.py --controllers
-# nominal,drmpc`: (mean, standard deviation) in metres or seconds.
+# and drmpc, paired, each run as `drmpc compare` makes it: controller built with the run's
+# seed), printed by `python benchmarks/campaign_default.py --controllers nominal,drmpc`:
+# (mean, standard deviation) in metres or seconds.
 MOMENTS = {
-    "clearance_gain": (0.1461, 0.0053),   # drmpc min clearance - nominal min clearance
-    "dr_clearance": (0.1415, 0.0051),     # drmpc min clearance
-    "length_excess": (0.1978, 0.0288),    # drmpc path length - nominal path length
-    "time_excess": (-0.0101, 0.0300),     # drmpc time to goal - nominal time to goal
+    "clearance_gain": (0.1457, 0.0054),   # drmpc min clearance - nominal min clearance
+    "dr_clearance": (0.1411, 0.0052),     # drmpc min clearance
+    "length_excess": (0.1949, 0.0280),    # drmpc path length - nominal path length
+    "time_excess": (-0.0099, 0.0267),     # drmpc time to goal - nominal time to goal
 }
 N_SEEDS, SEED_BASE = 10, 10_000       # seeds disjoint from the 0..49 the moments came from
 
@@ -194,18 +195,17 @@ def test_drmpc_is_safer_than_nominal_at_a_bounded_price(seed_offset):
 
     False alarm: at most 0.025 (union bound of the terms of ``_FALSE_ALARM``, checked below),
     distribution-free given the moments of ``MOMENTS``; the largest term is ten times the
-    Cantelli bound 1.3e-3 of one DR-MPC run colliding (its minimum clearance is 27.7
+    Cantelli bound 1.4e-3 of one DR-MPC run colliding (its minimum clearance is 27
     standard deviations above zero).
     """
     assert _FALSE_ALARM <= 0.025
     sc = load_scenario("three_zones")
     beta = sc.controller.beta
-    built = {name: build_controller(name, sc) for name in ("nominal", "drmpc")}
-    runs = {name: [] for name in built}
+    runs = {name: [] for name in ("nominal", "drmpc")}
     for i in range(N_SEEDS):
         seed = SEED_BASE + seed_offset * N_SEEDS + i
-        for name, ctrl in built.items():
-            runs[name].append(run_metrics(closed_loop(sc, ctrl, seed)))
+        for name in runs:
+            runs[name].append(run_metrics(run_scenario(sc, name, seed)))
     nom, dr = runs["nominal"], runs["drmpc"]
 
     def paired(key, missing=np.inf):
