@@ -66,6 +66,7 @@ MAX_SEEDS = 100_000
 def default_run_function(spec: RunSpec, directory: Path) -> dict[str, Any]:
     """Run one closed loop and save its arrays (no figures) into ``directory``."""
     from scenarios.closed_loop import run_scenario
+    from scenarios.evaluation import run_metrics
     from scenarios.timeout import progress_check
     from scenarios.versioning import scenario_digest
 
@@ -76,7 +77,7 @@ def default_run_function(spec: RunSpec, directory: Path) -> dict[str, Any]:
             raise CampaignError(f"{spec.scenario}: changed since the campaign was planned")
     result = run_scenario(scenario, spec.controller, spec.seed, progress=progress_check)
     result.save(directory)
-    return result.metrics
+    return run_metrics(result)
 
 
 def _stored(final: Path, spec: RunSpec, version: str, wall_limit: float | None

@@ -341,7 +341,9 @@ def run_command(
     from scenarios.config import load_scenario
     from scenarios.controllers import build_controller, get_spec
     from scenarios.errors import CampaignError, ScenarioPackageError
+    from scenarios.evaluation import run_metrics
     from scenarios.preflight import check_output_dir
+    from scenarios.timeseries import to_dataframe
 
     _command_logging(verbose, quiet)
     console = Console(highlight=False, quiet=quiet)
@@ -371,8 +373,8 @@ def run_command(
     try:
         out.mkdir(parents=True, exist_ok=True)
         result.save(out)
-        result.to_dataframe().to_csv(out / "timeseries.csv")
-        metrics = result.metrics
+        to_dataframe(result).to_csv(out / "timeseries.csv")
+        metrics = run_metrics(result)
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
         written = ["result.npz", "result.json", "timeseries.csv", "metrics.json"]
         if figures:
