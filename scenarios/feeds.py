@@ -50,7 +50,7 @@ class Truth:
     noise : scenarios.noise.Noise
         Law of ``w`` (the plant adds ``h * w``).
     rng : numpy.random.Generator
-        The oracle's own stream (:func:`scenarios.build.oracle_rng`), independent of the
+        The oracle's own stream (``scenarios.build.oracle_rng``), independent of the
         plant's noise, so that feeding an oracle does not change the realization.
     h : float
         Plant step, seconds.

@@ -20,6 +20,7 @@ from __future__ import annotations
 import importlib
 import inspect
 import pkgutil
+import typing
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -48,6 +49,12 @@ class Member:
         Whether this module's page documents it (else it links to ``target``).
     summary : str
         First paragraph of its docstring, on one line (empty for data).
+    no_value : bool
+        Data whose value is not shown: a type alias (its repr is a typing expression that
+        autodoc cannot format) or a string (a regular expression reads as reST markup).
+    alias_doc : str or None
+        For a type alias, its attribute docstring: the page declares it with ``py:data``
+        and this text instead of ``autodata`` (which fails on generic aliases).
     """
 
     name: str
@@ -55,6 +62,8 @@ class Member:
     target: str
     here: bool
     summary: str
+    no_value: bool = False
+    alias_doc: str | None = None
 
 
 def _is_private(modname: str) -> bool:
@@ -102,6 +111,17 @@ def _documented_attributes(module: ModuleType) -> list[str]:
     except Exception:  # a module without source: no attribute docs
         return []
     return [name for (scope, name) in docs if scope == "" and not name.startswith("_")]
+
+
+def _attribute_doc(modname: str, name: str) -> str:
+    """Return the docstring written under module attribute ``name`` (empty if none)."""
+    from sphinx.pycode import ModuleAnalyzer
+
+    try:
+        docs = ModuleAnalyzer.for_module(modname).find_attr_docs()
+    except Exception:  # a module without source: no attribute docs
+        return ""
+    return "\n".join(docs.get(("", name), [])).strip()
 
 
 def public_names(module: ModuleType) -> list[str]:
@@ -170,7 +190,12 @@ def module_members(modname: str) -> list[Member]:
     for name in public_names(module):
         obj = getattr(module, name)
         home = where[_key(name, obj)]
-        out.append(Member(name, _kind(obj), f"{home}.{name}", home == modname, summary(obj)))
+        kind = _kind(obj)
+        alias = kind == "data" and typing.get_origin(obj) is not None
+        no_value = alias or (kind == "data" and isinstance(obj, str))
+        alias_doc = _attribute_doc(home, name) if alias else None
+        out.append(Member(name, kind, f"{home}.{name}", home == modname, summary(obj),
+                          no_value, alias_doc))
     return out
 
 

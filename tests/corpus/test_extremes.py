@@ -16,6 +16,7 @@ import pytest
 
 from scenarios.closed_loop import run_scenario
 from scenarios.config import parse_scenario
+from scenarios.evaluation import run_metrics
 from scenarios.result import ClosedLoopResult
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -64,7 +65,7 @@ def test_a_run_at_a_corner_of_the_bounds_survives(name, tmp_path):
     for controller in ("nominal", "drmpc"):
         result = run_scenario(sc, controller, seed=0)
         assert np.all(np.isfinite(result.x)), (name, controller)
-        metrics = json.loads(json.dumps(result.metrics, allow_nan=False))
+        metrics = json.loads(json.dumps(run_metrics(result), allow_nan=False))
         assert metrics["n_solves"] == sc.timing.n_periods
         result.save(tmp_path / controller)
         again = ClosedLoopResult.load(tmp_path / controller)
