@@ -1,16 +1,24 @@
-"""Benchmark: cost of one PLearner.update (median over many calls), at several T0.
+"""Benchmark: CPU cost of the learner's calls, per call, at several T0.
 
-Usage: python benchmarks/bench_learning_update.py [--n-updates 20000] [--repeats 3]
-                                                  [--T0 300 3000]
+Usage: python benchmarks/bench_learning_update.py [--calls 2000] [--runs 2]
+                                                  [--T0 300 3000] [--amb-T0 300 3000 10000]
+                                                  [--amb-calls 200] [--no-cd]
 
-Three learners: default mode, default mode with ``learning.ChangeDetection()`` (recent = 50,
-level = 1e-3, one test every 10 updates; the run crosses the paper's two zone changes, so
-the times include the detections and truncations), and paper mode. Feeds transitions of
-the paper's open-loop run (plant states precomputed, so only the learner is timed) and
-times each ``update`` call with ``time.perf_counter_ns``. Prints the machine, the median /
-90th / 99th percentile / mean per update for each learner and T0 (the mean is the
-amortized cost, including the periodic exact re-summation and the tests), and the number
-of detected changes.
+What is timed (each call on its own, CPU time ``time.thread_time_ns`` next to wall time
+``time.perf_counter_ns``; medians over ``--calls`` calls, the contenders interleaved in one
+process so that a load change affects them alike, in an order rotated at every call so that
+none is always timed first):
+
+1. ``update`` then ``alpha``, one pair per transition (what a controller that wants the
+   weights at every step pays), for the default learner, the default learner with
+   ``learning.ChangeDetection()`` and the paper-mode learner; also ``update`` alone and
+   ``alpha`` alone (the latter right after an update, so never a cached value).
+2. ``ambiguity_set(d)`` right after an update (nothing cached), against T0.
+
+The transitions are those of the paper's open-loop run (precomputed plant states, so only the
+learner is timed); every learner is warmed up with ``T0 + 500`` transitions first, so its
+window is full. The script prints the machine, the clock overhead (median of an empty timed
+region, included in every figure) and, per run, the medians and 90th percentiles.
 """
 
 from __future__ import annotations
@@ -27,48 +35,132 @@ from scenarios.noise import paper_noise
 from scenarios.plant import UnicycleParams, UnicyclePlant, paper_wheel_plan
 from scenarios.zones import paper_zone_map
 
+cpu = time.thread_time_ns
+wall = time.perf_counter_ns
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--n-updates", type=int, default=20000)
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--T0", type=int, nargs="*", default=[300, 3000])
-    args = ap.parse_args()
-    K = args.n_updates
+
+def _rows(K: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     plant = UnicyclePlant(UnicycleParams(), paper_zone_map(), paper_noise(),
                           np.random.default_rng(0))
     D = paper_wheel_plan(K)
     X = plant.simulate(np.zeros(3), D)
-    # the learner receives numpy rows, as from a closed loop
-    rows = [(X[k], D[k], X[k + 1]) for k in range(K)]
-    print(f"machine: {platform.platform()} | {platform.processor() or platform.machine()} | "
-          f"cpu_count={os.cpu_count()} | python {platform.python_version()} | "
-          f"numpy {np.__version__}")
-    print(f"{'learner':10s} {'T0':>6s} {'median us':>10s} {'p90 us':>8s} {'p99 us':>8s} "
-          f"{'mean us':>8s} {'changes':>7s}")
+    return [(X[k], D[k], X[k + 1]) for k in range(K)]
+
+
+def _overhead(n: int = 2000) -> tuple[float, float]:
+    c = np.empty(n)
+    w = np.empty(n)
+    for i in range(n):
+        c0, w0 = cpu(), wall()
+        c1, w1 = cpu(), wall()
+        c[i], w[i] = c1 - c0, w1 - w0
+    return float(np.median(c)) / 1e3, float(np.median(w)) / 1e3
+
+
+def _time_steps(learners: dict, rows, start: int, calls: int, what: str) -> dict:
+    """Interleave the learners over the same transitions; return CPU/wall samples (us)."""
+    out = {name: (np.empty(calls), np.empty(calls)) for name in learners}
+    order = list(learners.items())
+    for i in range(calls):
+        x, d, xn = rows[start + i]
+        r = i % len(order)              # rotate, so that no learner is always timed first
+        for name, L in order[r:] + order[:r]:
+            if what == "update+alpha":
+                c0, w0 = cpu(), wall()
+                L.update(x, d, xn)
+                L.alpha
+                c1, w1 = cpu(), wall()
+            elif what == "update":
+                c0, w0 = cpu(), wall()
+                L.update(x, d, xn)
+                c1, w1 = cpu(), wall()
+            else:  # "alpha" (fresh, after an untimed update)
+                L.update(x, d, xn)
+                c0, w0 = cpu(), wall()
+                L.alpha
+                c1, w1 = cpu(), wall()
+            out[name][0][i] = (c1 - c0) / 1e3
+            out[name][1][i] = (w1 - w0) / 1e3
+    return out
+
+
+def _time_ambiguity(learners: dict, rows, start: int, calls: int) -> dict:
+    out = {name: (np.empty(calls), np.empty(calls)) for name in learners}
+    order = list(learners.items())
+    for i in range(calls):
+        x, d, xn = rows[start + i]
+        d_next = rows[start + i + 1][1]
+        r = i % len(order)
+        for name, L in order[r:] + order[:r]:
+            L.update(x, d, xn)
+            c0, w0 = cpu(), wall()
+            L.ambiguity_set(d_next)
+            c1, w1 = cpu(), wall()
+            out[name][0][i] = (c1 - c0) / 1e3
+            out[name][1][i] = (w1 - w0) / 1e3
+    return out
+
+
+def _learner(pred, T0: int, mode: str, cd: bool, rows) -> PLearner:
+    L = PLearner(pred, T0=T0, mode=mode, change_detection=ChangeDetection() if cd else None)
+    for x, d, xn in rows[: T0 + 500]:
+        L.update(x, d, xn)
+    return L
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--calls", type=int, default=2000)
+    ap.add_argument("--runs", type=int, default=2)
+    ap.add_argument("--T0", type=int, nargs="*", default=[300, 3000])
+    ap.add_argument("--amb-T0", type=int, nargs="*", default=[300, 3000, 10000])
+    ap.add_argument("--amb-calls", type=int, default=200)
+    ap.add_argument("--no-cd", action="store_true", help="skip the change-detection learner")
+    args = ap.parse_args()
+    T0s = sorted(set(args.T0) | set(args.amb_T0))
+    need = max(T0s) + 500 + max(args.calls, args.amb_calls) * 3 + 2
+    rows = _rows(need)
     pred = unicycle_predictors()
-    variants = (("default", "default", None), ("default+cd", "default", ChangeDetection()),
-                ("paper", "paper", None))
-    for label, mode, cd in variants:
-        for T0 in args.T0:
-            medians, p90s, p99s, means = [], [], [], []
-            for _ in range(args.repeats):
-                L = PLearner(pred, T0=T0, mode=mode, change_detection=cd)
-                ns = np.empty(K)
-                clock = time.perf_counter_ns
-                upd = L.update
-                for k, (x, d, xn) in enumerate(rows):
-                    t0 = clock()
-                    upd(x, d, xn)
-                    ns[k] = clock() - t0
-                medians.append(np.median(ns) / 1e3)
-                p90s.append(np.percentile(ns, 90) / 1e3)
-                p99s.append(np.percentile(ns, 99) / 1e3)
-                means.append(ns.mean() / 1e3)
-            print(f"{label:10s} {T0:6d} {min(medians):10.2f} {min(p90s):8.2f} "
-                  f"{min(p99s):8.2f} {min(means):8.2f} {L.n_changes:7d}")
-    print(f"(best of {args.repeats} repeats of {K} updates each; mean includes the exact "
-          "re-sum every T0 updates)")
+    print(f"machine: {platform.platform()} | {platform.processor() or platform.machine()} | "
+          f"cpu_count={os.cpu_count()} | load avg {os.getloadavg()[0]:.2f} | "
+          f"python {platform.python_version()} | numpy {np.__version__}")
+    oc, ow = _overhead()
+    print(f"clock overhead (median of an empty timed region, included below): CPU {oc:.2f} us, "
+          f"wall {ow:.2f} us")
+    variants = [("default", "default", False)]
+    if not args.no_cd:
+        variants.append(("default+cd", "default", True))
+    variants.append(("paper", "paper", False))
+    for run in range(1, args.runs + 1):
+        print(f"\n== run {run}: per-step calls, medians over {args.calls} calls "
+              "(CPU us | wall us), p90 CPU ==")
+        print(f"{'learner':11s} {'T0':>6s} {'what':>13s} {'CPU med':>8s} {'CPU p90':>8s} "
+              f"{'wall med':>8s}")
+        med = {}
+        for what in ("update+alpha", "update", "alpha"):
+            learners = {(lab, T0): _learner(pred, T0, mode, cd, rows)
+                        for lab, mode, cd in variants for T0 in args.T0}
+            start = max(args.T0) + 500
+            res = _time_steps(learners, rows, start, args.calls, what)
+            for (lab, T0), (c, w) in res.items():
+                med[(lab, T0, what)] = np.median(c)
+                print(f"{lab:11s} {T0:6d} {what:>13s} {np.median(c):8.2f} "
+                      f"{np.percentile(c, 90):8.2f} {np.median(w):8.2f}")
+        if len(args.T0) >= 2:
+            lo, hi = min(args.T0), max(args.T0)
+            for lab, _, _ in variants:
+                r = med[(lab, hi, "update+alpha")] / med[(lab, lo, "update+alpha")]
+                print(f"ratio update+alpha T0={hi} / T0={lo}, {lab}: {r:.3f}")
+        print(f"\n== run {run}: ambiguity_set(d) after an update, medians over "
+              f"{args.amb_calls} calls ==")
+        print(f"{'learner':11s} {'T0':>6s} {'CPU med us':>10s} {'CPU p90 us':>10s} "
+              f"{'wall med us':>11s}")
+        learners = {(lab, T0): _learner(pred, T0, mode, False, rows)
+                    for lab, mode, _ in variants if lab != "default+cd" for T0 in args.amb_T0}
+        res = _time_ambiguity(learners, rows, max(args.amb_T0) + 500, args.amb_calls)
+        for (lab, T0), (c, w) in res.items():
+            print(f"{lab:11s} {T0:6d} {np.median(c):10.1f} {np.percentile(c, 90):10.1f} "
+                  f"{np.median(w):11.1f}")
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ from learning.change import ChangeDetection
 from learning.errors import ConfigurationError, LearningError, NonFiniteError, ShapeError
 from learning.estimators import Estimate
 from learning.learner import PLearner
+from learning.parameter_confidence import ParameterConfidence
 from learning.predictors import (
     PAPER_E,
     FunctionPredictors,
@@ -27,6 +28,7 @@ __all__ = [
     "NonFiniteError",
     "PAPER_E",
     "PLearner",
+    "ParameterConfidence",
     "PredictorSet",
     "ShapeError",
     "UnicyclePredictors",

@@ -3,48 +3,69 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 __all__ = ["AmbiguitySet"]
 
 
+def _frozen(value: object) -> np.ndarray:
+    """Return a read-only float array (one that is read-only and owns its data is kept)."""
+    arr = np.asarray(value, dtype=float)
+    if arr.flags.writeable or arr.base is not None:
+        arr = arr.copy()
+        arr.setflags(write=False)
+    return arr
+
+
 @dataclass(frozen=True, eq=False)
 class AmbiguitySet:
     """Wasserstein ball around the empirical distribution of the next state.
 
-    The ball ``{P : d_W(P, (1/T) sum_k delta_{atoms[k]}) <= radius}`` (type-1 Wasserstein,
-    Euclidean ground norm on R^n) contains the law of ``x_{t+1}`` with probability at least
-    ``confidence`` (Theorem "ambiguityP" with eq. "tractable_epsilon" / "modgua" in paper
-    mode; docs/learning.md for the default mode).
+    The ball ``{P : d_W(P, (1/T) sum_k delta_{center + residuals[k]}) <= radius}`` (type-1
+    Wasserstein, Euclidean ground norm on R^n), built at time t for the candidate input
+    ``d``. A controller needs only :attr:`residuals` and :attr:`radius` (the centre is its
+    own prediction); :attr:`atoms` and :attr:`center` are the paper's object (eq.
+    "empdistn").
 
     Attributes
     ----------
-    atoms : numpy.ndarray, shape (T, n)
-        Empirical atoms of eq. "empdistn", oldest window sample first:
-        ``atoms[k] = center + x_hat_{k+1} - sum_i alpha_i f^(i)_k``. For T = 0 (no data)
-        a single placeholder atom equal to ``center`` (shape (1, n)) with infinite radius.
+    residuals : numpy.ndarray, shape (T, n)
+        One-step residual atoms ``x_hat_{k+1} - sum_i alpha_i f^(i)_k`` over the window, oldest
+        first, state units. They do not depend on ``d``. For T = 0 (no data) a single zero
+        row (shape (1, n)) with an infinite radius.
     center : numpy.ndarray, shape (n,)
         Learned mean prediction ``sum_i alpha_i f^(i)(t, x_t, d)``, state units.
+    d : numpy.ndarray, shape (m,)
+        The input for which :attr:`center` and :attr:`radius` (through H) were computed. In
+        the closed loop this is the previously applied input, not the one the controller is
+        about to choose (:meth:`learning.PLearner.ambiguity_set` explains the lag).
     radius : float
-        ``eps_hat = eps + gamma * H`` (eq. "tractable_epsilon"), state units; ``inf`` when
-        the window does not identify alpha along a direction that matters for this d.
+        ``eps_hat = eps + gamma * H`` (eq. "tractable_epsilon") for ``radius_rule =
+        "theorem"``, the data-driven radius for ``"data"``; state units; ``inf`` when the
+        window does not identify alpha along a direction that matters for this d.
     eps : float
         eps(T, beta) of Lemma "perfectenv", state units.
     gamma : float
         Bound on ``||alpha - alpha*||_inf`` (dimensionless).
     H : float
-        H(t, T, d), state units (paper mode: Theorem "ambiguityP"; default mode: on
-        predictor differences).
+        H(t, T, d), state units: Theorem "ambiguityP" in paper mode; in default mode an upper
+        bound of H on predictor differences from the window sums (docs/learning.md).
     alpha : numpy.ndarray, shape (p,)
         Weights used.
-    confidence : float
-        The theorem's lower bound on the probability that the ball contains the true law
-        (paper mode: right-hand side of eq. "modgua"; default mode: ``1 - beta - delta``).
-        It rests on eps of Lemma "perfectenv" with the appendix constant, which is too small
-        at the paper's scale: measured coverage of the theorem radius is 0 % in default mode
-        (``benchmarks/coverage_learning.py``, docs/learning.md), so read it as the
-        theorem's claim, not as a measured frequency.
+    claimed_confidence : float
+        What the theorem states for this radius: the law of ``x_{t+1}`` lies in the ball with
+        probability at least this value (paper mode: eq. "modgua"; default mode:
+        ``1 - beta - delta``). It rests on Lemma "perfectenv", which this library does not
+        establish (docs/learning.md, "Coverage"). ``nan`` for ``radius_rule = "data"``
+        (nothing is claimed for that radius), 0 for T = 0.
+    gamma_confidence : float
+        A proven lower bound on ``P(||alpha - alpha*||_inf <= gamma)`` under the noise
+        assumption and a constant alpha* over the window (default mode: ``1 - delta``, the
+        self-normalized bound; it also bounds the model term: the atoms lie within
+        ``gamma * H`` of the perfect-information atoms). Paper mode: 0 (no valid proof,
+        docs/learning.md).
     T : int
         Number of window samples, ``min(t, T0)`` (accepted transitions).
     t : int
@@ -55,17 +76,19 @@ class AmbiguitySet:
         Whether the window identified every direction of alpha.
     radius_rule : str
         ``"theorem"`` (radius = eps + gamma H) or ``"data"`` (data-driven radius of
-        :func:`learning.radius.data_driven_radius`, no theorem guarantee).
+        :func:`learning.radius.data_driven_radius`).
     """
 
-    atoms: np.ndarray
+    residuals: np.ndarray
     center: np.ndarray
+    d: np.ndarray
     radius: float
     eps: float
     gamma: float
     H: float
     alpha: np.ndarray
-    confidence: float
+    claimed_confidence: float
+    gamma_confidence: float
     T: int
     t: int
     mode: str
@@ -73,15 +96,20 @@ class AmbiguitySet:
     radius_rule: str = "theorem"
 
     def __post_init__(self) -> None:
-        for name in ("atoms", "center", "alpha"):
-            arr = np.array(getattr(self, name), dtype=float)
-            arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
+        for name in ("residuals", "center", "d", "alpha"):
+            object.__setattr__(self, name, _frozen(getattr(self, name)))
+
+    @cached_property
+    def atoms(self) -> np.ndarray:
+        """Empirical atoms of eq. "empdistn": ``center + residuals``, shape (T, n), read-only."""
+        out = self.center[None, :] + self.residuals
+        out.setflags(write=False)
+        return out
 
     @property
-    def residuals(self) -> np.ndarray:
-        """One-step residuals ``atoms - center``, shape (T, n)."""
-        return self.atoms - self.center[None, :]
+    def confidence(self) -> float:
+        """Transitional name of :attr:`claimed_confidence` (kept until its callers move)."""
+        return self.claimed_confidence
 
     @property
     def model_term(self) -> float:

@@ -18,19 +18,28 @@ norm 1) gives
     P( ||P w||^2 > sigma^2 (q + 2 sqrt(q L) + 2 L) ) <= exp(-L),   L = ln(1 / level),
 
 so the test "statistic / sigma^2 > q + 2 sqrt(q L) + 2 L" has false-alarm probability at most
-``level`` per test. (For Gaussian noise the statistic / sigma^2 is chi-square with q degrees of
-freedom, and this threshold is conservative: 23.2 against the chi-square quantile 13.8 for
-q = 2, level = 1e-3.)
+``level`` per test (``bound="hkz"``). The same premise gives a smaller threshold
+(``bound="chernoff"``): the moment generating function of ``||P w||^2 / sigma^2`` is at most
+that of a chi-square with q degrees of freedom (Gaussian decoupling, the first step of Hsu,
+Kakade and Zhang's proof), and the Chernoff bound of that function is
+
+    P( ||P w||^2 > sigma^2 y ) <= (y / q)^{q/2} exp(-(y - q) / 2),   y > q,
+
+solved for y with the Lambert W function (:func:`chow_threshold`): 20.5 instead of 23.2 for
+q = 2, level = 1e-3. (For Gaussian noise the statistic / sigma^2 is chi-square, quantile 13.8;
+that quantile is not valid for every subGaussian law.) With several lengths of the recent part
+(``recent`` and ``longer``) each is tested at ``level / (number of lengths)``, so that one test
+(all lengths) has false-alarm probability at most ``level`` (union bound).
 """
 
 from __future__ import annotations
 
 import math
 import numbers
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import lambertw
 
 from learning.errors import ConfigurationError
 
@@ -45,23 +54,31 @@ class ChangeDetection:
     Attributes
     ----------
     recent : int
-        Number r of most recent transitions tested against the rest of the window (>= 1,
-        and < T0, checked by the learner).
+        Number r of most recent transitions tested against the rest of the window (>= 1;
+        every length must be < T0, checked by the learner).
     level : float
-        False-alarm probability of one test under the null, in (0, 1).
+        False-alarm probability of one test (all lengths together) under the null, in (0, 1).
     every : int or None
         Run the test every ``every`` updates; None means ``max(1, recent // 5)``.
     locate : bool
         On detection, ``True`` keeps the transitions after the least-squares change point
         (the split of the whole window that maximizes the same statistic,
         :func:`locate_change`, each side at least ``every`` samples); ``False`` keeps exactly
-        the last ``recent`` transitions.
+        the last r transitions, r the length whose statistic exceeded its threshold most.
+    longer : tuple of int
+        Further lengths of the recent part tested at each test (each > ``recent``); a longer
+        recent part sees smaller jumps, later. The level is shared evenly by all lengths.
+    bound : {"hkz", "chernoff"}
+        Tail bound giving the threshold (:func:`chow_threshold`); both are valid for
+        sigma-subGaussian noise with independent components, ``"chernoff"`` is smaller.
     """
 
     recent: int = 50
     level: float = 1e-3
     every: int | None = None
     locate: bool = True
+    longer: tuple[int, ...] = ()
+    bound: str = "hkz"
 
     def __post_init__(self) -> None:
         for name in ("recent", "every"):
@@ -78,15 +95,47 @@ class ChangeDetection:
         if not isinstance(self.locate, bool):
             raise ConfigurationError(f"ChangeDetection.locate must be a bool, got "
                                      f"{self.locate!r}")
+        longer = self.longer
+        if isinstance(longer, (str, bytes)) or not hasattr(longer, "__iter__"):
+            raise ConfigurationError(f"ChangeDetection.longer must be a tuple of integers, got "
+                                     f"{longer!r}")
+        longer = tuple(longer)
+        for v in longer:
+            if (isinstance(v, bool) or not isinstance(v, numbers.Integral)
+                    or v <= self.recent):
+                raise ConfigurationError(f"ChangeDetection.longer must hold integers > recent "
+                                         f"= {self.recent}, got {self.longer!r}")
+        if len(set(longer)) != len(longer):
+            raise ConfigurationError(f"ChangeDetection.longer has repeated lengths: "
+                                     f"{self.longer!r}")
+        object.__setattr__(self, "longer", tuple(sorted(int(v) for v in longer)))
+        if not isinstance(self.bound, str) or self.bound not in ("hkz", "chernoff"):
+            raise ConfigurationError(f"ChangeDetection.bound must be 'hkz' or 'chernoff', got "
+                                     f"{self.bound!r}")
 
     @property
     def interval(self) -> int:
         """Updates between two tests."""
         return int(self.every) if self.every is not None else max(1, int(self.recent) // 5)
 
+    @property
+    def lengths(self) -> tuple[int, ...]:
+        """Every length of the recent part tested, ascending."""
+        return (int(self.recent),) + self.longer
 
-def chow_threshold(q: int, level: float) -> float:
-    """Threshold on ``statistic / sigma^2``: ``q + 2 sqrt(q L) + 2 L``, ``L = ln(1/level)``.
+    @property
+    def longest(self) -> int:
+        """The longest recent part tested (must be < T0)."""
+        return self.lengths[-1]
+
+
+def chow_threshold(q: int, level: float, bound: str = "hkz") -> float:
+    """Threshold on ``statistic / sigma^2`` with false-alarm probability ``level``.
+
+    ``"hkz"``: ``q + 2 sqrt(q L) + 2 L``, ``L = ln(1/level)`` (Hsu, Kakade, Zhang 2012,
+    Theorem 1, for a rank-q projection). ``"chernoff"``: the y > q that solves
+    ``(y/q)^{q/2} exp(-(y - q)/2) = level``, i.e. ``y = q u`` with ``u - 1 - ln u = 2 L / q``,
+    ``u = -W_{-1}(-exp(-1 - 2 L / q))`` (Lambert W, lower branch).
 
     Parameters
     ----------
@@ -94,6 +143,8 @@ def chow_threshold(q: int, level: float) -> float:
         Number of estimated parameters (the rank of the test's projection).
     level : float
         False-alarm probability per test.
+    bound : {"hkz", "chernoff"}
+        Which tail bound.
 
     Returns
     -------
@@ -101,7 +152,12 @@ def chow_threshold(q: int, level: float) -> float:
         Dimensionless threshold.
     """
     L = math.log(1.0 / level)
-    return q + 2.0 * math.sqrt(q * L) + 2.0 * L
+    if bound == "hkz":
+        return q + 2.0 * math.sqrt(q * L) + 2.0 * L
+    if bound == "chernoff":
+        u = -lambertw(-math.exp(-1.0 - 2.0 * L / q), k=-1).real
+        return q * float(u)
+    raise ConfigurationError(f"bound must be 'hkz' or 'chernoff', got {bound!r}")
 
 
 def _quad_inv(upper: list[float], v: list[float], q: int) -> float | None:
@@ -230,7 +286,7 @@ def locate_change(terms: np.ndarray, q: int, min_size: int) -> int:
 
 
 class ChowDetector:
-    """Rolling sums of the last ``recent`` per-sample terms and the test on them.
+    """Rolling sums of the most recent per-sample terms and the test on them.
 
     Parameters
     ----------
@@ -238,7 +294,8 @@ class ChowDetector:
     q : int
         Number of tail weights of the default estimator (p - 1).
     n_sums : int
-        Number of per-sample terms (q (q + 1) / 2 + q).
+        Number of per-sample statistics used (q (q + 1) / 2 + q): the first ``n_sums`` entries
+        of the terms pushed.
     sigma : float
         SubGaussian parameter of the additive noise, state units.
     """
@@ -247,41 +304,61 @@ class ChowDetector:
         self.config = config
         self.q = q
         self.n_sums = n_sums
-        self.r = int(config.recent)
+        self.lengths = config.lengths
+        self.r = self.lengths[-1]
         self.interval = config.interval
-        self.threshold = chow_threshold(q, float(config.level)) * sigma * sigma
+        per_length = float(config.level) / len(self.lengths)
+        self.threshold = chow_threshold(q, per_length, config.bound) * sigma * sigma
         self.last_statistic = math.nan
+        self.last_ratio = math.nan
+        self.fired_length = self.lengths[0]
         self.n_tests = 0
         self.reset()
 
     def reset(self, terms: list[tuple[float, ...]] | None = None) -> None:
         """Forget everything, or restart from the given terms (oldest first)."""
-        self._buf: deque[tuple[float, ...]] = deque(maxlen=self.r)
-        self._s = [0.0] * self.n_sums
+        self._ring: list[tuple[float, ...] | None] = [None] * self.r
+        self._pos = 0
+        self._count = 0
+        self._sums = [[0.0] * self.n_sums for _ in self.lengths]
         self._since = 0
         self._pushes = 0
         for t in (terms or [])[-self.r:]:
-            self._buf.append(t)
+            self._ring[self._pos] = t
+            self._pos = (self._pos + 1) % self.r
+            self._count += 1
         self._resum()
 
+    def _latest(self, r: int) -> list[tuple[float, ...]]:
+        """Return the last ``min(r, count)`` terms (any order)."""
+        k = min(r, self._count)
+        return [self._ring[(self._pos - 1 - i) % self.r] for i in range(k)]  # type: ignore
+
     def _resum(self) -> None:
-        for j in range(self.n_sums):
-            self._s[j] = math.fsum(t[j] for t in self._buf)
+        for s, r in zip(self._sums, self.lengths, strict=True):
+            held = self._latest(r)
+            for j in range(self.n_sums):
+                s[j] = math.fsum(t[j] for t in held)
         self._pushes = 0
 
     def push(self, terms: tuple[float, ...]) -> bool:
         """Add one sample's terms; return whether a test is due now."""
-        buf, s = self._buf, self._s
-        if len(buf) == self.r:
-            old = buf[0]
-            for j in range(self.n_sums):
-                s[j] += terms[j] - old[j]
-        else:
-            for j in range(self.n_sums):
-                s[j] += terms[j]
-        buf.append(terms)
+        ring, pos, R, count = self._ring, self._pos, self.r, self._count
+        ns = self.n_sums
+        for s, r in zip(self._sums, self.lengths, strict=True):
+            if count >= r:
+                old = ring[(pos - r) % R]
+                for j in range(ns):
+                    s[j] += terms[j] - old[j]  # type: ignore[index]
+            else:
+                for j in range(ns):
+                    s[j] += terms[j]
+        ring[pos] = terms
+        self._pos = pos + 1 if pos + 1 < R else 0
+        if count < R:
+            self._count = count + 1
         self._pushes += 1
-        if self._pushes >= self.r:
+        if self._pushes >= R:
             self._resum()
         self._since += 1
         if self._since >= self.interval:
@@ -290,12 +367,31 @@ class ChowDetector:
         return False
 
     def test(self, whole: list[float], T: int) -> bool:
-        """Whether the recent part differs from the old one (both must be non-empty)."""
-        if T <= self.r or len(self._buf) < self.r:
-            return False
-        stat = chow_statistic(whole, self._s, self.q)
-        if stat is None:
+        """Whether a recent part differs from the rest of the window.
+
+        Each length r with ``r < T`` and r samples buffered is tested; the test counts (in
+        :attr:`n_tests`) when at least one length could be tested.
+        """
+        whole = whole[: self.n_sums]
+        ratio = -math.inf
+        fired = None
+        tested = False
+        for s, r in zip(self._sums, self.lengths, strict=True):
+            if T <= r or self._count < r:
+                continue
+            stat = chow_statistic(whole, s, self.q)
+            if stat is None:
+                continue
+            tested = True
+            rr = stat / self.threshold
+            if rr > ratio:
+                ratio, fired = rr, r
+                self.last_statistic = stat
+        if not tested:
             return False
         self.n_tests += 1
-        self.last_statistic = stat
-        return stat > self.threshold
+        self.last_ratio = ratio
+        if ratio > 1.0:
+            self.fired_length = fired  # type: ignore[assignment]
+            return True
+        return False

@@ -15,16 +15,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from learning.radius import (
-    H_default,
+    H_default_bound,
     H_paper,
     c_proj,
     confidence_modgua,
     gamma_paper,
     gamma_selfnormalized,
+    selfnormalized_radius,
 )
 
 __all__ = [
     "Estimate",
+    "Solution",
     "PaperEstimator",
     "DefaultEstimator",
     "paper_regularization",
@@ -60,6 +62,25 @@ class Estimate:
     sigma_min: float
     eta: float
     identifiable: bool
+
+
+@dataclass(frozen=True)
+class Solution:
+    """Weights alone, as :attr:`learning.PLearner.alpha` needs them (no bound computed).
+
+    Attributes
+    ----------
+    alpha : numpy.ndarray, shape (p,)
+        Estimated weights.
+    identifiable : bool
+        Whether the window determines alpha.
+    aux : object
+        What the estimator keeps to compute gamma later without repeating the solve.
+    """
+
+    alpha: np.ndarray
+    identifiable: bool
+    aux: object = None
 
 
 def _upper_pairs(q: int) -> list[tuple[int, int]]:
@@ -157,7 +178,9 @@ class PaperEstimator:
 
     The pseudo-inverse drops the singular values at or below sigma, the same threshold
     the Remark uses for sigma_min(A); gamma is the Simulations section's
-    ``n c + theta`` and the confidence eq. "modgua".
+    ``n c + theta`` and the confidence eq. "modgua". A is symmetric positive semi-definite
+    (``<f^(j), P f^(i)>`` with P diagonal and non-negative), so its singular values are the
+    absolute values of its eigenvalues and its pseudo-inverse is taken from ``eigh``.
 
     Parameters
     ----------
@@ -185,6 +208,7 @@ class PaperEstimator:
         self.alpha0 = alpha0
         self._pairs = _upper_pairs(p)
         self.n_sums = len(self._pairs) + p
+        self.n_stat = self.n_sums
         self.extra_width = 1          # eta_k
         self._sqrtp = math.sqrt(p)
 
@@ -229,29 +253,43 @@ class PaperEstimator:
         b = np.array(sums[q:]) / T
         return A, b
 
-    def solve(self, sums: list[float], T: int, extra: np.ndarray) -> Estimate:
-        """Alpha, gamma and c from the sums; ``extra`` is the (T,) column of eta_k."""
+    def solve_alpha(self, sums: list[float], T: int) -> Solution:
+        """``alpha = pinv_sigma(A) b`` (singular values <= sigma dropped)."""
         if T == 0:
-            return Estimate(self.alpha0.copy(), math.inf, math.inf, math.nan, math.nan, False)
+            return Solution(self.alpha0.copy(), False, None)
         A, b = self.matrices(sums, T)
-        U, s, Vt = np.linalg.svd(A)
+        ev, Q = np.linalg.eigh(A)
+        s = np.abs(ev)
         keep = s > self.sigma
-        eta = float(extra.max())
         if not keep.any():
-            return Estimate(self.alpha0.copy(), math.inf, math.inf, math.nan, eta, False)
-        alpha = Vt[keep].T @ ((U[:, keep].T @ b) / s[keep])
-        sigma_min = float(s[keep].min())
+            return Solution(self.alpha0.copy(), False, None)
+        Qk = Q[:, keep]
+        alpha = Qk @ ((Qk.T @ b) / ev[keep])
+        return Solution(alpha, bool(keep.all()), float(s[keep].min()))
+
+    def estimate(self, sol: Solution, T: int, extra: np.ndarray) -> Estimate:
+        """Compute gamma and c of the solution; ``extra`` is the (T,) column of eta_k."""
+        if T == 0:
+            return Estimate(sol.alpha, math.inf, math.inf, math.nan, math.nan, False)
+        eta = float(extra.max())
+        if sol.aux is None:
+            return Estimate(sol.alpha, math.inf, math.inf, math.nan, eta, False)
+        sigma_min = float(sol.aux)  # type: ignore[arg-type]
         c = c_proj(self.sigma, eta, self.n, self.p, sigma_min)
-        return Estimate(alpha, gamma_paper(c, self.n, self.theta), c, sigma_min, eta,
-                        bool(keep.all()))
+        return Estimate(sol.alpha, gamma_paper(c, self.n, self.theta), c, sigma_min, eta,
+                        sol.identifiable)
 
-    def H(self, F_window: np.ndarray, F_t: np.ndarray) -> float:
-        """H of Theorem "ambiguityP"."""
-        return H_paper(F_window, F_t)
+    def H(self, sums: list[float], T: int, ring_F: np.ndarray, F_t: np.ndarray) -> float:
+        """H of Theorem "ambiguityP", exactly (O(T p n) over the window, literal)."""
+        return H_paper(ring_F, F_t)
 
-    def confidence(self, est: Estimate, T: int) -> float:
+    def claimed_confidence(self, est: Estimate, T: int) -> float:
         """Eq. "modgua"."""
         return confidence_modgua(self.beta, est.c, est.gamma, self.n, T)
+
+    def gamma_confidence(self, T: int) -> float:
+        """0: Theorem "proj"'s proof does not hold for the rank-deficient A (docs)."""
+        return 0.0
 
 
 class DefaultEstimator:
@@ -260,8 +298,13 @@ class DefaultEstimator:
     With ``sum_i alpha_i = 1``, ``f_alpha = f^(1) + sum_{i>=2} alpha_i (f^(i) - f^(1))``;
     the tail weights solve ``M alpha_tail = v`` (see :func:`default_normal_equations`) and
     ``alpha_1 = 1 - sum(alpha_tail)``. Gamma is the self-normalized bound of
-    :func:`learning.radius.gamma_selfnormalized`; the confidence is ``1 - beta - delta``
-    (union bound of the eps event and the gamma event).
+    :func:`learning.radius.gamma_selfnormalized`; the claimed confidence is
+    ``1 - beta - delta`` (union bound of the eps event and the gamma event).
+
+    The per-sample terms are the upper triangle of ``G_k^T G_k`` and ``G_k^T z_k`` (the
+    ``n_stat`` statistics of the estimate and of the change test), followed by the rows of
+    ``G_k^T`` (``q n`` floats: ``f^(i)_k - f^(1)_k`` for i >= 2) whose window sums give the
+    bound on H (:func:`learning.radius.H_default_bound`).
 
     Parameters
     ----------
@@ -288,11 +331,14 @@ class DefaultEstimator:
         self.sigma, self.beta, self.delta, self.lam = sigma, beta, delta, lam
         self.alpha0 = alpha0
         self._pairs = _upper_pairs(self.q)
-        self.n_sums = len(self._pairs) + self.q
+        self._k = len(self._pairs)
+        self.n_stat = self._k + self.q
+        self.n_sums = self.n_stat + self.q * n
         self.extra_width = 0
+        self._diag = [idx for idx, (a, b) in enumerate(self._pairs) if a == b]
 
     def terms(self, F: list[float], xn: list[float]) -> tuple[tuple[float, ...], None]:
-        """Per-sample terms (upper triangle of G^T G, then G^T z), in plain floats."""
+        """Per-sample terms (upper triangle of G^T G, G^T z, then G), in plain floats."""
         n = self.n
         f1 = F[:n]
         G = [[F[(a + 1) * n + j] - f1[j] for j in range(n)] for a in range(self.q)]
@@ -310,19 +356,41 @@ class DefaultEstimator:
             for j in range(n):
                 s += Ga[j] * z[j]
             out.append(s)
+        for Ga in G:
+            out.extend(Ga)
         return tuple(out), None
 
     def matrices(self, sums: list[float], T: int) -> tuple[np.ndarray, np.ndarray]:
         """Return M (p-1, p-1) and v (p-1,) from the rolling sums (plain sums, no 1/T)."""
-        k = len(self._pairs)
-        return _sym_from_upper(sums[:k], self.q), np.array(sums[k:])
+        k = self._k
+        return _sym_from_upper(sums[:k], self.q), np.array(sums[k: self.n_stat])
 
-    def solve(self, sums: list[float], T: int, extra: np.ndarray) -> Estimate:
-        """Alpha and gamma from the sums."""
-        if self.q == 0:
-            return Estimate(np.ones(1), 0.0, math.nan, math.nan, math.nan, True)
+    def solve_alpha(self, sums: list[float], T: int) -> Solution:
+        """Tail weights from ``M alpha_tail = v``; prior kept along unidentified directions.
+
+        q = 1 and q = 2 are solved in closed form in plain floats (the hot path of
+        :attr:`learning.PLearner.alpha`), with the same identifiability rule as the general
+        path: the smallest eigenvalue of M must exceed ``1e-12`` times the largest.
+        """
+        q = self.q
+        if q == 0:
+            return Solution(np.ones(1), True, None)
         if T == 0:
-            return Estimate(self.alpha0.copy(), math.inf, math.nan, math.nan, math.nan, False)
+            return Solution(self.alpha0.copy(), False, None)
+        if q == 1:
+            a, v1 = sums[0], sums[1]
+            if a > 0.0:
+                t1 = v1 / a
+                return Solution(np.array([1.0 - t1, t1]), True, None)
+        elif q == 2:
+            a, b, c, v1, v2 = sums[0], sums[1], sums[2], sums[3], sums[4]
+            lmax = 0.5 * (a + c) + math.sqrt(0.25 * (a - c) * (a - c) + b * b)
+            if lmax > 0.0:
+                det = a * c - b * b
+                if det / lmax > 1e-12 * lmax:
+                    t1 = (c * v1 - b * v2) / det
+                    t2 = (a * v2 - b * v1) / det
+                    return Solution(np.array([1.0 - t1 - t2, t1, t2]), True, None)
         M, v = self.matrices(sums, T)
         ev, Q = np.linalg.eigh(M)
         tol = 1e-12 * max(float(ev.max()), 0.0)
@@ -330,23 +398,58 @@ class DefaultEstimator:
         tail0 = self.alpha0[1:]
         if keep.all() and ev.max() > 0.0:
             tail = Q @ ((Q.T @ v) / ev)
-            gamma = gamma_selfnormalized(M, self.sigma, self.lam, self.delta)
             identifiable = True
         else:
             r = v - M @ tail0
             Qk = Q[:, keep]
             tail = tail0 + (Qk @ ((Qk.T @ r) / ev[keep]) if keep.any() else 0.0)
-            gamma = math.inf
             identifiable = False
-        alpha = np.concatenate([[1.0 - tail.sum()], tail])
-        return Estimate(alpha, gamma, math.nan, float(ev.min()), math.nan, identifiable)
+        return Solution(np.concatenate([[1.0 - tail.sum()], tail]), identifiable, None)
 
-    def H(self, F_window: np.ndarray, F_t: np.ndarray) -> float:
-        """H on predictor differences (valid for sum-to-one alpha and alpha*)."""
-        return H_default(F_window, F_t)
+    def estimate(self, sol: Solution, T: int, extra: np.ndarray, sums: list[float]
+                 ) -> Estimate:
+        """Compute gamma (the self-normalized bound) for the solution."""
+        if self.q == 0:
+            return Estimate(sol.alpha, 0.0, math.nan, math.nan, math.nan, True)
+        if T == 0:
+            return Estimate(sol.alpha, math.inf, math.nan, math.nan, math.nan, False)
+        if self.q == 2:          # closed form (hot path of the ambiguity set)
+            a, b, c = sums[0], sums[1], sums[2]
+            lmax = 0.5 * (a + c) + math.sqrt(0.25 * (a - c) * (a - c) + b * b)
+            lmin = (a * c - b * b) / lmax if lmax > 0.0 else 0.0
+            gamma = (gamma_selfnormalized(np.array([[a, b], [b, c]]), self.sigma, self.lam,
+                                          self.delta) if sol.identifiable else math.inf)
+            return Estimate(sol.alpha, gamma, math.nan, lmin, math.nan, sol.identifiable)
+        M, _ = self.matrices(sums, T)
+        ev, Q = np.linalg.eigh(M)
+        gamma = (gamma_selfnormalized(M, self.sigma, self.lam, self.delta, eig=(ev, Q))
+                 if sol.identifiable else math.inf)
+        return Estimate(sol.alpha, gamma, math.nan, float(ev.min()), math.nan,
+                        sol.identifiable)
 
-    def confidence(self, est: Estimate, T: int) -> float:
+    def H(self, sums: list[float], T: int, ring_F: np.ndarray, F_t: np.ndarray) -> float:
+        """Upper bound of H on predictor differences from the window sums, O(q n)."""
+        if self.q == 0 or T == 0:
+            return 0.0
+        n = self.n
+        Ft = F_t.reshape(-1).tolist()
+        G_t = [Ft[o + j] - Ft[j] for o in range(n, self.p * n, n) for j in range(n)]
+        return H_default_bound([sums[i] for i in self._diag], sums[self.n_stat:], T, G_t)
+
+    def claimed_confidence(self, est: Estimate, T: int) -> float:
         """``1 - beta - delta`` once the window is non-empty, 0 before."""
         if T == 0:
             return 0.0
         return max(0.0, 1.0 - self.beta - self.delta)
+
+    def gamma_confidence(self, T: int) -> float:
+        """``1 - delta`` (self-normalized bound) once the window is non-empty, 0 before."""
+        return 0.0 if T == 0 else 1.0 - self.delta
+
+    def ellipsoid(self, sums: list[float], T: int, delta: float
+                  ) -> tuple[np.ndarray, float]:
+        """Shape ``M (M + lam I)^{-1} M`` (q, q) and radius of the tail-weight ellipsoid."""
+        M, _ = self.matrices(sums, T)
+        ev, Q = np.linalg.eigh(M)
+        shape = (Q * (ev * ev / (ev + self.lam))) @ Q.T
+        return shape, selfnormalized_radius(M, self.sigma, self.lam, delta, eigenvalues=ev)

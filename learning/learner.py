@@ -12,58 +12,68 @@ import numpy as np
 from learning.ambiguity import AmbiguitySet
 from learning.change import ChangeDetection, ChowDetector, locate_change
 from learning.errors import ConfigurationError, LearningError, NonFiniteError, ShapeError
-from learning.estimators import DefaultEstimator, Estimate, PaperEstimator
+from learning.estimators import DefaultEstimator, Estimate, PaperEstimator, Solution
+from learning.parameter_confidence import ParameterConfidence
 from learning.predictors import PredictorSet
 from learning.radius import data_driven_radius, eps_lemma
-from learning.window import RollingWindow
+from learning.window import MAX_WINDOW_BYTES, RollingWindow
+from robots.validation import integer, probability, real, real_array
 
 __all__ = ["PLearner"]
 
 _isfinite = math.isfinite
+_REAL_KINDS = frozenset("iuf")
 
 
 def _as_floats(v: object, size: int, name: str) -> list[float]:
-    """Return a measurement as a list of ``size`` floats (hot path: no numpy temporaries)."""
+    """Return a measurement as a list of ``size`` floats (ShapeError if it is not one).
+
+    Deliberate hot-path copy of :func:`robots.validation.real_array`: it accepts the same
+    inputs (real numbers only: no complex, string, bool or object entries) without numpy
+    temporaries, since :meth:`PLearner.update` runs at every plant step.
+    """
     if type(v) is np.ndarray:
-        if v.ndim != 1:
-            raise ShapeError(f"{name} must have shape ({size},), got {v.shape}")
+        if v.ndim != 1 or v.dtype.kind not in _REAL_KINDS:
+            raise ShapeError(f"{name} must be {size} real numbers, shape ({size},), got an "
+                             f"array of shape {v.shape} and dtype {v.dtype}")
         out = v.tolist()
     else:
         try:
-            out = [float(a) for a in v]  # type: ignore[union-attr]
-        except (TypeError, ValueError):
-            raise ShapeError(f"{name} must be a sequence of {size} numbers, got {v!r}") from None
+            out = list(v)  # type: ignore[call-overload]
+        except TypeError:
+            raise ShapeError(f"{name} must be a sequence of {size} real numbers, got "
+                             f"{v!r}") from None
+        for i, a in enumerate(out):
+            if type(a) is float:
+                continue
+            if isinstance(a, bool) or not isinstance(a, numbers.Real):
+                raise ShapeError(f"{name} must be a sequence of {size} real numbers; entry {i} "
+                                 f"is {a!r}")
+            out[i] = float(a)
     if len(out) != size:
         raise ShapeError(f"{name} must have length {size}, got {len(out)}")
     return out
 
 
-def _finite_vector(v: object, size: int, name: str) -> np.ndarray:
-    """Return ``v`` as a finite float array of shape (size,) (ShapeError / NonFiniteError)."""
-    try:
-        arr = np.asarray(v, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ShapeError(f"{name} must be {size} numbers, got {v!r}") from None
-    if arr.shape != (size,):
-        raise ShapeError(f"{name} must have shape ({size},), got {np.shape(v)}")
+def _time(t: object) -> float:
+    """Check a time index given by the caller: a finite real number (ShapeError otherwise)."""
+    if type(t) is int or type(t) is float:
+        if _isfinite(t):
+            return t  # type: ignore[return-value]
+    elif not isinstance(t, bool) and isinstance(t, numbers.Real) and _isfinite(float(t)):
+        return float(t)
+    raise ShapeError(f"t must be a finite real number (time index, plant steps), got {t!r}")
+
+
+def _state_vector(v: object, size: int, name: str) -> np.ndarray:
+    """Check a real vector of shape (size,) from the caller.
+
+    ShapeError if it is malformed, NonFiniteError if it holds a NaN or an infinity.
+    """
+    arr = real_array(v, (size,), name)
     if not np.all(np.isfinite(arr)):
         raise NonFiniteError(f"{name} must be finite, got {arr}")
     return arr
-
-
-def _real(value: object, name: str, low: float, high: float = math.inf, *,
-          open_low: bool = True, open_high: bool = True) -> float:
-    """Return ``value`` as a float in the given interval (ConfigurationError otherwise)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ConfigurationError(f"{name} must be a real number, got {value!r}")
-    v = float(value)
-    ok_low = v > low if open_low else v >= low
-    ok_high = v < high if open_high else v <= high
-    if not (ok_low and ok_high and math.isfinite(v)):
-        lb, hb = ("(" if open_low else "["), (")" if open_high else "]")
-        raise ConfigurationError(f"{name} must be finite and lie in {lb}{low}, {high}{hb}, "
-                                 f"got {value!r}")
-    return v
 
 
 class PLearner:
@@ -79,7 +89,10 @@ class PLearner:
     predictors : PredictorSet
         The p predictors f^(i) (e.g. :func:`learning.unicycle_predictors`).
     T0 : int, default 300
-        Window length (samples).
+        Window length (samples). At most what fits in :data:`learning.window.MAX_WINDOW_BYTES`
+        (1 GiB) of window memory: about 2 million transitions for the unicycle
+        (:attr:`max_T0` gives the bound for a predictor set; larger raises
+        ConfigurationError).
     beta : float, default 0.05
         Confidence parameter of eps (Lemma "perfectenv").
     theta : float, default 0.01
@@ -101,11 +114,11 @@ class PLearner:
     radius_rule : {"theorem", "data"}, default "theorem"
         ``"theorem"``: ``radius = eps + gamma H`` (eq. "tractable_epsilon"). ``"data"``: the
         data-driven radius of :func:`learning.radius.data_driven_radius` (Remark
-        "select_eps"; no theorem guarantee, ``confidence`` is then the theorem's value for
-        the theorem radius and is not a guarantee for this one). See docs/learning.md.
+        "select_eps"; no theorem guarantee: ``claimed_confidence`` is then NaN). See
+        docs/learning.md.
     change_detection : ChangeDetection or None, default None
         Opt-in (default mode only): every ``change_detection.interval`` updates, test whether
-        the last ``recent`` transitions follow the same alpha as the rest of the window
+        the most recent transitions follow the same alpha as the rest of the window
         (:mod:`learning.change`); on detection the older part of the window is dropped and
         the event counted in :attr:`n_changes` and :attr:`last_change_t`. None (default):
         no test, behaviour unchanged.
@@ -119,14 +132,23 @@ class PLearner:
     last_change_t : int or None
         :attr:`t` right after the update on which the last change was detected.
 
+    Raises
+    ------
+    ConfigurationError
+        For an argument out of its range or of the wrong type; the message names it.
+    ShapeError
+        For an ``alpha0`` that is not p real numbers.
+
     Notes
     -----
     Cost of :meth:`update`: O(p^2 n), independent of T0 (rolling compensated sums, see
-    :class:`learning.window.RollingWindow`). ``alpha`` is solved lazily on access and cached
-    until the next update. Non-finite measurements (or measurements so large that the
-    predictors or the window's per-sample terms overflow) are rejected (``update`` returns
-    False) and leave the learner unchanged; :meth:`ambiguity_set` raises
-    :class:`~learning.errors.NonFiniteError` for a non-finite ``d`` or ``x``.
+    :class:`learning.window.RollingWindow`). :attr:`alpha` costs one solve of the normal
+    equations (closed form for p <= 3), cached until the next update; gamma, eps and H are
+    computed only when :meth:`estimate`, :attr:`gamma` or :meth:`ambiguity_set` asks. Non-finite
+    measurements (or measurements so large that the predictors or the window's per-sample
+    terms overflow) are rejected (``update`` returns False) and leave the learner unchanged;
+    :meth:`ambiguity_set` raises :class:`~learning.errors.NonFiniteError` for a non-finite
+    ``d`` or ``x``.
     """
 
     def __init__(self, predictors: PredictorSet, T0: int = 300, beta: float = 0.05,
@@ -139,48 +161,58 @@ class PLearner:
             raise ConfigurationError(
                 f"predictors must be a PredictorSet (e.g. learning.unicycle_predictors()), got "
                 f"{type(predictors).__name__}")
-        if isinstance(T0, bool) or not isinstance(T0, numbers.Integral) or T0 < 1:
-            raise ConfigurationError(f"T0 must be a positive integer, got {T0!r}")
-        beta = _real(beta, "beta", 0.0, 1.0)
-        delta = _real(delta, "delta", 0.0, 1.0)
-        sigma = _real(sigma, "sigma", 0.0)
-        theta = _real(theta, "theta", 0.0, open_low=False)
-        lam = _real(lam, "lam", 0.0)
-        if radius_rule not in ("theorem", "data"):
+        T0 = integer(T0, "T0", low=1)
+        beta = probability(beta, "beta")
+        delta = probability(delta, "delta")
+        sigma = real(sigma, "sigma", low=0.0, low_open=True)
+        theta = real(theta, "theta", low=0.0)
+        lam = real(lam, "lam", low=0.0, low_open=True)
+        if not isinstance(radius_rule, str) or radius_rule not in ("theorem", "data"):
             raise ConfigurationError(
                 f"radius_rule must be 'theorem' or 'data', got {radius_rule!r}")
+        if not isinstance(mode, str) or mode not in ("default", "paper"):
+            raise ConfigurationError(f"mode must be 'default' or 'paper', got {mode!r}")
         self.radius_rule = radius_rule
         self.predictors = predictors
         self.n, self.m, self.p = int(predictors.n), int(predictors.m), int(predictors.p)
-        self.T0, self.beta, self.theta, self.sigma = int(T0), float(beta), float(theta), sigma
-        self.delta, self.lam = float(delta), float(lam)
+        self.T0, self.beta, self.theta, self.sigma = T0, beta, theta, sigma
+        self.delta, self.lam = delta, lam
         if alpha0 is None:
             alpha0 = np.zeros(self.p)
             alpha0[0] = 1.0
-        try:
-            alpha0 = _finite_vector(alpha0, self.p, "alpha0")
-        except NonFiniteError as exc:
-            raise ConfigurationError(str(exc)) from None
+        alpha0 = real_array(alpha0, (self.p,), "alpha0")
+        if not np.all(np.isfinite(alpha0)):
+            raise ConfigurationError(f"alpha0 must be finite, got {alpha0}")
         if mode == "paper":
             angle = tuple(getattr(predictors, "angle_components", ()))
             self._est: PaperEstimator | DefaultEstimator = PaperEstimator(
                 self.n, self.p, sigma, self.theta, self.beta, angle, alpha0)
-        elif mode == "default":
+        else:
             if abs(alpha0.sum() - 1.0) > 1e-9:
-                raise ConfigurationError("alpha0 must sum to one in default mode")
+                raise ConfigurationError(f"alpha0 must sum to one in default mode, got "
+                                         f"{alpha0} (sum {alpha0.sum()!r})")
             self._est = DefaultEstimator(self.n, self.p, sigma, self.beta, self.delta,
                                          self.lam, alpha0)
-        else:
-            raise ConfigurationError(f"mode must be 'default' or 'paper', got {mode!r}")
         self.mode = mode
         self.alpha0 = alpha0
         pn = self.p * self.n
         self._off_xn = pn
         self._off_extra = pn + self.n
-        self._window = RollingWindow(self.T0, pn + self.n + self._est.extra_width,
-                                     self._est.n_sums)
+        width = pn + self.n + self._est.extra_width
+        if self.T0 > self._max_T0(width):
+            per = RollingWindow.bytes_per_sample(width, self._est.n_sums)
+            raise ConfigurationError(
+                f"T0 = {self.T0} would need about {self.T0 * per / 2**30:.3g} GiB for the "
+                f"window ({per} bytes per transition); the limit is "
+                f"{MAX_WINDOW_BYTES / 2**30:g} GiB (learning.window.MAX_WINDOW_BYTES): choose "
+                f"T0 <= {self._max_T0(width)}")
+        self._window = RollingWindow(self.T0, width, self._est.n_sums)
+        # residual_k = x_next_k - sum_i alpha_i f^(i)_k = [F_k, x_next_k] @ C(alpha)
+        self._eye_blocks = np.kron(np.ones((self.p + 1, 1)), np.eye(self.n))
+        self._coef = np.ones(self.p + 1)
         self._t = 0               # calls to update (predictor time of the next transition)
         self._x_t: list[float] | None = None
+        self._solution: Solution | None = None
         self._estimate: Estimate | None = None
         self.n_rejected = 0
         self.change_detection = change_detection
@@ -196,13 +228,21 @@ class PLearner:
                 raise ConfigurationError(
                     "change_detection is implemented for mode='default' only (its test uses "
                     "the default estimator's least-squares statistics)")
-            if change_detection.recent >= self.T0:
+            if change_detection.longest >= self.T0:
                 raise ConfigurationError(
                     f"change_detection.recent must be < T0 = {self.T0}, got "
                     f"{change_detection.recent}")
             if self.p < 2:
                 raise ConfigurationError("change_detection needs p >= 2 predictors")
-            self._cd = ChowDetector(change_detection, self.p - 1, self._est.n_sums, sigma)
+            self._cd = ChowDetector(change_detection, self.p - 1, self._est.n_stat, sigma)
+
+    def _max_T0(self, width: int) -> int:
+        return MAX_WINDOW_BYTES // RollingWindow.bytes_per_sample(width, self._est.n_sums)
+
+    @property
+    def max_T0(self) -> int:
+        """Largest window length this predictor set and mode accept (memory bound)."""
+        return self._max_T0(self._window.width)
 
     # ------------------------------------------------------------------ hot path
     def update(self, x: np.ndarray, d: np.ndarray, x_next: np.ndarray,
@@ -212,7 +252,7 @@ class PLearner:
         Parameters
         ----------
         x : array_like, shape (n,)
-            Measured state at step k.
+            Measured state at step k (real numbers).
         d : array_like, shape (m,)
             Input applied at step k.
         x_next : array_like, shape (n,)
@@ -225,17 +265,28 @@ class PLearner:
         bool
             False if the transition contained a non-finite value and was rejected (the
             learner is then unchanged apart from ``n_rejected`` and the time counter).
+
+        Raises
+        ------
+        ShapeError
+            If ``x``, ``d`` or ``x_next`` is not a vector of real numbers of its length
+            (complex, string, bool and object entries included), or ``t`` is not a finite
+            real number. The learner is then unchanged.
         """
         xs = _as_floats(x, self.n, "x")
         ds = _as_floats(d, self.m, "d")
         xn = _as_floats(x_next, self.n, "x_next")
-        k = self._t if t is None else t
+        k = self._t if t is None else _time(t)
         self._t += 1
         for v in xs + ds + xn:
             if not _isfinite(v):
                 self.n_rejected += 1
                 return False
-        F = self.predictors.flat(k, xs, ds)
+        try:
+            F = self.predictors.flat(k, xs, ds)
+        except OverflowError:     # e.g. math.exp of a huge state in a user's predictor
+            self.n_rejected += 1
+            return False
         for v in F:
             if not _isfinite(v):
                 self.n_rejected += 1
@@ -250,6 +301,7 @@ class PLearner:
             row.append(extra)
         self._window.push(row, terms)
         self._x_t = xn
+        self._solution = None
         self._estimate = None
         if self._cd is not None and self._cd.push(terms):
             self._check_change()
@@ -264,11 +316,11 @@ class PLearner:
         T = len(win)
         cfg = cd.config
         if cfg.locate:
-            terms = win.terms()
-            s = locate_change(np.array(terms), self.p - 1, cd.interval)
+            terms = np.array(win.terms())[:, : self._est.n_stat]
+            s = locate_change(terms, self.p - 1, cd.interval)
             keep = T - s
         else:
-            keep = cd.r
+            keep = cd.fired_length
         win.keep_last(keep)
         cd.reset(win.terms())
         self.n_changes += 1
@@ -285,20 +337,41 @@ class PLearner:
         """Samples in the window, ``min(accepted transitions, T0)``."""
         return len(self._window)
 
+    @property
+    def n_change_tests(self) -> int:
+        """Change tests run so far (0 without ``change_detection``)."""
+        return 0 if self._cd is None else self._cd.n_tests
+
+    @property
+    def last_change_statistic(self) -> float:
+        """Largest ``statistic / threshold`` of the last change test (> 1 means detection).
+
+        NaN before the first test or without ``change_detection``.
+        """
+        return math.nan if self._cd is None else self._cd.last_ratio
+
+    def _solve(self) -> Solution:
+        if self._solution is None:
+            self._solution = self._est.solve_alpha(self._window.sums(), len(self._window))
+        return self._solution
+
     def estimate(self) -> Estimate:
-        """Return the current estimate (cached until the next update)."""
+        """Return the current estimate with its bound gamma (cached until the next update)."""
         if self._estimate is None:
+            sol = self._solve()
             T = len(self._window)
-            extra = np.empty(0)
-            if self._est.extra_width and T:
-                extra = self._window.column(self._off_extra)
-            self._estimate = self._est.solve(self._window.sums(), T, extra)
+            if self.mode == "paper":
+                extra = self._window.column(self._off_extra) if T else np.empty(0)
+                self._estimate = self._est.estimate(sol, T, extra)  # type: ignore[call-arg]
+            else:
+                self._estimate = self._est.estimate(  # type: ignore[call-arg]
+                    sol, T, np.empty(0), self._window.sums())
         return self._estimate
 
     @property
     def alpha(self) -> np.ndarray:
-        """Current weights alpha, shape (p,) (a copy)."""
-        return self.estimate().alpha.copy()
+        """Current weights alpha, shape (p,) (a copy); one solve, no bound computed."""
+        return self._solve().alpha.copy()
 
     @property
     def gamma(self) -> float:
@@ -311,7 +384,7 @@ class PLearner:
         return self._est.matrices(self._window.sums(), max(T, 1))
 
     def window(self) -> tuple[np.ndarray, np.ndarray]:
-        """Window data, oldest first.
+        """Window data, oldest first (copies).
 
         Returns
         -------
@@ -325,9 +398,55 @@ class PLearner:
         F = rows[:, : self._off_xn].reshape(T, self.p, self.n)
         return F, rows[:, self._off_xn: self._off_extra]
 
+    def parameter_confidence(self, delta: float | None = None) -> ParameterConfidence | None:
+        """Ellipsoid that contains alpha* with probability at least ``1 - delta``.
+
+        Default mode: the self-normalized confidence set of the sum-to-one least squares
+        (:mod:`learning.parameter_confidence`; gamma is its largest half-width along the
+        coordinate axes). Its premises are those of gamma: alpha* constant over the window,
+        ``sigma`` a valid subGaussian parameter of the additive term, ``lam`` fixed a priori.
+
+        Parameters
+        ----------
+        delta : float, optional
+            Failure probability in (0, 1); default the learner's ``delta``.
+
+        Returns
+        -------
+        ParameterConfidence or None
+            None in paper mode: Theorem "proj"'s box ``||alpha - alpha*||_inf <= gamma`` is
+            not a valid confidence set for the rank-deficient A of the paper's example
+            (docs/learning.md), so none is offered.
+        """
+        delta = self.delta if delta is None else probability(delta, "delta")
+        if self.mode != "default":
+            return None
+        sol = self._solve()
+        T = len(self._window)
+        q = self.p - 1
+        basis = np.vstack([-np.ones((1, q)), np.eye(q)])
+        if T == 0 or not sol.identifiable or q == 0:
+            return ParameterConfidence(sol.alpha, basis, np.zeros((q, q)), math.inf, delta, T,
+                                       identifiable=q == 0)
+        shape, radius = self._est.ellipsoid(  # type: ignore[union-attr]
+            self._window.sums(), T, delta)
+        return ParameterConfidence(sol.alpha, basis, shape, radius, delta, T)
+
     def ambiguity_set(self, d: np.ndarray, x: np.ndarray | None = None,
                       t: float | None = None) -> AmbiguitySet:
         """Ambiguity set of the next state for a candidate input d.
+
+        The residual atoms do not depend on ``d``; the centre does, and so does the radius
+        through H. A controller that chooses d from this set cannot pass the input it has
+        not chosen yet: the closed loop (``scenarios``) passes the previously applied input,
+        and the set records it in :attr:`AmbiguitySet.d`. That lag is a choice: in default
+        mode with the unicycle predictors H does not depend on d at all (the predictor
+        differences depend on the heading only), so it costs nothing there; in paper mode H
+        moves with d.
+
+        Cost: O(T n p) for the residuals (one pass over the ring buffer, no copy of it);
+        eps, gamma and H (default mode, from the window sums) are O(1) in T. Paper mode's H
+        is the literal O(T p n) sum of Theorem "ambiguityP".
 
         Parameters
         ----------
@@ -341,39 +460,67 @@ class PLearner:
         Returns
         -------
         AmbiguitySet
+
+        Raises
+        ------
+        ShapeError
+            If ``d`` or ``x`` is not a real vector of its length, or ``t`` not a finite number.
+        NonFiniteError
+            If ``d`` or ``x`` holds a NaN or an infinity, or the prediction for them overflows.
+        LearningError
+            If no state was measured yet and ``x`` is not given.
         """
-        d = _finite_vector(d, self.m, "d")
+        d = _state_vector(d, self.m, "d")
         if x is None:
             if self._x_t is None:
                 raise LearningError("no state measured yet: pass x to ambiguity_set")
             x = np.array(self._x_t)
-        x = _finite_vector(x, self.n, "x")
-        t_now = self._t if t is None else t
-        est = self.estimate()
-        alpha = est.alpha
-        F_t = self.predictors(t_now, x, d)
-        center = alpha @ F_t
-        F_win, Xn = self.window()
-        T = F_win.shape[0]
+        else:
+            x = _state_vector(x, self.n, "x")
+        t_now = self._t if t is None else _time(t)
+        sol = self._solve()
+        alpha = sol.alpha
+        with np.errstate(over="ignore", invalid="ignore"):
+            try:
+                F_t = np.array(self.predictors.flat(t_now, x.tolist(), d.tolist())
+                               ).reshape(self.p, self.n)
+            except OverflowError:
+                F_t = np.full((self.p, self.n), math.inf)
+            center = alpha @ F_t
+        if not np.all(np.isfinite(F_t)):
+            raise NonFiniteError(f"the predictions at x = {x}, d = {d} overflow")
+        T = len(self._window)
         if T == 0:
-            return AmbiguitySet(center[None, :], center, math.inf, math.inf, est.gamma,
-                                0.0, alpha, 0.0, 0, int(t_now), self.mode, False)
-        atoms = center[None, :] + (Xn - np.einsum("kin,i->kn", F_win, alpha))
+            return AmbiguitySet(np.zeros((1, self.n)), center, d, math.inf, math.inf,
+                                math.inf, 0.0, alpha, 0.0, 0.0, 0, int(t_now), self.mode,
+                                False, self.radius_rule)
+        est = self.estimate()
+        coef = self._coef
+        coef[: self.p] = alpha
+        np.negative(coef[: self.p], out=coef[: self.p])
+        residuals = self._window.matmul(self._eye_blocks * coef.repeat(self.n)[:, None])
+        residuals.setflags(write=False)
         eps = eps_lemma(T, self.beta, self.sigma, self.n)
-        H = self._est.H(F_win, F_t)
+        ring_F = self._window.ring()[:, : self._off_xn].reshape(T, self.p, self.n)
+        H = self._est.H(self._window.sums(), T, ring_F, F_t)
         model = 0.0 if H == 0.0 else est.gamma * H
-        amb = AmbiguitySet(atoms, center, eps + model, eps, est.gamma, H, alpha,
-                           self._est.confidence(est, T), T, int(t_now), self.mode,
+        if math.isnan(model):
+            model = math.inf
+        claimed = self._est.claimed_confidence(est, T)
+        amb = AmbiguitySet(residuals, center, d, eps + model, eps, est.gamma, H, alpha,
+                           claimed, self._est.gamma_confidence(T), T, int(t_now), self.mode,
                            est.identifiable)
         if self.radius_rule == "data":
             amb = dataclasses.replace(
-                amb, radius=data_driven_radius(amb, self.beta, self.sigma), radius_rule="data")
+                amb, radius=data_driven_radius(amb, self.beta, self.sigma), radius_rule="data",
+                claimed_confidence=math.nan)
         return amb
 
     def reset(self) -> None:
         """Forget every sample (e.g. after a known change of environment)."""
         self._window.clear()
         self._x_t = None
+        self._solution = None
         self._estimate = None
         if self._cd is not None:
             self._cd.reset()

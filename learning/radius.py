@@ -29,7 +29,9 @@ __all__ = [
     "confidence_modgua",
     "H_paper",
     "H_default",
+    "H_default_bound",
     "selfnormalized_radius",
+    "selfnormalized_shape_inverse",
     "gamma_selfnormalized",
     "split_sample_w1",
     "data_driven_radius",
@@ -216,7 +218,74 @@ def H_default(F_window: np.ndarray, F_t: np.ndarray) -> float:
     return float(np.sqrt(np.einsum("kin,kin->ki", diff, diff)).sum() / F_window.shape[0])
 
 
-def selfnormalized_radius(M: np.ndarray, sigma: float, lam: float, delta: float) -> float:
+def H_default_bound(M_diag: np.ndarray, G_sum: np.ndarray, T: int, G_t: np.ndarray) -> float:
+    """Upper bound of :func:`H_default` from window sums (Cauchy-Schwarz), O(q n).
+
+    For each predictor difference ``a_k = f^(i)_k - f^(1)_k`` (i >= 2) and its value
+    ``b = f^(i)_t - f^(1)_t`` at the current state and candidate input, the mean of the
+    norms is at most the root mean square (Cauchy-Schwarz, or Jensen for the concave
+    square root):
+
+        (1/T) sum_k ||a_k - b|| <= sqrt( (1/T) sum_k ||a_k||^2 - 2 b . (1/T) sum_k a_k
+                                         + ||b||^2 ),
+
+    and ``sum_k ||a_k||^2`` is the diagonal entry ``M_ii`` of the default estimator's Gram
+    matrix, ``sum_k a_k`` a rolling sum. Summing over i bounds H_default. The expression
+    under the root is evaluated with a relative guard of ``16 n`` units in the last place of
+    its terms, so that rounding cannot make the computed value fall below the exact root
+    mean square. Equality holds (up to the guard) when every ``||a_k - b||`` is the same.
+    docs/learning.md ("H from rolling sums") gives the proof and what it costs in radius.
+
+    Parameters
+    ----------
+    M_diag : array_like, shape (q,)
+        ``sum_k ||f^(i)_k - f^(1)_k||^2`` for i = 2..p (squared state units).
+    G_sum : array_like, shape (q, n)
+        ``sum_k (f^(i)_k - f^(1)_k)`` for i = 2..p (state units); plain lists of floats
+        (flattened, row-major) are used as they are.
+    T : int
+        Number of window samples.
+    G_t : array_like, shape (q, n)
+        ``f^(i)(t, x_t, d) - f^(1)(t, x_t, d)`` for i = 2..p (state units).
+
+    Returns
+    -------
+    float
+        State units; ``0.0`` for T = 0 or q = 0; ``inf`` if a term overflows.
+    """
+    M_diag, G_sum, G_t = (v if type(v) is list else np.asarray(v, dtype=float).reshape(-1).tolist()
+                          for v in (M_diag, G_sum, G_t))
+    q = len(M_diag)
+    if T <= 0 or q == 0:
+        return 0.0
+    n = len(G_t) // q
+    if len(G_t) != q * n or len(G_sum) != q * n:
+        raise ConfigurationError(f"G_sum and G_t must have shape ({q}, n), got {len(G_sum)} and "
+                                 f"{len(G_t)} values")
+    rel = 16.0 * n * 2.220446049250313e-16
+    total = 0.0
+    try:
+        for i in range(q):
+            cross = 0.0
+            cross_abs = 0.0
+            c = 0.0
+            for j in range(i * n, (i + 1) * n):
+                g = G_t[j]
+                prod = G_sum[j] * g
+                cross += prod
+                cross_abs += abs(prod)
+                c += g * g
+            a = M_diag[i] / T
+            ms = a - 2.0 * cross / T + c
+            guard = rel * (abs(a) + 2.0 * cross_abs / T + c)
+            total += math.sqrt((ms if ms > 0.0 else 0.0) + guard)
+    except OverflowError:
+        return math.inf
+    return total if math.isfinite(total) else math.inf
+
+
+def selfnormalized_radius(M: np.ndarray, sigma: float, lam: float, delta: float,
+                          eigenvalues: np.ndarray | None = None) -> float:
     """Bound on ``||S||_{V^{-1}}`` (Abbasi-Yadkori, Pal, Szepesvari 2011, Theorem 1).
 
     With probability at least 1 - delta,
@@ -234,18 +303,73 @@ def selfnormalized_radius(M: np.ndarray, sigma: float, lam: float, delta: float)
         Regularization, fixed before seeing the data, units of M.
     delta : float
         Failure probability in (0, 1).
+    eigenvalues : numpy.ndarray, shape (q,), optional
+        The eigenvalues of M, when the caller has them already.
 
     Returns
     -------
     float
         The bound on ``||S||_{V^{-1}}``.
     """
-    ev = np.linalg.eigvalsh(np.asarray(M, dtype=float))
+    ev = (np.linalg.eigvalsh(np.asarray(M, dtype=float)) if eigenvalues is None
+          else np.asarray(eigenvalues, dtype=float))
     logdet = float(np.sum(np.log1p(np.clip(ev, 0.0, None) / lam)))
     return sigma * math.sqrt(2.0 * (0.5 * logdet + math.log(1.0 / delta)))
 
 
-def gamma_selfnormalized(M: np.ndarray, sigma: float, lam: float, delta: float) -> float:
+def selfnormalized_shape_inverse(M: np.ndarray, lam: float) -> np.ndarray | None:
+    """``M^{-1} + lam M^{-2} = (M V^{-1} M)^{-1}``, the inverse shape of the error ellipsoid.
+
+    The least-squares error ``e = M^{-1} S`` satisfies ``e^T (M V^{-1} M) e = ||S||^2_{V^{-1}}``,
+    so with :func:`selfnormalized_radius` ``r``, ``e`` lies in the ellipsoid
+    ``{e : e^T (M V^{-1} M) e <= r^2}`` and ``max_e u^T e = r sqrt(u^T (M^{-1} + lam M^{-2}) u)``.
+
+    Parameters
+    ----------
+    M : numpy.ndarray, shape (q, q)
+        Gram matrix (symmetric positive semi-definite).
+    lam : float
+        Regularization, units of M.
+
+    Returns
+    -------
+    numpy.ndarray, shape (q, q), or None
+        None when M is singular (an eigenvalue ``<= 1e-12`` times the largest).
+    """
+    M = np.asarray(M, dtype=float)
+    if M.shape[0] == 0:
+        return np.zeros((0, 0))
+    ev, Q = np.linalg.eigh(M)
+    if ev.min() <= 1e-12 * max(ev.max(), 0.0) or ev.max() <= 0.0:
+        return None
+    return (Q * (1.0 / ev + lam / ev**2)) @ Q.T
+
+
+def _gamma_selfnormalized_2x2(a: float, b: float, c: float, sigma: float, lam: float,
+                              delta: float) -> float:
+    """:func:`gamma_selfnormalized` for ``M = [[a, b], [b, c]]`` in closed form, plain floats.
+
+    Deliberate hot-path copy of the general (``eigh``) path, for the unicycle's p = 3
+    predictors: ``M^{-1} = [[c, -b], [-b, a]] / det``, ``M^{-2} = M^{-1} M^{-1}``,
+    ``det(I + M / lam) = (det + lam (a + c) + lam^2) / lam^2``; same singularity rule
+    (smallest eigenvalue ``<= 1e-12`` times the largest). Tested against the general path.
+    """
+    lmax = 0.5 * (a + c) + math.sqrt(0.25 * (a - c) * (a - c) + b * b)
+    det = a * c - b * b
+    if not lmax > 0.0 or det / lmax <= 1e-12 * lmax:
+        return math.inf
+    i11, i12, i22 = c / det, -b / det, a / det                  # M^{-1}
+    s11 = i11 * i11 + i12 * i12                                 # M^{-2}
+    s12 = i11 * i12 + i12 * i22
+    s22 = i12 * i12 + i22 * i22
+    w11, w12, w22 = i11 + lam * s11, i12 + lam * s12, i22 + lam * s22
+    scale = math.sqrt(max(w11, w22, w11 + 2.0 * w12 + w22))
+    logdet = math.log(det / (lam * lam) + (a + c) / lam + 1.0)
+    return scale * sigma * math.sqrt(2.0 * (0.5 * logdet + math.log(1.0 / delta)))
+
+
+def gamma_selfnormalized(M: np.ndarray, sigma: float, lam: float, delta: float,
+                         eig: tuple[np.ndarray, np.ndarray] | None = None) -> float:
     """Bound on ``||alpha - alpha*||_inf`` for the sum-to-one least-squares estimator.
 
     The estimator error of the tail weights is ``e = M^{-1} S``; for any direction u,
@@ -253,6 +377,9 @@ def gamma_selfnormalized(M: np.ndarray, sigma: float, lam: float, delta: float) 
     ``||V^{1/2} M^{-1} u||^2 = u^T (M^{-1} + lam M^{-2}) u``. The directions are the unit
     vectors (tail weights alpha_2..alpha_p) and the all-ones vector (alpha_1 = 1 - sum of
     the tail). Holds with probability >= 1 - delta (simultaneously for all directions).
+    It is the largest support value of the ellipsoid of
+    :class:`learning.parameter_confidence.ParameterConfidence` in the directions
+    ``+-e_i``.
 
     Parameters
     ----------
@@ -264,6 +391,8 @@ def gamma_selfnormalized(M: np.ndarray, sigma: float, lam: float, delta: float) 
         Regularization fixed a priori (units of M).
     delta : float
         Failure probability.
+    eig : tuple of numpy.ndarray, optional
+        ``numpy.linalg.eigh(M)``, when the caller has it already.
 
     Returns
     -------
@@ -274,14 +403,17 @@ def gamma_selfnormalized(M: np.ndarray, sigma: float, lam: float, delta: float) 
     q = M.shape[0]
     if q == 0:
         return 0.0
-    ev, Q = np.linalg.eigh(M)
+    if q == 2 and eig is None:
+        return _gamma_selfnormalized_2x2(float(M[0, 0]), float(M[0, 1]), float(M[1, 1]),
+                                         sigma, lam, delta)
+    ev, Q = np.linalg.eigh(M) if eig is None else eig
     if ev.min() <= 1e-12 * max(ev.max(), 0.0) or ev.max() <= 0.0:
         return math.inf
     w = 1.0 / ev + lam / ev**2
     U = np.vstack([np.eye(q), np.ones((1, q))])      # directions e_j and 1
     proj = U @ Q                                      # (q + 1, q)
     scale = np.sqrt((proj**2) @ w)
-    return float(scale.max() * selfnormalized_radius(M, sigma, lam, delta))
+    return float(scale.max() * selfnormalized_radius(M, sigma, lam, delta, eigenvalues=ev))
 
 
 def split_sample_w1(residuals: np.ndarray, max_atoms: int = 400) -> float:
@@ -323,7 +455,7 @@ def data_driven_radius(amb: object, beta: float, sigma: float) -> float:
     Parameters
     ----------
     amb : learning.AmbiguitySet
-        The set whose atoms are used.
+        The set whose residuals are used.
     beta : float
         Confidence parameter.
     sigma : float
@@ -337,8 +469,7 @@ def data_driven_radius(amb: object, beta: float, sigma: float) -> float:
     T = int(amb.T)  # type: ignore[attr-defined]
     if T < 4:
         return math.inf
-    atoms = amb.atoms  # type: ignore[attr-defined]
-    n = atoms.shape[1]
-    res = atoms - amb.center[None, :]  # type: ignore[attr-defined]
+    res = amb.residuals  # type: ignore[attr-defined]
+    n = res.shape[1]
     conc = math.sqrt(2.0 * n * sigma**2 / T * math.log(1.0 / beta))
     return split_sample_w1(res) + conc + amb.model_term  # type: ignore[attr-defined]

@@ -4,7 +4,7 @@ Used to check the ambiguity sets (coverage benchmarks and tests) and by the data
 radius. Between ``M`` and ``S`` equally weighted points with ``M = k S``, replicating each of the
 ``S`` points ``k`` times gives two sets of ``M`` points of mass ``1/M``; an optimal transport
 plan between them can be taken to be a permutation (Birkhoff-von Neumann), so the exact W1 is an
-assignment problem. In one dimension it is the mean gap of the sorted samples.
+assignment problem. In one dimension :func:`w1_1d` is ``scipy.stats.wasserstein_distance``.
 """
 
 from __future__ import annotations
@@ -54,8 +54,20 @@ def w1_exact(x: np.ndarray, y: np.ndarray) -> float:
 
 
 def w1_1d(x: np.ndarray, y: np.ndarray) -> float:
-    """Exact W1 between two equally weighted sets of reals, shapes ``(M,)`` and ``(S,)``."""
-    x = np.asarray(x, dtype=float).reshape(-1)
-    y = np.asarray(y, dtype=float).reshape(-1)
-    x, y = _replicated(x, y)
-    return float(np.mean(np.abs(np.sort(x) - np.sort(y))))
+    """Exact W1 between two equally weighted sets of reals: ``scipy.stats.wasserstein_distance``.
+
+    Parameters
+    ----------
+    x : array_like, shape (M,)
+    y : array_like, shape (S,)
+        Any sizes (no multiple needed). Units of the points.
+
+    Returns
+    -------
+    float
+        The distance, in the units of the points.
+    """
+    from scipy.stats import wasserstein_distance
+
+    return float(wasserstein_distance(np.asarray(x, dtype=float).reshape(-1),
+                                      np.asarray(y, dtype=float).reshape(-1)))

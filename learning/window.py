@@ -6,7 +6,8 @@ The window keeps, for each of its (at most) ``capacity`` samples,
   window order, when an ambiguity set is built), and
 * a tuple of ``n_sums`` per-sample terms whose window sums are maintained incrementally:
   the new sample's terms are added and the evicted sample's terms subtracted, with
-  Neumaier-compensated summation in plain floats (no numpy temporaries on the hot path).
+  compensated summation in plain floats (no numpy temporaries on the hot path): each addition
+  is Knuth's TwoSum, whose exact rounding error is accumulated in a second float.
 
 Compensated summation keeps the rolling error at a few ulps of the sum's magnitude; in
 addition the sums are recomputed exactly (``math.fsum`` over the ring) every ``capacity``
@@ -17,12 +18,18 @@ O(width + n_sums), independent of the capacity.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
 from learning.errors import ConfigurationError
 
-__all__ = ["RollingWindow"]
+__all__ = ["MAX_WINDOW_BYTES", "RollingWindow"]
+
+#: Largest memory, in bytes, a window may take (1 GiB). A learner whose ``T0`` would need
+#: more is refused when it is built (a ConfigurationError naming T0) rather than failing
+#: with a MemoryError, or swapping, when the buffer fills.
+MAX_WINDOW_BYTES = 2**30
 
 
 class RollingWindow:
@@ -54,6 +61,15 @@ class RollingWindow:
         self._size = 0          # number of samples held
         self._pushes_since_resum = 0
 
+    @staticmethod
+    def bytes_per_sample(width: int, n_sums: int) -> int:
+        """Memory one sample takes once the window is full, in bytes.
+
+        The ring-buffer row (``8 width``), the list slot of its terms (8), the tuple of terms
+        and its float objects.
+        """
+        return 8 * int(width) + 8 + sys.getsizeof((0.0,) * int(n_sums)) + 24 * int(n_sums)
+
     def __len__(self) -> int:
         return self._size
 
@@ -76,25 +92,25 @@ class RollingWindow:
         s = self._s
         c = self._c
         old = self._terms[i] if self._size == self.capacity else None
+        # Knuth's TwoSum: tj = sj + a exactly plus an error term accumulated in c (branch-free)
         if old is not None:
-            for j in range(self.n_sums):
-                a = -old[j]
+            for j, a, o in zip(range(self.n_sums), terms, old, strict=True):
+                sj = s[j]
+                tj = sj - o
+                bp = tj - sj
+                err = (sj - (tj - bp)) - (o + bp)
+                sj = tj
+                tj = sj + a
+                bp = tj - sj
+                c[j] += err + ((sj - (tj - bp)) + (a - bp))
+                s[j] = tj
+        else:
+            for j, a in zip(range(self.n_sums), terms, strict=True):
                 sj = s[j]
                 tj = sj + a
-                if abs(sj) >= abs(a):
-                    c[j] += (sj - tj) + a
-                else:
-                    c[j] += (a - tj) + sj
+                bp = tj - sj
+                c[j] += (sj - (tj - bp)) + (a - bp)
                 s[j] = tj
-        for j in range(self.n_sums):
-            a = terms[j]
-            sj = s[j]
-            tj = sj + a
-            if abs(sj) >= abs(a):
-                c[j] += (sj - tj) + a
-            else:
-                c[j] += (a - tj) + sj
-            s[j] = tj
         self._terms[i] = terms
         self._rows[i] = row
         self._next = i + 1 if i + 1 < self.capacity else 0
@@ -128,6 +144,40 @@ class RollingWindow:
             return self._rows[: self._size].copy()
         i = self._next
         return np.concatenate([self._rows[i:], self._rows[:i]], axis=0)
+
+    def matmul(self, C: np.ndarray) -> np.ndarray:
+        """Return ``rows[:, :k] @ C`` in window order (oldest first), without copying the rows.
+
+        Parameters
+        ----------
+        C : numpy.ndarray, shape (k, c)
+            Applied to the first ``k <= width`` columns of every row.
+
+        Returns
+        -------
+        numpy.ndarray, shape (len(self), c)
+            A new array. O(len(self) k c), one pass over the ring buffer.
+        """
+        k = C.shape[0]
+        out = np.empty((self._size, C.shape[1]))
+        if self._size < self.capacity or self._next == 0:
+            np.matmul(self._rows[: self._size, :k], C, out=out)
+            return out
+        i = self._next
+        np.matmul(self._rows[i:, :k], C, out=out[: self.capacity - i])
+        np.matmul(self._rows[:i, :k], C, out=out[self.capacity - i:])
+        return out
+
+    def ring(self) -> np.ndarray:
+        """Return a read-only view of the rows held, in ring order (not window order).
+
+        For order-independent reductions (sums, maxima) without the copy of :meth:`rows`;
+        shape ``(len(self), width)``. Valid until the next push.
+        """
+        view = self._rows[: self._size]
+        view = view.view()
+        view.setflags(write=False)
+        return view
 
     def column(self, j: int) -> np.ndarray:
         """Return column j of the rows held, in ring order (not window order), shape (len,).

@@ -100,3 +100,65 @@ def finite_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray
     if not np.all(np.isfinite(arr)):
         raise ShapeError(f"{name} must be finite, got {arr}")
     return arr
+
+
+def probability(value: object, name: str) -> float:
+    """Return ``value`` as a float in the open interval (0, 1).
+
+    For confidence and false-alarm parameters (beta, delta, a test level), where both ends
+    are meaningless: 0 asks for certainty, 1 for nothing.
+
+    Raises
+    ------
+    ConfigurationError
+        If ``value`` is not a real number (bools are rejected) strictly between 0 and 1.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigurationError(f"{name} must be a real number in (0, 1), got {value!r}")
+    v = float(value)
+    if not 0.0 < v < 1.0:          # also rejects NaN
+        raise ConfigurationError(f"{name} must lie in (0, 1), got {value!r}")
+    return v
+
+
+def real_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """Return ``value`` as a float array of the given shape, without checking finiteness.
+
+    Unlike :func:`finite_array`, only real numbers are accepted: an array or sequence of
+    complex numbers, strings, bools or other objects is rejected (``numpy.asarray(...,
+    dtype=float)`` would convert ``"1.5"`` and drop an imaginary part). Finiteness is left to
+    the caller, for callers that treat a NaN differently from a malformed argument.
+
+    Parameters
+    ----------
+    value : object
+        Array-like argument.
+    shape : tuple of int
+        Expected shape (a 1-d shape also accepts any array with that many elements).
+    name : str
+        Its name, for the message.
+
+    Returns
+    -------
+    numpy.ndarray
+        A float64 array (a new one unless ``value`` already is a float64 array of that shape).
+
+    Raises
+    ------
+    ShapeError
+        If ``value`` does not hold real numbers or has another shape.
+    """
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):            # e.g. ragged nested sequences
+        raise ShapeError(f"{name} must be real numbers with shape {shape}, got {value!r}"
+                         ) from None
+    if arr.dtype.kind not in "iuf":
+        raise ShapeError(f"{name} must be real numbers with shape {shape}, got an array of "
+                         f"dtype {arr.dtype} ({value!r})")
+    arr = arr.astype(float, copy=False)
+    if len(shape) == 1:
+        arr = arr.reshape(-1)
+    if arr.shape != shape:
+        raise ShapeError(f"{name} must have shape {shape}, got {np.shape(value)}")
+    return arr
