@@ -68,7 +68,7 @@ def _time_steps(learners: dict, rows, start: int, calls: int, what: str) -> dict
             if what == "update+alpha":
                 c0, w0 = cpu(), wall()
                 L.update(x, d, xn)
-                L.alpha
+                _ = L.alpha
                 c1, w1 = cpu(), wall()
             elif what == "update":
                 c0, w0 = cpu(), wall()
@@ -77,7 +77,7 @@ def _time_steps(learners: dict, rows, start: int, calls: int, what: str) -> dict
             else:  # "alpha" (fresh, after an untimed update)
                 L.update(x, d, xn)
                 c0, w0 = cpu(), wall()
-                L.alpha
+                _ = L.alpha
                 c1, w1 = cpu(), wall()
             out[name][0][i] = (c1 - c0) / 1e3
             out[name][1][i] = (w1 - w0) / 1e3

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import lambertw
+from scipy.stats import chi2
 
 from learning.errors import ConfigurationError
 
@@ -68,9 +69,11 @@ class ChangeDetection:
     longer : tuple of int
         Further lengths of the recent part tested at each test (each > ``recent``); a longer
         recent part sees smaller jumps, later. The level is shared evenly by all lengths.
-    bound : {"hkz", "chernoff"}
-        Tail bound giving the threshold (:func:`chow_threshold`); both are valid for
-        sigma-subGaussian noise with independent components, ``"chernoff"`` is smaller.
+    bound : {"hkz", "chernoff", "gaussian"}
+        Tail bound giving the threshold (:func:`chow_threshold`). ``"hkz"`` and
+        ``"chernoff"`` are valid for sigma-subGaussian noise with independent components,
+        ``"chernoff"`` is smaller; ``"gaussian"`` (the chi-square quantile) holds the level
+        only for Gaussian noise (docs/learning.md gives the measured rates).
     """
 
     recent: int = 50
@@ -109,9 +112,9 @@ class ChangeDetection:
             raise ConfigurationError(f"ChangeDetection.longer has repeated lengths: "
                                      f"{self.longer!r}")
         object.__setattr__(self, "longer", tuple(sorted(int(v) for v in longer)))
-        if not isinstance(self.bound, str) or self.bound not in ("hkz", "chernoff"):
-            raise ConfigurationError(f"ChangeDetection.bound must be 'hkz' or 'chernoff', got "
-                                     f"{self.bound!r}")
+        if not isinstance(self.bound, str) or self.bound not in ("hkz", "chernoff", "gaussian"):
+            raise ConfigurationError(f"ChangeDetection.bound must be 'hkz', 'chernoff' or "
+                                     f"'gaussian', got {self.bound!r}")
 
     @property
     def interval(self) -> int:
@@ -135,7 +138,8 @@ def chow_threshold(q: int, level: float, bound: str = "hkz") -> float:
     ``"hkz"``: ``q + 2 sqrt(q L) + 2 L``, ``L = ln(1/level)`` (Hsu, Kakade, Zhang 2012,
     Theorem 1, for a rank-q projection). ``"chernoff"``: the y > q that solves
     ``(y/q)^{q/2} exp(-(y - q)/2) = level``, i.e. ``y = q u`` with ``u - 1 - ln u = 2 L / q``,
-    ``u = -W_{-1}(-exp(-1 - 2 L / q))`` (Lambert W, lower branch).
+    ``u = -W_{-1}(-exp(-1 - 2 L / q))`` (Lambert W, lower branch). ``"gaussian"``: the
+    chi-square(q) upper ``level`` quantile.
 
     Parameters
     ----------
@@ -143,8 +147,10 @@ def chow_threshold(q: int, level: float, bound: str = "hkz") -> float:
         Number of estimated parameters (the rank of the test's projection).
     level : float
         False-alarm probability per test.
-    bound : {"hkz", "chernoff"}
-        Which tail bound.
+    bound : {"hkz", "chernoff", "gaussian"}
+        Which tail bound. ``"gaussian"`` is the chi-square quantile
+        (``scipy.stats.chi2.isf``): exact for Gaussian noise and fixed regressors, NOT a
+        guarantee for other subGaussian noise.
 
     Returns
     -------
@@ -157,7 +163,9 @@ def chow_threshold(q: int, level: float, bound: str = "hkz") -> float:
     if bound == "chernoff":
         u = -lambertw(-math.exp(-1.0 - 2.0 * L / q), k=-1).real
         return q * float(u)
-    raise ConfigurationError(f"bound must be 'hkz' or 'chernoff', got {bound!r}")
+    if bound == "gaussian":
+        return float(chi2.isf(level, q))
+    raise ConfigurationError(f"bound must be 'hkz', 'chernoff' or 'gaussian', got {bound!r}")
 
 
 def _quad_inv(upper: list[float], v: list[float], q: int) -> float | None:

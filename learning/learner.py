@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
@@ -38,11 +39,10 @@ def _as_floats(v: object, size: int, name: str) -> list[float]:
                              f"array of shape {v.shape} and dtype {v.dtype}")
         out = v.tolist()
     else:
-        try:
-            out = list(v)  # type: ignore[call-overload]
-        except TypeError:
-            raise ShapeError(f"{name} must be a sequence of {size} real numbers, got "
-                             f"{v!r}") from None
+        if type(v) is not list and type(v) is not tuple and (
+                not isinstance(v, Sequence) or isinstance(v, (str, bytes, bytearray))):
+            raise ShapeError(f"{name} must be a sequence of {size} real numbers, got {v!r}")
+        out = list(v)
         for i, a in enumerate(out):
             if type(a) is float:
                 continue
@@ -344,11 +344,21 @@ class PLearner:
 
     @property
     def last_change_statistic(self) -> float:
-        """Largest ``statistic / threshold`` of the last change test (> 1 means detection).
+        """Largest ``statistic / sigma^2`` of the last change test (dimensionless).
 
-        NaN before the first test or without ``change_detection``.
+        Compared with :attr:`change_threshold`; NaN before the first test or without
+        ``change_detection``.
         """
-        return math.nan if self._cd is None else self._cd.last_ratio
+        return math.nan if self._cd is None else self._cd.last_statistic / self.sigma**2
+
+    @property
+    def change_threshold(self) -> float:
+        """Threshold on ``statistic / sigma^2`` of each length of the change test.
+
+        :func:`learning.change.chow_threshold` at ``level / len(lengths)``; NaN without
+        ``change_detection``.
+        """
+        return math.nan if self._cd is None else self._cd.threshold / self.sigma**2
 
     def _solve(self) -> Solution:
         if self._solution is None:

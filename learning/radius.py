@@ -253,8 +253,9 @@ def H_default_bound(M_diag: np.ndarray, G_sum: np.ndarray, T: int, G_t: np.ndarr
     float
         State units; ``0.0`` for T = 0 or q = 0; ``inf`` if a term overflows.
     """
-    M_diag, G_sum, G_t = (v if type(v) is list else np.asarray(v, dtype=float).reshape(-1).tolist()
-                          for v in (M_diag, G_sum, G_t))
+    M_diag, G_sum, G_t = (
+        v if type(v) is list and (not v or type(v[0]) is float)      # flat lists: as they are
+        else np.asarray(v, dtype=float).reshape(-1).tolist() for v in (M_diag, G_sum, G_t))
     q = len(M_diag)
     if T <= 0 or q == 0:
         return 0.0

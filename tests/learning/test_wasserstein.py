@@ -1,14 +1,25 @@
 import numpy as np
 import pytest
+from scipy.stats import wasserstein_distance
 
 from learning.errors import ShapeError
 from learning.wasserstein import w1_1d, w1_exact
 
 
-def test_assignment_equals_the_sorted_formula_in_one_dimension():
-    rng = np.random.default_rng(3)
-    x, y = rng.normal(size=60), rng.standard_t(3, size=20)
-    assert w1_exact(x[:, None], y[:, None]) == pytest.approx(w1_1d(x, y), rel=1e-12)
+@pytest.mark.parametrize("sizes", [(60, 20), (20, 60), (7, 7), (1, 5)])
+def test_assignment_equals_scipy_in_one_dimension(sizes):
+    # an identity for every pair of samples (not a statistical claim): exact OT in 1-D
+    rng = np.random.default_rng(sum(sizes))
+    x, y = rng.normal(size=sizes[0]), rng.standard_t(3, size=sizes[1])
+    assert w1_exact(x[:, None], y[:, None]) == pytest.approx(wasserstein_distance(x, y),
+                                                             rel=1e-12)
+    assert w1_1d(x, y) == wasserstein_distance(x, y)
+
+
+def test_w1_1d_accepts_sizes_that_are_not_multiples():
+    # {0, 1, 2} vs {0, 3}: the quantile functions differ by 0 on [0, 1/3), 1 on [1/3, 1/2),
+    # 2 on [1/2, 2/3), 1 on [2/3, 1): W1 = 1/6 + 2/6 + 1/3 = 5/6
+    assert w1_1d([0.0, 1.0, 2.0], [0.0, 3.0]) == pytest.approx(5 / 6, rel=1e-14)
 
 
 def test_a_translate_is_at_the_length_of_the_shift():

@@ -90,3 +90,25 @@ def test_keep_last_holds_the_newest_rows_in_order_and_sums_them_exactly(pushes):
         for k in range(pushes, pushes + cap):
             w2.push([float(k)], (float(k), 0.1 * k))
         np.testing.assert_array_equal(w2.rows()[:, 0], range(pushes, pushes + cap))
+
+
+@pytest.mark.parametrize("pushes", [0, 3, 7, 8, 19])
+def test_matmul_equals_the_window_order_rows_times_C(pushes):
+    cap = 7
+    w = RollingWindow(capacity=cap, width=4, n_sums=1)
+    rng = np.random.default_rng(pushes)
+    for _ in range(pushes):
+        w.push(list(rng.normal(size=4)), (0.0,))
+    C = rng.normal(size=(3, 2))                     # applied to the first 3 columns
+    np.testing.assert_allclose(w.matmul(C), w.rows()[:, :3] @ C, rtol=1e-15, atol=1e-15)
+    assert w.matmul(C).shape == (min(pushes, cap), 2)
+
+
+def test_ring_is_a_read_only_view_of_the_rows_held():
+    w = RollingWindow(capacity=3, width=2, n_sums=0)
+    for k in range(5):
+        w.push([float(k), 0.0], ())
+    ring = w.ring()
+    assert sorted(ring[:, 0]) == [2.0, 3.0, 4.0]
+    with pytest.raises(ValueError):
+        ring[0, 0] = 1.0
