@@ -84,7 +84,7 @@ def main() -> None:
             fresh = mean[None] + p.h * noise.sample(rng, T)
             scale = w1_exact(samples, fresh)
             dd = data_driven_radius(amb, cfg.beta, cfg.sigma)
-            rec.append((w1, amb.radius, amb.eps, amb.confidence, w1_q, scale, dd))
+            rec.append((w1, amb.radius, amb.eps, amb.claimed_confidence, w1_q, scale, dd))
         R = np.array(rec)
         el = time.perf_counter() - t0
         w1, rad, eps, conf, w1q, scale, dd = R.T

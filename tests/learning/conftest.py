@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -71,5 +72,4 @@ def feed(L, X, D, start=0, stop=None):
 @pytest.fixture
 def sim():
     """The helpers of this module, for tests that take them as a fixture."""
-    import sys
-    return sys.modules[__name__]
+    return SimpleNamespace(H=H, SIGMA=SIGMA, mixture=mixture, open_loop=open_loop, feed=feed)
