@@ -6,13 +6,17 @@ Usage: python benchmarks/bench_learning_update.py [--calls 2000] [--runs 2]
 
 What is timed (each call on its own, CPU time ``time.thread_time_ns`` next to wall time
 ``time.perf_counter_ns``; medians over ``--calls`` calls, the contenders interleaved in one
-process so that a load change affects them alike, in an order rotated at every call so that
-none is always timed first):
+process so that a load change affects them alike, in a new random order at every call so
+that no contender always follows the same one):
 
 1. ``update`` then ``alpha``, one pair per transition (what a controller that wants the
    weights at every step pays), for the default learner, the default learner with
-   ``learning.ChangeDetection()`` and the paper-mode learner; also ``update`` alone and
-   ``alpha`` alone (the latter right after an update, so never a cached value).
+   ``learning.ChangeDetection()`` ("default+cd") and with the recommended
+   ``ChangeDetection(longer=(150,), bound="chernoff")`` ("default+cd2"), and the paper-mode
+   learner; also ``update`` alone and ``alpha`` alone (the latter right after an update, so
+   never a cached value); and ``update`` then ``alpha`` with each learner timed alone. The
+   transitions cross the paper's zone changes, so detections and
+   truncations are inside the change-detection timings.
 2. ``ambiguity_set(d)`` right after an update (nothing cached), against T0.
 
 The transitions are those of the paper's open-loop run (precomputed plant states, so only the
@@ -61,10 +65,14 @@ def _time_steps(learners: dict, rows, start: int, calls: int, what: str) -> dict
     """Interleave the learners over the same transitions; return CPU/wall samples (us)."""
     out = {name: (np.empty(calls), np.empty(calls)) for name in learners}
     order = list(learners.items())
+    rng = np.random.default_rng(0)
     for i in range(calls):
         x, d, xn = rows[start + i]
-        r = i % len(order)              # rotate, so that no learner is always timed first
-        for name, L in order[r:] + order[:r]:
+        # a new random order at every call: a learner timed right after a paper-mode one
+        # (numpy-heavy) was measured ~2.5 us slower; a fixed or rotated order would always
+        # give it the same predecessor
+        for j in rng.permutation(len(order)):
+            name, L = order[j]
             if what == "update+alpha":
                 c0, w0 = cpu(), wall()
                 L.update(x, d, xn)
@@ -87,11 +95,12 @@ def _time_steps(learners: dict, rows, start: int, calls: int, what: str) -> dict
 def _time_ambiguity(learners: dict, rows, start: int, calls: int) -> dict:
     out = {name: (np.empty(calls), np.empty(calls)) for name in learners}
     order = list(learners.items())
+    rng = np.random.default_rng(1)
     for i in range(calls):
         x, d, xn = rows[start + i]
         d_next = rows[start + i + 1][1]
-        r = i % len(order)
-        for name, L in order[r:] + order[:r]:
+        for j in rng.permutation(len(order)):
+            name, L = order[j]
             L.update(x, d, xn)
             c0, w0 = cpu(), wall()
             L.ambiguity_set(d_next)
@@ -101,8 +110,8 @@ def _time_ambiguity(learners: dict, rows, start: int, calls: int) -> dict:
     return out
 
 
-def _learner(pred, T0: int, mode: str, cd: bool, rows) -> PLearner:
-    L = PLearner(pred, T0=T0, mode=mode, change_detection=ChangeDetection() if cd else None)
+def _learner(pred, T0: int, mode: str, cd, rows) -> PLearner:
+    L = PLearner(pred, T0=T0, mode=mode, change_detection=cd)
     for x, d, xn in rows[: T0 + 500]:
         L.update(x, d, xn)
     return L
@@ -118,7 +127,7 @@ def main() -> None:
     ap.add_argument("--no-cd", action="store_true", help="skip the change-detection learner")
     args = ap.parse_args()
     T0s = sorted(set(args.T0) | set(args.amb_T0))
-    need = max(T0s) + 500 + max(args.calls, args.amb_calls) * 3 + 2
+    need = max(T0s) + 500 + max(args.calls, 2 * args.amb_calls) * 3 + 2
     rows = _rows(need)
     pred = unicycle_predictors()
     print(f"machine: {platform.platform()} | {platform.processor() or platform.machine()} | "
@@ -127,10 +136,12 @@ def main() -> None:
     oc, ow = _overhead()
     print(f"clock overhead (median of an empty timed region, included below): CPU {oc:.2f} us, "
           f"wall {ow:.2f} us")
-    variants = [("default", "default", False)]
+    variants = [("default", "default", None)]
     if not args.no_cd:
-        variants.append(("default+cd", "default", True))
-    variants.append(("paper", "paper", False))
+        variants.append(("default+cd", "default", ChangeDetection()))
+        variants.append(("default+cd2", "default",
+                         ChangeDetection(longer=(150,), bound="chernoff")))
+    variants.append(("paper", "paper", None))
     for run in range(1, args.runs + 1):
         print(f"\n== run {run}: per-step calls, medians over {args.calls} calls "
               "(CPU us | wall us), p90 CPU ==")
@@ -146,20 +157,38 @@ def main() -> None:
                 med[(lab, T0, what)] = np.median(c)
                 print(f"{lab:11s} {T0:6d} {what:>13s} {np.median(c):8.2f} "
                       f"{np.percentile(c, 90):8.2f} {np.median(w):8.2f}")
+        # the same pairs with each learner timed alone (one after the other, same data): no
+        # other learner's work between two calls evicts its caches
+        for lab, mode, cd in variants:
+            for T0 in args.T0:
+                L = _learner(pred, T0, mode, cd, rows)
+                c, w = _time_steps({(lab, T0): L}, rows, max(args.T0) + 500, args.calls,
+                                   "update+alpha")[(lab, T0)]
+                med[(lab, T0, "alone")] = np.median(c)
+                print(f"{lab:11s} {T0:6d} {'alone u+a':>13s} {np.median(c):8.2f} "
+                      f"{np.percentile(c, 90):8.2f} {np.median(w):8.2f}")
         if len(args.T0) >= 2:
             lo, hi = min(args.T0), max(args.T0)
             for lab, _, _ in variants:
                 r = med[(lab, hi, "update+alpha")] / med[(lab, lo, "update+alpha")]
-                print(f"ratio update+alpha T0={hi} / T0={lo}, {lab}: {r:.3f}")
+                ra = med[(lab, hi, "alone")] / med[(lab, lo, "alone")]
+                print(f"ratio update+alpha T0={hi} / T0={lo}, {lab}: {r:.3f} interleaved, "
+                      f"{ra:.3f} alone")
         print(f"\n== run {run}: ambiguity_set(d) after an update, medians over "
               f"{args.amb_calls} calls ==")
         print(f"{'learner':11s} {'T0':>6s} {'CPU med us':>10s} {'CPU p90 us':>10s} "
               f"{'wall med us':>11s}")
-        learners = {(lab, T0): _learner(pred, T0, mode, False, rows)
-                    for lab, mode, _ in variants if lab != "default+cd" for T0 in args.amb_T0}
+        learners = {(lab, T0): _learner(pred, T0, mode, None, rows)
+                    for lab, mode, cd in variants if cd is None for T0 in args.amb_T0}
         res = _time_ambiguity(learners, rows, max(args.amb_T0) + 500, args.amb_calls)
         for (lab, T0), (c, w) in res.items():
             print(f"{lab:11s} {T0:6d} {np.median(c):10.1f} {np.percentile(c, 90):10.1f} "
+                  f"{np.median(w):11.1f}")
+        print("same, each learner timed alone:")
+        for key, L in learners.items():
+            c, w = _time_ambiguity({key: L}, rows, max(args.amb_T0) + 500 + args.amb_calls,
+                                   args.amb_calls)[key]
+            print(f"{key[0]:11s} {key[1]:6d} {np.median(c):10.1f} {np.percentile(c, 90):10.1f} "
                   f"{np.median(w):11.1f}")
 
 

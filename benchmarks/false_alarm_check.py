@@ -29,7 +29,7 @@ import sys
 import tempfile
 import time
 from collections import defaultdict
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from scipy.stats import binom
@@ -101,21 +101,25 @@ def main() -> int:
     print(f"machine: {platform.platform()} | cpu_count={os.cpu_count()} | python "
           f"{platform.python_version()} | load avg {os.getloadavg()[0]:.2f}")
     print(f"paths {args.paths}, offsets {args.first}..{args.first + args.offsets - 1}, "
-          f"{args.workers} workers, per-test level {args.level}")
+          f"{args.workers} workers, per-test level {args.level}", flush=True)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         (Path(tmp) / "_drmpc_fa_plugin.py").write_text(PLUGIN)
         jobs = [(k, args.paths, tmp, args.timeout)
                 for k in range(args.first, args.first + args.offsets)]
+        runs = []
         with ProcessPoolExecutor(max_workers=args.workers) as pool:
-            runs = list(pool.map(_run_offset, jobs))
+            for fut in as_completed([pool.submit(_run_offset, job) for job in jobs]):
+                r = fut.result()
+                runs.append(r)
+                print(f"  offset {r['offset']:3d}: exit {r['code']}, {r['wall']:.0f} s, "
+                      f"{r['tail']}", flush=True)
     stated: dict[str, float] = {}
     counts: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
     for r in runs:
         stated.update(r["stated"])
         for node, outcome in r["outcome"].items():
             counts[node][outcome] += 1
-        print(f"  offset {r['offset']:3d}: exit {r['code']}, {r['wall']:.0f} s, {r['tail']}")
     if not stated:
         print("no statistical test collected")
         return 0

@@ -336,6 +336,29 @@ class DefaultEstimator:
         self.n_sums = self.n_stat + self.q * n
         self.extra_width = 0
         self._diag = [idx for idx, (a, b) in enumerate(self._pairs) if a == b]
+        if self.q == 2 and n == 3:          # the unicycle's shape: the unrolled hot-path copy
+            self.terms = self._terms_q2_n3  # type: ignore[method-assign]
+
+    @staticmethod
+    def _terms_q2_n3(F: list[float], xn: list[float]) -> tuple[tuple[float, ...], None]:
+        """Compute :meth:`terms` unrolled for p = 3, n = 3 (the unicycle).
+
+        Deliberate hot-path copy of the general loop: the same operations in the same order,
+        so bit-identical (tested); 0.4 us instead of 3 us.
+        """
+        f0, f1, f2, a0, a1, a2, b0, b1, b2 = F
+        a0 -= f0
+        a1 -= f1
+        a2 -= f2
+        b0 -= f0
+        b1 -= f1
+        b2 -= f2
+        z0 = xn[0] - f0
+        z1 = xn[1] - f1
+        z2 = xn[2] - f2
+        return ((a0 * a0 + a1 * a1 + a2 * a2, a0 * b0 + a1 * b1 + a2 * b2,
+                 b0 * b0 + b1 * b1 + b2 * b2, a0 * z0 + a1 * z1 + a2 * z2,
+                 b0 * z0 + b1 * z1 + b2 * z2, a0, a1, a2, b0, b1, b2), None)
 
     def terms(self, F: list[float], xn: list[float]) -> tuple[tuple[float, ...], None]:
         """Per-sample terms (upper triangle of G^T G, G^T z, then G), in plain floats."""

@@ -2,9 +2,12 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from learning import PLearner, unicycle_predictors
 from learning.estimators import (
+    DefaultEstimator,
     default_normal_equations,
     paper_normal_equations,
     paper_regularization,
@@ -79,3 +82,15 @@ def test_paper_estimator_satisfies_its_normal_equations():
         x = xn
     A, b = L.normal_equations()
     np.testing.assert_allclose(A @ L.alpha, b, rtol=1e-6, atol=1e-12)
+
+
+@settings(max_examples=300, deadline=None)
+@given(F=st.lists(st.floats(-1e150, 1e150), min_size=9, max_size=9),
+       xn=st.lists(st.floats(-1e150, 1e150), min_size=3, max_size=3))
+def test_unrolled_terms_for_the_unicycle_shape_are_bit_identical_to_the_general_loop(F, xn):
+    est = DefaultEstimator(3, 3, 5e-4, 0.05, 0.05, 1e-8, np.array([1.0, 0.0, 0.0]))
+    assert est.terms.__name__ == "_terms_q2_n3"
+    fast = est.terms(F, xn)[0]
+    general = DefaultEstimator.terms(est, F, xn)[0]
+    assert len(fast) == est.n_sums == 11
+    np.testing.assert_array_equal(fast, general)      # NaN (inf - inf) counts as equal
