@@ -1,6 +1,7 @@
 """Open-loop tracking with and without learning.ChangeDetection (paper's run, 5 seeds).
 
-Usage: ``python benchmarks/change_detection_tracking.py [SEEDS]`` (about a minute per seed).
+Usage: ``python benchmarks/change_detection_tracking.py [SEEDS] [VARIANTS]`` (about a minute
+per seed and variant; VARIANTS a comma-separated subset of the names below).
 
 Replicates scenarios.paper.run_paper's loop (same trajectory, same record: alpha after
 transition k vs alpha* of the zone of x_k, ambiguity set for D[k+1]) with a learner built here.
@@ -24,7 +25,11 @@ seeds = range(int(sys.argv[1]) if len(sys.argv) > 1 else 5)
 print(f"machine: {platform.platform()} | cpu_count={os.cpu_count()} | python "
       f"{platform.python_version()}")
 variants = {"off": None, "cd(locate)": ChangeDetection(),
-            "cd(keep recent)": ChangeDetection(locate=False)}
+            "cd(keep recent)": ChangeDetection(locate=False),
+            "cd(recommended: recent 50+150, chernoff)": ChangeDetection(longer=(150,),
+                                                                        bound="chernoff")}
+if len(sys.argv) > 2:                     # e.g. "off,cd(recommended: recent 50+150, chernoff)"
+    variants = {v: variants[v] for v in sys.argv[2].split(",")}
 res = {v: [] for v in variants}
 start = time.perf_counter()
 for seed in seeds:

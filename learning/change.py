@@ -43,6 +43,7 @@ from scipy.special import lambertw
 from scipy.stats import chi2
 
 from learning.errors import ConfigurationError
+from robots.validation import integer, probability
 
 __all__ = ["ChangeDetection", "ChowDetector", "chow_statistic", "chow_threshold",
            "locate_change"]
@@ -84,17 +85,10 @@ class ChangeDetection:
     bound: str = "hkz"
 
     def __post_init__(self) -> None:
-        for name in ("recent", "every"):
-            v = getattr(self, name)
-            if v is None and name == "every":
-                continue
-            if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 1:
-                raise ConfigurationError(f"ChangeDetection.{name} must be a positive integer, "
-                                         f"got {v!r}")
-        lv = self.level
-        if (isinstance(lv, bool) or not isinstance(lv, numbers.Real)
-                or not (0.0 < float(lv) < 1.0)):
-            raise ConfigurationError(f"ChangeDetection.level must lie in (0, 1), got {lv!r}")
+        integer(self.recent, "ChangeDetection.recent", low=1)
+        if self.every is not None:
+            integer(self.every, "ChangeDetection.every", low=1)
+        probability(self.level, "ChangeDetection.level")
         if not isinstance(self.locate, bool):
             raise ConfigurationError(f"ChangeDetection.locate must be a bool, got "
                                      f"{self.locate!r}")
