@@ -435,9 +435,11 @@ class PLearner:
         T = len(self._window)
         q = self.p - 1
         basis = np.vstack([-np.ones((1, q)), np.eye(q)])
-        if T == 0 or not sol.identifiable or q == 0:
+        if q == 0:            # one predictor: alpha = alpha* = (1,), the set is a point
+            return ParameterConfidence(sol.alpha, basis, np.zeros((0, 0)), 0.0, delta, T)
+        if T == 0 or not sol.identifiable:
             return ParameterConfidence(sol.alpha, basis, np.zeros((q, q)), math.inf, delta, T,
-                                       identifiable=q == 0)
+                                       identifiable=False)
         shape, radius = self._est.ellipsoid(  # type: ignore[union-attr]
             self._window.sums(), T, delta)
         return ParameterConfidence(sol.alpha, basis, shape, radius, delta, T)

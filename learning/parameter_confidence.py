@@ -147,7 +147,7 @@ class ParameterConfidence:
         a = a[0]
         if abs(a.sum() - 1.0) > 1e-9:
             return math.inf
-        if not self.identifiable:
+        if not self.identifiable or self.basis.shape[1] == 0:
             return 0.0
         u = a[1:] - self.alpha[1:]
         return float(math.sqrt(max(float(u @ self.shape @ u), 0.0)) / self.radius)

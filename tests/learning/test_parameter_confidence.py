@@ -115,3 +115,15 @@ def test_the_ellipsoid_covers_alpha_star_and_is_not_inflated_monte_carlo(sim, se
     misses = int(np.sum(dist > 1.0))
     assert misses <= binom.ppf(1 - 1e-3, N, delta), (misses, np.sort(dist)[-5:])
     assert np.quantile(dist, 0.9) >= 0.25, np.quantile(dist, [0.5, 0.9])
+
+
+def test_a_single_predictor_gives_a_point():
+    from learning import FunctionPredictors
+
+    pred = FunctionPredictors((lambda t, x, d: x,), n=2, m=1)
+    L = PLearner(pred, T0=5)
+    for k in range(6):
+        L.update(np.array([k, 0.0]), np.zeros(1), np.array([k + 1e-3, 0.0]))
+    pc = L.parameter_confidence()
+    assert pc.support(np.array([3.0])) == 0.0 and pc.contains(np.array([1.0]))
+    assert pc.distance(np.array([1.0])) == 0.0 and not pc.contains(np.array([0.5]))
