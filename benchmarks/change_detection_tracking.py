@@ -26,9 +26,12 @@ print(f"machine: {platform.platform()} | cpu_count={os.cpu_count()} | python "
       f"{platform.python_version()}")
 variants = {"off": None, "cd(locate)": ChangeDetection(),
             "cd(keep recent)": ChangeDetection(locate=False),
-            "cd(recommended: recent 50+150, chernoff)": ChangeDetection(longer=(150,),
-                                                                        bound="chernoff")}
-if len(sys.argv) > 2:                     # e.g. "off,cd(recommended: recent 50+150, chernoff)"
+            # recent 50 and 150, Chernoff threshold (docs/learning.md)
+            "cd(recommended)": ChangeDetection(longer=(150,), bound="chernoff")}
+if len(sys.argv) > 2:                     # e.g. "off,cd(recommended)"
+    unknown = set(sys.argv[2].split(",")) - set(variants)
+    if unknown:
+        sys.exit(f"unknown variants {sorted(unknown)}; choose among {sorted(variants)}")
     variants = {v: variants[v] for v in sys.argv[2].split(",")}
 res = {v: [] for v in variants}
 start = time.perf_counter()
