@@ -1,7 +1,7 @@
 """Open-loop tracking with and without learning.ChangeDetection (paper's run, 5 seeds).
 
-Usage: ``python benchmarks/change_detection_tracking.py [SEEDS] [VARIANTS]`` (about a minute
-per seed and variant; VARIANTS a comma-separated subset of the names below).
+Usage: ``python benchmarks/change_detection_tracking.py [SEEDS] [VARIANTS]`` (about a second
+per seed and variant on a quiet machine; VARIANTS a comma-separated subset of the names below).
 
 Replicates scenarios.paper.run_paper's loop (same trajectory, same record: alpha after
 transition k vs alpha* of the zone of x_k, ambiguity set for D[k+1]) with a learner built here.
