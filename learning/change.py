@@ -311,6 +311,10 @@ class ChowDetector:
         self.interval = config.interval
         per_length = float(config.level) / len(self.lengths)
         self.threshold = chow_threshold(q, per_length, config.bound) * sigma * sigma
+        # the statistic is compared as stat / sigma / sigma / base, which stays finite (or
+        # becomes +inf, i.e. fires) where sigma^2 underflows to 0 (tiny sigma in the schema)
+        self._sigma = float(sigma)
+        self._base = chow_threshold(q, per_length, config.bound)
         self.last_statistic = math.nan
         self.last_ratio = math.nan
         self.fired_length = self.lengths[0]
@@ -385,7 +389,7 @@ class ChowDetector:
             if stat is None:
                 continue
             tested = True
-            rr = stat / self.threshold
+            rr = stat / self._sigma / self._sigma / self._base
             if rr > ratio:
                 ratio, fired = rr, r
                 self.last_statistic = stat
