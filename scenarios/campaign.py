@@ -22,6 +22,7 @@ tests and single runs).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
@@ -335,6 +336,25 @@ WORKER_LOG = "workers.log"
 """File (in the campaign folder) that receives the local workers' stderr."""
 
 
+@contextlib.contextmanager
+def _stderr_to(log_path: Path):
+    """Point this process's stderr (file descriptor 2) at ``log_path`` for the block.
+
+    Dask's nannies live in this process and log to stderr while a cluster starts or closes
+    (on Ctrl-C, with tracebacks of cancelled tasks); those lines belong in the workers' log.
+    """
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with open(log_path, "ab") as log:
+        os.dup2(log.fileno(), 2)
+    try:
+        yield
+    finally:
+        sys.stderr.flush()
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
 def _start_local_cluster(n_workers: int, log_path: Path):
     """Start a local Dask cluster that a Ctrl-C can interrupt without tracebacks.
 
@@ -359,11 +379,7 @@ def _start_local_cluster(n_workers: int, log_path: Path):
         except BaseException as err:  # noqa: BLE001  (reported by the main thread)
             box["error"] = err
 
-    sys.stderr.flush()
-    saved = os.dup(2)
-    with open(log_path, "ab") as log:
-        os.dup2(log.fileno(), 2)
-    try:
+    with _stderr_to(log_path):
         thread = threading.Thread(target=build, name="drmpc-cluster-start", daemon=True)
         thread.start()
         try:
@@ -374,10 +390,6 @@ def _start_local_cluster(n_workers: int, log_path: Path):
             if "cluster" in box:
                 box["cluster"].close()
             raise
-    finally:
-        sys.stderr.flush()
-        os.dup2(saved, 2)
-        os.close(saved)
     if "error" in box:
         err = box["error"]
         if isinstance(err, KeyboardInterrupt):
@@ -424,10 +436,14 @@ def _run_on_dask(todo: Sequence[RunSpec], out: Path, scheduler: str | None, n_wo
             finished(spec, metrics)
         return failures
     finally:
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
+        if cluster is None:
+            if client is not None:
+                client.close()
+        else:  # closing a local cluster logs from this process's nannies: into the log
+            with _stderr_to(out / WORKER_LOG):
+                if client is not None:
+                    client.close()
+                cluster.close()
 
 
 def _specs_of(out: Path, specs: Iterable[RunSpec] | None) -> tuple[list[RunSpec], str | None]:
