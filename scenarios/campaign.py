@@ -12,6 +12,12 @@ another code version are never mixed in: the campaign refuses, or recomputes the
 ``recompute_stale=True``. Unreadable run folders are quarantined and recomputed
 (:mod:`scenarios.integrity`). Repeated runs are run and counted once.
 
+A campaign over several risk levels (``drmpc compare --betas 0.02,0.05,0.1``) runs every
+(scenario, controller, seed) at each beta as the beta variant of its scenario
+(:func:`scenarios.runspec.with_beta`): each beta has its own digest and folder, and the
+variant's ``metrics.json`` records ``controller_beta`` and ``scenario_family`` for the
+risk-performance frontier (:mod:`scenarios.frontier`).
+
 Each run can have a wall-time limit; a run past it is recorded as timed out (it appears in
 the tables as such) and is retried only under a larger limit.
 
@@ -50,8 +56,8 @@ from scenarios.integrity import (
 )
 from scenarios.runspec import RunSpec, dedupe, plan_runs, resolve, run_dir
 
-__all__ = ["MAX_SEEDS", "RunSpec", "load_run_metrics", "parse_seeds", "plan_runs",
-           "run_campaign", "run_dir", "run_one", "write_summary"]
+__all__ = ["MAX_BETAS", "MAX_SEEDS", "RunSpec", "load_run_metrics", "parse_betas",
+           "parse_seeds", "plan_runs", "run_campaign", "run_dir", "run_one", "write_summary"]
 
 log = logging.getLogger(__name__)
 
@@ -63,17 +69,23 @@ artefacts (at least nothing, at most anything) into ``directory``. It may call
 MAX_SEEDS = 100_000
 """Most seeds one ``--seeds`` argument may name (the list is built in memory)."""
 
+MAX_BETAS = 100
+"""Most risk levels one ``--betas`` argument may name (each multiplies the campaign)."""
+
 
 def default_run_function(spec: RunSpec, directory: Path) -> dict[str, Any]:
     """Run one closed loop and save its arrays (no figures) into ``directory``."""
     from scenarios.closed_loop import run_scenario
     from scenarios.evaluation import run_metrics
+    from scenarios.runspec import with_beta
     from scenarios.timeout import progress_check
     from scenarios.versioning import scenario_digest
 
     scenario = spec.config
     if scenario is None:  # a spec read back from a manifest: the file must be unchanged
         scenario = load_scenario(spec.scenario)
+        if spec.beta is not None:
+            scenario = with_beta(scenario, spec.beta)
         if spec.digest is not None and scenario_digest(scenario) != spec.digest:
             raise CampaignError(f"{spec.scenario}: changed since the campaign was planned")
     result = run_scenario(scenario, spec.controller, spec.seed, progress=progress_check)
@@ -157,6 +169,9 @@ def run_one(spec: RunSpec, out: str | Path, run_function: RunFunction | None = N
         metrics["seed"] = spec.seed
         metrics["scenario_digest"] = spec.key[0]
         metrics["code_version"] = version
+        if spec.beta is not None:  # a beta variant: where it belongs on the frontier
+            metrics["controller_beta"] = float(spec.beta)
+            metrics["scenario_family"] = spec.family
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2))
         if final.exists():
             again = _stored(final, spec, version, wall_limit)
@@ -217,6 +232,40 @@ def parse_seeds(text: str) -> list[int]:
     if any(s < 0 for s in seeds):
         raise CampaignError(f"--seeds {raw!r}: seeds must be non-negative")
     return seeds
+
+
+def parse_betas(text: str) -> list[float]:
+    """Parse ``--betas``: comma-separated risk levels in (0, 1), e.g. ``"0.02,0.05,0.1"``.
+
+    Repeated values are kept here (the campaign drops them with a warning).
+
+    Raises
+    ------
+    CampaignError
+        If the text names no beta, more than :data:`MAX_BETAS`, or one that is not a
+        number strictly between 0 and 1.
+    """
+    import math
+
+    parts = [p.strip() for p in text.split(",")]
+    parts = [p for p in parts if p]
+    form = "expected comma-separated risk levels in (0, 1), e.g. --betas 0.02,0.05,0.1"
+    if not parts:
+        raise CampaignError(f"--betas {text!r}: names no beta ({form})")
+    if len(parts) > MAX_BETAS:
+        raise CampaignError(f"--betas: {len(parts)} values, more than {MAX_BETAS}")
+    betas = []
+    for part in parts:
+        try:
+            beta = float(part)
+        except ValueError:
+            raise CampaignError(f"--betas {text!r}: {part!r} is not a number ({form})"
+                                ) from None
+        if not (math.isfinite(beta) and 0.0 < beta < 1.0):
+            raise CampaignError(f"--betas {text!r}: {part} is not strictly between 0 and 1 "
+                                "(beta is the probability a chance constraint may be violated)")
+        betas.append(beta)
+    return betas
 
 
 def _stale_message(out: Path, stale: Sequence[tuple[RunSpec, str]], version: str) -> str:

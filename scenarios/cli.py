@@ -409,6 +409,17 @@ def _count(value: Any, n: Any) -> str:
         return "–"
 
 
+def _frontiers(out: Path, specs) -> dict:
+    """Frontier tables of the campaign's families of beta variants (empty if none)."""
+    from scenarios.campaign import load_run_metrics
+    from scenarios.frontier import families, frontier_table
+
+    if not any(getattr(s, "beta", None) is not None for s in specs):
+        return {}
+    rows = load_run_metrics(out, specs)
+    return {family: frontier_table(rows, family) for family in families(rows)}
+
+
 def _write_comparison_outputs(out: Path, specs, console, as_json: bool = False) -> None:
     """Comparison table, first-seed figures and report of a finished campaign."""
     from rich.table import Table
@@ -424,10 +435,15 @@ def _write_comparison_outputs(out: Path, specs, console, as_json: bool = False) 
              "comparison_csv": str((out / "comparison.csv").resolve()),
              "summary_csv": str((out / "summary.csv").resolve()),
              "figures": {k: str(Path(d).resolve()) for k, d in figure_dirs.items()}}
+    frontiers = _frontiers(out, specs)
+    if frontiers:
+        files["frontier_figures"] = {f: str((out / f"frontier_{f}.png").resolve())
+                                     for f in frontiers}
     if as_json:
         _print_json({"out": str(out.resolve()), "code_version": code_version(),
                      "runs": len(specs),
                      "comparison": table.to_dict(orient="records") if not table.empty else [],
+                     "frontier": {f: t.to_dict(orient="records") for f, t in frontiers.items()},
                      "files": files})
         return
     if table.empty:
@@ -462,6 +478,21 @@ def _write_comparison_outputs(out: Path, specs, console, as_json: bool = False) 
                 cells.append(str(int(r.get("timed_out", 0) or 0)))
             show.add_row(*cells)
         console.print(show)
+    for family, g in frontiers.items():
+        show = Table(title=f"{family}: risk-performance frontier (report.md, report.html)")
+        for head in ("controller", "beta", "coll.", "viol. bind. [95% CI]", "reached",
+                     "t goal s"):
+            show.add_column(head, justify="left" if head == "controller" else "right",
+                            no_wrap=True)
+        for _, r in g.iterrows():
+            rate = r["binding_violation_rate"]
+            viol = "–" if rate != rate else f"{rate:.3f} {r['binding_violation_ci']}"
+            ttg = r["time_to_goal_median"]
+            show.add_row(r["controller"], f"{r['beta']:g}",
+                         _count(r["collision_rate"], r["n_runs"]), viol,
+                         _count(r["reached_rate"], r["n_runs"]),
+                         "–" if ttg != ttg else f"{ttg:.2f}")
+        console.print(show)
     console.print("coll.: runs with any body penetration; max viol.: per-step violation rate "
                   "of the worst chance constraint; viol. bind.: the same on steps where the "
                   "plan rode the constraint; Δ length: paired median vs nominal.")
@@ -486,7 +517,10 @@ def _write_comparison_outputs(out: Path, specs, console, as_json: bool = False) 
     "Writes summary.csv (one row per run), comparison.md and comparison.csv (pooled per "
     "controller, Wilson 95% intervals), report.md with the rate plots, campaign.json (the "
     "runs of this campaign, for `drmpc report`) and OUT/figures/<scenario>/ (map with every "
-    "controller's path, clearance, solve-time histogram, for the first seed)."))
+    "controller's path, clearance, solve-time histogram, for the first seed). With --betas the "
+    "report adds, per scenario, the risk-performance frontier: collision rate, violation "
+    "rate when binding and time to goal against beta for each controller "
+    "(frontier_<scenario>.png and a table)."))
 def compare_command(
     scenario: Annotated[list[str] | None, typer.Argument(
         help=_SCENARIO_HELP + " Several may be given.")] = None,
@@ -496,6 +530,11 @@ def compare_command(
     seeds: Annotated[str, typer.Option(
         "--seeds", help="Seeds: a count (10 = seeds 0..9), a range (10:20) or a list (1,5,7).")
     ] = "10",
+    betas: Annotated[str | None, typer.Option(
+        "--betas", help="Risk levels, comma-separated (0.02,0.05,0.1): every run is made at "
+        "each, as a variant of its scenario with controller.beta replaced (named "
+        "<scenario>-beta<beta>, its own runs), with the same seeds; the report adds the "
+        "risk-performance frontier. Default: each scenario's own beta.")] = None,
     out: Annotated[Path, typer.Option("--out", "-o", help="Campaign directory.")] = Path(
         "results/compare"),
     scheduler: Annotated[str | None, typer.Option(
@@ -530,7 +569,7 @@ def compare_command(
     )
 
     from scenarios.build import check_buildable
-    from scenarios.campaign import parse_seeds, plan_runs, run_campaign
+    from scenarios.campaign import parse_betas, parse_seeds, plan_runs, run_campaign
     from scenarios.errors import CampaignError, ScenarioPackageError
     from scenarios.library import DEFAULT_SCENARIO
     from scenarios.preflight import (
@@ -547,11 +586,12 @@ def compare_command(
     try:
         ctrl_names = parse_controllers(controllers)
         seed_list = parse_seeds(seeds)
+        beta_list = None if betas is None else parse_betas(betas)
         if not (math.isfinite(run_timeout) and run_timeout >= 0):
             raise CampaignError(f"--run-timeout {run_timeout}: give seconds >= 0 (0: none)")
         if remote:
             parse_scheduler(scheduler)
-        specs = plan_runs(names, ctrl_names, seed_list)
+        specs = plan_runs(names, ctrl_names, seed_list, beta_list)
         configs = {s.key[0]: s.config for s in specs}
         for config in configs.values():
             check_buildable(config, sorted(set(ctrl_names)))

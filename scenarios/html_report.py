@@ -195,9 +195,9 @@ def calibration_section(view: CampaignView) -> ReportSection | None:
 def frontier_section(view: CampaignView) -> ReportSection | None:
     """Slot (issue 7): the risk-performance frontier of a campaign over several betas.
 
-    Expected: collision rate, violation rate and time to goal against beta for each
-    controller, from campaigns run with ``drmpc compare ... --betas 0.02,0.05,0.1`` (the
-    runs' metrics then carry their beta). Today a campaign has one beta.
+    Collision rate, violation rate when binding and time to goal against beta for each
+    controller, from campaigns run with ``drmpc compare ... --betas 0.02,0.05,0.1``: see
+    :func:`scenarios.frontier.frontier_section`.
 
     Parameters
     ----------
@@ -206,9 +206,11 @@ def frontier_section(view: CampaignView) -> ReportSection | None:
     Returns
     -------
     ReportSection or None
-        None: the block is left out of the page.
+        None: the block is left out of the page (a scenario that is no beta variant).
     """
-    return None
+    from scenarios.frontier import frontier_section as section
+
+    return section(view)
 
 
 SLOTS: tuple[Callable[[CampaignView], ReportSection | None], ...] = (

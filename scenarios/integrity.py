@@ -313,7 +313,8 @@ def write_manifest(out: Path, specs: Sequence[RunSpec], code_version: str,
         "format": MANIFEST_FORMAT, "code_version": code_version, "wall_limit": wall_limit,
         "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "runs": [{"scenario": s.scenario, "name": s.scenario_label, "digest": s.key[0],
-                  "controller": s.controller, "seed": s.seed} for s in specs],
+                  "controller": s.controller, "seed": s.seed}
+                 | ({} if s.beta is None else {"beta": s.beta}) for s in specs],
     }
     write_json_atomic(Path(out) / MANIFEST, data)
 
@@ -335,7 +336,9 @@ def read_manifest(out: str | Path) -> Manifest | None:
             raise ResultFormatError(f"{path}: not a campaign manifest of format "
                                     f"{MANIFEST_FORMAT}")
         specs = [RunSpec(str(r["scenario"]), str(r["controller"]), int(r["seed"]),
-                         digest=str(r["digest"]), name=str(r["name"])) for r in data["runs"]]
+                         digest=str(r["digest"]), name=str(r["name"]),
+                         beta=None if r.get("beta") is None else float(r["beta"]))
+                 for r in data["runs"]]
         limit = data.get("wall_limit")
         return Manifest(specs, str(data["code_version"]),
                         float(limit) if isinstance(limit, int | float) else None)
@@ -368,8 +371,10 @@ def discover_specs(out: str | Path) -> Manifest:
             else:
                 log.warning("skipped unreadable run: %s", err)
             continue
+        beta = m.get("controller_beta") if "scenario_family" in m else None
         specs.append(RunSpec(m["scenario"], m["controller"], m["seed"],
-                             digest=m["scenario_digest"], name=m["scenario"]))
+                             digest=m["scenario_digest"], name=m["scenario"],
+                             beta=float(beta) if isinstance(beta, int | float) else None))
         versions.add(m["code_version"])
         names.setdefault(m["scenario"], set()).add(m["scenario_digest"])
     if legacy:

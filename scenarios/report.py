@@ -274,6 +274,9 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
         "interval is optimistic); *violation rate when binding* = the same restricted to the "
         "steps where the planned stage-1 position was on the constraint (the controller "
         "relied on it); *paired Δ* = median over seeds of (controller − nominal).", ""]
+    from scenarios.frontier import frontier_markdown  # campaigns over several betas
+
+    lines += frontier_markdown(out, rows)
     for scenario, g in table.groupby("scenario", sort=False):
         lines += [f"## {scenario}", ""]
         lines += summary_lines(g, beta)
@@ -336,7 +339,7 @@ def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str
     for spec in specs:
         by_scenario.setdefault(spec.scenario_label, []).append(spec)
     figure_dirs: dict[str, Path] = {}
-    beta = None
+    betas = set()
     for label, group in by_scenario.items():
         first_seed = min(s.seed for s in group)
         results = []
@@ -347,9 +350,10 @@ def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str
                 except ResultFormatError:
                     continue
         if results:
-            beta = results[0].beta
+            betas.add(results[0].beta)
             figure_dirs[label] = out / "figures" / label
             save_comparison_figures(results, figure_dirs[label])
+    beta = betas.pop() if len(betas) == 1 else None  # several (--betas): the frontier's
     report = write_report(out, rows, table, figure_dirs, machine, beta)
     write_html_report(out, rows, table, figure_dirs, machine, beta)
     return table, report, figure_dirs

@@ -10,6 +10,13 @@ files with the same stem but different contents are different runs. The run is s
     <out>/runs/<name>-<digest[:12]>/<controller>/seed_<seed>/
 
 so editing a scenario file gives its runs a new folder instead of serving the old ones.
+
+A run may ask for a *beta variant* of its scenario (``RunSpec(..., beta=0.02)``, what ``drmpc
+compare --betas`` plans): the scenario with ``controller.beta`` replaced and the derived name
+``<name>-beta<beta>`` (:func:`with_beta`). The risk level is part of the scenario's content,
+so each beta has its own digest and folder, and its runs are never mixed with another
+beta's; the variants of one scenario form its *family* (:attr:`RunSpec.family`), which the
+risk-performance frontier (:mod:`scenarios.frontier`) puts side by side.
 """
 
 from __future__ import annotations
@@ -23,7 +30,8 @@ from pathlib import Path
 from scenarios.config import Scenario, load_scenario
 from scenarios.errors import CampaignError
 
-__all__ = ["DIGEST_CHARS", "RunSpec", "dedupe", "plan_runs", "resolve", "run_dir"]
+__all__ = ["BETA_SUFFIX", "DIGEST_CHARS", "RunSpec", "beta_variant_name", "dedupe",
+           "plan_runs", "resolve", "run_dir", "with_beta"]
 
 log = logging.getLogger(__name__)
 
@@ -32,6 +40,69 @@ DIGEST_CHARS = 12
 the full digest is stored in ``metrics.json`` and compared)."""
 
 _CONTROLLER_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+
+BETA_SUFFIX = "-beta"
+"""Separator of a beta variant's name: ``three_zones`` at beta 0.02 is ``three_zones-beta0.02``."""
+
+
+def beta_variant_name(name: str, beta: float) -> str:
+    """Name of the variant of scenario ``name`` at risk level ``beta``.
+
+    The beta is written as Python's shortest round-tripping ``repr`` (``0.02``, ``1e-05``),
+    so that two different betas never give the same name.
+
+    Parameters
+    ----------
+    name : str
+        The scenario's name.
+    beta : float
+        Risk level of the variant, in (0, 1).
+
+    Returns
+    -------
+    str
+        ``f"{name}-beta{beta!r}"``.
+    """
+    return f"{name}{BETA_SUFFIX}{float(beta)!r}"
+
+
+def with_beta(scenario: Scenario, beta: float) -> Scenario:
+    """Return the variant of ``scenario`` at risk level ``beta`` (validated again).
+
+    ``controller.beta`` is replaced by ``beta`` and the name by :func:`beta_variant_name`;
+    everything else (the learner's own ``beta``, the confidence of its ambiguity set,
+    included) is unchanged.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    beta : float
+        Risk level of the chance constraints, in (0, 1).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    CampaignError
+        If ``beta`` is not in (0, 1) or the derived name is not a valid scenario name (too
+        long).
+    """
+    from pydantic import ValidationError
+
+    from scenarios.config import format_validation_error
+
+    name = beta_variant_name(scenario.name, beta)
+    data = scenario.model_dump()
+    data["name"] = name
+    data["controller"]["beta"] = float(beta)
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as err:
+        raise CampaignError(f"--betas {beta!r}: the variant of scenario {scenario.name!r} is "
+                            "not a valid scenario: " + format_validation_error(err, name)
+                            + " (give the scenario a shorter name)") from None
 
 
 @dataclass(frozen=True)
@@ -53,6 +124,10 @@ class RunSpec:
     config : Scenario or None
         The validated scenario that the run executes (set by :func:`resolve`; not part of
         the spec's equality, which the digest decides).
+    beta : float or None
+        Risk level of a beta variant (:func:`with_beta`): the run executes ``scenario``
+        with ``controller.beta`` replaced by it, under the name ``<name>-beta<beta>``.
+        None: the scenario as it is.
     """
 
     scenario: str
@@ -61,6 +136,7 @@ class RunSpec:
     digest: str | None = None
     name: str | None = None
     config: Scenario | None = field(default=None, compare=False, repr=False)
+    beta: float | None = None
 
     @property
     def scenario_label(self) -> str:
@@ -68,6 +144,14 @@ class RunSpec:
         if self.name is not None:
             return self.name
         return Path(self.scenario).stem if self.scenario.endswith(".toml") else self.scenario
+
+    @property
+    def family(self) -> str:
+        """Name of the scenario the run is a beta variant of (its own name otherwise)."""
+        label = self.scenario_label
+        if self.beta is None:
+            return label
+        return label.removesuffix(beta_variant_name("", self.beta))
 
     @property
     def key(self) -> tuple[str, str, int]:
@@ -85,6 +169,12 @@ class RunSpec:
     def describe(self) -> str:
         """Return ``"<name>/<controller>/seed <seed>"`` for messages."""
         return f"{self.scenario_label}/{self.controller}/seed {self.seed}"
+
+
+def _is_variant(config: Scenario, beta: float) -> bool:
+    """Whether ``config`` already is a beta variant at ``beta`` (a spec's own ``config``)."""
+    return (config.controller.beta == float(beta)
+            and config.name.endswith(beta_variant_name("", beta)))
 
 
 def resolve(spec: RunSpec, cache: dict[str, Scenario] | None = None) -> RunSpec:
@@ -105,10 +195,15 @@ def resolve(spec: RunSpec, cache: dict[str, Scenario] | None = None) -> RunSpec:
     ScenarioError
         If the scenario cannot be loaded.
     CampaignError
-        If the controller name or the seed is not admissible.
+        If the controller name, the seed or the beta is not admissible.
     """
+    import math
+
     from scenarios.versioning import scenario_digest
 
+    if spec.beta is not None and (isinstance(spec.beta, bool) or not isinstance(
+            spec.beta, int | float) or not (math.isfinite(spec.beta) and 0.0 < spec.beta < 1.0)):
+        raise CampaignError(f"beta must be a number in (0, 1), got {spec.beta!r}")
     if not isinstance(spec.seed, int) or isinstance(spec.seed, bool) or spec.seed < 0:
         raise CampaignError(f"seed must be a non-negative integer, got {spec.seed!r}")
     if not _CONTROLLER_NAME.match(spec.controller):
@@ -124,6 +219,8 @@ def resolve(spec: RunSpec, cache: dict[str, Scenario] | None = None) -> RunSpec:
             config = load_scenario(spec.scenario)
             if cache is not None:
                 cache[spec.scenario] = config
+    if spec.beta is not None and not _is_variant(config, spec.beta):
+        config = with_beta(config, spec.beta)
     return replace(spec, digest=scenario_digest(config), name=config.name, config=config)
 
 
@@ -171,11 +268,11 @@ def _unique(values: Sequence, what: str) -> list:
     return list(seen)
 
 
-def plan_runs(scenarios: Sequence[str], controllers: Sequence[str], seeds: Sequence[int]
-              ) -> list[RunSpec]:
+def plan_runs(scenarios: Sequence[str], controllers: Sequence[str], seeds: Sequence[int],
+              betas: Sequence[float] | None = None) -> list[RunSpec]:
     """Every (scenario, controller, seed) run of a campaign, resolved, without repeats.
 
-    Repeated seeds, controllers or scenarios (also the same scenario under two names,
+    Repeated seeds, controllers, betas or scenarios (also the same scenario under two names,
     e.g. a library name and its file) are dropped with a warning.
 
     Parameters
@@ -184,11 +281,15 @@ def plan_runs(scenarios: Sequence[str], controllers: Sequence[str], seeds: Seque
         Library names or files.
     controllers : sequence of str
     seeds : sequence of int
+    betas : sequence of float, optional
+        Risk levels: every (scenario, controller, seed) runs once at each, as the beta
+        variant of its scenario (:func:`with_beta`), with the same seeds (paired). None:
+        each scenario at its own ``controller.beta``.
 
     Returns
     -------
     list of RunSpec
-        In the order scenario, controller, seed.
+        In the order scenario, beta, controller, seed.
 
     Raises
     ------
@@ -200,6 +301,8 @@ def plan_runs(scenarios: Sequence[str], controllers: Sequence[str], seeds: Seque
     scenarios = _unique(list(scenarios), "scenarios")
     controllers = _unique(list(controllers), "--controllers")
     seeds = _unique(list(seeds), "--seeds")
+    beta_list: list[float | None] = [None] if betas is None else _unique(
+        [float(b) for b in betas], "--betas")
     from scenarios.versioning import scenario_digest
 
     cache: dict[str, Scenario] = {}
@@ -214,7 +317,8 @@ def plan_runs(scenarios: Sequence[str], controllers: Sequence[str], seeds: Seque
             continue
         by_digest[digest] = s
         kept.append(s)
-    specs = [resolve(RunSpec(s, c, k), cache) for s in kept for c in controllers for k in seeds]
+    specs = [resolve(RunSpec(s, c, k, beta=b), cache) for s in kept for b in beta_list
+             for c in controllers for k in seeds]
     return dedupe(specs)
 
 
