@@ -217,7 +217,9 @@ def _text(table: pd.DataFrame) -> list[str]:
             "when binding: stage-1 chance-constraint violations on the steps where the plan "
             "rode the constraint (Wilson 95% over steps; steps of a run are correlated, so "
             "the interval is optimistic); a calibrated controller sits near, and not above, "
-            "the dashed line rate = beta. Time to goal: median over the runs that reached it."]
+            "the dashed line rate = beta. Time to goal: median over the runs that reached it. "
+            "A controller that imposes no chance constraint (nominal) runs the same at every "
+            "beta: its flat line is the reference."]
 
 
 def frontier_markdown(out: str | Path, rows: Sequence[dict[str, Any]]) -> list[str]:
