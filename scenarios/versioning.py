@@ -46,6 +46,7 @@ PRESENTATION_MODULES = (
     "scenarios/library.py",
     "scenarios/paper.py",
     "scenarios/report*.py",
+    "scenarios/html_report.py",
     "scenarios/frontier.py",
     "scenarios/plots/*",
     "scenarios/templates/*",
