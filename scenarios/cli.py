@@ -213,6 +213,22 @@ def _fail(exc: BaseException | str, code: int = EXIT_INPUT) -> typer.Exit:
     return typer.Exit(code=code)
 
 
+def _caused_by_interrupt(err: BaseException) -> bool:
+    """Whether ``err`` was raised because a Ctrl-C arrived inside a C extension.
+
+    A KeyboardInterrupt delivered while CasADi or numpy runs C code can surface as another
+    exception (e.g. ``SystemError: ... returned a result with an exception set``) whose
+    cause or context chain holds the KeyboardInterrupt.
+    """
+    seen = set()
+    while err is not None and id(err) not in seen:
+        if isinstance(err, KeyboardInterrupt):
+            return True
+        seen.add(id(err))
+        err = err.__cause__ or err.__context__
+    return False
+
+
 def _interrupted(out: Path | None) -> typer.Exit:
     where = f"; finished runs are kept in {out} and the same command resumes" if out else ""
     sys.stderr.write(f"interrupted{where}\n")
@@ -370,6 +386,10 @@ def run_command(
                                  progress=lambda j, total: bar.update(task, completed=j))
     except KeyboardInterrupt:
         raise _interrupted(None) from None
+    except Exception as err:  # a Ctrl-C inside CasADi's C code arrives as another error
+        if _caused_by_interrupt(err):
+            raise _interrupted(None) from None
+        raise
     try:
         out.mkdir(parents=True, exist_ok=True)
         result.save(out)

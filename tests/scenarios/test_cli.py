@@ -186,3 +186,23 @@ def test_report_works_when_the_name_differs_from_the_file_stem(short_scenario, t
     assert report.exit_code == 0, report.output
     assert (out / "comparison.md").read_text() == table and "another_name" in table
     assert (out / "figures" / "another_name" / "map.png").is_file()
+
+
+def test_a_ctrl_c_inside_c_code_is_recognized_through_the_exception_chain():
+    from scenarios.cli import _caused_by_interrupt
+
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as interrupt:  # what CPython does when C code returns NULL
+            raise SystemError("returned a result with an exception set") from interrupt
+    except SystemError as err:
+        assert _caused_by_interrupt(err)
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise RuntimeError("raised while handling it")  # noqa: B904 (context, not cause)
+    except RuntimeError as err:
+        assert _caused_by_interrupt(err)
+    assert not _caused_by_interrupt(ValueError("an ordinary error"))
