@@ -114,9 +114,11 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
             raise ValueError(f"{controller.spec.name}: a decision holds inputs of shape "
                              f"{np.shape(decision.inputs)}, not (m, 2) = ({m}, 2)")
         recorder.record(now, alpha, ambiguity, decision)
-        for k, d in enumerate(decision.inputs, start=k0):
-            X[k + 1] = plant.step(X[k], d)
-            if feed.learns:
+        # the period's m plant steps at once (bit-identical to m plant.step calls), then the
+        # learner sees its m transitions (the plant does not depend on the learner)
+        X[k0 + 1: k0 + m + 1] = plant.simulate(X[k0], decision.inputs)[1:]
+        if feed.learns:
+            for k, d in enumerate(decision.inputs, start=k0):
                 learner.update(X[k], d, X[k + 1])
         d_held = decision.d
         J = j + 1

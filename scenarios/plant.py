@@ -10,10 +10,16 @@ Noise reproducibility: the plant draws w from its own generator in pre-drawn blo
 whichever of :meth:`UnicyclePlant.step` and :meth:`UnicyclePlant.simulate` is called. Same
 seed and same ``noise_block`` therefore give the same noise realization w_0, w_1, ... for
 every controller, however the calls are interleaved.
+
+:meth:`UnicyclePlant.step` is the definition; :meth:`UnicyclePlant.simulate` (what the closed
+loop calls once per MPC period) computes the same steps on Python floats, in the same
+operations in the same order, so its states are bit-identical to repeated ``step`` calls
+(``tests/scenarios/test_plant.py`` checks it) at about a quarter of the cost.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -123,14 +129,23 @@ class UnicyclePlant:
         self.rng = rng
         self.noise_block = int(noise_block)
         self._block = np.empty((0, 3))
+        self._rows: list[list[float]] | None = []   # the block as floats (None: not float64)
         self._pos = 0
         self.steps_taken = 0
+
+    def _refill(self) -> None:
+        """Draw the next block of noise (the reproducibility contract: one draw per block)."""
+        self._block = self.noise.sample(self.rng, self.noise_block)
+        self._pos = 0
+        # the float rows serve simulate(); h * w of another dtype would round differently
+        # from the float64 product, so such a block is left to step()
+        is_f64 = isinstance(self._block, np.ndarray) and self._block.dtype == np.float64
+        self._rows = self._block.tolist() if is_f64 else None
 
     def next_noise(self) -> np.ndarray:
         """Return the next w of the realization (advances it), shape (3,)."""
         if self._pos >= self._block.shape[0]:
-            self._block = self.noise.sample(self.rng, self.noise_block)
-            self._pos = 0
+            self._refill()
         w = self._block[self._pos]
         self._pos += 1
         return w
@@ -168,6 +183,42 @@ class UnicyclePlant:
             raise ScenarioError(f"D must have shape (K, 2), got {D.shape}")
         X = np.empty((D.shape[0] + 1, 3))
         X[0] = x0
-        for k in range(D.shape[0]):
-            X[k + 1] = self.step(X[k], D[k])
+        if D.shape[0]:
+            X[1:] = self._steps(X[0].tolist(), D.tolist())
         return X
+
+    def _steps(self, x: list[float], D: list[list[float]]) -> list[tuple[float, float, float]]:
+        """The states after each input of D from x: :meth:`step` on Python floats.
+
+        The same floating-point operations as :meth:`step` (``robots.Unicycle.step`` with
+        ``ns = PYMATH``, the zone lookup, then ``+ h * w``) in the same order, so the same
+        bits, without numpy temporaries. Advances the noise realization by ``len(D)`` rows.
+        """
+        robot = self.params.robot
+        h, r, R = robot.h, robot.r, robot.R
+        k1 = 0.5 * r           # body_speeds: u1 = 0.5 r (v_l + v_r + e1)
+        k2 = 0.5 * r / R       #              u2 = 0.5 r / R (v_l - v_r + e2)
+        hw = self.params.h
+        e_xy = self.zones.e_xy
+        cos, sin = math.cos, math.sin
+        px, py, th = x
+        out = []
+        for d0, d1 in D:
+            if self._pos >= self._block.shape[0]:
+                self._refill()
+            rows = self._rows
+            if rows is None:   # noise of another dtype: the definition, step by step
+                nxt = self.step(np.array((px, py, th)), np.array((d0, d1))).tolist()
+                px, py, th = nxt
+                out.append((px, py, th))
+                continue
+            w0, w1, w2 = rows[self._pos]
+            self._pos += 1
+            self.steps_taken += 1
+            e0, e1 = e_xy(px, py)
+            u1 = k1 * (d0 + d1 + e0)
+            u2 = k2 * (d0 - d1 + e1)
+            px, py, th = (px + h * cos(th) * u1 + hw * w0, py + h * sin(th) * u1 + hw * w1,
+                          th - h * u2 + hw * w2)
+            out.append((px, py, th))
+        return out

@@ -132,10 +132,14 @@ class ZoneMap:
 
     zones: tuple[Zone, ...]
     default_e: tuple[float, float] = (0.0, 0.0)
+    _lookup: tuple[tuple[float, float, float, float, bool, Zone], ...] = field(
+        init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "zones", tuple(self.zones))
         object.__setattr__(self, "default_e", tuple(float(v) for v in self.default_e))
+        object.__setattr__(self, "_lookup", tuple((*z._bbox, z._is_box, z)
+                                                  for z in self.zones))
 
     def zone_at(self, p: Sequence[float]) -> Zone | None:
         """First zone containing p (metres), or None."""
@@ -146,8 +150,21 @@ class ZoneMap:
 
     def e_at(self, p: Sequence[float]) -> np.ndarray:
         """Road parameter at p, shape (2,), rad/s."""
-        z = self.zone_at(p)
-        return np.array(z.e if z is not None else self.default_e, dtype=float)
+        return np.array(self.e_xy(float(p[0]), float(p[1])), dtype=float)
+
+    def e_xy(self, x: float, y: float) -> tuple[float, float]:
+        """:meth:`e_at` of the point ``(x, y)`` (metres) as two floats, rad/s.
+
+        The plant's lookup at every step: the bounding-box test of :meth:`Zone.contains`
+        inlined (the same comparisons in the same order, so the same answer), then the
+        polygon test for a zone that is not an axis-aligned rectangle.
+        """
+        for x0, x1, y0, y1, box, zone in self._lookup:
+            if x < x0 or x > x1 or y < y0 or y > y1:
+                continue
+            if box or zone.contains((x, y)):
+                return zone.e
+        return self.default_e
 
     def index_at(self, points: np.ndarray) -> np.ndarray:
         """Index of the first zone containing each point (-1: none), vectorized.

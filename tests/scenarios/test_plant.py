@@ -78,3 +78,84 @@ def test_open_loop_run_visits_each_zone_for_at_least_three_seconds():
     names = np.array([zm.zone_at(x[:2]).name for x in X[:-1]])
     for name in ("slippery", "sandy", "smooth"):
         assert np.sum(names == name) * 1e-3 >= 3.0
+
+
+def _stepwise(plant, x0, D):
+    """The definition: one ``step`` per input (what ``simulate`` must reproduce bit for bit)."""
+    X = [np.asarray(x0, dtype=float)]
+    for d in D:
+        X.append(plant.step(X[-1], d))
+    return np.array(X)
+
+
+def _float32_noise():
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class Float32Noise:   # a user's law drawing float32: h * w then rounds in float32
+        n: int = 3
+        subgaussian_sigma: float = 0.5
+        std: float = 0.5
+
+        def sample(self, rng, size):
+            return (0.5 * rng.standard_normal((size, self.n))).astype(np.float32)
+
+    return Float32Noise()
+
+
+def test_simulate_is_bit_identical_to_stepping_over_every_kind_of_zone_and_noise():
+    from scenarios.noise import MixtureNoise, UniformNoise
+    from scenarios.zones import Zone
+
+    tri = Zone("tri", (4.0, 1.0), np.array([[0.5, -1.0], [3.0, -1.0], [1.8, 1.2]]))
+    box = Zone.rectangle("box", (-6.0, 0.5), 2.0, 6.0, -2.0, 2.0)   # overlaps tri: tri wins
+    zone_maps = [(paper_zone_map(), 8.0), (ZoneMap((tri, box), default_e=(0.5, -0.25)), 0.2),
+                 (ZoneMap(()), 0.0)]
+    noises = [paper_noise(), GaussianNoise(0.7), UniformNoise(0.3),
+              MixtureNoise((GaussianNoise(0.2), GaussianNoise(1.5)), (0.9, 0.1)),
+              _float32_noise()]
+    rng = np.random.default_rng(0)
+    D = np.column_stack([10 + 3 * rng.standard_normal(2600), 10 + 3 * rng.standard_normal(2600)])
+    visited = set()
+    for zones, start in zone_maps:
+        for noise in noises:
+            for block in ((1, 7, 1024) if noise is noises[0] else (1024,)):
+                fast = _plant(seed=4, noise=noise, zones=zones, noise_block=block)
+                slow = _plant(seed=4, noise=noise, zones=zones, noise_block=block)
+                x0 = np.array([start, -0.4, 0.1])
+                X = fast.simulate(x0, D)
+                np.testing.assert_array_equal(X, _stepwise(slow, x0, D))
+                assert fast.steps_taken == slow.steps_taken == len(D)
+                np.testing.assert_array_equal(fast.next_noise(), slow.next_noise())
+                visited |= {getattr(zones.zone_at(p), "name", None) for p in X[:, :2]}
+    assert {"tri", "box", None, "sandy", "smooth"} <= visited
+
+
+def test_simulate_in_pieces_equals_one_simulate_and_handles_empty_input():
+    D = paper_wheel_plan(2500)
+    whole = _plant(seed=2).simulate(np.zeros(3), D)
+    p = _plant(seed=2)
+    x, parts = np.zeros(3), [np.zeros((1, 3))]
+    for k0 in range(0, 2500, 50):   # one MPC period at a time, as the closed loop does
+        X = p.simulate(x, D[k0:k0 + 50])
+        parts.append(X[1:])
+        x = X[-1]
+    np.testing.assert_array_equal(np.concatenate(parts), whole)
+    empty = _plant(seed=2).simulate(np.ones(3), np.zeros((0, 2)))
+    np.testing.assert_array_equal(empty, np.ones((1, 3)))
+
+
+def test_zone_lookup_e_xy_agrees_with_zone_at_on_edges_vertices_and_outside():
+    from scenarios.zones import Zone
+
+    tri = Zone("tri", (4.0, 1.0), np.array([[0.0, 0.0], [2.0, 0.0], [1.0, 1.0]]))
+    box = Zone.rectangle("box", (-6.0, 0.0), 1.0, 3.0, -1.0, 0.5)
+    zm = ZoneMap((tri, box), default_e=(0.25, 0.5))
+    pts = [(0.0, 0.0), (2.0, 0.0), (1.0, 1.0), (0.5, 0.5), (1.5, 0.5), (1.0, 0.2), (3.0, 0.5),
+           (3.0, -1.0), (2.5, 0.75), (-1.0, 0.0), (3.0000001, 0.0), (1.0, -1.0)]
+    rng = np.random.default_rng(1)
+    pts += [tuple(p) for p in rng.uniform(-0.5, 3.5, (400, 2))]
+    for x, y in pts:
+        z = zm.zone_at((x, y))
+        assert zm.e_xy(x, y) == (z.e if z is not None else zm.default_e)
+        np.testing.assert_array_equal(zm.e_at((x, y)), np.array(zm.e_xy(x, y)))
