@@ -1,66 +1,202 @@
-"""Wall time of 10 s of simulated driving with the DR-MPC (target: <= 2 s, RTF <= 0.2).
+"""CPU and wall time of 10 s of simulated driving, and where the CPU goes.
+
+Target (issue 10): the DR-MPC closed loop on ``three_zones`` costs <= 0.05 s of CPU per
+simulated second, learner, plant and recording included.
 
 10 s at h = 1 ms and a 50 ms MPC period: 10,000 plant steps, 10,000 learner updates and
-200 MPC periods (the first is the warm-up period with d = 0, so 199 solves). The default
-scenario is run for exactly 10 s (``stop_at_goal`` off: after the goal the controller keeps
-solving to hold it). The controller is built once, outside the timed region, as in a
-campaign. Usage::
+200 MPC periods (the first is the warm-up period with d = 0, so 199 solves). The scenario is
+run for exactly 10 s (``stop_at_goal`` off: after the goal the controller keeps solving to
+hold it). The controller is built once, outside the timed region, as in a campaign.
+
+For each seed the script runs the closed loop twice:
+
+1. as shipped, timed as a whole: CPU time of the thread (``time.thread_time``) next to wall
+   time (``time.perf_counter``); the headline figure;
+2. instrumented, for the breakdown: the feed's calls (``alpha`` and the ambiguity set: the
+   learner's reads), the controller's ``solve``, the rest of the policy (the reference), the
+   recorder (``record`` at every instant and ``finish``) and the plant
+   (``UnicyclePlant.simulate``, one call per period) are timed by wrappers (about 1 us each,
+   about 1,000 calls per run); the learner's ``update`` (10,000 calls) is timed by replaying
+   the run's transitions through a fresh learner, so that no per-step timer disturbs it;
+   ``other`` is the instrumented run's CPU minus the parts (the loop itself, the instants,
+   alpha*, the zone index of the result).
+
+Usage::
 
     python benchmarks/bench_closed_loop.py [--seeds 5] [--controller drmpc]
+        [--scenario three_zones] [--seconds 10]
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import platform
 import time
+from collections import defaultdict
 
 import numpy as np
 
+from scenarios.build import build_learner, build_plant
 from scenarios.closed_loop import closed_loop
 from scenarios.config import load_scenario
 from scenarios.controllers import build_controller
 from scenarios.evaluation import run_metrics
 from scenarios.library import DEFAULT_SCENARIO
+from scenarios.recorder import Recorder
+
+# the module, not the function of the same name that the package exports
+loop_module = importlib.import_module("scenarios.closed_loop")
+cpu = time.thread_time
+wall = time.perf_counter
+
+PARTS = ("plant", "learner update", "learner reads", "solve", "reference", "record", "other")
+
+
+class _Timed:
+    """Wrap a callable: accumulate its CPU time under ``key``."""
+
+    def __init__(self, fn, key, acc):
+        self.fn, self.key, self.acc = fn, key, acc
+
+    def __call__(self, *args, **kwargs):
+        c0 = cpu()
+        try:
+            return self.fn(*args, **kwargs)
+        finally:
+            self.acc[self.key] += cpu() - c0
+
+
+def _instrumented(sc, built, seed):
+    """Run once with wrappers; return (result, {part: CPU s}, total CPU s)."""
+    acc = defaultdict(float)
+    feed, policy = built.feed, built.policy
+    ctrl = getattr(policy, "controller", None)
+    saved = []
+
+    def patch(obj, name, key):
+        saved.append((obj, name, obj.__dict__.get(name)))
+        object.__setattr__(obj, name, _Timed(getattr(obj, name), key, acc))
+
+    class TimedRecorder(Recorder):
+        def record(self, *a, **k):
+            c0 = cpu()
+            super().record(*a, **k)
+            acc["record"] += cpu() - c0
+
+        def finish(self, *a, **k):
+            c0 = cpu()
+            try:
+                return super().finish(*a, **k)
+            finally:
+                acc["record"] += cpu() - c0
+
+    inputs = []
+
+    def timed_plant(scenario, seed_):
+        plant = build_plant(scenario, seed_)
+        simulate = plant.simulate
+
+        def timed(x0, D):
+            inputs.append(np.array(D, dtype=float))
+            c0 = cpu()
+            try:
+                return simulate(x0, D)
+            finally:
+                acc["plant"] += cpu() - c0
+
+        plant.simulate = timed
+        return plant
+
+    patch(feed, "alpha", "learner reads")
+    patch(feed, "ambiguity", "learner reads")
+    patch(policy, "decide", "policy")
+    if ctrl is not None:
+        patch(ctrl, "solve", "solve")
+    loop_module.Recorder = TimedRecorder
+    loop_module.build_plant = timed_plant
+    try:
+        c0 = cpu()
+        r = closed_loop(sc, built, seed)
+        total = cpu() - c0
+    finally:
+        loop_module.Recorder = Recorder
+        loop_module.build_plant = build_plant
+        for obj, name, old in reversed(saved):
+            if old is None:
+                object.__delattr__(obj, name)
+            else:
+                object.__setattr__(obj, name, old)
+    acc["reference"] = acc.pop("policy", 0.0) - acc["solve"]   # decide() minus solve()
+    D = np.concatenate(inputs) if inputs else np.zeros((0, 2))
+    return r, acc, total, D
+
+
+def _replay_learner(sc, X: np.ndarray, D: np.ndarray) -> float:
+    """CPU of the run's learner updates, replayed through a fresh learner (s)."""
+    learner = build_learner(sc)
+    c0 = cpu()
+    for k in range(len(D)):
+        learner.update(X[k], D[k], X[k + 1])
+    return cpu() - c0
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--controller", default="drmpc")
     parser.add_argument("--scenario", default=DEFAULT_SCENARIO)
+    parser.add_argument("--seconds", type=float, default=10.0)
     args = parser.parse_args()
 
     base = load_scenario(args.scenario)
     data = base.model_dump()
-    data["timing"].update(duration=10.0, stop_at_goal=False)
+    data["timing"].update(duration=args.seconds, stop_at_goal=False)
     sc = type(base).model_validate(data)
-    t0 = time.perf_counter()
+    import clarabel
+
+    print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}, Python "
+          f"{platform.python_version()}, numpy {np.__version__}, clarabel "
+          f"{clarabel.__version__}")
+    c0 = cpu()
     built = build_controller(args.controller, sc)
-    build = time.perf_counter() - t0
-    print(f"machine: {platform.platform()}, {os.cpu_count()} CPUs, "
-          f"Python {platform.python_version()}")
-    print(f"scenario {sc.name}, controller {args.controller}: build {build:.3f} s (not timed "
-          "below)")
-    walls = []
+    print(f"scenario {sc.name}, controller {args.controller}, {args.seconds:g} s simulated: "
+          f"build {cpu() - c0:.3f} s CPU (not timed below)")
+    closed_loop(sc, built, 10_000)   # warm-up run (first-call costs), not reported
+    cpus, walls, parts = [], [], defaultdict(list)
     for seed in range(args.seeds):
-        t0 = time.perf_counter()
+        c0, w0 = cpu(), wall()
         r = closed_loop(sc, built, seed)
-        wall = time.perf_counter() - t0
-        walls.append(wall)
+        c, w = cpu() - c0, wall() - w0
+        cpus.append(c)
+        walls.append(w)
+        ri, acc, total, D = _instrumented(sc, built, seed)
+        if not np.array_equal(ri.x, r.x):
+            raise RuntimeError("the instrumented run differs from the run as shipped")
+        acc["learner update"] = _replay_learner(sc, ri.x, D) if built.feed.learns else 0.0
+        acc["other"] = total - sum(acc[k] for k in PARTS if k != "other")
+        for k in PARTS:
+            parts[k].append(acc[k])
+        sim = float(r.t[-1])
         solves = int(np.isfinite(r.wall_time).sum())
-        solve_wall = float(np.nansum(r.wall_time))
-        solver = float(np.nansum(r.solve_time))
-        print(f"seed {seed}: {len(r.t) - 1} plant steps, {solves} solves, wall {wall:.3f} s "
-              f"(RTF {wall / r.t[-1]:.3f}); solve() total {solve_wall:.3f} s of which "
-              f"solver {solver:.3f} s; plant + learner + loop {wall - solve_wall:.3f} s; "
-              f"median solve {1e3 * np.nanmedian(r.wall_time):.2f} ms, "
-              f"collision={run_metrics(r)['collision']}")
-    walls = np.array(walls)
-    print(f"wall time for 10 s simulated: median {np.median(walls):.3f} s, "
-          f"max {walls.max():.3f} s over {args.seeds} seeds; target <= 2 s: "
-          f"{'met' if np.median(walls) <= 2.0 else 'NOT met'} (median)")
+        print(f"seed {seed}: {len(r.t) - 1} plant steps, {solves} solves: CPU {c:.3f} s "
+              f"({c / sim:.4f} s per simulated s), wall {w:.3f} s; solver (Clarabel's own) "
+              f"{np.nansum(r.solve_time):.3f} s; collision={run_metrics(r)['collision']}; "
+              "instrumented: " + ", ".join(f"{k} {acc[k]:.3f}" for k in PARTS))
+    sim = args.seconds
+    med = {k: float(np.median(v)) for k, v in parts.items()}
+    print(f"\nmedians over {args.seeds} seeds, CPU s per simulated second (CPU s per run):")
+    print(f"  {'total (as shipped)':<20} {np.median(cpus) / sim:.4f}  ({np.median(cpus):.3f})"
+          f"   wall {np.median(walls) / sim:.4f} ({np.median(walls):.3f})")
+    for k in PARTS:
+        print(f"  {k:<20} {med[k] / sim:.4f}  ({med[k]:.3f})")
+    nonsolver = np.median(cpus) - med["solve"]
+    print(f"  {'all but solve':<20} {nonsolver / sim:.4f}  ({nonsolver:.3f})")
+    target = np.median(cpus) / sim <= 0.05
+    print(f"TARGET <= 0.05 s CPU per simulated second: {np.median(cpus) / sim:.4f} "
+          f"({'met' if target else 'NOT met'}; median over {args.seeds} seeds)")
 
 
 if __name__ == "__main__":

@@ -55,6 +55,11 @@ def _as_floats(v: object, size: int, name: str) -> list[float]:
     return out
 
 
+def _all_finite(values: Sequence[float]) -> bool:
+    """Whether every entry is finite (the slow path of the checks in ``PLearner.update``)."""
+    return all(_isfinite(v) for v in values)
+
+
 def _time(t: object) -> float:
     """Check a time index given by the caller: a finite real number (ShapeError otherwise)."""
     if type(t) is int or type(t) is float:
@@ -278,24 +283,25 @@ class PLearner:
         xn = _as_floats(x_next, self.n, "x_next")
         k = self._t if t is None else _time(t)
         self._t += 1
-        for v in xs + ds + xn:
-            if not _isfinite(v):
-                self.n_rejected += 1
-                return False
+        # each finiteness check first tries the sum: a finite sum means finite entries (an
+        # inf or a NaN entry makes it inf or NaN); only a non-finite sum (a bad entry, or an
+        # overflow of the sum itself) is settled entry by entry
+        if not _isfinite(sum(xs) + sum(ds) + sum(xn)) and not _all_finite(xs + ds + xn):
+            self.n_rejected += 1
+            return False
         try:
             F = self.predictors.flat(k, xs, ds)
         except OverflowError:     # e.g. math.exp of a huge state in a user's predictor
             self.n_rejected += 1
             return False
-        for v in F:
-            if not _isfinite(v):
-                self.n_rejected += 1
-                return False
+        if not _isfinite(sum(F)) and not _all_finite(F):
+            self.n_rejected += 1
+            return False
         terms, extra = self._est.terms(F, xn)
-        for v in terms:  # an overflow here would poison the rolling sums (inf - inf)
-            if not _isfinite(v):
-                self.n_rejected += 1
-                return False
+        # an overflow in the terms would poison the rolling sums (inf - inf)
+        if not _isfinite(sum(terms)) and not _all_finite(terms):
+            self.n_rejected += 1
+            return False
         row = F + xn
         if extra is not None:
             row.append(extra)

@@ -91,26 +91,32 @@ class RollingWindow:
         i = self._next
         s = self._s
         c = self._c
+        if len(terms) != self.n_sums:
+            raise ValueError(f"push needs {self.n_sums} terms, got {len(terms)}")
         old = self._terms[i] if self._size == self.capacity else None
-        # Knuth's TwoSum: tj = sj + a exactly plus an error term accumulated in c (branch-free)
+        # Knuth's TwoSum: sj + a exactly = tj plus an error term accumulated in c
+        # (branch-free); the hot loop of every learner update, written without zip(range)
+        # or temporaries (the same operations in the same order as before, bit-identical)
+        j = 0
         if old is not None:
-            for j, a, o in zip(range(self.n_sums), terms, old, strict=True):
+            for a, o in zip(terms, old, strict=False):   # lengths checked above
                 sj = s[j]
-                tj = sj - o
+                tj = sj - o             # sj - o, its error err
                 bp = tj - sj
                 err = (sj - (tj - bp)) - (o + bp)
-                sj = tj
-                tj = sj + a
-                bp = tj - sj
-                c[j] += err + ((sj - (tj - bp)) + (a - bp))
-                s[j] = tj
+                t2 = tj + a             # then + a, its error
+                bp = t2 - tj
+                c[j] += err + ((tj - (t2 - bp)) + (a - bp))
+                s[j] = t2
+                j += 1
         else:
-            for j, a in zip(range(self.n_sums), terms, strict=True):
+            for a in terms:
                 sj = s[j]
                 tj = sj + a
                 bp = tj - sj
                 c[j] += (sj - (tj - bp)) + (a - bp)
                 s[j] = tj
+                j += 1
         self._terms[i] = terms
         self._rows[i] = row
         self._next = i + 1 if i + 1 < self.capacity else 0

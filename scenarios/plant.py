@@ -188,7 +188,7 @@ class UnicyclePlant:
         return X
 
     def _steps(self, x: list[float], D: list[list[float]]) -> list[tuple[float, float, float]]:
-        """The states after each input of D from x: :meth:`step` on Python floats.
+        """Return the states after each input of D from x: :meth:`step` on Python floats.
 
         The same floating-point operations as :meth:`step` (``robots.Unicycle.step`` with
         ``ns = PYMATH``, the zone lookup, then ``+ h * w``) in the same order, so the same

@@ -419,3 +419,16 @@ def test_default_mode_H_bounds_the_predictor_difference_sum_by_hand(sim):
     assert amb.H >= mean
     assert 0.0 <= amb.H - rms <= 1e-9
     assert amb.claimed_confidence == pytest.approx(1 - 0.05 - 0.05)
+
+
+def test_finiteness_checks_accept_huge_finite_values_whose_sum_overflows():
+    # update() first checks that a sum is finite and only then looks at the entries: a
+    # non-finite sum of finite entries (overflow) must still be accepted, as entry by entry
+    L = PLearner(unicycle_predictors(), T0=20)
+    big = [1e308, 1e308, 0.0]
+    assert math.isinf(sum(big))
+    assert L.update(big, [1.0, 1.0], big) and L.n_rejected == 0 and L.T == 1
+    for bad in ([math.inf, -math.inf, 0.0], [math.nan, 0.0, 0.0], [1e308, 0.0, math.inf]):
+        assert not L.update(bad, [1.0, 1.0], [0.0, 0.0, 0.0])
+        assert not L.update([0.0, 0.0, 0.0], [1.0, 1.0], bad)
+    assert L.n_rejected == 6 and L.T == 1

@@ -112,3 +112,46 @@ def test_ring_is_a_read_only_view_of_the_rows_held():
     assert sorted(ring[:, 0]) == [2.0, 3.0, 4.0]
     with pytest.raises(ValueError):
         ring[0, 0] = 1.0
+
+
+def _reference_push(s, c, terms, old):
+    """The rolling TwoSum update as first written (zip over range), for the bit-identity test."""
+    if old is not None:
+        for j, a, o in zip(range(len(s)), terms, old, strict=True):
+            sj = s[j]
+            tj = sj - o
+            bp = tj - sj
+            err = (sj - (tj - bp)) - (o + bp)
+            sj = tj
+            tj = sj + a
+            bp = tj - sj
+            c[j] += err + ((sj - (tj - bp)) + (a - bp))
+            s[j] = tj
+    else:
+        for j, a in zip(range(len(s)), terms, strict=True):
+            sj = s[j]
+            tj = sj + a
+            bp = tj - sj
+            c[j] += (sj - (tj - bp)) + (a - bp)
+            s[j] = tj
+
+
+def test_push_keeps_the_same_bits_as_the_first_formulation_of_the_rolling_sums():
+    # the hot loop was rewritten for speed; its sums and compensations must not change a bit
+    rng = np.random.default_rng(5)
+    cap, n = 37, 11
+    w = RollingWindow(capacity=cap, width=2, n_sums=n)
+    s, c, ring = [0.0] * n, [0.0] * n, [None] * cap
+    for k in range(cap * 9):
+        scale = 10.0 ** rng.integers(-12, 12, size=n)
+        t = tuple((rng.standard_normal(n) * scale).tolist())
+        i = k % cap
+        _reference_push(s, c, t, ring[i])
+        ring[i] = t
+        w.push([1.0, 2.0], t)
+        if w._pushes_since_resum == 0:   # the exact re-sum every capacity pushes
+            s = [math.fsum(tt[j] for tt in ring) for j in range(n)]
+            c = [0.0] * n
+        assert w._s == s and w._c == c
+    with pytest.raises(ValueError, match="11 terms"):
+        w.push([1.0, 2.0], (1.0,))
