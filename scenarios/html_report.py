@@ -13,8 +13,11 @@ comparisons, and the table of runs. Clicking a run opens its drill-down: its met
 map, clearance, learning and solve-time figures. Those figures are drawn for at most
 :data:`DRILLDOWN_MAX_RUNS` runs of the campaign (:func:`drilldown_runs`: notable runs first,
 then the lowest seeds), at :data:`DRILLDOWN_DPI`; the other runs show the ``drmpc run``
-command that draws them. Each drilled-down run costs about 0.6 s of CPU (matplotlib) and
+command that draws them. Each drilled-down run costs about 0.4 s of CPU (matplotlib) and
 90 KB of page; the README's campaign (5 controllers x 10 seeds) gives a page of about 2.5 MB.
+Given an executor (:class:`DrilldownFigures`; ``drmpc compare`` passes its Dask workers,
+``drmpc report`` a pool of processes), the runs' figures are drawn in parallel, in other
+processes, while this one draws and writes the rest; the page is the same byte for byte.
 
 Slots (each returns nothing until the feature it shows exists; the page renders whatever they
 return, in place, see :class:`ReportSection`):
@@ -46,6 +49,7 @@ __all__ = [
     "DRILLDOWN_DPI",
     "DRILLDOWN_MAX_RUNS",
     "CampaignView",
+    "DrilldownFigures",
     "ReportFigure",
     "ReportSection",
     "calibration_section",
@@ -110,17 +114,27 @@ class ReportFigure:
         return cls(title, f"data:image/png;base64,{data}", caption)
 
     @classmethod
+    def from_bytes(cls, png: bytes, title: str, caption: str = "") -> ReportFigure:
+        """Embed PNG data (the bytes of a ``.png`` file)."""
+        data = base64.b64encode(png).decode("ascii")
+        return cls(title, f"data:image/png;base64,{data}", caption)
+
+    @classmethod
     def from_matplotlib(cls, fig, title: str, caption: str = "", dpi: float = 80,
                         close: bool = True) -> ReportFigure:
         """Embed a matplotlib figure as PNG (closed afterwards unless ``close=False``)."""
-        buffer = io.BytesIO()
-        fig.savefig(buffer, format="png", dpi=dpi)
-        if close:
-            import matplotlib.pyplot as plt
+        return cls.from_bytes(_png_bytes(fig, dpi, close), title, caption)
 
-            plt.close(fig)
-        data = base64.b64encode(buffer.getvalue()).decode("ascii")
-        return cls(title, f"data:image/png;base64,{data}", caption)
+
+def _png_bytes(fig, dpi: float, close: bool = True) -> bytes:
+    """Render a matplotlib figure to PNG bytes (and close it unless ``close=False``)."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
+    if close:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+    return buffer.getvalue()
 
 
 @dataclass(frozen=True)
@@ -351,32 +365,116 @@ def drilldown_runs(rows: Sequence[dict[str, Any]], limit: int = DRILLDOWN_MAX_RU
     return chosen
 
 
-def _run_figures(out: Path, row: dict[str, Any], dpi: float) -> list[ReportFigure]:
-    """Map, clearance, learning and solve-time figures of one run (empty if unreadable)."""
+def _run_pngs(out: str | Path, row: dict[str, Any], dpi: float) -> list[tuple[str, bytes]]:
+    """Map, clearance, learning and solve-time PNGs of one run (empty if unreadable).
+
+    Module level and given plain data, so that an executor can run it in another process.
+    """
+    import matplotlib
+
     from scenarios.campaign import RunSpec, run_dir
     from scenarios.errors import ResultFormatError
     from scenarios.integrity import load_result
     from scenarios.plots import plot_clearance, plot_learning, plot_map, plot_solve_times
+    from scenarios.plots._style import FAST_RC
 
     name = str(row["scenario"])
     digest = row.get("scenario_digest")
     spec = RunSpec(name, str(row["controller"]), int(row["seed"]),
                    digest=None if digest is None else str(digest), name=name)
     try:
-        result = load_result(run_dir(out, spec))
+        result = load_result(run_dir(Path(out), spec))
     except (ResultFormatError, OSError):
         return []
-    fig = plot_map([result])
-    planned = planned_path_of(result)
-    if planned is not None:
-        fig.axes[0].plot(planned[:, 0], planned[:, 1], ls="--", lw=1.2, color="k",
-                         label="planned path")
-    return [
-        ReportFigure.from_matplotlib(fig, "map", dpi=dpi),
-        ReportFigure.from_matplotlib(plot_clearance([result]), "clearance", dpi=dpi),
-        ReportFigure.from_matplotlib(plot_learning(result), "learning", dpi=dpi),
-        ReportFigure.from_matplotlib(plot_solve_times([result]), "solve times", dpi=dpi),
-    ]
+    with matplotlib.rc_context(FAST_RC):
+        fig = plot_map([result])
+        planned = planned_path_of(result)
+        if planned is not None:
+            fig.axes[0].plot(planned[:, 0], planned[:, 1], ls="--", lw=1.2, color="k",
+                             label="planned path")
+        return [("map", _png_bytes(fig, dpi)),
+                ("clearance", _png_bytes(plot_clearance([result]), dpi)),
+                ("learning", _png_bytes(plot_learning(result), dpi)),
+                ("solve times", _png_bytes(plot_solve_times([result]), dpi))]
+
+
+def _run_pngs_in_worker(out: str, row: dict[str, Any], dpi: float
+                        ) -> list[tuple[str, bytes]]:
+    """:func:`_run_pngs` in an executor's process: draw with Agg, never with a window."""
+    import sys
+
+    if "matplotlib.pyplot" not in sys.modules:   # a fresh worker: choose the file backend
+        import matplotlib
+
+        matplotlib.use("Agg")
+    return _run_pngs(out, row, dpi)
+
+
+def _row_key(row: dict[str, Any]) -> tuple[str, str, int]:
+    return (str(row["scenario"]), str(row["controller"]), int(row["seed"]))
+
+
+class DrilldownFigures:
+    """The drill-down figures of a campaign's chosen runs (:func:`drilldown_runs`).
+
+    With an ``executor`` (any :class:`concurrent.futures.Executor`, e.g. a Dask client's
+    ``get_executor()`` or a ``ProcessPoolExecutor``) every chosen run is submitted at once
+    and drawn in the executor's processes while the caller goes on; :meth:`figures` waits
+    for a run's result. Without one, each run is drawn in this process when asked for. A
+    task that fails in the executor (e.g. a lost worker) is drawn again here, with a
+    warning. The PNGs are the same either way.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        Campaign directory (the runs are read from it).
+    rows : sequence of dict
+        Per-run metrics (``metrics.json`` of each finished run).
+    max_runs : int
+        At most this many runs get figures.
+    dpi : float
+        Resolution of the figures, dots per inch.
+    executor : concurrent.futures.Executor, optional
+        Where to draw them (None: in this process, on demand).
+    """
+
+    def __init__(self, out: str | Path, rows: Sequence[dict[str, Any]],
+                 max_runs: int = DRILLDOWN_MAX_RUNS, dpi: float = DRILLDOWN_DPI,
+                 executor: Any = None) -> None:
+        self.out, self.dpi = Path(out), float(dpi)
+        self.chosen = drilldown_runs(rows, max_runs)
+        self._rows = {_row_key(r): dict(r) for r in rows if _row_key(r) in self.chosen}
+        self._futures: dict[tuple[str, str, int], Any] = {}
+        if executor is not None:
+            for key in sorted(self._rows, key=lambda k: (k[2], k)):   # the page's order
+                self._futures[key] = executor.submit(_run_pngs_in_worker, str(self.out),
+                                                     self._rows[key], self.dpi)
+
+    def figures(self, key: tuple[str, str, int]) -> list[ReportFigure]:
+        """Return the figures of run ``(scenario, controller, seed)`` (empty if not chosen)."""
+        row = self._rows.get(key)
+        if row is None:
+            return []
+        future = self._futures.pop(key, None)
+        pngs = None
+        if future is not None:
+            try:
+                pngs = future.result()
+            except Exception as err:  # noqa: BLE001  (drawn here instead)
+                import logging
+
+                logging.getLogger(__name__).warning(
+                    "drill-down figures of %s/%s/seed %d failed in the executor (%s: %s); "
+                    "drawing them here", *key, type(err).__name__, err)
+        if pngs is None:
+            pngs = _run_pngs(self.out, row, self.dpi)
+        return [ReportFigure.from_bytes(png, title) for title, png in pngs]
+
+    def cancel(self) -> None:
+        """Cancel the runs not yet asked for (e.g. on an error or Ctrl-C)."""
+        for future in self._futures.values():
+            future.cancel()
+        self._futures.clear()
 
 
 def _run_metrics(row: dict[str, Any]) -> list[tuple[str, str]]:
@@ -390,8 +488,8 @@ def _run_metrics(row: dict[str, Any]) -> list[tuple[str, str]]:
 
 
 def _scenario_context(out: Path, label: str, rows: list[dict[str, Any]], table: pd.DataFrame,
-                      figure_dir: Path | None, beta: float | None, drilled: set,
-                      dpi: float) -> dict[str, Any]:
+                      figure_dir: Path | None, beta: float | None,
+                      drilled: DrilldownFigures) -> dict[str, Any]:
     from scenarios.report import summary_lines
 
     columns = comparison_columns(table)
@@ -423,7 +521,7 @@ def _scenario_context(out: Path, label: str, rows: list[dict[str, Any]], table: 
         runs.append({
             "id": run_id(*key), "controller": r["controller"], "seed": int(r["seed"]),
             "cells": [_cell(r.get(k), fmt, scale) for k, _h, fmt, scale in present],
-            "figures": _run_figures(out, r, dpi) if key in drilled else [],
+            "figures": drilled.figures(key),
             "metrics": _run_metrics(r),
             "command": f"drmpc run {label} -c {r['controller']} -s {int(r['seed'])} "
                        f"-o results/{label}_{r['controller']}_{int(r['seed'])}",
@@ -453,7 +551,8 @@ class _Page:
 def write_html_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.DataFrame,
                       figure_dirs: dict[str, Path], machine: str, beta: float | None = None,
                       *, max_drilldown_runs: int = DRILLDOWN_MAX_RUNS,
-                      dpi: float = DRILLDOWN_DPI) -> Path:
+                      dpi: float = DRILLDOWN_DPI, executor: Any = None,
+                      drilldown: DrilldownFigures | None = None) -> Path:
     """Write ``report.html``: one self-contained page for the campaign in ``out``.
 
     Parameters
@@ -474,6 +573,13 @@ def write_html_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd
         At most this many runs get drill-down figures (:func:`drilldown_runs`).
     dpi : float
         Resolution of the drill-down figures.
+    executor : concurrent.futures.Executor, optional
+        Draws the drill-down figures in parallel (:class:`DrilldownFigures`); default: in
+        this process.
+    drilldown : DrilldownFigures, optional
+        Figures already submitted (e.g. by
+        :func:`scenarios.report.write_campaign_outputs`, before it draws the rest); then
+        ``max_drilldown_runs``, ``dpi`` and ``executor`` are not used.
 
     Returns
     -------
@@ -499,14 +605,18 @@ def write_html_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd
         if beta is not None:
             page.facts.append(f"Chance constraints at beta = {beta:g}: a robust controller "
                               f"should violate at most a fraction {beta:g} of the time.")
-    drilled = drilldown_runs(rows, max_drilldown_runs)
-    if not table.empty:
-        for label, g in table.groupby("scenario", sort=False):
-            mine = [r for r in rows if str(r["scenario"]) == label]
-            d = figure_dirs.get(label)
-            page.scenarios.append(_scenario_context(
-                out, str(label), mine, g.reset_index(drop=True),
-                None if d is None else Path(d), beta, drilled, dpi))
+    drilled = drilldown if drilldown is not None else DrilldownFigures(
+        out, rows, max_drilldown_runs, dpi, executor)
+    try:
+        if not table.empty:
+            for label, g in table.groupby("scenario", sort=False):
+                mine = [r for r in rows if str(r["scenario"]) == label]
+                d = figure_dirs.get(label)
+                page.scenarios.append(_scenario_context(
+                    out, str(label), mine, g.reset_index(drop=True),
+                    None if d is None else Path(d), beta, drilled))
+    finally:
+        drilled.cancel()
     html = env.get_template("report.html.j2").render(page=page, beta=beta)
     path = out / "report.html"
     path.write_text(html, encoding="utf-8")

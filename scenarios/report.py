@@ -278,11 +278,15 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
         lines += [f"## {scenario}", ""]
         lines += summary_lines(g, beta)
         lines += [markdown_table(g), ""]
-        fig = plot_campaign_rates(g, beta)
-        rates_png = out / f"rates_{scenario}.png"
-        fig.savefig(rates_png, dpi=110)
+        import matplotlib
         import matplotlib.pyplot as plt
 
+        from scenarios.plots._style import FAST_RC
+
+        with matplotlib.rc_context(FAST_RC):
+            fig = plot_campaign_rates(g, beta)
+            rates_png = out / f"rates_{scenario}.png"
+            fig.savefig(rates_png, dpi=110)
         plt.close(fig)
         lines += [f"![rates]({rates_png.name})", ""]
         d = figure_dirs.get(scenario)
@@ -298,12 +302,14 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
     return path
 
 
-def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str
-                           ) -> tuple[pd.DataFrame, Path, dict[str, Path]]:
+def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str,
+                           executor: Any = None) -> tuple[pd.DataFrame, Path, dict[str, Path]]:
     """Comparison tables, first-seed figures and reports of a finished campaign.
 
     Writes ``comparison.csv``/``.md``, ``figures/<scenario>/``, ``rates_<scenario>.png``,
     ``report.md`` and ``report.html`` (:func:`scenarios.html_report.write_html_report`).
+    With an ``executor`` the drill-down figures of ``report.html`` (most of the drawing) are
+    submitted to it first and drawn there while this process draws and writes the rest.
 
     Parameters
     ----------
@@ -313,6 +319,9 @@ def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str
         The runs of the campaign (those not on disk are skipped).
     machine : str
         Description of the machine, written into the report.
+    executor : concurrent.futures.Executor, optional
+        Where the drill-down figures are drawn (:class:`scenarios.html_report.DrilldownFigures`);
+        default: in this process.
 
     Returns
     -------
@@ -325,31 +334,35 @@ def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str
     """
     from scenarios.campaign import load_run_metrics, run_dir
     from scenarios.errors import ResultFormatError
-    from scenarios.html_report import write_html_report
+    from scenarios.html_report import DrilldownFigures, write_html_report
     from scenarios.integrity import load_result
     from scenarios.plots import save_comparison_figures
 
     out = Path(out)
     rows = load_run_metrics(out, specs)
     table = write_comparison(rows, out)
-    by_scenario: dict[str, list] = {}
-    for spec in specs:
-        by_scenario.setdefault(spec.scenario_label, []).append(spec)
-    figure_dirs: dict[str, Path] = {}
-    beta = None
-    for label, group in by_scenario.items():
-        first_seed = min(s.seed for s in group)
-        results = []
-        for spec in group:
-            if spec.seed == first_seed:
-                try:
-                    results.append(load_result(run_dir(out, spec)))
-                except ResultFormatError:
-                    continue
-        if results:
-            beta = results[0].beta
-            figure_dirs[label] = out / "figures" / label
-            save_comparison_figures(results, figure_dirs[label])
-    report = write_report(out, rows, table, figure_dirs, machine, beta)
-    write_html_report(out, rows, table, figure_dirs, machine, beta)
+    drilldown = DrilldownFigures(out, rows, executor=executor)   # first: drawn meanwhile
+    try:
+        by_scenario: dict[str, list] = {}
+        for spec in specs:
+            by_scenario.setdefault(spec.scenario_label, []).append(spec)
+        figure_dirs: dict[str, Path] = {}
+        beta = None
+        for label, group in by_scenario.items():
+            first_seed = min(s.seed for s in group)
+            results = []
+            for spec in group:
+                if spec.seed == first_seed:
+                    try:
+                        results.append(load_result(run_dir(out, spec)))
+                    except ResultFormatError:
+                        continue
+            if results:
+                beta = results[0].beta
+                figure_dirs[label] = out / "figures" / label
+                save_comparison_figures(results, figure_dirs[label])
+        report = write_report(out, rows, table, figure_dirs, machine, beta)
+        write_html_report(out, rows, table, figure_dirs, machine, beta, drilldown=drilldown)
+    finally:
+        drilldown.cancel()
     return table, report, figure_dirs

@@ -17,6 +17,14 @@ CONTROLLER_COLORS = {
 }
 ZONE_COLORS = ["#a6cee3", "#fdbf6f", "#b2df8a", "#cab2d6", "#fb9a99", "#ffff99"]
 
+FAST_RC = {"axes.titley": 1.0}
+"""rcParams under which the standard figures are drawn when written to files.
+
+A fixed title height spares matplotlib the search for the title's position above every
+axes at each draw (about 7 % of a figure's CPU); the figures here have nothing above their
+axes, so the pictures are the same pixel for pixel (checked on every figure of a campaign
+at 55 and 110 dpi)."""
+
 
 def controller_color(name: str) -> str:
     """Colour of a controller's curves (grey for unknown names)."""

@@ -5,8 +5,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+import matplotlib
 import matplotlib.pyplot as plt
 
+from scenarios.plots._style import FAST_RC
 from scenarios.plots.ambiguity import plot_ambiguity
 from scenarios.plots.animation import save_gif
 from scenarios.plots.clearance import plot_clearance
@@ -36,15 +38,16 @@ def save_run_figures(result, directory: str | Path, gif: bool = False) -> list[P
     """
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
-    out = [
-        _save(plot_map([result]), d / "map.png"),
-        _save(plot_ambiguity(result), d / "ambiguity.png"),
-        _save(plot_learning(result), d / "learning.png"),
-        _save(plot_clearance([result]), d / "clearance.png"),
-        _save(plot_solve_times([result]), d / "solve_times.png"),
-    ]
-    if gif:
-        out.append(save_gif(result, d / "run.gif"))
+    with matplotlib.rc_context(FAST_RC):
+        out = [
+            _save(plot_map([result]), d / "map.png"),
+            _save(plot_ambiguity(result), d / "ambiguity.png"),
+            _save(plot_learning(result), d / "learning.png"),
+            _save(plot_clearance([result]), d / "clearance.png"),
+            _save(plot_solve_times([result]), d / "solve_times.png"),
+        ]
+        if gif:
+            out.append(save_gif(result, d / "run.gif"))
     return out
 
 
@@ -57,8 +60,9 @@ def save_comparison_figures(results: Sequence, directory: str | Path) -> list[Pa
     """
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
-    return [
-        _save(plot_map(results), d / "map.png"),
-        _save(plot_clearance(results), d / "clearance.png"),
-        _save(plot_solve_times(results), d / "solve_times.png"),
-    ]
+    with matplotlib.rc_context(FAST_RC):
+        return [
+            _save(plot_map(results), d / "map.png"),
+            _save(plot_clearance(results), d / "clearance.png"),
+            _save(plot_solve_times(results), d / "solve_times.png"),
+        ]

@@ -139,6 +139,41 @@ def test_a_slot_section_is_rendered_in_place(campaign, monkeypatch, tmp_path):
     assert not soup.select("table.runs ~ section.run-detail img")   # drill-down cap 0
 
 
+def test_drilldown_figures_drawn_in_other_processes_give_the_same_page(campaign, tmp_path):
+    # the executor path (drmpc compare hands over its Dask workers, drmpc report a process
+    # pool) must not change a byte of the page; a failing executor falls back to this process
+    import multiprocessing
+    from concurrent.futures import Future, ProcessPoolExecutor
+
+    from scenarios.campaign import load_run_metrics
+    from scenarios.html_report import write_html_report
+    from scenarios.report import aggregate
+
+    rows = load_run_metrics(campaign)
+    table = aggregate(rows)
+    out = tmp_path / "copy"
+    shutil.copytree(campaign, out)
+    pages = {}
+    write_html_report(out, rows, table, {}, "test machine", 0.05)
+    pages["serial"] = (out / "report.html").read_bytes()
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        write_html_report(out, rows, table, {}, "test machine", 0.05, executor=pool)
+    pages["pool"] = (out / "report.html").read_bytes()
+
+    class Broken:
+        """An executor whose every task fails (a lost worker)."""
+
+        def submit(self, fn, *args):
+            future = Future()
+            future.set_exception(OSError("worker lost"))
+            return future
+
+    write_html_report(out, rows, table, {}, "test machine", 0.05, executor=Broken())
+    pages["broken"] = (out / "report.html").read_bytes()
+    assert pages["serial"].count(b"data:image/png;base64,") >= 4 * len(rows)
+    assert pages["pool"] == pages["serial"] and pages["broken"] == pages["serial"]
+
+
 def _row(controller, seed, collision=False, reached=True, fallback=0):
     return {"scenario": "s", "controller": controller, "seed": seed, "collision": collision,
             "reached_goal": reached, "fallback_count": fallback}
