@@ -50,8 +50,8 @@ from scenarios.integrity import (
 )
 from scenarios.runspec import RunSpec, dedupe, plan_runs, resolve, run_dir
 
-__all__ = ["MAX_SEEDS", "RunSpec", "load_run_metrics", "parse_seeds", "plan_runs",
-           "run_campaign", "run_dir", "run_one", "write_summary"]
+__all__ = ["MAX_SEEDS", "CampaignCluster", "RunSpec", "load_run_metrics", "parse_seeds",
+           "plan_runs", "run_campaign", "run_dir", "run_one", "write_summary"]
 
 log = logging.getLogger(__name__)
 
@@ -232,8 +232,8 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
                  scheduler: str | None = None, n_workers: int = 2,
                  run_function: RunFunction | None = None,
                  on_done: Callable[[RunSpec, dict[str, Any]], None] | None = None,
-                 wall_limit: float | None = None, recompute_stale: bool = False
-                 ) -> pd.DataFrame:
+                 wall_limit: float | None = None, recompute_stale: bool = False,
+                 cluster: CampaignCluster | None = None) -> pd.DataFrame:
     """Run every spec not already on disk and return the summary of all of them.
 
     Parameters
@@ -258,6 +258,11 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
         Per-run wall-time limit, s (None: none).
     recompute_stale : bool
         Recompute runs found on disk that another code version computed (default: refuse).
+    cluster : CampaignCluster, optional
+        Where to run (its ``scheduler`` and ``n_workers`` then replace the arguments), left
+        open for the caller (e.g. to draw the report's figures on the same workers) and
+        started only if some run is to be done. Default: a cluster of this call, closed
+        before it returns.
 
     Returns
     -------
@@ -307,6 +312,8 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
                 on_done(spec, metrics)
 
         if todo:
+            if cluster is not None:
+                scheduler = cluster.scheduler
             if scheduler == "synchronous":
                 for spec in todo:
                     try:
@@ -315,9 +322,13 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
                         failures.append((spec, err))
                         continue
                     finished(spec, metrics)
+            elif cluster is not None:
+                failures = _run_on_dask(todo, out, cluster, run_function, finished,
+                                        wall_limit)
             else:
-                failures = _run_on_dask(todo, out, scheduler, n_workers, run_function,
-                                        finished, wall_limit)
+                with CampaignCluster(out, scheduler, n_workers) as own:
+                    failures = _run_on_dask(todo, out, own, run_function, finished,
+                                            wall_limit)
         summary = write_summary(out, specs)
     if failures:
         spec, err = failures[0]
@@ -399,51 +410,121 @@ def _start_local_cluster(n_workers: int, log_path: Path):
     return box["cluster"]
 
 
-def _run_on_dask(todo: Sequence[RunSpec], out: Path, scheduler: str | None, n_workers: int,
-                 run_function: RunFunction | None,
-                 finished: Callable[[RunSpec, dict[str, Any]], None],
-                 wall_limit: float | None) -> list[tuple[RunSpec, BaseException]]:
-    from distributed import Client, as_completed
+class CampaignCluster:
+    """Where a campaign's runs are computed: a Dask client, connected on first use.
 
-    cluster = None
-    client = None
-    try:
-        if scheduler is None:
-            if n_workers < 1:
-                raise CampaignError(f"--workers must be >= 1, got {n_workers}")
-            cluster = _start_local_cluster(n_workers, out / WORKER_LOG)
-            client = Client(cluster)
+    ``drmpc compare`` keeps it open after the runs and hands its workers the drawing of the
+    report's figures (:meth:`executor`), so that they are drawn in parallel without starting
+    new processes. Use it as a context manager, or call :meth:`close`.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        Campaign directory (a local cluster's workers write their stderr to
+        ``out / WORKER_LOG``).
+    scheduler : str, optional
+        ``None``: a local cluster of ``n_workers`` single-threaded processes, started on the
+        first call of :meth:`client`; ``"synchronous"``: none (runs go in this process);
+        anything else: the address of a running Dask scheduler (``tcp://host:8786``).
+    n_workers : int
+        Workers of the local cluster.
+    """
+
+    def __init__(self, out: str | Path, scheduler: str | None = None,
+                 n_workers: int = 2) -> None:
+        self.out = Path(out)
+        self.scheduler = scheduler
+        self.n_workers = n_workers
+        self._cluster = None
+        self._client = None
+
+    @property
+    def started(self) -> bool:
+        """Whether a client is connected (a local cluster started)."""
+        return self._client is not None
+
+    def client(self):
+        """Return the ``distributed.Client``, starting or connecting on the first call.
+
+        Raises
+        ------
+        CampaignError
+            If ``scheduler`` is ``"synchronous"``, the local cluster does not start or the
+            scheduler cannot be reached.
+        """
+        if self._client is not None:
+            return self._client
+        if self.scheduler == "synchronous":
+            raise CampaignError("a synchronous campaign has no Dask client")
+        from distributed import Client
+
+        if self.scheduler is None:
+            if self.n_workers < 1:
+                raise CampaignError(f"--workers must be >= 1, got {self.n_workers}")
+            self.out.mkdir(parents=True, exist_ok=True)
+            self._cluster = _start_local_cluster(self.n_workers, self.out / WORKER_LOG)
+            self._client = Client(self._cluster)
         else:
             from scenarios.preflight import probe_scheduler
 
-            probe_scheduler(scheduler)
+            probe_scheduler(self.scheduler)
             try:
-                client = Client(scheduler, timeout=10)
+                self._client = Client(self.scheduler, timeout=10)
             except (OSError, MemoryError, ValueError, TypeError) as err:
-                raise CampaignError(f"--scheduler {scheduler}: cannot connect: "
+                raise CampaignError(f"--scheduler {self.scheduler}: cannot connect: "
                                     f"{type(err).__name__}: {err}") from None
-        futures = {client.submit(run_one, spec, str(out.resolve()), run_function, wall_limit,
-                                 key=f"run-{spec.scenario_label}-{spec.controller}-{spec.seed}-"
-                                     f"{time.time_ns()}", pure=False): spec for spec in todo}
-        failures = []
-        for future in as_completed(futures):
-            spec = futures[future]
-            try:
-                metrics = future.result()
-            except Exception as err:  # reported by the caller
-                failures.append((spec, err))
-                continue
-            finished(spec, metrics)
-        return failures
-    finally:
+        return self._client
+
+    def executor(self):
+        """Return a ``concurrent.futures.Executor`` on the workers, or None if not started.
+
+        The report's figures go to workers that are already up; a cluster is not started for
+        them alone (a resumed campaign with every run on disk draws them in this process).
+        """
+        if self._client is None:
+            return None
+        return self._client.get_executor(pure=False)
+
+    def close(self) -> None:
+        """Close the client, and the local cluster if this object started it."""
+        client, cluster = self._client, self._cluster
+        self._client = self._cluster = None
         if cluster is None:
             if client is not None:
                 client.close()
-        else:  # closing a local cluster logs from this process's nannies: into the log
-            with _stderr_to(out / WORKER_LOG):
-                if client is not None:
-                    client.close()
-                cluster.close()
+            return
+        with _stderr_to(self.out / WORKER_LOG):  # the nannies log while they close
+            if client is not None:
+                client.close()
+            cluster.close()
+
+    def __enter__(self) -> CampaignCluster:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _run_on_dask(todo: Sequence[RunSpec], out: Path, cluster: CampaignCluster,
+                 run_function: RunFunction | None,
+                 finished: Callable[[RunSpec, dict[str, Any]], None],
+                 wall_limit: float | None) -> list[tuple[RunSpec, BaseException]]:
+    from distributed import as_completed
+
+    client = cluster.client()
+    futures = {client.submit(run_one, spec, str(out.resolve()), run_function, wall_limit,
+                             key=f"run-{spec.scenario_label}-{spec.controller}-{spec.seed}-"
+                                 f"{time.time_ns()}", pure=False): spec for spec in todo}
+    failures = []
+    for future in as_completed(futures):
+        spec = futures[future]
+        try:
+            metrics = future.result()
+        except Exception as err:  # reported by the caller
+            failures.append((spec, err))
+            continue
+        finished(spec, metrics)
+    return failures
 
 
 def _specs_of(out: Path, specs: Iterable[RunSpec] | None) -> tuple[list[RunSpec], str | None]:

@@ -9,6 +9,7 @@ the level of the libraries' ``logging`` (warnings by default); ``drmpc --version
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import math
@@ -172,7 +173,7 @@ def reproduce_paper(
 
 app.info.epilog = (
     "Start with `drmpc compare` (default scenario three_zones, 5 controllers, 10 paired "
-    "seeds; pictures in results/compare/report.md). SCENARIO is a library name (`drmpc "
+    "seeds; open results/compare/report.html). SCENARIO is a library name (`drmpc "
     "scenarios`) or a scenario .toml file; an invalid file or option is rejected with one "
     "line naming the file and field or the option (exit code 2), before anything is "
     "written. Controllers: nominal, nominal-smooth, sample-average, drmpc, oracle, "
@@ -409,8 +410,12 @@ def _count(value: Any, n: Any) -> str:
         return "–"
 
 
-def _write_comparison_outputs(out: Path, specs, console, as_json: bool = False) -> None:
-    """Comparison table, first-seed figures and report of a finished campaign."""
+def _write_comparison_outputs(out: Path, specs, console, as_json: bool = False,
+                              executor=None) -> None:
+    """Comparison table, first-seed figures and report of a finished campaign.
+
+    ``executor`` (optional) draws the report's drill-down figures in parallel.
+    """
     from rich.table import Table
 
     from scenarios.report import write_campaign_outputs
@@ -418,8 +423,10 @@ def _write_comparison_outputs(out: Path, specs, console, as_json: bool = False) 
 
     _headless_plots()
     with console.status("writing tables, figures and report"):
-        table, report, figure_dirs = write_campaign_outputs(out, specs, _machine())
-    files = {"report": str(report.resolve()),
+        table, report, figure_dirs = write_campaign_outputs(out, specs, _machine(),
+                                                            executor=executor)
+    html = report.with_name("report.html")
+    files = {"report": str(report.resolve()), "report_html": str(html.resolve()),
              "comparison_md": str((out / "comparison.md").resolve()),
              "comparison_csv": str((out / "comparison.csv").resolve()),
              "summary_csv": str((out / "summary.csv").resolve()),
@@ -465,7 +472,7 @@ def _write_comparison_outputs(out: Path, specs, console, as_json: bool = False) 
     console.print("coll.: runs with any body penetration; max viol.: per-step violation rate "
                   "of the worst chance constraint; viol. bind.: the same on steps where the "
                   "plan rode the constraint; Δ length: paired median vs nominal.")
-    console.print(f"report: {files['report']}")
+    console.print(f"report: {files['report_html']} (and {Path(files['report']).name})")
     console.print(f"tables: {files['comparison_md']}, {files['comparison_csv']}, "
                   f"{files['summary_csv']}")
     for label, d in files["figures"].items():
@@ -483,8 +490,9 @@ def _write_comparison_outputs(out: Path, specs, console, as_json: bool = False) 
     "are run and counted once. A run past --run-timeout is recorded as timed out. With "
     "--scheduler the workers of that cluster run the runs: they need the same drmpc "
     "installed.\n\n"
-    "Writes summary.csv (one row per run), comparison.md and comparison.csv (pooled per "
-    "controller, Wilson 95% intervals), report.md with the rate plots, campaign.json (the "
+    "Writes report.html (one self-contained page: the tables, the figures and each run's "
+    "drill-down), summary.csv (one row per run), comparison.md and comparison.csv (pooled "
+    "per controller, Wilson 95% intervals), report.md with the rate plots, campaign.json (the "
     "runs of this campaign, for `drmpc report`) and OUT/figures/<scenario>/ (map with every "
     "controller's path, clearance, solve-time histogram, for the first seed)."))
 def compare_command(
@@ -530,7 +538,7 @@ def compare_command(
     )
 
     from scenarios.build import check_buildable
-    from scenarios.campaign import parse_seeds, plan_runs, run_campaign
+    from scenarios.campaign import CampaignCluster, parse_seeds, plan_runs, run_campaign
     from scenarios.errors import CampaignError, ScenarioPackageError
     from scenarios.library import DEFAULT_SCENARIO
     from scenarios.preflight import (
@@ -566,21 +574,25 @@ def compare_command(
     except KeyboardInterrupt:
         raise _interrupted(None) from None
     t0 = time.perf_counter()
+    # kept open after the runs: its workers draw the report's figures
+    cluster = CampaignCluster(out, scheduler.strip() if scheduler else None, workers)
     try:
         with Progress(TextColumn("[bold]campaign[/bold]"), BarColumn(), MofNCompleteColumn(),
                       TextColumn("runs"), TimeElapsedColumn(), TimeRemainingColumn(),
                       console=console) as bar:
             task = bar.add_task("runs", total=len(specs))
-            run_campaign(specs, out, scheduler=scheduler.strip() if scheduler else None,
-                         n_workers=workers, on_done=lambda spec, m: bar.advance(task),
-                         wall_limit=run_timeout or None, recompute_stale=recompute_stale)
+            run_campaign(specs, out, on_done=lambda spec, m: bar.advance(task),
+                         wall_limit=run_timeout or None, recompute_stale=recompute_stale,
+                         cluster=cluster)
         console.print(f"{len(specs)} runs done in {time.perf_counter() - t0:.1f} s "
                       f"({_machine()})")
-        _write_comparison_outputs(out, specs, console, as_json)
+        _write_comparison_outputs(out, specs, console, as_json, executor=cluster.executor())
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     except KeyboardInterrupt:
         raise _interrupted(out) from None
+    finally:
+        cluster.close()
 
 
 @app.command("report")
@@ -591,7 +603,7 @@ def report_command(
     verbose: Verbose = 0,
     quiet: Quiet = False,
 ) -> None:
-    """Rebuild summary.csv, the comparison tables, figures and report.md from finished runs.
+    """Rebuild summary.csv, the comparison tables, figures, report.html and report.md.
 
     The runs are those of the folder's last campaign (campaign.json). A run folder whose
     files cannot be read is moved to OUT/quarantine/ (named in a warning) and left out.
@@ -642,7 +654,45 @@ def _report(out: Path, manifest, rebuilt: bool, console, as_json: bool) -> None:
         raise CampaignError(f"{out}: none of the {len(manifest.specs)} runs of its campaign "
                             "is on disk and readable")
     write_summary(out)
-    _write_comparison_outputs(out, manifest.specs, console, as_json)
+    with _figure_pool(len(load_run_metrics(out))) as pool:
+        _write_comparison_outputs(out, manifest.specs, console, as_json, executor=pool)
+
+
+POOL_MIN_RUNS = 8
+"""``drmpc report`` draws the drill-down figures in a pool of processes from this many runs
+(below, starting the processes costs more than it saves)."""
+
+
+@contextlib.contextmanager
+def _figure_pool(n_runs: int):
+    """Yield a process pool for the report's figures, or None where it would not pay."""
+    import os
+
+    from scenarios.html_report import DRILLDOWN_MAX_RUNS
+
+    n = min(os.cpu_count() or 1, 4, n_runs)
+    if min(n_runs, DRILLDOWN_MAX_RUNS) < POOL_MIN_RUNS or n < 2:
+        yield None
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    # spawn: fresh interpreters (this process may hold threads; fork would copy their locks);
+    # the workers ignore Ctrl-C, which this process handles (exit 130, no traceback)
+    pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_ignore_sigint)
+    try:
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
+
+
+def _ignore_sigint() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def main() -> None:

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from functools import partial
+from functools import lru_cache, partial
 from typing import Any
 
 from scenarios.config import Scenario
@@ -66,15 +66,29 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
     from scenarios.reference import ScenarioReference
 
     t = scenario.timing
-    model = drmpc.UnicycleModel(h=t.h, r=scenario.robot.r, R=scenario.robot.R,
-                                e_list=tuple(tuple(float(v) for v in e) for e in PAPER_E),
-                                steps_per_period=t.steps_per_period)
+    model = _unicycle_model(h=t.h, r=scenario.robot.r, R=scenario.robot.R,
+                            e_list=tuple(tuple(float(v) for v in e) for e in PAPER_E),
+                            steps_per_period=t.steps_per_period)
     obstacles = [drmpc.Obstacle(center=o.center, radius=o.radius) for o in scenario.obstacles]
     edges = [drmpc.HalfSpace(normal=e.normal, offset=e.offset) for e in scenario.road.edges]
     controller = getattr(drmpc, class_name)(model, mpc_config(scenario, seed=int(seed)),
                                             obstacles=obstacles, edges=edges)
     reference = ScenarioReference.for_scenario(scenario, controller.cfg.cruise_speed)
     return MPCPolicy(controller, reference, t.steps_per_period, extra=extra)
+
+
+@lru_cache(maxsize=16)
+def _unicycle_model(**params: Any):
+    """``drmpc.UnicycleModel(**params)``, built once per process for each set of parameters.
+
+    Building it (CasADi functions of the period map and its Jacobians) costs about 30 ms,
+    nine tenths of building a controller; a campaign builds one controller per run. The
+    model holds only functions of its parameters (it is never modified by a controller), so
+    controllers may share it; their outputs are the same bits as with a model of their own.
+    """
+    import drmpc
+
+    return drmpc.UnicycleModel(**params)
 
 
 def open_loop_policy(scenario: Scenario, seed: int) -> OpenLoopPolicy:
