@@ -32,9 +32,7 @@ import time
 import uuid
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import Any
-
-import pandas as pd
+from typing import TYPE_CHECKING, Any
 
 from scenarios.config import load_scenario
 from scenarios.errors import CampaignError, ResultFormatError
@@ -49,6 +47,9 @@ from scenarios.integrity import (
     write_manifest,
 )
 from scenarios.runspec import RunSpec, dedupe, plan_runs, resolve, run_dir
+
+if TYPE_CHECKING:   # pandas is imported by write_summary only: a Dask worker does not need it
+    import pandas as pd
 
 __all__ = ["MAX_SEEDS", "CampaignCluster", "RunSpec", "load_run_metrics", "parse_seeds",
            "plan_runs", "run_campaign", "run_dir", "run_one", "write_summary"]
@@ -593,6 +594,8 @@ def write_summary(out: str | Path, specs: Iterable[RunSpec] | None = None) -> pd
     pandas.DataFrame
         One row per valid run; scalar metrics as columns (lists and dicts as JSON text).
     """
+    import pandas as pd
+
     out = Path(out)
     rows = []
     for metrics in load_run_metrics(out, specs):

@@ -98,12 +98,15 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
     X = np.empty((J_max * m + 1, 3))
     X[0] = scenario.start.pose
     d_held = np.zeros(2)
+    alpha_star_of: dict[tuple[float, float], np.ndarray] = {}   # one least squares per zone
     J = 0
     for j in range(J_max):
         k0 = j * m
         x = X[k0].copy()
-        now = Instant(j=j, k=k0, x=x, d_held=d_held,
-                      alpha_star=run.predictors.alpha_star(plant.zones.e_at(x[:2])))
+        e = plant.zones.e_xy(float(x[0]), float(x[1]))
+        if e not in alpha_star_of:
+            alpha_star_of[e] = run.predictors.alpha_star(e)
+        now = Instant(j=j, k=k0, x=x, d_held=d_held, alpha_star=alpha_star_of[e].copy())
         alpha = feed.alpha(now, run)
         if j < policy.warmup_periods:
             ambiguity, decision = None, warmup_decision(m)
