@@ -168,13 +168,14 @@ def main() -> None:
             cf = _Loop("closed form", DRMPC(model, cfg, OBSTACLES, EDGES), model, ALPHA, 0)
             co = _Loop("conic", DRMPC(model, cfg, OBSTACLES, EDGES, reformulation="conic"),
                        model, ALPHA, 0)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             run_interleaved([cf, co], model, s_atoms, args.conic_steps)
             mf, mc = cf.medians(), co.medians()
             print(f"S={s_atoms:4d}  conic cpu {1e3 * mc['cpu']:8.1f} ms, clarabel "
                   f"{1e3 * mc['clarabel']:8.1f} ms  |  closed form cpu {1e3 * mf['cpu']:6.2f} "
                   f"ms, clarabel {1e3 * mf['clarabel']:6.2f} ms  (n={len(co.rec['cpu'])}, "
-                  f"{time.perf_counter() - t0:.1f} s; statuses conic {sorted(set(co.statuses))})")
+                  f"{time.perf_counter() - t0:.1f} s wall, {time.thread_time() - c0:.1f} s CPU; "
+                  f"statuses conic {sorted(set(co.statuses))})")
 
 
 if __name__ == "__main__":

@@ -21,11 +21,11 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from _timing import Clock
 
 from scenarios.campaign import RunSpec, load_run_metrics, run_campaign
 from scenarios.library import DEFAULT_SCENARIO
@@ -45,16 +45,16 @@ def main() -> None:
                f"Python {platform.python_version()}")
     controllers = args.controllers.split(",")
     specs = [RunSpec(DEFAULT_SCENARIO, c, s) for c in controllers for s in range(args.seeds)]
-    t0 = time.perf_counter()
+    clock = Clock()
     done = []
     run_campaign(specs, args.out, n_workers=args.workers,
                  on_done=lambda spec, m: done.append(spec))
-    elapsed = time.perf_counter() - t0
+    elapsed, cpu = clock.read()   # CPU includes the local cluster's workers (closed by now)
     table, report, _ = write_campaign_outputs(args.out, specs, machine)
     rows = pd.DataFrame(load_run_metrics(args.out, specs))
     print(f"machine: {machine}")
     print(f"{len(specs)} runs ({args.seeds} seeds x {len(controllers)} controllers) in "
-          f"{elapsed:.1f} s wall (runs found on disk are not recomputed)")
+          f"{elapsed:.1f} s wall, {cpu:.1f} s CPU (runs found on disk are not recomputed)")
     beta = 0.05
     print("\ncontroller       collisions  rate  [Wilson 95%]     worst-constraint violation "
           "rate [Wilson 95%]  (pooled steps)   binding-step violation rate")

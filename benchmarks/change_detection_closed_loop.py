@@ -15,9 +15,9 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import time
 
 import numpy as np
+from _timing import Clock
 
 from scenarios.closed_loop import closed_loop
 from scenarios.config import ChangeDetectionSettings, load_scenario
@@ -37,7 +37,7 @@ def main() -> None:
         update={"change_detection": ChangeDetectionSettings()})})
     print(f"machine: {platform.platform()}, {os.cpu_count()} CPUs, Python "
           f"{platform.python_version()}; scenario {base.name}, seeds 0..{args.seeds - 1}")
-    start = time.perf_counter()
+    clock = Clock()
     for name in args.controllers.split(","):
         for label, sc in (("off", base), ("change detection", with_cd)):
             ctrl = build_controller(name, sc)
@@ -57,7 +57,7 @@ def main() -> None:
                   f"violations {viol}/{trials} [{lo:.4f}, {hi:.4f}], mean alpha error per run "
                   f"(median) {np.median(err):.4f}, min clearance median {np.median(clear):.3f} m "
                   f"(worst {np.min(clear):.3f})")
-    print(f"wall {time.perf_counter() - start:.0f} s")
+    print(clock)
 
 
 if __name__ == "__main__":

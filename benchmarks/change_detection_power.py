@@ -26,10 +26,10 @@ import argparse
 import math
 import os
 import platform
-import time
 from dataclasses import replace
 
 import numpy as np
+from _timing import Clock
 from scipy.stats import binomtest
 
 from learning import ChangeDetection, PLearner, unicycle_predictors
@@ -140,12 +140,12 @@ def main() -> None:
                 {v: VARIANTS[v] for v in args.variants.split(",")})
     print(f"machine: {platform.platform()} | cpu_count={os.cpu_count()} | python "
           f"{platform.python_version()} | numpy {np.__version__}")
-    t0 = time.perf_counter()
+    clock = Clock()
     if not args.skip_power:
         power(variants, args.T0, args.seeds)
     if not args.skip_false_alarms:
         false_alarms(variants, args.T0, args.windows)
-    print(f"\n(wall time {time.perf_counter() - t0:.0f} s)")
+    print(f"\n({clock})")
 
 
 if __name__ == "__main__":

@@ -9,9 +9,9 @@ transition k vs alpha* of the zone of x_k, ambiguity set for D[k+1]) with a lear
 import os
 import platform
 import sys
-import time
 
 import numpy as np
+from _timing import Clock
 
 from learning import ChangeDetection, PLearner, unicycle_predictors
 from scenarios.paper import PaperConfig, paper_trajectory
@@ -34,7 +34,7 @@ if len(sys.argv) > 2:                     # e.g. "off,cd(recommended)"
         sys.exit(f"unknown variants {sorted(unknown)}; choose among {sorted(variants)}")
     variants = {v: variants[v] for v in sys.argv[2].split(",")}
 res = {v: [] for v in variants}
-start = time.perf_counter()
+clock = Clock()
 for seed in seeds:
     X, D = paper_trajectory(cfg, seed, zones)
     K = D.shape[0]
@@ -98,4 +98,4 @@ for v, rows in res.items():
         s3 = [r[f"stay300_{i}"] for r in rows]
         print(f"  change {i}: stays<0.1 for 300 steps from {s3}; to zone end from "
               f"{[r[f'stay_{i}'] for r in rows]}; first <0.1 {[r[f'first_{i}'] for r in rows]}")
-print(f"\nwall {time.perf_counter() - start:.0f} s")
+print(f"\n{clock}")

@@ -64,7 +64,7 @@ def main() -> None:
                      mode=mode)
         rng = np.random.default_rng(10_000 + args.seed)
         rec = []
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         for k in range(K - 1):
             L.update(X[k], D[k], X[k + 1], t=k)
             t = k + 1
@@ -86,9 +86,9 @@ def main() -> None:
             dd = data_driven_radius(amb, cfg.beta, cfg.sigma)
             rec.append((w1, amb.radius, amb.eps, amb.claimed_confidence, w1_q, scale, dd))
         R = np.array(rec)
-        el = time.perf_counter() - t0
+        el, cpu = time.perf_counter() - t0, time.thread_time() - c0
         w1, rad, eps, conf, w1q, scale, dd = R.T
-        print(f"\n[{mode}] {len(R)} instants in {el:.0f} s")
+        print(f"\n[{mode}] {len(R)} instants in {el:.0f} s wall, {cpu:.0f} s CPU")
         print(f"  theorem radius : covered {np.mean(w1 <= rad):.3f} of instants; claimed "
               f"confidence mean {conf.mean():.3f}")
         print(f"  median d_W(true, atoms) {np.median(w1):.3e}  median eps {np.median(eps):.3e}"

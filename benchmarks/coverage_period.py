@@ -43,9 +43,9 @@ import argparse
 import dataclasses
 import os
 import platform
-import time
 
 import numpy as np
+from _timing import Clock
 
 from drmpc import DRMPC, MPCConfig, UnicycleModel
 from learning import ChangeDetection, PLearner, unicycle_predictors
@@ -181,7 +181,7 @@ def main() -> None:
     ap.add_argument("--change-detection", action="store_true",
                     help="learner with learning.ChangeDetection() (default settings)")
     args = ap.parse_args()
-    start = time.perf_counter()
+    clock = Clock()
     cfg = PaperConfig()
     p = cfg.params
     zones = paper_zone_map()
@@ -258,7 +258,7 @@ def main() -> None:
     for (g, r), out in rec.items():
         if out["w1"]:
             report(g, r, {k: np.asarray(v, dtype=float) for k, v in out.items()})
-    print(f"\ntotal wall time {time.perf_counter() - start:.0f} s")
+    print(f"\ntotal: {clock}")
 
 
 if __name__ == "__main__":

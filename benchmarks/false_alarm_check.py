@@ -32,6 +32,7 @@ from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
+from _timing import Clock, children_cpu
 from scipy.stats import binom
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -77,16 +78,16 @@ def _run_offset(args: tuple[int, list[str], str, int]) -> dict:
                                           if p))
     cmd = [sys.executable, "-m", "pytest", "-m", "statistical", "-q", "-p", "no:cacheprovider",
            "-p", "_drmpc_fa_plugin", "--no-header", "-rN", *paths]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), children_cpu()
     try:
         proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True,
                               timeout=timeout)
         code, tail = proc.returncode, proc.stdout.strip().splitlines()[-1:] or [""]
     except subprocess.TimeoutExpired:
         code, tail = -1, [f"timed out after {timeout} s"]
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, children_cpu() - c0   # the pytest process
     data = json.loads(out.read_text()) if out.exists() else {"stated": {}, "outcome": {}}
-    return {"offset": offset, "code": code, "tail": tail[0], "wall": wall, **data}
+    return {"offset": offset, "code": code, "tail": tail[0], "wall": wall, "cpu": cpu, **data}
 
 
 def main() -> int:
@@ -102,7 +103,7 @@ def main() -> int:
           f"{platform.python_version()} | load avg {os.getloadavg()[0]:.2f}")
     print(f"paths {args.paths}, offsets {args.first}..{args.first + args.offsets - 1}, "
           f"{args.workers} workers, per-test level {args.level}", flush=True)
-    t0 = time.perf_counter()
+    clock = Clock()
     with tempfile.TemporaryDirectory() as tmp:
         (Path(tmp) / "_drmpc_fa_plugin.py").write_text(PLUGIN)
         jobs = [(k, args.paths, tmp, args.timeout)
@@ -112,7 +113,8 @@ def main() -> int:
             for fut in as_completed([pool.submit(_run_offset, job) for job in jobs]):
                 r = fut.result()
                 runs.append(r)
-                print(f"  offset {r['offset']:3d}: exit {r['code']}, {r['wall']:.0f} s, "
+                print(f"  offset {r['offset']:3d}: exit {r['code']}, {r['wall']:.0f} s wall, "
+                      f"{r['cpu']:.0f} s CPU, "
                       f"{r['tail']}", flush=True)
     stated: dict[str, float] = {}
     counts: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
@@ -143,7 +145,7 @@ def main() -> int:
         print(f"{node:{width}s} {P:9.1e} {n:5d} {f:5d} {n * P:9.2e} {pval:9.2e} {verdict:>8s} "
               f"{bonf:>10s}{extra}")
     print(f"\n{m} statistical tests, {flagged} above their stated rate at level {args.level}; "
-          f"wall time {time.perf_counter() - t0:.0f} s")
+          f"{clock} (CPU: this process and the pytest processes)")
     return 1 if flagged else 0
 
 

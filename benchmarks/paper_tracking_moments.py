@@ -19,9 +19,9 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
+from _timing import Clock
 
 from learning import PLearner, unicycle_predictors
 from learning.radius import data_driven_radius
@@ -83,7 +83,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=40)
     parser.add_argument("--short-seeds", type=int, default=20)
     args = parser.parse_args()
-    start = time.perf_counter()
+    clock = Clock()
     rows = np.array([tracking(s) for s in range(args.seeds)])
     print(f"default mode, 10 s, seeds 0..{args.seeds - 1}:")
     report("worst-zone mean error (2nd half)", rows[:, 0], 0.08, n=4)
@@ -95,7 +95,7 @@ def main() -> None:
     eps = np.array([literal_eps(s) for s in range(args.short_seeds)])
     report("min d_W / eps_hat (12 instants)", eps[:, 0], 1.0)
     report("max d_W / data radius (12 instants)", eps[:, 1], 1.0)
-    print(f"wall {time.perf_counter() - start:.0f} s")
+    print(clock)
 
 
 if __name__ == "__main__":
