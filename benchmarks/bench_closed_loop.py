@@ -16,8 +16,8 @@ For each seed the script runs the closed loop twice:
    learner's reads), the controller's ``solve``, the rest of the policy (the reference), the
    recorder (``record`` at every instant and ``finish``) and the plant
    (``UnicyclePlant.simulate``, one call per period) are timed by wrappers (about 1 us each,
-   about 1,000 calls per run); the learner's ``update`` (10,000 calls) is timed by replaying
-   the run's transitions through a fresh learner, so that no per-step timer disturbs it;
+   about 1,000 calls per run); the learner's updates (``update_many``, one call per period)
+   are timed by replaying the run's transitions through a fresh learner;
    ``other`` is the instrumented run's CPU minus the parts (the loop itself, the instants,
    alpha*, the zone index of the result).
 
@@ -134,11 +134,13 @@ def _instrumented(sc, built, seed):
 
 
 def _replay_learner(sc, X: np.ndarray, D: np.ndarray) -> float:
-    """CPU of the run's learner updates, replayed through a fresh learner (s)."""
+    """CPU of the run's learner updates, replayed through a fresh learner as the loop feeds
+    it (``update_many`` of each period's m transitions), in s."""
+    m = sc.timing.steps_per_period
     learner = build_learner(sc)
     c0 = cpu()
-    for k in range(len(D)):
-        learner.update(X[k], D[k], X[k + 1])
+    for k0 in range(0, len(D), m):
+        learner.update_many(X[k0: k0 + m + 1], D[k0: k0 + m])
     return cpu() - c0
 
 

@@ -336,8 +336,11 @@ class DefaultEstimator:
         self.n_sums = self.n_stat + self.q * n
         self.extra_width = 0
         self._diag = [idx for idx, (a, b) in enumerate(self._pairs) if a == b]
+        #: The batch form of :meth:`terms` (``PLearner.update_many``), where there is one.
+        self.terms_many = None
         if self.q == 2 and n == 3:          # the unicycle's shape: the unrolled hot-path copy
             self.terms = self._terms_q2_n3  # type: ignore[method-assign]
+            self.terms_many = self._terms_many_q2_n3
 
     @staticmethod
     def _terms_q2_n3(F: list[float], xn: list[float]) -> tuple[tuple[float, ...], None]:
@@ -359,6 +362,27 @@ class DefaultEstimator:
         return ((a0 * a0 + a1 * a1 + a2 * a2, a0 * b0 + a1 * b1 + a2 * b2,
                  b0 * b0 + b1 * b1 + b2 * b2, a0 * z0 + a1 * z1 + a2 * z2,
                  b0 * z0 + b1 * z1 + b2 * z2, a0, a1, a2, b0, b1, b2), None)
+
+    @staticmethod
+    def _terms_many_q2_n3(F: np.ndarray, Xn: np.ndarray) -> np.ndarray:
+        """:meth:`_terms_q2_n3` of K samples at once, shape ``(K, 11)``.
+
+        The same operations elementwise in the same order, so row k equals
+        ``_terms_q2_n3(F[k], Xn[k])[0]`` bit for bit (tested).
+        """
+        f0, f1, f2, a0, a1, a2, b0, b1, b2 = F.T
+        a0 = a0 - f0
+        a1 = a1 - f1
+        a2 = a2 - f2
+        b0 = b0 - f0
+        b1 = b1 - f1
+        b2 = b2 - f2
+        z0 = Xn[:, 0] - f0
+        z1 = Xn[:, 1] - f1
+        z2 = Xn[:, 2] - f2
+        return np.column_stack((a0 * a0 + a1 * a1 + a2 * a2, a0 * b0 + a1 * b1 + a2 * b2,
+                                b0 * b0 + b1 * b1 + b2 * b2, a0 * z0 + a1 * z1 + a2 * z2,
+                                b0 * z0 + b1 * z1 + b2 * z2, a0, a1, a2, b0, b1, b2))
 
     def terms(self, F: list[float], xn: list[float]) -> tuple[tuple[float, ...], None]:
         """Per-sample terms (upper triangle of G^T G, G^T z, then G), in plain floats."""

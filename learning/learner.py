@@ -313,6 +313,63 @@ class PLearner:
             self._check_change()
         return True
 
+    def update_many(self, X: np.ndarray, D: np.ndarray) -> int:
+        """Add the K transitions ``(X[k], D[k], X[k+1])``, ``k < K``, in order.
+
+        Equivalent to ``sum(update(X[k], D[k], X[k + 1]) for k in range(K))`` (the same
+        state, bit for bit, tested), at about half the cost per transition where a batch
+        path exists: the unicycle predictors in default mode without change detection (the
+        closed loop's case), when every transition is finite. Otherwise it is that loop.
+
+        Parameters
+        ----------
+        X : array_like, shape (K + 1, n)
+            Measured states at steps k = 0..K (real numbers).
+        D : array_like, shape (K, m)
+            Inputs applied at steps 0..K-1.
+
+        Returns
+        -------
+        int
+            Number of transitions accepted (the others were non-finite, see :meth:`update`).
+
+        Raises
+        ------
+        ShapeError
+            If ``X`` or ``D`` is not a real array of those shapes (the learner is then
+            unchanged).
+        """
+        X = self._real_block(X, "X", self.n)
+        D = self._real_block(D, "D", self.m)
+        K = D.shape[0]
+        if X.shape[0] != K + 1:
+            raise ShapeError(f"X must have one row more than D: got {X.shape[0]} states for "
+                             f"{K} inputs")
+        flat_many = getattr(self.predictors, "flat_many", None)
+        terms_many = getattr(self._est, "terms_many", None)
+        if K and self._cd is None and flat_many is not None and terms_many is not None and \
+                np.isfinite(X).all() and np.isfinite(D).all():
+            with np.errstate(over="ignore", invalid="ignore"):   # non-finite: the loop below
+                F = flat_many(X[:-1], D)
+                terms = terms_many(F, X[1:])
+            if np.isfinite(F).all() and np.isfinite(terms).all():
+                self._window.push_many(np.hstack((F, X[1:])), list(map(tuple, terms.tolist())))
+                self._t += K
+                self._x_t = X[-1].tolist()
+                self._solution = None
+                self._estimate = None
+                return K
+        return sum(self.update(X[k], D[k], X[k + 1]) for k in range(K))
+
+    @staticmethod
+    def _real_block(v: object, name: str, width: int) -> np.ndarray:
+        """Return a 2-d block of real numbers as float64 (ShapeError as :func:`_as_floats`)."""
+        arr = np.asarray(v) if not isinstance(v, np.ndarray) else v
+        if arr.dtype.kind not in _REAL_KINDS or arr.ndim != 2 or arr.shape[1] != width:
+            raise ShapeError(f"{name} must be real numbers of shape (K, {width}), got an "
+                             f"array of shape {arr.shape} and dtype {arr.dtype}")
+        return np.asarray(arr, dtype=float)
+
     def _check_change(self) -> None:
         """Run the change test; on detection keep only the new regime's transitions."""
         cd = self._cd

@@ -302,6 +302,42 @@ class UnicyclePredictors(_RobotPredictorSet):
             out.append(x3 - k2 * (dd + e2))
         return out
 
+    def flat_many(self, X: np.ndarray, D: np.ndarray) -> np.ndarray:
+        """:meth:`flat` of K points at once (the batch path of ``PLearner.update_many``).
+
+        The same floating-point operations as :meth:`flat`, elementwise in the same order,
+        with ``cos`` and ``sin`` from :mod:`math` (numpy's may differ in the last bit), so
+        each row equals ``flat(t, X[k], D[k])`` bit for bit (tested).
+
+        Parameters
+        ----------
+        X : numpy.ndarray, shape (K, 3)
+            States (float64).
+        D : numpy.ndarray, shape (K, 2)
+            Inputs (float64).
+
+        Returns
+        -------
+        numpy.ndarray, shape (K, 3 p)
+            Row k is ``flat(t, X[k], D[k])`` (the predictors do not depend on t).
+        """
+        x1, x2, x3 = X[:, 0], X[:, 1], X[:, 2]
+        vl, vr = D[:, 0], D[:, 1]
+        theta = x3.tolist()
+        hc = self.h * np.array([math.cos(v) for v in theta])
+        hs = self.h * np.array([math.sin(v) for v in theta])
+        k1 = 0.5 * self.r
+        k2 = self.h * 0.5 * self.r / self.R
+        s = vl + vr
+        dd = vl - vr
+        out = np.empty((X.shape[0], 3 * len(self.e)))
+        for i, (e1, e2) in enumerate(self.e):
+            u1 = k1 * (s + e1)
+            out[:, 3 * i] = x1 + hc * u1
+            out[:, 3 * i + 1] = x2 + hs * u1
+            out[:, 3 * i + 2] = x3 - k2 * (dd + e2)
+        return out
+
 
 def unicycle_predictors(h: float = 1e-3, r: float = 0.15, R: float = 0.4,
                         e: Sequence[Sequence[float]] = PAPER_E) -> UnicyclePredictors:

@@ -88,11 +88,43 @@ class RollingWindow:
         terms : tuple of float, length n_sums
             The sample's contribution to each rolling sum.
         """
+        if len(terms) != self.n_sums:
+            raise ValueError(f"push needs {self.n_sums} terms, got {len(terms)}")
+        self._rows[self._next] = row
+        self._add(terms)
+
+    def push_many(self, rows: np.ndarray, terms: list[tuple[float, ...]]) -> None:
+        """:meth:`push` of K samples in order: ``push(rows[k], terms[k])`` for k < K.
+
+        The rolling sums take the same steps as K pushes (the same bits); the rows are
+        copied into the ring buffer at once.
+
+        Parameters
+        ----------
+        rows : numpy.ndarray, shape (K, width)
+            Data rows.
+        terms : list of tuple of float
+            K tuples of ``n_sums`` terms.
+        """
+        K = len(terms)
+        if rows.shape != (K, self.width) or any(len(t) != self.n_sums for t in terms):
+            raise ValueError(f"push_many needs rows ({K}, {self.width}) and {K} tuples of "
+                             f"{self.n_sums} terms, got rows {rows.shape}")
+        cap = self.capacity
+        start = self._next
+        if K > cap:   # only the last capacity rows stay in the ring
+            start, rows = (start + K - cap) % cap, rows[K - cap:]
+        first = min(len(rows), cap - start)
+        self._rows[start: start + first] = rows[:first]
+        self._rows[: len(rows) - first] = rows[first:]
+        for t in terms:
+            self._add(t)
+
+    def _add(self, terms: tuple[float, ...]) -> None:
+        """Add one sample's terms to the rolling sums (the row is already in place)."""
         i = self._next
         s = self._s
         c = self._c
-        if len(terms) != self.n_sums:
-            raise ValueError(f"push needs {self.n_sums} terms, got {len(terms)}")
         old = self._terms[i] if self._size == self.capacity else None
         # Knuth's TwoSum: sj + a exactly = tj plus an error term accumulated in c
         # (branch-free); the hot loop of every learner update, written without zip(range)
@@ -118,7 +150,6 @@ class RollingWindow:
                 s[j] = tj
                 j += 1
         self._terms[i] = terms
-        self._rows[i] = row
         self._next = i + 1 if i + 1 < self.capacity else 0
         if self._size < self.capacity:
             self._size += 1

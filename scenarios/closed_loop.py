@@ -117,12 +117,11 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
             raise ValueError(f"{controller.spec.name}: a decision holds inputs of shape "
                              f"{np.shape(decision.inputs)}, not (m, 2) = ({m}, 2)")
         recorder.record(now, alpha, ambiguity, decision)
-        # the period's m plant steps at once (bit-identical to m plant.step calls), then the
-        # learner sees its m transitions (the plant does not depend on the learner)
+        # the period's m plant steps at once, then the learner's m updates at once (each
+        # bit-identical to m single calls; the plant does not depend on the learner)
         X[k0 + 1: k0 + m + 1] = plant.simulate(X[k0], decision.inputs)[1:]
         if feed.learns:
-            for k, d in enumerate(decision.inputs, start=k0):
-                learner.update(X[k], d, X[k + 1])
+            learner.update_many(X[k0: k0 + m + 1], decision.inputs)
         d_held = decision.d
         J = j + 1
         if progress is not None:

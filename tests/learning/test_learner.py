@@ -432,3 +432,89 @@ def test_finiteness_checks_accept_huge_finite_values_whose_sum_overflows():
         assert not L.update(bad, [1.0, 1.0], [0.0, 0.0, 0.0])
         assert not L.update([0.0, 0.0, 0.0], [1.0, 1.0], bad)
     assert L.n_rejected == 6 and L.T == 1
+
+
+def _state(L):
+    """Everything an update changes, for bit-for-bit comparisons."""
+    w = L._window
+    return (L.t, L.T, L.n_rejected, w._s, w._c, w._next, w._pushes_since_resum,
+            w.terms(), w.rows().tobytes(), L.alpha.tobytes(), L._x_t, L.n_changes)
+
+
+def _plant_transitions(K, seed):
+    """A noisy unicycle trajectory over the paper's zones, wheel speeds held for 50 steps."""
+    from scenarios.noise import paper_noise
+    from scenarios.plant import UnicycleParams, UnicyclePlant
+    from scenarios.zones import paper_zone_map
+
+    rng = np.random.default_rng(seed)
+    plant = UnicyclePlant(UnicycleParams(), paper_zone_map(), paper_noise(), rng)
+    D = np.repeat(10 + 3 * rng.standard_normal((K // 50 + 1, 2)), 50, axis=0)[:K]
+    return plant.simulate(np.array([4.0, 0.2, 0.1]), D), D
+
+
+@pytest.mark.parametrize("T0, block", [(300, 50), (37, 50), (50, 50), (7, 3), (1000, 1)])
+def test_update_many_is_update_after_update_bit_for_bit(T0, block):
+    # window wrap-around, blocks longer than the window, the exact re-sum every T0 pushes
+    X, D = _plant_transitions(2400, seed=T0)
+    A = PLearner(unicycle_predictors(), T0=T0)
+    B = PLearner(unicycle_predictors(), T0=T0)
+    for k0 in range(0, len(D), block):
+        k1 = min(k0 + block, len(D))
+        for k in range(k0, k1):
+            A.update(X[k], D[k], X[k + 1])
+        assert B.update_many(X[k0:k1 + 1], D[k0:k1]) == k1 - k0
+        assert _state(A) == _state(B)
+    assert A.ambiguity_set(D[-1]).radius == B.ambiguity_set(D[-1]).radius
+
+
+def test_update_many_falls_back_to_update_for_rejections_change_detection_and_paper_mode():
+    from learning import ChangeDetection
+
+    X, D = _plant_transitions(1500, seed=3)
+    X, D = X.copy(), D.copy()
+    X[700, 1] = np.nan                   # rejected twice (as x_next, then as x)
+    D[900] = 1e308                       # finite, but the predictors overflow
+    for kw in ({}, {"change_detection": ChangeDetection()}, {"mode": "paper"}):
+        A = PLearner(unicycle_predictors(), T0=200, **kw)
+        B = PLearner(unicycle_predictors(), T0=200, **kw)
+        for k0 in range(0, len(D), 50):
+            accepted = sum(A.update(X[k], D[k], X[k + 1]) for k in range(k0, k0 + 50))
+            assert B.update_many(X[k0:k0 + 51], D[k0:k0 + 50]) == accepted
+            assert _state(A) == _state(B), kw
+        assert A.n_rejected >= 3 and A.n_rejected == B.n_rejected
+
+
+def test_update_many_checks_shapes_and_leaves_the_learner_unchanged():
+    L = PLearner(unicycle_predictors(), T0=20)
+    X, D = _plant_transitions(10, seed=1)
+    L.update_many(X, D)
+    before = _state(L)
+    for bad_X, bad_D in ((X[:, :2], D), (X, D[:, :1]), (X[:-1], D), (X.astype(complex), D),
+                         (X > 0, D), (X.ravel(), D)):
+        with pytest.raises(ShapeError):
+            L.update_many(bad_X, bad_D)
+    assert _state(L) == before
+    assert L.update_many(X[:1], D[:0]) == 0 and _state(L) == before
+
+
+def test_batch_forms_of_the_predictors_and_terms_equal_the_single_forms_bit_for_bit():
+    from learning.estimators import DefaultEstimator
+
+    pred = unicycle_predictors()
+    est = DefaultEstimator(3, 3, 5e-4, 0.05, 0.05, 1e-8, np.array([1.0, 0.0, 0.0]))
+    rng = np.random.default_rng(0)
+    X = np.column_stack([rng.uniform(-50, 50, 500), rng.uniform(-50, 50, 500),
+                         rng.uniform(-1e3, 1e3, 500)])
+    D = rng.uniform(-40, 40, (500, 2))
+    Xn = X + 1e-3 * rng.standard_normal((500, 3))
+    F = pred.flat_many(X, D)
+    for k in range(500):
+        assert F[k].tolist() == pred.flat(0.0, X[k].tolist(), D[k].tolist())
+    # the unicycle's predictor differences have zeros that hide the order of the sums:
+    # the terms are compared on arbitrary values too
+    G = rng.standard_normal((500, 9)) * 10.0 ** rng.integers(-8, 8, (500, 9))
+    for FF in (F, G):
+        T = est.terms_many(FF, Xn)
+        for k in range(500):
+            assert tuple(T[k].tolist()) == est.terms(FF[k].tolist(), Xn[k].tolist())[0]
