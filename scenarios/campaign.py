@@ -465,6 +465,9 @@ class CampaignCluster:
             self.out.mkdir(parents=True, exist_ok=True)
             self._cluster = _start_local_cluster(self.n_workers, self.out / WORKER_LOG)
             self._client = Client(self._cluster)
+            from scenarios._quick_exit import QuickExit
+
+            self._client.register_plugin(QuickExit())
         else:
             from scenarios.preflight import probe_scheduler
 

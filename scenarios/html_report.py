@@ -40,10 +40,12 @@ import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:   # not imported at run time: a worker drawing figures does not need pandas
+    import pandas as pd
 
 __all__ = [
     "DRILLDOWN_DPI",
