@@ -17,7 +17,10 @@ that no contender always follows the same one):
    never a cached value); and ``update`` then ``alpha`` with each learner timed alone. The
    transitions cross the paper's zone changes, so detections and
    truncations are inside the change-detection timings.
-2. ``ambiguity_set(d)`` right after an update (nothing cached), against T0.
+2. ``update_many`` of blocks of 50 transitions (one MPC period of the closed loop, which
+   feeds the learner this way), per transition, interleaved with 50 single ``update`` calls
+   on the same transitions (default learner, no change detection: the batch path);
+3. ``ambiguity_set(d)`` right after an update (nothing cached), against T0.
 
 The transitions are those of the paper's open-loop run (precomputed plant states, so only the
 learner is timed); every learner is warmed up with ``T0 + 500`` transitions first, so its
@@ -110,6 +113,29 @@ def _time_ambiguity(learners: dict, rows, start: int, calls: int) -> dict:
     return out
 
 
+def _time_blocks(single: PLearner, batch: PLearner, rows, start: int, blocks: int,
+                 m: int = 50) -> dict:
+    """Time 50 ``update`` calls against one ``update_many`` of the same 50 transitions."""
+    out = {"50 x update": (np.empty(blocks), np.empty(blocks)),
+           "update_many": (np.empty(blocks), np.empty(blocks))}
+    for b in range(blocks):
+        block = rows[start + b * m: start + (b + 1) * m]
+        X = np.array([x for x, _, _ in block] + [block[-1][2]])
+        D = np.array([d for _, d, _ in block])
+        order = ("50 x update", "update_many") if b % 2 else ("update_many", "50 x update")
+        for what in order:
+            c0, w0 = cpu(), wall()
+            if what == "update_many":
+                batch.update_many(X, D)
+            else:
+                for k in range(m):
+                    single.update(X[k], D[k], X[k + 1])
+            c1, w1 = cpu(), wall()
+            out[what][0][b] = (c1 - c0) / 1e3 / m
+            out[what][1][b] = (w1 - w0) / 1e3 / m
+    return out
+
+
 def _learner(pred, T0: int, mode: str, cd, rows) -> PLearner:
     L = PLearner(pred, T0=T0, mode=mode, change_detection=cd)
     for x, d, xn in rows[: T0 + 500]:
@@ -174,6 +200,15 @@ def main() -> None:
                 ra = med[(lab, hi, "alone")] / med[(lab, lo, "alone")]
                 print(f"ratio update+alpha T0={hi} / T0={lo}, {lab}: {r:.3f} interleaved, "
                       f"{ra:.3f} alone")
+        print(f"\n== run {run}: a block of 50 transitions (one MPC period), per transition, "
+              f"medians over {max(1, args.calls // 50)} blocks (CPU us | wall us) ==")
+        for T0 in args.T0:
+            single, batch = (_learner(pred, T0, "default", None, rows) for _ in range(2))
+            res = _time_blocks(single, batch, rows, max(args.T0) + 500,
+                               max(1, args.calls // 50))
+            for what, (c, w) in res.items():
+                print(f"{'default':11s} {T0:6d} {what:>13s} {np.median(c):8.2f} "
+                      f"{np.percentile(c, 90):8.2f} {np.median(w):8.2f}")
         print(f"\n== run {run}: ambiguity_set(d) after an update, medians over "
               f"{args.amb_calls} calls ==")
         print(f"{'learner':11s} {'T0':>6s} {'CPU med us':>10s} {'CPU p90 us':>10s} "
