@@ -1,5 +1,6 @@
 import json
 import logging
+import os
 import sys
 import time
 
@@ -342,3 +343,29 @@ def test_the_closed_loop_stops_at_its_limit_through_the_progress_callback(tmp_pa
     assert metrics["timed_out"] is True and metrics["periods_total"] == 60
     assert 1 <= metrics["periods_done"] < 60
     assert sorted(p.name for p in run_dir(tmp_path, spec).iterdir()) == ["metrics.json"]
+
+
+def test_a_kept_cluster_runs_the_campaign_then_draws_the_report_on_its_workers(tmp_path, toy):
+    # drmpc compare's path: one CampaignCluster for the runs and the report's drill-down
+    # figures (the page equals the one drawn in this process); not started when nothing is
+    # to run; closing it ends the worker processes (at once: QuickExit)
+    from scenarios.campaign import CampaignCluster
+    from scenarios.report import write_campaign_outputs
+
+    specs = _specs(toy, range(2), controllers=("nominal", "drmpc"))
+    out = tmp_path / "out"
+    with CampaignCluster(out, None, n_workers=2) as cluster:
+        run_campaign(specs, out, cluster=cluster)
+        assert cluster.started
+        write_campaign_outputs(out, specs, "machine", executor=cluster.executor())
+        workers = cluster.client().run(os.getpid)
+    on_workers = (out / "report.html").read_bytes()
+    write_campaign_outputs(out, specs, "machine")
+    assert on_workers == (out / "report.html").read_bytes()
+    assert on_workers.count(b"data:image/png;base64,") >= 4 * len(specs)
+    for pid in workers.values():
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+    with CampaignCluster(out, None, n_workers=2) as again:   # every run on disk
+        run_campaign(specs, out, cluster=again)
+        assert not again.started and again.executor() is None
