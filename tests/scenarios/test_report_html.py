@@ -174,6 +174,32 @@ def test_drilldown_figures_drawn_in_other_processes_give_the_same_page(campaign,
     assert pages["pool"] == pages["serial"] and pages["broken"] == pages["serial"]
 
 
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="a pool needs two CPUs to pay")
+def test_drmpc_report_draws_the_drilldowns_in_a_process_pool(campaign, tmp_path, monkeypatch):
+    import contextlib
+
+    import scenarios.cli as cli
+
+    out = tmp_path / "copy"
+    shutil.copytree(campaign, out)
+    assert CliRunner().invoke(app, ["report", str(out)]).exit_code == 0
+    serial = (out / "report.html").read_bytes()
+    used = []
+    real_pool = cli._figure_pool
+
+    @contextlib.contextmanager
+    def recorded(n_runs):
+        with real_pool(n_runs) as pool:
+            used.append((n_runs, pool is not None))
+            yield pool
+
+    monkeypatch.setattr(cli, "POOL_MIN_RUNS", 2)   # the tiny campaign has 4 runs
+    monkeypatch.setattr(cli, "_figure_pool", recorded)
+    result = CliRunner().invoke(app, ["report", str(out)])
+    assert result.exit_code == 0, result.output
+    assert used == [(4, True)] and (out / "report.html").read_bytes() == serial
+
+
 def _row(controller, seed, collision=False, reached=True, fallback=0):
     return {"scenario": "s", "controller": controller, "seed": seed, "collision": collision,
             "reached_goal": reached, "fallback_count": fallback}
