@@ -55,6 +55,11 @@ def _as_floats(v: object, size: int, name: str) -> list[float]:
     return out
 
 
+def _all_finite(values: Sequence[float]) -> bool:
+    """Whether every entry is finite (the slow path of the checks in ``PLearner.update``)."""
+    return all(_isfinite(v) for v in values)
+
+
 def _time(t: object) -> float:
     """Check a time index given by the caller: a finite real number (ShapeError otherwise)."""
     if type(t) is int or type(t) is float:
@@ -278,24 +283,25 @@ class PLearner:
         xn = _as_floats(x_next, self.n, "x_next")
         k = self._t if t is None else _time(t)
         self._t += 1
-        for v in xs + ds + xn:
-            if not _isfinite(v):
-                self.n_rejected += 1
-                return False
+        # each finiteness check first tries the sum: a finite sum means finite entries (an
+        # inf or a NaN entry makes it inf or NaN); only a non-finite sum (a bad entry, or an
+        # overflow of the sum itself) is settled entry by entry
+        if not _isfinite(sum(xs) + sum(ds) + sum(xn)) and not _all_finite(xs + ds + xn):
+            self.n_rejected += 1
+            return False
         try:
             F = self.predictors.flat(k, xs, ds)
         except OverflowError:     # e.g. math.exp of a huge state in a user's predictor
             self.n_rejected += 1
             return False
-        for v in F:
-            if not _isfinite(v):
-                self.n_rejected += 1
-                return False
+        if not _isfinite(sum(F)) and not _all_finite(F):
+            self.n_rejected += 1
+            return False
         terms, extra = self._est.terms(F, xn)
-        for v in terms:  # an overflow here would poison the rolling sums (inf - inf)
-            if not _isfinite(v):
-                self.n_rejected += 1
-                return False
+        # an overflow in the terms would poison the rolling sums (inf - inf)
+        if not _isfinite(sum(terms)) and not _all_finite(terms):
+            self.n_rejected += 1
+            return False
         row = F + xn
         if extra is not None:
             row.append(extra)
@@ -306,6 +312,63 @@ class PLearner:
         if self._cd is not None and self._cd.push(terms):
             self._check_change()
         return True
+
+    def update_many(self, X: np.ndarray, D: np.ndarray) -> int:
+        """Add the K transitions ``(X[k], D[k], X[k+1])``, ``k < K``, in order.
+
+        Equivalent to ``sum(update(X[k], D[k], X[k + 1]) for k in range(K))`` (the same
+        state, bit for bit, tested), at about half the cost per transition where a batch
+        path exists: the unicycle predictors in default mode without change detection (the
+        closed loop's case), when every transition is finite. Otherwise it is that loop.
+
+        Parameters
+        ----------
+        X : array_like, shape (K + 1, n)
+            Measured states at steps k = 0..K (real numbers).
+        D : array_like, shape (K, m)
+            Inputs applied at steps 0..K-1.
+
+        Returns
+        -------
+        int
+            Number of transitions accepted (the others were non-finite, see :meth:`update`).
+
+        Raises
+        ------
+        ShapeError
+            If ``X`` or ``D`` is not a real array of those shapes (the learner is then
+            unchanged).
+        """
+        X = self._real_block(X, "X", self.n)
+        D = self._real_block(D, "D", self.m)
+        K = D.shape[0]
+        if X.shape[0] != K + 1:
+            raise ShapeError(f"X must have one row more than D: got {X.shape[0]} states for "
+                             f"{K} inputs")
+        flat_many = getattr(self.predictors, "flat_many", None)
+        terms_many = getattr(self._est, "terms_many", None)
+        if K and self._cd is None and flat_many is not None and terms_many is not None and \
+                np.isfinite(X).all() and np.isfinite(D).all():
+            with np.errstate(over="ignore", invalid="ignore"):   # non-finite: the loop below
+                F = flat_many(X[:-1], D)
+                terms = terms_many(F, X[1:])
+            if np.isfinite(F).all() and np.isfinite(terms).all():
+                self._window.push_many(np.hstack((F, X[1:])), list(map(tuple, terms.tolist())))
+                self._t += K
+                self._x_t = X[-1].tolist()
+                self._solution = None
+                self._estimate = None
+                return K
+        return sum(self.update(X[k], D[k], X[k + 1]) for k in range(K))
+
+    @staticmethod
+    def _real_block(v: object, name: str, width: int) -> np.ndarray:
+        """Return a 2-d block of real numbers as float64 (ShapeError as :func:`_as_floats`)."""
+        arr = np.asarray(v) if not isinstance(v, np.ndarray) else v
+        if arr.dtype.kind not in _REAL_KINDS or arr.ndim != 2 or arr.shape[1] != width:
+            raise ShapeError(f"{name} must be real numbers of shape (K, {width}), got an "
+                             f"array of shape {arr.shape} and dtype {arr.dtype}")
+        return np.asarray(arr, dtype=float)
 
     def _check_change(self) -> None:
         """Run the change test; on detection keep only the new regime's transitions."""

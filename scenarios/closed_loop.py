@@ -98,12 +98,15 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
     X = np.empty((J_max * m + 1, 3))
     X[0] = scenario.start.pose
     d_held = np.zeros(2)
+    alpha_star_of: dict[tuple[float, float], np.ndarray] = {}   # one least squares per zone
     J = 0
     for j in range(J_max):
         k0 = j * m
         x = X[k0].copy()
-        now = Instant(j=j, k=k0, x=x, d_held=d_held,
-                      alpha_star=run.predictors.alpha_star(plant.zones.e_at(x[:2])))
+        e = plant.zones.e_xy(float(x[0]), float(x[1]))
+        if e not in alpha_star_of:
+            alpha_star_of[e] = run.predictors.alpha_star(e)
+        now = Instant(j=j, k=k0, x=x, d_held=d_held, alpha_star=alpha_star_of[e].copy())
         alpha = feed.alpha(now, run)
         if j < policy.warmup_periods:
             ambiguity, decision = None, warmup_decision(m)
@@ -114,10 +117,11 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
             raise ValueError(f"{controller.spec.name}: a decision holds inputs of shape "
                              f"{np.shape(decision.inputs)}, not (m, 2) = ({m}, 2)")
         recorder.record(now, alpha, ambiguity, decision)
-        for k, d in enumerate(decision.inputs, start=k0):
-            X[k + 1] = plant.step(X[k], d)
-            if feed.learns:
-                learner.update(X[k], d, X[k + 1])
+        # the period's m plant steps at once, then the learner's m updates at once (each
+        # bit-identical to m single calls; the plant does not depend on the learner)
+        X[k0 + 1: k0 + m + 1] = plant.simulate(X[k0], decision.inputs)[1:]
+        if feed.learns:
+            learner.update_many(X[k0: k0 + m + 1], decision.inputs)
         d_held = decision.d
         J = j + 1
         if progress is not None:
