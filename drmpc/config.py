@@ -69,6 +69,15 @@ class MPCConfig:
         Iteration limit of Clarabel (or IPOPT for :class:`~drmpc.NonlinearMPC`).
     slack_tol : float
         A solution whose largest slack exceeds this (m) is reported with status ``"soft"``.
+    scp_iterations : int
+        Largest number of convex solves per call of the sequential convex controllers: after
+        a solve whose planned positions moved farther than ``scp_tol`` from the points they
+        were linearized at, the model and the obstacles are linearized again around the new
+        plan and the problem solved again (:meth:`drmpc.controllers.base.BaseMPC.solve`).
+        1 (default): one solve per period. Ignored by :class:`~drmpc.NonlinearMPC`.
+    scp_tol : float
+        Largest distance (m) between a stage's planned position and its linearization point
+        that ends the iterations (default 0.05).
     """
 
     horizon: int = 20
@@ -91,6 +100,8 @@ class MPCConfig:
     seed: int = 0
     max_iter: int = 200
     slack_tol: float = 1e-6
+    scp_iterations: int = 1
+    scp_tol: float = 0.05
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "horizon", integer(self.horizon, "horizon", low=1))
@@ -122,3 +133,6 @@ class MPCConfig:
         object.__setattr__(self, "seed", integer(self.seed, "seed", low=0))
         object.__setattr__(self, "max_iter", integer(self.max_iter, "max_iter", low=1))
         real(self.slack_tol, "slack_tol (m)", low=0.0)
+        object.__setattr__(self, "scp_iterations",
+                           integer(self.scp_iterations, "scp_iterations", low=1))
+        real(self.scp_tol, "scp_tol (m)", low=0.0)

@@ -66,6 +66,9 @@ class MPCSolution:
     cpu_time : float
         CPU time of the calling thread spent in ``solve`` (s, ``time.thread_time``), immune
         to descheduling on a loaded machine, unlike ``wall_time``.
+    scp_solves : int
+        Convex solves of this call (``MPCConfig.scp_iterations`` bounds it; 1 for the
+        nonlinear controller); ``solve_time`` and ``iterations`` are their sums.
     """
 
     status: str
@@ -84,6 +87,7 @@ class MPCSolution:
     solver_status: str = ""
     message: str = ""
     cpu_time: float = math.nan
+    scp_solves: int = 1
 
     @property
     def solved(self) -> bool:

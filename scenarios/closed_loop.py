@@ -7,16 +7,17 @@ One MPC period (``m`` plant steps)::
 
 The feed and the policy come from :func:`scenarios.controllers.build_controller`; the loop
 does not know which controller it runs. Warm-up: during the policy's first
-``warmup_periods`` (1 for every MPC) ``d = 0`` is applied (status ``"warmup"``, no
-constraint imposed), so that every controller starts with ``m`` transitions in the learner's
-window; it is the same for every controller, so comparisons stay paired. The plant draws its
+``warmup_periods`` (1 for every MPC) ``d = 0`` (or the scenario's ``start.d0``) is applied
+(status ``"warmup"``, no constraint imposed), so that every controller starts with ``m``
+transitions in the learner's window; it is the same for every controller, so comparisons stay
+paired. The run stops at the goal (``timing.stop_at_goal``): within ``goal.tolerance`` of a
+point goal, or past a finish line (``goal.finish_x``). The plant draws its
 noise from its own generator seeded by the run's seed only (:func:`scenarios.build.plant_rng`):
 the same seed gives every controller the same noise realization.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 
@@ -87,7 +88,8 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
     start_wall = time.perf_counter()
     timing = scenario.timing
     m, J_max = timing.steps_per_period, timing.n_periods
-    goal, tolerance = np.asarray(scenario.goal.position, dtype=float), scenario.goal.tolerance
+    goal = scenario.goal
+    d0 = None if scenario.start.d0 is None else np.asarray(scenario.start.d0, dtype=float)
     plant, learner = build_plant(scenario, seed), build_learner(scenario)
     run = Sources(learner=learner, predictors=learner.predictors,
                   truth=Truth(noise=plant.noise, rng=oracle_rng(seed), h=timing.h))
@@ -97,7 +99,7 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
 
     X = np.empty((J_max * m + 1, 3))
     X[0] = scenario.start.pose
-    d_held = np.zeros(2)
+    d_held = np.zeros(2) if d0 is None else d0.copy()
     J = 0
     for j in range(J_max):
         k0 = j * m
@@ -106,7 +108,7 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
                       alpha_star=run.predictors.alpha_star(plant.zones.e_at(x[:2])))
         alpha = feed.alpha(now, run)
         if j < policy.warmup_periods:
-            ambiguity, decision = None, warmup_decision(m)
+            ambiguity, decision = None, warmup_decision(m, d0)
         else:
             ambiguity = feed.ambiguity(now, run)
             decision = policy.decide(now, alpha, ambiguity)
@@ -122,8 +124,10 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
         J = j + 1
         if progress is not None:
             progress(J, J_max)
-        if timing.stop_at_goal and math.hypot(*(X[J * m, :2] - goal)) <= tolerance:
+        if timing.stop_at_goal and goal.reached(X[J * m, :2])[0]:
             break
+    summary = getattr(policy, "summary", None)
     return recorder.finish(X[: J * m + 1], J, controller.spec.name,
                            controller.spec.description, seed,
-                           time.perf_counter() - start_wall)
+                           time.perf_counter() - start_wall,
+                           info={} if summary is None else summary())

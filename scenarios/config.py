@@ -28,6 +28,7 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     name = "sandy"
     e = [-6.0, 0.0]
     polygon = [[4.0, -1.0], [6.0, -1.0], [6.0, 1.0], [4.0, 1.0]]   # or a rectangle
+    plan_cost = 1.5                        # the planner's cost per metre here (default 1)
 
     [[obstacles]]
     center = [3.0, 0.2]
@@ -35,11 +36,23 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
 
     [start]
     pose = [0.0, 0.0, 0.0]                 # p_x, p_y, theta
+    d0 = [0.0, 0.0]                        # wheel speeds held before the first solve
 
     [goal]
-    position = [8.0, 0.0]
+    position = [8.0, 0.0]                  # a point, or (and) a finish line:
+    finish_x = 8.0                         # reached once p_x >= finish_x (optional)
     tolerance = 0.2
-    path = [[0.0, 0.0], [4.0, 0.5], [8.0, 0.0]]   # optional reference path
+    path = [[0.0, 0.0], [4.0, 0.5], [8.0, 0.0]]   # optional; omitted: planned
+
+    [planner]                              # the reference planner of a goal without path
+    enabled = true
+    clearance = 0.1                        # m kept from obstacles beyond the body
+    edge_clearance = 0.05                  # m kept from road edges (default: clearance)
+    guide = true                           # obstacle half-spaces keep to the path's side
+    check_every = 5                        # periods between two replanning checks
+    stall_window = 1.0                     # s
+    stall_speed = 0.1                      # m/s along the path, slower: replan
+    max_deviation = 0.5                    # m from the path, farther: replan
 
     [robot]
     r = 0.15
@@ -136,6 +149,7 @@ from scenarios.schema_types import (
     MAX_WEIGHT,
     MAX_WHEEL_RADIUS,
     MAX_WHEEL_SPEED,
+    MAX_ZONE_COST,
     MAX_ZONES,
     NAME_PATTERN,
     Angle,
@@ -160,6 +174,7 @@ __all__ = [
     "LearnerSettings",
     "MixtureNoiseSpec",
     "ObstacleSpec",
+    "PlannerSettings",
     "RoadSpec",
     "RobotSpec",
     "Scenario",
@@ -245,6 +260,10 @@ class ZoneSpec(_Model):
     """``(xmin, xmax, ymin, ymax)`` in metres; give this or ``polygon``."""
     polygon: list[Vec2] | None = Field(default=None, max_length=MAX_VERTICES)
     """Vertices ``(V, 2)`` in metres, in order; give this or ``rectangle``."""
+    plan_cost: Real = Field(default=1.0, gt=0.0, le=MAX_ZONE_COST)
+    """Cost per metre of the reference planner inside the zone, relative to 1 outside every
+    zone (``[planner]``): above 1 the planned path avoids the zone where a detour is short
+    enough, below 1 it seeks it. The controllers' cost is not changed."""
 
     @model_validator(mode="after")
     def _one_shape(self) -> ZoneSpec:
@@ -287,20 +306,50 @@ class StartSpec(_Model):
 
     pose: tuple[Coordinate, Coordinate, Angle]
     """``(p_x, p_y, theta)`` in metres, metres, radians."""
+    d0: tuple[WheelSpeed, WheelSpeed] | None = None
+    """Wheel speeds ``(v_l, v_r)`` in rad/s applied before the first MPC solve (during the
+    warm-up period) and passed to it as the input held; within the robot's wheel-speed
+    limits. Omitted: ``(0, 0)``, the robot starts at rest."""
 
 
 class GoalSpec(_Model):
-    """The goal position, its tolerance and an optional reference path."""
+    """The goal (a point or a finish line), its tolerance and an optional reference path."""
 
-    position: Vec2
+    position: Vec2 | None = None
     """Goal position in metres; the robot's body must fit there (inside the road, clear of
-    every obstacle)."""
+    every obstacle). With ``finish_x`` it only marks the goal on the maps (default
+    ``(finish_x, p_y of the start)``); without ``finish_x`` it is required."""
+    finish_x: Coordinate | None = None
+    """A finish line: the goal is reached once the robot's centre has ``p_x >= finish_x``
+    (m); the reference then continues past the line, so the robot crosses it at speed.
+    ``tolerance`` is then unused."""
     tolerance: Real = Field(default=0.2, gt=0.0, le=MAX_LENGTH)
-    """The goal counts as reached once the robot's centre is within this distance (m)."""
+    """The goal counts as reached once the robot's centre is within this distance (m) of
+    ``position`` (a point goal)."""
     path: list[Vec2] | None = Field(default=None, max_length=MAX_WAYPOINTS)
     """Optional reference path (waypoints, metres) that the controller tracks; it ends within
-    ``tolerance`` of ``position``; at most ``MAX_WAYPOINTS`` (10,000, projected onto at every
-    period). Without it the controller is given the goal itself."""
+    ``tolerance`` of ``position`` (or past the finish line); at most ``MAX_WAYPOINTS``
+    (10,000, projected onto at every period). Without it the reference planner
+    (``[planner]``) plans one from the start to the goal."""
+
+    def reached(self, positions: np.ndarray) -> np.ndarray:
+        """Whether each centre is in the goal set.
+
+        Parameters
+        ----------
+        positions : numpy.ndarray
+            Robot centres (m), shape ``(M, 2)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Booleans, shape ``(M,)``: ``p_x >= finish_x`` for a finish line, else within
+            ``tolerance`` of ``position``.
+        """
+        p = np.asarray(positions, dtype=float).reshape(-1, 2)
+        if self.finish_x is not None:
+            return p[:, 0] >= self.finish_x
+        return np.hypot(*(p - np.asarray(self.position)).T) <= self.tolerance
 
     @field_validator("path")
     @classmethod
@@ -311,7 +360,15 @@ class GoalSpec(_Model):
 
     @model_validator(mode="after")
     def _path_ends_at_goal(self) -> GoalSpec:
-        if self.path is not None:
+        if self.position is None and self.finish_x is None:
+            raise FieldError("position", "give the goal's position, a finish line "
+                             "(finish_x) or both")
+        if self.path is not None and self.finish_x is not None:
+            end = self.path[-1]
+            if end[0] < self.finish_x:
+                raise FieldError("path", f"path ends at {tuple(end)}, before the finish "
+                                 f"line p_x = {self.finish_x}")
+        elif self.path is not None:
             end = self.path[-1]
             if math.hypot(end[0] - self.position[0], end[1] - self.position[1]) > self.tolerance:
                 raise FieldError("path", f"path ends at {tuple(end)}, farther than tolerance "
@@ -488,6 +545,41 @@ class LearnerSettings(_Model):
         return self
 
 
+class PlannerSettings(_Model):
+    """The reference planner of a scenario without ``goal.path`` (:mod:`drmpc.planning`).
+
+    It plans a path on the scenario's map (obstacles inflated by the body radius and
+    ``clearance``, the road edges, the zones' ``plan_cost``) from the robot's position at the
+    first solve to the goal; every MPC controller tracks it at the cruise speed. Every
+    ``check_every`` periods it checks the robot's recent progress and plans again from the
+    robot's position if the path is blocked, the robot strayed farther than
+    ``max_deviation`` from it, or advanced slower than ``stall_speed`` along it over
+    ``stall_window`` seconds.
+    """
+
+    enabled: Flag = True
+    """Plan when ``goal.path`` is omitted; ``false``: the controllers track the straight
+    line to the goal (the behaviour before the planner)."""
+    clearance: Real = Field(default=0.1, ge=0.0, le=MAX_LENGTH)
+    """Distance (m) the planned path keeps from every obstacle beyond the body radius."""
+    edge_clearance: Real | None = Field(default=None, ge=0.0, le=MAX_LENGTH)
+    """Distance (m) the planned path keeps from every road edge beyond the body radius;
+    omitted: ``clearance``."""
+    guide: Flag = True
+    """The obstacle half-spaces of the convex controllers keep to the side of each obstacle
+    the reference path takes, planned or given (``drmpc.planning.side_halfspaces``);
+    ``false``: tangents at the previous plan alone."""
+    check_every: Integer = Field(default=5, ge=1, le=MAX_PERIODS)
+    """MPC periods between two replanning checks."""
+    stall_window: Real = Field(default=1.0, gt=0.0, le=MAX_DURATION)
+    """Window (s) over which the progress along the path is measured."""
+    stall_speed: Real = Field(default=0.1, ge=0.0, le=MAX_SPEED)
+    """Slowest progress along the path (m/s, averaged over ``stall_window``) that does not
+    trigger a new plan."""
+    max_deviation: Real = Field(default=0.5, gt=0.0, le=MAX_LENGTH)
+    """Largest distance (m) of the robot from the path that does not trigger a new plan."""
+
+
 class ControllerWeights(_Model):
     """Weights of the MPC cost (all non-negative; omitted ones take ``drmpc.MPCConfig``'s)."""
 
@@ -558,22 +650,38 @@ class Scenario(_Model):
     timing: TimingSpec = Field(default_factory=TimingSpec)
     learner: LearnerSettings = Field(default_factory=LearnerSettings)
     controller: ControllerSettings = Field(default_factory=ControllerSettings)
+    planner: PlannerSettings = Field(default_factory=PlannerSettings)
+    """The reference planner (used when ``goal.path`` is omitted)."""
 
     @model_validator(mode="after")
     def _geometry(self) -> Scenario:
         p0 = np.asarray(self.start.pose[:2])
-        goal = np.asarray(self.goal.position)
         body = self.robot.body_radius
+        line = self.goal.finish_x
+        if line is not None:
+            if p0[0] >= line:
+                raise FieldError("goal.finish_x", f"the start (p_x = {p0[0]:g}) is already "
+                                 f"past the finish line p_x = {line:g}")
+            if self.goal.position is None:
+                object.__setattr__(self.goal, "position", (line, float(p0[1])))
+        d0 = self.start.d0
+        if d0 is not None and not all(self.robot.wheel_speed_min <= v
+                                      <= self.robot.wheel_speed_max for v in d0):
+            raise FieldError("start.d0", f"wheel speeds {tuple(d0)} outside the robot's "
+                             f"limits [{self.robot.wheel_speed_min:g}, "
+                             f"{self.robot.wheel_speed_max:g}] rad/s")
+        goal = np.asarray(self.goal.position)
+        point_goal = line is None  # a finish line's position is only a marker
         for i, ob in enumerate(self.obstacles):
             if np.hypot(*(p0 - ob.center)) < ob.radius + body:
                 raise FieldError("start.pose", f"the robot's body overlaps obstacles[{i}]")
-            if np.hypot(*(goal - ob.center)) < ob.radius + body:
+            if point_goal and np.hypot(*(goal - ob.center)) < ob.radius + body:
                 raise FieldError("goal.position", f"the robot's body at the goal overlaps "
                                  f"obstacles[{i}] (the goal cannot be reached)")
         for i, edge in enumerate(self.road.edges):
             if float(np.dot(edge.normal, p0)) > edge.offset - body:
                 raise FieldError("start.pose", f"the robot's body crosses road.edges[{i}]")
-            if float(np.dot(edge.normal, goal)) > edge.offset - body:
+            if point_goal and float(np.dot(edge.normal, goal)) > edge.offset - body:
                 raise FieldError("goal.position", f"lies outside the road: the robot's body "
                                  f"at the goal crosses road.edges[{i}] (the goal cannot be "
                                  "reached)")

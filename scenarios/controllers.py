@@ -47,6 +47,10 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
                extra: Callable[[Any], Mapping[str, Any]] | None = None) -> MPCPolicy:
     """Build the :mod:`drmpc` controller ``class_name`` for ``scenario``, tracking its reference.
 
+    The reference is :func:`scenarios.reference.scenario_reference`: the drawn path, or a
+    path planned on the map when the scenario gives only a goal; the nonlinear controller is
+    warm-started from each new planned path (:meth:`drmpc.NonlinearMPC.path_warm_start`).
+
     Parameters
     ----------
     class_name : str
@@ -63,7 +67,7 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
     """
     import drmpc
     from learning import PAPER_E
-    from scenarios.reference import ScenarioReference
+    from scenarios.reference import scenario_reference
 
     t = scenario.timing
     model = drmpc.UnicycleModel(h=t.h, r=scenario.robot.r, R=scenario.robot.R,
@@ -73,8 +77,10 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
     edges = [drmpc.HalfSpace(normal=e.normal, offset=e.offset) for e in scenario.road.edges]
     controller = getattr(drmpc, class_name)(model, mpc_config(scenario, seed=int(seed)),
                                             obstacles=obstacles, edges=edges)
-    reference = ScenarioReference.for_scenario(scenario, controller.cfg.cruise_speed)
-    return MPCPolicy(controller, reference, t.steps_per_period, extra=extra)
+    reference = scenario_reference(scenario, controller.cfg.cruise_speed)
+    warm_start = getattr(controller, "path_warm_start", None)
+    return MPCPolicy(controller, reference, t.steps_per_period, extra=extra,
+                     warm_start=warm_start)
 
 
 def open_loop_policy(scenario: Scenario, seed: int) -> OpenLoopPolicy:

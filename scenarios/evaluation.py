@@ -20,13 +20,21 @@ import numpy as np
 from scenarios import metrics as _m
 from scenarios.result import ClosedLoopResult, jsonable
 
-__all__ = ["BINDING_TOL", "METRICS", "alpha_error", "binding", "body_clearance",
-           "chance_constraint_metrics", "drive_metrics", "identity_metrics",
-           "learning_metrics", "min_clearance_t", "run_metrics", "safety_metrics",
+__all__ = ["BINDING_TOL", "METRICS", "STALL_DISTANCE", "STALL_TIME", "alpha_error", "binding",
+           "body_clearance", "chance_constraint_metrics", "drive_metrics", "goal_distance",
+           "identity_metrics", "learning_metrics", "min_clearance_t", "planner_metrics",
+           "progress_metrics", "reference_path", "run_metrics", "safety_metrics",
            "solver_metrics", "violations"]
 
 BINDING_TOL = 1e-3
 """A constraint is binding when the planned stage-1 position is within 1 mm of it (m)."""
+
+STALL_TIME = 2.0
+"""Window of the stall test, s: see :func:`progress_metrics`."""
+
+STALL_DISTANCE = 0.1
+"""Least improvement of the distance to the goal over :data:`STALL_TIME` that is progress, m
+(an average of 5 cm/s; the library's cruise speeds are 1-1.5 m/s)."""
 
 MetricGroup = Callable[[ClosedLoopResult], dict[str, Any]]
 """A function of a result returning some of the scalar metrics of ``metrics.json``."""
@@ -74,6 +82,42 @@ def binding(result: ClosedLoopResult) -> np.ndarray:
     imposed = violations(result)[1]
     ok = imposed & np.all(np.isfinite(p1), axis=1)[:, None]
     return ok & (lhs >= np.nan_to_num(result.stage1_offsets) - BINDING_TOL)
+
+
+def _goal_info(result: ClosedLoopResult) -> dict[str, Any]:
+    """Return the ``[goal]`` table stored with the result (empty for results without one)."""
+    info = result.info if isinstance(result.info, dict) else {}
+    goal = (info.get("scenario") or {}).get("goal")
+    return goal if isinstance(goal, dict) else {}
+
+
+def goal_distance(result: ClosedLoopResult) -> np.ndarray:
+    """Distance of the centre to the goal set at each plant step, ``(K + 1,)``, m.
+
+    For a finish line (``goal.finish_x``) ``max(finish_x - p_x, 0)``; for a point goal
+    ``max(||p - goal|| - tolerance, 0)``. Zero exactly where the goal is reached.
+    """
+    finish_x = _goal_info(result).get("finish_x")
+    p = result.x[:, :2]
+    if finish_x is not None:
+        return np.maximum(float(finish_x) - p[:, 0], 0.0)
+    return np.maximum(np.hypot(*(p - result.goal).T) - result.goal_tolerance, 0.0)
+
+
+def reference_path(result: ClosedLoopResult) -> np.ndarray:
+    """Return the reference path of a run, ``(W, 2)``, m: what ``progress`` is measured along.
+
+    The first path the planner found (``info["planner"]``), else the drawn ``goal.path``,
+    else the straight segment from the start to the goal.
+    """
+    info = result.info if isinstance(result.info, dict) else {}
+    for plan in (info.get("planner") or {}).get("plans", []):
+        if plan.get("status") == "ok" and len(plan.get("path", [])) >= 2:
+            return np.asarray(plan["path"], dtype=float)
+    drawn = _goal_info(result).get("path")
+    if drawn is not None:
+        return np.asarray(drawn, dtype=float)
+    return np.vstack([result.x[0, :2], result.goal])
 
 
 def alpha_error(result: ClosedLoopResult) -> np.ndarray:
@@ -130,10 +174,15 @@ def chance_constraint_metrics(result: ClosedLoopResult) -> dict[str, Any]:
 def drive_metrics(result: ClosedLoopResult) -> dict[str, Any]:
     """Return the metrics of the drive.
 
-    Reaching the goal (first time within tolerance, s), path length (m), duration (s),
+    Reaching the goal (first time within tolerance of a point goal, or past a finish line,
+    s), path length (m), duration (s),
     summed optimal cost, control effort ``sum_j ||d_j||^2 m h`` ((rad/s)^2 s).
     """
-    ttg = _m.time_to_goal(result.t, result.x[:, :2], result.goal, result.goal_tolerance)
+    if _goal_info(result).get("finish_x") is not None:
+        hit = np.flatnonzero(goal_distance(result) <= 0.0)
+        ttg = float(result.t[hit[0]]) if hit.size else None
+    else:
+        ttg = _m.time_to_goal(result.t, result.x[:, :2], result.goal, result.goal_tolerance)
     return {
         "reached_goal": ttg is not None,
         "time_to_goal": ttg,
@@ -173,9 +222,70 @@ def learning_metrics(result: ClosedLoopResult) -> dict[str, Any]:
     return out
 
 
+def progress_metrics(result: ClosedLoopResult) -> dict[str, Any]:
+    """Return ``progress``, ``stalled`` and ``stalled_at``.
+
+    ``progress``: the fraction of the reference path (:func:`reference_path`) covered, 1 if
+    the goal was reached, else the largest arc length of the centre's projection onto the
+    path over the run divided by the path's length, in ``[0, 1]``.
+
+    ``stalled``: the run did not reach the goal, and there is a window of
+    :data:`STALL_TIME` (2 s) over which the smallest distance to the goal so far
+    (:func:`goal_distance`) improved by less than :data:`STALL_DISTANCE` (0.1 m): a
+    deadlock (stopped, creeping, or oscillating in front of an obstacle), which never
+    counts as a success. ``stalled_at``: the start of the first such window (s), None if the
+    run did not stall. A run that reached the goal is not stalled, even if it paused; a run
+    that moved on until its duration ran out is neither reached nor stalled.
+    """
+    from drmpc.planning import project_onto_path
+
+    reached = drive_metrics(result)["reached_goal"]
+    path = reference_path(result)
+    length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    if reached or length <= 0.0:
+        progress = 1.0 if reached else 0.0
+    else:
+        _, s = project_onto_path(path, result.x[:, :2])
+        progress = float(np.clip(s.max() / length, 0.0, 1.0))
+    stalled_at = None
+    n = int(round(STALL_TIME / result.h))
+    if not reached and len(result.t) > n:
+        best = np.minimum.accumulate(goal_distance(result))
+        stuck = np.flatnonzero(best[:-n] - best[n:] < STALL_DISTANCE)
+        if stuck.size:
+            stalled_at = float(result.t[stuck[0]])
+    return {"progress": progress, "stalled": stalled_at is not None,
+            "stalled_at": stalled_at}
+
+
+def planner_metrics(result: ClosedLoopResult) -> dict[str, Any]:
+    """Return the reference planner of the run and what it cost.
+
+    ``planner``: ``"planned"`` (a goal-only scenario, :class:`scenarios.reference.
+    PlannerReference`), ``"drawn"`` (``goal.path``), ``"straight"`` (the goal itself), or
+    None (no record, e.g. the open-loop policy); ``plan_status``: the first plan's status
+    (``"ok"``, ``"no_path"``, ...; None without planning); ``replans``: plans made after the
+    first because the robot stalled, strayed or found the path blocked (0 without planning);
+    ``plan_cpu_time``: CPU time of the reference over the run (s: plans, replans, checks and
+    the stage positions of every period; None without planning); ``plan_build_cpu_time``:
+    CPU time of building the planner's graph (s, once per built controller).
+    """
+    info = result.info if isinstance(result.info, dict) else {}
+    planner = info.get("planner") or {}
+    plans = planner.get("plans", [])
+    cpu = result.extra.get("plan_cpu_time")
+    return {
+        "planner": planner.get("kind"),
+        "plan_status": plans[0]["status"] if plans else None,
+        "replans": sum(1 for p in plans if p.get("reason") not in ("initial", "retry")),
+        "plan_cpu_time": None if cpu is None else float(np.nansum(cpu)),
+        "plan_build_cpu_time": planner.get("build_cpu_time"),
+    }
+
+
 METRICS: tuple[MetricGroup, ...] = (identity_metrics, safety_metrics,
                                     chance_constraint_metrics, drive_metrics, solver_metrics,
-                                    learning_metrics)
+                                    learning_metrics, progress_metrics, planner_metrics)
 """The groups of ``metrics.json``, in the order of its keys."""
 
 

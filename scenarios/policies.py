@@ -15,7 +15,7 @@ from typing import Any, ClassVar, Protocol
 import numpy as np
 
 from scenarios.instant import Instant
-from scenarios.reference import Reference
+from scenarios.reference import Reference, Target
 
 __all__ = ["Decision", "MPCPolicy", "OpenLoopPolicy", "Policy", "warmup_decision"]
 
@@ -48,13 +48,27 @@ class Decision:
         return self.inputs[0]
 
 
-def warmup_decision(m: int) -> Decision:
-    """``d = 0`` held for the ``m`` plant steps of a warm-up period, status ``"warmup"``."""
-    return Decision(np.zeros((m, 2)), "warmup")
+def warmup_decision(m: int, d0: np.ndarray | None = None) -> Decision:
+    """``d0`` (default 0) held for the ``m`` plant steps of a warm-up period, status ``"warmup"``.
+
+    Parameters
+    ----------
+    m : int
+        Plant steps per period.
+    d0 : numpy.ndarray or None
+        Wheel speeds (rad/s), shape ``(2,)`` (the scenario's ``start.d0``); ``None``: zeros.
+    """
+    if d0 is None:
+        return Decision(np.zeros((m, 2)), "warmup")
+    return Decision(np.tile(np.asarray(d0, dtype=float), (m, 1)), "warmup")
 
 
 class Policy(Protocol):
-    """Decides the inputs of each MPC period."""
+    """Decides the inputs of each MPC period.
+
+    A policy may also have ``summary() -> dict``: what the run's result keeps of it beyond
+    the per-instant values (merged into ``ClosedLoopResult.info``, e.g. a planner's paths).
+    """
 
     warmup_periods: int
     """Periods at the start during which ``d = 0`` is applied without calling :meth:`decide`."""
@@ -75,11 +89,13 @@ class MPCPolicy:
     Attributes
     ----------
     controller : object
-        Has ``solve(x0, alpha, ambiguity, reference, d_prev) -> MPCSolution`` and ``reset()``.
+        Has ``solve(x0, alpha, ambiguity, reference, d_prev) -> MPCSolution`` and ``reset()``
+        (and the keywords ``guide`` and ``warm_start`` if the reference gives them).
     reference : scenarios.reference.Reference
         ``reference(now)`` gives the controller's reference at an instant (a goal ``(2,)``
-        or positions ``(N + 1, 2)``, metres), e.g. a
-        :class:`~scenarios.reference.ScenarioReference`.
+        or positions ``(N + 1, 2)``, metres, or a :class:`~scenarios.reference.Target`
+        that adds a guide path, new poses and values to record), e.g. a
+        :class:`~scenarios.reference.PlannerReference`.
     m : int
         Plant steps per MPC period.
     warmup_periods : int
@@ -87,6 +103,10 @@ class MPCPolicy:
     extra : callable, optional
         ``extra(solution) -> {name: value}``: values of each solution to record per instant
         (``ClosedLoopResult.extra``), e.g. which constraint level held.
+    warm_start : callable, optional
+        ``warm_start(x0, poses, alpha) -> drmpc.WarmStart``: the initial guess built from the
+        poses of a path the reference has just planned (``Target.poses``), e.g.
+        :meth:`drmpc.NonlinearMPC.path_warm_start`; ``None``: new paths give no warm start.
     """
 
     controller: Any
@@ -94,6 +114,7 @@ class MPCPolicy:
     m: int
     warmup_periods: int = 1
     extra: Callable[[Any], Mapping[str, Any]] | None = None
+    warm_start: Callable[[np.ndarray, np.ndarray, np.ndarray], Any] | None = None
 
     def reset(self) -> None:
         """Reset the controller (its previous plan) and the reference (a planner's state)."""
@@ -102,10 +123,28 @@ class MPCPolicy:
 
     def decide(self, now: Instant, alpha: np.ndarray, ambiguity: Any) -> Decision:
         """Solve at ``now`` and hold the first input of the plan for the period."""
-        sol = self.controller.solve(now.x, alpha, ambiguity, self.reference(now), now.d_held)
+        target = self.reference(now)
+        if isinstance(target, Target):
+            options: dict[str, Any] = {}
+            if target.guide is not None:
+                options["guide"] = target.guide
+            if target.poses is not None and self.warm_start is not None:
+                options["warm_start"] = self.warm_start(now.x, target.poses, alpha)
+            sol = self.controller.solve(now.x, alpha, ambiguity, target.positions,
+                                        now.d_held, **options)
+            extra = dict(target.extra)
+        else:
+            sol = self.controller.solve(now.x, alpha, ambiguity, target, now.d_held)
+            extra = {}
         d = np.asarray(sol.d, dtype=float)
-        extra = {} if self.extra is None else self.extra(sol)
+        if self.extra is not None:
+            extra.update(self.extra(sol))
         return Decision(np.broadcast_to(d, (self.m, 2)), str(sol.status), sol, extra)
+
+    def summary(self) -> dict[str, Any]:
+        """Return the reference's ``summary()`` (e.g. the planned paths), or ``{}``."""
+        summary = getattr(self.reference, "summary", None)
+        return {} if summary is None else dict(summary())
 
 
 @dataclass(frozen=True, eq=False)

@@ -128,7 +128,8 @@ class Recorder:
         return out
 
     def finish(self, X: np.ndarray, J: int, controller: str, description: str, seed: int,
-               run_wall_time: float) -> ClosedLoopResult:
+               run_wall_time: float, info: dict[str, Any] | None = None
+               ) -> ClosedLoopResult:
         """Return the result of the run after ``J`` MPC periods.
 
         Parameters
@@ -142,6 +143,9 @@ class Recorder:
         seed : int
         run_wall_time : float
             Seconds.
+        info : dict, optional
+            More metadata merged into ``ClosedLoopResult.info`` (JSON-serializable), e.g. the
+            policy's ``summary()`` (a planner's paths under ``"planner"``).
         """
         sc = self.scenario
         h, m = sc.timing.h, sc.timing.steps_per_period
@@ -165,6 +169,6 @@ class Recorder:
             + [f"edge[{i}]" for i in range(len(sc.road.edges))],
             run_wall_time=run_wall_time,
             info={"scenario": sc.model_dump(mode="json"), "controller": controller,
-                  "controller_description": description},
+                  "controller_description": description, **(info or {})},
             extra=self._extra_arrays(J),
         )

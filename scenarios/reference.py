@@ -1,9 +1,28 @@
-"""References for the controllers: a goal, or positions along a reference path."""
+"""References for the controllers: a goal, a drawn path, or a path planned on the map.
+
+Three kinds, chosen by :func:`scenario_reference` from the scenario:
+
+* ``goal.path`` given: :class:`ScenarioReference` tracks the points of the drawn path ahead
+  of the robot (no planning), and guides the obstacle half-spaces with it;
+* no ``goal.path`` (the planner enabled, the default): :class:`PlannerReference` plans a
+  path on the scenario's map with :mod:`drmpc.planning`, tracks it, guides the half-spaces
+  with it, warm-starts the nonlinear controller after each (re)plan and plans again when
+  the robot stalls, strays or finds the path blocked;
+* no ``goal.path`` and ``planner.enabled = false``: :class:`ScenarioReference` gives the
+  goal itself (a straight line to it), as before the planner.
+
+A reference returns, at each instant, positions or a :class:`Target` (positions plus a guide
+path, a warm start and values to record); :class:`scenarios.policies.MPCPolicy` passes them
+to the controller.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+import time
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -12,24 +31,65 @@ from scenarios.instant import Instant
 if TYPE_CHECKING:
     from scenarios.config import Scenario
 
-__all__ = ["Reference", "ScenarioReference", "path_reference"]
+__all__ = ["PlannerReference", "Reference", "ScenarioReference", "Target", "path_reference",
+           "scenario_reference"]
 
 
 class Reference(Protocol):
-    """What an MPC tracks: ``reference(now)`` at each instant (a planner is one)."""
+    """What an MPC tracks: ``reference(now)`` at each instant (a planner is one).
+
+    A reference may also have ``summary() -> dict``: what the run's result keeps of it
+    (merged into ``ClosedLoopResult.info``, e.g. the planned paths).
+    """
 
     def reset(self) -> None:
         """Forget the state of a previous run (a reference is reused across seeds)."""
         ...
 
-    def __call__(self, now: Instant) -> np.ndarray:
-        """Return a goal, shape ``(2,)``, or stage positions, shape ``(N + 1, 2)``, metres."""
+    def __call__(self, now: Instant) -> np.ndarray | Target:
+        """Return a goal ``(2,)``, stage positions ``(N + 1, 2)`` (m), or a :class:`Target`."""
         ...
 
 
 @dataclass(frozen=True, eq=False)
+class Target:
+    """What a reference gives the controller at one instant.
+
+    Attributes
+    ----------
+    positions : numpy.ndarray
+        A goal, shape ``(2,)``, or stage positions, shape ``(N + 1, 2)`` (m; row 0, the
+        present, is ignored by the controllers).
+    guide : numpy.ndarray, drmpc.planning.Plan or None
+        The path whose side of each obstacle the obstacle half-spaces keep to (the
+        controllers' ``guide``); ``None``: none.
+    poses : numpy.ndarray or None
+        Poses ``(p_x, p_y, theta)`` along a path planned at this instant, stages ``1..N``,
+        shape ``(N, 3)`` (m, m, rad): the nonlinear controller's warm start. ``None`` when
+        the path did not change.
+    extra : mapping of str to scalar
+        Values recorded at this instant (``ClosedLoopResult.extra``).
+    """
+
+    positions: np.ndarray
+    guide: Any = None
+    poses: np.ndarray | None = None
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+
+def _drawn_plan(path: np.ndarray, obstacles: list) -> Any:
+    """Return a :class:`drmpc.planning.Plan` holding a drawn path (its segments cached)."""
+    from drmpc.planning import Plan, PlanStatus, obstacle_sides
+
+    length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    sides = (obstacle_sides(path, obstacles) if obstacles else np.zeros(0, dtype=int))
+    return Plan(status=PlanStatus.OK, path=path, start=path[0], goal=path[-1], length=length,
+                cost=length, sides=sides)
+
+
+@dataclass(frozen=True, eq=False)
 class ScenarioReference:
-    """The scenario's goal, or the points of its path ahead of the robot.
+    """The scenario's goal, or the points of its drawn path ahead of the robot.
 
     Attributes
     ----------
@@ -42,31 +102,214 @@ class ScenarioReference:
     spacing : float
         Arc length between stage targets along the path, metres (cruise speed times the MPC
         period).
+    guide : drmpc.planning.Plan or None
+        The drawn path as a plan, given to the controllers as their guide (``None``: no
+        guide).
     """
 
     goal: np.ndarray
     path: np.ndarray | None
     horizon: int
     spacing: float
+    guide: Any = None
 
     @classmethod
     def for_scenario(cls, scenario: Scenario, cruise_speed: float) -> ScenarioReference:
-        """Return the reference of ``scenario`` for a controller at ``cruise_speed`` m/s."""
+        """Return the reference of ``scenario`` for a controller at ``cruise_speed`` m/s.
+
+        A drawn path guides the obstacle half-spaces if ``planner.guide`` (the default).
+        """
         t = scenario.timing
         path = scenario.goal.path
-        return cls(goal=np.asarray(scenario.goal.position, dtype=float),
-                   path=None if path is None else np.asarray(path, dtype=float),
+        path = None if path is None else np.asarray(path, dtype=float)
+        guide = None
+        if path is not None and scenario.planner.guide:
+            guide = _drawn_plan(path, [(o.center, o.radius) for o in scenario.obstacles])
+        return cls(goal=np.asarray(scenario.goal.position, dtype=float), path=path,
                    horizon=scenario.controller.horizon,
-                   spacing=cruise_speed * t.h * t.steps_per_period)
+                   spacing=cruise_speed * t.h * t.steps_per_period, guide=guide)
 
     def reset(self) -> None:
         """Nothing to forget."""
 
-    def __call__(self, now: Instant) -> np.ndarray:
-        """Return the goal, or :func:`path_reference` from the measured position."""
+    def __call__(self, now: Instant) -> np.ndarray | Target:
+        """Return the goal, or :func:`path_reference` from the measured position.
+
+        With a guide, a :class:`Target` holding the positions and the guide.
+        """
         if self.path is None:
             return self.goal
-        return path_reference(self.path, now.x[:2], self.horizon, self.spacing)
+        positions = path_reference(self.path, now.x[:2], self.horizon, self.spacing)
+        return positions if self.guide is None else Target(positions, guide=self.guide)
+
+    def summary(self) -> dict[str, Any]:
+        """``{"planner": {"kind": "drawn" or "straight", "plans": []}}``."""
+        return {"planner": {"kind": "straight" if self.path is None else "drawn",
+                            "plans": []}}
+
+
+class PlannerReference:
+    """A path planned on the map, tracked, and planned again when the robot stalls or strays.
+
+    The path is planned again too when the robot finds it blocked.
+
+    The first call of a run plans from the robot's position to the goal (a point or a
+    :class:`drmpc.planning.FinishLine`); every ``check_every`` calls,
+    :meth:`drmpc.planning.Planner.check` looks at the positions since the last plan and, if
+    it asks for one, :meth:`~drmpc.planning.Planner.replan` plans from the robot's position.
+    A plan that fails (``Plan.ok`` false) is not used: the previous path stays, or, before
+    the first path, the controllers get the goal itself (a straight line) and the planner
+    tries again at the next check.
+
+    Every call returns a :class:`Target`: stage positions along the path
+    (:func:`drmpc.planning.plan_reference`, continued past a finish line), the plan as the
+    guide, the poses of the new path after a (re)plan (warm start), and per-instant values:
+    ``plan_cpu_time`` (s, CPU time of this call: planning, checking and the stage
+    positions) and ``replan`` (1 where a replan was made, 0 elsewhere; the first plan is not
+    a replan).
+
+    Parameters
+    ----------
+    planner : drmpc.planning.Planner
+        Built once on the scenario's map.
+    goal : numpy.ndarray or drmpc.planning.FinishLine
+        Goal point (m), shape ``(2,)``, or a finish line.
+    horizon : int
+        Stages ``N``.
+    dt : float
+        MPC period (s).
+    speed : float
+        Cruise speed of the reference point (m/s).
+    check_every : int
+        Calls (MPC periods) between two replanning checks.
+    criteria : drmpc.planning.ReplanCriteria or None
+        Thresholds of the checks; ``None``: the defaults.
+    """
+
+    def __init__(self, planner: Any, goal: Any, horizon: int, dt: float, speed: float,
+                 check_every: int = 5, criteria: Any = None) -> None:
+        from drmpc.planning import FinishLine, ReplanCriteria
+
+        self.planner = planner
+        self.goal = goal if isinstance(goal, FinishLine) else np.asarray(goal, dtype=float)
+        self.horizon, self.dt, self.speed = int(horizon), float(dt), float(speed)
+        self.check_every = int(check_every)
+        self.criteria = ReplanCriteria() if criteria is None else criteria
+        self._window = int(round(self.criteria.window / self.dt)) + 1
+        self.reset()
+
+    @classmethod
+    def for_scenario(cls, scenario: Scenario, cruise_speed: float) -> PlannerReference:
+        """Build the planner of ``scenario`` (obstacles, edges, zone costs, ``[planner]``)."""
+        from drmpc.planning import FinishLine, Planner, PlanningMap, ReplanCriteria
+
+        p = scenario.planner
+        world = PlanningMap(
+            obstacles=[(o.center, o.radius) for o in scenario.obstacles],
+            edges=[(e.normal, e.offset) for e in scenario.road.edges],
+            body_radius=scenario.robot.body_radius, clearance=p.clearance,
+            edge_clearance=p.edge_clearance,
+            zones=[(z.vertices(), z.plan_cost) for z in scenario.zones])
+        g = scenario.goal
+        goal = FinishLine(g.finish_x) if g.finish_x is not None else np.asarray(g.position)
+        criteria = ReplanCriteria(window=p.stall_window, min_speed=p.stall_speed,
+                                  max_deviation=p.max_deviation, goal_tolerance=g.tolerance)
+        return cls(Planner(world), goal, scenario.controller.horizon,
+                   scenario.timing.mpc_period, cruise_speed, p.check_every, criteria)
+
+    def reset(self) -> None:
+        """Forget the plan and the history of the last run."""
+        self.plan: Any = None
+        self._history: deque = deque(maxlen=self._window)
+        self._calls = 0
+        self._log: list[dict[str, Any]] = []
+
+    def _new_plan(self, now: Instant, reason: str) -> bool:
+        """Plan from ``now`` (replan if a plan exists); return whether the path changed."""
+        if self.plan is None:
+            plan = self.planner.plan(now.x, self.goal)
+        else:
+            plan = self.planner.replan(self.plan, now.x)
+        self._log.append({"j": int(now.j), "reason": reason, "status": str(plan.status),
+                          "cpu_time": plan.cpu_time, "length": plan.length,
+                          "path": plan.path.tolist()})
+        if not plan.ok:
+            return False
+        self.plan = plan
+        self._history.clear()
+        return True
+
+    def __call__(self, now: Instant) -> Target:
+        """Return the stage positions along the path, the guide and the values to record."""
+        from drmpc.planning import plan_reference, reference_states
+
+        c0 = time.thread_time()
+        self._history.append(now.x[:2].copy())
+        changed, replan = False, 0.0
+        if self.plan is None:
+            if self._calls % self.check_every == 0:
+                changed = self._new_plan(now, "initial" if not self._log else "retry")
+        elif self._calls % self.check_every == 0 and len(self._history) > 1:
+            check = self.planner.check(self.plan, np.asarray(self._history), self.dt,
+                                       self.criteria)
+            if check.replan and not check.at_goal:
+                changed = self._new_plan(now, "+".join(check.reasons))
+                replan = 1.0
+        self._calls += 1
+        plan = self.plan
+        if plan is None:
+            positions, guide, poses = self._straight(now), None, None
+        else:
+            extend = plan.finish_line
+            ref = plan_reference(plan, now.x, self.horizon, self.dt, self.speed, extend=extend)
+            positions, guide = np.vstack([now.x[:2], ref]), plan
+            poses = (reference_states(plan, now.x, self.horizon, self.dt, self.speed,
+                                      extend=extend) if changed else None)
+        extra = {"plan_cpu_time": time.thread_time() - c0, "replan": replan}
+        return Target(positions, guide=guide, poses=poses, extra=extra)
+
+    def _straight(self, now: Instant) -> np.ndarray:
+        """Return the goal itself, or for a finish line a point beyond it straight ahead (m)."""
+        from drmpc.planning import FinishLine
+
+        if isinstance(self.goal, FinishLine):
+            reach = self.horizon * self.dt * self.speed
+            return np.array([max(self.goal.x, now.x[0]) + reach, now.x[1]])
+        return self.goal
+
+    def summary(self) -> dict[str, Any]:
+        """Return what the result keeps: every (re)plan of the run and the planner's build time.
+
+        Returns
+        -------
+        dict
+            ``{"planner": {"kind": "planned", "build_cpu_time": s, "plans": [...]}}``, each
+            plan a dict with ``j`` (instant), ``reason`` (``"initial"``, ``"retry"`` or the
+            check's reasons joined by ``+``), ``status``, ``cpu_time`` (s), ``length`` (m)
+            and ``path`` (waypoints, m; empty if the plan failed).
+        """
+        return {"planner": {"kind": "planned",
+                            "build_cpu_time": float(self.planner.build_cpu_time),
+                            "plans": list(self._log)}}
+
+
+def scenario_reference(scenario: Scenario, cruise_speed: float
+                       ) -> ScenarioReference | PlannerReference:
+    """Return the reference of ``scenario`` (see the module docstring for which kind).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    cruise_speed : float
+        Speed of the reference point (m/s).
+
+    Returns
+    -------
+    ScenarioReference or PlannerReference
+    """
+    if scenario.goal.path is None and scenario.planner.enabled:
+        return PlannerReference.for_scenario(scenario, cruise_speed)
+    return ScenarioReference.for_scenario(scenario, cruise_speed)
 
 
 def path_reference(path: np.ndarray, position: np.ndarray, horizon: int, spacing: float

@@ -147,6 +147,10 @@ MAX_SIGMA = 1.0
 """Largest sub-Gaussian parameter of the per-step noise ``h w``, m (paper: 5e-4)."""
 MAX_CHECK_EVERY = MAX_PLANT_STEPS
 """Largest interval of the change-detection test, plant steps."""
+MAX_ZONE_COST = 100.0
+"""Largest planner cost per metre of a zone (``zones[i].plan_cost``, 1 outside zones): a zone
+100 times as costly as the open road is all but forbidden; larger ratios only spread the
+graph's edge weights over more decades."""
 MAX_NAME = 64
 """Longest scenario or zone name, characters: the scenario name is a directory name."""
 MAX_TEXT = 500
@@ -195,6 +199,8 @@ LIMITS: tuple[Limit, ...] = (
     Limit("MAX_SIGMA", MAX_SIGMA, "m", "learner.sigma", "typo guard (paper: 5e-4)"),
     Limit("MAX_CHECK_EVERY", MAX_CHECK_EVERY, "steps", "learner.change_detection.every",
           "the longest run"),
+    Limit("MAX_ZONE_COST", MAX_ZONE_COST, "", "zones[i].plan_cost",
+          "all but forbidden at the bound"),
     Limit("MAX_NAME", MAX_NAME, "characters", "name, zone names", "a directory name"),
     Limit("MAX_TEXT", MAX_TEXT, "characters", "description", "one line of output"),
     Limit("MAX_FILE_BYTES", MAX_FILE_BYTES, "bytes", "the scenario file",

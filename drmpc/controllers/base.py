@@ -11,14 +11,20 @@ fallback plan (:meth:`BaseMPC._finish`). Subclasses fill in hooks only:
 * ``_tightening(lin, normals, ambiguity)``: the margins (:class:`~drmpc.backend.Tightening`);
 * ``_solve_backend(data)``: which backend solves this data (default: the one built);
 * ``_model_alpha(alpha)``: the weights of the model (e.g. fixed ones);
-* ``_stage1_constraints(raw, data)``: the stage-1 half-spaces reported to the caller.
+* ``_stage1_constraints(raw, data)``: the stage-1 half-spaces reported to the caller;
+* ``_iterate(step, raw, data)``: further convex solves around the new plan
+  (``MPCConfig.scp_iterations``; :class:`~drmpc.NonlinearMPC` does not iterate).
+
+A guide path (``solve(..., guide=path)``, e.g. a planner's) changes only the obstacles'
+half-spaces: they keep to the side of each obstacle the path takes
+(:meth:`BaseMPC.constraint_geometry`).
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -57,6 +63,7 @@ class _Prepared:
     lin: Linearization
     ambiguity: Any
     warm_start: WarmStart | None
+    guide: Any = None
 
 
 class BaseMPC:
@@ -110,6 +117,7 @@ class BaseMPC:
             self.edges, cfg.body_radius, cfg.horizon)
         self._prev_plan_d: np.ndarray | None = None
         self._n_shifts = 0
+        self._circles: Any = None  # the obstacles for the guided half-spaces, built on demand
         self._backend: Backend = self._make_backend()
 
     # ------------------------------------------------------------------ public
@@ -119,13 +127,22 @@ class BaseMPC:
         self._n_shifts = 0
         self._backend.reset()
 
-    def constraint_geometry(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def constraint_geometry(self, positions: np.ndarray, guide: Any = None
+                            ) -> tuple[np.ndarray, np.ndarray]:
         """Half-spaces of every stage: obstacles linearized at ``positions``, then edges.
+
+        Without a guide, each obstacle's half-space is tangent at the point of the inflated
+        disk nearest the linearization point (:func:`drmpc.geometry.linearize_obstacles`);
+        with one, at a point turned towards the side of the obstacle the guide path takes
+        (:func:`drmpc.planning.side_halfspaces`, same contract), so that a straight
+        prediction through an obstacle still gets a half-space that opens to one side.
 
         Parameters
         ----------
         positions : numpy.ndarray
             Linearization points of the stages (m), shape ``(N_s, 2)``.
+        guide : numpy.ndarray, drmpc.planning.Plan or None
+            A path (m), shape ``(W, 2)``, or a plan with a path; ``None``: no guide.
 
         Returns
         -------
@@ -134,7 +151,10 @@ class BaseMPC:
         offsets : numpy.ndarray
             Shape ``(N_s, K)`` (m), body radius included, no tightening.
         """
-        n_o, b_o = linearize_obstacles(positions, self.obstacles, self.cfg.body_radius)
+        if guide is None or not self.obstacles:
+            n_o, b_o = linearize_obstacles(positions, self.obstacles, self.cfg.body_radius)
+        else:
+            n_o, b_o = self._guided_obstacles(positions, guide)
         if positions.shape[0] == self.cfg.horizon:
             n_e, b_e = self._edge_normals, self._edge_offsets
         else:
@@ -149,6 +169,7 @@ class BaseMPC:
         reference: Goal | np.ndarray | None = None,
         d_prev: np.ndarray | None = None,
         warm_start: WarmStart | None = None,
+        guide: Any = None,
     ) -> MPCSolution:
         """Plan from the measured state and return the input to apply now.
 
@@ -171,6 +192,11 @@ class BaseMPC:
         warm_start : WarmStart or None
             An initial guess of the plan, e.g. from a path planner (see :class:`WarmStart`
             for what each controller uses); ``None``: the previous plan shifted by one period.
+        guide : numpy.ndarray, drmpc.planning.Plan or None
+            A collision-free path (m), shape ``(W, 2)``, or a :class:`drmpc.planning.Plan`
+            with a path (faster: its segments are cached): the obstacle half-spaces keep to
+            the side of each obstacle it takes (:meth:`constraint_geometry`). It need not be
+            the reference. ``None``: tangents at the linearization points.
 
         Returns
         -------
@@ -189,9 +215,15 @@ class BaseMPC:
         """
         t_start, c_start = time.perf_counter(), time.thread_time()
         step = self._prepare(x0, alpha, ambiguity, reference, d_prev, warm_start)
+        if guide is not None:
+            step = replace(step, guide=self._checked_guide(guide))
         data, reason = self._step_data(step)
         raw = RawSolve.not_called(reason) if reason else self._solve_backend(data)
-        return self._finish(raw, data, t_start, c_start)
+        solves = 1
+        if raw.ok and self.cfg.scp_iterations > 1:
+            raw, data, solves = self._iterate(step, raw, data)
+        solution = self._finish(raw, data, t_start, c_start)
+        return solution if solves == 1 else replace(solution, scp_solves=solves)
 
     # ------------------------------------------------------------------ the template
     def _prepare(self, x0: object, alpha: object, ambiguity: object, reference: object,
@@ -240,7 +272,7 @@ class BaseMPC:
         # the geometry is then taken at the current position and no solver is called
         positions = (lin.x_nom[1:, self._pos] if lin_ok
                      else np.tile(step.x0[self._pos], (self.cfg.horizon, 1)))
-        normals, offsets = self.constraint_geometry(positions)
+        normals, offsets = self.constraint_geometry(positions, step.guide)
         tight = (self._tightening(lin, normals, step.ambiguity) if lin_ok
                  else Tightening(tau=np.zeros(normals.shape[:2])))
         data = StepData(x0=step.x0, alpha=step.alpha, lin=lin, reference=step.reference,
@@ -252,6 +284,77 @@ class BaseMPC:
             # e.g. an infinite radius or NaN atoms from the learner: do not feed the solver
             return data, "non-finite tightening (check the ambiguity set)"
         return data, ""
+
+    # ------------------------------------------------------------------ guide path
+    def _checked_guide(self, guide: Any) -> Any:
+        """Return the guide as a plan (if given one with a path) or a validated track.
+
+        Raises
+        ------
+        ConfigurationError
+            If a plan without a path is given.
+        ShapeError
+            If an array is not a finite ``(W >= 1, 2)`` array.
+        """
+        from drmpc.planning._paths import as_track
+
+        if hasattr(guide, "ok") and hasattr(guide, "path"):
+            if not guide.ok:
+                raise ConfigurationError(f"guide: the plan has no path (status "
+                                         f"{guide.status!s}); pass guide=None")
+            return guide
+        return as_track(guide, "guide")
+
+    def _guided_obstacles(self, positions: np.ndarray, guide: Any
+                          ) -> tuple[np.ndarray, np.ndarray]:
+        """Obstacle half-spaces that keep to the guide's side, ``(N_s, K_o, 2)``, ``(N_s, K_o)``."""
+        from drmpc.planning.homotopy import side_halfspaces
+        from drmpc.planning.world import Circles
+
+        if self._circles is None:
+            self._circles = Circles(np.array([o.center for o in self.obstacles]),
+                                    np.array([o.radius for o in self.obstacles]))
+        return side_halfspaces(positions, guide, self._circles, self.cfg.body_radius)
+
+    # ------------------------------------------------------------------ SCP iterations
+    def _iterate(self, step: _Prepared, raw: RawSolve, data: StepData
+                 ) -> tuple[RawSolve, StepData, int]:
+        """Solve again around the new plan while it moved away from its linearization.
+
+        At most ``cfg.scp_iterations`` solves in all. Each iteration linearizes the model at
+        the last plan's inputs (its obstacle half-spaces at the last plan's positions) and
+        solves; it stops when every planned position is within ``cfg.scp_tol`` of its
+        linearization point, or when a solve fails (the last usable plan is kept). The
+        solver times and iterations of all solves are summed. Returns the plan kept, its
+        step data and the number of solves.
+        """
+        solves = 1
+        while solves < self.cfg.scp_iterations:
+            moved = self._plan_moved(raw, step)
+            if not moved > self.cfg.scp_tol:
+                break
+            with np.errstate(over="ignore", invalid="ignore"):
+                lin = self.model.linearize(step.x0, raw.D, step.alpha)
+            next_step = replace(step, lin=lin)
+            next_data, reason = self._step_data(next_step)
+            if reason:
+                break
+            next_raw = self._solve_backend(next_data)
+            solves += 1
+            total = raw.solve_time + next_raw.solve_time
+            if not next_raw.ok:
+                raw = replace(raw, solve_time=total)
+                break
+            raw = replace(next_raw, solve_time=total,
+                          iterations=raw.iterations + next_raw.iterations)
+            step, data = next_step, next_data
+        return raw, data, solves
+
+    def _plan_moved(self, raw: RawSolve, step: _Prepared) -> float:
+        """Largest distance (m) between a planned position and its linearization point."""
+        planned = raw.X[1:, self._pos]
+        nominal = step.lin.x_nom[1:, self._pos]
+        return float(np.max(np.hypot(*(planned - nominal).T)))
 
     def _shifted(self, d_prev: np.ndarray) -> np.ndarray:
         """Return the previous plan shifted by one period, admissible from ``d_prev``."""

@@ -8,9 +8,11 @@ import numpy as np
 
 from drmpc.backend import Backend, RawSolve, StepData
 from drmpc.config import MPCConfig
-from drmpc.controllers.base import BaseMPC
+from drmpc.controllers.base import BaseMPC, as_vector
 from drmpc.geometry import HalfSpace, Obstacle
-from drmpc.model import ParametricModel
+from drmpc.model import ParametricModel, UnicycleModel
+from drmpc.warm_start import WarmStart
+from robots.validation import finite_array
 
 __all__ = ["NonlinearMPC"]
 
@@ -28,6 +30,8 @@ class NonlinearMPC(BaseMPC):
     tightening: ``tightening`` is zero and ``stage1_*`` report the obstacles' tangent
     half-spaces at the planned stage-1 position (the exact constraint is the disk, which the
     closed loop can check directly). The backend is :class:`drmpc.backends.IpoptNLP`.
+    ``MPCConfig.scp_iterations`` is ignored, and so is a ``guide`` path (the disks are
+    exact; give a planner's path as ``warm_start`` instead).
 
     Parameters
     ----------
@@ -66,6 +70,65 @@ class NonlinearMPC(BaseMPC):
         return IpoptNLP(self.model, self.cfg, self._cost(trust=False), self.obstacles,
                         self.edges, ipopt_options=self.ipopt_options,
                         warm_start_duals=self.warm_start_duals)
+
+    def path_warm_start(self, x0: np.ndarray, poses: np.ndarray,
+                        alpha: np.ndarray | None = None) -> WarmStart:
+        """Return an initial guess for IPOPT from poses along a planned path.
+
+        The states are ``x0`` followed by the poses; for the unicycle the wheel speeds are
+        those that drive each period's displacement and turn with the mean road parameter
+        ``e = sum_i alpha_i e_i`` of the model: ``u1 = ||p_j - p_{j-1}|| / dt``, ``u2 =
+        -(theta_j - theta_{j-1}) / dt`` (angle difference wrapped to ``[-pi, pi)``), then
+        ``v_l + v_r = 2 u1 / r - e1`` and ``v_l - v_r = 2 R u2 / r - e2``, clipped to the
+        wheel-speed bounds (not to the rate limits: it is a guess). For another model only
+        the states are given.
+
+        Parameters
+        ----------
+        x0 : numpy.ndarray
+            Measured state, shape ``(n,)``.
+        poses : numpy.ndarray
+            States of stages ``1..N`` along the path, shape ``(N, n)``, e.g.
+            :func:`drmpc.planning.reference_states`.
+        alpha : numpy.ndarray or None
+            Model weights, shape ``(p,)``; ``None``: the first predictor's alone.
+
+        Returns
+        -------
+        WarmStart
+            To pass as ``solve(..., warm_start=...)`` on the period the path is new.
+
+        Raises
+        ------
+        ShapeError
+            If ``x0``, ``poses`` or ``alpha`` has the wrong shape or is not finite.
+        """
+        model, cfg = self.model, self.cfg
+        x0 = as_vector(x0, model.n, "x0")
+        poses = finite_array(poses, (cfg.horizon, model.n), "poses")
+        states = np.vstack([x0, poses])
+        if not isinstance(model, UnicycleModel):
+            return WarmStart(states=states)
+        a = np.zeros(model.p) if alpha is None else self._model_alpha(
+            as_vector(alpha, model.p, "alpha"))
+        if alpha is None:
+            a[0] = 1.0
+        e = a @ np.asarray(model.e_list)
+        i, k = model.position_components
+        step = np.diff(states[:, [i, k]], axis=0)
+        u1 = np.hypot(step[:, 0], step[:, 1]) / model.dt
+        turn = np.diff(states[:, model.heading_component])
+        u2 = -((turn + np.pi) % (2.0 * np.pi) - np.pi) / model.dt
+        total = 2.0 * u1 / model.r - e[0]
+        diff = 2.0 * model.R * u2 / model.r - e[1]
+        inputs = np.clip(np.column_stack([total + diff, total - diff]) / 2.0, cfg.v_min,
+                         cfg.v_max)
+        return WarmStart(states=states, inputs=inputs)
+
+    def _iterate(self, step, raw: RawSolve, data: StepData
+                 ) -> tuple[RawSolve, StepData, int]:
+        """No sequential convex iterations: IPOPT iterates on the nonlinear problem itself."""
+        return raw, data, 1
 
     def _stage1_constraints(self, raw: RawSolve,
                             data: StepData) -> tuple[np.ndarray, np.ndarray]:

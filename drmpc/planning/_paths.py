@@ -46,13 +46,14 @@ class Track:
         Waypoints without repeats (m), shape ``(W >= 1, 2)``.
     """
 
-    __slots__ = ("path", "ax", "ay", "dx", "dy", "len2", "seg_len", "cum")
+    __slots__ = ("path", "ax", "ay", "dx", "dy", "len2", "inv_len2", "seg_len", "cum")
 
     def __init__(self, path: np.ndarray) -> None:
         self.path = path
         self.ax, self.ay = path[:-1, 0], path[:-1, 1]
         self.dx, self.dy = path[1:, 0] - self.ax, path[1:, 1] - self.ay
         self.len2 = self.dx * self.dx + self.dy * self.dy
+        self.inv_len2 = 1.0 / self.len2   # no repeated waypoints: every segment has a length
         self.seg_len = np.sqrt(self.len2)
         self.cum = np.concatenate(([0.0], np.cumsum(self.seg_len)))
 
@@ -84,12 +85,33 @@ class Track:
         dx, dy = self.dx, self.dy
         wx = points[:, 0, None] - self.ax
         wy = points[:, 1, None] - self.ay
-        t = np.minimum(np.maximum((wx * dx + wy * dy) / self.len2, 0.0), 1.0)
-        ox, oy = wx - t * dx, wy - t * dy
-        i = (ox * ox + oy * oy).argmin(axis=1)
+        t = (wx * dx + wy * dy) * self.inv_len2
+        np.clip(t, 0.0, 1.0, out=t)
+        wx -= t * dx
+        wy -= t * dy
+        i = (wx * wx + wy * wy).argmin(axis=1)
         ti = t[np.arange(m), i]
-        feet = np.column_stack([self.ax[i] + ti * dx[i], self.ay[i] + ti * dy[i]])
+        feet = np.empty((m, 2))
+        feet[:, 0] = self.ax[i] + ti * dx[i]
+        feet[:, 1] = self.ay[i] + ti * dy[i]
         return feet, self.cum[i] + ti * self.seg_len[i], i
+
+    def arc(self, p: np.ndarray) -> float:
+        """Arc length (m) of the foot of one point ``p`` (shape ``(2,)``) on the polyline.
+
+        The same foot as :meth:`project` (the first segment wins a tie), with fewer array
+        operations: the per-period hot path of a planner's reference.
+        """
+        if self.path.shape[0] < 2:
+            return 0.0
+        wx = p[0] - self.ax
+        wy = p[1] - self.ay
+        t = (wx * self.dx + wy * self.dy) * self.inv_len2
+        np.clip(t, 0.0, 1.0, out=t)
+        wx -= t * self.dx
+        wy -= t * self.dy
+        i = int((wx * wx + wy * wy).argmin())
+        return float(self.cum[i] + t[i] * self.seg_len[i])
 
 
 def as_track(path: object, name: str = "path") -> Track:

@@ -164,16 +164,19 @@ def side_halfspaces(
     dist = np.hypot(dx, dy)
     angle = np.arctan2(dy, dx)
     # half-width of the admissible arc of tangent angles; pi (no restriction) inside the disk
-    phi = np.where(dist > rho, np.arccos(np.minimum(rho / np.maximum(dist, 1e-300), 1.0)),
-                   np.pi)
+    outside = dist > rho
+    phi = np.arccos(np.minimum(rho / np.maximum(dist, 1e-300), 1.0))
+    phi[~outside] = np.pi
     # q on the centre: normal +x as in linearize_obstacles, i.e. tangent angle pi
-    theta_q = np.where(dist[:n_stage] < 1e-12, np.pi, angle[:n_stage])
+    theta_q = angle[:n_stage]
+    theta_q[dist[:n_stage] < 1e-12] = np.pi
     theta_r, phi_q, phi_r = angle[n_stage:], phi[:n_stage], phi[n_stage:]
-    target = np.where(dist[n_stage:] <= rho, theta_q, theta_r)
-    theta1 = theta_q + np.minimum(np.maximum(_wrap(target - theta_q), -phi_q), phi_q)
-    theta = theta_r + np.minimum(np.maximum(_wrap(theta1 - theta_r), -phi_r), phi_r)
+    target = np.where(outside[n_stage:], theta_r, theta_q)
+    theta1 = theta_q + np.clip(_wrap(target - theta_q), -phi_q, phi_q)
+    theta = theta_r + np.clip(_wrap(theta1 - theta_r), -phi_r, phi_r)
     normals = np.empty((*theta.shape, 2))                    # minus (centre -> tangent point)
-    normals[..., 0] = -np.cos(theta)
-    normals[..., 1] = -np.sin(theta)
+    np.cos(theta, out=normals[..., 0])
+    np.sin(theta, out=normals[..., 1])
+    np.negative(normals, out=normals)
     offsets = normals[..., 0] * centers[:, 0] + normals[..., 1] * centers[:, 1] - rho
     return normals, offsets

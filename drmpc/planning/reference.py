@@ -27,7 +27,7 @@ def path_progress(path: np.ndarray, position: np.ndarray) -> float:
         In ``[0, length of the path]``.
     """
     p = finite_array(np.asarray(position, dtype=float).reshape(-1)[:2], (2,), "position (m)")
-    return float(as_track(path).project(p[None])[1][0])
+    return as_track(path).arc(p)
 
 
 def _stage_arc(path: object, position: object, horizon: object, dt: object,
@@ -38,8 +38,7 @@ def _stage_arc(path: object, position: object, horizon: object, dt: object,
     n = integer(horizon, "horizon", low=1)
     step = (real(dt, "dt (s)", low=0.0, low_open=True)
             * real(speed, "speed (m/s)", low=0.0, low_open=True))
-    s0 = track.project(p[None])[1][0]
-    return track, s0 + step * np.arange(1, n + 1)
+    return track, track.arc(p) + step * np.arange(1, n + 1)
 
 
 def plan_reference(path: np.ndarray, position: np.ndarray, horizon: int, dt: float,
@@ -79,7 +78,9 @@ def _positions(track: Track, s: np.ndarray, extend: bool) -> np.ndarray:
     path, cum = track.path, track.cum
     if path.shape[0] == 1:
         return np.tile(path[0], (s.size, 1))
-    out = np.column_stack([np.interp(s, cum, path[:, 0]), np.interp(s, cum, path[:, 1])])
+    out = np.empty((s.size, 2))
+    out[:, 0] = np.interp(s, cum, path[:, 0])
+    out[:, 1] = np.interp(s, cum, path[:, 1])
     if extend and s[-1] > cum[-1]:
         beyond = np.maximum(s - cum[-1], 0.0) / track.seg_len[-1]
         out += beyond[:, None] * np.array([track.dx[-1], track.dy[-1]])

@@ -19,6 +19,8 @@ KEYS = [
     "fallback_count", "status_counts", "max_slack", "run_wall_time", "realtime_factor",
     *(f"{q}_{s}" for q in ("solve_time", "wall_time", "alpha_error", "eps_hat")
       for s in ("median", "mean", "p95", "max")),
+    "progress", "stalled", "stalled_at", "planner", "plan_status", "replans", "plan_cpu_time",
+    "plan_build_cpu_time",
 ]
 
 
@@ -100,10 +102,13 @@ def test_a_new_metric_group_reads_extra_and_two_groups_cannot_share_a_key(result
     r = dataclasses.replace(result_factory(), extra={"replanned": np.r_[np.ones(3),
                                                                         np.zeros(17)]})
 
-    def replans(result):
-        return {"replans": int(np.nansum(result.extra.get("replanned", np.zeros(1))))}
+    def replanned(result):
+        return {"replanned_count": int(np.nansum(result.extra.get("replanned",
+                                                                  np.zeros(1))))}
 
-    met = ev.run_metrics(r, groups=(*ev.METRICS, replans))
-    assert met["replans"] == 3 and list(met)[:-1] == KEYS
+    met = ev.run_metrics(r, groups=(*ev.METRICS, replanned))
+    assert met["replanned_count"] == 3 and list(met)[:-1] == KEYS
+    with pytest.raises(ValueError, match=r"redefines \['replans'\]"):
+        ev.run_metrics(r, groups=(*ev.METRICS, lambda result: {"replans": 0}))
     with pytest.raises(ValueError, match="redefines"):
         ev.run_metrics(r, groups=(ev.identity_metrics, ev.identity_metrics))

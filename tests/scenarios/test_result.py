@@ -60,7 +60,12 @@ def test_a_format_1_file_of_the_previous_code_loads_with_the_same_metrics_and_ta
     """tests/scenarios/data/README.md: written by the code before format 2."""
     r = ClosedLoopResult.load(V1)
     assert json.loads((V1 / "result.json").read_text())["format_version"] == 1
-    assert run_metrics(r) == json.loads((V1 / "metrics.json").read_text())
+    new, old_metrics = run_metrics(r), json.loads((V1 / "metrics.json").read_text())
+    assert {k: new[k] for k in old_metrics} == old_metrics
+    # keys added since (issue 8: the planner's groups), in the order they come
+    assert [k for k in new if k not in old_metrics] == [
+        "progress", "stalled", "stalled_at", "planner", "plan_status", "replans",
+        "plan_cpu_time", "plan_build_cpu_time"]
     old = pd.read_csv(V1 / "timeseries.csv", index_col="j")
     pd.testing.assert_frame_equal(to_dataframe(r), old, check_dtype=False)
     # format 1 stored atoms and their centre: the residuals are their difference
