@@ -226,11 +226,15 @@ def planned_path_of(result) -> np.ndarray | None:
     Returns
     -------
     numpy.ndarray of shape (P, 2), or None
-        Waypoints in metres, drawn dashed on the run's map in the drill-down. Today no run
-        has a planner, so None.
+        Waypoints in metres of the last path the planner made after a replan
+        (:func:`scenarios.plots.map.planned_paths`), drawn dashed on the run's map in the
+        drill-down; None for a run without replans or without planner (the map itself draws
+        the first planned path and every replan).
     """
-    path = getattr(result, "planned_path", None)
-    return None if path is None else np.asarray(path, dtype=float).reshape(-1, 2)
+    from scenarios.plots.map import planned_paths
+
+    paths = planned_paths(result)
+    return paths[-1][2] if len(paths) > 1 else None
 
 
 def _finite(value) -> bool:

@@ -184,16 +184,20 @@ class PlannerReference:
         Calls (MPC periods) between two replanning checks.
     criteria : drmpc.planning.ReplanCriteria or None
         Thresholds of the checks; ``None``: the defaults.
+    guide : bool
+        Give the plan to the controllers as their guide (default); ``False``: the obstacle
+        half-spaces are the tangents at the previous plan alone.
     """
 
     def __init__(self, planner: Any, goal: Any, horizon: int, dt: float, speed: float,
-                 check_every: int = 5, criteria: Any = None) -> None:
+                 check_every: int = 5, criteria: Any = None, guide: bool = True) -> None:
         from drmpc.planning import FinishLine, ReplanCriteria
 
         self.planner = planner
         self.goal = goal if isinstance(goal, FinishLine) else np.asarray(goal, dtype=float)
         self.horizon, self.dt, self.speed = int(horizon), float(dt), float(speed)
         self.check_every = int(check_every)
+        self.guide = bool(guide)
         self.criteria = ReplanCriteria() if criteria is None else criteria
         self._window = int(round(self.criteria.window / self.dt)) + 1
         self.reset()
@@ -215,7 +219,8 @@ class PlannerReference:
         criteria = ReplanCriteria(window=p.stall_window, min_speed=p.stall_speed,
                                   max_deviation=p.max_deviation, goal_tolerance=g.tolerance)
         return cls(Planner(world), goal, scenario.controller.horizon,
-                   scenario.timing.mpc_period, cruise_speed, p.check_every, criteria)
+                   scenario.timing.mpc_period, cruise_speed, p.check_every, criteria,
+                   guide=p.guide)
 
     def reset(self) -> None:
         """Forget the plan and the history of the last run."""
@@ -262,7 +267,7 @@ class PlannerReference:
         else:
             extend = plan.finish_line
             ref = plan_reference(plan, now.x, self.horizon, self.dt, self.speed, extend=extend)
-            positions, guide = np.vstack([now.x[:2], ref]), plan
+            positions, guide = np.vstack([now.x[:2], ref]), (plan if self.guide else None)
             poses = (reference_states(plan, now.x, self.horizon, self.dt, self.speed,
                                       extend=extend) if changed else None)
         extra = {"plan_cpu_time": time.thread_time() - c0, "replan": replan}

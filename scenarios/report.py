@@ -35,6 +35,9 @@ COMPARISON_COLUMNS = (
     ("min_clearance_min", "min clearance (m)", "{:.4f}"),
     ("min_clearance_median", "median min clearance (m)", "{:.4f}"),
     ("reached_rate", "reached goal", "{:.2f}"),
+    ("stalled_total", "stalled (deadlock)", "{:d}"),
+    ("progress_median", "median progress", "{:.2f}"),
+    ("replans_total", "replans", "{:d}"),
     ("time_to_goal_median", "time to goal (s)", "{:.2f}"),
     ("time_to_goal_vs_baseline", "paired Δ time (s)", "{:+.3f}"),
     ("path_length_median", "path length (m)", "{:.2f}"),
@@ -142,6 +145,7 @@ def aggregate(rows: Sequence[dict[str, Any]], baseline: str = BASELINE) -> pd.Da
             "eps_hat_median": 1e3 * _median(g["eps_hat_median"]),
             "run_wall_time_median": _median(g["run_wall_time"]),
         }
+        row.update(_planner_columns(g))
         base = df[(df["scenario"] == scenario) & (df["controller"] == baseline)]
         for metric in ("time_to_goal", "path_length"):
             paired = g.merge(base[["seed", metric]], on="seed", suffixes=("", "_base"))
@@ -149,6 +153,19 @@ def aggregate(rows: Sequence[dict[str, Any]], baseline: str = BASELINE) -> pd.Da
             row[f"{metric}_vs_baseline"] = _median(diff.tolist()) if len(base) else math.nan
         out.append(row)
     return pd.DataFrame(out)
+
+
+def _planner_columns(g: pd.DataFrame) -> dict[str, Any]:
+    """Stalled runs, median progress and replans of one group (NaN for older runs)."""
+    if "stalled" not in g.columns:
+        return {"stalled_total": math.nan, "progress_median": math.nan,
+                "replans_total": math.nan}
+    stalled = g["stalled"].fillna(False).astype(bool)
+    replans = pd.to_numeric(g.get("replans", pd.Series(dtype=float)), errors="coerce")
+    return {"stalled_total": int(stalled.sum()),
+            "progress_median": _median(g["progress"]) if "progress" in g.columns
+            else math.nan,
+            "replans_total": int(replans.fillna(0).sum())}
 
 
 def markdown_table(table: pd.DataFrame, columns=COMPARISON_COLUMNS) -> str:
@@ -213,6 +230,14 @@ def summary_lines(g: pd.DataFrame, beta: float | None) -> list[str]:
             o = rows.loc[other]
             text.append(f"{other} {round(o['collision_rate'] * o['n_runs'])}/{int(o['n_runs'])}")
     lines = ["- " + "; ".join(text) + "."]
+    stalled = [(name, rows.loc[name]) for name in rows.index
+               if np.isfinite(rows.loc[name].get("stalled_total", math.nan))
+               and rows.loc[name]["stalled_total"] > 0]
+    if stalled:
+        lines.append("- Stalled (deadlocked: the distance to the goal improved by less than "
+                     "0.1 m over 2 s; never counted as reaching the goal): " + "; ".join(
+                         f"{name} {int(r['stalled_total'])}/{int(r['n_runs'])}"
+                         for name, r in stalled) + ".")
     rate, lo, hi = (d["max_constraint_violation_rate"], d["max_constraint_violation_ci_low"],
                     d["max_constraint_violation_ci_high"])
     if np.isfinite(rate):
@@ -273,7 +298,11 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
         "pooled over seeds (Wilson 95% CI; steps within a run are correlated, so this "
         "interval is optimistic); *violation rate when binding* = the same restricted to the "
         "steps where the planned stage-1 position was on the constraint (the controller "
-        "relied on it); *paired Δ* = median over seeds of (controller − nominal).", ""]
+        "relied on it); *stalled (deadlock)* = runs that did not reach the goal and whose "
+        "distance to it improved by less than 0.1 m over some 2 s (they count as not "
+        "reaching it); *median progress* = fraction of the reference path covered (1 at the "
+        "goal); *replans* = new paths the planner made after the first (goal-only "
+        "scenarios); *paired Δ* = median over seeds of (controller − nominal).", ""]
     for scenario, g in table.groupby("scenario", sort=False):
         lines += [f"## {scenario}", ""]
         lines += summary_lines(g, beta)

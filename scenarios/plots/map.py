@@ -1,4 +1,4 @@
-"""The map: road edges, shaded zones, obstacles, start, goal and each controller's path."""
+"""The map: road edges, shaded zones, obstacles, start, goal, the planned and driven paths."""
 
 from __future__ import annotations
 
@@ -10,7 +10,27 @@ from matplotlib.patches import Circle, Polygon
 from scenarios.evaluation import min_clearance_t
 from scenarios.plots._style import ZONE_COLORS, controller_color, new_axes, scenario_of
 
-__all__ = ["plot_map"]
+__all__ = ["planned_paths", "plot_map"]
+
+
+def planned_paths(result) -> list[tuple[int, str, np.ndarray]]:
+    """Return the paths the reference planner made during a run (``info["planner"]``).
+
+    Parameters
+    ----------
+    result : ClosedLoopResult
+
+    Returns
+    -------
+    list of (int, str, numpy.ndarray)
+        ``(j, reason, path)`` for every plan that found a path, in order: the MPC instant,
+        ``"initial"`` or the replanning reasons, and the waypoints ``(W, 2)`` in metres.
+        Empty for a run without planner (a drawn path, the straight line, open loop).
+    """
+    info = result.info if isinstance(result.info, dict) else {}
+    plans = (info.get("planner") or {}).get("plans", [])
+    return [(int(p["j"]), str(p["reason"]), np.asarray(p["path"], dtype=float))
+            for p in plans if p.get("status") == "ok" and len(p.get("path", [])) >= 2]
 
 
 def plot_map(results: Sequence, ax=None, title: str | None = None, legend_inside: bool = False):
@@ -32,7 +52,8 @@ def plot_map(results: Sequence, ax=None, title: str | None = None, legend_inside
     results = list(results)
     first = results[0]
     sc = scenario_of(first)
-    pts = [r.x[:, :2] for r in results]
+    plans = [planned_paths(r) for r in results]
+    pts = [r.x[:, :2] for r in results] + [p for run in plans for _, _, p in run]
     extra = [first.goal[None, :]]
     if sc is not None:
         extra += [z.vertices() for z in sc.zones]
@@ -57,15 +78,29 @@ def plot_map(results: Sequence, ax=None, title: str | None = None, legend_inside
                                  label=f"{z.name} e=({z.e[0]:g}, {z.e[1]:g})"))
     for nx, ny, off in first.edges:
         _draw_edge(ax, nx, ny, off, lo, hi)
+    clearance = None if sc is None or not plans[0] else sc.planner.clearance
     for k, (cx, cy, rad) in enumerate(first.obstacles):
         ax.add_patch(Circle((cx, cy), rad, color="0.25", zorder=3,
                             label="obstacle" if k == 0 else None))
         ax.add_patch(Circle((cx, cy), rad + first.body_radius, fill=False, ls=":", color="0.25",
                             zorder=3, label="obstacle + body radius" if k == 0 else None))
+        if clearance:
+            ax.add_patch(Circle((cx, cy), rad + first.body_radius + clearance, fill=False,
+                                ls=(0, (1, 3)), lw=0.8, color="0.45", zorder=3,
+                                label="kept by the planner" if k == 0 else None))
     if sc is not None and sc.goal.path is not None:
         path = np.asarray(sc.goal.path)
         ax.plot(path[:, 0], path[:, 1], ls="--", color="0.45", lw=1.0, zorder=3,
                 label="reference path")
+    if plans[0]:
+        path = plans[0][0][2]
+        ax.plot(path[:, 0], path[:, 1], ls="--", color="0.3", lw=1.1, zorder=3,
+                label="planned path")
+    for r, run in zip(results, plans, strict=True):
+        for i, (_, _, path) in enumerate(run[1:]):
+            ax.plot(path[:, 0], path[:, 1], ls=":", lw=1.0, zorder=3,
+                    color=controller_color(r.controller),
+                    label=f"{r.controller}: replanned ({len(run) - 1})" if i == 0 else None)
     for r in results:
         col = controller_color(r.controller)
         clearance = min_clearance_t(r)
@@ -82,8 +117,12 @@ def plot_map(results: Sequence, ax=None, title: str | None = None, legend_inside
             ax.plot(r.x[bad, 0], r.x[bad, 1], "x", color=col, ms=5, zorder=5)
     x0 = first.x[0]
     ax.plot(*x0[:2], "k^", ms=9, zorder=6, label="start")
-    ax.add_patch(Circle(first.goal, first.goal_tolerance, fill=False, color="k", lw=1.2, zorder=6))
-    ax.plot(*first.goal, "k*", ms=12, zorder=6, label="goal")
+    if sc is not None and sc.goal.finish_x is not None:
+        ax.axvline(sc.goal.finish_x, color="k", lw=1.2, ls="-.", zorder=6, label="finish line")
+    else:
+        ax.add_patch(Circle(first.goal, first.goal_tolerance, fill=False, color="k", lw=1.2,
+                            zorder=6))
+        ax.plot(*first.goal, "k*", ms=12, zorder=6, label="goal")
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
