@@ -317,8 +317,9 @@ class GoalSpec(_Model):
 
     position: Vec2 | None = None
     """Goal position in metres; the robot's body must fit there (inside the road, clear of
-    every obstacle). With ``finish_x`` it only marks the goal on the maps (default
-    ``(finish_x, p_y of the start)``); without ``finish_x`` it is required."""
+    every obstacle). Without ``finish_x`` it is required; with ``finish_x`` it is a point of
+    the goal set that marks it on the maps (default ``(finish_x, p_y of the start)``; it
+    must fit the body too: give one if that point does not)."""
     finish_x: Coordinate | None = None
     """A finish line: the goal is reached once the robot's centre has ``p_x >= finish_x``
     (m); the reference then continues past the line, so the robot crosses it at speed.
@@ -363,6 +364,11 @@ class GoalSpec(_Model):
         if self.position is None and self.finish_x is None:
             raise FieldError("position", "give the goal's position, a finish line "
                              "(finish_x) or both")
+        if self.position is not None and self.finish_x is not None and \
+                self.position[0] < self.finish_x:
+            raise FieldError("position", f"with a finish line the position marks a point of "
+                             f"the goal set: p_x = {self.position[0]:g} must be >= finish_x = "
+                             f"{self.finish_x:g}")
         if self.path is not None and self.finish_x is not None:
             end = self.path[-1]
             if end[0] < self.finish_x:
@@ -671,17 +677,16 @@ class Scenario(_Model):
                              f"limits [{self.robot.wheel_speed_min:g}, "
                              f"{self.robot.wheel_speed_max:g}] rad/s")
         goal = np.asarray(self.goal.position)
-        point_goal = line is None  # a finish line's position is only a marker
         for i, ob in enumerate(self.obstacles):
             if np.hypot(*(p0 - ob.center)) < ob.radius + body:
                 raise FieldError("start.pose", f"the robot's body overlaps obstacles[{i}]")
-            if point_goal and np.hypot(*(goal - ob.center)) < ob.radius + body:
+            if np.hypot(*(goal - ob.center)) < ob.radius + body:
                 raise FieldError("goal.position", f"the robot's body at the goal overlaps "
                                  f"obstacles[{i}] (the goal cannot be reached)")
         for i, edge in enumerate(self.road.edges):
             if float(np.dot(edge.normal, p0)) > edge.offset - body:
                 raise FieldError("start.pose", f"the robot's body crosses road.edges[{i}]")
-            if point_goal and float(np.dot(edge.normal, goal)) > edge.offset - body:
+            if float(np.dot(edge.normal, goal)) > edge.offset - body:
                 raise FieldError("goal.position", f"lies outside the road: the robot's body "
                                  f"at the goal crosses road.edges[{i}] (the goal cannot be "
                                  "reached)")
