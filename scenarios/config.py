@@ -49,10 +49,11 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     clearance = 0.1                        # m kept from obstacles beyond the body
     edge_clearance = 0.05                  # m kept from road edges (default: clearance)
     guide = true                           # obstacle half-spaces keep to the path's side
-    check_every = 5                        # periods between two replanning checks
+    check_every = 10                       # periods between two replanning checks
     stall_window = 1.0                     # s
     stall_speed = 0.1                      # m/s along the path, slower: replan
     max_deviation = 0.5                    # m from the path, farther: replan
+    stall_clearance = 0.1                  # m: 1, 3, 7, 15 steps more after stalls
 
     [robot]
     r = 0.15
@@ -560,7 +561,8 @@ class PlannerSettings(_Model):
     ``check_every`` periods it checks the robot's recent progress and plans again from the
     robot's position if the path is blocked, the robot strayed farther than
     ``max_deviation`` from it, or advanced slower than ``stall_speed`` along it over
-    ``stall_window`` seconds.
+    ``stall_window`` seconds (then with ``stall_clearance`` more clearance for each
+    consecutive stall).
     """
 
     enabled: Flag = True
@@ -575,7 +577,7 @@ class PlannerSettings(_Model):
     """The obstacle half-spaces of the convex controllers keep to the side of each obstacle
     the reference path takes, planned or given (``drmpc.planning.side_halfspaces``);
     ``false``: tangents at the previous plan alone."""
-    check_every: Integer = Field(default=5, ge=1, le=MAX_PERIODS)
+    check_every: Integer = Field(default=10, ge=1, le=MAX_PERIODS)
     """MPC periods between two replanning checks."""
     stall_window: Real = Field(default=1.0, gt=0.0, le=MAX_DURATION)
     """Window (s) over which the progress along the path is measured."""
@@ -584,6 +586,11 @@ class PlannerSettings(_Model):
     trigger a new plan."""
     max_deviation: Real = Field(default=0.5, gt=0.0, le=MAX_LENGTH)
     """Largest distance (m) of the robot from the path that does not trigger a new plan."""
+    stall_clearance: Real = Field(default=0.1, ge=0.0, le=MAX_LENGTH)
+    """Step (m) of the clearance added after consecutive stalls: ``(2^k - 1)`` steps after
+    the ``k``-th (``k`` at most 4, ``scenarios.reference.MAX_STALL_STEPS``), since the same
+    map gives the same path, which the stalled controller could not follow; 0: replan with
+    the same clearance."""
 
 
 class ControllerWeights(_Model):

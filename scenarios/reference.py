@@ -31,8 +31,8 @@ from scenarios.instant import Instant
 if TYPE_CHECKING:
     from scenarios.config import Scenario
 
-__all__ = ["PlannerReference", "Reference", "ScenarioReference", "Target", "path_reference",
-           "scenario_reference"]
+__all__ = ["MAX_STALL_STEPS", "PlannerReference", "Reference", "ScenarioReference", "Target",
+           "path_reference", "scenario_reference"]
 
 
 class Reference(Protocol):
@@ -148,25 +148,40 @@ class ScenarioReference:
                             "plans": []}}
 
 
+MAX_STALL_STEPS = 4
+"""Consecutive stalls after which the clearance of a replan stops growing (see
+:class:`PlannerReference`)."""
+
+STALL_RESET = 1.0
+"""Arc length (m) the robot must drive along a path planned after a stall before the next
+stall counts as a first one again (see :class:`PlannerReference`)."""
+
+
 class PlannerReference:
     """A path planned on the map, tracked, and planned again when the robot stalls or strays.
-
-    The path is planned again too when the robot finds it blocked.
 
     The first call of a run plans from the robot's position to the goal (a point or a
     :class:`drmpc.planning.FinishLine`); every ``check_every`` calls,
     :meth:`drmpc.planning.Planner.check` looks at the positions since the last plan and, if
-    it asks for one, :meth:`~drmpc.planning.Planner.replan` plans from the robot's position.
-    A plan that fails (``Plan.ok`` false) is not used: the previous path stays, or, before
-    the first path, the controllers get the goal itself (a straight line) and the planner
-    tries again at the next check.
+    the path is blocked, the robot strays from it or stalls on it, plans again from the
+    robot's position. A plan that fails (``Plan.ok`` false) is not used: the previous path
+    stays, or, before the first path, the controllers get the goal itself (a straight line)
+    and the planner tries again at the next check.
+
+    Planning again from a stalled position on the same map gives the same path, which the
+    controller cannot follow (typically a robust controller whose margin is wider than the
+    path's clearance). So the ``k``-th consecutive stall plans with the clearance
+    ``clearance + (2^k - 1) stall_clearance`` (``k <= MAX_STALL_STEPS``: 1, 3, 7, 15 steps;
+    a map of each clearance is built once, on first use); if no path keeps that clearance,
+    the next smaller one is tried, down to the scenario's; other replans keep the clearance
+    reached. Driving ``STALL_RESET`` (1 m) along the path resets ``k``.
 
     Every call returns a :class:`Target`: stage positions along the path
     (:func:`drmpc.planning.plan_reference`, continued past a finish line), the plan as the
     guide, the poses of the new path after a (re)plan (warm start), and per-instant values:
-    ``plan_cpu_time`` (s, CPU time of this call: planning, checking and the stage
-    positions) and ``replan`` (1 where a replan was made, 0 elsewhere; the first plan is not
-    a replan).
+    ``plan_cpu_time`` (s, CPU time of this call: planning, checking, building a map of more
+    clearance and the stage positions) and ``replan`` (1 where a replan was made, 0
+    elsewhere; the first plan is not a replan).
 
     Parameters
     ----------
@@ -187,19 +202,26 @@ class PlannerReference:
     guide : bool
         Give the plan to the controllers as their guide (default); ``False``: the obstacle
         half-spaces are the tangents at the previous plan alone.
+    stall_clearance : float
+        Clearance (m) added at each consecutive stall (0: replan with the same clearance).
     """
 
     def __init__(self, planner: Any, goal: Any, horizon: int, dt: float, speed: float,
-                 check_every: int = 5, criteria: Any = None, guide: bool = True) -> None:
-        from drmpc.planning import FinishLine, ReplanCriteria
+                 check_every: int = 10, criteria: Any = None, guide: bool = True,
+                 stall_clearance: float = 0.1) -> None:
+        from drmpc.planning import FinishLine, ReplanCriteria, plan_reference, reference_states
 
         self.planner = planner
         self.goal = goal if isinstance(goal, FinishLine) else np.asarray(goal, dtype=float)
         self.horizon, self.dt, self.speed = int(horizon), float(dt), float(speed)
         self.check_every = int(check_every)
         self.guide = bool(guide)
+        self.stall_clearance = float(stall_clearance)
         self.criteria = ReplanCriteria() if criteria is None else criteria
         self._window = int(round(self.criteria.window / self.dt)) + 1
+        self._planners = {0: planner}         # by the number of consecutive stalls
+        self._build_cpu_time = float(planner.build_cpu_time)
+        self._plan_reference, self._reference_states = plan_reference, reference_states
         self.reset()
 
     @classmethod
@@ -220,24 +242,47 @@ class PlannerReference:
                                   max_deviation=p.max_deviation, goal_tolerance=g.tolerance)
         return cls(Planner(world), goal, scenario.controller.horizon,
                    scenario.timing.mpc_period, cruise_speed, p.check_every, criteria,
-                   guide=p.guide)
+                   guide=p.guide, stall_clearance=p.stall_clearance)
 
     def reset(self) -> None:
         """Forget the plan and the history of the last run."""
         self.plan: Any = None
         self._history: deque = deque(maxlen=self._window)
         self._calls = 0
+        self._stalls = 0
         self._log: list[dict[str, Any]] = []
+
+    def _clearance(self, stalls: int) -> float:
+        """Return the clearance (m) of a plan after ``stalls`` consecutive stalls."""
+        return self.planner.world.clearance + (2 ** stalls - 1) * self.stall_clearance
+
+    def _planner(self, stalls: int) -> Any:
+        """Return the planner of the clearance after ``stalls`` stalls (built on first use)."""
+        if stalls not in self._planners:
+            from dataclasses import replace
+
+            from drmpc.planning import Planner
+
+            planner = Planner(replace(self.planner.world, clearance=self._clearance(stalls)))
+            self._planners[stalls] = planner
+            self._build_cpu_time += planner.build_cpu_time
+        return self._planners[stalls]
 
     def _new_plan(self, now: Instant, reason: str) -> bool:
         """Plan from ``now`` (replan if a plan exists); return whether the path changed."""
+        c0 = time.thread_time()
         if self.plan is None:
-            plan = self.planner.plan(now.x, self.goal)
+            plan, stalls = self.planner.plan(now.x, self.goal), 0
         else:
-            plan = self.planner.replan(self.plan, now.x)
+            if "stalled" in reason and self.stall_clearance > 0.0:
+                self._stalls = min(self._stalls + 1, MAX_STALL_STEPS)
+            for stalls in range(self._stalls, -1, -1):   # the clearance reached, or less
+                plan = self._planner(stalls).replan(self.plan, now.x)
+                if plan.ok:
+                    break
         self._log.append({"j": int(now.j), "reason": reason, "status": str(plan.status),
-                          "cpu_time": plan.cpu_time, "length": plan.length,
-                          "path": plan.path.tolist()})
+                          "cpu_time": time.thread_time() - c0, "length": plan.length,
+                          "clearance": self._clearance(stalls), "path": plan.path.tolist()})
         if not plan.ok:
             return False
         self.plan = plan
@@ -246,55 +291,57 @@ class PlannerReference:
 
     def __call__(self, now: Instant) -> Target:
         """Return the stage positions along the path, the guide and the values to record."""
-        from drmpc.planning import plan_reference, reference_states
-
         c0 = time.thread_time()
         self._history.append(now.x[:2].copy())
         changed, replan = False, 0.0
-        if self.plan is None:
-            if self._calls % self.check_every == 0:
+        if self._calls % self.check_every == 0:
+            if self.plan is None:
                 changed = self._new_plan(now, "initial" if not self._log else "retry")
-        elif self._calls % self.check_every == 0 and len(self._history) > 1:
-            check = self.planner.check(self.plan, np.asarray(self._history), self.dt,
-                                       self.criteria)
-            if check.replan and not check.at_goal:
-                changed = self._new_plan(now, "+".join(check.reasons))
-                replan = 1.0
+            elif len(self._history) > 1:
+                check = self.planner.check(self.plan, np.asarray(self._history), self.dt,
+                                           self.criteria)
+                if check.s >= STALL_RESET:
+                    self._stalls = 0
+                if check.replan and not check.at_goal:
+                    changed = self._new_plan(now, "+".join(check.reasons))
+                    replan = 1.0
         self._calls += 1
         plan = self.plan
         if plan is None:
             positions, guide, poses = self._straight(now), None, None
         else:
             extend = plan.finish_line
-            ref = plan_reference(plan, now.x, self.horizon, self.dt, self.speed, extend=extend)
-            positions, guide = np.vstack([now.x[:2], ref]), (plan if self.guide else None)
-            poses = (reference_states(plan, now.x, self.horizon, self.dt, self.speed,
-                                      extend=extend) if changed else None)
+            ref = self._plan_reference(plan, now.x, self.horizon, self.dt, self.speed,
+                                       extend=extend)
+            positions = np.empty((self.horizon + 1, 2))
+            positions[0] = now.x[:2]
+            positions[1:] = ref
+            guide = plan if self.guide else None
+            poses = (self._reference_states(plan, now.x, self.horizon, self.dt, self.speed,
+                                            extend=extend) if changed else None)
         extra = {"plan_cpu_time": time.thread_time() - c0, "replan": replan}
         return Target(positions, guide=guide, poses=poses, extra=extra)
 
     def _straight(self, now: Instant) -> np.ndarray:
         """Return the goal itself, or for a finish line a point beyond it straight ahead (m)."""
-        from drmpc.planning import FinishLine
-
-        if isinstance(self.goal, FinishLine):
+        if not isinstance(self.goal, np.ndarray):           # a FinishLine
             reach = self.horizon * self.dt * self.speed
             return np.array([max(self.goal.x, now.x[0]) + reach, now.x[1]])
         return self.goal
 
     def summary(self) -> dict[str, Any]:
-        """Return what the result keeps: every (re)plan of the run and the planner's build time.
+        """Return what the result keeps: every (re)plan of the run and the maps' build time.
 
         Returns
         -------
         dict
             ``{"planner": {"kind": "planned", "build_cpu_time": s, "plans": [...]}}``, each
             plan a dict with ``j`` (instant), ``reason`` (``"initial"``, ``"retry"`` or the
-            check's reasons joined by ``+``), ``status``, ``cpu_time`` (s), ``length`` (m)
-            and ``path`` (waypoints, m; empty if the plan failed).
+            check's reasons joined by ``+``), ``status``, ``cpu_time`` (s), ``length`` (m),
+            ``clearance`` (m, the clearance it kept) and ``path`` (waypoints, m; empty if
+            the plan failed). ``build_cpu_time`` sums the maps built so far (s).
         """
-        return {"planner": {"kind": "planned",
-                            "build_cpu_time": float(self.planner.build_cpu_time),
+        return {"planner": {"kind": "planned", "build_cpu_time": self._build_cpu_time,
                             "plans": list(self._log)}}
 
 

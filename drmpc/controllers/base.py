@@ -43,7 +43,12 @@ from drmpc.solution import MPCSolution
 from drmpc.warm_start import WarmStart
 from robots.validation import finite_array
 
-__all__ = ["BaseMPC", "ConvexMPC"]
+__all__ = ["GUIDE_REACH", "BaseMPC", "ConvexMPC"]
+
+GUIDE_REACH = 0.5
+"""With a guide path, obstacles farther than this (m, beyond the inflated radius) from every
+stage's linearization point keep the plain tangent half-space, which cannot bind before the
+plan comes that close (``reach`` of :func:`drmpc.planning.side_halfspaces`)."""
 
 
 def as_vector(value: object, size: int, name: str) -> np.ndarray:
@@ -117,7 +122,7 @@ class BaseMPC:
             self.edges, cfg.body_radius, cfg.horizon)
         self._prev_plan_d: np.ndarray | None = None
         self._n_shifts = 0
-        self._circles: Any = None  # the obstacles for the guided half-spaces, built on demand
+        self._circles: Any = None  # centres, inflated radii of the guided half-spaces
         self._backend: Backend = self._make_backend()
 
     # ------------------------------------------------------------------ public
@@ -154,7 +159,7 @@ class BaseMPC:
         if guide is None or not self.obstacles:
             n_o, b_o = linearize_obstacles(positions, self.obstacles, self.cfg.body_radius)
         else:
-            n_o, b_o = self._guided_obstacles(positions, guide)
+            n_o, b_o = self._guided_obstacles(positions, self._checked_guide(guide))
         if positions.shape[0] == self.cfg.horizon:
             n_e, b_e = self._edge_normals, self._edge_offsets
         else:
@@ -302,19 +307,26 @@ class BaseMPC:
             if not guide.ok:
                 raise ConfigurationError(f"guide: the plan has no path (status "
                                          f"{guide.status!s}); pass guide=None")
-            return guide
+            return guide.track
         return as_track(guide, "guide")
 
     def _guided_obstacles(self, positions: np.ndarray, guide: Any
                           ) -> tuple[np.ndarray, np.ndarray]:
-        """Obstacle half-spaces that keep to the guide's side, ``(N_s, K_o, 2)``, ``(N_s, K_o)``."""
-        from drmpc.planning.homotopy import side_halfspaces
-        from drmpc.planning.world import Circles
+        """Obstacle half-spaces that keep to the guide's side, ``(N_s, K_o, 2)``, ``(N_s, K_o)``.
+
+        :func:`drmpc.planning.side_halfspaces` with ``reach = GUIDE_REACH`` on the obstacles'
+        arrays built once (the inputs are checked: ``positions`` come from the roll-out,
+        ``guide`` is the track of :meth:`_checked_guide`).
+        """
+        from drmpc.planning.homotopy import guided_halfspaces
 
         if self._circles is None:
-            self._circles = Circles(np.array([o.center for o in self.obstacles]),
-                                    np.array([o.radius for o in self.obstacles]))
-        return side_halfspaces(positions, guide, self._circles, self.cfg.body_radius)
+            self._circles = (np.array([o.center for o in self.obstacles]),
+                             np.array([o.radius for o in self.obstacles])
+                             + self.cfg.body_radius)
+        centers, rho = self._circles
+        return guided_halfspaces(np.ascontiguousarray(positions, dtype=float), guide,
+                                 centers, rho, GUIDE_REACH)
 
     # ------------------------------------------------------------------ SCP iterations
     def _iterate(self, step: _Prepared, raw: RawSolve, data: StepData

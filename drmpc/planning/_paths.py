@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from robots.errors import ShapeError
@@ -46,7 +48,8 @@ class Track:
         Waypoints without repeats (m), shape ``(W >= 1, 2)``.
     """
 
-    __slots__ = ("path", "ax", "ay", "dx", "dy", "len2", "inv_len2", "seg_len", "cum")
+    __slots__ = ("path", "ax", "ay", "dx", "dy", "len2", "inv_len2", "seg_len", "cum",
+                 "_segments")
 
     def __init__(self, path: np.ndarray) -> None:
         self.path = path
@@ -56,6 +59,11 @@ class Track:
         self.inv_len2 = 1.0 / self.len2   # no repeated waypoints: every segment has a length
         self.seg_len = np.sqrt(self.len2)
         self.cum = np.concatenate(([0.0], np.cumsum(self.seg_len)))
+        # the same segments as Python floats, for one point at a time (see arc)
+        self._segments = list(zip(self.ax.tolist(), self.ay.tolist(), self.dx.tolist(),
+                                  self.dy.tolist(), self.inv_len2.tolist(),
+                                  self.cum[:-1].tolist(), self.seg_len.tolist(),
+                                  strict=True))
 
     @property
     def length(self) -> float:
@@ -99,19 +107,22 @@ class Track:
     def arc(self, p: np.ndarray) -> float:
         """Arc length (m) of the foot of one point ``p`` (shape ``(2,)``) on the polyline.
 
-        The same foot as :meth:`project` (the first segment wins a tie), with fewer array
-        operations: the per-period hot path of a planner's reference.
+        The same foot as :meth:`project` (the first segment wins a tie), computed on
+        Python floats, segment by segment: for the few segments of a planned path this is
+        several times faster than array operations (the per-period hot path of a planner's
+        reference).
         """
-        if self.path.shape[0] < 2:
-            return 0.0
-        wx = p[0] - self.ax
-        wy = p[1] - self.ay
-        t = (wx * self.dx + wy * self.dy) * self.inv_len2
-        np.clip(t, 0.0, 1.0, out=t)
-        wx -= t * self.dx
-        wy -= t * self.dy
-        i = int((wx * wx + wy * wy).argmin())
-        return float(self.cum[i] + t[i] * self.seg_len[i])
+        px, py = float(p[0]), float(p[1])
+        best, s = math.inf, 0.0
+        for ax, ay, dx, dy, inv, cum, length in self._segments:
+            wx, wy = px - ax, py - ay
+            t = (wx * dx + wy * dy) * inv
+            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            ox, oy = wx - t * dx, wy - t * dy
+            d2 = ox * ox + oy * oy
+            if d2 < best:
+                best, s = d2, cum + t * length
+        return s
 
 
 def as_track(path: object, name: str = "path") -> Track:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drmpc.planning._paths import as_points, as_track
+from drmpc.planning._paths import Track, as_points, as_track
 from drmpc.planning.world import as_circles
 from robots.errors import ShapeError
 from robots.validation import real
@@ -102,6 +102,7 @@ def side_halfspaces(
     *,
     margin: float = 0.0,
     anchors: np.ndarray | None = None,
+    reach: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Tangent half-spaces of the inflated obstacles that keep to the planned side.
 
@@ -133,6 +134,14 @@ def side_halfspaces(
         The path's point ``r_j`` for each stage (m), shape ``(N, 2)``; ``None`` takes the
         nearest point of the path to ``q_j``. Passing the stage reference of
         :func:`~drmpc.planning.reference.plan_reference` is the other natural choice.
+    reach : float or None
+        An obstacle farther than ``reach`` (m) beyond ``rho`` from every linearization point
+        gets the plain tangent at the point nearest ``q_j`` (that of
+        :func:`~drmpc.geometry.linearize_obstacles`): its half-space keeps at least
+        ``reach`` from every ``q_j``, so it cannot bind before the plan comes within
+        ``reach`` of the obstacle, and computing it skips the path (the per-period fast path
+        of a controller: most periods have no obstacle near). ``None`` (default): every
+        obstacle keeps to the path's side.
 
     Returns
     -------
@@ -147,29 +156,81 @@ def side_halfspaces(
     body = real(body_radius, "body_radius (m)", low=0.0)
     margin = real(margin, "margin (m)", low=0.0)
     n_stage = q.shape[0]
-    if anchors is None:
-        r = track.project(q)[0]
-    else:
-        r = as_points(anchors, "anchors")
-        if r.shape != q.shape:
+    if anchors is not None:
+        anchors = as_points(anchors, "anchors")
+        if anchors.shape != q.shape:
             raise ShapeError(f"anchors must have the shape of positions {q.shape}, "
-                             f"got {r.shape}")
+                             f"got {anchors.shape}")
     if centers.shape[0] == 0:
         return np.zeros((n_stage, 0, 2)), np.zeros((n_stage, 0))
     rho = radii + body + margin                              # (K,)
+    if reach is None:
+        r = track.project(q)[0] if anchors is None else anchors
+        return _sided(q, r, centers, rho)
+    return guided_halfspaces(q, track, centers, rho, real(reach, "reach (m)", low=0.0),
+                             anchors)
+
+
+def guided_halfspaces(q: np.ndarray, track: Track, centers: np.ndarray, rho: np.ndarray,
+                      reach: float, anchors: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`side_halfspaces` with ``reach`` on checked arrays: a controller's hot path.
+
+    Parameters
+    ----------
+    q : numpy.ndarray
+        Linearization points (m), finite, shape ``(N, 2)``.
+    track : Track
+        The path's segments (``Plan.track``, or :func:`~drmpc.planning._paths.as_track`).
+    centers : numpy.ndarray
+        Obstacle centres (m), shape ``(K >= 1, 2)``.
+    rho : numpy.ndarray
+        Inflated radii (m), shape ``(K,)``, each ``> 0``.
+    reach : float
+        As in :func:`side_halfspaces` (m), ``>= 0``.
+    anchors : numpy.ndarray or None
+        As in :func:`side_halfspaces`.
+
+    Returns
+    -------
+    normals, offsets : numpy.ndarray
+        Shapes ``(N, K, 2)`` and ``(N, K)``.
+    """
+    # the plain tangents of every obstacle, then the sided ones of the obstacles near
+    cx, cy = centers.T
+    d = centers - q[:, None, :]                              # (N, K, 2): q -> centre
+    dist = np.hypot(d[..., 0], d[..., 1])
+    degenerate = dist < 1e-12
+    if degenerate.any():                                     # q on a centre: normal +x
+        dist[degenerate] = 1.0
+        d[degenerate] = (1.0, 0.0)
+    normals = d / dist[..., None]
+    offsets = (d[..., 0] * cx + d[..., 1] * cy) / dist - rho
+    near = np.flatnonzero(dist.min(axis=0) - rho < reach)
+    if near.size:
+        r = track.project(q)[0] if anchors is None else anchors
+        normals[:, near], offsets[:, near] = _sided(q, r, centers[near], rho[near])
+    return normals, offsets
+
+
+def _sided(q: np.ndarray, r: np.ndarray, centers: np.ndarray, rho: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Return the sided half-spaces of :func:`side_halfspaces` (inputs checked)."""
+    n_stage = q.shape[0]
     # linearization points (rows :N) and anchors (rows N:) relative to each centre
-    both = np.concatenate([q, r])
-    dx = both[:, 0, None] - centers[:, 0]                    # (2N, K)
-    dy = both[:, 1, None] - centers[:, 1]
-    dist = np.hypot(dx, dy)
-    angle = np.arctan2(dy, dx)
-    # half-width of the admissible arc of tangent angles; pi (no restriction) inside the disk
-    outside = dist > rho
-    phi = np.arccos(np.minimum(rho / np.maximum(dist, 1e-300), 1.0))
-    phi[~outside] = np.pi
+    d = np.concatenate([q, r])[:, None, :] - centers         # (2N, K, 2)
+    dist = np.hypot(d[..., 0], d[..., 1])
+    angle = np.arctan2(d[..., 1], d[..., 0])
+    # half-width of the admissible arc of tangent angles, arccos(rho / dist) outside the
+    # disk; pi (no restriction) inside it
+    ratio = rho / np.maximum(dist, 1e-300)
+    outside = ratio < 1.0
+    phi = np.arccos(np.where(outside, ratio, -1.0))
     # q on the centre: normal +x as in linearize_obstacles, i.e. tangent angle pi
     theta_q = angle[:n_stage]
-    theta_q[dist[:n_stage] < 1e-12] = np.pi
+    on_centre = dist[:n_stage] < 1e-12
+    if on_centre.any():
+        theta_q[on_centre] = np.pi
     theta_r, phi_q, phi_r = angle[n_stage:], phi[:n_stage], phi[n_stage:]
     target = np.where(outside[n_stage:], theta_r, theta_q)
     theta1 = theta_q + np.clip(_wrap(target - theta_q), -phi_q, phi_q)
@@ -178,5 +239,5 @@ def side_halfspaces(
     np.cos(theta, out=normals[..., 0])
     np.sin(theta, out=normals[..., 1])
     np.negative(normals, out=normals)
-    offsets = normals[..., 0] * centers[:, 0] + normals[..., 1] * centers[:, 1] - rho
+    offsets = (normals * centers).sum(axis=-1) - rho
     return normals, offsets

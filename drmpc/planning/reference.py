@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from drmpc.planning._paths import Track, as_track
@@ -34,10 +36,18 @@ def _stage_arc(path: object, position: object, horizon: object, dt: object,
                speed: object) -> tuple[Track, np.ndarray]:
     """Return the path's track and the arc lengths of stages ``1..N`` (m)."""
     track = as_track(path)
-    p = finite_array(np.asarray(position, dtype=float).reshape(-1)[:2], (2,), "position (m)")
-    n = integer(horizon, "horizon", low=1)
-    step = (real(dt, "dt (s)", low=0.0, low_open=True)
-            * real(speed, "speed (m/s)", low=0.0, low_open=True))
+    p = np.asarray(position, dtype=float).reshape(-1)[:2]
+    if p.shape != (2,) or not (math.isfinite(p[0]) and math.isfinite(p[1])):
+        p = finite_array(p, (2,), "position (m)")           # raises, naming the argument
+    # the checks of robots.validation, skipped for plain positive numbers (the hot path)
+    n = horizon if type(horizon) is int and horizon >= 1 else integer(horizon, "horizon",
+                                                                       low=1)
+    if type(dt) is float and type(speed) is float and 0.0 < dt < math.inf and \
+            0.0 < speed < math.inf:
+        step = dt * speed
+    else:
+        step = (real(dt, "dt (s)", low=0.0, low_open=True)
+                * real(speed, "speed (m/s)", low=0.0, low_open=True))
     return track, track.arc(p) + step * np.arange(1, n + 1)
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from drmpc import DRMPC, MPCConfig, NominalMPC, NonlinearMPC, Obstacle, WarmStart
+from drmpc.controllers.base import GUIDE_REACH
 from drmpc.errors import ConfigurationError, ShapeError
 from drmpc.geometry import linearize_obstacles
 from drmpc.planning import Planner, PlanningMap, side_halfspaces
@@ -29,7 +30,7 @@ def test_guided_geometry_is_side_halfspaces_and_unguided_the_plain_tangents(mode
     q = np.column_stack([np.linspace(0.2, 2.6, 12), np.full(12, 0.1)])
     guide = np.array([[0.0, 0.0], [1.2, -0.4], [2.2, 0.4], [3.0, 0.0]])
     n, b = ctrl.constraint_geometry(q, guide)
-    n0, b0 = side_halfspaces(q, guide, obstacles, 0.2)
+    n0, b0 = side_halfspaces(q, guide, obstacles, 0.2, reach=GUIDE_REACH)
     np.testing.assert_array_equal(n[:, :2], n0)
     np.testing.assert_array_equal(b[:, :2], b0)
     np.testing.assert_array_equal(n[:, 2:], np.broadcast_to([[0, 1], [0, -1]], (12, 2, 2)))
@@ -37,6 +38,24 @@ def test_guided_geometry_is_side_halfspaces_and_unguided_the_plain_tangents(mode
     np.testing.assert_array_equal(plain[0][:, :2], linearize_obstacles(q, tuple(obstacles),
                                                                        0.2)[0])
     assert not np.allclose(plain[0][:, :2], n0)
+
+
+def test_reach_keeps_the_plain_tangent_of_far_obstacles_and_sides_the_near_ones():
+    rng = np.random.default_rng(3)
+    centers = np.array([[1.0, 0.2], [3.0, -0.3], [6.0, 0.0]])
+    obstacles = [(c, 0.3) for c in centers]
+    guide = np.array([[0.0, 0.0], [1.0, -0.6], [3.0, 0.4], [6.0, -0.6], [7.0, 0.0]])
+    for _ in range(50):
+        q = np.column_stack([np.sort(rng.uniform(0.0, 2.5, 10)), rng.uniform(-0.8, 0.8, 10)])
+        sided = side_halfspaces(q, guide, obstacles, 0.2)
+        plain = linearize_obstacles(q, tuple(Obstacle(tuple(c), 0.3) for c in centers), 0.2)
+        n, b = side_halfspaces(q, guide, obstacles, 0.2, reach=0.5)
+        gap = np.hypot(*(q[:, None, :] - centers).transpose(2, 0, 1)).min(axis=0) - 0.5
+        for k in range(3):
+            want = sided if gap[k] < 0.5 else plain
+            np.testing.assert_allclose(n[:, k], want[0][:, k], atol=1e-12)
+            np.testing.assert_allclose(b[:, k], want[1][:, k], atol=1e-12)
+        assert gap[2] >= 0.5                        # the third obstacle is always far here
 
 
 @pytest.mark.parametrize("cls", [NominalMPC, DRMPC])

@@ -111,7 +111,8 @@ def test_which_reference_each_scenario_gets():
 # ------------------------------------------------------------------ the planner's reference
 @pytest.fixture
 def goal_only():
-    return load_scenario("three_zones_goal")
+    """three_zones_goal, its planner checking every 5 periods (default 10)."""
+    return _with(load_scenario("three_zones_goal"), planner={"check_every": 5})
 
 
 def test_the_first_call_plans_and_later_calls_track_the_same_path(goal_only):
