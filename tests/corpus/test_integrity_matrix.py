@@ -22,7 +22,7 @@ import pandas as pd
 import pytest
 
 DRMPC = shutil.which("drmpc") or str(Path(sys.executable).with_name("drmpc"))
-TIMING = re.compile(r"wall|solve_time|realtime")
+TIMING = re.compile(r"wall|solve_time|realtime|cpu_time")
 SEEDS = "2"
 CONTROLLERS = "nominal,drmpc"
 
@@ -129,7 +129,9 @@ def test_repeated_arguments_are_counted_once(clean, work):
 def test_edit_then_resume(clean, work):
     _, ref, _ = clean
     path, out = work / "tiny.toml", work / "out"
-    path.write_text(tiny_text(goal_x=1.0))
+    # a goal behind the start: the planned path (and so the run) differs from the first
+    # 0.3 s on (goals at x = 1 and 2 share the planned path's first segment)
+    path.write_text(tiny_text(goal_x=-1.0))
     assert drmpc(compare_args(path, out), work).returncode == 0
     edited = tables(out)[1]
     path.write_text(tiny_text())  # back to the clean content: the first runs are not served
@@ -137,7 +139,7 @@ def test_edit_then_resume(clean, work):
     assert proc.returncode == 0, proc.stderr
     assert_same_tables(out, ref)
     assert not np.allclose(edited["path_length"], tables(ref)[1]["path_length"])
-    path.write_text(tiny_text(goal_x=1.0))  # and the edited runs are reused, not recomputed
+    path.write_text(tiny_text(goal_x=-1.0))  # and the edited runs are reused, not recomputed
     stamps = sorted(p.stat().st_mtime_ns for p in out.glob("runs/*/*/seed_*/metrics.json"))
     assert drmpc(compare_args(path, out), work).returncode == 0
     assert sorted(p.stat().st_mtime_ns for p in out.glob("runs/*/*/seed_*/metrics.json")
