@@ -261,8 +261,9 @@ def progress_metrics(result: ClosedLoopResult) -> dict[str, Any]:
 def planner_metrics(result: ClosedLoopResult) -> dict[str, Any]:
     """Return the reference planner of the run and what it cost.
 
-    ``planner``: ``"planned"`` (a goal-only scenario, :class:`scenarios.reference.
-    PlannerReference`), ``"drawn"`` (``goal.path``), ``"straight"`` (the goal itself), or
+    ``planner``: ``"planned"`` (a goal-only scenario,
+    :class:`scenarios.reference.PlannerReference`), ``"drawn"`` (``goal.path``),
+    ``"straight"`` (the goal itself), or
     None (no record, e.g. the open-loop policy); ``plan_status``: the first plan's status
     (``"ok"``, ``"no_path"``, ...; None without planning); ``replans``: plans made after the
     first because the robot stalled, strayed or found the path blocked (0 without planning);
