@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from robots.errors import ShapeError
@@ -46,15 +48,22 @@ class Track:
         Waypoints without repeats (m), shape ``(W >= 1, 2)``.
     """
 
-    __slots__ = ("path", "ax", "ay", "dx", "dy", "len2", "seg_len", "cum")
+    __slots__ = ("path", "ax", "ay", "dx", "dy", "len2", "inv_len2", "seg_len", "cum",
+                 "_segments")
 
     def __init__(self, path: np.ndarray) -> None:
         self.path = path
         self.ax, self.ay = path[:-1, 0], path[:-1, 1]
         self.dx, self.dy = path[1:, 0] - self.ax, path[1:, 1] - self.ay
         self.len2 = self.dx * self.dx + self.dy * self.dy
+        self.inv_len2 = 1.0 / self.len2   # no repeated waypoints: every segment has a length
         self.seg_len = np.sqrt(self.len2)
         self.cum = np.concatenate(([0.0], np.cumsum(self.seg_len)))
+        # the same segments as Python floats, for one point at a time (see arc)
+        self._segments = list(zip(self.ax.tolist(), self.ay.tolist(), self.dx.tolist(),
+                                  self.dy.tolist(), self.inv_len2.tolist(),
+                                  self.cum[:-1].tolist(), self.seg_len.tolist(),
+                                  strict=True))
 
     @property
     def length(self) -> float:
@@ -84,12 +93,36 @@ class Track:
         dx, dy = self.dx, self.dy
         wx = points[:, 0, None] - self.ax
         wy = points[:, 1, None] - self.ay
-        t = np.minimum(np.maximum((wx * dx + wy * dy) / self.len2, 0.0), 1.0)
-        ox, oy = wx - t * dx, wy - t * dy
-        i = (ox * ox + oy * oy).argmin(axis=1)
+        t = (wx * dx + wy * dy) * self.inv_len2
+        np.clip(t, 0.0, 1.0, out=t)
+        wx -= t * dx
+        wy -= t * dy
+        i = (wx * wx + wy * wy).argmin(axis=1)
         ti = t[np.arange(m), i]
-        feet = np.column_stack([self.ax[i] + ti * dx[i], self.ay[i] + ti * dy[i]])
+        feet = np.empty((m, 2))
+        feet[:, 0] = self.ax[i] + ti * dx[i]
+        feet[:, 1] = self.ay[i] + ti * dy[i]
         return feet, self.cum[i] + ti * self.seg_len[i], i
+
+    def arc(self, p: np.ndarray) -> float:
+        """Arc length (m) of the foot of one point ``p`` (shape ``(2,)``) on the polyline.
+
+        The same foot as :meth:`project` (the first segment wins a tie), computed on
+        Python floats, segment by segment: for the few segments of a planned path this is
+        several times faster than array operations (the per-period hot path of a planner's
+        reference).
+        """
+        px, py = float(p[0]), float(p[1])
+        best, s = math.inf, 0.0
+        for ax, ay, dx, dy, inv, cum, length in self._segments:
+            wx, wy = px - ax, py - ay
+            t = (wx * dx + wy * dy) * inv
+            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            ox, oy = wx - t * dx, wy - t * dy
+            d2 = ox * ox + oy * oy
+            if d2 < best:
+                best, s = d2, cum + t * length
+        return s
 
 
 def as_track(path: object, name: str = "path") -> Track:
