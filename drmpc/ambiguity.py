@@ -2,7 +2,11 @@
 
 An ambiguity set is anything with ``residuals`` (T, n) and ``radius`` (the
 :class:`AmbiguityLike` protocol): ``learning.AmbiguitySet`` satisfies it, and so does
-:class:`SimpleAmbiguity` for residuals from elsewhere. The residuals are the one-step errors
+:class:`SimpleAmbiguity` for residuals from elsewhere. Two optional attributes feed the
+calibrated risk constructions of :mod:`drmpc.risk`: ``sigma`` (the sub-Gaussian parameter of
+the one-step noise) and ``parameter_confidence`` (a confidence set of the true weights with
+a ``support(g)`` method); both ``learning.AmbiguitySet`` (default mode) and
+:class:`SimpleAmbiguity` can carry them. The residuals are the one-step errors
 ``rho_k = x_{k+1} - sum_i alpha_i f^(i)_k`` of the learned model (state units, oldest first);
 the ball of radius ``eps_hat`` around their empirical law is the learner's statement about
 the next one-step error. :mod:`drmpc.horizon` carries both over the horizon.
@@ -12,7 +16,7 @@ from __future__ import annotations
 
 import numbers
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -75,10 +79,19 @@ class SimpleAmbiguity:
     radius : float
         One-step radius ``eps_hat`` (m), >= 0 (``inf`` or ``nan`` make the controllers fall
         back).
+    sigma : float or None
+        Sub-Gaussian parameter of each component of the one-step noise (m), ``None``:
+        unknown (see :class:`drmpc.risk.RiskInputs`).
+    parameter_confidence : object or None
+        Confidence set of the true weights with ``support(g)`` (e.g.
+        ``learning.ParameterConfidence``); ``None``: no model-error term (e.g. the weights
+        given are the true ones).
     """
 
     residuals: np.ndarray
     radius: float
+    sigma: float | None = None
+    parameter_confidence: Any = None
 
     def __post_init__(self) -> None:
         res = self.residuals

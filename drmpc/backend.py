@@ -9,7 +9,8 @@ named constructors. The cost every backend minimizes is :class:`drmpc.cost.MPCCo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -31,12 +32,16 @@ class Tightening:
         Margins ``tau_jk`` (m) subtracted from the constraint offsets, shape ``(N, K)``.
     stage_ambiguity : StageAmbiguity or None
         The stage error atoms and radii the margins come from (``None`` for a controller
-        without ambiguity set); a backend that reformulates the chance constraints itself
-        (the conic form) reads them.
+        without ambiguity set or a construction without atoms); a backend that reformulates
+        the chance constraints itself (the conic form) reads them.
+    parts : mapping of str to numpy.ndarray
+        What the margins are made of, each ``(N, K)`` (m), e.g. ``{"model": r, "noise": q s}``
+        for the split construction (:mod:`drmpc.risk`); empty when not split.
     """
 
     tau: np.ndarray
     stage_ambiguity: StageAmbiguity | None = None
+    parts: Mapping[str, np.ndarray] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -64,7 +69,9 @@ class StepData:
     offsets : numpy.ndarray
         Untightened offsets (m), body radius included, shape ``(N, K)``.
     tightening : Tightening
-        Margins; the convex backends impose ``normals . p_j <= offsets - tau + slack``.
+        Margins; the backends impose the tightened constraints ``normals . p_j <= offsets -
+        tau + s^t`` and the physical ones ``normals . p_j <= offsets + s^p``
+        (:mod:`drmpc.layout`).
     warm_start : WarmStart or None
         An initial guess given by the caller (used by the nonlinear backend).
     """
@@ -108,7 +115,9 @@ class RawSolve:
     D : numpy.ndarray or None
         Inputs, shape ``(N, n_input)``.
     slack : numpy.ndarray or None
-        Constraint slacks (m), shape ``(N, K)``.
+        Slacks ``s^t`` of the tightened constraints (m), shape ``(N, K)``.
+    slack_physical : numpy.ndarray or None
+        Slacks ``s^p`` of the physical constraints (m), shape ``(N, K)``.
     cost : float
         Objective value.
     solve_time : float
@@ -124,17 +133,20 @@ class RawSolve:
     X: np.ndarray | None = None
     D: np.ndarray | None = None
     slack: np.ndarray | None = None
+    slack_physical: np.ndarray | None = None
     cost: float = math.nan
     solve_time: float = math.nan
     iterations: int = -1
 
     @classmethod
     def solved(cls, *, accurate: bool, solver_status: str, X: np.ndarray, D: np.ndarray,
-               slack: np.ndarray, cost: float, solve_time: float, iterations: int) -> RawSolve:
+               slack: np.ndarray, slack_physical: np.ndarray, cost: float, solve_time: float,
+               iterations: int) -> RawSolve:
         """Return a usable plan (``"optimal"``, or ``"optimal_inaccurate"``)."""
         return cls(ok=True, status="optimal" if accurate else "optimal_inaccurate",
                    solver_status=solver_status, X=X, D=D, slack=np.maximum(slack, 0.0),
-                   cost=float(cost), solve_time=float(solve_time), iterations=int(iterations))
+                   slack_physical=np.maximum(slack_physical, 0.0), cost=float(cost),
+                   solve_time=float(solve_time), iterations=int(iterations))
 
     @classmethod
     def failed(cls, solver_status: str, *, solve_time: float = math.nan,

@@ -8,6 +8,12 @@ from typing import Literal
 from drmpc.errors import ConfigurationError
 from robots.validation import integer, real
 
+RISK_RULES = ("split", "subgaussian", "gelbrich", "noise-quantile", "paper", "exact-w1")
+"""Names of the risk constructions (:mod:`drmpc.risk`), the values of ``MPCConfig.risk``."""
+
+STAGE_MARGINS = ("period", "propagated")
+"""Values of ``MPCConfig.stage_margins``."""
+
 
 @dataclass(frozen=True)
 class MPCConfig:
@@ -45,16 +51,39 @@ class MPCConfig:
         Weight of the squared deviation of the wheel speeds from the linearization point
         (1/(rad/s)^2); a soft trust region for the sequential convexification.
     slack_penalty : float
-        Weight of the exact L1 penalty on constraint slacks (1/m). It must exceed the largest
-        Lagrange multiplier of the hard problem for the penalty to be exact; see
-        ``docs/formulation.md``.
+        Weight of the exact L1 penalty on the slacks ``s^t`` of the tightened constraints
+        (1/m): the risk margin gives way at this price. It must exceed the largest Lagrange
+        multiplier of the tightened problem for the penalty to be exact; see
+        ``docs/formulation.md`` section 7.
+    physical_penalty : float
+        Weight of the exact L1 penalty on the slacks ``s^p`` of the physical (untightened)
+        constraints (1/m), larger than ``slack_penalty`` so that the margin gives way first;
+        ``None`` when built means ``100 * slack_penalty``.
     cruise_speed : float
         Speed (m/s) of the straight-line reference built when ``solve`` is given a goal.
+    risk : str
+        The risk construction of :class:`~drmpc.DRMPC` (:mod:`drmpc.risk`, one of
+        :data:`RISK_RULES`): ``"split"`` (default: model error in a type-infinity ball plus
+        the Gaussian quantile of the period noise), ``"subgaussian"`` (the same with the
+        sub-Gaussian tail), ``"gelbrich"`` (mean-covariance ambiguity), ``"noise-quantile"``
+        (no model error: the oracle's rule), ``"paper"`` (type-1 Wasserstein ball of radius
+        ``m eps_hat`` and CVaR) or ``"exact-w1"`` (the same ball, exact chance constraint).
+    risk_share : float
+        Share of ``beta`` given to the model-error set (``delta = risk_share * beta``; the
+        noise gets ``(1 - risk_share) beta``), in (0, 1); read by ``split``,
+        ``subgaussian`` and ``gelbrich``.
+    stage_margins : {"period", "propagated"}
+        Margins of stages 2..N of the ``split``, ``subgaussian``, ``gelbrich`` and
+        ``noise-quantile`` constructions (planning margins, no guarantee): ``"period"``, the
+        one-period margin at each stage's linearization (what that constraint will get when
+        it becomes the stage-1 constraint), or ``"propagated"``, the open-loop covariance and
+        model-error sensitivity propagated through the plan.
     radius_growth : {"constant", "sqrt", "linear"}
-        Radius of stages 2..N: ``"constant"`` keeps ``eps_1`` (the spread growth is carried by
-        the propagated atoms), ``"sqrt"`` is the planning margin ``eps_1 sqrt(sum ||Phi||^2)``,
-        ``"linear"`` the triangle-inequality bound ``eps_1 sum ||Phi||``. Only stage 1 carries
-        the learner's guarantee in every case; see ``docs/formulation.md`` for the choice.
+        Radius of stages 2..N of the ``paper`` and ``exact-w1`` constructions:
+        ``"constant"`` keeps ``eps_1`` (the spread growth is carried by the propagated
+        atoms), ``"sqrt"`` is the planning margin ``eps_1 sqrt(sum ||Phi||^2)``, ``"linear"``
+        the triangle-inequality bound ``eps_1 sum ||Phi||``. Only stage 1 carries the
+        learner's guarantee in every case; see ``docs/formulation.md`` for the choice.
     period_atoms : {"blocks", "convolution"}
         How the one-step residuals become period-noise atoms: overlapping m-block sums (keep
         the residuals' serial correlation) or samples of the m-fold convolution of their
@@ -84,7 +113,12 @@ class MPCConfig:
     w_heading: float = 1.0
     w_trust: float = 1e-2
     slack_penalty: float = 1e4
+    physical_penalty: float | None = None
     cruise_speed: float = 1.0
+    risk: Literal["split", "subgaussian", "gelbrich", "noise-quantile", "paper",
+                  "exact-w1"] = "split"
+    risk_share: float = 0.5
+    stage_margins: Literal["period", "propagated"] = "period"
     radius_growth: Literal["sqrt", "linear", "constant"] = "constant"
     period_atoms: Literal["blocks", "convolution"] = "blocks"
     backend: Literal["clarabel", "cvxpy"] = "clarabel"
@@ -108,6 +142,22 @@ class MPCConfig:
         for name in ("w_track", "w_terminal", "w_effort", "w_smooth", "w_heading", "w_trust"):
             real(getattr(self, name), name, low=0.0)
         real(self.slack_penalty, "slack_penalty", low=0.0, low_open=True)
+        physical = (100.0 * self.slack_penalty if self.physical_penalty is None
+                    else real(self.physical_penalty, "physical_penalty"))
+        object.__setattr__(self, "physical_penalty", float(physical))
+        if not self.physical_penalty > self.slack_penalty:
+            raise ConfigurationError(
+                f"physical_penalty must exceed slack_penalty (the margin gives way before the "
+                f"physical constraint), got {self.physical_penalty} <= {self.slack_penalty}")
+        if self.risk not in RISK_RULES:
+            raise ConfigurationError(
+                f"risk must be one of {', '.join(RISK_RULES)}, got {self.risk!r}")
+        real(self.risk_share, "risk_share", low=0.0, low_open=True, high=1.0)
+        if self.risk_share == 1.0:
+            raise ConfigurationError("risk_share must lie in (0, 1), got 1.0")
+        if self.stage_margins not in STAGE_MARGINS:
+            raise ConfigurationError(
+                f"stage_margins must be 'period' or 'propagated', got {self.stage_margins!r}")
         real(self.cruise_speed, "cruise_speed (m/s)", low=0.0, low_open=True)
         if self.radius_growth not in ("sqrt", "linear", "constant"):
             raise ConfigurationError(

@@ -18,7 +18,8 @@ smooth     ``d_0 - d_prev``, ``d_l - d_{l-1}``          ``w_smooth``
 trust      ``d_l - d_nom_l``                            ``w_trust`` (convex controllers)
 =========  ==========================================  ==================================
 
-plus ``slack_penalty * sum(slack)``. ``p_j`` are the robot's position components and
+plus the exact penalties of the two slack levels, ``slack_penalty * sum(s^t) +
+physical_penalty * sum(s^p)`` (:mod:`drmpc.layout`). ``p_j`` are the robot's position components and
 ``theta_j`` its heading component (no heading term for a robot without one). From this one
 description :class:`MPCCost` generates the cvxpy expression (reference backend), Clarabel's
 ``P``/``q`` blocks (``J = 1/2 z'Pz + q'z + const``) and the CasADi expression (IPOPT).
@@ -72,11 +73,15 @@ class MPCCost:
         State component tracked against the heading reference (``None``: no heading term).
     trust : bool
         Whether to include the trust-region term (sequential convexification only).
+    physical_penalty : float or None
+        Weight of the physical slacks ``s^p`` (1/m); ``None``: ``cfg.physical_penalty``. A
+        problem with the physical level only (the nominal nonlinear MPC) passes
+        ``cfg.slack_penalty``: one level needs no priority.
     """
 
     def __init__(self, cfg: MPCConfig, layout: DecisionLayout,
                  position_components: tuple[int, ...], heading_component: int | None,
-                 trust: bool = True) -> None:
+                 trust: bool = True, physical_penalty: float | None = None) -> None:
         self.layout = L = layout
         N, nu = L.horizon, L.n_input
         self.position_components = tuple(position_components)
@@ -123,7 +128,9 @@ class MPCCost:
               np.concatenate(cols) if cols else np.zeros(0, int))),
             shape=(n_rows, L.size))
         self.c = np.zeros(L.size)
-        self.c[L.slack0:] = cfg.slack_penalty
+        self.c[L.slack0:L.physical0] = cfg.slack_penalty
+        self.c[L.physical0:] = (cfg.physical_penalty if physical_penalty is None
+                                else physical_penalty)
         self._GT = self.G.T.tocsr()
         self._scale = {t.name: np.sqrt(t.weight) for t in self.terms}
 

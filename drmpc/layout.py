@@ -1,9 +1,13 @@
 """Where each decision variable of the MPC problem sits in one stacked vector ``z``.
 
-``z = (x_1, ..., x_N, d_0, ..., d_{N-1}, slack_1, ..., slack_N)``: the states of stages 1..N
-(``x_0`` is the measured state, not a variable), the inputs of periods 0..N-1, and the ``K``
-constraint slacks of each stage 1..N, each block in time order, row-major. The cost
-(:mod:`drmpc.cost`), the direct Clarabel QP and the IPOPT NLP all use this one ordering.
+``z = (x_1, ..., x_N, d_0, ..., d_{N-1}, s^t_1, ..., s^t_N, s^p_1, ..., s^p_N)``: the states
+of stages 1..N (``x_0`` is the measured state, not a variable), the inputs of periods
+0..N-1, and two slacks for each of the ``K`` constraints of each stage: ``s^t`` relaxes the
+tightened constraint ``a . p_j <= b - tau`` (the risk margin gives way first, penalty
+``MPCConfig.slack_penalty``) and ``s^p`` the physical one ``a . p_j <= b`` (penalty
+``MPCConfig.physical_penalty``, much larger); see ``docs/formulation.md`` section 7. Each
+block is in time order, row-major. The cost (:mod:`drmpc.cost`), the direct Clarabel QP, the
+cvxpy problems and the IPOPT NLP all use this one ordering.
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ class DecisionLayout:
     n_input : int
         Input dimension.
     n_constraints : int
-        ``K`` half-space constraints per stage.
+        ``K`` half-space constraints per stage (each has two slacks).
     """
 
     horizon: int
@@ -47,9 +51,14 @@ class DecisionLayout:
         return self.horizon * self.n_input
 
     @property
-    def n_slack(self) -> int:
-        """Number of slacks ``N K``."""
+    def n_level(self) -> int:
+        """Number of slacks of one level, ``N K``."""
         return self.horizon * self.n_constraints
+
+    @property
+    def n_slack(self) -> int:
+        """Number of slacks ``2 N K`` (tightening level, then physical level)."""
+        return 2 * self.n_level
 
     @property
     def size(self) -> int:
@@ -66,10 +75,15 @@ class DecisionLayout:
 
     @property
     def slack0(self) -> int:
-        """Index of the first slack."""
+        """Index of the first slack of the tightening level ``s^t``."""
         return self.n_x + self.n_d
 
-    def split(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    @property
+    def physical0(self) -> int:
+        """Index of the first slack of the physical level ``s^p``."""
+        return self.slack0 + self.n_level
+
+    def split(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Split a numeric ``z`` into its blocks.
 
         Returns
@@ -78,15 +92,37 @@ class DecisionLayout:
             ``x_1..x_N``, shape ``(N, n)``.
         D : numpy.ndarray
             ``d_0..d_{N-1}``, shape ``(N, n_input)``.
-        S : numpy.ndarray
-            Slacks, shape ``(N, K)``.
+        S_t : numpy.ndarray
+            Slacks of the tightened constraints (m), shape ``(N, K)``.
+        S_p : numpy.ndarray
+            Slacks of the physical constraints (m), shape ``(N, K)``.
         """
         z = np.asarray(z, dtype=float).reshape(-1)
-        N = self.horizon
+        N, K = self.horizon, self.n_constraints
         return (z[:self.n_x].reshape(N, self.n),
                 z[self.n_x:self.slack0].reshape(N, self.n_input),
-                z[self.slack0:].reshape(N, self.n_constraints))
+                z[self.slack0:self.physical0].reshape(N, K),
+                z[self.physical0:].reshape(N, K))
 
-    def stack(self, X: np.ndarray, D: np.ndarray, S: np.ndarray) -> np.ndarray:
-        """Inverse of :meth:`split`: ``z`` from ``X (N, n)``, ``D (N, n_input)``, ``S (N, K)``."""
-        return np.concatenate([np.ravel(X), np.ravel(D), np.ravel(S)])
+    def stack(self, X: np.ndarray, D: np.ndarray, S_t: np.ndarray | None = None,
+              S_p: np.ndarray | None = None) -> np.ndarray:
+        """Inverse of :meth:`split` (missing slacks are zero).
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            Shape ``(N, n)``.
+        D : numpy.ndarray
+            Shape ``(N, n_input)``.
+        S_t, S_p : numpy.ndarray or None
+            Shape ``(N, K)`` each; ``None`` means zeros.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``z``, shape ``(size,)``.
+        """
+        zeros = np.zeros(self.n_level)
+        return np.concatenate([np.ravel(X), np.ravel(D),
+                               zeros if S_t is None else np.ravel(S_t),
+                               zeros if S_p is None else np.ravel(S_p)])

@@ -52,6 +52,10 @@ class Linearization:
         Input Jacobians of the period map, shape ``(N, n, n_input)``.
     c : numpy.ndarray
         Affine terms ``F(x_j, d_j) - A_j x_j - B_j d_j``, shape ``(N, n)``.
+    G : numpy.ndarray or None
+        Sensitivities ``dF/dalpha`` of the period map to the weights at ``(x_j, d_j)``,
+        shape ``(N, n, p)`` (the model-error term of the risk layer, :mod:`drmpc.risk`);
+        ``None`` for a linearization built without them.
     """
 
     x_nom: np.ndarray
@@ -59,6 +63,7 @@ class Linearization:
     A: np.ndarray
     B: np.ndarray
     c: np.ndarray
+    G: np.ndarray | None = None
 
     def is_finite(self) -> bool:
         """Whether the roll-out and every Jacobian are finite."""
@@ -194,9 +199,9 @@ class ParametricModel:
             xk = self.period_map_expr(x, d, alpha, closed)
             names = (["x", "d", "alpha"], ["x_next"])
             self._fn["F", closed] = ca.Function("F", [x, d, alpha], [xk], *names)
-            outs = ca.cse([xk, ca.jacobian(xk, x), ca.jacobian(xk, d)])
+            outs = ca.cse([xk, ca.jacobian(xk, x), ca.jacobian(xk, d), ca.jacobian(xk, alpha)])
             self._fn["F_lin", closed] = ca.Function(
-                "F_lin", [x, d, alpha], outs, ["x", "d", "alpha"], ["x_next", "A", "B"])
+                "F_lin", [x, d, alpha], outs, ["x", "d", "alpha"], ["x_next", "A", "B", "G"])
 
     def _along(self, n_stages: int, closed: bool) -> ca.Function:
         """Roll out ``F`` from ``x0`` over ``n_stages`` held inputs, linearized at each stage."""
@@ -206,14 +211,16 @@ class ParametricModel:
             D = ca.MX.sym("D", self.n_input, n_stages)
             alpha = ca.MX.sym("alpha", self.p)
             lin = self._fn["F_lin", closed]
-            xs, As, Bs = [x0], [], []
+            xs, As, Bs, Gs = [x0], [], [], []
             for j in range(n_stages):
-                xn, Aj, Bj = lin(xs[-1], D[:, j], alpha)
+                xn, Aj, Bj, Gj = lin(xs[-1], D[:, j], alpha)
                 xs.append(xn)
                 As.append(Aj)
                 Bs.append(Bj)
+                Gs.append(Gj)
             self._fn[key] = ca.Function(
-                "along", [x0, D, alpha], [ca.hcat(xs), ca.hcat(As), ca.hcat(Bs)])
+                "along", [x0, D, alpha],
+                [ca.hcat(xs), ca.hcat(As), ca.hcat(Bs), ca.hcat(Gs)])
         return self._fn[key]
 
     # ------------------------------------------------------------------ numeric API
@@ -275,7 +282,7 @@ class ParametricModel:
             ``dF/dd``, shape ``(n, n_input)``.
         """
         a = self.check_alpha(alpha)
-        xn, A, B = self._fn["F_lin", self.uses_closed_form(a)](x, d, a)
+        xn, A, B, _ = self._fn["F_lin", self.uses_closed_form(a)](x, d, a)
         return np.asarray(xn).reshape(self.n), np.asarray(A), np.asarray(B)
 
     def rollout(self, x0: np.ndarray, d_plan: np.ndarray, alpha: np.ndarray) -> np.ndarray:
@@ -313,6 +320,7 @@ class ParametricModel:
         -------
         Linearization
             The LTV model; ``x_nom`` is dynamically consistent, so ``c_j`` is exact there.
+            Its ``G`` holds ``dF/dalpha`` at each stage (same CasADi call).
         """
         n, nu = self.n, self.n_input
         d_nom = np.asarray(d_nom, dtype=float)
@@ -323,13 +331,14 @@ class ParametricModel:
             raise ShapeError(f"x0 must have shape ({n},), got {x0.shape}")
         a = self.check_alpha(alpha)
         N = d_nom.shape[0]
-        X, A, B = self._along(N, self.uses_closed_form(a))(x0, d_nom.T, a)
+        X, A, B, G = self._along(N, self.uses_closed_form(a))(x0, d_nom.T, a)
         X = np.asarray(X).T  # (N+1, n)
         A = np.asarray(A).reshape(n, N, n).transpose(1, 0, 2)
         B = np.asarray(B).reshape(n, N, nu).transpose(1, 0, 2)
+        G = np.asarray(G).reshape(n, N, self.p).transpose(1, 0, 2)
         c = (X[1:] - np.matmul(A, X[:-1, :, None])[..., 0]
              - np.matmul(B, d_nom[:, :, None])[..., 0])
-        return Linearization(x_nom=X, d_nom=d_nom.copy(), A=A, B=B, c=c)
+        return Linearization(x_nom=X, d_nom=d_nom.copy(), A=A, B=B, c=c, G=G)
 
 
 class UnicycleModel(ParametricModel):

@@ -3,12 +3,43 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
+__all__ = ["CONSTRAINT_LEVELS", "MPCSolution", "SOLVED_STATUSES", "constraint_level"]
+
 #: Statuses whose plan comes from the optimizer (the others come from :mod:`drmpc.fallback`).
 SOLVED_STATUSES = ("optimal", "optimal_inaccurate", "soft")
+
+#: Values of ``MPCSolution.constraint_level``, from best to worst (``"none"``: a fallback).
+CONSTRAINT_LEVELS = ("tightened", "physical", "violated", "none")
+
+
+def constraint_level(slack: np.ndarray, slack_physical: np.ndarray, tol: float) -> str:
+    """Which level of the stage constraints a plan keeps.
+
+    Parameters
+    ----------
+    slack : numpy.ndarray
+        Slacks ``s^t`` of the tightened constraints (m), any shape.
+    slack_physical : numpy.ndarray
+        Slacks ``s^p`` of the physical constraints (m), same shape.
+    tol : float
+        A slack above this (m) counts as used (``MPCConfig.slack_tol``).
+
+    Returns
+    -------
+    str
+        ``"violated"`` if a physical slack exceeds ``tol``, else ``"physical"`` if a tightened
+        slack does, else ``"tightened"``.
+    """
+    if slack_physical.size and float(np.max(slack_physical)) > tol:
+        return "violated"
+    if slack.size and float(np.max(slack)) > tol:
+        return "physical"
+    return "tightened"
 
 
 @dataclass(frozen=True)
@@ -66,6 +97,21 @@ class MPCSolution:
     cpu_time : float
         CPU time of the calling thread spent in ``solve`` (s, ``time.thread_time``), immune
         to descheduling on a loaded machine, unlike ``wall_time``.
+    constraint_level : str
+        Which level of the stage constraints the whole plan keeps (:data:`CONSTRAINT_LEVELS`):
+        ``"tightened"`` (every risk-tightened constraint holds), ``"physical"`` (a margin gave
+        way, every untightened constraint holds), ``"violated"`` (an untightened constraint
+        gave way: the least violation the model allows) or ``"none"`` (a fallback plan).
+    stage1_level : str
+        The same for the stage-1 constraints only (the ones the plant tests next).
+    slack : numpy.ndarray
+        Slacks ``s^t`` of the tightened constraints (m), shape ``(N, K)`` (NaN for a
+        fallback).
+    slack_physical : numpy.ndarray
+        Slacks ``s^p`` of the physical constraints (m), shape ``(N, K)``.
+    tightening_parts : mapping of str to numpy.ndarray
+        What ``tightening`` is made of, each ``(N, K)`` (m): ``"model"`` and ``"noise"`` for
+        the split constructions of :mod:`drmpc.risk`; empty otherwise.
     """
 
     status: str
@@ -84,6 +130,11 @@ class MPCSolution:
     solver_status: str = ""
     message: str = ""
     cpu_time: float = math.nan
+    constraint_level: str = "none"
+    stage1_level: str = "none"
+    slack: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    slack_physical: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    tightening_parts: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def solved(self) -> bool:

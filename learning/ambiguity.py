@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+
+from learning.parameter_confidence import ParameterConfidence
 
 __all__ = ["AmbiguitySet"]
 
@@ -77,6 +80,13 @@ class AmbiguitySet:
     radius_rule : str
         ``"theorem"`` (radius = eps + gamma H) or ``"data"`` (data-driven radius of
         :func:`learning.radius.data_driven_radius`).
+    sigma : float
+        The learner's sub-Gaussian parameter of each component of the one-step additive noise
+        (state units), what a risk layer needs for the noise part (``drmpc.risk``); NaN when
+        not given.
+    parameter_confidence : ParameterConfidence or None
+        The confidence ellipsoid of alpha* at the learner's ``delta``
+        (:meth:`learning.PLearner.parameter_confidence`, same window); None in paper mode.
     """
 
     residuals: np.ndarray
@@ -94,6 +104,8 @@ class AmbiguitySet:
     mode: str
     identifiable: bool = True
     radius_rule: str = "theorem"
+    sigma: float = math.nan
+    parameter_confidence: ParameterConfidence | None = None
 
     def __post_init__(self) -> None:
         for name in ("residuals", "center", "d", "alpha"):

@@ -436,13 +436,15 @@ class PLearner:
         q = self.p - 1
         basis = np.vstack([-np.ones((1, q)), np.eye(q)])
         if q == 0:            # one predictor: alpha = alpha* = (1,), the set is a point
-            return ParameterConfidence(sol.alpha, basis, np.zeros((0, 0)), 0.0, delta, T)
+            return ParameterConfidence(sol.alpha, basis, np.zeros((0, 0)), 0.0, delta, T,
+                                       sigma=self.sigma)
         if T == 0 or not sol.identifiable:
             return ParameterConfidence(sol.alpha, basis, np.zeros((q, q)), math.inf, delta, T,
-                                       identifiable=False)
+                                       identifiable=False, sigma=self.sigma)
         shape, radius = self._est.ellipsoid(  # type: ignore[union-attr]
             self._window.sums(), T, delta)
-        return ParameterConfidence(sol.alpha, basis, shape, radius, delta, T)
+        return ParameterConfidence(sol.alpha, basis, shape, radius, delta, T,
+                                   sigma=self.sigma)
 
     def ambiguity_set(self, d: np.ndarray, x: np.ndarray | None = None,
                       t: float | None = None) -> AmbiguitySet:
@@ -502,10 +504,11 @@ class PLearner:
         if not np.all(np.isfinite(F_t)):
             raise NonFiniteError(f"the predictions at x = {x}, d = {d} overflow")
         T = len(self._window)
+        pc = self.parameter_confidence() if self.mode == "default" else None
         if T == 0:
             return AmbiguitySet(np.zeros((1, self.n)), center, d, math.inf, math.inf,
                                 math.inf, 0.0, alpha, 0.0, 0.0, 0, int(t_now), self.mode,
-                                False, self.radius_rule)
+                                False, self.radius_rule, self.sigma, pc)
         est = self.estimate()
         coef = self._coef
         coef[: self.p] = alpha
@@ -521,7 +524,7 @@ class PLearner:
         claimed = self._est.claimed_confidence(est, T)
         amb = AmbiguitySet(residuals, center, d, eps + model, eps, est.gamma, H, alpha,
                            claimed, self._est.gamma_confidence(T), T, int(t_now), self.mode,
-                           est.identifiable)
+                           est.identifiable, "theorem", self.sigma, pc)
         if self.radius_rule == "data":
             amb = dataclasses.replace(
                 amb, radius=data_driven_radius(amb, self.beta, self.sigma), radius_rule="data",

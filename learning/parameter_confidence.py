@@ -55,6 +55,9 @@ class ParameterConfidence:
     identifiable : bool
         False when M is singular: the set is then the whole sum-to-one plane (every support
         value is infinite except along ``g = c 1``, where it is 0).
+    sigma : float
+        The sub-Gaussian parameter the radius was computed with (state units); it lets
+        :meth:`with_delta` move the set to another confidence. NaN when unknown.
     """
 
     alpha: np.ndarray
@@ -64,6 +67,7 @@ class ParameterConfidence:
     delta: float
     T: int
     identifiable: bool = True
+    sigma: float = math.nan
 
     def __post_init__(self) -> None:
         for name in ("alpha", "basis", "shape"):
@@ -75,6 +79,43 @@ class ParameterConfidence:
     def p(self) -> int:
         """Number of weights."""
         return int(self.alpha.shape[0])
+
+    def with_delta(self, delta: float) -> ParameterConfidence:
+        """Return the same ellipsoid at another failure probability.
+
+        ``r(delta)^2 = 2 sigma^2 ((1/2) log det(I + M/lam) + log(1/delta))``, so
+        ``r(delta')^2 = r(delta)^2 + 2 sigma^2 (log(1/delta') - log(1/delta))``; the shape does
+        not depend on delta.
+
+        Parameters
+        ----------
+        delta : float
+            New failure probability in (0, 1).
+
+        Returns
+        -------
+        ParameterConfidence
+            ``self`` if ``delta`` is unchanged or the radius is 0 or infinite.
+
+        Raises
+        ------
+        ValueError
+            If ``delta`` is not in (0, 1), or the set does not know its ``sigma``.
+        """
+        delta = float(delta)
+        if not 0.0 < delta < 1.0:
+            raise ValueError(f"delta must lie in (0, 1), got {delta}")
+        if delta == self.delta or self.radius == 0.0 or not math.isfinite(self.radius):
+            return self
+        if not math.isfinite(self.sigma):
+            raise ValueError("with_delta needs the sigma the set was built with")
+        r2 = self.radius ** 2 + 2.0 * self.sigma ** 2 * (math.log(self.delta / delta))
+        new = ParameterConfidence(self.alpha, self.basis, self.shape,
+                                  math.sqrt(max(r2, 0.0)), delta, self.T, self.identifiable,
+                                  self.sigma)
+        if "shape_inverse" in self.__dict__:      # the shape is the same: keep its inverse
+            new.__dict__["shape_inverse"] = self.shape_inverse
+        return new
 
     @cached_property
     def shape_inverse(self) -> np.ndarray | None:

@@ -14,7 +14,8 @@ FixedMeanFeed      fixed (smooth road)      none                           no
 LearnedSetFeed     the learner's            the learner's, for ``d_held``  yes
 OracleFeed         ``alpha*`` of the zone   atoms of the true noise,       no
                                             radius eps(T0, beta) of the
-                                            Lemma
+                                            Lemma, the noise's standard
+                                            deviation, no parameter set
 ================== ======================== ============================== ======
 
 A new feed is any object with the three members of :class:`Feed`; give it a
@@ -24,6 +25,7 @@ A new feed is any object with the three members of :class:`Feed`; give it a
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
@@ -187,37 +189,48 @@ class LearnedSetFeed:
 class OracleFeed:
     """``alpha*`` of the current zone and a set of atoms drawn from the true noise.
 
+    The oracle knows the law of the noise and the true weights: its set carries the noise's
+    per-component standard deviation as ``sigma`` (times ``h``: the plant adds ``h w``), so
+    that the calibrated constructions of ``drmpc.risk`` use the true spread, and no
+    parameter set (no model error).
+
     Attributes
     ----------
     T0 : int
         Number of atoms (the learner's window length, so the two sets are comparable).
     radius : float
         ``eps(T0, beta)`` of Lemma "perfectenv" for the noise's sub-Gaussian parameter, m.
+    sigma : float
+        ``h`` times the noise's per-component standard deviation, m.
     """
 
     T0: int
     radius: float
+    sigma: float = math.nan
     learns: ClassVar[bool] = False
 
     @classmethod
     def for_scenario(cls, scenario: Scenario) -> OracleFeed:
         """Return the feed with the learner's ``T0`` and the Lemma's radius for its beta, sigma."""
         from learning.radius import eps_lemma
-        from scenarios.build import learner_sigma
+        from scenarios.build import build_noise, learner_sigma
 
         T0 = scenario.learner.T0
         return cls(T0=T0, radius=eps_lemma(T0, scenario.learner.beta, learner_sigma(scenario),
-                                           3))
+                                           3),
+                   sigma=scenario.timing.h * build_noise(scenario.noise).std)
 
     def alpha(self, now: Instant, run: Sources) -> np.ndarray:
         """Return ``alpha*`` of the zone the robot is in."""
         return now.alpha_star
 
     def ambiguity(self, now: Instant, run: Sources) -> Any:
-        """Return ``T0`` residuals ``h * w`` of the true law with the Lemma's radius."""
+        """Return ``T0`` residuals ``h * w`` of the true law, the Lemma's radius and ``sigma``."""
         from drmpc.ambiguity import SimpleAmbiguity
 
-        return SimpleAmbiguity(residuals=run.truth.residuals(self.T0), radius=self.radius)
+        sigma = None if math.isnan(self.sigma) else self.sigma
+        return SimpleAmbiguity(residuals=run.truth.residuals(self.T0), radius=self.radius,
+                               sigma=sigma)
 
 
 def set_residuals(ambiguity: Any) -> np.ndarray:

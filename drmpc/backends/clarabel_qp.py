@@ -111,17 +111,21 @@ class ClarabelQP:
                        if N > 1 else slice(0, 0))
         self._slc_B = t.add(np.concatenate(b_rows), np.concatenate(b_cols), 1.0)
         row = self.n_eq = L.n_x
-        # Stage constraints: G_jk . p_{j+1} - s_jk <= rhs_jk, and -s <= 0.
+        # Stage constraints, two levels: G_jk . p_{j+1} - s^t_jk <= b_jk - tau_jk (tightened)
+        # and G_jk . p_{j+1} - s^p_jk <= b_jk (physical); then -s^t <= 0, -s^p <= 0.
         if K:
-            g_rows = row + np.repeat(np.arange(N * K), 2)
+            g_rows = np.repeat(np.arange(N * K), 2)
             g_cols = np.concatenate(
                 [np.tile(L.x(j + 1) + self._pos, K) for j in range(N)])
-            self._slc_G = t.add(g_rows, g_cols, 1.0)
-            slacks = L.slack0 + np.arange(N * K)
-            t.add(row + np.arange(N * K), slacks, -1.0)
+            self._row_stage = row
+            self._slc_G = t.add(row + g_rows, g_cols, 1.0)
+            t.add(row + np.arange(N * K), L.slack0 + np.arange(N * K), -1.0)
             row += N * K
-            t.add(row + np.arange(N * K), slacks, -1.0)
+            self._slc_G_phys = t.add(row + g_rows, g_cols, 1.0)
+            t.add(row + np.arange(N * K), L.physical0 + np.arange(N * K), -1.0)
             row += N * K
+            t.add(row + np.arange(2 * N * K), L.slack0 + np.arange(2 * N * K), -1.0)
+            row += 2 * N * K
         # Bounds: d <= v_max, -d <= -v_min.
         dcols = L.n_x + np.arange(nd)
         self._row_bounds = row
@@ -159,13 +163,15 @@ class ClarabelQP:
             vals[self._slc_A] = -lin.A[1:].reshape(-1)
         vals[self._slc_B] = -lin.B.reshape(-1)
         if K:
-            vals[self._slc_G] = data.normals.reshape(-1)
+            vals[self._slc_G] = vals[self._slc_G_phys] = data.normals.reshape(-1)
         b = self._b_const.copy()
         c = lin.c.copy()
         c[0] += lin.A[0] @ data.x0
         b[:self.n_eq] = c.reshape(-1)
         if K:
-            b[self.n_eq:self.n_eq + N * K] = (data.offsets - data.tau).reshape(-1)
+            r = self._row_stage
+            b[r:r + N * K] = (data.offsets - data.tau).reshape(-1)
+            b[r + N * K:r + 2 * N * K] = data.offsets.reshape(-1)
         r = self._row_rate
         b[r:r + nu] += data.d_prev
         b[r + nd:r + nd + nu] -= data.d_prev
@@ -189,8 +195,9 @@ class ClarabelQP:
         solve_time = max(float(sol.solve_time) - self.setup_time, 0.0)
         if status not in ("Solved", "AlmostSolved"):
             return RawSolve.failed(status, solve_time=solve_time, iterations=sol.iterations)
-        X, D, slack = self.layout.split(sol.x)
+        X, D, slack, slack_p = self.layout.split(sol.x)
         return RawSolve.solved(accurate=status == "Solved", solver_status=status,
                                X=np.vstack([data.x0, X]), D=D, slack=slack,
+                               slack_physical=slack_p,
                                cost=float(sol.obj_val) + const, solve_time=solve_time,
                                iterations=sol.iterations)

@@ -3,7 +3,9 @@
 The reference backend: it states the problem in cvxpy's modelling language, which the direct
 Clarabel path (:mod:`drmpc.backends.clarabel_qp`) must reproduce, and it is the only backend
 of the general conic reformulation (:class:`CvxpyConicLTVProblem`). Decision variables:
-states ``X`` (N+1, n), inputs ``D`` (N, n_input) and constraint slacks ``Sl`` (N, K) >= 0.
+states ``X`` (N+1, n), inputs ``D`` (N, n_input) and the two levels of constraint slacks
+(:mod:`drmpc.layout`), ``slack`` (N, K) >= 0 of the tightened constraints and
+``slack_physical`` (N, K) >= 0 of the physical ones.
 Parameters: the LTV model along the nominal plan, the stage constraints' normals and
 right-hand sides (tightening included) and the cost targets. The cost is
 :class:`drmpc.cost.MPCCost`; see ``docs/formulation.md`` for the problem in full.
@@ -31,12 +33,14 @@ def _clarabel_settings(cfg: MPCConfig, max_iter: int | None = None) -> dict:
 
 
 def _raw_from_problem(problem: cp.Problem, X: cp.Variable, D: cp.Variable, slack: np.ndarray,
-                      solve_time: float, iterations: int) -> RawSolve:
+                      slack_physical: np.ndarray, solve_time: float, iterations: int
+                      ) -> RawSolve:
     status = problem.status
     if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or X.value is None:
         return RawSolve.failed(str(status), solve_time=solve_time, iterations=iterations)
     return RawSolve.solved(accurate=status == cp.OPTIMAL, solver_status=str(status),
                            X=np.array(X.value), D=np.array(D.value), slack=np.array(slack),
+                           slack_physical=np.array(slack_physical),
                            cost=float(problem.value), solve_time=solve_time,
                            iterations=iterations)
 
@@ -74,9 +78,14 @@ class CvxpyLTVProblem:
             cons.append(self.X[j + 1] == A_j @ self.X[j] + B_j @ self.D[j] + self.c[j])
         cons += self._input_constraints()
         self.slack = cp.Variable((N, self.K), nonneg=True, name="slack") if self.K else None
-        #: the stage constraints (their duals are the multipliers of the exact penalty)
+        self.slack_physical = (cp.Variable((N, self.K), nonneg=True, name="slack_physical")
+                               if self.K else None)
+        #: the tightened stage constraints (their duals are the multipliers of the exact
+        #: penalty of the first level)
         self.state_constraints = self._state_constraints() if self.K else []
-        cons += self.state_constraints
+        #: the physical stage constraints (second level)
+        self.physical_constraints = self._physical_constraints() if self.K else []
+        cons += self.state_constraints + self.physical_constraints
         self.problem = cp.Problem(cp.Minimize(self._cost()), cons)
         if not self.problem.is_dpp():
             raise NotDPPError(f"{type(self).__name__}: the cvxpy problem is not DPP")
@@ -87,7 +96,7 @@ class CvxpyLTVProblem:
         """Return the decision vector of :mod:`drmpc.layout` as a cvxpy expression."""
         parts = [cp.vec(self.X[1:], order="C"), cp.vec(self.D, order="C")]
         if self.slack is not None:
-            parts.append(cp.vec(self.slack, order="C"))
+            parts += [cp.vec(self.slack, order="C"), cp.vec(self.slack_physical, order="C")]
         return cp.hstack(parts)
 
     def _cost(self) -> cp.Expression:
@@ -109,6 +118,12 @@ class CvxpyLTVProblem:
         return [self.G[j * K:(j + 1) * K] @ self.X[j + 1, self._pos]
                 <= self.rhs[j] + self.slack[j] for j in range(N)]
 
+    def _physical_constraints(self) -> list[cp.Constraint]:
+        N, K = self.cfg.horizon, self.K
+        self.offset = cp.Parameter((N, K), name="offset")  # untightened offsets
+        return [self.G[j * K:(j + 1) * K] @ self.X[j + 1, self._pos]
+                <= self.offset[j] + self.slack_physical[j] for j in range(N)]
+
     # ------------------------------------------------------------------ solving
     def _set_parameters(self, data: StepData) -> None:
         lin = data.lin
@@ -122,6 +137,7 @@ class CvxpyLTVProblem:
         if self.K:
             self.G.value = data.normals.reshape(-1, 2)
             self.rhs.value = data.offsets - data.tau
+            self.offset.value = data.offsets
 
     def _calibrate(self) -> None:
         """Measure Clarabel's setup time once (a zero-iteration solve builds the solver).
@@ -162,23 +178,26 @@ class CvxpyLTVProblem:
         if stats is not None:
             solve_time = max(float(stats.solve_time) - self._setup_time, 0.0)
             iterations = int(stats.num_iters) if stats.num_iters is not None else -1
-        return _raw_from_problem(self.problem, self.X, self.D, self._slack_value(),
+        return _raw_from_problem(self.problem, self.X, self.D, *self._slack_values(),
                                  solve_time, iterations)
 
-    def _slack_value(self) -> np.ndarray:
+    def _slack_values(self) -> tuple[np.ndarray, np.ndarray]:
+        zeros = np.zeros((self.cfg.horizon, self.K))
         if self.slack is None or self.slack.value is None:
-            return np.zeros((self.cfg.horizon, self.K))
-        return self.slack.value
+            return zeros, zeros
+        phys = self.slack_physical.value
+        return self.slack.value, zeros if phys is None else phys
 
 
 class CvxpyConicLTVProblem(CvxpyLTVProblem):
     """The DR-MPC with the general conic reformulation (Mohajerin Esfahani and Kuhn, Cor. 5.1).
 
     For every stage ``j`` and constraint ``k`` the soft chance constraint
-    ``sup_Q CVaR_beta(a_jk . (pbar_j + e_j) - b_jk) <= slack_jk`` is imposed through the
-    variables ``t_jk``, ``lam_jk`` and ``s_jk in R^S``, from the stage atoms and radii carried
-    by ``data.tightening.stage_ambiguity``. Its optimum equals the closed-form problem's; it
-    is the reference that tests it.
+    ``sup_Q CVaR_beta(a_jk . (pbar_j + e_j) - b_jk) <= slack_jk`` (the tightened level) is
+    imposed through the variables ``t_jk``, ``lam_jk`` and ``s_jk in R^S``, from the stage
+    atoms and radii carried by ``data.tightening.stage_ambiguity``, next to the physical
+    constraints of the second level. Its optimum equals the closed-form problem's; it is the
+    reference that tests it.
 
     The S-sized block is rebuilt with numeric data at every solve (``ignore_dpp``): as a DPP
     Parameter the atom block ``Z`` (N K S entries) makes cvxpy's compilation scale badly
@@ -202,7 +221,7 @@ class CvxpyConicLTVProblem(CvxpyLTVProblem):
     def _state_constraints(self) -> list[cp.Constraint]:
         N, K = self.cfg.horizon, self.K
         self.G = cp.Parameter((N * K, 2), name="G")
-        self.rhs = cp.Parameter((N, K), name="offset")  # untightened: the risk is below
+        self.rhs = cp.Parameter((N, K), name="rhs")  # untightened: the risk is below
         return []
 
     def _conic_constraints(self, data: StepData) -> list[cp.Constraint]:
@@ -248,5 +267,5 @@ class CvxpyConicLTVProblem(CvxpyLTVProblem):
         stats = problem.solver_stats
         solve_time = float(stats.solve_time) if stats is not None else np.nan
         iterations = int(stats.num_iters) if stats is not None and stats.num_iters else -1
-        return _raw_from_problem(problem, self.X, self.D, self._slack_value(), solve_time,
+        return _raw_from_problem(problem, self.X, self.D, *self._slack_values(), solve_time,
                                  iterations)

@@ -2,9 +2,14 @@
 
 Multiple shooting on the decision vector ``z`` of :mod:`drmpc.layout`: equality constraints
 ``x_{j+1} = F(x_j, d_j; alpha)`` (``x_0`` the measured state), rate limits as constraints,
-the input bounds and ``slack >= 0`` as variable bounds (``lbx``/``ubx``), obstacles as the
-exact disks ``||p_j - c|| >= radius + body_radius - slack`` and road edges as half-spaces
-``a . p_j <= b - body_radius + slack``. The cost is :class:`drmpc.cost.MPCCost` without the
+the input bounds and the slacks ``>= 0`` as variable bounds (``lbx``/``ubx``), obstacles as
+the exact disks and road edges as half-spaces, each at two levels (:mod:`drmpc.layout`): the
+tightened ``||p_j - c|| >= radius + body_radius + tau - s^t`` and ``a . p_j <= b - body_radius
+- tau + s^t`` (``tau`` a parameter of the NLP, zero for the nominal controller) and the
+physical ``||p_j - c|| >= radius + body_radius - s^p`` and ``a . p_j <= b - body_radius +
+s^p``. A controller without margins (``tightened=False``, the nominal nonlinear MPC) has the
+physical level only, with ``s^t`` fixed at 0: two copies of the same constraint would make
+the multipliers non-unique. The cost is :class:`drmpc.cost.MPCCost` without the
 trust-region term. The period map ``F`` is the robot's exact closed form when
 ``sum(alpha) = 1`` and the composition of plant steps otherwise
 (:meth:`drmpc.model.ParametricModel.period_map_expr`).
@@ -68,14 +73,18 @@ class IpoptNLP:
         :data:`WARM_START_OPTIONS`).
     warm_start_duals : bool
         Whether to start from the previous solution's shifted multipliers (see above).
+    tightened : bool
+        Whether the NLP has the tightened level (with ``tau`` from the data); ``False``: the
+        physical level only.
     """
 
     def __init__(self, model: ParametricModel, cfg: MPCConfig, cost: MPCCost,
                  obstacles: Sequence[Obstacle], edges: Sequence[HalfSpace],
                  closed_form: bool | None = None,
                  ipopt_options: Mapping[str, object] | None = None,
-                 warm_start_duals: bool = True) -> None:
+                 warm_start_duals: bool = True, tightened: bool = False) -> None:
         self.model, self.cfg, self.cost = model, cfg, cost
+        self.tightened = bool(tightened)
         self.closed_form = closed_form
         self.ipopt_options = {"print_level": 0, "sb": "yes", "max_iter": cfg.max_iter,
                               "tol": 1e-6, "acceptable_tol": 1e-4, **(ipopt_options or {})}
@@ -88,20 +97,24 @@ class IpoptNLP:
         lbx, ubx = np.full(L.size, -inf), np.full(L.size, inf)
         lbx[L.n_x:L.slack0], ubx[L.n_x:L.slack0] = cfg.v_min, cfg.v_max
         lbx[L.slack0:] = 0.0
+        if not self.tightened:
+            ubx[L.slack0:L.physical0] = 0.0
         self._lbx, self._ubx = lbx, ubx
         N, nd = L.horizon, L.n_d
         n_o = len(self.obstacles)
         radii = np.array([o.radius + cfg.body_radius for o in self.obstacles])
         offsets = np.array([e.offset - cfg.body_radius for e in self.edges])
-        lbg_stage = np.concatenate([radii, np.full(len(self.edges), -inf)])
-        ubg_stage = np.concatenate([np.full(n_o, inf), offsets])
+        levels = 2 if self.tightened else 1
+        self._levels = levels
+        lbg_stage = np.tile(np.concatenate([radii, np.full(len(self.edges), -inf)]), levels)
+        ubg_stage = np.tile(np.concatenate([np.full(n_o, inf), offsets]), levels)
         self._lbg = np.concatenate([np.zeros(L.n_x), np.full(nd, -cfg.dv_max),
                                     np.tile(lbg_stage, N)])
         self._ubg = np.concatenate([np.zeros(L.n_x), np.full(nd, cfg.dv_max),
                                     np.tile(ubg_stage, N)])
 
     def _build(self, closed_form: bool, warm: bool) -> ca.Function:
-        """Build the NLP solver; its parameters are ``(x0, alpha, d_prev, g)``."""
+        """Build the NLP solver; its parameters are ``(x0, alpha, d_prev, g, tau)``."""
         L, model = self.layout, self.model
         N, n, nu, K = L.horizon, L.n, L.n_input, L.n_constraints
         z = ca.SX.sym("z", L.size)
@@ -109,21 +122,29 @@ class IpoptNLP:
         alpha = ca.SX.sym("alpha", model.p)
         d_prev = ca.SX.sym("d_prev", nu)
         g = ca.SX.sym("g", self.cost.n_rows)
+        tau = ca.SX.sym("tau", N * K)
         X = [x0] + [z[L.x(j):L.x(j) + n] for j in range(1, N + 1)]
         D = [z[L.d(j):L.d(j) + nu] for j in range(N)]
-        Sl = [z[L.slack0 + j * K:L.slack0 + (j + 1) * K] for j in range(N)]
+        St = [z[L.slack0 + j * K:L.slack0 + (j + 1) * K] for j in range(N)]
+        Sp = [z[L.physical0 + j * K:L.physical0 + (j + 1) * K] for j in range(N)]
         dyn = [X[j + 1] - model.period_map_expr(X[j], D[j], alpha, closed_form)
                for j in range(N)]
         rates = [D[0] - d_prev] + [D[j] - D[j - 1] for j in range(1, N)]
         i, k = model.position_components
         stage = []
+        n_o = len(self.obstacles)
         for j in range(N):
             p = ca.vertcat(X[j + 1][i], X[j + 1][k])
-            for m, o in enumerate(self.obstacles):
-                stage.append(ca.sqrt(ca.sumsqr(p - ca.DM(o.center)) + 1e-12) + Sl[j][m])
-            for m, e in enumerate(self.edges):
-                stage.append(ca.dot(ca.DM(e.normal), p) - Sl[j][len(self.obstacles) + m])
-        nlp = {"x": z, "p": ca.vertcat(x0, alpha, d_prev, g), "f": self.cost.casadi(z, g),
+            dist = [ca.sqrt(ca.sumsqr(p - ca.DM(o.center)) + 1e-12) for o in self.obstacles]
+            side = [ca.dot(ca.DM(e.normal), p) for e in self.edges]
+            t_j = tau[j * K:(j + 1) * K]
+            if self.tightened:
+                stage += [dist[m] + St[j][m] - t_j[m] for m in range(n_o)]
+                stage += [side[m] - St[j][n_o + m] + t_j[n_o + m] for m in range(len(side))]
+            stage += [dist[m] + Sp[j][m] for m in range(n_o)]
+            stage += [side[m] - Sp[j][n_o + m] for m in range(len(side))]
+        nlp = {"x": z, "p": ca.vertcat(x0, alpha, d_prev, g, tau),
+               "f": self.cost.casadi(z, g),
                "g": ca.vertcat(*dyn, *rates, *stage)}
         ipopt = ({**WARM_START_OPTIONS, **self.ipopt_options} if warm
                  else dict(self.ipopt_options))
@@ -156,8 +177,10 @@ class IpoptNLP:
 
         lam_x, lam_g = self._duals
         K = L.n_constraints
-        return (shift(lam_x, ((L.n_x, L.n), (L.n_d, L.n_input), (L.n_slack, K))),
-                shift(lam_g, ((L.n_x, L.n), (L.n_d, L.n_input), (L.horizon * K, K))))
+        return (shift(lam_x, ((L.n_x, L.n), (L.n_d, L.n_input), (L.n_level, K),
+                              (L.n_level, K))),
+                shift(lam_g, ((L.n_x, L.n), (L.n_d, L.n_input),
+                              (self._levels * L.n_level, self._levels * K))))
 
     def _call(self, closed: bool, duals: tuple[np.ndarray, np.ndarray] | None,
               args: dict) -> tuple[dict | None, str, int, float]:
@@ -188,8 +211,7 @@ class IpoptNLP:
                 hc = self.model.heading_component
                 if hc is not None:
                     X[1:, hc] = reference_headings(ws.positions[1:], ws.positions[0], X[0, hc])
-        return self.layout.stack(X[1:], D, np.zeros((self.layout.horizon,
-                                                    self.layout.n_constraints)))
+        return self.layout.stack(X[1:], D)
 
     def solve(self, data: StepData) -> RawSolve:
         """Solve the NLP; never raises on solver failure."""
@@ -198,7 +220,8 @@ class IpoptNLP:
         g = self.cost.targets(reference=data.reference, heading=data.heading,
                               d_prev=data.d_prev, d_nom=data.lin.d_nom)
         args = {"x0": self.initial_guess(data),
-                "p": np.concatenate([data.x0, data.alpha, data.d_prev, g]),
+                "p": np.concatenate([data.x0, data.alpha, data.d_prev, g,
+                                     np.ravel(data.tau)]),
                 "lbx": self._lbx, "ubx": self._ubx, "lbg": self._lbg, "ubg": self._ubg}
         duals = (self._shifted_duals() if self.warm_start_duals and self._duals is not None
                  else None)
@@ -213,11 +236,12 @@ class IpoptNLP:
             return RawSolve.failed(status, solve_time=t_solver, iterations=iters)
         self._duals = (np.asarray(out["lam_x"]).reshape(-1),
                        np.asarray(out["lam_g"]).reshape(-1))
-        X, D, slack = self.layout.split(np.asarray(out["x"]).reshape(-1))
+        X, D, slack, slack_p = self.layout.split(np.asarray(out["x"]).reshape(-1))
         # IPOPT relaxes the bounds by ~1e-8: slacks of -1e-8 times the penalty would shift
         # its objective by ~1e-3; report the cost of the plan returned (slacks clipped at 0)
-        slack = np.maximum(slack, 0.0)
-        cost = self.cost.value(self.layout.stack(X, D, slack), g)
+        slack, slack_p = np.maximum(slack, 0.0), np.maximum(slack_p, 0.0)
+        cost = self.cost.value(self.layout.stack(X, D, slack, slack_p), g)
         return RawSolve.solved(accurate=status == "Solve_Succeeded", solver_status=status,
-                               X=np.vstack([data.x0, X]), D=D, slack=slack, cost=cost,
+                               X=np.vstack([data.x0, X]), D=D, slack=slack,
+                               slack_physical=slack_p, cost=cost,
                                solve_time=t_solver, iterations=iters)

@@ -33,7 +33,7 @@ from drmpc.geometry import HalfSpace, Obstacle, edge_constraints, linearize_obst
 from drmpc.layout import DecisionLayout
 from drmpc.model import Linearization, ParametricModel
 from drmpc.reference import Goal, reference_headings, reference_positions
-from drmpc.solution import MPCSolution
+from drmpc.solution import MPCSolution, constraint_level
 from drmpc.warm_start import WarmStart
 from robots.validation import finite_array
 
@@ -262,14 +262,22 @@ class BaseMPC:
     def _finish(self, raw: RawSolve, data: StepData, t_start: float,
                 c_start: float) -> MPCSolution:
         cfg = self.cfg
+        shape = data.offsets.shape
         if raw.ok:
             max_slack = float(raw.slack.max()) if raw.slack.size else 0.0
             status = "soft" if max_slack > cfg.slack_tol else raw.status
             plan_x, plan_d = raw.X, raw.D
             fallback, message, cost = None, "", raw.cost
             self._n_shifts = 0
+            slack_t = np.array(raw.slack)
+            slack_p = (np.zeros(shape) if raw.slack_physical is None
+                       else np.array(raw.slack_physical))
+            level = constraint_level(slack_t, slack_p, cfg.slack_tol)
+            level1 = constraint_level(slack_t[:1], slack_p[:1], cfg.slack_tol)
         else:
             max_slack, cost = np.nan, np.nan
+            slack_t = slack_p = np.full(shape, np.nan)
+            level = level1 = "none"
             self._backend.reset()  # what it kept belongs to a plan no longer followed
             if self._prev_plan_d is not None and self._n_shifts < cfg.horizon - 1:
                 plan_d = self._shifted(data.d_prev)
@@ -303,6 +311,11 @@ class BaseMPC:
             solver_status=raw.solver_status,
             message=message,
             cpu_time=time.thread_time() - c_start,
+            constraint_level=level,
+            stage1_level=level1,
+            slack=slack_t,
+            slack_physical=slack_p,
+            tightening_parts={k: np.array(v) for k, v in data.tightening.parts.items()},
         )
 
     # ------------------------------------------------------------------ hooks
@@ -328,9 +341,10 @@ class BaseMPC:
         """Stage-1 half-spaces as imposed on the planned centre: ``(K, 2)`` and ``(K,)``."""
         return data.normals[0], data.offsets[0] - data.tau[0]
 
-    def _cost(self, trust: bool) -> MPCCost:
+    def _cost(self, trust: bool, physical_penalty: float | None = None) -> MPCCost:
         return MPCCost(self.cfg, self.layout, self.model.position_components,
-                       self.model.heading_component, trust=trust)
+                       self.model.heading_component, trust=trust,
+                       physical_penalty=physical_penalty)
 
 
 class ConvexMPC(BaseMPC):

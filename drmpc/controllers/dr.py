@@ -1,49 +1,55 @@
-"""The Wasserstein distributionally robust CVaR MPC and its sample-average special case."""
+"""The distributionally robust MPC (its risk construction chosen by name) and the sample average."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
 
-from drmpc.ambiguity import AmbiguityLike, read_ambiguity
+from drmpc.ambiguity import AmbiguityLike
 from drmpc.backend import RawSolve, StepData, Tightening
 from drmpc.config import MPCConfig
 from drmpc.controllers.base import ConvexMPC
 from drmpc.errors import ConfigurationError
 from drmpc.geometry import HalfSpace, Obstacle
-from drmpc.horizon import StageAmbiguity, stage_ambiguity
+from drmpc.horizon import StageAmbiguity
 from drmpc.model import Linearization, ParametricModel
-from drmpc.risk import closed_form_tightening
+from drmpc.risk import RiskContext, RiskInputs, get_rule, read_risk_inputs
+from drmpc.risk.paper import PaperRule, paper_stage_ambiguity
 
 __all__ = ["DRMPC", "SampleAverageMPC"]
 
 
 class DRMPC(ConvexMPC):
-    """DR-MPC: worst-case CVaR_beta <= 0 over a type-1 Wasserstein ball, every stage.
+    """DR-MPC: every stage constraint tightened by the risk construction ``cfg.risk``.
 
     For every obstacle (linearized) and road edge ``a . p <= b`` at every stage ``j`` the
-    controller imposes ``sup_{Q in B_{eps_j}(P_j)} CVaR_beta^Q(a . p_j - b) <= 0`` (softened
-    by an exact L1 penalty), ``P_j`` the empirical distribution of the stage error atoms
-    ``e_j^(s)`` around the planned position. It implies ``P(a . p_j > b) <= beta`` for every
-    distribution in the ball. See ``docs/formulation.md``.
+    controller imposes ``a . pbar_j <= b - tau_jk`` on the planned position, ``tau`` from
+    :mod:`drmpc.risk` (default ``"split"``: the support of the learner's parameter set along
+    ``dF/dalpha^T a`` plus the Gaussian quantile of the period noise, so that the stage-1
+    chance constraint ``P(a . p_1 > b) <= beta`` holds; ``"paper"``: worst-case CVaR over the
+    type-1 Wasserstein ball of radius ``m eps_hat``). Each constraint has two levels (the
+    tightened one gives way before the physical one, exact L1 penalties; ``docs/formulation.md``
+    section 7). See ``docs/formulation.md`` section 4 for every construction.
 
     Parameters
     ----------
     model : ParametricModel
         The parameterized model (e.g. :class:`~drmpc.UnicycleModel`).
     cfg : MPCConfig
-        Controller settings (``cfg.backend`` picks the direct Clarabel path or cvxpy).
+        Controller settings (``cfg.risk`` the construction, ``cfg.backend`` the direct
+        Clarabel path or cvxpy).
     obstacles : sequence of Obstacle
         Static circular obstacles.
     edges : sequence of HalfSpace
         Road edges.
     reformulation : {"closed_form", "conic"}
-        ``"closed_form"``: the deterministic tightening ``CVaR + eps ||a|| / beta`` (fast);
-        ``"conic"``: the general conic program of Mohajerin Esfahani and Kuhn (2018,
-        Cor. 5.1), size growing with the number of atoms ``S`` (reference; needs
-        ``cfg.backend = "cvxpy"``).
+        For ``cfg.risk = "paper"`` only. ``"closed_form"``: the deterministic tightening
+        ``CVaR + eps ||a|| / beta`` (fast); ``"conic"``: the general conic program of
+        Mohajerin Esfahani and Kuhn (2018, Cor. 5.1), size growing with the number of atoms
+        ``S`` (reference; needs ``cfg.backend = "cvxpy"``).
     """
 
     def __init__(
@@ -60,44 +66,48 @@ class DRMPC(ConvexMPC):
         if reformulation == "conic" and cfg.backend != "cvxpy":
             raise ConfigurationError("the conic reformulation is built with cvxpy: set "
                                      "MPCConfig(backend='cvxpy')")
+        if reformulation == "conic" and cfg.risk != "paper":
+            raise ConfigurationError("the conic reformulation is the paper's construction: set "
+                                     "MPCConfig(risk='paper')")
         super().__init__(model, cfg, obstacles, edges)
         self.reformulation = reformulation
+        self.rule = get_rule(cfg.risk)
         self._conic: dict = {}
 
-    def _one_step_radius(self, radius: float) -> float:
-        """Return the one-step radius ``eps_hat`` used (m)."""
-        return radius
+    def _read_ambiguity(self, ambiguity: object) -> RiskInputs:
+        return read_risk_inputs(ambiguity, self.model.n)
 
-    def _read_ambiguity(self, ambiguity: object) -> tuple[np.ndarray, float] | None:
-        if ambiguity is None:
-            return None
-        return read_ambiguity(ambiguity, self.model.n)
+    def _context(self, lin: Linearization, normals: np.ndarray,
+                 inputs: RiskInputs) -> RiskContext:
+        return RiskContext(lin=lin, normals=normals, inputs=inputs, cfg=self.cfg,
+                           steps_per_period=self.model.steps_per_period,
+                           position_components=self.model.position_components)
 
     def stage_ambiguity(self, lin: Linearization,
                         ambiguity: AmbiguityLike | None) -> StageAmbiguity:
-        """Stage error atoms ``(N, S, n)`` and radii ``(N,)`` along the linearization.
+        """Stage error atoms ``(N, S, n)`` and radii ``(N,)`` of the paper's construction.
+
+        The atoms and radii of ``risk = "paper"`` and ``"exact-w1"`` (and of the sample
+        average, with radius 0), along the linearization, whatever ``cfg.risk`` is.
 
         Raises
         ------
         ShapeError, ConfigurationError
             If ``ambiguity`` is malformed (see :func:`drmpc.ambiguity.read_ambiguity`).
         """
-        return self._stage_ambiguity(lin, self._read_ambiguity(ambiguity))
+        inputs = self._read_ambiguity(ambiguity)
+        ctx = self._context(lin, np.zeros((lin.A.shape[0], 0, 2)), inputs)
+        return paper_stage_ambiguity(ctx, self._paper_radius(inputs.eps_hat))
 
-    def _stage_ambiguity(self, lin: Linearization,
-                         amb: tuple[np.ndarray, float] | None) -> StageAmbiguity:
-        rho, radius = (None, 0.0) if amb is None else amb
-        cfg = self.cfg
-        return stage_ambiguity(rho, self._one_step_radius(radius), lin.A,
-                               self.model.steps_per_period, radius_growth=cfg.radius_growth,
-                               period=cfg.period_atoms, seed=cfg.seed)
+    def _paper_radius(self, eps_hat: float) -> float:
+        """One-step radius used by the paper's construction (m)."""
+        return eps_hat
 
     def _tightening(self, lin: Linearization, normals: np.ndarray,
-                    ambiguity: tuple[np.ndarray, float] | None) -> Tightening:
-        sa = self._stage_ambiguity(lin, ambiguity)
-        tau = closed_form_tightening(normals, sa.atoms, sa.eps, self.cfg.beta,
-                                     self.model.position_components)
-        return Tightening(tau=tau, stage_ambiguity=sa)
+                    ambiguity: RiskInputs) -> Tightening:
+        if _faulty(ambiguity):
+            return Tightening(tau=np.full(normals.shape[:2], np.nan))
+        return self.rule.tightening(self._context(lin, normals, ambiguity))
 
     def _solve_backend(self, data: StepData) -> RawSolve:
         if self.reformulation == "closed_form" or self.K == 0:
@@ -112,11 +122,41 @@ class DRMPC(ConvexMPC):
 
 
 class SampleAverageMPC(DRMPC):
-    """Empirical-CVaR MPC over the atoms: the DR-MPC with radius zero.
+    """Empirical-CVaR MPC over the atoms: the paper's construction with radius zero.
 
-    Parameters are those of :class:`DRMPC`; the ambiguity set's radius is ignored (but
+    Parameters are those of :class:`DRMPC`; ``cfg.risk`` is ignored (the construction is the
+    empirical CVaR of the stage error atoms) and so is the ambiguity set's radius (but it is
     validated).
     """
 
-    def _one_step_radius(self, radius: float) -> float:
+    def __init__(self, model: ParametricModel, cfg: MPCConfig,
+                 obstacles: Sequence[Obstacle] = (), edges: Sequence[HalfSpace] = (),
+                 reformulation: Literal["closed_form", "conic"] = "closed_form") -> None:
+        if reformulation == "conic" and cfg.risk != "paper":
+            from dataclasses import replace
+
+            cfg = replace(cfg, risk="paper")
+        super().__init__(model, cfg, obstacles, edges, reformulation)
+        self.rule = PaperRule()
+
+    def _paper_radius(self, eps_hat: float) -> float:
         return 0.0
+
+    def _tightening(self, lin: Linearization, normals: np.ndarray,
+                    ambiguity: RiskInputs) -> Tightening:
+        if _faulty(ambiguity):
+            return Tightening(tau=np.full(normals.shape[:2], np.nan))
+        return self.rule.tightening(self._context(lin, normals, ambiguity), eps_hat=0.0)
+
+
+def _faulty(inputs: RiskInputs) -> bool:
+    """Whether the set is unusable: a non-finite radius or residual.
+
+    An infinite radius is a source's statement that it knows nothing (the learner without
+    data), a NaN a faulty source. Every construction then gives NaN margins, so the
+    controller falls back instead of solving (``docs/formulation.md`` section 7), whether or
+    not it reads the radius.
+    """
+    if not math.isfinite(inputs.eps_hat):
+        return True
+    return inputs.residuals is not None and not np.isfinite(inputs.residuals).all()

@@ -63,7 +63,9 @@ class NonlinearMPC(BaseMPC):
     def _make_backend(self) -> Backend:
         from drmpc.backends import IpoptNLP
 
-        return IpoptNLP(self.model, self.cfg, self._cost(trust=False), self.obstacles,
+        # no margins: one level of slacks, paying slack_penalty (drmpc.backends.ipopt_nlp)
+        cost = self._cost(trust=False, physical_penalty=self.cfg.slack_penalty)
+        return IpoptNLP(self.model, self.cfg, cost, self.obstacles,
                         self.edges, ipopt_options=self.ipopt_options,
                         warm_start_duals=self.warm_start_duals)
 

@@ -32,9 +32,11 @@ def test_named_constructors_keep_the_solver_status_for_the_solvers_own_status():
                                                                    "", 3)
     assert f.X is None and math.isnan(f.cost)
     ok = RawSolve.solved(accurate=False, solver_status="AlmostSolved", X=np.zeros((2, 3)),
-                         D=np.zeros((1, 2)), slack=np.array([[-1e-9, 0.2]]), cost=1.5,
+                         D=np.zeros((1, 2)), slack=np.array([[-1e-9, 0.2]]),
+                         slack_physical=np.array([[0.0, -2e-9]]), cost=1.5,
                          solve_time=1e-3, iterations=7)
     assert ok.ok and ok.status == "optimal_inaccurate" and ok.slack.min() == 0.0
+    assert ok.slack_physical.min() == 0.0
 
 
 def test_every_backend_satisfies_the_protocol():

@@ -67,7 +67,8 @@ def _closed_loop(ctrl, robot, x, seed, radius, pos_sd):
 
 
 def _run_all(model, robot, x0, seeds, radius, pos_sd):
-    cfg = MPCConfig(horizon=10, beta=BETA, w_heading=0.0, period_atoms="convolution")
+    cfg = MPCConfig(horizon=10, beta=BETA, w_heading=0.0, period_atoms="convolution",
+                    risk="paper")
     edges = [HalfSpace((0, 1), 1.2)]
     out = {}
     for cls in CONTROLLERS:

@@ -23,7 +23,7 @@ from drmpc.backends import ClarabelQP, CvxpyLTVProblem
 from drmpc.cost import MPCCost
 from drmpc.errors import ConfigurationError, ShapeError
 from drmpc.reference import reference_headings, reference_positions
-from drmpc.risk import closed_form_tightening
+from drmpc.risk import RiskContext, closed_form_tightening, get_rule, read_risk_inputs
 
 X0 = np.array([0.0, 0.0, 0.05])
 D0 = np.array([8.0, 8.0])
@@ -56,7 +56,8 @@ def test_zero_radius_equals_sample_average_mpc(ambiguity_factory, model, small_c
                                                edges):
     amb = ambiguity_factory(seed=1, scale=2e-3, radius=2e-4)
     amb0 = SimpleAmbiguity(residuals=amb.residuals, radius=0.0)
-    s_dr = DRMPC(model, small_cfg, obstacles, edges).solve(X0, ALPHA, amb0, GOAL, D0)
+    paper = dataclasses.replace(small_cfg, risk="paper")
+    s_dr = DRMPC(model, paper, obstacles, edges).solve(X0, ALPHA, amb0, GOAL, D0)
     s_sa = SampleAverageMPC(model, small_cfg, obstacles, edges).solve(X0, ALPHA, amb, GOAL, D0)
     assert np.array_equal(s_dr.tightening, s_sa.tightening)
     _same_plan(s_dr, s_sa, atol=1e-9)
@@ -74,7 +75,8 @@ def test_single_zero_atom_with_zero_radius_equals_nominal_mpc(model, small_cfg, 
 def test_positive_radius_tightens_every_constraint_by_eps_over_beta(ambiguity_factory, model,
                                                                    small_cfg, obstacles, edges):
     amb = ambiguity_factory(seed=2, radius=1e-4)
-    sol = DRMPC(model, small_cfg, obstacles, edges).solve(X0, ALPHA, amb, GOAL, D0)
+    paper = dataclasses.replace(small_cfg, risk="paper")
+    sol = DRMPC(model, paper, obstacles, edges).solve(X0, ALPHA, amb, GOAL, D0)
     sa_tau = SampleAverageMPC(model, small_cfg, obstacles, edges).solve(
         X0, ALPHA, amb, GOAL, D0).tightening
     # by hand: eps_1 = 50 steps * 1e-4 m, kept constant over the horizon (the default), unit
@@ -122,7 +124,7 @@ def test_direct_clarabel_path_gives_the_cvxpy_solution(model, small_cfg, obstacl
 
 def test_conic_reformulation_gives_the_closed_form_solution(ambiguity_factory, model, obstacles,
                                                             edges):
-    cfg = MPCConfig(horizon=5, beta=0.1, backend="cvxpy")
+    cfg = MPCConfig(horizon=5, beta=0.1, backend="cvxpy", risk="paper")
     amb = ambiguity_factory(seed=3, T=70, scale=1e-3, radius=2e-4)
     s_cf = DRMPC(model, cfg, obstacles, edges).solve(X0, ALPHA, amb, GOAL, D0)
     s_co = DRMPC(model, cfg, obstacles, edges, reformulation="conic").solve(
@@ -148,14 +150,20 @@ def _first_step_data(ctrl, x0, amb, goal, d_prev):
     """The data of a controller's first solve, rebuilt from public functions.
 
     The first call linearizes around ``d_prev`` held; the geometry comes from the public
-    ``constraint_geometry`` and the DR margins from ``stage_ambiguity`` and
-    ``closed_form_tightening``.
+    ``constraint_geometry`` and the margins from the controller's risk construction
+    (``drmpc.risk.get_rule(cfg.risk)``; for the paper's, ``stage_ambiguity`` and
+    ``closed_form_tightening``).
     """
     cfg, model = ctrl.cfg, ctrl.model
     lin = model.linearize(x0, np.tile(d_prev, (cfg.horizon, 1)), ALPHA)
     normals, offsets = ctrl.constraint_geometry(lin.x_nom[1:, :2])
-    sa = ctrl.stage_ambiguity(lin, amb)
-    tau = closed_form_tightening(normals, sa.atoms, sa.eps, cfg.beta)
+    if cfg.risk == "paper":
+        sa = ctrl.stage_ambiguity(lin, amb)
+        tau = closed_form_tightening(normals, sa.atoms, sa.eps, cfg.beta)
+    else:
+        ctx = RiskContext(lin=lin, normals=normals, inputs=read_risk_inputs(amb, 3), cfg=cfg,
+                          steps_per_period=model.steps_per_period, position_components=(0, 1))
+        tau = get_rule(cfg.risk).tightening(ctx).tau
     ref = reference_positions(goal, x0[:2], cfg.horizon, model.dt, cfg.cruise_speed)
     return StepData(x0=x0, alpha=ALPHA, lin=lin, reference=ref,
                     heading=reference_headings(ref, x0[:2], x0[2]), d_prev=d_prev,
@@ -166,20 +174,29 @@ def _cost(ctrl):
     return MPCCost(ctrl.cfg, ctrl.layout, (0, 1), 2, trust=True)
 
 
-def _hard_problem(ctrl, data):
-    """The same problem with the slacks forced to zero, and its stage constraints."""
+def _hard_problem(ctrl, data, level="tightened"):
+    """The same problem with slacks forced to zero, and the constraints made hard.
+
+    ``level="tightened"``: both slack levels zero (the tightened problem). ``"physical"``:
+    only the physical slacks zero, the tightened constraints soft with their penalty (the
+    problem the second level of the exact penalty must reproduce).
+    """
     backend = CvxpyLTVProblem(ctrl.cfg, _cost(ctrl))
     backend.solve(data)  # sets every parameter
-    hard = cp.Problem(backend.problem.objective, backend.problem.constraints
-                      + [backend.slack == 0])
+    fixed = [backend.slack_physical == 0]
+    if level == "tightened":
+        fixed.append(backend.slack == 0)
+    hard = cp.Problem(backend.problem.objective, backend.problem.constraints + fixed)
     hard.solve(solver=cp.CLARABEL)
-    return hard, backend.state_constraints
+    cons = backend.state_constraints if level == "tightened" else backend.physical_constraints
+    return hard, cons
 
 
+@pytest.mark.parametrize("risk", ["split", "paper"])
 @pytest.mark.parametrize("scale", [1e-3, 3e-3])
 def test_slacks_are_zero_whenever_the_hard_problem_is_feasible(ambiguity_factory, model, obstacles,
-                                                               edges, scale):
-    cfg = MPCConfig(horizon=8, beta=0.1)
+                                                               edges, scale, risk):
+    cfg = MPCConfig(horizon=8, beta=0.1, risk=risk)
     amb = ambiguity_factory(seed=4, scale=scale, radius=1e-4)
     ctrl = DRMPC(model, cfg, obstacles, edges)
     data = _first_step_data(ctrl, X0, amb, GOAL, D0)
@@ -188,15 +205,53 @@ def test_slacks_are_zero_whenever_the_hard_problem_is_feasible(ambiguity_factory
     # the premise of the exact-penalty theorem: the penalty weight exceeds the largest
     # multiplier of the hard state constraints
     duals = np.concatenate([np.atleast_1d(c.dual_value) for c in state_cons])
-    # (measured: ~1e-10 at scale 1e-3, nothing active; 12.6 at scale 3e-3, against 1e4)
+    # (measured, paper: ~1e-10 at scale 1e-3, nothing active; 12.6 at scale 3e-3, against 1e4)
     assert duals.max() < cfg.slack_penalty
     sol = ctrl.solve(X0, ALPHA, amb, GOAL, D0)
     assert np.array_equal(sol.tightening, data.tau)  # the rebuilt data are the controller's
     assert sol.status == "optimal" and sol.max_slack <= 1e-7
+    assert sol.constraint_level == sol.stage1_level == "tightened"
+    assert sol.slack_physical.max() <= 1e-7
     assert sol.cost == pytest.approx(hard.value, rel=1e-6)
     # and the direct Clarabel backend gives the same optimum on the same data
     raw = ClarabelQP(cfg, _cost(ctrl)).solve(data)
     assert raw.cost == pytest.approx(hard.value, rel=1e-6)
+
+
+@pytest.mark.parametrize("backend", ["clarabel", "cvxpy"])
+def test_the_margin_gives_way_before_the_physical_constraint(model, backend):
+    """Second level of the exact penalty: a margin too large to fit, a physical bound that fits.
+
+    The robot rides beyond a road edge (reference at y = 0.6 above the edge y <= 0.5) with a
+    margin of 0.8 m, more than the whole road: the tightened problem is infeasible, the
+    problem with hard physical constraints (tightened ones soft) is feasible, and its
+    multipliers are below ``physical_penalty``. The controller must then return that
+    problem's solution: physical slacks zero, level "physical".
+    """
+    cfg = MPCConfig(horizon=6, beta=0.1, backend=backend)
+    edges = [HalfSpace((0, 1), 0.5), HalfSpace((0, -1), 0.5)]
+    ctrl = NominalMPC(model, cfg, [], edges)
+    path = np.column_stack([np.linspace(0, 0.6, 7), np.full(7, 0.6)])
+    d0 = np.array([6.0, 6.0])
+    lin = model.linearize(X0, np.tile(d0, (6, 1)), ALPHA)
+    normals, offsets = ctrl.constraint_geometry(lin.x_nom[1:, :2])
+    tau = np.zeros(normals.shape[:2])
+    tau[:, 0] = 0.8  # the upper edge: y <= 0.3 - 0.8 = -0.5 on the centre, below the lower edge
+    data = StepData(x0=X0, alpha=ALPHA, lin=lin, reference=path[1:],
+                    heading=reference_headings(path[1:], X0[:2], X0[2]), d_prev=d0,
+                    normals=normals, offsets=offsets, tightening=Tightening(tau=tau))
+    tight, _ = _hard_problem(ctrl, data, "tightened")
+    assert tight.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE)
+    phys, phys_cons = _hard_problem(ctrl, data, "physical")
+    assert phys.status == cp.OPTIMAL
+    duals = np.concatenate([np.atleast_1d(c.dual_value) for c in phys_cons])
+    assert duals.max() < cfg.physical_penalty
+    raw = ctrl._backend.solve(data)
+    assert raw.ok and raw.slack.max() > 1e-3
+    assert raw.slack_physical.max() <= 1e-7
+    assert raw.cost == pytest.approx(phys.value, rel=1e-6)
+    # the physical bound holds along the whole plan: y <= 0.3 (edge 0.5 minus the body)
+    assert np.all(raw.X[1:, 1] <= 0.3 + 1e-6)
 
 
 def test_infeasible_hard_problem_is_reported_as_soft_not_raised(model):
@@ -340,7 +395,7 @@ _PROP = {}
 
 def _prop_controllers(model):
     if not _PROP:
-        cfg = MPCConfig(horizon=6, beta=0.1, backend="clarabel")
+        cfg = MPCConfig(horizon=6, beta=0.1, backend="clarabel", risk="paper")
         obs = [Obstacle(center=(0.9, 0.2), radius=0.3), Obstacle(center=(1.4, -0.4), radius=0.2)]
         edges = [HalfSpace((0, 1), 1.0), HalfSpace((0, -1), 1.0)]
         _PROP.update(dr=DRMPC(model, cfg, obs, edges), sa=SampleAverageMPC(model, cfg, obs, edges),

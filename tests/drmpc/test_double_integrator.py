@@ -71,7 +71,7 @@ def test_every_controller_drives_the_double_integrator_around_the_obstacle(di_mo
 def test_the_stage_constraints_act_on_the_position_components_the_robot_states(di_model):
     # an edge y <= 0.5: the DR margin is computed from the position part (0, 1) of the
     # 4-d stage atoms; atoms with a large velocity spread and none on y give no margin
-    cfg = MPCConfig(horizon=5, beta=0.1)
+    cfg = MPCConfig(horizon=5, beta=0.1, risk="paper")
     res = np.zeros((3000, 4))
     res[:, 2:] = np.random.default_rng(1).standard_normal((3000, 2))  # velocity noise only
     sol = DRMPC(di_model, cfg, [], [HalfSpace((0, 1), 0.7)]).solve(

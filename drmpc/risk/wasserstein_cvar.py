@@ -1,4 +1,4 @@
-"""Worst-case CVaR over a type-1 Wasserstein ball: closed form and general conic form.
+"""Worst-case CVaR over a type-1 Wasserstein ball: closed form and conic form (paper rule).
 
 For the loss ``l(xi) = a^T xi + c`` (``a`` fixed, ``xi`` in R^n with the Euclidean ground
 norm, unbounded support) and the ball ``B_eps`` of radius ``eps`` around the empirical

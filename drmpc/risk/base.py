@@ -1,0 +1,203 @@
+"""What every risk construction reads and returns, and the registry of constructions by name.
+
+A construction (:class:`RiskRule`) turns the data of one MPC call (:class:`RiskContext`: the
+linearization along the nominal plan, the constraint normals, the ambiguity set's contents
+:class:`RiskInputs` and the configuration) into the margins ``tau_jk`` of every stage
+constraint, a :class:`~drmpc.backend.Tightening`. The constructions are stateless; what
+depends only on the configuration (quantiles, constants) is cached.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from drmpc.backend import Tightening
+from drmpc.config import MPCConfig
+from drmpc.errors import ConfigurationError
+from drmpc.model import Linearization
+
+__all__ = ["RULES", "RiskContext", "RiskInputs", "RiskRule", "get_rule", "read_risk_inputs"]
+
+
+@dataclass(frozen=True, eq=False)
+class RiskInputs:
+    """The contents of an ambiguity set that the constructions read.
+
+    Attributes
+    ----------
+    residuals : numpy.ndarray or None
+        One-step residual atoms ``rho_k``, shape ``(T, n)``, oldest first (state units);
+        ``None``: a single zero atom (no set given).
+    eps_hat : float
+        One-step type-1 Wasserstein radius (state units); 0 without a set.
+    sigma : float or None
+        Sub-Gaussian parameter of each component of the one-step additive noise (state
+        units; the learner's ``sigma``, an upper bound of its standard deviation); ``None``:
+        unknown (the constructions then use the residuals' largest per-component standard
+        deviation, a plug-in estimate).
+    parameter_confidence : object or None
+        A confidence set of the true weights with a ``support(g)`` method
+        (``learning.ParameterConfidence``: ``max g . (alpha* - alpha)`` over the set) and,
+        optionally, ``with_delta(delta)`` returning the set at another confidence; ``None``:
+        no model-error term (a source that knows alpha*, or the learner's paper mode, which
+        offers no valid set).
+    """
+
+    residuals: np.ndarray | None
+    eps_hat: float
+    sigma: float | None = None
+    parameter_confidence: Any = None
+
+    def noise_scale(self) -> float:
+        """Return ``sigma``, or the plug-in estimate from the residuals when it is unknown.
+
+        Returns
+        -------
+        float
+            State units; 0 when neither is available (no noise term).
+        """
+        if self.sigma is not None:
+            return self.sigma
+        if self.residuals is None or self.residuals.shape[0] < 2:
+            return 0.0
+        return float(np.max(np.std(self.residuals, axis=0, ddof=1)))
+
+
+def _optional_sigma(value: object) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigurationError(f"ambiguity.sigma must be a real number (state units) or "
+                                 f"None, got {value!r}")
+    sigma = float(value)
+    if math.isnan(sigma):
+        return None
+    if sigma < 0:
+        raise ConfigurationError(f"ambiguity.sigma must be >= 0, got {value!r}")
+    return sigma
+
+
+def read_risk_inputs(ambiguity: object, n: int) -> RiskInputs:
+    """Validate an ambiguity set into :class:`RiskInputs`.
+
+    Reads ``residuals`` and ``radius`` (the :class:`~drmpc.ambiguity.AmbiguityLike`
+    protocol, :func:`drmpc.ambiguity.read_ambiguity`) and, when present, ``sigma`` and
+    ``parameter_confidence`` (``learning.AmbiguitySet`` in default mode has both).
+
+    Parameters
+    ----------
+    ambiguity : AmbiguityLike or None
+        The set; ``None`` gives a single zero residual, radius 0, no sigma, no parameter set.
+    n : int
+        State dimension of the controller's model.
+
+    Returns
+    -------
+    RiskInputs
+
+    Raises
+    ------
+    ShapeError, ConfigurationError
+        As :func:`drmpc.ambiguity.read_ambiguity`; also if ``sigma`` is not a number >= 0
+        or ``parameter_confidence`` has no ``support`` method.
+    """
+    from drmpc.ambiguity import read_ambiguity
+
+    if ambiguity is None:
+        return RiskInputs(residuals=None, eps_hat=0.0)
+    residuals, radius = read_ambiguity(ambiguity, n)
+    sigma = _optional_sigma(getattr(ambiguity, "sigma", None))
+    pc = getattr(ambiguity, "parameter_confidence", None)
+    if pc is not None and not callable(getattr(pc, "support", None)):
+        raise ConfigurationError("ambiguity.parameter_confidence must have a support(g) "
+                                 f"method (learning.ParameterConfidence), got "
+                                 f"{type(pc).__name__}")
+    return RiskInputs(residuals=residuals, eps_hat=radius, sigma=sigma,
+                      parameter_confidence=pc)
+
+
+@dataclass(frozen=True, eq=False)
+class RiskContext:
+    """The data of one MPC call that a construction reads.
+
+    Attributes
+    ----------
+    lin : Linearization
+        The LTV model along the nominal plan (``A`` ``(N, n, n)``, ``G = dF/dalpha``
+        ``(N, n, p)``).
+    normals : numpy.ndarray
+        Unit constraint normals ``a_jk``, shape ``(N, K, 2)``.
+    inputs : RiskInputs
+        The ambiguity set's contents.
+    cfg : MPCConfig
+        The controller's settings (``beta``, ``risk_share``, ``stage_margins``, ...).
+    steps_per_period : int
+        Plant steps ``m`` per MPC period.
+    position_components : tuple of int
+        The two state components of the position.
+    """
+
+    lin: Linearization
+    normals: np.ndarray
+    inputs: RiskInputs
+    cfg: MPCConfig
+    steps_per_period: int
+    position_components: tuple[int, int]
+
+    @property
+    def beta(self) -> float:
+        """Risk level: the admissible violation probability of each chance constraint."""
+        return self.cfg.beta
+
+
+class RiskRule(Protocol):
+    """A construction of the margins from an ambiguity set."""
+
+    name: str
+    """Its name (the value of ``MPCConfig.risk``)."""
+    uses_atoms: bool
+    """Whether it builds the stage error atoms (:mod:`drmpc.horizon`), i.e. needs residuals."""
+
+    def tightening(self, ctx: RiskContext) -> Tightening:
+        """Return the margins ``tau`` ``(N, K)`` (m) and what they were made of."""
+        ...
+
+
+def _registry() -> dict[str, RiskRule]:
+    from drmpc.risk.exact_w1 import ExactW1Rule
+    from drmpc.risk.gelbrich import GelbrichRule
+    from drmpc.risk.paper import PaperRule
+    from drmpc.risk.split import SplitRule
+
+    rules: list[RiskRule] = [
+        SplitRule("split", tail="gaussian"), SplitRule("subgaussian", tail="subgaussian"),
+        SplitRule("noise-quantile", tail="gaussian", model_error=False), GelbrichRule(),
+        PaperRule(), ExactW1Rule()]
+    return {r.name: r for r in rules}
+
+
+RULES: dict[str, RiskRule] = {}
+"""Every construction by name (filled on first use: ``split``, ``subgaussian``,
+``noise-quantile``, ``gelbrich``, ``paper``, ``exact-w1``)."""
+
+
+def get_rule(name: str) -> RiskRule:
+    """Return the construction called ``name``.
+
+    Raises
+    ------
+    ConfigurationError
+        If there is none.
+    """
+    if not RULES:
+        RULES.update(_registry())
+    try:
+        return RULES[name]
+    except KeyError:
+        raise ConfigurationError(f"unknown risk construction {name!r}; choose from "
+                                 f"{', '.join(RULES)}") from None

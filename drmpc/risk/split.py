@@ -1,0 +1,119 @@
+"""The split construction: model error in a type-infinity ball plus a period-noise quantile.
+
+The stage-1 error along a unit normal ``a`` is ``zeta = mu_a + nu_a``: ``mu_a`` the model error
+of the period (a translation of its law, bounded by ``r_a`` with probability ``>= 1 - delta``,
+:mod:`drmpc.risk.model_error`) and ``nu_a`` the period noise (zero mean, independent of the
+past, ``s_a``-sub-Gaussian, :mod:`drmpc.risk.noise`). With the union bound over the two
+failure events, ``beta = delta + beta_w`` (``delta = share beta``,
+``MPCConfig.risk_share``),
+
+    a . pbar_1 + r_a + q_{1 - beta_w} s_a <= b   implies   P(a . p_1 > b) <= beta,
+
+where ``q`` is a tail factor of the noise (``tail``):
+
+* ``"gaussian"`` (rule ``split``): ``q = z_{1-beta_w}``, the standard normal quantile. Exact
+  if ``nu_a`` is Gaussian with standard deviation ``s_a``; for the sum of ``m = 50``
+  independent non-Gaussian terms it is the central-limit approximation, the one step that
+  is not proven (its error is measured in ``docs/formulation.md``);
+* ``"subgaussian"`` (rule ``subgaussian``): ``q = sqrt(2 ln(1/beta_w))``, the Chernoff bound
+  of a sub-Gaussian variable: proven, about 1.4x the Gaussian factor at these levels.
+
+Rule ``noise-quantile`` drops the model error (``share = 0``, ``r = 0``): with the true weights
+and the true noise scale it is the margin a controller with perfect knowledge needs, the
+oracle of the calibration benchmark.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+from scipy.stats import norm
+
+from drmpc.backend import Tightening
+from drmpc.errors import ConfigurationError
+from drmpc.risk.base import RiskContext
+from drmpc.risk.model_error import model_error_margin, stage_sensitivities
+from drmpc.risk.noise import stage_covariances, std_along
+
+__all__ = ["SplitRule", "tail_factor"]
+
+
+@lru_cache(maxsize=64)
+def tail_factor(tail: str, level: float) -> float:
+    """Factor ``q`` with ``P(nu > q s) <= level`` for the noise model ``tail``.
+
+    Parameters
+    ----------
+    tail : {"gaussian", "subgaussian", "chebyshev"}
+        ``"gaussian"``: ``z_{1-level}``; ``"subgaussian"``: ``sqrt(2 ln(1/level))``;
+        ``"chebyshev"``: ``sqrt((1 - level)/level)`` (Cantelli, any law of variance ``s^2``;
+        also the worst-case CVaR factor over a mean-covariance set).
+    level : float
+        Tail probability in (0, 1).
+
+    Returns
+    -------
+    float
+    """
+    if not 0.0 < level < 1.0:
+        raise ConfigurationError(f"the tail probability must lie in (0, 1), got {level}")
+    if tail == "gaussian":
+        return float(norm.isf(level))
+    if tail == "subgaussian":
+        return math.sqrt(2.0 * math.log(1.0 / level))
+    if tail == "chebyshev":
+        return math.sqrt((1.0 - level) / level)
+    raise ConfigurationError(f"unknown tail {tail!r}")
+
+
+def noise_and_model_margins(ctx: RiskContext, tail: str, model_error: bool):
+    """Return ``(r, q s)``, each ``(N, K)`` (m): the model-error and the noise margins.
+
+    ``delta = risk_share * beta`` goes to the model error (``0`` and no model term when
+    ``model_error`` is False), ``beta_w = beta - delta`` to the noise.
+    """
+    cfg, lin = ctx.cfg, ctx.lin
+    share = cfg.risk_share if model_error else 0.0
+    beta_w = (1.0 - share) * ctx.beta
+    sigma = ctx.inputs.noise_scale()
+    cov = stage_covariances(lin.A, sigma, ctx.steps_per_period, cfg.stage_margins)
+    noise = tail_factor(tail, beta_w) * std_along(cov, ctx.normals, ctx.position_components)
+    pc = ctx.inputs.parameter_confidence if model_error else None
+    if pc is None:
+        return noise * 0.0, noise
+    with_delta = getattr(pc, "with_delta", None)
+    if callable(with_delta):
+        pc = with_delta(share * ctx.beta)
+    if lin.G is None:
+        raise ConfigurationError("the model-error margin needs the sensitivities dF/dalpha "
+                                 "of the linearization (Linearization.G)")
+    S = stage_sensitivities(lin.G, lin.A, cfg.stage_margins)
+    r = model_error_margin(S, ctx.normals, pc, ctx.position_components)
+    return r, noise
+
+
+@dataclass(frozen=True)
+class SplitRule:
+    """Model error in a type-infinity ball (support of the parameter set) + noise quantile.
+
+    Attributes
+    ----------
+    name : str
+        Registered name.
+    tail : {"gaussian", "subgaussian"}
+        Tail factor of the noise (:func:`tail_factor`).
+    model_error : bool
+        Whether the model-error term (and its share of beta) is included.
+    """
+
+    name: str
+    tail: str = "gaussian"
+    model_error: bool = True
+    uses_atoms: bool = False
+
+    def tightening(self, ctx: RiskContext) -> Tightening:
+        """Return ``tau = r + q s`` for every stage and constraint (see the module docstring)."""
+        r, noise = noise_and_model_margins(ctx, self.tail, self.model_error)
+        return Tightening(tau=r + noise, parts={"model": r, "noise": noise})
