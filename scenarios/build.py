@@ -14,8 +14,16 @@ from scenarios.config import (
 )
 from scenarios.errors import ScenarioError
 
-__all__ = ["build_learner", "build_noise", "build_plant", "build_zone_map", "check_buildable",
-           "learner_sigma", "plant_rng", "zone_index"]
+__all__ = ["DEFAULT_CHANGE_DETECTION", "build_learner", "build_noise", "build_plant",
+           "build_zone_map", "change_detection", "check_buildable", "learner_sigma", "plant_rng",
+           "zone_index"]
+
+DEFAULT_CHANGE_DETECTION = {"recent": 10, "every": 10, "longer": (50, 150), "bound": "chernoff",
+                            "level": 1e-3, "locate": True}
+"""Change detection of a default-mode learner whose scenario has no
+``[learner.change_detection]`` table (``learning.ChangeDetection`` fields; lengths not below
+T0 are left out). The recent lengths 10, 50 and 150 see a large jump within a few
+transitions and a small one within about 100 (``docs/learning.md``, "Change detection")."""
 
 _PLANT_STREAM = 0
 _ORACLE_STREAM = 1
@@ -68,14 +76,35 @@ def learner_sigma(scenario: Scenario) -> float:
 
 def build_learner(scenario: Scenario):
     """Return the ``learning.PLearner`` of the scenario on the paper's three predictors."""
-    from learning import ChangeDetection, PLearner, unicycle_predictors
+    from learning import PLearner, unicycle_predictors
 
     pred = unicycle_predictors(h=scenario.timing.h, r=scenario.robot.r, R=scenario.robot.R)
     ls = scenario.learner
-    cd = ls.change_detection
-    cd = None if cd is None else ChangeDetection(**cd.model_dump())
     return PLearner(pred, T0=ls.T0, beta=ls.beta, theta=ls.theta, sigma=learner_sigma(scenario),
-                    mode=ls.mode, radius_rule=ls.radius_rule, change_detection=cd)
+                    mode=ls.mode, radius_rule=ls.radius_rule,
+                    change_detection=change_detection(scenario))
+
+
+def change_detection(scenario: Scenario):
+    """Return the ``learning.ChangeDetection`` of the scenario's learner, or None (off).
+
+    The ``[learner.change_detection]`` table if given (``enabled = false``: off); without it,
+    :data:`DEFAULT_CHANGE_DETECTION` in default mode (its lengths below T0; off if none is)
+    and off in paper mode.
+    """
+    from learning import ChangeDetection
+
+    ls = scenario.learner
+    cd = ls.change_detection
+    if cd is not None:
+        if not cd.enabled:
+            return None
+        fields = cd.model_dump(exclude={"enabled"})
+        return ChangeDetection(**{**fields, "longer": tuple(cd.longer)})
+    if ls.mode != "default" or DEFAULT_CHANGE_DETECTION["recent"] >= ls.T0:
+        return None
+    longer = tuple(r for r in DEFAULT_CHANGE_DETECTION["longer"] if r < ls.T0)
+    return ChangeDetection(**{**DEFAULT_CHANGE_DETECTION, "longer": longer})
 
 
 def check_buildable(scenario: Scenario, controllers: Iterable[str] = ()) -> None:

@@ -67,18 +67,24 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     theta = 0.01
     sigma = 5e-4                            # sub-Gaussian parameter of h * w (optional)
 
-    [learner.change_detection]             # optional; omitted: off
+    [learner.change_detection]             # optional; omitted: the recommended settings
+    enabled = true                          # false: no change detection
     recent = 50
     level = 1e-3
     every = 10
     locate = true
+    longer = [150]                          # further recent lengths (recommended)
+    bound = "chernoff"                      # or "hkz", "gaussian"
 
     [controller]
     horizon = 20
     beta = 0.05
     cruise_speed = 1.5
     dv_max = 4.0
-    radius_growth = "constant"              # or "sqrt", "linear"
+    risk = "split"                          # or "subgaussian", "gelbrich", "paper", ...
+    risk_share = 0.5                        # share of beta for the model-error set
+    stage_margins = "period"                # or "propagated"
+    radius_growth = "constant"              # or "sqrt", "linear" (risk = "paper")
     backend = "cvxpy"                       # or "clarabel"
     default = "drmpc"
     [controller.weights]
@@ -87,7 +93,8 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     effort = 1e-4
     smooth = 1e-2
     trust = 1e-2
-    slack = 1e4
+    slack = 1e4                             # the margin gives way at this price
+    physical = 1e6                          # the physical constraint at this one
 
 A file that does not follow the schema raises :class:`~scenarios.errors.ScenarioError`
 whose message names the file, the field and what is wrong, one line per problem.
@@ -437,12 +444,19 @@ class TimingSpec(_Model):
 
 
 class ChangeDetectionSettings(_Model):
-    """Opt-in change detection of the learner (``learning.ChangeDetection``, default mode only).
+    """Change detection of the learner (``learning.ChangeDetection``, default mode only).
 
     A Chow-type test of "the last ``recent`` transitions follow the same alpha as the rest of
     the window"; on detection the window is cut at the located change (``docs/learning.md``).
+    Without the table, a default-mode learner detects changes with the settings of
+    :data:`scenarios.build.DEFAULT_CHANGE_DETECTION` (recent 10, longer 50 and 150, Chernoff
+    bound, every 10 transitions); ``enabled = false`` turns detection off. A table that is
+    given takes its fields from here (the defaults below are those of
+    ``learning.ChangeDetection()``).
     """
 
+    enabled: Flag = True
+    """Whether the learner tests for changes at all."""
     recent: Integer = Field(default=50, ge=1, le=MAX_T0)
     """Number of most recent transitions tested against the rest of the window (< T0)."""
     level: Real = Field(default=1e-3, gt=0.0, lt=1.0)
@@ -451,6 +465,14 @@ class ChangeDetectionSettings(_Model):
     """Test every ``every`` plant steps; omitted: ``max(1, recent // 5)``."""
     locate: Flag = True
     """Keep the transitions after the least-squares change point (else the last ``recent``)."""
+    longer: list[Annotated[Integer, Field(ge=1, le=MAX_T0)]] = Field(
+        default_factory=list, max_length=MAX_COMPONENTS)
+    """Further lengths of the recent part tested at each test (each > ``recent`` and < T0;
+    the level is shared by all lengths); recommended ``[150]`` (``docs/learning.md``)."""
+    bound: Literal["hkz", "chernoff", "gaussian"] = "hkz"
+    """Tail bound of the threshold: ``"hkz"`` and ``"chernoff"`` hold the level for every
+    sub-Gaussian noise (Chernoff's is smaller, recommended), ``"gaussian"`` only for
+    Gaussian noise."""
 
 
 class LearnerSettings(_Model):
@@ -473,18 +495,25 @@ class LearnerSettings(_Model):
     """Sub-Gaussian parameter of the per-step noise ``h * w`` in metres; default
     ``h * noise.subgaussian_sigma``."""
     change_detection: ChangeDetectionSettings | None = None
-    """Opt-in change detection (table ``[learner.change_detection]``); omitted: off."""
+    """Change detection (table ``[learner.change_detection]``); omitted: on in default mode
+    with the settings of :data:`scenarios.build.DEFAULT_CHANGE_DETECTION`, off in paper
+    mode."""
 
     @model_validator(mode="after")
     def _change_detection(self) -> LearnerSettings:
         cd = self.change_detection
-        if cd is not None:
+        if cd is not None and cd.enabled:
             if self.mode != "default":
                 raise FieldError("change_detection", "is implemented for mode = \"default\" "
                                  "only (its test uses the default estimator's statistics)")
             if cd.recent >= self.T0:
                 raise FieldError("change_detection.recent", f"must be below T0 = {self.T0}, "
                                  f"got {cd.recent}")
+            for r in cd.longer:
+                if not cd.recent < r < self.T0:
+                    raise FieldError("change_detection.longer", f"each length must lie "
+                                     f"between recent = {cd.recent} and T0 = {self.T0}, "
+                                     f"got {r}")
         return self
 
 
@@ -502,7 +531,24 @@ class ControllerWeights(_Model):
     trust: Real | None = Field(default=None, ge=0.0, le=MAX_WEIGHT)
     """Weight of the deviation from the linearization point (1/(rad/s)^2)."""
     slack: Real | None = Field(default=None, gt=0.0, le=MAX_SLACK_PENALTY)
-    """Exact L1 penalty of constraint slacks (1/m)."""
+    """Exact L1 penalty of the slacks of the risk-tightened constraints (1/m): the margin
+    gives way at this price."""
+    physical: Real | None = Field(default=None, gt=0.0, le=MAX_SLACK_PENALTY)
+    """Exact L1 penalty of the slacks of the physical (untightened) constraints (1/m); must
+    exceed ``slack``; omitted: 100 times it."""
+
+    @model_validator(mode="after")
+    def _physical_above_slack(self) -> ControllerWeights:
+        if self.physical is not None:
+            from drmpc.config import MPCConfig
+
+            slack = (self.slack if self.slack is not None
+                     else MPCConfig.__dataclass_fields__["slack_penalty"].default)
+            if not self.physical > slack:
+                raise FieldError("physical", f"must exceed the slack penalty {slack:g} (the "
+                                 f"margin gives way before the physical constraint), got "
+                                 f"{self.physical:g}")
+        return self
 
 
 class ControllerSettings(_Model):
@@ -519,8 +565,18 @@ class ControllerSettings(_Model):
     """Speed (m/s) of the reference towards the goal or along ``goal.path``."""
     dv_max: Real | None = Field(default=None, gt=0.0, le=MAX_RATE)
     """Largest change of a wheel speed from one period to the next (rad/s)."""
+    risk: Literal["split", "subgaussian", "gelbrich", "noise-quantile", "paper",
+                  "exact-w1"] | None = None
+    """Risk construction of the DR-MPC (``drmpc.MPCConfig.risk``; omitted: ``"split"``)."""
+    risk_share: Real | None = Field(default=None, gt=0.0, lt=1.0)
+    """Share of beta given to the model-error set, the rest to the noise
+    (``drmpc.MPCConfig.risk_share``; omitted: 0.5)."""
+    stage_margins: Literal["period", "propagated"] | None = None
+    """Margins of stages 2..N of the calibrated constructions
+    (``drmpc.MPCConfig.stage_margins``; omitted: ``"period"``)."""
     radius_growth: Literal["constant", "sqrt", "linear"] | None = None
-    """How the ambiguity radius grows over the horizon (see ``drmpc.MPCConfig``)."""
+    """How the ambiguity radius of the ``paper`` construction grows over the horizon (see
+    ``drmpc.MPCConfig``)."""
     backend: Literal["cvxpy", "clarabel"] | None = None
     """Solver path of the convex controllers (see ``drmpc.MPCConfig``)."""
     default: Text = Field(default="drmpc", max_length=MAX_NAME)

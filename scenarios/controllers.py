@@ -5,20 +5,29 @@ usually a :mod:`drmpc` controller) and a *feed* (:mod:`scenarios.feeds`: where i
 ``alpha`` and its ambiguity set come from, and whether the learner runs), both chosen here,
 once, when the controller is built.
 
-============== ========================== ================ ===============================
-name           policy                     feed             alpha; ambiguity set
-============== ========================== ================ ===============================
-nominal        ``drmpc.NominalMPC``       LearnedMeanFeed  learned; none
-nominal-smooth ``drmpc.NominalMPC``       FixedMeanFeed    (1, 0, 0); none; no learning
-sample-average ``drmpc.SampleAverageMPC`` LearnedSetFeed   learned; learned atoms, radius
-                                                           unused
-drmpc          ``drmpc.DRMPC``            LearnedSetFeed   learned; learned atoms and
-                                                           radius eps_hat
-oracle         ``drmpc.DRMPC``            OracleFeed       alpha* of the zone; atoms of the
-                                                           true noise, radius of the Lemma
-nonlinear      ``drmpc.NonlinearMPC``     LearnedMeanFeed  learned; none (IPOPT)
-open-loop      the paper's wheel plan     LearnedMeanFeed  learned (recorded only); none
-============== ========================== ================ ===============================
+================= ========================== ================ ============================
+name              policy                     feed             alpha; ambiguity set
+================= ========================== ================ ============================
+nominal           ``drmpc.NominalMPC``       LearnedMeanFeed  learned; none
+nominal-smooth    ``drmpc.NominalMPC``       FixedMeanFeed    (1, 0, 0); none; no learning
+sample-average    ``drmpc.SampleAverageMPC`` LearnedSetFeed   learned; learned atoms,
+                                                              radius unused
+drmpc             ``drmpc.DRMPC``            LearnedSetFeed   learned; the learner's set
+                                                              (residuals, eps_hat, sigma,
+                                                              parameter ellipsoid), the
+                                                              scenario's risk construction
+drmpc-<risk>      ``drmpc.DRMPC``            LearnedSetFeed   the same with the risk
+                                                              construction paper,
+                                                              exact-w1, split, subgaussian
+                                                              or gelbrich
+oracle            ``drmpc.DRMPC``            OracleFeed       alpha* of the zone; atoms of
+                                                              the true noise, the Lemma's
+                                                              radius, the noise's std
+oracle-quantile   ``drmpc.DRMPC``            OracleFeed       the same; margin z_{1-beta}
+                                                              times the true period std
+nonlinear         ``drmpc.NonlinearMPC``     LearnedMeanFeed  learned; none (IPOPT)
+open-loop         the paper's wheel plan     LearnedMeanFeed  learned (recorded only); none
+================= ========================== ================ ============================
 
 A new controller is one :class:`ControllerSpec` in :data:`CONTROLLERS`: a policy factory
 ``(scenario, seed) -> Policy`` (for a :mod:`drmpc` class, ``partial(mpc_policy, "Name")``;
@@ -33,6 +42,8 @@ from dataclasses import dataclass
 from functools import partial
 from typing import Any
 
+import numpy as np
+
 from scenarios.config import Scenario
 from scenarios.errors import CampaignError
 from scenarios.feeds import Feed, FixedMeanFeed, LearnedMeanFeed, LearnedSetFeed, OracleFeed
@@ -40,11 +51,30 @@ from scenarios.policies import MPCPolicy, OpenLoopPolicy, Policy
 
 __all__ = ["COMPARE_DEFAULT", "CONTROLLERS", "BuiltController", "ControllerSpec",
            "build_controller", "controller_names", "get_spec", "mpc_config", "mpc_policy",
-           "open_loop_policy"]
+           "open_loop_policy", "solution_extra"]
+
+
+def solution_extra(solution: Any) -> dict[str, Any]:
+    """Return what every MPC records per instant beyond the result's fields (``extra``).
+
+    ``constraint_level`` and ``stage1_level`` (:data:`drmpc.solution.CONSTRAINT_LEVELS`:
+    which level of the constraints the plan kept) and, where the risk construction splits
+    its margin, the stage-1 margins' model-error and noise parts ``tau_model``,
+    ``tau_noise`` (m, one per constraint).
+    """
+    out: dict[str, Any] = {"constraint_level": str(solution.constraint_level),
+                           "stage1_level": str(solution.stage1_level)}
+    parts = getattr(solution, "tightening_parts", {}) or {}
+    for name in ("model", "noise"):
+        part = parts.get(name)
+        if part is not None and np.ndim(part) == 2 and len(part):
+            out[f"tau_{name}"] = np.asarray(part[0], dtype=float)
+    return out
 
 
 def mpc_policy(class_name: str, scenario: Scenario, seed: int,
-               extra: Callable[[Any], Mapping[str, Any]] | None = None) -> MPCPolicy:
+               extra: Callable[[Any], Mapping[str, Any]] | None = solution_extra,
+               **overrides: Any) -> MPCPolicy:
     """Build the :mod:`drmpc` controller ``class_name`` for ``scenario``, tracking its reference.
 
     Parameters
@@ -55,7 +85,11 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
     seed : int
         Seed of the controller's own randomness (bootstrap of horizon atoms).
     extra : callable, optional
-        ``extra(solution) -> {name: value}`` recorded per instant (``MPCPolicy.extra``).
+        ``extra(solution) -> {name: value}`` recorded per instant (``MPCPolicy.extra``);
+        default :func:`solution_extra` (the constraint levels and the margin's parts).
+    **overrides
+        ``MPCConfig`` fields that replace the scenario's (e.g. ``risk="paper"`` for the
+        registered variants of the DR-MPC).
 
     Returns
     -------
@@ -71,8 +105,8 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
                                 steps_per_period=t.steps_per_period)
     obstacles = [drmpc.Obstacle(center=o.center, radius=o.radius) for o in scenario.obstacles]
     edges = [drmpc.HalfSpace(normal=e.normal, offset=e.offset) for e in scenario.road.edges]
-    controller = getattr(drmpc, class_name)(model, mpc_config(scenario, seed=int(seed)),
-                                            obstacles=obstacles, edges=edges)
+    cfg = mpc_config(scenario, seed=int(seed), **overrides)
+    controller = getattr(drmpc, class_name)(model, cfg, obstacles=obstacles, edges=edges)
     reference = ScenarioReference.for_scenario(scenario, controller.cfg.cruise_speed)
     return MPCPolicy(controller, reference, t.steps_per_period, extra=extra)
 
@@ -118,10 +152,33 @@ CONTROLLERS: dict[str, ControllerSpec] = {
                        FixedMeanFeed.for_scenario),
         ControllerSpec("sample-average", "sample-average CVaR MPC: learned atoms, radius 0",
                        partial(mpc_policy, "SampleAverageMPC"), LearnedSetFeed.for_scenario),
-        ControllerSpec("drmpc", "Wasserstein DR-CVaR MPC on the learned ambiguity set",
-                       partial(mpc_policy, "DRMPC"), LearnedSetFeed.for_scenario),
-        ControllerSpec("oracle", "DR-CVaR MPC fed alpha* of the current zone and atoms "
-                       "drawn from the true noise", partial(mpc_policy, "DRMPC"),
+        ControllerSpec("drmpc", "DR-MPC on the learned set, the scenario's risk construction "
+                       "(default split: model error in a W-infinity ball + period-noise "
+                       "quantile)", partial(mpc_policy, "DRMPC"), LearnedSetFeed.for_scenario),
+        ControllerSpec("drmpc-paper", "the paper's DR-MPC: W1 ball of radius m eps_hat + "
+                       "CVaR on the learned set", partial(mpc_policy, "DRMPC", risk="paper"),
+                       LearnedSetFeed.for_scenario),
+        ControllerSpec("drmpc-exact-w1", "the paper's W1 ball with the exact chance "
+                       "constraint (Chen-Kuhn-Wiesemann) instead of CVaR",
+                       partial(mpc_policy, "DRMPC", risk="exact-w1"),
+                       LearnedSetFeed.for_scenario),
+        ControllerSpec("drmpc-split", "DR-MPC, split construction: model error in a "
+                       "W-infinity ball + Gaussian period-noise quantile",
+                       partial(mpc_policy, "DRMPC", risk="split"), LearnedSetFeed.for_scenario),
+        ControllerSpec("drmpc-subgaussian", "DR-MPC, split construction with the sub-Gaussian "
+                       "tail (no Gaussian approximation)",
+                       partial(mpc_policy, "DRMPC", risk="subgaussian"),
+                       LearnedSetFeed.for_scenario),
+        ControllerSpec("drmpc-gelbrich", "DR-MPC, mean-covariance (Gelbrich) ambiguity: "
+                       "model-error mean set + Chebyshev factor",
+                       partial(mpc_policy, "DRMPC", risk="gelbrich"),
+                       LearnedSetFeed.for_scenario),
+        ControllerSpec("oracle", "DR-MPC fed alpha* of the current zone, atoms drawn from the "
+                       "true noise and its standard deviation (scenario's construction)",
+                       partial(mpc_policy, "DRMPC"), OracleFeed.for_scenario),
+        ControllerSpec("oracle-quantile", "perfect knowledge: alpha* and the (1 - beta) "
+                       "quantile of the true period noise (the margin calibration needs)",
+                       partial(mpc_policy, "DRMPC", risk="noise-quantile"),
                        OracleFeed.for_scenario),
         ControllerSpec("nonlinear", "nonlinear nominal MPC (CasADi + IPOPT) on the learned "
                        "mean model", partial(mpc_policy, "NonlinearMPC"),
@@ -180,8 +237,10 @@ def mpc_config(scenario: Scenario, **overrides: Any):
     }
     optional = {"w_track": w.track, "w_terminal": w.terminal, "w_effort": w.effort,
                 "w_smooth": w.smooth, "w_trust": w.trust, "slack_penalty": w.slack,
-                "cruise_speed": c.cruise_speed, "dv_max": c.dv_max,
-                "radius_growth": c.radius_growth, "backend": c.backend}
+                "physical_penalty": w.physical, "cruise_speed": c.cruise_speed,
+                "dv_max": c.dv_max, "risk": c.risk, "risk_share": c.risk_share,
+                "stage_margins": c.stage_margins, "radius_growth": c.radius_growth,
+                "backend": c.backend}
     kwargs.update({k: v for k, v in optional.items() if v is not None})
     kwargs.update(overrides)
     return MPCConfig(**kwargs)

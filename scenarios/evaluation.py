@@ -20,10 +20,11 @@ import numpy as np
 from scenarios import metrics as _m
 from scenarios.result import ClosedLoopResult, jsonable
 
-__all__ = ["BINDING_TOL", "METRICS", "alpha_error", "binding", "body_clearance",
-           "chance_constraint_metrics", "drive_metrics", "identity_metrics",
-           "learning_metrics", "min_clearance_t", "run_metrics", "safety_metrics",
-           "solver_metrics", "violations"]
+__all__ = ["BINDING_TOL", "METRICS", "alpha_error", "binding", "binding_kept", "body_clearance",
+           "chance_constraint_metrics", "constraint_level_metrics", "drive_metrics",
+           "gave_way", "identity_metrics", "learning_metrics", "margin_metrics",
+           "min_clearance_t", "run_metrics", "safety_metrics", "solver_metrics",
+           "stage1_levels", "violations"]
 
 BINDING_TOL = 1e-3
 """A constraint is binding when the planned stage-1 position is within 1 mm of it (m)."""
@@ -74,6 +75,41 @@ def binding(result: ClosedLoopResult) -> np.ndarray:
     imposed = violations(result)[1]
     ok = imposed & np.all(np.isfinite(p1), axis=1)[:, None]
     return ok & (lhs >= np.nan_to_num(result.stage1_offsets) - BINDING_TOL)
+
+
+def stage1_levels(result: ClosedLoopResult) -> np.ndarray:
+    """Return the level of the stage-1 constraints each solve kept, shape ``(J,)`` (str).
+
+    ``"tightened"``, ``"physical"``, ``"violated"``, ``"none"`` (a fallback) as recorded by
+    the controller (``MPCSolution.stage1_level``, ``result.extra["stage1_level"]``); ``""``
+    where nothing was solved or recorded (warm-up, open loop, a result without the record).
+    """
+    levels = result.extra.get("stage1_level")
+    if levels is None:
+        return np.full(result.n_solves, "", dtype="<U9")
+    return np.asarray(levels).astype(str)
+
+
+def binding_kept(result: ClosedLoopResult) -> np.ndarray:
+    """Where the plan rode a stage-1 constraint whose margin it kept: the calibration event.
+
+    ``|normal . plan_x[j, 1, :2] - offset| <= BINDING_TOL`` (the planned stage-1 position on
+    the tightened bound, within 1 mm on either side) and the stage-1 constraints kept at the
+    tightened level (:func:`stage1_levels`: no margin gave way at stage 1). At such an
+    instant the chance constraint ``P(normal . p > offset + tightening) <= beta`` was
+    imposed and binding. Bool, shape ``(J, C)``.
+    """
+    J = result.n_solves
+    p1 = result.plan_x[:, 1, :2] if result.plan_x.shape[1] > 1 else np.full((J, 2), np.nan)
+    lhs = np.einsum("jkc,jc->jk", np.nan_to_num(result.stage1_normals), np.nan_to_num(p1))
+    imposed = violations(result)[1] & np.all(np.isfinite(p1), axis=1)[:, None]
+    kept = (stage1_levels(result) == "tightened")[:, None]
+    return imposed & kept & (np.abs(lhs - np.nan_to_num(result.stage1_offsets)) <= BINDING_TOL)
+
+
+def gave_way(result: ClosedLoopResult) -> np.ndarray:
+    """Return where a stage-1 margin gave way (``"physical"`` or ``"violated"``), ``(J,)``."""
+    return np.isin(stage1_levels(result), ("physical", "violated"))
 
 
 def alpha_error(result: ClosedLoopResult) -> np.ndarray:
@@ -127,6 +163,60 @@ def chance_constraint_metrics(result: ClosedLoopResult) -> dict[str, Any]:
     }
 
 
+def constraint_level_metrics(result: ClosedLoopResult) -> dict[str, Any]:
+    """Which level of the constraints the solves kept, and what happened where a margin gave way.
+
+    ``constraint_level_counts`` and ``stage1_level_counts`` (the whole plan, stage 1 only:
+    :data:`drmpc.solution.CONSTRAINT_LEVELS` to counts), ``binding_kept_count`` and
+    ``binding_kept_violation_count`` (:func:`binding_kept`, pooled over constraints),
+    ``gave_way_count`` (instants whose stage-1 margin gave way) and
+    ``gave_way_violation_count`` (those followed by a violation of a stage-1 constraint).
+    """
+    def counts(key: str) -> dict[str, int]:
+        levels = np.asarray(result.extra.get(key, np.zeros(0, dtype=str))).astype(str)
+        names, n = np.unique(levels[levels != ""], return_counts=True)
+        return {str(a): int(b) for a, b in zip(names, n, strict=True)}
+
+    viol, _ = violations(result)
+    kept = binding_kept(result)
+    gw = gave_way(result)
+    return {
+        "constraint_level_counts": counts("constraint_level"),
+        "stage1_level_counts": counts("stage1_level"),
+        "binding_kept_count": int(kept.sum()),
+        "binding_kept_violation_count": int((kept & viol).sum()),
+        "gave_way_count": int(gw.sum()),
+        "gave_way_violation_count": int((gw & viol.any(axis=1)).sum()),
+    }
+
+
+def margin_metrics(result: ClosedLoopResult) -> dict[str, Any]:
+    """Statistics of the stage-1 margins (m): all imposed constraints, the binding ones.
+
+    ``stage1_margin_median`` over every imposed stage-1 constraint,
+    ``stage1_margin_binding_median`` and ``..._p95`` over those of :func:`binding_kept`, and
+    the medians of their model-error and noise parts (``stage1_margin_model_median``,
+    ``stage1_margin_noise_median``) where the controller recorded them
+    (``result.extra["tau_model"]``, ``["tau_noise"]``). None where there is nothing.
+    """
+    _, imposed = violations(result)
+    tau = result.stage1_tightening
+    kept = binding_kept(result)
+
+    def stat(values: np.ndarray, q: float) -> float | None:
+        values = values[np.isfinite(values)]
+        return float(np.quantile(values, q)) if values.size else None
+
+    out = {"stage1_margin_median": stat(tau[imposed], 0.5),
+           "stage1_margin_binding_median": stat(tau[kept], 0.5),
+           "stage1_margin_binding_p95": stat(tau[kept], 0.95)}
+    for part in ("model", "noise"):
+        arr = result.extra.get(f"tau_{part}")
+        ok = arr is not None and np.shape(arr) == tau.shape
+        out[f"stage1_margin_{part}_median"] = stat(np.asarray(arr)[kept], 0.5) if ok else None
+    return out
+
+
 def drive_metrics(result: ClosedLoopResult) -> dict[str, Any]:
     """Return the metrics of the drive.
 
@@ -174,7 +264,8 @@ def learning_metrics(result: ClosedLoopResult) -> dict[str, Any]:
 
 
 METRICS: tuple[MetricGroup, ...] = (identity_metrics, safety_metrics,
-                                    chance_constraint_metrics, drive_metrics, solver_metrics,
+                                    chance_constraint_metrics, constraint_level_metrics,
+                                    margin_metrics, drive_metrics, solver_metrics,
                                     learning_metrics)
 """The groups of ``metrics.json``, in the order of its keys."""
 
