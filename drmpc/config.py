@@ -58,7 +58,8 @@ class MPCConfig:
     physical_penalty : float
         Weight of the exact L1 penalty on the slacks ``s^p`` of the physical (untightened)
         constraints (1/m), larger than ``slack_penalty`` so that the margin gives way first;
-        ``None`` when built means ``100 * slack_penalty``.
+        ``None`` when built means ``10 * slack_penalty`` (1e5 by default: larger weights cost
+        Clarabel iterations, 12 at 1e6 and 15 at 1e7 against 10 on the benchmark).
     cruise_speed : float
         Speed (m/s) of the straight-line reference built when ``solve`` is given a goal.
     risk : str
@@ -142,7 +143,7 @@ class MPCConfig:
         for name in ("w_track", "w_terminal", "w_effort", "w_smooth", "w_heading", "w_trust"):
             real(getattr(self, name), name, low=0.0)
         real(self.slack_penalty, "slack_penalty", low=0.0, low_open=True)
-        physical = (100.0 * self.slack_penalty if self.physical_penalty is None
+        physical = (10.0 * self.slack_penalty if self.physical_penalty is None
                     else real(self.physical_penalty, "physical_penalty"))
         object.__setattr__(self, "physical_penalty", float(physical))
         if not self.physical_penalty > self.slack_penalty:

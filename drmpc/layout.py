@@ -2,10 +2,10 @@
 
 ``z = (x_1, ..., x_N, d_0, ..., d_{N-1}, s^t_1, ..., s^t_N, s^p_1, ..., s^p_N)``: the states
 of stages 1..N (``x_0`` is the measured state, not a variable), the inputs of periods
-0..N-1, and two slacks for each of the ``K`` constraints of each stage: ``s^t`` relaxes the
-tightened constraint ``a . p_j <= b - tau`` (the risk margin gives way first, penalty
-``MPCConfig.slack_penalty``) and ``s^p`` the physical one ``a . p_j <= b`` (penalty
-``MPCConfig.physical_penalty``, much larger); see ``docs/formulation.md`` section 7. Each
+0..N-1, and two slacks for each of the ``K`` constraints of each stage, which impose
+``a . p_j <= b - tau + s^t + s^p``: ``0 <= s^t <= tau`` gives the risk margin way first
+(penalty ``MPCConfig.slack_penalty``), ``s^p >= 0`` the physical bound ``a . p_j <= b``
+(penalty ``MPCConfig.physical_penalty``, much larger); see ``docs/formulation.md`` section 7. Each
 block is in time order, row-major. The cost (:mod:`drmpc.cost`), the direct Clarabel QP, the
 cvxpy problems and the IPOPT NLP all use this one ordering.
 """
@@ -93,9 +93,11 @@ class DecisionLayout:
         D : numpy.ndarray
             ``d_0..d_{N-1}``, shape ``(N, n_input)``.
         S_t : numpy.ndarray
-            Slacks of the tightened constraints (m), shape ``(N, K)``.
+            Slacks of the first level ``s^t`` (the margin given way, at most ``tau``) (m),
+            shape ``(N, K)``.
         S_p : numpy.ndarray
-            Slacks of the physical constraints (m), shape ``(N, K)``.
+            Slacks of the second level ``s^p`` (beyond the physical bound) (m), shape
+            ``(N, K)``.
         """
         z = np.asarray(z, dtype=float).reshape(-1)
         N, K = self.horizon, self.n_constraints

@@ -218,9 +218,9 @@ class ParametricModel:
                 As.append(Aj)
                 Bs.append(Bj)
                 Gs.append(Gj)
-            self._fn[key] = ca.Function(
-                "along", [x0, D, alpha],
-                [ca.hcat(xs), ca.hcat(As), ca.hcat(Bs), ca.hcat(Gs)])
+            # one output, (n, N + 1 + N n + N n_input + N p): converting one DM to numpy
+            # costs a quarter of converting four
+            self._fn[key] = ca.Function("along", [x0, D, alpha], [ca.hcat(xs + As + Bs + Gs)])
         return self._fn[key]
 
     # ------------------------------------------------------------------ numeric API
@@ -331,11 +331,13 @@ class ParametricModel:
             raise ShapeError(f"x0 must have shape ({n},), got {x0.shape}")
         a = self.check_alpha(alpha)
         N = d_nom.shape[0]
-        X, A, B, G = self._along(N, self.uses_closed_form(a))(x0, d_nom.T, a)
-        X = np.asarray(X).T  # (N+1, n)
-        A = np.asarray(A).reshape(n, N, n).transpose(1, 0, 2)
-        B = np.asarray(B).reshape(n, N, nu).transpose(1, 0, 2)
-        G = np.asarray(G).reshape(n, N, self.p).transpose(1, 0, 2)
+        out = self._along(N, self.uses_closed_form(a))(x0, d_nom.T, a).full()
+        p = self.p
+        i1, i2, i3 = N + 1, N + 1 + N * n, N + 1 + N * (n + nu)
+        X = out[:, :i1].T  # (N+1, n)
+        A = out[:, i1:i2].reshape(n, N, n).transpose(1, 0, 2)
+        B = out[:, i2:i3].reshape(n, N, nu).transpose(1, 0, 2)
+        G = out[:, i3:].reshape(n, N, p).transpose(1, 0, 2)
         c = (X[1:] - np.matmul(A, X[:-1, :, None])[..., 0]
              - np.matmul(B, d_nom[:, :, None])[..., 0])
         return Linearization(x_nom=X, d_nom=d_nom.copy(), A=A, B=B, c=c, G=G)

@@ -73,7 +73,7 @@ class MPCSolution:
     wall_time : float
         End-to-end time of ``solve`` (linearization, tightening, solve, extraction) (s).
     max_slack : float
-        Largest constraint slack (m); ``nan`` for a fallback.
+        Largest constraint slack of either level (m); ``nan`` for a fallback.
     fallback : str or None
         ``None``, ``"shift"`` or ``"brake"``.
     tightening : numpy.ndarray
@@ -105,10 +105,11 @@ class MPCSolution:
     stage1_level : str
         The same for the stage-1 constraints only (the ones the plant tests next).
     slack : numpy.ndarray
-        Slacks ``s^t`` of the tightened constraints (m), shape ``(N, K)`` (NaN for a
-        fallback).
+        Slacks ``s^t`` of the first level (how much of each margin gave way, at most
+        ``tightening``) (m), shape ``(N, K)`` (NaN for a fallback).
     slack_physical : numpy.ndarray
-        Slacks ``s^p`` of the physical constraints (m), shape ``(N, K)``.
+        Slacks ``s^p`` of the second level (how far beyond the physical bound) (m), shape
+        ``(N, K)``.
     tightening_parts : mapping of str to numpy.ndarray
         What ``tightening`` is made of, each ``(N, K)`` (m): ``"model"`` and ``"noise"`` for
         the split constructions of :mod:`drmpc.risk`; empty otherwise.

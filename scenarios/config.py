@@ -94,7 +94,7 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     smooth = 1e-2
     trust = 1e-2
     slack = 1e4                             # the margin gives way at this price
-    physical = 1e6                          # the physical constraint at this one
+    physical = 1e5                          # the physical constraint at this one
 
 A file that does not follow the schema raises :class:`~scenarios.errors.ScenarioError`
 whose message names the file, the field and what is wrong, one line per problem.
@@ -535,7 +535,7 @@ class ControllerWeights(_Model):
     gives way at this price."""
     physical: Real | None = Field(default=None, gt=0.0, le=MAX_SLACK_PENALTY)
     """Exact L1 penalty of the slacks of the physical (untightened) constraints (1/m); must
-    exceed ``slack``; omitted: 100 times it."""
+    exceed ``slack``; omitted: 10 times it."""
 
     @model_validator(mode="after")
     def _physical_above_slack(self) -> ControllerWeights:

@@ -111,21 +111,22 @@ class ClarabelQP:
                        if N > 1 else slice(0, 0))
         self._slc_B = t.add(np.concatenate(b_rows), np.concatenate(b_cols), 1.0)
         row = self.n_eq = L.n_x
-        # Stage constraints, two levels: G_jk . p_{j+1} - s^t_jk <= b_jk - tau_jk (tightened)
-        # and G_jk . p_{j+1} - s^p_jk <= b_jk (physical); then -s^t <= 0, -s^p <= 0.
+        # Stage constraints, two slack levels: G_jk . p_{j+1} - s^t_jk - s^p_jk <= b_jk - tau_jk
+        # with 0 <= s^t_jk <= tau_jk (the margin gives way first) and s^p_jk >= 0.
         if K:
-            g_rows = np.repeat(np.arange(N * K), 2)
+            g_rows = row + np.repeat(np.arange(N * K), 2)
             g_cols = np.concatenate(
                 [np.tile(L.x(j + 1) + self._pos, K) for j in range(N)])
             self._row_stage = row
-            self._slc_G = t.add(row + g_rows, g_cols, 1.0)
+            self._slc_G = t.add(g_rows, g_cols, 1.0)
             t.add(row + np.arange(N * K), L.slack0 + np.arange(N * K), -1.0)
-            row += N * K
-            self._slc_G_phys = t.add(row + g_rows, g_cols, 1.0)
             t.add(row + np.arange(N * K), L.physical0 + np.arange(N * K), -1.0)
             row += N * K
             t.add(row + np.arange(2 * N * K), L.slack0 + np.arange(2 * N * K), -1.0)
             row += 2 * N * K
+            self._row_slack_cap = row            # s^t <= tau
+            t.add(row + np.arange(N * K), L.slack0 + np.arange(N * K), 1.0)
+            row += N * K
         # Bounds: d <= v_max, -d <= -v_min.
         dcols = L.n_x + np.arange(nd)
         self._row_bounds = row
@@ -143,6 +144,17 @@ class ClarabelQP:
             row += nd
         self.m_rows = row
         self.A, self._A_vals, self._A_order = t.to_csc((self.m_rows, L.size))
+        # the entries that change from one solve to the next (Jacobians and normals), and
+        # where they sit in the CSC values: every solve updates only these (partial update)
+        changing = [np.arange(sl.start, sl.stop) for sl in (self._slc_A, self._slc_B)]
+        if K:
+            changing.append(np.arange(self._slc_G.start, self._slc_G.stop))
+        coo = np.concatenate(changing)
+        csc_of_coo = np.empty_like(self._A_order)
+        csc_of_coo[self._A_order] = np.arange(self._A_order.size)
+        order = np.argsort(csc_of_coo[coo])
+        self._changing_coo = coo[order]
+        self._changing_csc = csc_of_coo[coo][order].astype(np.uint64)
         self.cones = [clarabel.ZeroConeT(self.n_eq), clarabel.NonnegativeConeT(row - self.n_eq)]
         # Constant part of b.
         cfg = self.cfg
@@ -163,7 +175,7 @@ class ClarabelQP:
             vals[self._slc_A] = -lin.A[1:].reshape(-1)
         vals[self._slc_B] = -lin.B.reshape(-1)
         if K:
-            vals[self._slc_G] = vals[self._slc_G_phys] = data.normals.reshape(-1)
+            vals[self._slc_G] = data.normals.reshape(-1)
         b = self._b_const.copy()
         c = lin.c.copy()
         c[0] += lin.A[0] @ data.x0
@@ -171,14 +183,15 @@ class ClarabelQP:
         if K:
             r = self._row_stage
             b[r:r + N * K] = (data.offsets - data.tau).reshape(-1)
-            b[r + N * K:r + 2 * N * K] = data.offsets.reshape(-1)
+            r = self._row_slack_cap
+            b[r:r + N * K] = np.maximum(data.tau, 0.0).reshape(-1)
         r = self._row_rate
         b[r:r + nu] += data.d_prev
         b[r + nd:r + nd + nu] -= data.d_prev
         g = self.cost.targets(reference=data.reference, heading=data.heading,
                               d_prev=data.d_prev, d_nom=lin.d_nom)
         q, const = self.cost.clarabel_q(g)
-        self.solver.update(q=q, A=vals[self._A_order], b=b)
+        self.solver.update(q=q, A=(self._changing_csc, vals[self._changing_coo]), b=b)
         return const
 
     def reset(self) -> None:

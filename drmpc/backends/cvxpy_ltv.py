@@ -4,8 +4,8 @@ The reference backend: it states the problem in cvxpy's modelling language, whic
 Clarabel path (:mod:`drmpc.backends.clarabel_qp`) must reproduce, and it is the only backend
 of the general conic reformulation (:class:`CvxpyConicLTVProblem`). Decision variables:
 states ``X`` (N+1, n), inputs ``D`` (N, n_input) and the two levels of constraint slacks
-(:mod:`drmpc.layout`), ``slack`` (N, K) >= 0 of the tightened constraints and
-``slack_physical`` (N, K) >= 0 of the physical ones.
+(:mod:`drmpc.layout`): ``normals . p_j <= offsets - tau + slack + slack_physical`` with
+``0 <= slack <= tau`` (the margin gives way first) and ``slack_physical >= 0``.
 Parameters: the LTV model along the nominal plan, the stage constraints' normals and
 right-hand sides (tightening included) and the cost targets. The cost is
 :class:`drmpc.cost.MPCCost`; see ``docs/formulation.md`` for the problem in full.
@@ -80,12 +80,11 @@ class CvxpyLTVProblem:
         self.slack = cp.Variable((N, self.K), nonneg=True, name="slack") if self.K else None
         self.slack_physical = (cp.Variable((N, self.K), nonneg=True, name="slack_physical")
                                if self.K else None)
-        #: the tightened stage constraints (their duals are the multipliers of the exact
-        #: penalty of the first level)
+        #: the stage constraints (their duals are the multipliers of the exact penalties)
         self.state_constraints = self._state_constraints() if self.K else []
-        #: the physical stage constraints (second level)
-        self.physical_constraints = self._physical_constraints() if self.K else []
-        cons += self.state_constraints + self.physical_constraints
+        #: the caps ``slack <= tau`` of the first slack level
+        self.slack_caps = self._slack_caps() if self.K else []
+        cons += self.state_constraints + self.slack_caps
         self.problem = cp.Problem(cp.Minimize(self._cost()), cons)
         if not self.problem.is_dpp():
             raise NotDPPError(f"{type(self).__name__}: the cvxpy problem is not DPP")
@@ -116,13 +115,11 @@ class CvxpyLTVProblem:
         self.G = cp.Parameter((N * K, 2), name="G")  # rows jK..jK+K-1: normals of stage j+1
         self.rhs = cp.Parameter((N, K), name="rhs")
         return [self.G[j * K:(j + 1) * K] @ self.X[j + 1, self._pos]
-                <= self.rhs[j] + self.slack[j] for j in range(N)]
+                <= self.rhs[j] + self.slack[j] + self.slack_physical[j] for j in range(N)]
 
-    def _physical_constraints(self) -> list[cp.Constraint]:
-        N, K = self.cfg.horizon, self.K
-        self.offset = cp.Parameter((N, K), name="offset")  # untightened offsets
-        return [self.G[j * K:(j + 1) * K] @ self.X[j + 1, self._pos]
-                <= self.offset[j] + self.slack_physical[j] for j in range(N)]
+    def _slack_caps(self) -> list[cp.Constraint]:
+        self.tau = cp.Parameter((self.cfg.horizon, self.K), nonneg=True, name="tau")
+        return [self.slack <= self.tau]
 
     # ------------------------------------------------------------------ solving
     def _set_parameters(self, data: StepData) -> None:
@@ -137,7 +134,7 @@ class CvxpyLTVProblem:
         if self.K:
             self.G.value = data.normals.reshape(-1, 2)
             self.rhs.value = data.offsets - data.tau
-            self.offset.value = data.offsets
+            self.tau.value = np.maximum(data.tau, 0.0)
 
     def _calibrate(self) -> None:
         """Measure Clarabel's setup time once (a zero-iteration solve builds the solver).
@@ -243,7 +240,7 @@ class CvxpyConicLTVProblem(CvxpyLTVProblem):
         cons.append(s >= Z.reshape(N * K, S) + y_col @ np.ones((1, S)))
         eps_lam = cp.vec(cp.multiply(np.asarray(sa.eps)[:, None], lam), order="C")
         cons.append(cp.vec(t, order="C") + (eps_lam + cp.sum(s, axis=1) / S) / beta
-                    <= cp.vec(self.slack, order="C"))
+                    <= cp.vec(self.slack + self.slack_physical, order="C"))
         return cons
 
     def _set_parameters(self, data: StepData) -> None:

@@ -2,14 +2,12 @@
 
 Multiple shooting on the decision vector ``z`` of :mod:`drmpc.layout`: equality constraints
 ``x_{j+1} = F(x_j, d_j; alpha)`` (``x_0`` the measured state), rate limits as constraints,
-the input bounds and the slacks ``>= 0`` as variable bounds (``lbx``/``ubx``), obstacles as
-the exact disks and road edges as half-spaces, each at two levels (:mod:`drmpc.layout`): the
-tightened ``||p_j - c|| >= radius + body_radius + tau - s^t`` and ``a . p_j <= b - body_radius
-- tau + s^t`` (``tau`` a parameter of the NLP, zero for the nominal controller) and the
-physical ``||p_j - c|| >= radius + body_radius - s^p`` and ``a . p_j <= b - body_radius +
-s^p``. A controller without margins (``tightened=False``, the nominal nonlinear MPC) has the
-physical level only, with ``s^t`` fixed at 0: two copies of the same constraint would make
-the multipliers non-unique. The cost is :class:`drmpc.cost.MPCCost` without the
+the input bounds and the slacks as variable bounds (``lbx``/``ubx``), obstacles as the exact
+disks ``||p_j - c|| >= radius + body_radius + tau - s^t - s^p`` and road edges as half-spaces
+``a . p_j <= b - body_radius - tau + s^t + s^p``, with the two slack levels of
+:mod:`drmpc.layout`: ``0 <= s^t <= tau`` (the margin gives way first) and ``s^p >= 0``
+(``tau`` a parameter of the NLP and the bound of ``s^t``; zero for the nominal controller,
+which then has the physical level only). The cost is :class:`drmpc.cost.MPCCost` without the
 trust-region term. The period map ``F`` is the robot's exact closed form when
 ``sum(alpha) = 1`` and the composition of plant steps otherwise
 (:meth:`drmpc.model.ParametricModel.period_map_expr`).
@@ -73,18 +71,14 @@ class IpoptNLP:
         :data:`WARM_START_OPTIONS`).
     warm_start_duals : bool
         Whether to start from the previous solution's shifted multipliers (see above).
-    tightened : bool
-        Whether the NLP has the tightened level (with ``tau`` from the data); ``False``: the
-        physical level only.
     """
 
     def __init__(self, model: ParametricModel, cfg: MPCConfig, cost: MPCCost,
                  obstacles: Sequence[Obstacle], edges: Sequence[HalfSpace],
                  closed_form: bool | None = None,
                  ipopt_options: Mapping[str, object] | None = None,
-                 warm_start_duals: bool = True, tightened: bool = False) -> None:
+                 warm_start_duals: bool = True) -> None:
         self.model, self.cfg, self.cost = model, cfg, cost
-        self.tightened = bool(tightened)
         self.closed_form = closed_form
         self.ipopt_options = {"print_level": 0, "sb": "yes", "max_iter": cfg.max_iter,
                               "tol": 1e-6, "acceptable_tol": 1e-4, **(ipopt_options or {})}
@@ -97,17 +91,13 @@ class IpoptNLP:
         lbx, ubx = np.full(L.size, -inf), np.full(L.size, inf)
         lbx[L.n_x:L.slack0], ubx[L.n_x:L.slack0] = cfg.v_min, cfg.v_max
         lbx[L.slack0:] = 0.0
-        if not self.tightened:
-            ubx[L.slack0:L.physical0] = 0.0
         self._lbx, self._ubx = lbx, ubx
         N, nd = L.horizon, L.n_d
         n_o = len(self.obstacles)
         radii = np.array([o.radius + cfg.body_radius for o in self.obstacles])
         offsets = np.array([e.offset - cfg.body_radius for e in self.edges])
-        levels = 2 if self.tightened else 1
-        self._levels = levels
-        lbg_stage = np.tile(np.concatenate([radii, np.full(len(self.edges), -inf)]), levels)
-        ubg_stage = np.tile(np.concatenate([np.full(n_o, inf), offsets]), levels)
+        lbg_stage = np.concatenate([radii, np.full(len(self.edges), -inf)])
+        ubg_stage = np.concatenate([np.full(n_o, inf), offsets])
         self._lbg = np.concatenate([np.zeros(L.n_x), np.full(nd, -cfg.dv_max),
                                     np.tile(lbg_stage, N)])
         self._ubg = np.concatenate([np.zeros(L.n_x), np.full(nd, cfg.dv_max),
@@ -138,11 +128,9 @@ class IpoptNLP:
             dist = [ca.sqrt(ca.sumsqr(p - ca.DM(o.center)) + 1e-12) for o in self.obstacles]
             side = [ca.dot(ca.DM(e.normal), p) for e in self.edges]
             t_j = tau[j * K:(j + 1) * K]
-            if self.tightened:
-                stage += [dist[m] + St[j][m] - t_j[m] for m in range(n_o)]
-                stage += [side[m] - St[j][n_o + m] + t_j[n_o + m] for m in range(len(side))]
-            stage += [dist[m] + Sp[j][m] for m in range(n_o)]
-            stage += [side[m] - Sp[j][n_o + m] for m in range(len(side))]
+            stage += [dist[m] + St[j][m] + Sp[j][m] - t_j[m] for m in range(n_o)]
+            stage += [side[m] - St[j][n_o + m] - Sp[j][n_o + m] + t_j[n_o + m]
+                      for m in range(len(side))]
         nlp = {"x": z, "p": ca.vertcat(x0, alpha, d_prev, g, tau),
                "f": self.cost.casadi(z, g),
                "g": ca.vertcat(*dyn, *rates, *stage)}
@@ -179,8 +167,7 @@ class IpoptNLP:
         K = L.n_constraints
         return (shift(lam_x, ((L.n_x, L.n), (L.n_d, L.n_input), (L.n_level, K),
                               (L.n_level, K))),
-                shift(lam_g, ((L.n_x, L.n), (L.n_d, L.n_input),
-                              (self._levels * L.n_level, self._levels * K))))
+                shift(lam_g, ((L.n_x, L.n), (L.n_d, L.n_input), (L.n_level, K))))
 
     def _call(self, closed: bool, duals: tuple[np.ndarray, np.ndarray] | None,
               args: dict) -> tuple[dict | None, str, int, float]:
@@ -219,10 +206,13 @@ class IpoptNLP:
                   else self.closed_form)
         g = self.cost.targets(reference=data.reference, heading=data.heading,
                               d_prev=data.d_prev, d_nom=data.lin.d_nom)
+        L = self.layout
+        ubx = self._ubx.copy()
+        ubx[L.slack0:L.physical0] = np.maximum(np.ravel(data.tau), 0.0)   # s^t <= tau
         args = {"x0": self.initial_guess(data),
                 "p": np.concatenate([data.x0, data.alpha, data.d_prev, g,
                                      np.ravel(data.tau)]),
-                "lbx": self._lbx, "ubx": self._ubx, "lbg": self._lbg, "ubg": self._ubg}
+                "lbx": self._lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg}
         duals = (self._shifted_duals() if self.warm_start_duals and self._duals is not None
                  else None)
         self._duals = None

@@ -264,14 +264,14 @@ class BaseMPC:
         cfg = self.cfg
         shape = data.offsets.shape
         if raw.ok:
-            max_slack = float(raw.slack.max()) if raw.slack.size else 0.0
+            slack_t = np.array(raw.slack)
+            slack_p = (np.zeros(shape) if raw.slack_physical is None
+                       else np.array(raw.slack_physical))
+            max_slack = float(max(slack_t.max(), slack_p.max())) if slack_t.size else 0.0
             status = "soft" if max_slack > cfg.slack_tol else raw.status
             plan_x, plan_d = raw.X, raw.D
             fallback, message, cost = None, "", raw.cost
             self._n_shifts = 0
-            slack_t = np.array(raw.slack)
-            slack_p = (np.zeros(shape) if raw.slack_physical is None
-                       else np.array(raw.slack_physical))
             level = constraint_level(slack_t, slack_p, cfg.slack_tol)
             level1 = constraint_level(slack_t[:1], slack_p[:1], cfg.slack_tol)
         else:

@@ -135,3 +135,52 @@ def test_unicycle_violation_probabilities_order_nominal_sample_average_dr(seed_o
     assert means["SampleAverageMPC"] < means["NominalMPC"] / 5
     assert means["DRMPC"] < means["SampleAverageMPC"]
     assert means["DRMPC"] > 0.0  # it still uses its risk budget
+
+
+def _closed_loop_split(ctrl, robot, x, seed, pos_sd):
+    """As :func:`_closed_loop` with the true noise scale given to the set (``sigma``)."""
+    rng = np.random.default_rng(seed)
+    d = np.zeros(2)
+    alpha = np.ones(ctrl.model.p) / ctrl.model.p
+    p, kept = [], []
+    for k in range(STEPS):
+        amb = SimpleAmbiguity(H * SIGMA * rng.standard_normal((T, robot.n)), 1e-4,
+                              sigma=H * SIGMA)
+        N = ctrl.cfg.horizon
+        path = np.column_stack([x[0] + 0.05 * np.arange(N + 1), np.full(N + 1, 1.5)])
+        sol = ctrl.solve(x, alpha, amb, path, d)
+        d = sol.d
+        a, b = sol.stage1_normals[0], sol.stage1_offsets[0] + sol.tightening[0, 0]
+        mean = ctrl.model.period_map(x, d, alpha)[:2]
+        for w in H * SIGMA * rng.standard_normal((Q, robot.n)):
+            x = robot.step(x, d, (0.0, 0.0), PYMATH) + w
+        if k >= WARMUP:
+            p.append(norm.sf((b - a @ mean) / pos_sd))
+            gap = sol.stage1_offsets[0] - a @ sol.plan_x[1, :2]
+            kept.append(abs(gap) <= 1e-6 and sol.stage1_level == "tightened")
+    return np.array(p), np.array(kept)
+
+
+@pytest.mark.parametrize("risk, expected", [
+    ("split", BETA / 2), ("noise-quantile", BETA),
+    ("subgaussian", float(norm.sf(np.sqrt(2 * np.log(2 / BETA))))),
+    ("gelbrich", float(norm.sf(np.sqrt((1 - BETA / 2) / (BETA / 2)))))])
+def test_double_integrator_violation_probability_when_binding_is_the_constructions_level(
+        risk, expected):
+    """Linear model, Gaussian noise of known scale, weights known (no parameter set): the
+    period noise along the normal is exactly Gaussian with the standard deviation of
+    ``drmpc.risk.noise`` (the interpolation is exact for a double integrator), the plan's
+    stage-1 mean is exact, so at every binding instant the violation probability is exactly
+    the construction's: ``beta / 2`` for ``split`` (``z_{1-beta/2}``, the other half of beta
+    is the model error's), ``beta`` for ``noise-quantile``, the Gaussian tail beyond the
+    sub-Gaussian and Chebyshev factors for the two distribution-free ones. Not statistical:
+    the noise only decides at which instants the edge binds."""
+    robot = DoubleIntegrator(h=H)
+    model = ParametricModel(robot, ((0.0, 0.0),), steps_per_period=Q)
+    s = SIGMA * H * np.sqrt(np.sum(1 + (H * (Q - 1 - np.arange(Q))) ** 2))
+    cfg = MPCConfig(horizon=10, beta=BETA, w_heading=0.0, risk=risk)
+    ctrl = DRMPC(model, cfg, [], [HalfSpace((0, 1), 1.2)])
+    p, kept = _closed_loop_split(ctrl, robot, np.array([0.0, 0.9, 1.0, 0.0]), 5, s)
+    assert kept.sum() >= 10
+    # (the plan sits on the bound to the solver's 1e-6 m: 3e-4 standard deviations)
+    assert np.allclose(p[kept], expected, rtol=2e-3)

@@ -188,8 +188,7 @@ def _hard_problem(ctrl, data, level="tightened"):
         fixed.append(backend.slack == 0)
     hard = cp.Problem(backend.problem.objective, backend.problem.constraints + fixed)
     hard.solve(solver=cp.CLARABEL)
-    cons = backend.state_constraints if level == "tightened" else backend.physical_constraints
-    return hard, cons
+    return hard, backend.state_constraints
 
 
 @pytest.mark.parametrize("risk", ["split", "paper"])
@@ -244,10 +243,12 @@ def test_the_margin_gives_way_before_the_physical_constraint(model, backend):
     assert tight.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE)
     phys, phys_cons = _hard_problem(ctrl, data, "physical")
     assert phys.status == cp.OPTIMAL
+    # the premise of the second level: the multipliers of the stage constraints with the
+    # physical slacks fixed at zero (s^t at its cap tau: P1 plus the cap's multiplier)
     duals = np.concatenate([np.atleast_1d(c.dual_value) for c in phys_cons])
-    assert duals.max() < cfg.physical_penalty
+    assert cfg.slack_penalty < duals.max() < cfg.physical_penalty
     raw = ctrl._backend.solve(data)
-    assert raw.ok and raw.slack.max() > 1e-3
+    assert raw.ok and 1e-3 < raw.slack.max() <= 0.8 + 1e-7   # the margin gave way, capped
     assert raw.slack_physical.max() <= 1e-7
     assert raw.cost == pytest.approx(phys.value, rel=1e-6)
     # the physical bound holds along the whole plan: y <= 0.3 (edge 0.5 minus the body)
