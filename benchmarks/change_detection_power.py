@@ -49,8 +49,10 @@ VARIANTS = {
     "r50+100+200 chernoff": ChangeDetection(longer=(100, 200), bound="chernoff"),
     "r50+100+150+200+250 chernoff": ChangeDetection(longer=(100, 150, 200, 250),
                                                     bound="chernoff"),
-    "r10+50+150 chernoff every 10 (scenario default)": ChangeDetection(
+    "r10+50+150 chernoff every 10": ChangeDetection(
         recent=10, every=10, longer=(50, 150), bound="chernoff"),
+    "r10+50+150 chernoff every 50 (scenario default)": ChangeDetection(
+        recent=10, every=50, longer=(50, 150), bound="chernoff"),
     "r50 gaussian": ChangeDetection(bound="gaussian"),
     "r50+100+150+200+250 gaussian": ChangeDetection(longer=(100, 150, 200, 250),
                                                     bound="gaussian"),

@@ -83,6 +83,7 @@ class MPCCost:
                  position_components: tuple[int, ...], heading_component: int | None,
                  trust: bool = True, physical_penalty: float | None = None) -> None:
         self.layout = L = layout
+        self._args = (cfg, position_components, heading_component, trust, physical_penalty)
         N, nu = L.horizon, L.n_input
         self.position_components = tuple(position_components)
         n_pos = len(self.position_components)
@@ -129,10 +130,16 @@ class MPCCost:
             shape=(n_rows, L.size))
         self.c = np.zeros(L.size)
         self.c[L.slack0:L.physical0] = cfg.slack_penalty
-        self.c[L.physical0:] = (cfg.physical_penalty if physical_penalty is None
-                                else physical_penalty)
+        if L.levels == 2:
+            self.c[L.physical0:] = (cfg.physical_penalty if physical_penalty is None
+                                    else physical_penalty)
         self._GT = self.G.T.tocsr()
         self._scale = {t.name: np.sqrt(t.weight) for t in self.terms}
+
+    def with_layout(self, layout: DecisionLayout) -> MPCCost:
+        """Return the same cost on another layout (e.g. with one slack level)."""
+        cfg, pos, head, trust, phys = self._args
+        return MPCCost(cfg, layout, pos, head, trust=trust, physical_penalty=phys)
 
     # ------------------------------------------------------------------ data
     def targets(self, *, reference: np.ndarray, heading: np.ndarray | None,

@@ -32,13 +32,20 @@ class DecisionLayout:
     n_input : int
         Input dimension.
     n_constraints : int
-        ``K`` half-space constraints per stage (each has two slacks).
+        ``K`` half-space constraints per stage.
+    levels : int
+        Slack levels per constraint: 2 (``s^t`` and ``s^p``, the default) or 1 (``s^t`` only,
+        uncapped: ``a . p_j <= b - tau + s^t``, the margin and the physical bound giving way
+        together; the direct Clarabel path solves this smaller problem first and the
+        two-level one only when a margin gives way, see
+        :class:`drmpc.backends.ClarabelQP`).
     """
 
     horizon: int
     n: int
     n_input: int
     n_constraints: int
+    levels: int = 2
 
     @property
     def n_x(self) -> int:
@@ -57,8 +64,8 @@ class DecisionLayout:
 
     @property
     def n_slack(self) -> int:
-        """Number of slacks ``2 N K`` (tightening level, then physical level)."""
-        return 2 * self.n_level
+        """Number of slacks ``levels N K`` (tightening level, then physical level)."""
+        return self.levels * self.n_level
 
     @property
     def size(self) -> int:
@@ -80,7 +87,7 @@ class DecisionLayout:
 
     @property
     def physical0(self) -> int:
-        """Index of the first slack of the physical level ``s^p``."""
+        """Index of the first slack of the physical level ``s^p`` (``size`` with one level)."""
         return self.slack0 + self.n_level
 
     def split(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -97,14 +104,15 @@ class DecisionLayout:
             shape ``(N, K)``.
         S_p : numpy.ndarray
             Slacks of the second level ``s^p`` (beyond the physical bound) (m), shape
-            ``(N, K)``.
+            ``(N, K)``; zeros for a one-level layout.
         """
         z = np.asarray(z, dtype=float).reshape(-1)
         N, K = self.horizon, self.n_constraints
+        S_p = (z[self.physical0:].reshape(N, K) if self.levels == 2
+               else np.zeros((N, K)))
         return (z[:self.n_x].reshape(N, self.n),
                 z[self.n_x:self.slack0].reshape(N, self.n_input),
-                z[self.slack0:self.physical0].reshape(N, K),
-                z[self.physical0:].reshape(N, K))
+                z[self.slack0:self.physical0].reshape(N, K), S_p)
 
     def stack(self, X: np.ndarray, D: np.ndarray, S_t: np.ndarray | None = None,
               S_p: np.ndarray | None = None) -> np.ndarray:
@@ -125,6 +133,7 @@ class DecisionLayout:
             ``z``, shape ``(size,)``.
         """
         zeros = np.zeros(self.n_level)
-        return np.concatenate([np.ravel(X), np.ravel(D),
-                               zeros if S_t is None else np.ravel(S_t),
-                               zeros if S_p is None else np.ravel(S_p)])
+        parts = [np.ravel(X), np.ravel(D), zeros if S_t is None else np.ravel(S_t)]
+        if self.levels == 2:
+            parts.append(zeros if S_p is None else np.ravel(S_p))
+        return np.concatenate(parts)

@@ -65,7 +65,8 @@ class ChangeDetection:
     locate : bool
         On detection, ``True`` keeps the transitions after the least-squares change point
         (the split of the whole window that maximizes the same statistic,
-        :func:`locate_change`, each side at least ``every`` samples); ``False`` keeps exactly
+        :func:`locate_change`, each side at least ``min(every, recent)`` samples, :attr:`min_side`);
+        ``False`` keeps exactly
         the last r transitions, r the length whose statistic exceeded its threshold most.
     longer : tuple of int
         Further lengths of the recent part tested at each test (each > ``recent``); a longer
@@ -109,6 +110,17 @@ class ChangeDetection:
         if not isinstance(self.bound, str) or self.bound not in ("hkz", "chernoff", "gaussian"):
             raise ConfigurationError(f"ChangeDetection.bound must be 'hkz', 'chernoff' or "
                                      f"'gaussian', got {self.bound!r}")
+
+    @property
+    def min_side(self) -> int:
+        """Fewest samples the located change point leaves on each side, ``min(every, recent)``.
+
+        A test sees a change once the recent part holds enough of the new regime: at most
+        ``recent`` samples are needed for the shortest length to fire, and a cut that kept at
+        least ``every`` samples would keep old-regime ones when the tests are sparse
+        (``every`` = the MPC period, 50).
+        """
+        return min(self.interval, self.recent)
 
     @property
     def interval(self) -> int:
@@ -288,7 +300,7 @@ def locate_change(terms: np.ndarray, q: int, min_size: int) -> int:
 
 
 class ChowDetector:
-    """Rolling sums of the most recent per-sample terms and the test on them.
+    """Sums of the most recent per-sample terms (a ring of prefix sums) and the test on them.
 
     Parameters
     ----------
@@ -322,50 +334,52 @@ class ChowDetector:
         self.reset()
 
     def reset(self, terms: list[tuple[float, ...]] | None = None) -> None:
-        """Forget everything, or restart from the given terms (oldest first)."""
-        self._ring: list[tuple[float, ...] | None] = [None] * self.r
-        self._pos = 0
+        """Forget everything, or restart from the given terms (oldest first).
+
+        The detector keeps a ring of ``longest + 1`` prefix sums ``P_k = sum_{i<k} t_i``
+        (relative to a base that is moved every ``longest`` pushes, so that they stay of the
+        size of a ``longest``-sum): the sum of the last r terms is ``P_k - P_{k-r}``, so a
+        push costs ``n_sums`` additions whatever the number of lengths.
+        """
+        R = self.r
+        self._prefix: list[list[float]] = [[0.0] * self.n_sums for _ in range(R + 1)]
+        self._pos = 0                                  # ring index of the current prefix
         self._count = 0
-        self._sums = [[0.0] * self.n_sums for _ in self.lengths]
         self._since = 0
         self._pushes = 0
-        for t in (terms or [])[-self.r:]:
-            self._ring[self._pos] = t
-            self._pos = (self._pos + 1) % self.r
+        kept = (terms or [])[-R:]
+        cur = [0.0] * self.n_sums
+        for t in kept:
+            cur = [c + x for c, x in zip(cur, t[: self.n_sums], strict=True)]
+            self._pos = (self._pos + 1) % (R + 1)
+            self._prefix[self._pos] = cur
             self._count += 1
-        self._resum()
 
-    def _latest(self, r: int) -> list[tuple[float, ...]]:
-        """Return the last ``min(r, count)`` terms (any order)."""
-        k = min(r, self._count)
-        return [self._ring[(self._pos - 1 - i) % self.r] for i in range(k)]  # type: ignore
+    def _sum_last(self, r: int) -> list[float]:
+        """Sum of the last ``r`` terms (``r <= count``)."""
+        cur = self._prefix[self._pos]
+        old = self._prefix[(self._pos - r) % (self.r + 1)]
+        return [c - o for c, o in zip(cur, old, strict=True)]
 
-    def _resum(self) -> None:
-        for s, r in zip(self._sums, self.lengths, strict=True):
-            held = self._latest(r)
-            for j in range(self.n_sums):
-                s[j] = math.fsum(t[j] for t in held)
+    def _rebase(self) -> None:
+        """Subtract the oldest prefix still needed from every stored one (precision)."""
+        R = self.r
+        base = self._prefix[(self._pos - min(self._count, R)) % (R + 1)]
+        self._prefix = [[v - b for v, b in zip(p, base, strict=True)] for p in self._prefix]
         self._pushes = 0
 
     def push(self, terms: tuple[float, ...]) -> bool:
         """Add one sample's terms; return whether a test is due now."""
-        ring, pos, R, count = self._ring, self._pos, self.r, self._count
-        ns = self.n_sums
-        for s, r in zip(self._sums, self.lengths, strict=True):
-            if count >= r:
-                old = ring[(pos - r) % R]
-                for j in range(ns):
-                    s[j] += terms[j] - old[j]  # type: ignore[index]
-            else:
-                for j in range(ns):
-                    s[j] += terms[j]
-        ring[pos] = terms
-        self._pos = pos + 1 if pos + 1 < R else 0
-        if count < R:
-            self._count = count + 1
+        R = self.r
+        cur = self._prefix[self._pos]
+        pos = self._pos + 1 if self._pos < R else 0
+        self._prefix[pos] = [c + x for c, x in zip(cur, terms, strict=False)]
+        self._pos = pos
+        if self._count < R:
+            self._count += 1
         self._pushes += 1
         if self._pushes >= R:
-            self._resum()
+            self._rebase()
         self._since += 1
         if self._since >= self.interval:
             self._since = 0
@@ -382,10 +396,10 @@ class ChowDetector:
         ratio = -math.inf
         fired = None
         tested = False
-        for s, r in zip(self._sums, self.lengths, strict=True):
+        for r in self.lengths:
             if T <= r or self._count < r:
                 continue
-            stat = chow_statistic(whole, s, self.q)
+            stat = chow_statistic(whole, self._sum_last(r), self.q)
             if stat is None:
                 continue
             tested = True

@@ -16,7 +16,7 @@ from learning.errors import ConfigurationError, LearningError, NonFiniteError, S
 from learning.estimators import DefaultEstimator, Estimate, PaperEstimator, Solution
 from learning.parameter_confidence import ParameterConfidence
 from learning.predictors import PredictorSet
-from learning.radius import data_driven_radius, eps_lemma
+from learning.radius import data_driven_radius, ellipsoid_2x2, eps_lemma
 from learning.window import MAX_WINDOW_BYTES, RollingWindow
 from robots.validation import integer, probability, real, real_array
 
@@ -317,7 +317,7 @@ class PLearner:
         cfg = cd.config
         if cfg.locate:
             terms = np.array(win.terms())[:, : self._est.n_stat]
-            s = locate_change(terms, self.p - 1, cd.interval)
+            s = locate_change(terms, self.p - 1, cfg.min_side)
             keep = T - s
         else:
             keep = cd.fired_length
@@ -441,6 +441,17 @@ class PLearner:
         if T == 0 or not sol.identifiable:
             return ParameterConfidence(sol.alpha, basis, np.zeros((q, q)), math.inf, delta, T,
                                        identifiable=False, sigma=self.sigma)
+        if q == 2:   # the unicycle: closed form in plain floats (the per-period hot path)
+            M, _ = self._est.matrices(self._window.sums(), T)  # type: ignore[union-attr]
+            e = ellipsoid_2x2(float(M[0, 0]), float(M[0, 1]), float(M[1, 1]), self.sigma,
+                              self.lam, delta)
+            if e is not None:
+                pc = ParameterConfidence(sol.alpha, basis, e[0], e[2], delta, T,
+                                         sigma=self.sigma)
+                inverse = e[1]
+                inverse.setflags(write=False)
+                pc.__dict__["shape_inverse"] = inverse      # the cached property, known here
+                return pc
         shape, radius = self._est.ellipsoid(  # type: ignore[union-attr]
             self._window.sums(), T, delta)
         return ParameterConfidence(sol.alpha, basis, shape, radius, delta, T,

@@ -369,6 +369,36 @@ def _gamma_selfnormalized_2x2(a: float, b: float, c: float, sigma: float, lam: f
     return scale * sigma * math.sqrt(2.0 * (0.5 * logdet + math.log(1.0 / delta)))
 
 
+def ellipsoid_2x2(a: float, b: float, c: float, sigma: float, lam: float, delta: float
+                  ) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """Shape ``W = M (M + lam I)^{-1} M``, its inverse and the radius, for ``M`` 2 x 2.
+
+    The closed form of :func:`selfnormalized_shape_inverse` and :func:`selfnormalized_radius`
+    for ``M = [[a, b], [b, c]]`` (the unicycle's p = 3 predictors): ``W^{-1} = M^{-1} + lam
+    M^{-2}`` and ``det(I + M / lam) = (det + lam (a + c) + lam^2) / lam^2``, in plain floats;
+    the same singularity rule as :func:`_gamma_selfnormalized_2x2`. Tested against the
+    general path.
+
+    Returns
+    -------
+    tuple or None
+        ``(W, W^{-1}, r)`` (2 x 2 arrays and the radius), None when M is singular.
+    """
+    lmax = 0.5 * (a + c) + math.sqrt(0.25 * (a - c) * (a - c) + b * b)
+    det = a * c - b * b
+    if not lmax > 0.0 or det / lmax <= 1e-12 * lmax:
+        return None
+    i11, i12, i22 = c / det, -b / det, a / det                  # M^{-1}
+    w11 = i11 + lam * (i11 * i11 + i12 * i12)                   # M^{-1} + lam M^{-2}
+    w12 = i12 + lam * (i11 * i12 + i12 * i22)
+    w22 = i22 + lam * (i12 * i12 + i22 * i22)
+    wdet = w11 * w22 - w12 * w12
+    inv = np.array([[w11, w12], [w12, w22]])
+    shape = np.array([[w22, -w12], [-w12, w11]]) / wdet
+    logdet = math.log(det / (lam * lam) + (a + c) / lam + 1.0)
+    return shape, inv, sigma * math.sqrt(2.0 * (0.5 * logdet + math.log(1.0 / delta)))
+
+
 def gamma_selfnormalized(M: np.ndarray, sigma: float, lam: float, delta: float,
                          eig: tuple[np.ndarray, np.ndarray] | None = None) -> float:
     """Bound on ``||alpha - alpha*||_inf`` for the sum-to-one least-squares estimator.

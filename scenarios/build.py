@@ -18,12 +18,14 @@ __all__ = ["DEFAULT_CHANGE_DETECTION", "build_learner", "build_noise", "build_pl
            "build_zone_map", "change_detection", "check_buildable", "learner_sigma", "plant_rng",
            "zone_index"]
 
-DEFAULT_CHANGE_DETECTION = {"recent": 10, "every": 10, "longer": (50, 150), "bound": "chernoff",
+DEFAULT_CHANGE_DETECTION = {"recent": 10, "every": 50, "longer": (50, 150), "bound": "chernoff",
                             "level": 1e-3, "locate": True}
 """Change detection of a default-mode learner whose scenario has no
 ``[learner.change_detection]`` table (``learning.ChangeDetection`` fields; lengths not below
-T0 are left out). The recent lengths 10, 50 and 150 see a large jump within a few
-transitions and a small one within about 100 (``docs/learning.md``, "Change detection")."""
+T0 are left out; ``every`` is the MPC period's plant steps, at most 50, so that a test runs
+right before each set is read). The recent lengths 10, 50 and 150 see a large jump within a
+few transitions and a small one within about 150 (``docs/learning.md``, "Change
+detection")."""
 
 _PLANT_STREAM = 0
 _ORACLE_STREAM = 1
@@ -104,7 +106,8 @@ def change_detection(scenario: Scenario):
     if ls.mode != "default" or DEFAULT_CHANGE_DETECTION["recent"] >= ls.T0:
         return None
     longer = tuple(r for r in DEFAULT_CHANGE_DETECTION["longer"] if r < ls.T0)
-    return ChangeDetection(**{**DEFAULT_CHANGE_DETECTION, "longer": longer})
+    every = max(1, min(scenario.timing.steps_per_period, DEFAULT_CHANGE_DETECTION["every"]))
+    return ChangeDetection(**{**DEFAULT_CHANGE_DETECTION, "longer": longer, "every": every})
 
 
 def check_buildable(scenario: Scenario, controllers: Iterable[str] = ()) -> None:

@@ -450,7 +450,7 @@ class ChangeDetectionSettings(_Model):
     the window"; on detection the window is cut at the located change (``docs/learning.md``).
     Without the table, a default-mode learner detects changes with the settings of
     :data:`scenarios.build.DEFAULT_CHANGE_DETECTION` (recent 10, longer 50 and 150, Chernoff
-    bound, every 10 transitions); ``enabled = false`` turns detection off. A table that is
+    bound, a test once per MPC period); ``enabled = false`` turns detection off. A table that is
     given takes its fields from here (the defaults below are those of
     ``learning.ChangeDetection()``).
     """

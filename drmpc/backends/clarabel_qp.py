@@ -61,13 +61,64 @@ class _Triplets:
 class ClarabelQP:
     """Direct Clarabel path for the nominal, sample-average and closed-form DR problems.
 
+    Two problems are assembled: the two-level one of :mod:`drmpc.layout` and, when
+    ``cost.layout`` has two levels, the same problem with one uncapped slack level
+    (``a . p_j <= b - tau + s^t``, ``s^t >= 0``), about 30 % cheaper for Clarabel. Each
+    solve runs the one-level problem first; if its slacks are all zero (within
+    ``cfg.slack_tol``) the tightened problem was feasible, its optimum is the two-level
+    problem's too (both penalties are exact there: ``docs/formulation.md`` section 7), and it
+    is returned. Otherwise a margin gives way, and the two-level problem is solved for the
+    priority of the physical bound. The result is the same as always solving the two-level
+    problem (tested); the second solve is paid only where a margin gives way.
+
     Parameters
     ----------
     cfg : MPCConfig
         Controller settings.
     cost : MPCCost
-        The cost (its layout gives ``N``, ``n``, ``n_input`` and ``K``).
+        The cost (its layout gives ``N``, ``n``, ``n_input``, ``K`` and the levels).
     """
+
+    def __init__(self, cfg: MPCConfig, cost: MPCCost) -> None:
+        from dataclasses import replace
+
+        self.cfg, self.cost = cfg, cost
+        self.layout = cost.layout
+        self.two = _ClarabelProblem(cfg, cost)
+        self.one = (None if cost.layout.levels == 1 or cost.layout.n_constraints == 0 else
+                    _ClarabelProblem(cfg, cost.with_layout(replace(cost.layout, levels=1))))
+        self.setup_time = self.two.setup_time
+        self.last_solver_call_time = np.nan
+        self.last_solver_call_cpu = np.nan
+        self.last_levels_solved = 0
+
+    def reset(self) -> None:
+        """Nothing to forget: every solve starts from Clarabel's own initial point."""
+
+    def solve(self, data: StepData) -> RawSolve:
+        """Solve (the one-level problem first, see the class docstring); never raises."""
+        raw, solver_cpu, solver_wall = None, 0.0, 0.0
+        if self.one is not None:
+            raw = self.one.solve(data)
+            solver_cpu, solver_wall = self.one.last_solver_call_cpu, self.one.last_solver_call_time
+            self.last_levels_solved = 1
+            if raw.ok and float(raw.slack.max()) <= self.cfg.slack_tol:
+                self.last_solver_call_cpu, self.last_solver_call_time = solver_cpu, solver_wall
+                return raw
+        first_time = 0.0 if raw is None else raw.solve_time
+        raw = self.two.solve(data)
+        self.last_levels_solved = 2
+        self.last_solver_call_cpu = solver_cpu + self.two.last_solver_call_cpu
+        self.last_solver_call_time = solver_wall + self.two.last_solver_call_time
+        if not np.isfinite(first_time):
+            return raw
+        from dataclasses import replace
+
+        return replace(raw, solve_time=raw.solve_time + first_time)
+
+
+class _ClarabelProblem:
+    """One assembled Clarabel problem of the layout of ``cost`` (one or two slack levels)."""
 
     def __init__(self, cfg: MPCConfig, cost: MPCCost) -> None:
         self.cfg, self.cost = cfg, cost
@@ -112,21 +163,24 @@ class ClarabelQP:
         self._slc_B = t.add(np.concatenate(b_rows), np.concatenate(b_cols), 1.0)
         row = self.n_eq = L.n_x
         # Stage constraints, two slack levels: G_jk . p_{j+1} - s^t_jk - s^p_jk <= b_jk - tau_jk
-        # with 0 <= s^t_jk <= tau_jk (the margin gives way first) and s^p_jk >= 0.
+        # with 0 <= s^t_jk <= tau_jk (the margin gives way first) and s^p_jk >= 0; one level:
+        # G_jk . p_{j+1} - s^t_jk <= b_jk - tau_jk, s^t_jk >= 0.
+        self._row_slack_cap = None
         if K:
             g_rows = row + np.repeat(np.arange(N * K), 2)
             g_cols = np.concatenate(
                 [np.tile(L.x(j + 1) + self._pos, K) for j in range(N)])
             self._row_stage = row
             self._slc_G = t.add(g_rows, g_cols, 1.0)
-            t.add(row + np.arange(N * K), L.slack0 + np.arange(N * K), -1.0)
-            t.add(row + np.arange(N * K), L.physical0 + np.arange(N * K), -1.0)
+            for level in range(L.levels):
+                t.add(row + np.arange(N * K), L.slack0 + level * N * K + np.arange(N * K), -1.0)
             row += N * K
-            t.add(row + np.arange(2 * N * K), L.slack0 + np.arange(2 * N * K), -1.0)
-            row += 2 * N * K
-            self._row_slack_cap = row            # s^t <= tau
-            t.add(row + np.arange(N * K), L.slack0 + np.arange(N * K), 1.0)
-            row += N * K
+            t.add(row + np.arange(L.n_slack), L.slack0 + np.arange(L.n_slack), -1.0)
+            row += L.n_slack
+            if L.levels == 2:
+                self._row_slack_cap = row            # s^t <= tau
+                t.add(row + np.arange(N * K), L.slack0 + np.arange(N * K), 1.0)
+                row += N * K
         # Bounds: d <= v_max, -d <= -v_min.
         dcols = L.n_x + np.arange(nd)
         self._row_bounds = row
@@ -184,7 +238,8 @@ class ClarabelQP:
             r = self._row_stage
             b[r:r + N * K] = (data.offsets - data.tau).reshape(-1)
             r = self._row_slack_cap
-            b[r:r + N * K] = np.maximum(data.tau, 0.0).reshape(-1)
+            if r is not None:
+                b[r:r + N * K] = np.maximum(data.tau, 0.0).reshape(-1)
         r = self._row_rate
         b[r:r + nu] += data.d_prev
         b[r + nd:r + nd + nu] -= data.d_prev
@@ -193,9 +248,6 @@ class ClarabelQP:
         q, const = self.cost.clarabel_q(g)
         self.solver.update(q=q, A=(self._changing_csc, vals[self._changing_coo]), b=b)
         return const
-
-    def reset(self) -> None:
-        """Nothing to forget: every solve starts from Clarabel's own initial point."""
 
     def solve(self, data: StepData) -> RawSolve:
         """Update the data in place and solve; never raises on solver failure."""

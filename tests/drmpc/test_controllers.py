@@ -212,9 +212,13 @@ def test_slacks_are_zero_whenever_the_hard_problem_is_feasible(ambiguity_factory
     assert sol.constraint_level == sol.stage1_level == "tightened"
     assert sol.slack_physical.max() <= 1e-7
     assert sol.cost == pytest.approx(hard.value, rel=1e-6)
-    # and the direct Clarabel backend gives the same optimum on the same data
-    raw = ClarabelQP(cfg, _cost(ctrl)).solve(data)
+    # and the direct Clarabel backend gives the same optimum on the same data, from its
+    # one-level problem alone (no margin gives way) and from the two-level one
+    direct = ClarabelQP(cfg, _cost(ctrl))
+    raw = direct.solve(data)
+    assert direct.last_levels_solved == 1
     assert raw.cost == pytest.approx(hard.value, rel=1e-6)
+    assert direct.two.solve(data).cost == pytest.approx(hard.value, rel=1e-6)
 
 
 @pytest.mark.parametrize("backend", ["clarabel", "cvxpy"])
@@ -253,6 +257,10 @@ def test_the_margin_gives_way_before_the_physical_constraint(model, backend):
     assert raw.cost == pytest.approx(phys.value, rel=1e-6)
     # the physical bound holds along the whole plan: y <= 0.3 (edge 0.5 minus the body)
     assert np.all(raw.X[1:, 1] <= 0.3 + 1e-6)
+    if backend == "clarabel":   # the one-level first solve gave way: the two-level answer
+        assert ctrl._backend.last_levels_solved == 2
+        two = ctrl._backend.two.solve(data)
+        assert np.allclose(two.D, raw.D, atol=1e-9) and two.cost == pytest.approx(raw.cost)
 
 
 def test_infeasible_hard_problem_is_reported_as_soft_not_raised(model):
