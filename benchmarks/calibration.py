@@ -21,18 +21,21 @@ collision. Then the targets of issue 7 for the default DR-MPC, and the figure.
 
 Usage::
 
-    python benchmarks/calibration.py [--seeds 4] [--seeds-default 16] [--workers 2]
+    python benchmarks/calibration.py [--seeds 3] [--seeds-default 40] [--seeds-default-zones 40]
+        [--seeds-oracle 6] [--workers 2]
         [--betas 0.02,0.05,0.1,0.2] [--figure results/calibration.png] [--controllers ...]
 
-About 3-4 minutes on 2 cores with the defaults. How tight the intervals are: at the default's
-steady-state rate of about beta / 2, an interval whose upper end lies below beta needs about
-``8 / beta`` binding instants (400 at beta = 0.02); the riding scenario gives about 75 binding
-instants per seed.
+About 5 minutes on 2 cores with the defaults (354 runs). How tight the intervals are: at a
+rate ``k beta`` an interval whose upper end lies below beta needs about
+``3.84 k / ((1 - k)^2 beta)`` binding instants (about 1,000 at beta = 0.02 and k = 0.65,
+115 at beta = 0.05 and k = 0.45); calibration_riding gives about 75 binding instants per
+seed, calibration_zones about 25 after changes.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import time
@@ -50,12 +53,23 @@ SCENARIOS = {"calibration_riding": ("steady",), "calibration_zones": ("after", "
 FIGURE_CLASSES = (("calibration_riding", "steady"), ("calibration_zones", "after"))
 
 
-def _jobs(controllers, betas, seeds, seeds_default):
+def default_seeds(base: int, beta: float) -> int:
+    """Seeds of the default DR-MPC at ``beta``: ``base`` at 0.02, fewer above (at least 8).
+
+    An interval whose upper end lies below beta at a rate of ``k beta`` needs about
+    ``3.84 k / ((1 - k)^2 beta)`` binding instants: fewer seeds at larger beta, but ``k``
+    measured larger at 0.02 (0.5-0.65) than above (0.4-0.6), hence ``(0.02 / beta)^0.6``.
+    """
+    return max(8, math.ceil(base * (0.02 / beta) ** 0.6))
+
+
+def _jobs(controllers, betas, seeds, seeds_default, seeds_oracle):
     for name in SCENARIOS:
         for controller in controllers:
-            n = seeds_default if controller == "drmpc" else seeds
             # the nominal MPC has no margin: its runs do not depend on beta
             for beta in (betas[:1] if controller == "nominal" else betas):
+                n = (default_seeds(seeds_default[name], beta) if controller == "drmpc"
+                     else seeds_oracle if controller == "oracle-quantile" else seeds)
                 for seed in range(n):
                     yield name, controller, beta, seed
 
@@ -171,9 +185,14 @@ def plot(lines, betas, path: Path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=4, help="seeds per (controller, beta)")
-    ap.add_argument("--seeds-default", type=int, default=16,
-                    help="seeds per beta for the default DR-MPC")
+    ap.add_argument("--seeds", type=int, default=3, help="seeds per (controller, beta)")
+    ap.add_argument("--seeds-default", type=int, default=40,
+                    help="seeds of the default DR-MPC at beta = 0.02 on calibration_riding "
+                         "(fewer at larger beta, see default_seeds)")
+    ap.add_argument("--seeds-default-zones", type=int, default=40,
+                    help="the same on calibration_zones (fewer binding instants per run)")
+    ap.add_argument("--seeds-oracle", type=int, default=6,
+                    help="seeds per beta of oracle-quantile (the reference)")
     ap.add_argument("--betas", default="0.02,0.05,0.1,0.2")
     ap.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS))
     ap.add_argument("--workers", type=int, default=2)
@@ -188,9 +207,12 @@ def main() -> None:
     for name in SCENARIOS:
         q = oracle_margin(load_scenario(name), betas)
         oracle.update({(name, b): v for b, v in q.items()})
-    jobs = list(_jobs(controllers, betas, args.seeds, args.seeds_default))
-    print(f"{len(jobs)} closed-loop runs (seeds: {args.seeds}, default DR-MPC "
-          f"{args.seeds_default}); betas {betas}")
+    seeds_default = {"calibration_riding": args.seeds_default,
+                     "calibration_zones": args.seeds_default_zones}
+    jobs = list(_jobs(controllers, betas, args.seeds, seeds_default, args.seeds_oracle))
+    print(f"{len(jobs)} closed-loop runs (seeds: {args.seeds}; default DR-MPC: "
+          + ", ".join(f"{n} {[default_seeds(b, x) for x in betas]}"
+                      for n, b in seeds_default.items()) + f"); betas {betas}")
     rows = calibration_rows(jobs, workers=args.workers)
     lines = _expand_nominal(summarize(rows, oracle), betas)
     for line in lines:

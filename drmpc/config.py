@@ -73,12 +73,14 @@ class MPCConfig:
         Share of ``beta`` given to the model-error set (``delta = risk_share * beta``; the
         noise gets ``(1 - risk_share) beta``), in (0, 1); read by ``split``,
         ``subgaussian`` and ``gelbrich``.
-    stage_margins : {"period", "propagated"}
+    stage_margins : {"propagated", "period"}
         Margins of stages 2..N of the ``split``, ``subgaussian``, ``gelbrich`` and
-        ``noise-quantile`` constructions (planning margins, no guarantee): ``"period"``, the
-        one-period margin at each stage's linearization (what that constraint will get when
-        it becomes the stage-1 constraint), or ``"propagated"``, the open-loop covariance and
-        model-error sensitivity propagated through the plan.
+        ``noise-quantile`` constructions (planning margins, no guarantee): ``"propagated"``
+        (default), the open-loop covariance and model-error sensitivity propagated through
+        the plan (a tube: the plan keeps room to absorb the next periods' noise), or
+        ``"period"``, the one-period margin at each stage's linearization (what that
+        constraint will get when it becomes the stage-1 constraint; a plan that rides the
+        bounds more, and gives way more often). See ``docs/formulation.md`` section 4.6.
     radius_growth : {"constant", "sqrt", "linear"}
         Radius of stages 2..N of the ``paper`` and ``exact-w1`` constructions:
         ``"constant"`` keeps ``eps_1`` (the spread growth is carried by the propagated
@@ -119,7 +121,7 @@ class MPCConfig:
     risk: Literal["split", "subgaussian", "gelbrich", "noise-quantile", "paper",
                   "exact-w1"] = "split"
     risk_share: float = 0.5
-    stage_margins: Literal["period", "propagated"] = "period"
+    stage_margins: Literal["period", "propagated"] = "propagated"
     radius_growth: Literal["sqrt", "linear", "constant"] = "constant"
     period_atoms: Literal["blocks", "convolution"] = "blocks"
     backend: Literal["clarabel", "cvxpy"] = "clarabel"

@@ -28,13 +28,14 @@ state; the ratio of a controller's stage-1 margin to it says how conservative it
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 __all__ = ["CLASSES", "CalibrationRow", "calibration_rows", "classify_instants", "oracle_margin",
-           "run_one", "summarize", "wilson"]
+           "period_sum_tail", "run_one", "summarize", "wilson"]
 
 CLASSES = ("steady", "after", "straddle", "warmup")
 """Classes of MPC instants (see the module docstring)."""
@@ -132,6 +133,62 @@ def oracle_margin(scenario, betas: Sequence[float], normal: Sequence[float] = (0
         xm = np.asarray(robot.step(xm, d[:, None], e[:, None], NUMPY)).reshape(1, 3).T
     err = np.asarray(normal, dtype=float) @ (X[:2] - xm[:2])
     return {float(b): float(np.quantile(err, 1.0 - b)) for b in betas}
+
+
+def period_sum_tail(spec, m: int, levels: Sequence[float], grid: int = 2 ** 18
+                    ) -> tuple[float, list[float]]:
+    """Exact tail ``P(S > z_{1-b} sd(S))`` of the sum ``S`` of ``m`` i.i.d. noise components.
+
+    The check of the one step of the split construction that is not proven (the Gaussian
+    quantile of the period noise): the density of ``S`` is the inverse Fourier transform of
+    the ``m``-th power of one component's characteristic function (a Gaussian's
+    ``exp(-s^2 t^2 / 2)``, a uniform's ``sin(a t)/(a t)``, mixtures by weight), on a grid of
+    ``grid`` points over ``+-12 sd(S)`` (FFT), integrated to the tail.
+
+    Parameters
+    ----------
+    spec : scenarios.config noise spec
+        ``GaussianNoiseSpec``, ``UniformNoiseSpec`` or ``MixtureNoiseSpec`` of ``w``.
+    m : int
+        Number of terms (plant steps per MPC period).
+    levels : sequence of float
+        Tail probabilities ``b``.
+    grid : int
+        FFT size.
+
+    Returns
+    -------
+    sd : float
+        Standard deviation of ``S`` (units of ``w``).
+    tails : list of float
+        ``P(S > z_{1-b} sd)`` for each ``b``.
+    """
+    from scipy.stats import norm
+
+    from scenarios.config import GaussianNoiseSpec, MixtureNoiseSpec
+
+    def parts(sp):
+        if isinstance(sp, MixtureNoiseSpec):
+            return [(w * pw, kind, scale) for w, c in zip(sp.weights, sp.components,
+                                                          strict=True)
+                    for pw, kind, scale in parts(c)]
+        if isinstance(sp, GaussianNoiseSpec):
+            return [(1.0, "g", float(sp.sigma))]
+        return [(1.0, "u", float(sp.half_width))]
+
+    comps = parts(spec)
+    var = sum(w * (s * s if k == "g" else s * s / 3.0) for w, k, s in comps)
+    sd = math.sqrt(m * var)
+    L = 12.0 * sd
+    dx = 2.0 * L / grid
+    x = (np.arange(grid) - grid // 2) * dx
+    t = 2.0 * np.pi * np.fft.fftfreq(grid, d=dx)
+    phi = np.zeros(grid, dtype=complex)
+    for w, k, s in comps:
+        phi += w * (np.exp(-0.5 * (s * t) ** 2) if k == "g" else np.sinc(s * t / np.pi))
+    dens = np.real(np.fft.fftshift(np.fft.ifft(phi ** m))) / dx
+    cdf = np.cumsum(dens) * dx
+    return sd, [float(1.0 - np.interp(norm.isf(b) * sd, x, cdf)) for b in levels]
 
 
 @dataclass(frozen=True)

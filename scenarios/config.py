@@ -83,7 +83,7 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     dv_max = 4.0
     risk = "split"                          # or "subgaussian", "gelbrich", "paper", ...
     risk_share = 0.5                        # share of beta for the model-error set
-    stage_margins = "period"                # or "propagated"
+    stage_margins = "propagated"            # or "period"
     radius_growth = "constant"              # or "sqrt", "linear" (risk = "paper")
     backend = "cvxpy"                       # or "clarabel"
     default = "drmpc"
@@ -573,7 +573,7 @@ class ControllerSettings(_Model):
     (``drmpc.MPCConfig.risk_share``; omitted: 0.5)."""
     stage_margins: Literal["period", "propagated"] | None = None
     """Margins of stages 2..N of the calibrated constructions
-    (``drmpc.MPCConfig.stage_margins``; omitted: ``"period"``)."""
+    (``drmpc.MPCConfig.stage_margins``; omitted: ``"propagated"``)."""
     radius_growth: Literal["constant", "sqrt", "linear"] | None = None
     """How the ambiguity radius of the ``paper`` construction grows over the horizon (see
     ``drmpc.MPCConfig``)."""

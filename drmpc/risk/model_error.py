@@ -11,10 +11,10 @@ of ``a^T e`` (every atom moves by at most ``r``), over which the worst-case VaR 
 the support function ``r_a = max_{alpha* in E} (G^T a) . (alpha* - alpha)``
 (``learning.ParameterConfidence.support``).
 
-Stages beyond the first (``MPCConfig.stage_margins``): ``"period"`` uses the one-period
-sensitivity at each stage's linearization, ``S_j = G_{j-1}``; ``"propagated"`` the
+Stages beyond the first (``MPCConfig.stage_margins``): ``"propagated"`` (default) the
 sensitivity of the stage state to the weights along the plan, ``S_1 = G_0``,
-``S_{j+1} = A_j S_j + G_j`` (the same error ``alpha* - alpha`` acting at every period).
+``S_{j+1} = A_j S_j + G_j`` (the same error ``alpha* - alpha`` acting at every period);
+``"period"`` the one-period sensitivity at each stage's linearization, ``S_j = G_{j-1}``.
 """
 
 from __future__ import annotations

@@ -15,11 +15,11 @@ covariance bound
 and ``a^T nu`` is ``sqrt(a^T Q a)``-sub-Gaussian (a sum of independent sub-Gaussian terms).
 Stages beyond the first (``MPCConfig.stage_margins``, planning margins without guarantee):
 
+* ``"propagated"`` (default): the open-loop covariance ``Sigma_1 = Q(A_0)``,
+  ``Sigma_{j+1} = A_j Sigma_j A_j^T + Q(A_j)`` (a tube without feedback);
 * ``"period"``: stage ``j`` gets the one-period bound at its own linearization, ``Q(A_{j-1})``
   (the margin that stage's constraint will have when it becomes the stage-1 constraint of a
-  later call);
-* ``"propagated"``: the open-loop covariance ``Sigma_1 = Q(A_0)``, ``Sigma_{j+1} = A_j
-  Sigma_j A_j^T + Q(A_j)`` (a tube without feedback).
+  later call).
 """
 
 from __future__ import annotations

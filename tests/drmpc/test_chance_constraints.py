@@ -178,7 +178,9 @@ def test_double_integrator_violation_probability_when_binding_is_the_constructio
     robot = DoubleIntegrator(h=H)
     model = ParametricModel(robot, ((0.0, 0.0),), steps_per_period=Q)
     s = SIGMA * H * np.sqrt(np.sum(1 + (H * (Q - 1 - np.arange(Q))) ** 2))
-    cfg = MPCConfig(horizon=10, beta=BETA, w_heading=0.0, risk=risk)
+    # (stage_margins "period": the plan rides the bound at more instants; the stage-1
+    # construction, which this test checks, is the same under both settings)
+    cfg = MPCConfig(horizon=10, beta=BETA, w_heading=0.0, risk=risk, stage_margins="period")
     ctrl = DRMPC(model, cfg, [], [HalfSpace((0, 1), 1.2)])
     p, kept = _closed_loop_split(ctrl, robot, np.array([0.0, 0.9, 1.0, 0.0]), 5, s)
     assert kept.sum() >= 10

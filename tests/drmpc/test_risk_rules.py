@@ -202,8 +202,10 @@ def test_read_risk_inputs_and_the_plug_in_noise_scale():
 
 
 def test_split_margin_by_hand_at_rest(unicycle):
-    """Robot at rest, edge y <= 1: A = I, so the noise margin is z_{1-beta/2} sqrt(m) sigma."""
-    cfg = MPCConfig(horizon=3, beta=0.1)
+    """Robot at rest, edge y <= 1: A = I, so the stage-1 noise margin is z_{1-beta/2} sqrt(m)
+    sigma; with "period" stage margins every stage has it, with "propagated" (the default)
+    stage j has sqrt(j) times it (j independent periods of noise)."""
+    cfg = MPCConfig(horizon=3, beta=0.1, stage_margins="period")
     lin = unicycle.linearize(np.zeros(3), np.zeros((3, 2)), np.array([1.0, 0.0, 0.0]))
     normals = np.tile([0.0, 1.0], (3, 1, 1))
     ctx = RiskContext(lin=lin, normals=normals, cfg=cfg, steps_per_period=M,
@@ -213,6 +215,11 @@ def test_split_margin_by_hand_at_rest(unicycle):
                          ("gelbrich", math.sqrt(0.95 / 0.05)), ("noise-quantile", norm.isf(0.1))):
         tau = get_rule(name).tightening(ctx).tau
         assert np.allclose(tau, factor * math.sqrt(M) * SIGMA, rtol=1e-12), name
+    ctx = RiskContext(lin=lin, normals=normals, cfg=MPCConfig(horizon=3, beta=0.1),
+                      steps_per_period=M, position_components=(0, 1),
+                      inputs=RiskInputs(residuals=None, eps_hat=0.0, sigma=SIGMA))
+    tau = get_rule("split").tightening(ctx).tau[:, 0]
+    assert np.allclose(tau, norm.isf(0.05) * math.sqrt(M) * SIGMA * np.sqrt([1, 2, 3]))
 
 
 def test_every_construction_is_registered_and_selectable(unicycle):
