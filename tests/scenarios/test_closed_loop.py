@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from scipy.stats import binom, norm
 
 from scenarios.build import build_zone_map
 from scenarios.closed_loop import closed_loop, run_scenario
@@ -147,16 +148,19 @@ def test_run_stops_when_the_goal_is_reached():
 
 
 # Moments of the per-seed statistics below, measured on seeds 0..49 of three_zones (nominal
-# and drmpc, paired, each run as `drmpc compare` makes it: controller built with the run's
-# seed), printed by `python benchmarks/campaign_default.py --controllers nominal,drmpc`:
-# (mean, standard deviation) in metres or seconds.
+# and the calibrated drmpc, paired, each run as `drmpc compare` makes it: controller built
+# with the run's seed), printed by `python benchmarks/calibration_three_zones.py --seeds 50
+# --controllers nominal,drmpc` ("MOMENTS" line): (mean, standard deviation) in metres or
+# seconds. Collisions on those seeds: nominal 47/50 (Wilson 95 % [0.838, 0.979]), drmpc 1/50
+# ([0.004, 0.105]); stage-1 margins 7-9 mm (the split construction at beta = 0.05).
 MOMENTS = {
-    "clearance_gain": (0.1457, 0.0054),   # drmpc min clearance - nominal min clearance
-    "dr_clearance": (0.1411, 0.0052),     # drmpc min clearance
-    "length_excess": (0.1949, 0.0280),    # drmpc path length - nominal path length
-    "time_excess": (-0.0099, 0.0267),     # drmpc time to goal - nominal time to goal
+    "clearance_gain": (0.0183, 0.0050),   # drmpc min clearance - nominal min clearance
+    "dr_clearance": (0.0137, 0.0067),     # drmpc min clearance
+    "length_excess": (0.0123, 0.0287),    # drmpc path length - nominal path length
+    "time_excess": (-0.0068, 0.0154),     # drmpc time to goal - nominal time to goal
 }
 N_SEEDS, SEED_BASE = 10, 10_000       # seeds disjoint from the 0..49 the moments came from
+P_NOMINAL_LOW, P_DR_HIGH = 0.838, 0.105   # Wilson bounds of the collision rates above
 
 
 def _cantelli(stat: str, threshold: float, n: int = 1) -> float:
@@ -170,43 +174,47 @@ def _cantelli(stat: str, threshold: float, n: int = 1) -> float:
     return sd * sd / (sd * sd + n * t * t)
 
 
-# P(Bin(10, q) <= 3) for the nominal collision probability q >= 0.786 (Wilson 95 % lower
-# bound of its 45 collisions in 50 runs on seeds 0..49), and P(Bin(10, p) >= 5) for the
-# probability p <= 0.0713 (upper bound of 0 of 50) that a DR-MPC run exceeds beta
-_FALSE_ALARM = (_cantelli("clearance_gain", 0.10, N_SEEDS) + 0.00133
-                + N_SEEDS * _cantelli("dr_clearance", 0.0)
-                + _cantelli("dr_clearance", 0.25, N_SEEDS)
-                + _cantelli("length_excess", 0.35, N_SEEDS)
-                + _cantelli("time_excess", 0.20, N_SEEDS) + 0.00034)
+_FALSE_ALARM = (_cantelli("clearance_gain", 0.004, N_SEEDS)
+                + float(binom.cdf(3, N_SEEDS, P_NOMINAL_LOW))
+                + float(binom.sf(3, N_SEEDS, P_DR_HIGH))
+                + _cantelli("dr_clearance", 0.05, N_SEEDS)
+                + _cantelli("length_excess", 0.15, N_SEEDS)
+                + _cantelli("time_excess", 0.20, N_SEEDS))
 
 
 @pytest.mark.slow
-@pytest.mark.statistical(false_alarm=0.025)
+@pytest.mark.statistical(false_alarm=0.04)
 def test_drmpc_is_safer_than_nominal_at_a_bounded_price(seed_offset):
-    """Paired runs of nominal and DR-MPC on three_zones, 10 seeds.
+    """Paired runs of nominal and the calibrated DR-MPC on three_zones, 10 seeds.
 
-    Claims. Safety, strictly ordered: the paired gain in minimum clearance averages >= 10 cm,
-    the nominal MPC collides in >= 4 of 10 runs (so the ordering is a real safety gain),
-    no DR-MPC run collides, and the DR-MPC's per-run violation rate of its worst chance
-    constraint is <= beta in >= 6 of 10 runs. Not excessively conservative: its mean minimum
-    clearance is <= 25 cm, its paired path-length excess averages <= 0.35 m and its paired
-    time-to-goal excess <= 0.2 s (a run that never arrives counts as infinitely late). A
-    DR-MPC that drove like the nominal one fails the first claims; one whose margin blew up,
-    or that stopped short, fails the last ones.
+    Claims. Safer: the paired gain in minimum clearance averages >= 4 mm (measured 18 mm:
+    the calibrated margin is millimetres, not the paper's 13 cm), the nominal MPC collides in
+    >= 4 of 10 runs (so the gain is a real safety gain) and the DR-MPC in at most 3 (a
+    calibrated per-step chance constraint spends its budget: 1 of 50 measured, see
+    docs/formulation.md section 4.8 on three_zones). Not conservative: its mean minimum
+    clearance is <= 5 cm (the paper's construction: 15 cm), its paired path-length excess
+    averages <= 0.15 m and its time-to-goal excess <= 0.2 s (a run that never arrives counts
+    as infinitely late), and its stage-1 margins are calibrated: their median (over every
+    imposed stage-1 constraint) is below 3 times the oracle-needed 5.8 mm (a margin the size
+    of the paper's fails). A DR-MPC that drove like the nominal one fails the first claims; one whose
+    margin blew up, or that stopped short, fails the last ones.
 
-    False alarm: at most 0.025 (union bound of the terms of ``_FALSE_ALARM``, checked below),
-    distribution-free given the moments of ``MOMENTS``; the largest term is ten times the
-    Cantelli bound 1.4e-3 of one DR-MPC run colliding (its minimum clearance is 27
-    standard deviations above zero).
+    False alarm: at most 0.04 (union bound of the terms of ``_FALSE_ALARM``, checked below:
+    Cantelli bounds from ``MOMENTS``, binomial tails at the Wilson bounds of the measured
+    collision rates); the margin claim is deterministic in practice (the construction's
+    value, 7-9 mm in every run measured).
     """
-    assert _FALSE_ALARM <= 0.025
+    assert _FALSE_ALARM <= 0.04
     sc = load_scenario("three_zones")
-    beta = sc.controller.beta
     runs = {name: [] for name in ("nominal", "drmpc")}
+    margins = []
     for i in range(N_SEEDS):
         seed = SEED_BASE + seed_offset * N_SEEDS + i
         for name in runs:
-            runs[name].append(run_metrics(run_scenario(sc, name, seed)))
+            r = run_scenario(sc, name, seed)
+            runs[name].append(run_metrics(r))
+            if name == "drmpc":
+                margins.append(runs[name][-1]["stage1_margin_median"])
     nom, dr = runs["nominal"], runs["drmpc"]
 
     def paired(key, missing=np.inf):
@@ -216,14 +224,16 @@ def test_drmpc_is_safer_than_nominal_at_a_bounded_price(seed_offset):
 
     dr_clearance = np.array([r["min_clearance"] for r in dr])
     summary = {"clearance gain": paired("min_clearance"), "dr clearance": dr_clearance,
-               "nominal collisions": sum(r["collision"] for r in nom)}
-    assert paired("min_clearance").mean() >= 0.10, summary
+               "nominal collisions": sum(r["collision"] for r in nom),
+               "dr collisions": sum(r["collision"] for r in dr), "margins": margins}
+    assert paired("min_clearance").mean() >= 0.004, summary
     assert sum(r["collision"] for r in nom) >= 4, summary
-    assert not any(r["collision"] for r in dr) and dr_clearance.min() > 0.0, summary
-    assert sum(r["max_violation_rate"] <= beta for r in dr) >= 6, summary
-    assert dr_clearance.mean() <= 0.25, summary
-    assert paired("path_length").mean() <= 0.35, paired("path_length")
+    assert sum(r["collision"] for r in dr) <= 3, summary
+    assert dr_clearance.mean() <= 0.05, summary
+    assert paired("path_length").mean() <= 0.15, paired("path_length")
     assert paired("time_to_goal").mean() <= 0.20, paired("time_to_goal")
+    oracle = float(norm.isf(sc.controller.beta)) * np.sqrt(sc.timing.steps_per_period) * 5e-4
+    assert np.median(margins) <= 3 * oracle, summary
 
 
 @pytest.mark.parametrize("entry", [e.name for e in list_scenarios()])
@@ -234,5 +244,8 @@ def test_every_library_scenario_runs_its_default_controller(entry):
     short = type(sc).model_validate(data)
     r = run_scenario(short, sc.controller.default, seed=0)
     assert r.n_solves == 20 and len(r.t) == 20 * sc.timing.steps_per_period + 1
-    assert not run_metrics(r)["collision"]
+    if not entry.startswith("calibration_"):
+        # (the calibration scenarios ride a road edge by design: a calibrated chance
+        # constraint crosses it by millimetres at a rate of about beta / 2 per binding step)
+        assert not run_metrics(r)["collision"]
     assert np.all(np.isfinite(r.x))
