@@ -3,12 +3,43 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
+__all__ = ["CONSTRAINT_LEVELS", "MPCSolution", "SOLVED_STATUSES", "constraint_level"]
+
 #: Statuses whose plan comes from the optimizer (the others come from :mod:`drmpc.fallback`).
 SOLVED_STATUSES = ("optimal", "optimal_inaccurate", "soft")
+
+#: Values of ``MPCSolution.constraint_level``, from best to worst (``"none"``: a fallback).
+CONSTRAINT_LEVELS = ("tightened", "physical", "violated", "none")
+
+
+def constraint_level(slack: np.ndarray, slack_physical: np.ndarray, tol: float) -> str:
+    """Which level of the stage constraints a plan keeps.
+
+    Parameters
+    ----------
+    slack : numpy.ndarray
+        Slacks ``s^t`` of the tightened constraints (m), any shape.
+    slack_physical : numpy.ndarray
+        Slacks ``s^p`` of the physical constraints (m), same shape.
+    tol : float
+        A slack above this (m) counts as used (``MPCConfig.slack_tol``).
+
+    Returns
+    -------
+    str
+        ``"violated"`` if a physical slack exceeds ``tol``, else ``"physical"`` if a tightened
+        slack does, else ``"tightened"``.
+    """
+    if slack_physical.size and float(np.max(slack_physical)) > tol:
+        return "violated"
+    if slack.size and float(np.max(slack)) > tol:
+        return "physical"
+    return "tightened"
 
 
 @dataclass(frozen=True)
@@ -42,7 +73,7 @@ class MPCSolution:
     wall_time : float
         End-to-end time of ``solve`` (linearization, tightening, solve, extraction) (s).
     max_slack : float
-        Largest constraint slack (m); ``nan`` for a fallback.
+        Largest constraint slack of either level (m); ``nan`` for a fallback.
     fallback : str or None
         ``None``, ``"shift"`` or ``"brake"``.
     tightening : numpy.ndarray
@@ -69,6 +100,22 @@ class MPCSolution:
     scp_solves : int
         Convex solves of this call (``MPCConfig.scp_iterations`` bounds it; 1 for the
         nonlinear controller); ``solve_time`` and ``iterations`` are their sums.
+    constraint_level : str
+        Which level of the stage constraints the whole plan keeps (:data:`CONSTRAINT_LEVELS`):
+        ``"tightened"`` (every risk-tightened constraint holds), ``"physical"`` (a margin gave
+        way, every untightened constraint holds), ``"violated"`` (an untightened constraint
+        gave way: the least violation the model allows) or ``"none"`` (a fallback plan).
+    stage1_level : str
+        The same for the stage-1 constraints only (the ones the plant tests next).
+    slack : numpy.ndarray
+        Slacks ``s^t`` of the first level (how much of each margin gave way, at most
+        ``tightening``) (m), shape ``(N, K)`` (NaN for a fallback).
+    slack_physical : numpy.ndarray
+        Slacks ``s^p`` of the second level (how far beyond the physical bound) (m), shape
+        ``(N, K)``.
+    tightening_parts : mapping of str to numpy.ndarray
+        What ``tightening`` is made of, each ``(N, K)`` (m): ``"model"`` and ``"noise"`` for
+        the split constructions of :mod:`drmpc.risk`; empty otherwise.
     """
 
     status: str
@@ -88,6 +135,11 @@ class MPCSolution:
     message: str = ""
     cpu_time: float = math.nan
     scp_solves: int = 1
+    constraint_level: str = "none"
+    stage1_level: str = "none"
+    slack: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    slack_physical: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    tightening_parts: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def solved(self) -> bool:

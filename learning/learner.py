@@ -16,7 +16,7 @@ from learning.errors import ConfigurationError, LearningError, NonFiniteError, S
 from learning.estimators import DefaultEstimator, Estimate, PaperEstimator, Solution
 from learning.parameter_confidence import ParameterConfidence
 from learning.predictors import PredictorSet
-from learning.radius import data_driven_radius, eps_lemma
+from learning.radius import data_driven_radius, ellipsoid_2x2, eps_lemma
 from learning.window import MAX_WINDOW_BYTES, RollingWindow
 from robots.validation import integer, probability, real, real_array
 
@@ -380,7 +380,7 @@ class PLearner:
         cfg = cd.config
         if cfg.locate:
             terms = np.array(win.terms())[:, : self._est.n_stat]
-            s = locate_change(terms, self.p - 1, cd.interval)
+            s = locate_change(terms, self.p - 1, cfg.min_side)
             keep = T - s
         else:
             keep = cd.fired_length
@@ -499,13 +499,26 @@ class PLearner:
         q = self.p - 1
         basis = np.vstack([-np.ones((1, q)), np.eye(q)])
         if q == 0:            # one predictor: alpha = alpha* = (1,), the set is a point
-            return ParameterConfidence(sol.alpha, basis, np.zeros((0, 0)), 0.0, delta, T)
+            return ParameterConfidence(sol.alpha, basis, np.zeros((0, 0)), 0.0, delta, T,
+                                       sigma=self.sigma)
         if T == 0 or not sol.identifiable:
             return ParameterConfidence(sol.alpha, basis, np.zeros((q, q)), math.inf, delta, T,
-                                       identifiable=False)
+                                       identifiable=False, sigma=self.sigma)
+        if q == 2:   # the unicycle: closed form in plain floats (the per-period hot path)
+            M, _ = self._est.matrices(self._window.sums(), T)  # type: ignore[union-attr]
+            e = ellipsoid_2x2(float(M[0, 0]), float(M[0, 1]), float(M[1, 1]), self.sigma,
+                              self.lam, delta)
+            if e is not None:
+                pc = ParameterConfidence(sol.alpha, basis, e[0], e[2], delta, T,
+                                         sigma=self.sigma)
+                inverse = e[1]
+                inverse.setflags(write=False)
+                pc.__dict__["shape_inverse"] = inverse      # the cached property, known here
+                return pc
         shape, radius = self._est.ellipsoid(  # type: ignore[union-attr]
             self._window.sums(), T, delta)
-        return ParameterConfidence(sol.alpha, basis, shape, radius, delta, T)
+        return ParameterConfidence(sol.alpha, basis, shape, radius, delta, T,
+                                   sigma=self.sigma)
 
     def ambiguity_set(self, d: np.ndarray, x: np.ndarray | None = None,
                       t: float | None = None) -> AmbiguitySet:
@@ -565,10 +578,11 @@ class PLearner:
         if not np.all(np.isfinite(F_t)):
             raise NonFiniteError(f"the predictions at x = {x}, d = {d} overflow")
         T = len(self._window)
+        pc = self.parameter_confidence() if self.mode == "default" else None
         if T == 0:
             return AmbiguitySet(np.zeros((1, self.n)), center, d, math.inf, math.inf,
                                 math.inf, 0.0, alpha, 0.0, 0.0, 0, int(t_now), self.mode,
-                                False, self.radius_rule)
+                                False, self.radius_rule, self.sigma, pc)
         est = self.estimate()
         coef = self._coef
         coef[: self.p] = alpha
@@ -584,7 +598,7 @@ class PLearner:
         claimed = self._est.claimed_confidence(est, T)
         amb = AmbiguitySet(residuals, center, d, eps + model, eps, est.gamma, H, alpha,
                            claimed, self._est.gamma_confidence(T), T, int(t_now), self.mode,
-                           est.identifiable)
+                           est.identifiable, "theorem", self.sigma, pc)
         if self.radius_rule == "data":
             amb = dataclasses.replace(
                 amb, radius=data_driven_radius(amb, self.beta, self.sigma), radius_rule="data",
