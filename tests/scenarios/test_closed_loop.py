@@ -196,8 +196,8 @@ def test_drmpc_is_safer_than_nominal_at_a_bounded_price(seed_offset):
     averages <= 0.15 m and its time-to-goal excess <= 0.2 s (a run that never arrives counts
     as infinitely late), and its stage-1 margins are calibrated: their median (over every
     imposed stage-1 constraint) is below 3 times the oracle-needed 5.8 mm (a margin the size
-    of the paper's fails). A DR-MPC that drove like the nominal one fails the first claims; one whose
-    margin blew up, or that stopped short, fails the last ones.
+    of the paper's fails). A DR-MPC that drove like the nominal one fails the first claims;
+    one whose margin blew up, or that stopped short, fails the last ones.
 
     False alarm: at most 0.04 (union bound of the terms of ``_FALSE_ALARM``, checked below:
     Cantelli bounds from ``MOMENTS``, binomial tails at the Wilson bounds of the measured
