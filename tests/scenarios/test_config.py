@@ -157,6 +157,13 @@ def test_every_in_bounds_controller_section_is_accepted_by_mpc_config(data):
     doc = tomllib.loads(_default_text())
     doc["controller"] = {k: v for k, v in controller.items() if v is not None}
     doc["robot"] |= {"wheel_speed_max": vmax, "wheel_speed_min": vmin}
+    slack = weights["slack"] if weights["slack"] is not None else 1e4   # MPCConfig's default
+    if weights["physical"] is not None and not weights["physical"] > slack:
+        # the one cross-field rule of the weights: the schema names it, MPCConfig never sees it
+        with pytest.raises(ScenarioError, match=r"field 'controller.weights.physical': must "
+                                                r"exceed the slack penalty"):
+            parse_scenario(doc, "drawn")
+        return
     sc = parse_scenario(doc, "drawn")
     check_buildable(sc, ["drmpc", "nominal"])  # raises ScenarioError if MPCConfig refuses
 
@@ -191,7 +198,11 @@ def _with_change_detection(extra):
 def test_change_detection_table_reaches_the_learner(tmp_path):
     from scenarios.build import build_learner
 
-    assert build_learner(load_scenario("three_zones")).change_detection is None
+    # on by default (issue 7: it closes the after-change window); `enabled = false` turns it off
+    default = build_learner(load_scenario("three_zones")).change_detection
+    assert default is not None and default.bound == "chernoff"
+    off = load_scenario(_write(tmp_path, _with_change_detection("enabled = false\n")))
+    assert build_learner(off).change_detection is None
     sc = load_scenario(_write(tmp_path, _with_change_detection("recent = 40\nlevel = 0.01\n")))
     cd = build_learner(sc).change_detection
     assert (cd.recent, cd.level, cd.locate) == (40, 0.01, True)

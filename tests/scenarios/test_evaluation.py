@@ -14,7 +14,11 @@ KEYS = [
     "scenario", "controller", "seed", "collision", "collision_time", "min_clearance",
     "max_violation_rate", "violation_rates", "violation_count", "violation_trials",
     "violation_count_per_constraint", "binding_count", "binding_violation_count",
-    "binding_violation_rate", "violation_trials_per_constraint", "reached_goal",
+    "binding_violation_rate", "violation_trials_per_constraint",
+    "constraint_level_counts", "stage1_level_counts", "binding_kept_count",
+    "binding_kept_violation_count", "gave_way_count", "gave_way_violation_count",
+    "stage1_margin_median", "stage1_margin_binding_median", "stage1_margin_binding_p95",
+    "stage1_margin_model_median", "stage1_margin_noise_median", "reached_goal",
     "time_to_goal", "path_length", "duration", "cost", "control_effort", "n_solves",
     "fallback_count", "status_counts", "max_slack", "run_wall_time", "realtime_factor",
     *(f"{q}_{s}" for q in ("solve_time", "wall_time", "alpha_error", "eps_hat")
