@@ -17,8 +17,8 @@ name               stage-1 margin of ``a . p_1 <= b``                           
                    noise (the oracle's rule)
 ``paper``          ``CVaR_beta(a^T e) + m eps_hat / beta``: type-1 Wasserstein     paper
                    ball + CVaR (the paper's construction)
-``exact-w1``       the paper's ball with the exact Wasserstein chance constraint  exact_w1
-                   (Chen, Kuhn and Wiesemann; Xie) instead of CVaR
+``exact-w1``       the paper's ball with the exact Wasserstein chance             exact_w1
+                   constraint (Chen, Kuhn and Wiesemann; Xie) instead of CVaR
 ================== ============================================================ ==========
 
 ``r_a`` is the support function of the learner's parameter confidence ellipsoid in the

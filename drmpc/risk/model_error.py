@@ -2,7 +2,7 @@
 
 With the learned weights ``alpha`` and the true ones ``alpha*``, the period map's error at the
 plan is ``F(x, d; alpha*) - F(x, d; alpha) ~ G (alpha* - alpha)``, ``G = dF/dalpha``
-(:attr:`drmpc.model.Linearization.G`, one CasADi call with the linearization). It is the same
+(``G`` of :class:`drmpc.Linearization`, one CasADi call with the linearization). It is the same
 for every noise realization: it translates the law of the period error, and a translation by
 at most ``r`` along ``a`` is a type-infinity Wasserstein ball of radius ``r`` for the 1-D law
 of ``a^T e`` (every atom moves by at most ``r``), over which the worst-case VaR is ``VaR + r``
