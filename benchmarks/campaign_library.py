@@ -15,7 +15,10 @@ the machine, the code version, one table per scenario and the targets of issue 7
 
 The exit status is 1 when a target fails (0 otherwise), so that the script can gate a merge.
 Scenarios whose ``[controller] default`` is ``open-loop`` (the paper's open-loop run, with no
-goal to reach in its 10 s) are left out unless named with ``--scenarios``.
+goal to reach in its 10 s) and the calibration instruments ``calibration_*`` (their reference
+runs beyond a road edge on purpose, so that every controller crosses it by millimetres and none
+reaches the goal: ``benchmarks/calibration.py`` reads them) are left out unless named with
+``--scenarios``.
 
 Usage::
 
@@ -78,7 +81,8 @@ def git_version() -> str:
 
 
 def choose_scenarios(patterns: str | None, exclude: str | None) -> list[str]:
-    """Library scenarios to run: every one (open-loop defaults left out), or those named.
+    """Library scenarios to run: every one (open-loop defaults and ``calibration_*`` left out),
+    or those named.
 
     Parameters
     ----------
@@ -101,7 +105,8 @@ def choose_scenarios(patterns: str | None, exclude: str | None) -> list[str]:
             sys.exit(f"--scenarios: {', '.join(unmatched)} match no library scenario "
                      f"(library: {', '.join(entries)})")
     else:
-        chosen = [n for n in entries if load_scenario(n).controller.default != "open-loop"]
+        chosen = [n for n in entries if load_scenario(n).controller.default != "open-loop"
+                  and not n.startswith("calibration_")]
     if exclude:
         drop = [p.strip() for p in exclude.split(",") if p.strip()]
         chosen = [n for n in chosen if not any(fnmatch.fnmatchcase(n, p) for p in drop)]

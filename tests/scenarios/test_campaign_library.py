@@ -21,11 +21,14 @@ def harness():
     return module
 
 
-def test_it_takes_the_whole_library_but_the_open_loop_run(harness):
+def test_it_takes_the_whole_library_but_the_open_loop_run_and_the_instruments(harness):
     names = harness.choose_scenarios(None, None)
     library = [e.name for e in list_scenarios()]
     assert names[0] == DEFAULT_SCENARIO
-    assert set(names) == set(library) - {"paper_open_loop"}
+    instruments = {n for n in library if n.startswith("calibration_")}
+    assert len(instruments) == 2
+    assert set(names) == set(library) - {"paper_open_loop"} - instruments
+    assert harness.choose_scenarios("calibration_*", None) == sorted(instruments)
     assert {"gap_after_change", "noisy_road", "slippery_uturn"} <= set(names)
     assert harness.choose_scenarios("three_zones,slip*", None) == ["three_zones",
                                                                   "slippery_uturn"]
