@@ -190,11 +190,16 @@ class CampaignView:
 
 
 def calibration_section(view: CampaignView) -> ReportSection | None:
-    """Slot (issue 7): the calibration of the chance constraints, where it was computed.
+    """Slot (issue 7): the calibration of the stage-1 chance constraints, per controller.
 
-    Expected: for each controller, the violation rate when binding (Wilson 95%) against
-    beta, and the stage-1 margin divided by the oracle-needed margin. Today the campaigns
-    run one beta and record no oracle margin, so there is nothing to show.
+    Pooled over the scenario's runs (``metrics.json``, :func:`scenarios.evaluation.
+    constraint_level_metrics` and :func:`~scenarios.evaluation.margin_metrics`): the instants
+    where the plan kept its stage-1 margins and rode one (``binding_kept_count``), the
+    violations that followed, their rate with its Wilson 95 % interval against beta, the
+    instants where a margin gave way and the violations after them, and the median stage-1
+    margin (with its model-error part where the construction splits it). The ratio of the
+    margin to the oracle-needed one is measured by ``benchmarks/calibration.py`` (it needs a
+    Monte Carlo of the plant): it is not on this page.
 
     Parameters
     ----------
@@ -203,9 +208,48 @@ def calibration_section(view: CampaignView) -> ReportSection | None:
     Returns
     -------
     ReportSection or None
-        None: the block is left out of the page.
+        None where no run recorded the calibration event (runs of an older code version,
+        the open-loop policy) or where no controller rode a constraint.
     """
-    return None
+    import pandas as pd  # (the module imports it for type checking only)
+
+    from scenarios.metrics import wilson_interval
+
+    records = []
+    for controller in dict.fromkeys(str(r.get("controller")) for r in view.rows):
+        runs = [r for r in view.rows if str(r.get("controller")) == controller
+                and r.get("binding_kept_count") is not None]
+        if not runs:
+            continue
+        kept = sum(int(r["binding_kept_count"]) for r in runs)
+        viol = sum(int(r.get("binding_kept_violation_count") or 0) for r in runs)
+        gave = sum(int(r.get("gave_way_count") or 0) for r in runs)
+        gave_viol = sum(int(r.get("gave_way_violation_count") or 0) for r in runs)
+        lo, hi = wilson_interval(viol, kept) if kept else (math.nan, math.nan)
+        margins = [float(r["stage1_margin_median"]) for r in runs
+                   if _finite(r.get("stage1_margin_median"))]
+        model = [float(r["stage1_margin_model_median"]) for r in runs
+                 if _finite(r.get("stage1_margin_model_median"))]
+        records.append({
+            "controller": controller, "runs": len(runs), "binding (margin kept)": kept,
+            "violations": viol, "rate": viol / kept if kept else math.nan,
+            "Wilson low": lo, "Wilson high": hi, "margin gave way": gave,
+            "violations after": gave_viol,
+            "median margin (mm)": 1e3 * float(np.median(margins)) if margins else math.nan,
+            "model part (mm)": 1e3 * float(np.median(model)) if model else math.nan})
+    if not records or not any(r["binding (margin kept)"] for r in records):
+        return None
+    beta = "beta" if view.beta is None else f"beta = {view.beta:g}"
+    text = [f"At the instants where a controller kept its stage-1 margins and its planned "
+            f"position rode a constraint (within 1 mm of the tightened bound), the chance "
+            f"constraint P(violation) <= beta was imposed and binding: a calibrated "
+            f"controller's violation rate there sits near {beta}, and its Wilson interval "
+            f"is not above it (steps of a run are correlated: the interval is optimistic). "
+            f"Instants where a margin gave way (the plan could not keep it and held the "
+            f"physical bound instead) are counted apart; the nominal MPC has no margin, so "
+            f"every binding instant of it is on the physical bound."]
+    return ReportSection("calibration of the chance constraints", text,
+                         table=pd.DataFrame(records).set_index("controller"))
 
 
 def frontier_section(view: CampaignView) -> ReportSection | None:

@@ -366,3 +366,38 @@ def test_report_in_headless_chromium(campaign, tmp_path):
         Path(keep).mkdir(parents=True, exist_ok=True)
         shutil.copy(screenshot, Path(keep) / "report.png")
         shutil.copy(tmp_path / "run.png", Path(keep) / "report_run.png")
+
+
+def test_the_calibration_slot_pools_the_binding_instants_of_each_controller(tmp_path):
+    from scenarios.html_report import CampaignView, calibration_section
+    from scenarios.metrics import wilson_interval
+
+    def row(controller, kept, viol, gave=0, gave_viol=0, margin=None, model=None):
+        return {"controller": controller, "binding_kept_count": kept,
+                "binding_kept_violation_count": viol, "gave_way_count": gave,
+                "gave_way_violation_count": gave_viol, "stage1_margin_median": margin,
+                "stage1_margin_model_median": model}
+
+    rows = [row("nominal", 40, 20, 0, 0), row("nominal", 60, 30),
+            row("drmpc", 300, 6, 10, 2, 0.007, 0.0004),
+            row("drmpc", 200, 4, 0, 0, 0.009, 0.0002),
+            {"controller": "open-loop"}]   # no record of the event: left out
+    view = CampaignView(out=tmp_path, scenario="s", rows=rows, table=pd.DataFrame(), beta=0.05)
+    section = calibration_section(view)
+    t = section.table
+    assert list(t.index) == ["nominal", "drmpc"]
+    assert t.loc["drmpc", "binding (margin kept)"] == 500 and t.loc["drmpc", "violations"] == 10
+    assert t.loc["drmpc", "rate"] == pytest.approx(0.02)
+    assert (t.loc["drmpc", "Wilson low"], t.loc["drmpc", "Wilson high"]) == pytest.approx(
+        wilson_interval(10, 500))
+    assert t.loc["drmpc", "median margin (mm)"] == pytest.approx(8.0)
+    assert t.loc["drmpc", "model part (mm)"] == pytest.approx(0.3)
+    assert t.loc["drmpc", "margin gave way"] == 10 and t.loc["drmpc", "violations after"] == 2
+    assert t.loc["nominal", "rate"] == pytest.approx(0.5)
+    assert math.isnan(t.loc["nominal", "median margin (mm)"])
+    assert "beta = 0.05" in section.text[0]
+    # nothing rode a constraint, or no run recorded the event: no block
+    assert calibration_section(CampaignView(out=tmp_path, scenario="s", table=pd.DataFrame(),
+                                            rows=[row("drmpc", 0, 0)])) is None
+    assert calibration_section(CampaignView(out=tmp_path, scenario="s", table=pd.DataFrame(),
+                                            rows=[{"controller": "x"}])) is None
