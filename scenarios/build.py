@@ -90,24 +90,32 @@ def build_learner(scenario: Scenario):
 def change_detection(scenario: Scenario):
     """Return the ``learning.ChangeDetection`` of the scenario's learner, or None (off).
 
-    The ``[learner.change_detection]`` table if given (``enabled = false``: off); without it,
-    :data:`DEFAULT_CHANGE_DETECTION` in default mode (its lengths below T0; off if none is)
-    and off in paper mode.
+    Without a ``[learner.change_detection]`` table, :data:`DEFAULT_CHANGE_DETECTION` in
+    default mode (off if its ``recent`` is not below T0) and off in paper mode; a table
+    changes the fields it names and keeps those defaults for the others (``enabled = false``:
+    off).
     """
     from learning import ChangeDetection
+    from scenarios.config import ChangeDetectionSettings
 
     ls = scenario.learner
     cd = ls.change_detection
-    if cd is not None:
-        if not cd.enabled:
+    if cd is None:
+        if ls.mode != "default" or DEFAULT_CHANGE_DETECTION["recent"] >= ls.T0:
             return None
-        fields = cd.model_dump(exclude={"enabled"})
-        return ChangeDetection(**{**fields, "longer": tuple(cd.longer)})
-    if ls.mode != "default" or DEFAULT_CHANGE_DETECTION["recent"] >= ls.T0:
+        cd = ChangeDetectionSettings()   # its defaults are DEFAULT_CHANGE_DETECTION's (tested)
+    if not cd.enabled:
         return None
-    longer = tuple(r for r in DEFAULT_CHANGE_DETECTION["longer"] if r < ls.T0)
-    every = max(1, min(scenario.timing.steps_per_period, DEFAULT_CHANGE_DETECTION["every"]))
-    return ChangeDetection(**{**DEFAULT_CHANGE_DETECTION, "longer": longer, "every": every})
+    fields = cd.model_dump(exclude={"enabled"})
+    if cd.longer is None:   # omitted: the default lengths that fit between recent and T0
+        fields["longer"] = tuple(r for r in DEFAULT_CHANGE_DETECTION["longer"]
+                                 if cd.recent < r < ls.T0)
+    else:
+        fields["longer"] = tuple(cd.longer)
+    if cd.every is None:    # omitted: once per MPC period, at most every 50 plant steps
+        fields["every"] = max(1, min(scenario.timing.steps_per_period,
+                                     DEFAULT_CHANGE_DETECTION["every"]))
+    return ChangeDetection(**fields)
 
 
 def check_buildable(scenario: Scenario, controllers: Iterable[str] = ()) -> None:

@@ -515,25 +515,26 @@ class ChangeDetectionSettings(_Model):
     Without the table, a default-mode learner detects changes with the settings of
     :data:`scenarios.build.DEFAULT_CHANGE_DETECTION` (recent 10, longer 50 and 150, Chernoff
     bound, a test once per MPC period); ``enabled = false`` turns detection off. A table that is
-    given takes its fields from here (the defaults below are those of
-    ``learning.ChangeDetection()``).
+    given changes only the fields it names: the others keep those same defaults.
     """
 
     enabled: Flag = True
     """Whether the learner tests for changes at all."""
-    recent: Integer = Field(default=50, ge=1, le=MAX_T0)
+    recent: Integer = Field(default=10, ge=1, le=MAX_T0)
     """Number of most recent transitions tested against the rest of the window (< T0)."""
     level: Real = Field(default=1e-3, gt=0.0, lt=1.0)
     """False-alarm probability of one test under the paper's noise model."""
     every: Integer | None = Field(default=None, ge=1, le=MAX_CHECK_EVERY)
-    """Test every ``every`` plant steps; omitted: ``max(1, recent // 5)``."""
+    """Test every ``every`` plant steps; omitted: once per MPC period (its plant steps, at
+    most 50), right before each ambiguity set is read."""
     locate: Flag = True
     """Keep the transitions after the least-squares change point (else the last ``recent``)."""
-    longer: list[Annotated[Integer, Field(ge=1, le=MAX_T0)]] = Field(
-        default_factory=list, max_length=MAX_COMPONENTS)
+    longer: list[Annotated[Integer, Field(ge=1, le=MAX_T0)]] | None = Field(
+        default=None, max_length=MAX_COMPONENTS)
     """Further lengths of the recent part tested at each test (each > ``recent`` and < T0;
-    the level is shared by all lengths); recommended ``[150]`` (``docs/learning.md``)."""
-    bound: Literal["hkz", "chernoff", "gaussian"] = "hkz"
+    the level is shared by all lengths); ``[]``: none; omitted: those of 50 and 150 that lie
+    between ``recent`` and T0 (``docs/learning.md``)."""
+    bound: Literal["hkz", "chernoff", "gaussian"] = "chernoff"
     """Tail bound of the threshold: ``"hkz"`` and ``"chernoff"`` hold the level for every
     sub-Gaussian noise (Chernoff's is smaller, recommended), ``"gaussian"`` only for
     Gaussian noise."""
@@ -573,7 +574,7 @@ class LearnerSettings(_Model):
             if cd.recent >= self.T0:
                 raise FieldError("change_detection.recent", f"must be below T0 = {self.T0}, "
                                  f"got {cd.recent}")
-            for r in cd.longer:
+            for r in cd.longer or ():
                 if not cd.recent < r < self.T0:
                     raise FieldError("change_detection.longer", f"each length must lie "
                                      f"between recent = {cd.recent} and T0 = {self.T0}, "

@@ -324,3 +324,25 @@ def test_docs_reliability_tabulates_every_limit():
 
     doc = (Path(__file__).resolve().parents[2] / "docs" / "reliability.md").read_text()
     assert limits_table() in doc
+
+
+def test_a_change_detection_table_changes_only_the_fields_it_names(tmp_path):
+    # a table that sets one field used to switch every other field to learning's own
+    # defaults (recent 50, HKZ bound, no longer lengths, a test every 10 steps)
+    from scenarios.build import DEFAULT_CHANGE_DETECTION, build_learner
+    from scenarios.config import ChangeDetectionSettings
+
+    default = build_learner(load_scenario("three_zones")).change_detection
+    schema = ChangeDetectionSettings()
+    assert (schema.recent, schema.level, schema.locate, schema.bound) == tuple(
+        DEFAULT_CHANGE_DETECTION[k] for k in ("recent", "level", "locate", "bound"))
+    one = build_learner(load_scenario(_write(tmp_path, _with_change_detection(
+        "level = 0.01\n")))).change_detection
+    assert one == type(default)(**{**default.__dict__, "level": 0.01})
+    # omitted lengths are the defaults that fit between recent and T0; [] means none
+    longer = build_learner(load_scenario(_write(tmp_path, _with_change_detection(
+        "recent = 80\n")))).change_detection
+    assert longer.longer == (150,) and longer.every == default.every
+    none = build_learner(load_scenario(_write(tmp_path, _with_change_detection(
+        "longer = []\n")))).change_detection
+    assert none.longer == () and none.recent == 10
