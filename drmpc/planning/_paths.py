@@ -49,7 +49,7 @@ class Track:
     """
 
     __slots__ = ("path", "ax", "ay", "dx", "dy", "len2", "inv_len2", "seg_len", "cum",
-                 "_segments")
+                 "_segments", "_rows")
 
     def __init__(self, path: np.ndarray) -> None:
         self.path = path
@@ -64,6 +64,7 @@ class Track:
                                   self.dy.tolist(), self.inv_len2.tolist(),
                                   self.cum[:-1].tolist(), self.seg_len.tolist(),
                                   strict=True))
+        self._rows: dict[int, np.ndarray] = {}   # flat offsets of the rows of (M, S), by M
 
     @property
     def length(self) -> float:
@@ -103,6 +104,77 @@ class Track:
         feet[:, 0] = self.ax[i] + ti * dx[i]
         feet[:, 1] = self.ay[i] + ti * dy[i]
         return feet, self.cum[i] + ti * self.seg_len[i], i
+
+    def feet(self, points: np.ndarray) -> np.ndarray:
+        """Return the ``feet`` of :meth:`project` alone, in fewer array operations (a hot path).
+
+        The same formulas as :meth:`project`, in the same order (so the same values): the
+        clip as ``maximum`` then ``minimum`` (what :func:`numpy.clip` computes), the foot of
+        every segment computed before the nearest is picked by a flat index.
+
+        Parameters
+        ----------
+        points : numpy.ndarray
+            Query points (m), shape ``(M, 2)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(M, 2)`` (m).
+        """
+        m = points.shape[0]
+        if self.path.shape[0] < 2:
+            return np.tile(self.path[0], (m, 1))
+        dx, dy = self.dx, self.dy
+        wx = points[:, 0, None] - self.ax
+        wy = points[:, 1, None] - self.ay
+        t = (wx * dx + wy * dy) * self.inv_len2
+        np.maximum(t, 0.0, out=t)
+        np.minimum(t, 1.0, out=t)
+        tx, ty = t * dx, t * dy
+        wx -= tx
+        wy -= ty
+        wx *= wx
+        wy *= wy
+        wx += wy                                             # squared distances (M, S)
+        rows = self._rows.get(m)
+        if rows is None:
+            rows = self._rows[m] = np.arange(m) * dx.size
+        i = wx.argmin(axis=1) + rows
+        tx += self.ax                                        # ax + t dx, every segment
+        ty += self.ay
+        feet = np.empty((m, 2))
+        feet[:, 0] = tx.take(i)
+        feet[:, 1] = ty.take(i)
+        return feet
+
+    def locate(self, p: np.ndarray) -> tuple[float, float, float, int]:
+        """Foot, arc length and segment of one point ``p`` (shape ``(2,)``, m).
+
+        :meth:`project` for one point, on Python floats segment by segment as in :meth:`arc`
+        (the same formulas, so the same values and the same tie rule).
+
+        Returns
+        -------
+        foot_x, foot_y, s : float
+            The foot (m) and its arc length (m).
+        seg : int
+            Index of the segment holding the foot.
+        """
+        px, py = float(p[0]), float(p[1])
+        if self.path.shape[0] < 2:
+            return float(self.path[0, 0]), float(self.path[0, 1]), 0.0, 0
+        best, out = math.inf, (0.0, 0.0, 0.0, 0)
+        for i, (ax, ay, dx, dy, inv, cum, length) in enumerate(self._segments):
+            wx, wy = px - ax, py - ay
+            t = (wx * dx + wy * dy) * inv
+            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            tx, ty = t * dx, t * dy
+            ox, oy = wx - tx, wy - ty
+            d2 = ox * ox + oy * oy
+            if d2 < best:
+                best, out = d2, (ax + tx, ay + ty, cum + t * length, i)
+        return out
 
     def arc(self, p: np.ndarray) -> float:
         """Arc length (m) of the foot of one point ``p`` (shape ``(2,)``) on the polyline.

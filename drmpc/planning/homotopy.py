@@ -165,7 +165,7 @@ def side_halfspaces(
         return np.zeros((n_stage, 0, 2)), np.zeros((n_stage, 0))
     rho = radii + body + margin                              # (K,)
     if reach is None:
-        r = track.project(q)[0] if anchors is None else anchors
+        r = track.feet(q) if anchors is None else anchors
         return _sided(q, r, centers, rho)
     return guided_halfspaces(q, track, centers, rho, real(reach, "reach (m)", low=0.0),
                              anchors)
@@ -196,20 +196,28 @@ def guided_halfspaces(q: np.ndarray, track: Track, centers: np.ndarray, rho: np.
     normals, offsets : numpy.ndarray
         Shapes ``(N, K, 2)`` and ``(N, K)``.
     """
-    # the plain tangents of every obstacle, then the sided ones of the obstacles near
-    cx, cy = centers.T
+    # The arrays are tiny (N <= a few tens, K a few): the cost is the number of numpy calls,
+    # so the obstacles near are told apart on Python floats, the plain tangents are computed
+    # only if some obstacle is far, and a run of near obstacles is a slice, not an index.
     d = centers - q[:, None, :]                              # (N, K, 2): q -> centre
     dist = np.hypot(d[..., 0], d[..., 1])
-    degenerate = dist < 1e-12
-    if degenerate.any():                                     # q on a centre: normal +x
+    low = dist.min(axis=0).tolist()                          # nearest approach per obstacle
+    if min(low) < 1e-12:                                     # q on a centre: normal +x
+        degenerate = dist < 1e-12
         dist[degenerate] = 1.0
         d[degenerate] = (1.0, 0.0)
+        low = dist.min(axis=0).tolist()
+    near = [k for k, (a, b) in enumerate(zip(low, rho.tolist(), strict=True)) if a - b < reach]
+    if len(near) == len(low):
+        r = track.feet(q) if anchors is None else anchors
+        return _sided(q, r, centers, rho)
     normals = d / dist[..., None]
-    offsets = (d[..., 0] * cx + d[..., 1] * cy) / dist - rho
-    near = np.flatnonzero(dist.min(axis=0) - rho < reach)
-    if near.size:
-        r = track.project(q)[0] if anchors is None else anchors
-        normals[:, near], offsets[:, near] = _sided(q, r, centers[near], rho[near])
+    offsets = (d[..., 0] * centers[:, 0] + d[..., 1] * centers[:, 1]) / dist - rho
+    if near:
+        sel = (slice(near[0], near[-1] + 1) if near[-1] - near[0] == len(near) - 1
+               else np.array(near))
+        r = track.feet(q) if anchors is None else anchors
+        normals[:, sel], offsets[:, sel] = _sided(q, r, centers[sel], rho[sel])
     return normals, offsets
 
 
@@ -224,20 +232,28 @@ def _sided(q: np.ndarray, r: np.ndarray, centers: np.ndarray, rho: np.ndarray
     # half-width of the admissible arc of tangent angles, arccos(rho / dist) outside the
     # disk; pi (no restriction) inside it
     ratio = rho / np.maximum(dist, 1e-300)
-    outside = ratio < 1.0
-    phi = np.arccos(np.where(outside, ratio, -1.0))
-    # q on the centre: normal +x as in linearize_obstacles, i.e. tangent angle pi
-    theta_q = angle[:n_stage]
-    on_centre = dist[:n_stage] < 1e-12
-    if on_centre.any():
-        theta_q[on_centre] = np.pi
-    theta_r, phi_q, phi_r = angle[n_stage:], phi[:n_stage], phi[n_stage:]
-    target = np.where(outside[n_stage:], theta_r, theta_q)
-    theta1 = theta_q + np.clip(_wrap(target - theta_q), -phi_q, phi_q)
-    theta = theta_r + np.clip(_wrap(theta1 - theta_r), -phi_r, phi_r)
+    theta_q, theta_r = angle[:n_stage], angle[n_stage:]
+    if ratio.max() < 1.0 and dist.min() >= 1e-12:            # the usual case: all outside
+        phi = np.arccos(ratio)
+        target = theta_r
+    else:
+        outside = ratio < 1.0
+        phi = np.arccos(np.where(outside, ratio, -1.0))
+        # q on the centre: normal +x as in linearize_obstacles, i.e. tangent angle pi
+        on_centre = dist[:n_stage] < 1e-12
+        if on_centre.any():
+            theta_q[on_centre] = np.pi
+        target = np.where(outside[n_stage:], theta_r, theta_q)
+    # numpy.clip(x, -phi, phi) is minimum(maximum(x, -phi), phi); called so, without its
+    # Python wrapper
+    phi_q, phi_r = phi[:n_stage], phi[n_stage:]
+    low = np.negative(phi)
+    theta1 = theta_q + np.minimum(np.maximum(_wrap(target - theta_q), low[:n_stage]), phi_q)
+    theta = theta_r + np.minimum(np.maximum(_wrap(theta1 - theta_r), low[n_stage:]), phi_r)
     normals = np.empty((*theta.shape, 2))                    # minus (centre -> tangent point)
     np.cos(theta, out=normals[..., 0])
     np.sin(theta, out=normals[..., 1])
     np.negative(normals, out=normals)
-    offsets = (normals * centers).sum(axis=-1) - rho
+    # (normals * centers).sum(axis=-1), the sum of the two products written out
+    offsets = normals[..., 0] * centers[:, 0] + normals[..., 1] * centers[:, 1] - rho
     return normals, offsets

@@ -48,7 +48,17 @@ def _stage_arc(path: object, position: object, horizon: object, dt: object,
     else:
         step = (real(dt, "dt (s)", low=0.0, low_open=True)
                 * real(speed, "speed (m/s)", low=0.0, low_open=True))
-    return track, track.arc(p) + step * np.arange(1, n + 1)
+    ahead = _AHEAD.get((n, step))
+    if ahead is None:
+        if len(_AHEAD) > 64:
+            _AHEAD.clear()
+        ahead = _AHEAD[(n, step)] = step * np.arange(1, n + 1)
+        ahead.setflags(write=False)
+    return track, track.arc(p) + ahead
+
+
+_AHEAD: dict[tuple[int, float], np.ndarray] = {}
+"""``step * [1, ..., N]`` (m) by ``(N, step)``: the same every period of a run."""
 
 
 def plan_reference(path: np.ndarray, position: np.ndarray, horizon: int, dt: float,

@@ -10,7 +10,7 @@ import shapely
 
 from drmpc.planning._paths import as_points, dedupe
 from drmpc.planning.plan import Plan
-from drmpc.planning.world import FinishLine, as_circles
+from drmpc.planning.world import Circles, FinishLine, as_circles
 from robots.errors import ConfigurationError
 from robots.validation import real
 
@@ -155,24 +155,25 @@ def check_replan(
     path = track.path
     n_back = int(round(window / dt))
     full = pos.shape[0] >= n_back + 1
-    ends = pos[[-(n_back + 1), -1]] if full else pos[-1:]    # window start (if any), now
-    feet, s_all, seg = track.project(ends)
-    p, foot, s = ends[-1], feet[-1], float(s_all[-1])
-    deviation = float(np.hypot(*(p - foot)))
+    p = pos[-1]
+    fx, fy, s, seg = track.locate(p)                       # the robot's foot on the path
+    foot = np.array([fx, fy])
+    deviation = float(np.hypot(float(p[0]) - fx, float(p[1]) - fy))
     total = track.length
     if isinstance(plan.goal, FinishLine):
         at_goal = plan.goal.reached(p) or total - s <= goal_tolerance
     else:
         at_goal = bool(np.hypot(*(p - path[-1])) <= goal_tolerance)
-    progress = float(s - s_all[0]) if full else float("nan")
+    progress = s - track.arc(pos[-(n_back + 1)]) if full else float("nan")
     stalled = bool(np.isfinite(progress) and progress < min_speed * window and not at_goal)
     blocked = False
     if centers.shape[0]:
         # robot -> foot -> rest of the path, as one polyline
-        rest = dedupe(np.vstack([p, foot, path[seg[-1] + 1:]]))
+        rest = dedupe(np.vstack([p, foot, path[seg + 1:]]))
         geom = shapely.LineString(rest) if rest.shape[0] > 1 else shapely.Point(rest[0])
-        blocked = bool(np.any(shapely.distance(geom, shapely.points(centers))
-                              < radii + body))
+        points = (obstacles.points if isinstance(obstacles, Circles)
+                  else shapely.points(centers))
+        blocked = bool(np.any(shapely.distance(geom, points) < radii + body))
     return ReplanCheck(blocked=blocked, stalled=stalled, off_path=deviation > max_deviation,
                        progress=progress, deviation=deviation, s=s, at_goal=bool(at_goal),
                        cpu_time=time.thread_time() - c0, wall_time=time.perf_counter() - w0)

@@ -11,8 +11,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+import shapely
 
 from robots.errors import ConfigurationError, ShapeError
 from robots.validation import finite_array, integer, real
@@ -73,6 +75,14 @@ class Circles:
 
     def __len__(self) -> int:
         return int(self.radii.size)
+
+    @cached_property
+    def points(self) -> np.ndarray:
+        """The centres as shapely points, shape ``(K,)``.
+
+        Built once: every replanning check's distance query takes them.
+        """
+        return shapely.points(self.centers)
 
     def __iter__(self):
         """Yield ``(center, radius)`` pairs."""

@@ -1,0 +1,135 @@
+"""The planner's per-period hot paths agree with the implementations they replaced.
+
+``old_*`` below are verbatim copies of the code on main before the hot paths were rewritten
+(commit 948e28a: ``drmpc/planning/homotopy.py`` ``guided_halfspaces``/``_sided``,
+``drmpc/planning/_paths.py`` ``Track.project``). They are the oracles: the fast code must
+give the same arrays (``numpy.array_equal``: same values, only the sign of a zero may differ),
+on random inputs that exercise every branch (obstacles near and far, contiguous or not,
+points inside a disk or on a centre, anchors given or projected) and on the inputs a
+library scenario's closed loop produces.
+"""
+
+import numpy as np
+import pytest
+
+from drmpc.planning._paths import Track, dedupe
+from drmpc.planning.homotopy import _wrap, guided_halfspaces, side_halfspaces
+
+# ---------------------------------------------------------------------- the oracles
+
+
+def old_sided(q, r, centers, rho):
+    n_stage = q.shape[0]
+    d = np.concatenate([q, r])[:, None, :] - centers
+    dist = np.hypot(d[..., 0], d[..., 1])
+    angle = np.arctan2(d[..., 1], d[..., 0])
+    ratio = rho / np.maximum(dist, 1e-300)
+    outside = ratio < 1.0
+    phi = np.arccos(np.where(outside, ratio, -1.0))
+    theta_q = angle[:n_stage]
+    on_centre = dist[:n_stage] < 1e-12
+    if on_centre.any():
+        theta_q[on_centre] = np.pi
+    theta_r, phi_q, phi_r = angle[n_stage:], phi[:n_stage], phi[n_stage:]
+    target = np.where(outside[n_stage:], theta_r, theta_q)
+    theta1 = theta_q + np.clip(_wrap(target - theta_q), -phi_q, phi_q)
+    theta = theta_r + np.clip(_wrap(theta1 - theta_r), -phi_r, phi_r)
+    normals = np.empty((*theta.shape, 2))
+    np.cos(theta, out=normals[..., 0])
+    np.sin(theta, out=normals[..., 1])
+    np.negative(normals, out=normals)
+    offsets = (normals * centers).sum(axis=-1) - rho
+    return normals, offsets
+
+
+def old_project(track, points):
+    m = points.shape[0]
+    if track.path.shape[0] < 2:
+        return np.tile(track.path[0], (m, 1)), np.zeros(m), np.zeros(m, dtype=int)
+    dx, dy = track.dx, track.dy
+    wx = points[:, 0, None] - track.ax
+    wy = points[:, 1, None] - track.ay
+    t = (wx * dx + wy * dy) * track.inv_len2
+    np.clip(t, 0.0, 1.0, out=t)
+    wx -= t * dx
+    wy -= t * dy
+    i = (wx * wx + wy * wy).argmin(axis=1)
+    ti = t[np.arange(m), i]
+    feet = np.empty((m, 2))
+    feet[:, 0] = track.ax[i] + ti * dx[i]
+    feet[:, 1] = track.ay[i] + ti * dy[i]
+    return feet, track.cum[i] + ti * track.seg_len[i], i
+
+
+def old_guided(q, track, centers, rho, reach, anchors=None):
+    cx, cy = centers.T
+    d = centers - q[:, None, :]
+    dist = np.hypot(d[..., 0], d[..., 1])
+    degenerate = dist < 1e-12
+    if degenerate.any():
+        dist[degenerate] = 1.0
+        d[degenerate] = (1.0, 0.0)
+    normals = d / dist[..., None]
+    offsets = (d[..., 0] * cx + d[..., 1] * cy) / dist - rho
+    near = np.flatnonzero(dist.min(axis=0) - rho < reach)
+    if near.size:
+        r = old_project(track, q)[0] if anchors is None else anchors
+        normals[:, near], offsets[:, near] = old_sided(q, r, centers[near], rho[near])
+    return normals, offsets
+
+
+# ---------------------------------------------------------------------- random inputs
+
+
+def random_case(rng):
+    """A path, obstacles along it and linearization points near it (m)."""
+    n_way = int(rng.integers(1, 8))
+    path = np.cumsum(rng.normal(0.0, 1.0, (n_way, 2)), axis=0)
+    if rng.random() < 0.2:                                   # a repeated waypoint
+        path = np.insert(path, int(rng.integers(0, n_way)), path[0], axis=0)
+    track = Track(dedupe(path))
+    k = int(rng.integers(1, 7))
+    centers = path[rng.integers(0, path.shape[0], k)] + rng.normal(0.0, 1.5, (k, 2))
+    rho = rng.uniform(0.05, 1.0, k)
+    n = int(rng.integers(1, 21))
+    q = path[rng.integers(0, path.shape[0], n)] + rng.normal(0.0, 1.0, (n, 2))
+    if rng.random() < 0.2:                                   # a point inside a disk
+        q[int(rng.integers(0, n))] = centers[0] + 0.5 * rho[0] * rng.uniform(-1, 1, 2)
+    if rng.random() < 0.1:                                   # a point on a centre
+        q[int(rng.integers(0, n))] = centers[-1]
+    anchors = None if rng.random() < 0.7 else q + rng.normal(0.0, 0.5, q.shape)
+    reach = float(rng.choice([0.0, 0.3, 0.5, 2.0, 50.0]))
+    return q, track, centers, rho, reach, anchors
+
+
+@pytest.mark.parametrize("seed", range(400))
+def test_guided_halfspaces_equal_the_old_implementation(seed):
+    q, track, centers, rho, reach, anchors = random_case(np.random.default_rng(seed))
+    want = old_guided(q.copy(), track, centers, rho, reach, anchors)
+    got = guided_halfspaces(q.copy(), track, centers, rho, reach, anchors)
+    for w, g in zip(want, got, strict=True):
+        assert g.shape == w.shape
+        assert np.array_equal(g, w)
+
+
+@pytest.mark.parametrize("seed", range(200))
+def test_feet_and_locate_equal_the_old_projection(seed):
+    q, track, *_ = random_case(np.random.default_rng(1000 + seed))
+    feet, s, seg = old_project(track, q)
+    assert np.array_equal(track.feet(q), feet)
+    for j in range(q.shape[0]):
+        fx, fy, sj, i = track.locate(q[j])
+        assert (fx, fy, sj, i) == (feet[j, 0], feet[j, 1], s[j], seg[j])
+        assert track.arc(q[j]) == s[j]
+
+
+@pytest.mark.parametrize("seed", range(100))
+def test_side_halfspaces_without_reach_equal_the_old_sided_tangents(seed):
+    q, track, centers, rho, _, anchors = random_case(np.random.default_rng(2000 + seed))
+    body = 0.1
+    r = old_project(track, q)[0] if anchors is None else anchors
+    want = old_sided(q, r, centers, rho + body)
+    got = side_halfspaces(q, track.path, list(zip(centers.tolist(), rho.tolist(),
+                                                  strict=True)), body, anchors=anchors)
+    for w, g in zip(want, got, strict=True):
+        assert np.array_equal(g, w)
