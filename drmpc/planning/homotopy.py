@@ -248,8 +248,17 @@ def _sided(q: np.ndarray, r: np.ndarray, centers: np.ndarray, rho: np.ndarray
     # Python wrapper
     phi_q, phi_r = phi[:n_stage], phi[n_stage:]
     low = np.negative(phi)
-    theta1 = theta_q + np.minimum(np.maximum(_wrap(target - theta_q), low[:n_stage]), phi_q)
-    theta = theta_r + np.minimum(np.maximum(_wrap(theta1 - theta_r), low[n_stage:]), phi_r)
+    # _wrap(x) = (x + pi) % (2 pi) - pi, written out
+    step = target - theta_q
+    step += np.pi
+    step %= 2.0 * np.pi
+    step -= np.pi
+    theta1 = theta_q + np.minimum(np.maximum(step, low[:n_stage]), phi_q)
+    step = theta1 - theta_r
+    step += np.pi
+    step %= 2.0 * np.pi
+    step -= np.pi
+    theta = theta_r + np.minimum(np.maximum(step, low[n_stage:]), phi_r)
     normals = np.empty((*theta.shape, 2))                    # minus (centre -> tangent point)
     np.cos(theta, out=normals[..., 0])
     np.sin(theta, out=normals[..., 1])

@@ -169,8 +169,8 @@ def check_replan(
     blocked = False
     if centers.shape[0]:
         # robot -> foot -> rest of the path, as one polyline
-        rest = dedupe(np.vstack([p, foot, path[seg + 1:]]))
-        geom = shapely.LineString(rest) if rest.shape[0] > 1 else shapely.Point(rest[0])
+        rest = dedupe(np.concatenate(((p, foot), path[seg + 1:])))
+        geom = shapely.linestrings(rest) if rest.shape[0] > 1 else shapely.points(rest[0])
         points = (obstacles.points if isinstance(obstacles, Circles)
                   else shapely.points(centers))
         blocked = bool(np.any(shapely.distance(geom, points) < radii + body))

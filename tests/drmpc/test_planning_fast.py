@@ -133,3 +133,128 @@ def test_side_halfspaces_without_reach_equal_the_old_sided_tangents(seed):
                                                   strict=True)), body, anchors=anchors)
     for w, g in zip(want, got, strict=True):
         assert np.array_equal(g, w)
+
+
+# ---------------------------------------------------------------------- replanning checks
+
+
+def old_check_figures(plan, pos, dt, centers, radii, body, criteria):
+    """The figures of main's ``check_replan`` (everything but the times)."""
+    import shapely
+
+    from drmpc.planning import FinishLine
+
+    track, path = plan.track, plan.track.path
+    n_back = int(round(criteria.window / dt))
+    full = pos.shape[0] >= n_back + 1
+    ends = pos[[-(n_back + 1), -1]] if full else pos[-1:]
+    feet, s_all, seg = old_project(track, ends)
+    p, foot, s = ends[-1], feet[-1], float(s_all[-1])
+    deviation = float(np.hypot(*(p - foot)))
+    if isinstance(plan.goal, FinishLine):
+        at_goal = plan.goal.reached(p) or track.length - s <= criteria.goal_tolerance
+    else:
+        at_goal = bool(np.hypot(*(p - path[-1])) <= criteria.goal_tolerance)
+    progress = float(s - s_all[0]) if full else float("nan")
+    stalled = bool(np.isfinite(progress) and progress < criteria.min_speed * criteria.window
+                   and not at_goal)
+    rest = dedupe(np.vstack([p, foot, path[seg[-1] + 1:]]))
+    geom = shapely.LineString(rest) if rest.shape[0] > 1 else shapely.Point(rest[0])
+    blocked = bool(np.any(shapely.distance(geom, shapely.points(centers)) < radii + body))
+    return dict(blocked=blocked, stalled=stalled, off_path=deviation > criteria.max_deviation,
+                progress=progress, deviation=deviation, s=s, at_goal=bool(at_goal))
+
+
+@pytest.mark.parametrize("seed", range(150))
+def test_check_replan_gives_the_old_figures(seed):
+    from drmpc.planning import Circles, FinishLine, Plan, PlanStatus, ReplanCriteria, check_replan
+
+    rng = np.random.default_rng(3000 + seed)
+    path = dedupe(np.cumsum(rng.normal(0.0, 1.0, (int(rng.integers(2, 8)), 2)), axis=0))
+    if path.shape[0] < 2:
+        path = np.vstack([path, path[0] + 1.0])
+    goal = FinishLine(float(path[-1, 0])) if rng.random() < 0.3 else path[-1]
+    length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    plan = Plan(status=PlanStatus.OK, path=path, start=path[0], goal=goal, length=length,
+                cost=length, sides=np.zeros(0, dtype=int))
+    k = int(rng.integers(1, 6))
+    centers = path[rng.integers(0, path.shape[0], k)] + rng.normal(0.0, 1.0, (k, 2))
+    radii = rng.uniform(0.05, 0.8, k)
+    m = int(rng.integers(1, 30))
+    start = path[int(rng.integers(0, path.shape[0]))]
+    pos = start + np.cumsum(rng.normal(0.0, 0.1, (m, 2)), axis=0)
+    if rng.random() < 0.2:
+        pos[-1] = path[int(rng.integers(0, path.shape[0]))]   # the robot on a waypoint
+    criteria = ReplanCriteria(window=float(rng.choice([0.2, 0.5, 1.0])))
+    dt, body = 0.05, 0.1
+    want = old_check_figures(plan, pos, dt, centers, radii, body, criteria)
+    for obstacles in (Circles(centers, radii),
+                      list(zip(centers.tolist(), radii.tolist(), strict=True))):
+        got = check_replan(plan, pos, dt, obstacles, body, criteria)
+        have = {name: getattr(got, name) for name in want}
+        assert np.isnan(have.pop("progress")) == np.isnan(want["progress"])
+        if not np.isnan(want["progress"]):
+            assert got.progress == want["progress"]
+        assert have == {k: v for k, v in want.items() if k != "progress"}
+
+
+# ---------------------------------------------------------------------- the reference
+
+
+@pytest.mark.parametrize("seed", range(100))
+def test_plan_reference_equals_the_old_formula(seed):
+    from drmpc.planning import plan_reference, reference_states
+
+    q, track, *_ = random_case(np.random.default_rng(4000 + seed))
+    n = 1 + seed % 20
+    dt, speed = 0.05, float(np.random.default_rng(seed).uniform(0.2, 2.0))
+    for extend in (False, True):
+        got = plan_reference(track.path, q[0], n, dt, speed, extend=extend)
+        # main's stage arc lengths, then the same interpolation
+        s = old_project(track, q[:1])[1][0] + (dt * speed) * np.arange(1, n + 1)
+        want = np.column_stack([np.interp(s, track.cum, track.path[:, 0]),
+                                np.interp(s, track.cum, track.path[:, 1])])
+        if extend and track.path.shape[0] > 1 and s[-1] > track.cum[-1]:
+            beyond = np.maximum(s - track.cum[-1], 0.0) / track.seg_len[-1]
+            want += beyond[:, None] * np.array([track.dx[-1], track.dy[-1]])
+        elif track.path.shape[0] == 1:
+            want = np.tile(track.path[0], (n, 1))
+        assert np.array_equal(got, want)
+        poses = reference_states(track.path, q[0], n, dt, speed, extend=extend)
+        assert np.array_equal(poses[:, :2], want)
+
+
+# ---------------------------------------------------------------------- a closed loop
+
+
+def test_a_goal_only_closed_loop_is_identical_with_the_old_hot_paths(monkeypatch):
+    """obstacle_row (4 obstacles in a row, planned path, checks, guided half-spaces), run with
+    the new code and with main's half-spaces and checks: the same trajectory, bit for bit."""
+    from drmpc.planning import ReplanCheck, homotopy, visibility
+    from scenarios.closed_loop import closed_loop
+    from scenarios.config import load_scenario
+    from scenarios.controllers import build_controller
+
+    def run():
+        scenario = load_scenario("obstacle_row")
+        return closed_loop(scenario, build_controller("nominal", scenario), 0)
+
+    new = run()
+
+    def old_check(plan, positions, dt, obstacles, body, criteria):
+        from drmpc.planning.world import as_circles
+
+        pos = np.asarray(positions, dtype=float)[:, :2]
+        centers, radii = as_circles(obstacles)
+        return ReplanCheck(**old_check_figures(plan, pos, dt, centers, radii, body, criteria),
+                           cpu_time=0.0, wall_time=0.0)
+
+    monkeypatch.setattr(homotopy, "guided_halfspaces", old_guided)
+    monkeypatch.setattr(visibility, "check_replan", old_check)
+    old = run()
+    assert new.n_solves == old.n_solves
+    assert np.array_equal(new.x, old.x)
+    assert np.array_equal(new.d, old.d)
+    assert np.array_equal(new.extra["replan"], old.extra["replan"], equal_nan=True)
+    assert [p["path"] for p in new.info["planner"]["plans"]] == \
+        [p["path"] for p in old.info["planner"]["plans"]]
