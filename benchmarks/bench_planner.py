@@ -79,7 +79,9 @@ def library_cases() -> list[Case]:
         edges = [(e["normal"], e["offset"]) for e in spec.get("road", {}).get("edges", [])]
         body = spec.get("robot", {}).get("body_radius", BODY)
         start = np.asarray(spec["start"]["pose"], dtype=float)[:2]
-        goal = np.asarray(spec["goal"]["position"], dtype=float)
+        g = spec["goal"]
+        goal = (FinishLine(g["finish_x"]) if "finish_x" in g    # a finish-line scenario
+                else np.asarray(g["position"], dtype=float))
         default_e = spec.get("road", {}).get("default_e", [0.0, 0.0])
         cases.append(Case(path.stem, PlanningMap(obstacles, edges, body_radius=body,
                                                  clearance=CLEARANCE), start, goal))
@@ -274,7 +276,7 @@ def hot_loop(cases: list[Case], calls: int = 2000) -> None:
                                                                 anchors=ref),
         "check_replan": lambda: check_replan(plan, hist, DT, circles, BODY),
         "MPC's reference_positions": lambda: reference_positions(
-            case.goal, np.r_[pos, 0.0], HORIZON, DT, SPEED),
+            case.goal, pos, HORIZON, DT, SPEED),
         "MPC's linearize_obstacles": lambda: linearize_obstacles(lag, obstacles, BODY),
     }
     times = {k: [] for k in contenders}
