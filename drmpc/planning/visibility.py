@@ -63,6 +63,8 @@ def _circumscribed(centers: np.ndarray, rho: np.ndarray, n: int) -> np.ndarray:
 def _halfplane_polygon(normal: np.ndarray, limit: float, box: shapely.Polygon
                        ) -> shapely.Geometry:
     """``{p : normal . p <= limit}`` clipped to ``box`` (a polygon, possibly empty)."""
+    if box.is_empty:  # its bounds are NaN: nothing to clip
+        return box
     x0, y0, x1, y1 = box.bounds
     big = 4.0 * (abs(x0) + abs(x1) + abs(y0) + abs(y1) + abs(limit) + 1.0)
     foot = normal * limit
@@ -253,14 +255,21 @@ class Planner:
         return hit
 
     def _costs(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Zone-weighted lengths of the segments ``a -> b`` (m), shape (M,)."""
-        cost = np.linalg.norm(b - a, axis=-1)
+        """Zone-weighted lengths of the segments ``a -> b`` (m), shape (M,).
+
+        At least the least zone cost times the length: the rounding of the intersections
+        must not make a weight negative (a negative edge is a negative cycle of the
+        undirected graph, on which the search never ends).
+        """
+        length = np.linalg.norm(b - a, axis=-1)
+        cost = length.copy()
         if self._zone_tree is not None and a.shape[0]:
             lines = shapely.linestrings(np.stack([a, b], axis=1))
             li, gi = self._zone_tree.query(lines, predicate="intersects")
             if li.size:
                 inside = shapely.length(shapely.intersection(lines[li], self._cost_geoms[gi]))
                 np.add.at(cost, li, self._cost_weights[gi] * inside)
+                cost = np.maximum(cost, self._min_cost * length)
         return cost
 
     # ------------------------------------------------------------------ queries
