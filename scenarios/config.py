@@ -538,6 +538,13 @@ class ChangeDetectionSettings(_Model):
     sub-Gaussian noise (Chernoff's is smaller, recommended), ``"gaussian"`` only for
     Gaussian noise."""
 
+    @field_validator("longer")
+    @classmethod
+    def _distinct_lengths(cls, longer: list[int]) -> list[int]:
+        if len(set(longer)) != len(longer):
+            raise ValueError(f"has repeated lengths {longer} (each length is tested once)")
+        return longer
+
 
 class LearnerSettings(_Model):
     """Settings of the P-Learning algorithm (paper, Algorithm 1)."""

@@ -63,10 +63,14 @@ def plot_ambiguity(result, n_instants: int = 4):
         ax.scatter(rel[:, 0], rel[:, 1], s=5, color=colour, alpha=0.6,
                    label=f"{len(residuals)} atoms")
         rad = 1e3 * result.snapshot_radius[s]
-        ax.add_patch(Circle((0, 0), rad, fill=False, color="k", lw=1.2,
-                            label=f"eps_hat = {rad:.2f} mm"))
+        if np.isfinite(rad):
+            ax.add_patch(Circle((0, 0), rad, fill=False, color="k", lw=1.2,
+                                label=f"eps_hat = {rad:.2f} mm"))
+        else:  # e.g. the data-driven radius of too few transitions: no circle to draw
+            ax.plot([], [], " ", label=f"eps_hat = {rad} mm")
+            rad = 0.0
         ax.plot(0, 0, "k+", ms=8)
-        lim = 1.15 * max(rad, float(np.abs(rel).max()) if rel.size else 1.0)
+        lim = 1.15 * max(rad, float(np.abs(rel).max()) if rel.size else 1.0) or 1.0
         ax.set_xlim(-lim, lim)
         ax.set_ylim(-lim, lim)
         ax.set_aspect("equal")

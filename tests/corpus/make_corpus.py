@@ -340,6 +340,10 @@ def cases(base: dict) -> list[tuple[str, bytes, str, str, str]]:
         ("change-detection-recent-not-below-T0",
          _set(base, "learner.change_detection.recent", 300),
          "learner.change_detection.recent", "must be below T0 = 300", "recent = T0"),
+        ("change-detection-longer-repeated",
+         _set(base, "learner.change_detection.longer", [150, 150]),
+         "learner.change_detection.longer", "repeated lengths",
+         "the learner refused it with the scenario's name, not the file's and field's"),
     ]
     for name, doc, field, msg, why in geometry:
         add("geometry", name, doc, field, msg, why)
