@@ -24,7 +24,7 @@ from collections.abc import Callable
 import numpy as np
 
 from scenarios.build import build_learner, build_plant, oracle_rng
-from scenarios.config import Scenario, load_scenario
+from scenarios.config import Scenario, check_scenario, load_scenario
 from scenarios.controllers import BuiltController, build_controller
 from scenarios.feeds import Sources, Truth
 from scenarios.instant import Instant
@@ -56,9 +56,17 @@ def run_scenario(scenario: Scenario | str, controller: str, seed: int, *,
     Returns
     -------
     ClosedLoopResult
+
+    Raises
+    ------
+    ScenarioError
+        If ``scenario`` does not follow the schema (e.g. a field replaced by
+        ``Scenario.model_copy(update=...)``, which does not validate), naming the field.
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
+    else:
+        check_scenario(scenario)
     built = build_controller(controller, scenario, seed=seed)
     return closed_loop(scenario, built, seed, snapshot_every=snapshot_every, progress=progress)
 

@@ -190,6 +190,7 @@ __all__ = [
     "TimingSpec",
     "UniformNoiseSpec",
     "ZoneSpec",
+    "check_scenario",
     "format_validation_error",
     "load_scenario",
     "parse_scenario",
@@ -847,6 +848,30 @@ def parse_scenario(data: dict, origin: str = "<scenario>") -> Scenario:
         raise ScenarioError(format_validation_error(err, origin)) from None
     except RecursionError:
         raise ScenarioError(f"{origin}: top level: nested too deeply") from None
+
+
+def check_scenario(scenario: Scenario) -> None:
+    """Validate a scenario object again, as if it had been read from a file.
+
+    ``Scenario.model_copy(update=...)`` (the notebooks' way to vary a field) does not run
+    the validators, so a copy can hold values no file could (``planner.check_every = 0``,
+    ``physical`` below ``slack``, a dict for a table). The scenario itself is not changed.
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Raises
+    ------
+    ScenarioError
+        ``"scenario '<name>': field '<a.b>': <what is wrong>"``, one line per problem.
+    """
+    import warnings
+
+    with warnings.catch_warnings():   # a wrongly typed copied field: reported below
+        warnings.simplefilter("ignore")
+        data = scenario.model_dump()
+    parse_scenario(data, origin=f"scenario {_short(getattr(scenario, 'name', '?'))}")
 
 
 def _resolve(text: str) -> Path:
