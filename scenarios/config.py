@@ -268,7 +268,8 @@ class ZoneSpec(_Model):
     rectangle: tuple[Coordinate, Coordinate, Coordinate, Coordinate] | None = None
     """``(xmin, xmax, ymin, ymax)`` in metres; give this or ``polygon``."""
     polygon: list[Vec2] | None = Field(default=None, max_length=MAX_VERTICES)
-    """Vertices ``(V, 2)`` in metres, in order; give this or ``rectangle``."""
+    """Vertices ``(V, 2)`` in metres, in order around a simple polygon (edges that do not
+    cross); give this or ``rectangle``."""
     plan_cost: Real = Field(default=1.0, gt=0.0, le=MAX_ZONE_COST)
     """Cost per metre of the reference planner inside the zone, relative to 1 outside every
     zone (``[planner]``): above 1 the planned path avoids the zone where a detour is short
@@ -291,6 +292,13 @@ class ZoneSpec(_Model):
                                    - np.dot(v[:, 1], np.roll(v[:, 0], -1))))
             if not area > 0.0:
                 raise FieldError("polygon", "has zero area (its vertices are collinear)")
+            import shapely
+
+            shape = shapely.Polygon(v)
+            if not shape.is_valid:  # inside and outside would be ambiguous
+                raise FieldError("polygon", f"is not a simple polygon: its edges cross "
+                                 f"({shapely.is_valid_reason(shape)}); list the vertices "
+                                 "in order around the zone")
         return self
 
     def vertices(self) -> np.ndarray:
