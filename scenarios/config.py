@@ -190,6 +190,7 @@ __all__ = [
     "TimingSpec",
     "UniformNoiseSpec",
     "ZoneSpec",
+    "check_scenario",
     "format_validation_error",
     "load_scenario",
     "parse_scenario",
@@ -267,7 +268,8 @@ class ZoneSpec(_Model):
     rectangle: tuple[Coordinate, Coordinate, Coordinate, Coordinate] | None = None
     """``(xmin, xmax, ymin, ymax)`` in metres; give this or ``polygon``."""
     polygon: list[Vec2] | None = Field(default=None, max_length=MAX_VERTICES)
-    """Vertices ``(V, 2)`` in metres, in order; give this or ``rectangle``."""
+    """Vertices ``(V, 2)`` in metres, in order around a simple polygon (edges that do not
+    cross); give this or ``rectangle``."""
     plan_cost: Real = Field(default=1.0, gt=0.0, le=MAX_ZONE_COST)
     """Cost per metre of the reference planner inside the zone, relative to 1 outside every
     zone (``[planner]``): above 1 the planned path avoids the zone where a detour is short
@@ -290,6 +292,13 @@ class ZoneSpec(_Model):
                                    - np.dot(v[:, 1], np.roll(v[:, 0], -1))))
             if not area > 0.0:
                 raise FieldError("polygon", "has zero area (its vertices are collinear)")
+            import shapely
+
+            shape = shapely.Polygon(v)
+            if not shape.is_valid:  # inside and outside would be ambiguous
+                raise FieldError("polygon", f"is not a simple polygon: its edges cross "
+                                 f"({shapely.is_valid_reason(shape)}); list the vertices "
+                                 "in order around the zone")
         return self
 
     def vertices(self) -> np.ndarray:
@@ -538,6 +547,13 @@ class ChangeDetectionSettings(_Model):
     """Tail bound of the threshold: ``"hkz"`` and ``"chernoff"`` hold the level for every
     sub-Gaussian noise (Chernoff's is smaller, recommended), ``"gaussian"`` only for
     Gaussian noise."""
+
+    @field_validator("longer")
+    @classmethod
+    def _distinct_lengths(cls, longer: list[int]) -> list[int]:
+        if len(set(longer)) != len(longer):
+            raise ValueError(f"has repeated lengths {longer} (each length is tested once)")
+        return longer
 
 
 class LearnerSettings(_Model):
@@ -841,6 +857,30 @@ def parse_scenario(data: dict, origin: str = "<scenario>") -> Scenario:
         raise ScenarioError(format_validation_error(err, origin)) from None
     except RecursionError:
         raise ScenarioError(f"{origin}: top level: nested too deeply") from None
+
+
+def check_scenario(scenario: Scenario) -> None:
+    """Validate a scenario object again, as if it had been read from a file.
+
+    ``Scenario.model_copy(update=...)`` (the notebooks' way to vary a field) does not run
+    the validators, so a copy can hold values no file could (``planner.check_every = 0``,
+    ``physical`` below ``slack``, a dict for a table). The scenario itself is not changed.
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Raises
+    ------
+    ScenarioError
+        ``"scenario '<name>': field '<a.b>': <what is wrong>"``, one line per problem.
+    """
+    import warnings
+
+    with warnings.catch_warnings():   # a wrongly typed copied field: reported below
+        warnings.simplefilter("ignore")
+        data = scenario.model_dump()
+    parse_scenario(data, origin=f"scenario {_short(getattr(scenario, 'name', '?'))}")
 
 
 def _resolve(text: str) -> Path:

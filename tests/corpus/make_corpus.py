@@ -316,6 +316,10 @@ def cases(base: dict) -> list[tuple[str, bytes, str, str, str]]:
         ("polygon-collinear", _set(base, "zones[1].polygon",
                                    [[4.0, 0.0], [5.0, 0.0], [6.0, 0.0]]),
          "zones[1].polygon", "zero area", "three points on a line"),
+        ("polygon-bow-tie", _set(base, "zones[1].polygon",
+                                 [[4.0, -1.0], [6.0, 1.0], [6.0, -1.0], [4.0, 0.5]]),
+         "zones[1].polygon", "not a simple polygon",
+         "edges that cross: the planner raised ConfigurationError for a zone with a plan_cost"),
         ("zone-two-shapes", _set(base, "zones[0].polygon", [[0.0, 0.0], [1.0, 0.0],
                                                             [1.0, 1.0]]),
          "zones[0]", "exactly one of 'rectangle' or 'polygon'", "both shapes"),
@@ -340,6 +344,10 @@ def cases(base: dict) -> list[tuple[str, bytes, str, str, str]]:
         ("change-detection-recent-not-below-T0",
          _set(base, "learner.change_detection.recent", 300),
          "learner.change_detection.recent", "must be below T0 = 300", "recent = T0"),
+        ("change-detection-longer-repeated",
+         _set(base, "learner.change_detection.longer", [150, 150]),
+         "learner.change_detection.longer", "repeated lengths",
+         "the learner refused it with the scenario's name, not the file's and field's"),
     ]
     for name, doc, field, msg, why in geometry:
         add("geometry", name, doc, field, msg, why)
