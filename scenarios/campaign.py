@@ -210,6 +210,8 @@ def parse_seeds(text: str) -> list[int]:
     text = text.strip()
     form = "expected a count (50), a range (10:20) or a list (1,5,7)"
     try:
+        if "_" in text:     # int() reads "1_000" as 1000: not a form a user means
+            raise ValueError
         if "," in text:
             parts = [s.strip() for s in text.split(",")]
             if len(parts) > MAX_SEEDS:
@@ -259,6 +261,8 @@ def parse_betas(text: str) -> list[float]:
     betas = []
     for part in parts:
         try:
+            if "_" in part:  # float() reads "0.0_5" as 0.05: not a form a user means
+                raise ValueError
             beta = float(part)
         except ValueError:
             raise CampaignError(f"--betas {text!r}: {part!r} is not a number ({form})"

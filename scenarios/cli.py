@@ -13,6 +13,7 @@ import contextlib
 import json
 import logging
 import math
+import os
 import platform
 import sys
 import time
@@ -171,16 +172,22 @@ def reproduce_paper(
 # Closed-loop commands: scenarios, run, compare, report (scenarios engineer).
 # --------------------------------------------------------------------------------------------
 
+from scenarios.controllers import (  # noqa: E402  (light: no solver import)
+    COMPARE_DEFAULT,
+    CONTROLLERS,
+)
+
+CONTROLLER_NAMES = tuple(CONTROLLERS)
+"""Every registered controller, as the help texts list them."""
+
 app.info.epilog = (
     "Start with `drmpc compare` (default scenario three_zones, 5 controllers, 10 paired "
     "seeds; open results/compare/report.html). SCENARIO is a library name (`drmpc "
     "scenarios`) or a scenario .toml file; an invalid file or option is rejected with one "
     "line naming the file and field or the option (exit code 2), before anything is "
-    "written. Controllers: nominal, nominal-smooth, sample-average, drmpc, oracle, "
-    "nonlinear, open-loop. `drmpc COMMAND --help` explains each command."
+    "written. Controllers: " + ", ".join(CONTROLLER_NAMES) + ". `drmpc COMMAND --help` "
+    "explains each command."
 )
-
-from scenarios.controllers import COMPARE_DEFAULT  # noqa: E402  (light: no solver import)
 
 _SCENARIO_HELP = ("Library scenario name (see `drmpc scenarios`) or path to a scenario .toml "
                   "file.")
@@ -212,6 +219,19 @@ def _fail(exc: BaseException | str, code: int = EXIT_INPUT) -> typer.Exit:
     for line in str(exc).split("\n") or [type(exc).__name__]:
         sys.stderr.write(f"error: {printable(line)}\n")
     return typer.Exit(code=code)
+
+
+def _internal_error(err: BaseException, during: str, verbose: int = 0) -> typer.Exit:
+    """Report an unexpected error (a defect of drmpc, not of the input) without a traceback.
+
+    One line names the exception and where it happened; ``-v`` logs the traceback too.
+    Exit status 1, like any other failure that is not the input's.
+    """
+    if verbose:
+        logging.getLogger("drmpc").error("traceback of the internal error", exc_info=err)
+    return _fail(f"internal error during {during}: {type(err).__name__}: {err} (a defect of "
+                 f"drmpc, please report it with the scenario file; -v shows the traceback; "
+                 f"nothing was written)", code=1)
 
 
 def _caused_by_interrupt(err: BaseException) -> bool:
@@ -335,8 +355,8 @@ def scenarios_command(
 def run_command(
     scenario: Annotated[str, typer.Argument(help=_SCENARIO_HELP)] = "three_zones",
     controller: Annotated[str | None, typer.Option(
-        "--controller", "-c", help="Controller: nominal, nominal-smooth, sample-average, "
-        "drmpc, oracle, nonlinear, open-loop. Default: the scenario's [controller] default."
+        "--controller", "-c", help="Controller: " + ", ".join(CONTROLLER_NAMES) + ". "
+        "Default: the scenario's [controller] default."
     )] = None,
     seed: Annotated[int, typer.Option("--seed", "-s", help="Seed of the noise realization.",
                                       min=0, max=2**63 - 1)] = 0,
@@ -390,22 +410,39 @@ def run_command(
     except Exception as err:  # a Ctrl-C inside CasADi's C code arrives as another error
         if _caused_by_interrupt(err):
             raise _interrupted(None) from None
-        raise
+        raise _internal_error(err, "the run", verbose) from None
+    # everything is written into a fresh folder next to --out, then moved in: an error or a
+    # Ctrl-C while writing leaves --out as it was, never half a run
+    import shutil
+    import tempfile
+
+    staging = None
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        result.save(out)
-        to_dataframe(result).to_csv(out / "timeseries.csv")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+        result.save(staging)
+        to_dataframe(result).to_csv(staging / "timeseries.csv")
         metrics = run_metrics(result)
-        (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+        (staging / "metrics.json").write_text(json.dumps(metrics, indent=2))
         written = ["result.npz", "result.json", "timeseries.csv", "metrics.json"]
         if figures:
             _headless_plots()
             from scenarios.plots import save_run_figures
 
             with console.status("drawing figures"):
-                written += [p.name for p in save_run_figures(result, out, gif=gif)]
+                written += [p.name for p in save_run_figures(result, staging, gif=gif)]
+        out.mkdir(parents=True, exist_ok=True)
+        for name in written:
+            os.replace(staging / name, out / name)
     except OSError as exc:
         raise _fail(f"--out {out}: cannot write: {exc}", code=1) from None
+    except KeyboardInterrupt:
+        raise _interrupted(None) from None
+    except Exception as err:
+        raise _internal_error(err, "writing the outputs", verbose) from None
+    finally:
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
 
     def show(key, fmt, scale=1.0, none="–"):
         value = metrics[key]

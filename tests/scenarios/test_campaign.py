@@ -81,9 +81,18 @@ def test_parse_seeds_forms():
     assert parse_seeds("3") == [0, 1, 2]
     assert parse_seeds("10:13") == [10, 11, 12]
     assert parse_seeds("4,1") == [4, 1]
-    for bad in ("a few", "0", "-3", "5:2", "1e3", ",", "1,-2", "1:2:3"):
+    for bad in ("a few", "0", "-3", "5:2", "1e3", ",", "1,-2", "1:2:3", "1_0", "1,2_0"):
         with pytest.raises(CampaignError, match="--seeds"):
             parse_seeds(bad)
+
+
+def test_parse_betas_refuses_python_only_number_forms():
+    from scenarios.campaign import parse_betas
+
+    assert parse_betas("0.02, 0.05") == [0.02, 0.05]
+    for bad in ("0.0_5", "0.02,0.0_5"):
+        with pytest.raises(CampaignError, match="--betas .* is not a number"):
+            parse_betas(bad)
 
 
 def test_parse_seeds_refuses_huge_lists_before_building_them():

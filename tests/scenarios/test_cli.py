@@ -206,3 +206,50 @@ def test_a_ctrl_c_inside_c_code_is_recognized_through_the_exception_chain():
     except RuntimeError as err:
         assert _caused_by_interrupt(err)
     assert not _caused_by_interrupt(ValueError("an ordinary error"))
+
+
+def test_a_defect_while_writing_the_figures_leaves_no_half_run(short_scenario, tmp_path,
+                                                                monkeypatch):
+    # issue 9: an unexpected error is one line (no traceback, exit 1) and --out is left as
+    # it was: the outputs are written next to it and moved in only when all are there
+    import scenarios.plots
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("figure backend exploded")
+
+    monkeypatch.setattr(scenarios.plots, "save_run_figures", broken)
+    out = tmp_path / "outputs" / "run"
+    out.mkdir(parents=True)
+    (out / "notes.txt").write_text("mine")
+    result = runner.invoke(app, ["run", str(short_scenario), "-c", "nominal", "-o", str(out)])
+    assert result.exit_code == 1, result.output
+    assert "internal error during writing the outputs: RuntimeError: figure backend " \
+           "exploded" in result.output and "Traceback" not in result.output
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+    assert [p.name for p in out.parent.iterdir()] == ["run"]   # no staging folder left
+
+
+def test_a_defect_inside_the_loop_is_one_line_and_writes_nothing(short_scenario, tmp_path,
+                                                                  monkeypatch):
+    import importlib
+
+    loop = importlib.import_module("scenarios.closed_loop")   # (the package exports the
+                                                              # function under the same name)
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(loop, "closed_loop", broken)
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["run", str(short_scenario), "-c", "nominal", "-o", str(out)])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    assert "internal error during the run: ZeroDivisionError" in result.output
+    assert not out.exists()
+
+
+def test_the_help_lists_every_registered_controller():
+    from scenarios.controllers import CONTROLLERS
+
+    text = " ".join(runner.invoke(app, ["run", "--help"]).output.split()).replace("- ", "-")
+    for name in CONTROLLERS:
+        assert name in text
