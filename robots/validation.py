@@ -162,3 +162,37 @@ def real_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray:
     if arr.shape != shape:
         raise ShapeError(f"{name} must have shape {shape}, got {np.shape(value)}")
     return arr
+
+
+def point_array(value: object, name: str, min_rows: int = 1) -> np.ndarray:
+    """Return ``value`` as a finite float array of planar points, shape ``(W, 2)``, W >= min_rows.
+
+    Parameters
+    ----------
+    value : object
+        Array-like of points (m).
+    name : str
+        Its name, for the message.
+    min_rows : int
+        Fewest points accepted (1 for a path, 3 for a polygon).
+
+    Returns
+    -------
+    numpy.ndarray
+        A float64 array of shape ``(W, 2)``.
+
+    Raises
+    ------
+    ShapeError
+        Naming ``name`` if the value is not numeric, has another shape or is not finite.
+    """
+    form = f"(W >= {min_rows}, 2)"
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ShapeError(f"{name} must be numeric with shape {form}, got {value!r}") from None
+    if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < min_rows:
+        raise ShapeError(f"{name} must have shape {form}, got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ShapeError(f"{name} must be finite")
+    return arr

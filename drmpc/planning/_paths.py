@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from robots.errors import ShapeError
+from robots.validation import point_array
 
 
 def as_points(value: object, name: str) -> np.ndarray:
@@ -17,16 +17,7 @@ def as_points(value: object, name: str) -> np.ndarray:
     ShapeError
         Naming ``name`` if the value is not numeric, has another shape or is not finite.
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ShapeError(f"{name} must be numeric with shape (W >= 1, 2), got {value!r}"
-                         ) from None
-    if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 1:
-        raise ShapeError(f"{name} must have shape (W >= 1, 2), got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ShapeError(f"{name} must be finite")
-    return arr
+    return point_array(value, name, min_rows=1)
 
 
 def dedupe(path: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ import numpy as np
 import shapely
 
 from robots.errors import ConfigurationError, ShapeError
-from robots.validation import finite_array, integer, real
+from robots.validation import finite_array, integer, point_array, real
 
 __all__ = ["Circles", "FinishLine", "PlanningMap", "as_circles"]
 
@@ -218,16 +218,7 @@ class PlanningMap:
             except (TypeError, ValueError):
                 raise ConfigurationError(
                     f"zones[{i}] must be a (polygon, cost) pair, got {zone!r}") from None
-            try:
-                poly = np.asarray(poly, dtype=float)
-            except (TypeError, ValueError):
-                raise ShapeError(f"zones[{i}].polygon must be numeric (V, 2), got {poly!r}"
-                                 ) from None
-            if poly.ndim != 2 or poly.shape[1] != 2 or poly.shape[0] < 3:
-                raise ShapeError(f"zones[{i}].polygon must have shape (V >= 3, 2), "
-                                 f"got {poly.shape}")
-            if not np.all(np.isfinite(poly)):
-                raise ShapeError(f"zones[{i}].polygon must be finite")
+            poly = point_array(poly, f"zones[{i}].polygon", min_rows=3)
             cost = real(cost, f"zones[{i}].cost", low=0.0, low_open=True)
             if cost != 1.0:
                 polys.append(poly.copy())
