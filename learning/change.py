@@ -39,8 +39,7 @@ import numbers
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import lambertw
-from scipy.stats import chi2
+from scipy.special import chdtri, lambertw
 
 from learning.errors import ConfigurationError
 from robots.validation import integer, probability
@@ -170,7 +169,8 @@ def chow_threshold(q: int, level: float, bound: str = "hkz") -> float:
         u = -lambertw(-math.exp(-1.0 - 2.0 * L / q), k=-1).real
         return q * float(u)
     if bound == "gaussian":
-        return float(chi2.isf(level, q))
+        return float(chdtri(q, level))  # = scipy.stats.chi2.isf(level, q) (its definition),
+        # without importing scipy.stats (0.4 s of CPU in every process)
     raise ConfigurationError(f"bound must be 'hkz', 'chernoff' or 'gaussian', got {bound!r}")
 
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.stats import binomtest
 
 __all__ = [
     "clearance",
@@ -121,6 +120,8 @@ def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tu
     """
     if trials <= 0:
         return (math.nan, math.nan)
+    from scipy.stats import binomtest  # here: a campaign's workers do not need scipy.stats
+
     ci = binomtest(int(successes), int(trials)).proportion_ci(confidence_level=confidence,
                                                               method="wilson")
     return (float(ci.low), float(ci.high))

@@ -8,7 +8,18 @@
 """
 
 from drmpc.backends.clarabel_qp import ClarabelQP
-from drmpc.backends.cvxpy_ltv import CvxpyConicLTVProblem, CvxpyLTVProblem
 from drmpc.backends.ipopt_nlp import IpoptNLP
 
 __all__ = ["ClarabelQP", "CvxpyConicLTVProblem", "CvxpyLTVProblem", "IpoptNLP"]
+
+_CVXPY_BACKENDS = ("CvxpyConicLTVProblem", "CvxpyLTVProblem")
+
+
+def __getattr__(name: str):
+    # the cvxpy backends are imported on first use: importing cvxpy costs about 0.6 s of CPU
+    # in every process (a campaign's workers too), and the default backend does not need it
+    if name in _CVXPY_BACKENDS:
+        from drmpc.backends import cvxpy_ltv
+
+        return getattr(cvxpy_ltv, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -470,7 +470,8 @@ class ConvexMPC(BaseMPC):
     """
 
     def _make_backend(self) -> Backend:
-        from drmpc.backends import ClarabelQP, CvxpyLTVProblem
-
-        cls = ClarabelQP if self.cfg.backend == "clarabel" else CvxpyLTVProblem
+        if self.cfg.backend == "clarabel":
+            from drmpc.backends import ClarabelQP as cls
+        else:  # cvxpy is imported only for the reference backend
+            from drmpc.backends import CvxpyLTVProblem as cls
         return cls(self.cfg, self._cost(trust=True))

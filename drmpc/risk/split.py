@@ -29,7 +29,7 @@ import math
 from dataclasses import dataclass
 from functools import lru_cache
 
-from scipy.stats import norm
+from scipy.special import ndtri
 
 from drmpc.backend import Tightening
 from drmpc.errors import ConfigurationError
@@ -60,7 +60,8 @@ def tail_factor(tail: str, level: float) -> float:
     if not 0.0 < level < 1.0:
         raise ConfigurationError(f"the tail probability must lie in (0, 1), got {level}")
     if tail == "gaussian":
-        return float(norm.isf(level))
+        return float(-ndtri(level))  # = scipy.stats.norm.isf (its definition), without
+        # importing scipy.stats (0.4 s of CPU in every process)
     if tail == "subgaussian":
         return math.sqrt(2.0 * math.log(1.0 / level))
     if tail == "chebyshev":

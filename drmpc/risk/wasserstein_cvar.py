@@ -17,11 +17,15 @@ whose size grows with ``S``; it remains valid when ``a`` depends on decisions.
 
 from __future__ import annotations
 
-import cvxpy as cp
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from drmpc.cvar import empirical_cvar
 from drmpc.errors import ConfigurationError
+
+if TYPE_CHECKING:  # cvxpy is imported by the conic forms only (0.6 s; the default path has none)
+    import cvxpy as cp
 
 
 def worst_case_cvar(losses: np.ndarray, eps: float | np.ndarray, a_norm: float | np.ndarray,
@@ -120,6 +124,8 @@ def conic_worst_case_cvar_constraint(
     -------
     list of cvxpy.Constraint
     """
+    import cvxpy as cp
+
     t = cp.Variable()
     lam = cp.Variable(nonneg=True)
     s = cp.Variable(n_atoms, nonneg=True)
@@ -157,6 +163,8 @@ def conic_worst_case_cvar(
     atoms = np.asarray(atoms, dtype=float)
     a = np.asarray(a, dtype=float)
     n_atoms = atoms.shape[0]
+    import cvxpy as cp
+
     t = cp.Variable()
     lam = cp.Variable(nonneg=True)
     s = cp.Variable(n_atoms, nonneg=True)
