@@ -442,10 +442,12 @@ def _frontiers(out: Path, specs) -> dict:
 
 
 def _write_comparison_outputs(out: Path, specs, console, as_json: bool = False,
-                              executor=None) -> None:
+                              executor=None, prefetch=None) -> None:
     """Comparison table, first-seed figures and report of a finished campaign.
 
-    ``executor`` (optional) draws the report's drill-down figures in parallel.
+    ``executor`` (optional) draws the report's drill-down figures in parallel; ``prefetch``
+    (optional, a :class:`scenarios.html_report.DrilldownPrefetch`) holds those submitted
+    while the campaign finished.
     """
     from rich.table import Table
 
@@ -455,7 +457,8 @@ def _write_comparison_outputs(out: Path, specs, console, as_json: bool = False,
     _headless_plots()
     with console.status("writing tables, figures and report"):
         table, report, figure_dirs = write_campaign_outputs(out, specs, _machine(),
-                                                            executor=executor)
+                                                            executor=executor,
+                                                            prefetch=prefetch)
     html = report.with_name("report.html")
     files = {"report": str(report.resolve()), "report_html": str(html.resolve()),
              "comparison_md": str((out / "comparison.md").resolve()),
@@ -639,25 +642,36 @@ def compare_command(
         raise _fail(exc) from None
     except KeyboardInterrupt:
         raise _interrupted(None) from None
+    from scenarios.html_report import DrilldownPrefetch
+
     t0 = time.perf_counter()
-    # kept open after the runs: its workers draw the report's figures
+    # kept open after the runs: its workers draw the report's figures, from the campaign's
+    # tail on (a worker with no run left draws the drill-downs of the runs finished so far)
     cluster = CampaignCluster(out, scheduler.strip() if scheduler else None, workers)
+    prefetch = DrilldownPrefetch(out, cluster.executor, total=len(specs),
+                                 idle_after=workers if scheduler is None else 1)
+
+    def done(spec, metrics) -> None:
+        bar.advance(task)
+        prefetch.add(metrics)
+
     try:
         with Progress(TextColumn("[bold]campaign[/bold]"), BarColumn(), MofNCompleteColumn(),
                       TextColumn("runs"), TimeElapsedColumn(), TimeRemainingColumn(),
                       console=console) as bar:
             task = bar.add_task("runs", total=len(specs))
-            run_campaign(specs, out, on_done=lambda spec, m: bar.advance(task),
-                         wall_limit=run_timeout or None, recompute_stale=recompute_stale,
-                         cluster=cluster)
+            run_campaign(specs, out, on_done=done, wall_limit=run_timeout or None,
+                         recompute_stale=recompute_stale, cluster=cluster)
         console.print(f"{len(specs)} runs done in {time.perf_counter() - t0:.1f} s "
                       f"({_machine()})")
-        _write_comparison_outputs(out, specs, console, as_json, executor=cluster.executor())
+        _write_comparison_outputs(out, specs, console, as_json, executor=cluster.executor(),
+                                  prefetch=prefetch)
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     except KeyboardInterrupt:
         raise _interrupted(out) from None
     finally:
+        prefetch.cancel()
         cluster.close()
 
 
@@ -762,5 +776,34 @@ def _ignore_sigint() -> None:
 
 
 def main() -> None:
-    """Entry point of the ``drmpc`` console script."""
-    app()
+    """Entry point of the ``drmpc`` console script.
+
+    Once the command has returned (its files written, its local cluster or process pool
+    closed, its output printed), the process ends with ``os._exit`` after flushing the
+    standard streams: finalizing the interpreter (numpy, pandas, matplotlib, Dask and the
+    rest of a campaign's imports) costs 0.4-1 s of wall time that nothing needs. An
+    exception that escapes the command ends the process the ordinary way (its traceback).
+    """
+    try:
+        app()
+    except SystemExit as stop:
+        _quick_exit(stop.code)
+    _quick_exit(0)
+
+
+def _quick_exit(code: int | str | None) -> None:
+    """Flush stdout and stderr and end the process with ``os._exit`` (``sys.exit`` codes)."""
+    import os
+
+    if code is None:
+        code = 0
+    elif not isinstance(code, int):
+        sys.stderr.write(f"{code}\n")
+        code = 1
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: nothing left to say
+            pass
+    logging.shutdown()
+    os._exit(code)

@@ -18,6 +18,8 @@ command that draws them. Each drilled-down run costs about 0.4 s of CPU (matplot
 Given an executor (:class:`DrilldownFigures`; ``drmpc compare`` passes its Dask workers,
 ``drmpc report`` a pool of processes), the runs' figures are drawn in parallel, in other
 processes, while this one draws and writes the rest; the page is the same byte for byte.
+``drmpc compare`` submits them even earlier, as its last runs finish
+(:class:`DrilldownPrefetch`), so that a worker with no run left draws instead of waiting.
 
 Slots (each returns nothing until the feature it shows exists; the page renders whatever they
 return, in place, see :class:`ReportSection`):
@@ -52,6 +54,7 @@ __all__ = [
     "DRILLDOWN_MAX_RUNS",
     "CampaignView",
     "DrilldownFigures",
+    "DrilldownPrefetch",
     "ReportFigure",
     "ReportSection",
     "calibration_section",
@@ -488,19 +491,33 @@ class DrilldownFigures:
         Resolution of the figures, dots per inch.
     executor : concurrent.futures.Executor, optional
         Where to draw them (None: in this process, on demand).
+    prefetch : DrilldownPrefetch, optional
+        Runs already submitted while the campaign finished (same ``out`` and ``dpi``): the
+        chosen ones are taken from it, the others cancelled; the rest go to ``executor``.
     """
 
     def __init__(self, out: str | Path, rows: Sequence[dict[str, Any]],
                  max_runs: int = DRILLDOWN_MAX_RUNS, dpi: float = DRILLDOWN_DPI,
-                 executor: Any = None) -> None:
+                 executor: Any = None, prefetch: DrilldownPrefetch | None = None) -> None:
         self.out, self.dpi = Path(out), float(dpi)
         self.chosen = drilldown_runs(rows, max_runs)
         self._rows = {_row_key(r): dict(r) for r in rows if _row_key(r) in self.chosen}
         self._futures: dict[tuple[str, str, int], Any] = {}
-        if executor is not None:
-            for key in sorted(self._rows, key=lambda k: (k[2], k)):   # the page's order
-                self._futures[key] = executor.submit(_run_pngs_in_worker, str(self.out),
-                                                     self._rows[key], self.dpi)
+        early = {}
+        if prefetch is not None:
+            if prefetch.out != self.out or prefetch.dpi != self.dpi:
+                raise ValueError("the prefetched drill-down figures are of another folder or "
+                                 "resolution")
+            early = prefetch.take()
+        for key in sorted(self._rows, key=lambda k: (k[2], k)):   # the page's order
+            future = early.pop(key, None)
+            if future is None and executor is not None:
+                future = executor.submit(_run_pngs_in_worker, str(self.out), self._rows[key],
+                                         self.dpi)
+            if future is not None:
+                self._futures[key] = future
+        for future in early.values():   # drawn for a run that is not chosen in the end
+            future.cancel()
 
     def figures(self, key: tuple[str, str, int]) -> list[ReportFigure]:
         """Return the figures of run ``(scenario, controller, seed)`` (empty if not chosen)."""
@@ -527,6 +544,78 @@ class DrilldownFigures:
         for future in self._futures.values():
             future.cancel()
         self._futures.clear()
+
+
+class DrilldownPrefetch:
+    """Submit drill-down figures while a campaign's last runs are still computed.
+
+    In a campaign's tail (at most ``idle_after`` runs left, i.e. some worker has nothing
+    more to run) each finished run is added with :meth:`add`, and the runs that
+    :func:`drilldown_runs` chooses among those finished so far are submitted to the
+    executor, so that the workers draw them instead of waiting. :class:`DrilldownFigures`
+    then takes the futures of the runs it chooses from all the rows (the choice can change
+    with the last runs: a notable run may take a place) and cancels the others. An
+    executor runs tasks in the order they were submitted, so these wait behind the runs
+    submitted before them.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        Campaign directory.
+    executor : concurrent.futures.Executor or callable
+        Where to draw the figures (e.g. a Dask client's ``get_executor()``), or a function
+        that returns it, or None while there is none yet (e.g.
+        :meth:`scenarios.campaign.CampaignCluster.executor`).
+    total : int
+        Number of runs of the campaign (finished ones included).
+    idle_after : int
+        Submit once at most this many runs are left (e.g. the number of workers).
+    max_runs : int
+        As in :func:`drilldown_runs`.
+    dpi : float
+        Resolution of the figures, dots per inch.
+    """
+
+    def __init__(self, out: str | Path, executor: Any, total: int, idle_after: int,
+                 max_runs: int = DRILLDOWN_MAX_RUNS, dpi: float = DRILLDOWN_DPI) -> None:
+        self.out, self.dpi = Path(out), float(dpi)
+        self._executor, self._total, self._idle_after = executor, int(total), int(idle_after)
+        self._max_runs = max_runs
+        self._rows: list[dict[str, Any]] = []
+        self._futures: dict[tuple[str, str, int], Any] = {}
+
+    def add(self, row: dict[str, Any]) -> None:
+        """Record a finished run (its metrics); in the tail, submit the runs chosen so far.
+
+        Rows without ``scenario``, ``controller`` and ``seed`` (e.g. of a failed run) are
+        ignored.
+        """
+        try:
+            _row_key(row)
+        except (KeyError, TypeError, ValueError):
+            return
+        self._rows.append(dict(row))
+        if self._total - len(self._rows) > self._idle_after:
+            return
+        executor = self._executor() if callable(self._executor) else self._executor
+        if executor is None:
+            return
+        chosen = drilldown_runs(self._rows, self._max_runs)
+        for r in sorted(self._rows, key=lambda r: (_row_key(r)[2], _row_key(r))):
+            key = _row_key(r)
+            if key in chosen and key not in self._futures:
+                self._futures[key] = executor.submit(_run_pngs_in_worker, str(self.out), r,
+                                                     self.dpi)
+
+    def take(self) -> dict[tuple[str, str, int], Any]:
+        """Return the submitted futures by run key, and forget them."""
+        futures, self._futures = self._futures, {}
+        return futures
+
+    def cancel(self) -> None:
+        """Cancel what was submitted and not taken (e.g. on an error or Ctrl-C)."""
+        for future in self.take().values():
+            future.cancel()
 
 
 def _run_metrics(row: dict[str, Any]) -> list[tuple[str, str]]:

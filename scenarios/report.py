@@ -335,7 +335,8 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
 
 
 def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str,
-                           executor: Any = None) -> tuple[pd.DataFrame, Path, dict[str, Path]]:
+                           executor: Any = None, prefetch: Any = None
+                           ) -> tuple[pd.DataFrame, Path, dict[str, Path]]:
     """Comparison tables, first-seed figures and reports of a finished campaign.
 
     Writes ``comparison.csv``/``.md``, ``figures/<scenario>/``, ``rates_<scenario>.png``,
@@ -354,6 +355,8 @@ def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str,
     executor : concurrent.futures.Executor, optional
         Where the drill-down figures are drawn (:class:`scenarios.html_report.DrilldownFigures`);
         default: in this process.
+    prefetch : scenarios.html_report.DrilldownPrefetch, optional
+        Drill-down figures submitted while the campaign finished (taken where chosen).
 
     Returns
     -------
@@ -373,7 +376,8 @@ def write_campaign_outputs(out: str | Path, specs: Sequence, machine: str,
     out = Path(out)
     rows = load_run_metrics(out, specs)
     table = write_comparison(rows, out)
-    drilldown = DrilldownFigures(out, rows, executor=executor)   # first: drawn meanwhile
+    drilldown = DrilldownFigures(out, rows, executor=executor,   # first: drawn meanwhile
+                                 prefetch=prefetch)
     try:
         by_scenario: dict[str, list] = {}
         for spec in specs:

@@ -174,6 +174,68 @@ def test_drilldown_figures_drawn_in_other_processes_give_the_same_page(campaign,
     assert pages["pool"] == pages["serial"] and pages["broken"] == pages["serial"]
 
 
+class _RecordingExecutor:
+    """Runs each task at once in this process; records the run key of every submission and
+    of every cancelled future."""
+
+    def __init__(self):
+        self.submitted, self.cancelled = [], []
+
+    def submit(self, fn, out, row, dpi):
+        from concurrent.futures import Future
+
+        key = (str(row["scenario"]), str(row["controller"]), int(row["seed"]))
+        self.submitted.append(key)
+        cancelled = self.cancelled
+
+        class Recorded(Future):
+            def cancel(self):
+                cancelled.append(key)
+                return super().cancel()
+
+        future = Recorded()
+        future.set_result(fn(out, row, dpi))
+        return future
+
+
+def test_drilldowns_prefetched_in_the_campaign_tail_give_the_same_page(campaign, tmp_path):
+    # drmpc compare submits the drill-downs of the runs finished so far once a worker has no
+    # run left; the report then takes those it chooses, cancels the others, submits the rest
+    from scenarios.campaign import load_run_metrics
+    from scenarios.html_report import DrilldownFigures, DrilldownPrefetch, write_html_report
+    from scenarios.report import aggregate
+
+    rows = load_run_metrics(campaign)
+    table = aggregate(rows)
+    out = tmp_path / "copy"
+    shutil.copytree(campaign, out)
+    write_html_report(out, rows, table, {}, "test machine", 0.05, max_drilldown_runs=2)
+    serial = (out / "report.html").read_bytes()
+    final = drilldown_runs(rows, 2)
+    assert 0 < len(final) < len(rows)
+    key = {id(r): (str(r["scenario"]), str(r["controller"]), int(r["seed"])) for r in rows}
+    # finishing order: the runs that are not chosen in the end first
+    order = sorted(rows, key=lambda r: key[id(r)] in final)
+    for idle_after in (1, len(rows)):
+        executor = _RecordingExecutor()
+        prefetch = DrilldownPrefetch(out, executor, total=len(rows), idle_after=idle_after,
+                                     max_runs=2)
+        for k, row in enumerate(order):
+            prefetch.add(row)
+            if len(rows) - (k + 1) > idle_after:   # before the tail: nothing submitted
+                assert executor.submitted == []
+        early = list(executor.submitted)
+        drilled = DrilldownFigures(out, rows, max_runs=2, executor=executor, prefetch=prefetch)
+        write_html_report(out, rows, table, {}, "test machine", 0.05, drilldown=drilled)
+        assert (out / "report.html").read_bytes() == serial
+        assert set(executor.submitted) == final | set(early)
+        assert len(executor.submitted) == len(set(executor.submitted))   # each run once
+        assert sorted(executor.cancelled) == sorted(set(early) - final)
+    assert set(early) - final   # with idle_after = all runs, a run not chosen was drawn
+    with pytest.raises(ValueError, match="another folder or resolution"):
+        DrilldownFigures(out, rows, dpi=20, prefetch=DrilldownPrefetch(out, None, 4, 1))
+
+
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="a pool needs two CPUs to pay")
 def test_drmpc_report_draws_the_drilldowns_in_a_process_pool(campaign, tmp_path, monkeypatch):
     import contextlib
