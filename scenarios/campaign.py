@@ -417,6 +417,21 @@ def _stderr_to(log_path: Path):
         os.close(saved)
 
 
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "200ms",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
+"""Dask settings of the local cluster (its scheduler, nannies and workers).
+
+Dask's defaults serve its dashboard and diagnostics, which a campaign does not show: a
+statistical profiler sampling each worker's task thread every 10 ms (about 5 % of a run's
+CPU), an event-loop tick every 20 ms, memory checks every 100 ms and system samples every
+0.5 s in every process. Idle, a cluster of 2 workers cost 0.95 s of CPU per 10 s with them and
+0.2 s with these (measured in this process and the workers)."""
+
+
 def _start_local_cluster(n_workers: int, log_path: Path):
     """Start a local Dask cluster that a Ctrl-C can interrupt without tracebacks.
 
@@ -425,19 +440,22 @@ def _start_local_cluster(n_workers: int, log_path: Path):
     are therefore spawned with their stderr on ``log_path`` (this process's stderr is
     pointed there while the cluster starts, and restored after). The cluster is built in
     a helper thread so that the main thread stays interruptible; on Ctrl-C it waits for
-    the start to end, closes whatever started, and re-raises KeyboardInterrupt.
+    the start to end, closes whatever started, and re-raises KeyboardInterrupt. The
+    cluster's Dask settings are :data:`LOCAL_CLUSTER_CONFIG`.
     """
     import threading
 
+    import dask
     from distributed import LocalCluster
 
     box: dict[str, Any] = {}
 
     def build() -> None:
         try:
-            box["cluster"] = LocalCluster(n_workers=n_workers, threads_per_worker=1,
-                                          processes=True, dashboard_address=":0",
-                                          silence_logs=40)
+            with dask.config.set(LOCAL_CLUSTER_CONFIG):  # read as the servers are made
+                box["cluster"] = LocalCluster(n_workers=n_workers, threads_per_worker=1,
+                                              processes=True, dashboard_address=":0",
+                                              silence_logs=40)
         except BaseException as err:  # noqa: BLE001  (reported by the main thread)
             box["error"] = err
 

@@ -77,6 +77,15 @@ def _calls(out):
     return path.read_text().split() if path.exists() else []
 
 
+def _worker_settings(dask_worker=None):
+    """Run on a worker: its profiler setting, memory-check interval and profile callback."""
+    import dask
+
+    return (dask.config.get("distributed.worker.profile.enabled"),
+            dask.config.get("distributed.worker.memory.monitor-interval"),
+            "profile" in dask_worker.periodic_callbacks)
+
+
 def test_parse_seeds_forms():
     assert parse_seeds("3") == [0, 1, 2]
     assert parse_seeds("10:13") == [10, 11, 12]
@@ -359,6 +368,9 @@ def test_a_kept_cluster_runs_the_campaign_then_draws_the_report_on_its_workers(t
         assert cluster.started
         write_campaign_outputs(out, specs, "machine", executor=cluster.executor())
         workers = cluster.client().run(os.getpid)
+        # the local cluster's settings reached the workers (no statistical profiler)
+        settings = cluster.client().run(_worker_settings)
+        assert len(settings) == 2 and all(v == (False, "1s", False) for v in settings.values())
     on_workers = (out / "report.html").read_bytes()
     write_campaign_outputs(out, specs, "machine")
     assert on_workers == (out / "report.html").read_bytes()
