@@ -10,9 +10,15 @@ Dask workers included) and reads the command's own line "50 runs done in X s" (t
 phase: cluster start and runs). It checks that report.md, report.html and the figures were
 written. Medians over the repetitions.
 
+With ``--against TREE`` (a source tree of drmpc, e.g. ``git archive <commit> | tar -x -C
+TREE``) every repetition also runs the same command with ``PYTHONPATH=TREE``, so that its
+packages (scenarios, drmpc, learning, robots) are those of TREE, in alternating order
+(A/B, A/B, ... then B/A): on a shared machine the two are measured under the same load.
+
 Usage::
 
-    python benchmarks/bench_compare.py [--runs 3] [--keep DIR] [-- extra compare arguments]
+    python benchmarks/bench_compare.py [--runs 3] [--keep DIR] [--against TREE]
+                                       [-- extra compare arguments]
 """
 
 from __future__ import annotations
@@ -45,11 +51,39 @@ def _gnu_time(text: str) -> dict[str, float]:
     return out
 
 
+def _one_run(drmpc: str, extra: list[str], env: dict[str, str],
+             keep: Path | None) -> dict[str, float] | None:
+    """Run ``drmpc compare`` once in a fresh folder; its times, or None if it failed."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "compare"
+        cmd = ["/usr/bin/time", "-v", drmpc, "compare", "--out", str(out), *extra]
+        load = os.getloadavg()[0]
+        proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+        t = _gnu_time(proc.stderr)
+        m = re.search(r"(\d+) runs done in ([\d.]+) s", proc.stdout + proc.stderr)
+        written = all((out / f).is_file() for f in ("report.md", "report.html",
+                                                    "figures/three_zones/map.png"))
+        if proc.returncode != 0 or "wall" not in t or not written:
+            print(proc.stdout[-2000:], proc.stderr[-2000:], sep="\n")
+            print(f"exit {proc.returncode}, outputs written: {written}")
+            return None
+        t["campaign"] = float(m.group(2)) if m else float("nan")
+        t["cpu"] = t["user"] + t["sys"]
+        t["load"] = load
+        if keep is not None:
+            shutil.rmtree(keep, ignore_errors=True)
+            shutil.copytree(out, keep)
+        return t
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--keep", type=Path, default=None,
                     help="keep the last campaign folder here (default: deleted)")
+    ap.add_argument("--against", type=Path, default=None,
+                    help="also run each repetition with PYTHONPATH=AGAINST (another source "
+                         "tree), interleaved")
     ap.add_argument("extra", nargs="*", help="arguments added to `drmpc compare`")
     args = ap.parse_args()
     drmpc = shutil.which("drmpc")
@@ -59,36 +93,32 @@ def main() -> int:
     print(f"machine: {platform.platform()} | {platform.processor() or platform.machine()} | "
           f"cpu_count={os.cpu_count()} | python {platform.python_version()} | load average "
           f"{os.getloadavg()[0]:.2f} at start")
-    rows = []
+    labels = ["this install"] + ([f"PYTHONPATH={args.against}"] if args.against else [])
+    rows: dict[str, list] = {label: [] for label in labels}
     for k in range(args.runs):
-        with tempfile.TemporaryDirectory() as tmp:
-            out = Path(tmp) / "compare"
-            cmd = ["/usr/bin/time", "-v", drmpc, "compare", "--out", str(out), *args.extra]
-            load = os.getloadavg()[0]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            t = _gnu_time(proc.stderr)
-            m = re.search(r"(\d+) runs done in ([\d.]+) s", proc.stdout + proc.stderr)
-            written = all((out / f).is_file() for f in ("report.md", "report.html",
-                                                        "figures/three_zones/map.png"))
-            if proc.returncode != 0 or "wall" not in t or not written:
-                print(proc.stdout[-2000:], proc.stderr[-2000:], sep="\n")
-                print(f"run {k + 1}: FAILED (exit {proc.returncode}, outputs written: {written})")
+        order = labels if k % 2 == 0 else labels[::-1]
+        for label in order:
+            env = dict(os.environ)
+            if label != labels[0]:
+                env["PYTHONPATH"] = str(args.against.resolve())
+            t = _one_run(drmpc, args.extra, env, keep=args.keep if (
+                k == args.runs - 1 and label == labels[0]) else None)
+            if t is None:
+                print(f"run {k + 1} ({label}): FAILED")
                 return 1
-            t["campaign"] = float(m.group(2)) if m else float("nan")
-            t["cpu"] = t["user"] + t["sys"]
-            t["load"] = load
-            rows.append(t)
-            print(f"run {k + 1}: wall {t['wall']:.1f} s, CPU {t['cpu']:.1f} s (user "
-                  f"{t['user']:.1f} + sys {t['sys']:.1f}), campaign phase {t['campaign']:.1f} s, "
-                  f"after it {t['wall'] - t['campaign']:.1f} s, peak RSS "
-                  f"{t['rss_kb'] / 1024:.0f} MB, load average {load:.2f} before", flush=True)
-            if args.keep is not None and k == args.runs - 1:
-                shutil.rmtree(args.keep, ignore_errors=True)
-                shutil.copytree(out, args.keep)
-    med = {key: float(np.median([r[key] for r in rows])) for key in ("wall", "cpu", "campaign")}
-    print(f"median over {len(rows)} runs: wall {med['wall']:.1f} s, CPU {med['cpu']:.1f} s, "
-          f"campaign phase {med['campaign']:.1f} s; TARGET wall <= 20 s: "
-          f"{'met' if med['wall'] <= 20.0 else 'NOT met'}")
+            rows[label].append(t)
+            print(f"run {k + 1} ({label}): wall {t['wall']:.1f} s, CPU {t['cpu']:.1f} s (user "
+                  f"{t['user']:.1f} + sys {t['sys']:.1f}), campaign phase {t['campaign']:.1f} "
+                  f"s, after it {t['wall'] - t['campaign']:.1f} s, peak RSS "
+                  f"{t['rss_kb'] / 1024:.0f} MB, load average {t['load']:.2f} before",
+                  flush=True)
+    for label in labels:
+        med = {key: float(np.median([r[key] for r in rows[label]]))
+               for key in ("wall", "cpu", "campaign")}
+        print(f"{label}: median over {len(rows[label])} runs: wall {med['wall']:.1f} s, CPU "
+              f"{med['cpu']:.1f} s, campaign phase {med['campaign']:.1f} s, after it "
+              f"{med['wall'] - med['campaign']:.1f} s; TARGET wall <= 20 s: "
+              f"{'met' if med['wall'] <= 20.0 else 'NOT met'}")
     return 0
 
 
