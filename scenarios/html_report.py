@@ -195,8 +195,9 @@ class CampaignView:
 def calibration_section(view: CampaignView) -> ReportSection | None:
     """Slot (issue 7): the calibration of the stage-1 chance constraints, per controller.
 
-    Pooled over the scenario's runs (``metrics.json``, :func:`scenarios.evaluation.
-    constraint_level_metrics` and :func:`~scenarios.evaluation.margin_metrics`): the instants
+    Pooled over the scenario's runs (``metrics.json``,
+    :func:`scenarios.evaluation.constraint_level_metrics` and
+    :func:`~scenarios.evaluation.margin_metrics`): the instants
     where the plan kept its stage-1 margins and rode one (``binding_kept_count``), the
     violations that followed, their rate with its Wilson 95 % interval against beta, the
     instants where a margin gave way and the violations after them, and the median stage-1
