@@ -221,14 +221,14 @@ def _fail(exc: BaseException | str, code: int = EXIT_INPUT) -> typer.Exit:
     return typer.Exit(code=code)
 
 
-def _internal_error(err: BaseException, during: str, verbose: int = 0) -> typer.Exit:
+def _internal_error(err: BaseException, during: str) -> typer.Exit:
     """Report an unexpected error (a defect of drmpc, not of the input) without a traceback.
 
-    One line names the exception and where it happened; ``-v`` logs the traceback too.
-    Exit status 1, like any other failure that is not the input's.
+    One line names the exception and where it happened; with ``-v`` (before or after the
+    command) the traceback is logged too. Exit status 1, like any other failure that is not
+    the input's.
     """
-    if verbose:
-        logging.getLogger("drmpc").error("traceback of the internal error", exc_info=err)
+    logging.getLogger("scenarios").info("traceback of the internal error", exc_info=err)
     return _fail(f"internal error during {during}: {type(err).__name__}: {err} (a defect of "
                  f"drmpc, please report it with the scenario file; -v shows the traceback; "
                  f"nothing was written)", code=1)
@@ -410,7 +410,7 @@ def run_command(
     except Exception as err:  # a Ctrl-C inside CasADi's C code arrives as another error
         if _caused_by_interrupt(err):
             raise _interrupted(None) from None
-        raise _internal_error(err, "the run", verbose) from None
+        raise _internal_error(err, "the run") from None
     # everything is written into a fresh folder next to --out, then moved in: an error or a
     # Ctrl-C while writing leaves --out as it was, never half a run
     import shutil
@@ -432,14 +432,14 @@ def run_command(
             with console.status("drawing figures"):
                 written += [p.name for p in save_run_figures(result, staging, gif=gif)]
         out.mkdir(parents=True, exist_ok=True)
-        for name in written:
-            os.replace(staging / name, out / name)
+        for path in staging.iterdir():      # whatever was written, not a list kept in step
+            os.replace(path, out / path.name)
     except OSError as exc:
         raise _fail(f"--out {out}: cannot write: {exc}", code=1) from None
     except KeyboardInterrupt:
         raise _interrupted(None) from None
     except Exception as err:
-        raise _internal_error(err, "writing the outputs", verbose) from None
+        raise _internal_error(err, "writing the outputs") from None
     finally:
         if staging is not None:
             shutil.rmtree(staging, ignore_errors=True)
