@@ -460,6 +460,14 @@ def _start_local_cluster(n_workers: int, log_path: Path):
                 box["cluster"] = LocalCluster(n_workers=n_workers, threads_per_worker=1,
                                               processes=True, dashboard_address=":0",
                                               silence_logs=40)
+            # The in-process scheduler installs a garbage-collector callback (a diagnostic
+            # that nothing here reads). A KeyboardInterrupt raised while a gc callback runs
+            # is printed as "Exception ignored" and lost: `drmpc compare` then went on as if
+            # no Ctrl-C had come (seen in about 1 of 10 interrupts, then a hang waiting on
+            # the killed workers). Without the callback the interrupt reaches the command.
+            from distributed.gc import disable_gc_diagnosis
+
+            disable_gc_diagnosis(force=True)
         except BaseException as err:  # noqa: BLE001  (reported by the main thread)
             box["error"] = err
 

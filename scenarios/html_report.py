@@ -282,6 +282,22 @@ SLOTS: tuple[Callable[[CampaignView], ReportSection | None], ...] = (
 """The slot functions, in the order their blocks appear (after the map)."""
 
 
+def _result(future: Any, poll: float = 0.2) -> Any:
+    """Return ``future.result()``, waking every ``poll`` seconds while waiting.
+
+    Python runs a signal's handler in the main thread, when it next executes bytecode; a
+    Ctrl-C that the system delivers to another thread (a Dask client runs its event loop in
+    one) does not wake a wait without a timeout. Polling lets the KeyboardInterrupt through
+    within ``poll`` seconds.
+    """
+    while True:
+        try:
+            return future.result(timeout=poll)
+        except TimeoutError:
+            if future.done():   # the drawing itself raised TimeoutError
+                raise
+
+
 def planned_path_of(result) -> np.ndarray | None:
     """Slot (issue 8): the reference planner's path of a run, or None.
 
@@ -529,7 +545,7 @@ class DrilldownFigures:
         pngs = None
         if future is not None:
             try:
-                pngs = future.result()
+                pngs = _result(future)
             except Exception as err:  # noqa: BLE001  (drawn here instead)
                 import logging
 
