@@ -54,12 +54,35 @@ def _timed_guided(self, positions, guide):
     return out
 
 
+def _kernel_builds() -> None:
+    """Print the CPU time of building the compiled half-space functions, once per process.
+
+    A controller with obstacles builds its :class:`drmpc.planning.kernel.GuidedKernel` in
+    its constructor (outside the runs timed below); the CasADi functions are cached per
+    process by horizon and obstacle count, so only the first controller of each pays.
+    """
+    from drmpc.planning import kernel
+
+    sizes = sorted({(sc.controller.horizon, len(sc.obstacles))
+                    for sc in map(load_scenario, SCENARIOS)})
+    for (n, k) in sizes:
+        kernel._plain_function.cache_clear()
+        kernel._sided_function.cache_clear()
+        kernel._feet_function.cache_clear()
+        c0 = time.thread_time()
+        kernel.GuidedKernel(n, np.zeros((k, 2)), np.ones(k), 0.5)
+        print(f"compiled half-spaces for N = {n}, K = {k}: built in "
+              f"{1e3 * (time.thread_time() - c0):.1f} ms CPU (once per process, in the "
+              f"controller's constructor)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seeds", type=int, default=5)
     args = parser.parse_args()
     BaseMPC._guided_obstacles = _timed_guided
     print(f"machine: {platform.platform()}, {os.cpu_count()} CPUs; thread CPU time")
+    _kernel_builds()
     built = {(s, c): build_controller(c, load_scenario(s)) for s in SCENARIOS
              for c in CONTROLLERS}
     rows: dict[tuple[str, str], list[dict]] = {k: [] for k in built}
@@ -76,9 +99,9 @@ def main() -> None:
                                  "reference": ref, "guided": _clock["guided"],
                                  "tangents": _clock["tangents"], "periods": r.n_solves})
     print("\n| scenario | controller | run CPU (s) | build (ms) | reference (ms) | guided "
-          "half-spaces (ms) | plain tangents (ms) | planning share | share above the "
-          "tangents |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "half-spaces (ms) | plain tangents (ms) | planning share (median) | largest share "
+          "| share above the tangents (median) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     worst = 0.0
     for (s, c), g in rows.items():
         med = {k: float(np.median([r[k] for r in g])) for k in g[0]}
@@ -89,7 +112,7 @@ def main() -> None:
         print(f"| {s} | {c} | {med['run']:.3f} | {1e3 * med['build']:.2f} | "
               f"{1e3 * med['reference']:.1f} | {1e3 * med['guided']:.1f} | "
               f"{1e3 * med['tangents']:.1f} | {100 * np.median(shares):.2f} % | "
-              f"{100 * np.median(above):.2f} % |")
+              f"{100 * max(shares):.2f} % | {100 * np.median(above):.2f} % |")
     print(f"\nlargest share of any run: {100 * worst:.2f} % (target <= 5 %)")
 
 

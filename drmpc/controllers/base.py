@@ -122,7 +122,13 @@ class BaseMPC:
             self.edges, cfg.body_radius, cfg.horizon)
         self._prev_plan_d: np.ndarray | None = None
         self._n_shifts = 0
-        self._circles: Any = None  # centres, inflated radii of the guided half-spaces
+        self._guided_kernel: Any = None  # the GuidedKernel of the guided half-spaces
+        if self.obstacles:
+            from drmpc.planning.kernel import GuidedKernel
+
+            self._guided_kernel = GuidedKernel(
+                cfg.horizon, np.array([o.center for o in self.obstacles]),
+                np.array([o.radius for o in self.obstacles]) + cfg.body_radius, GUIDE_REACH)
         self._backend: Backend = self._make_backend()
 
     # ------------------------------------------------------------------ public
@@ -314,19 +320,12 @@ class BaseMPC:
                           ) -> tuple[np.ndarray, np.ndarray]:
         """Obstacle half-spaces that keep to the guide's side, ``(N_s, K_o, 2)``, ``(N_s, K_o)``.
 
-        :func:`drmpc.planning.side_halfspaces` with ``reach = GUIDE_REACH`` on the obstacles'
-        arrays built once (the inputs are checked: ``positions`` come from the roll-out,
+        :func:`drmpc.planning.side_halfspaces` with ``reach = GUIDE_REACH``, evaluated by a
+        :class:`drmpc.planning.kernel.GuidedKernel` built once on the obstacles (compiled
+        CasADi functions; the inputs are checked: ``positions`` come from the roll-out,
         ``guide`` is the track of :meth:`_checked_guide`).
         """
-        from drmpc.planning.homotopy import guided_halfspaces
-
-        if self._circles is None:
-            self._circles = (np.array([o.center for o in self.obstacles]),
-                             np.array([o.radius for o in self.obstacles])
-                             + self.cfg.body_radius)
-        centers, rho = self._circles
-        return guided_halfspaces(np.ascontiguousarray(positions, dtype=float), guide,
-                                 centers, rho, GUIDE_REACH)
+        return self._guided_kernel(positions, guide)
 
     # ------------------------------------------------------------------ SCP iterations
     def _iterate(self, step: _Prepared, raw: RawSolve, data: StepData

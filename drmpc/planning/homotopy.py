@@ -206,7 +206,6 @@ def guided_halfspaces(q: np.ndarray, track: Track, centers: np.ndarray, rho: np.
         degenerate = dist < 1e-12
         dist[degenerate] = 1.0
         d[degenerate] = (1.0, 0.0)
-        low = dist.min(axis=0).tolist()
     near = [k for k, (a, b) in enumerate(zip(low, rho.tolist(), strict=True)) if a - b < reach]
     if len(near) == len(low):
         r = track.feet(q) if anchors is None else anchors

@@ -65,13 +65,15 @@ def old_guided(q, track, centers, rho, reach, anchors=None):
     cx, cy = centers.T
     d = centers - q[:, None, :]
     dist = np.hypot(d[..., 0], d[..., 1])
+    # one deliberate change since 948e28a: an obstacle is near by its true distance (a point
+    # on its centre, whose distance is replaced by 1 below, used to count as 1 m away)
+    near = np.flatnonzero(dist.min(axis=0) - rho < reach)
     degenerate = dist < 1e-12
     if degenerate.any():
         dist[degenerate] = 1.0
         d[degenerate] = (1.0, 0.0)
     normals = d / dist[..., None]
     offsets = (d[..., 0] * cx + d[..., 1] * cy) / dist - rho
-    near = np.flatnonzero(dist.min(axis=0) - rho < reach)
     if near.size:
         r = old_project(track, q)[0] if anchors is None else anchors
         normals[:, near], offsets[:, near] = old_sided(q, r, centers[near], rho[near])
