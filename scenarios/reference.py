@@ -209,7 +209,7 @@ class PlannerReference:
     def __init__(self, planner: Any, goal: Any, horizon: int, dt: float, speed: float,
                  check_every: int = 10, criteria: Any = None, guide: bool = True,
                  stall_clearance: float = 0.1) -> None:
-        from drmpc.planning import FinishLine, ReplanCriteria, plan_reference, reference_states
+        from drmpc.planning import FinishLine, ReplanCriteria, reference_states
 
         self.planner = planner
         self.goal = goal if isinstance(goal, FinishLine) else np.asarray(goal, dtype=float)
@@ -221,7 +221,8 @@ class PlannerReference:
         self._window = int(round(self.criteria.window / self.dt)) + 1
         self._planners = {0: planner}         # by the number of consecutive stalls
         self._build_cpu_time = float(planner.build_cpu_time)
-        self._plan_reference, self._reference_states = plan_reference, reference_states
+        self._reference_states = reference_states
+        self._step = self.dt * self.speed                   # m between stages, as plan_reference
         self.reset()
 
     @classmethod
@@ -310,12 +311,14 @@ class PlannerReference:
         if plan is None:
             positions, guide, poses = self._straight(now), None, None
         else:
+            # row 0 the present, rows 1..N plan_reference(plan, now.x, ...)
             extend = plan.finish_line
-            ref = self._plan_reference(plan, now.x, self.horizon, self.dt, self.speed,
-                                       extend=extend)
-            positions = np.empty((self.horizon + 1, 2))
-            positions[0] = now.x[:2]
-            positions[1:] = ref
+            track = plan.track
+            x = now.x
+            positions = np.array(
+                [float(x[0]), float(x[1]),
+                 *track.points_at(track.arc(x), self._step, self.horizon, extend)]
+            ).reshape(self.horizon + 1, 2)
             guide = plan if self.guide else None
             poses = (self._reference_states(plan, now.x, self.horizon, self.dt, self.speed,
                                             extend=extend) if changed else None)

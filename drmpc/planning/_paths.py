@@ -40,7 +40,7 @@ class Track:
     """
 
     __slots__ = ("path", "ax", "ay", "dx", "dy", "len2", "inv_len2", "seg_len", "cum",
-                 "_segments", "_rows")
+                 "total", "_segments", "_knots", "_rows")
 
     def __init__(self, path: np.ndarray) -> None:
         self.path = path
@@ -50,17 +50,24 @@ class Track:
         self.inv_len2 = 1.0 / self.len2   # no repeated waypoints: every segment has a length
         self.seg_len = np.sqrt(self.len2)
         self.cum = np.concatenate(([0.0], np.cumsum(self.seg_len)))
+        self.total = float(self.cum[-1])
         # the same segments as Python floats, for one point at a time (see arc)
         self._segments = list(zip(self.ax.tolist(), self.ay.tolist(), self.dx.tolist(),
                                   self.dy.tolist(), self.inv_len2.tolist(),
                                   self.cum[:-1].tolist(), self.seg_len.tolist(),
                                   strict=True))
         self._rows: dict[int, np.ndarray] = {}   # flat offsets of the rows of (M, S), by M
+        # numpy.interp's knots and slopes on the arc length, as Python floats (see points_at)
+        xs, ys, cum = path[:, 0].tolist(), path[:, 1].tolist(), self.cum.tolist()
+        self._knots = [(cum[i], cum[i + 1], xs[i], ys[i],
+                        (xs[i + 1] - xs[i]) / (cum[i + 1] - cum[i]),
+                        (ys[i + 1] - ys[i]) / (cum[i + 1] - cum[i]))
+                       for i in range(len(cum) - 1)]
 
     @property
     def length(self) -> float:
         """Total arc length (m)."""
-        return float(self.cum[-1])
+        return self.total
 
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Nearest points of the polyline (numpy, all points at once).
@@ -186,6 +193,51 @@ class Track:
             if d2 < best:
                 best, s = d2, cum + t * length
         return s
+
+
+    def points_at(self, s0: float, step: float, n: int, extend: bool) -> list[float]:
+        """Points at arc lengths ``s0 + j * step``, ``j = 1..n``, flat ``[x_1, y_1, ...]`` (m).
+
+        :func:`numpy.interp` on the arc length (its search and formula, ``slope * (s -
+        s_i) + p_i``, on Python floats: the same values), then, with ``extend``, straight on
+        past the end along the last segment; without, the end point. For the few stages of
+        an MPC this is several times faster than the array form (a hot path).
+
+        Parameters
+        ----------
+        s0 : float
+            Arc length of the start (m), ``>= 0``.
+        step : float
+            Arc length between two points (m), ``> 0``.
+        n : int
+            Number of points.
+        extend : bool
+            Continue past the path's end (a finish line) instead of holding the end point.
+        """
+        knots, total = self._knots, self.total
+        end_x, end_y = float(self.path[-1, 0]), float(self.path[-1, 1])
+        if not knots:
+            return [end_x, end_y] * n
+        out: list[float] = []
+        i, last = 0, len(knots) - 1
+        for j in range(1, n + 1):
+            s = s0 + step * j
+            if s >= total:
+                x, y = end_x, end_y
+                if extend and s > total:
+                    beyond = (s - total) / self._segments[-1][6]
+                    x, y = x + beyond * float(self.dx[-1]), y + beyond * float(self.dy[-1])
+            else:
+                while i < last and s >= knots[i][1]:
+                    i += 1
+                c0, _, px, py, sx, sy = knots[i]
+                if s == c0:
+                    x, y = px, py
+                else:
+                    x, y = sx * (s - c0) + px, sy * (s - c0) + py
+            out.append(x)
+            out.append(y)
+        return out
 
 
 def as_track(path: object, name: str = "path") -> Track:

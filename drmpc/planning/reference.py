@@ -33,8 +33,8 @@ def path_progress(path: np.ndarray, position: np.ndarray) -> float:
 
 
 def _stage_arc(path: object, position: object, horizon: object, dt: object,
-               speed: object) -> tuple[Track, np.ndarray]:
-    """Return the path's track and the arc lengths of stages ``1..N`` (m)."""
+               speed: object) -> tuple[Track, float, float, int]:
+    """Return the path's track, the robot's arc length ``s_0`` (m), the step (m) and ``N``."""
     track = as_track(path)
     p = np.asarray(position, dtype=float).reshape(-1)[:2]
     if p.shape != (2,) or not (math.isfinite(p[0]) and math.isfinite(p[1])):
@@ -48,17 +48,7 @@ def _stage_arc(path: object, position: object, horizon: object, dt: object,
     else:
         step = (real(dt, "dt (s)", low=0.0, low_open=True)
                 * real(speed, "speed (m/s)", low=0.0, low_open=True))
-    ahead = _AHEAD.get((n, step))
-    if ahead is None:
-        if len(_AHEAD) > 64:
-            _AHEAD.clear()
-        ahead = _AHEAD[(n, step)] = step * np.arange(1, n + 1)
-        ahead.setflags(write=False)
-    return track, track.arc(p) + ahead
-
-
-_AHEAD: dict[tuple[int, float], np.ndarray] = {}
-"""``step * [1, ..., N]`` (m) by ``(N, step)``: the same every period of a run."""
+    return track, track.arc(p), step, n
 
 
 def plan_reference(path: np.ndarray, position: np.ndarray, horizon: int, dt: float,
@@ -91,20 +81,8 @@ def plan_reference(path: np.ndarray, position: np.ndarray, horizon: int, dt: flo
         Shape ``(N, 2)`` (m). ``drmpc``'s controllers take a path of shape ``(N + 1, 2)``
         whose row 0 is ignored: ``numpy.vstack([position[:2], reference])``.
     """
-    return _positions(*_stage_arc(path, position, horizon, dt, speed), extend)
-
-
-def _positions(track: Track, s: np.ndarray, extend: bool) -> np.ndarray:
-    path, cum = track.path, track.cum
-    if path.shape[0] == 1:
-        return np.tile(path[0], (s.size, 1))
-    out = np.empty((s.size, 2))
-    out[:, 0] = np.interp(s, cum, path[:, 0])
-    out[:, 1] = np.interp(s, cum, path[:, 1])
-    if extend and s[-1] > cum[-1]:
-        beyond = np.maximum(s - cum[-1], 0.0) / track.seg_len[-1]
-        out += beyond[:, None] * np.array([track.dx[-1], track.dy[-1]])
-    return out
+    track, s0, step, n = _stage_arc(path, position, horizon, dt, speed)
+    return np.array(track.points_at(s0, step, n, extend)).reshape(n, 2)
 
 
 def reference_states(path: np.ndarray, position: np.ndarray, horizon: int, dt: float,
@@ -129,8 +107,9 @@ def reference_states(path: np.ndarray, position: np.ndarray, horizon: int, dt: f
     numpy.ndarray
         Shape ``(N, 3)``: ``(p_x, p_y, theta)`` in m, m, rad.
     """
-    track, s = _stage_arc(path, position, horizon, dt, speed)
-    pos = _positions(track, s, extend)
+    track, s0, step, n = _stage_arc(path, position, horizon, dt, speed)
+    pos = np.array(track.points_at(s0, step, n, extend)).reshape(n, 2)
+    s = s0 + step * np.arange(1, n + 1)
     if heading is None:
         flat = np.asarray(position, dtype=float).reshape(-1)
         heading = float(flat[2]) if flat.size >= 3 else 0.0

@@ -231,8 +231,8 @@ def test_plan_reference_equals_the_old_formula(seed):
 
 def test_a_goal_only_closed_loop_is_identical_with_the_old_hot_paths(monkeypatch):
     """obstacle_row (4 obstacles in a row, planned path, checks, guided half-spaces), run with
-    the new code and with main's half-spaces and checks: the same trajectory, bit for bit."""
-    from drmpc.planning import ReplanCheck, homotopy, visibility
+    the new code and with main's half-spaces and checks: the same trajectory, to rounding."""
+    from drmpc.planning import ReplanCheck, homotopy, kernel, visibility
     from scenarios.closed_loop import closed_loop
     from scenarios.config import load_scenario
     from scenarios.controllers import build_controller
@@ -251,12 +251,18 @@ def test_a_goal_only_closed_loop_is_identical_with_the_old_hot_paths(monkeypatch
         return ReplanCheck(**old_check_figures(plan, pos, dt, centers, radii, body, criteria),
                            cpu_time=0.0, wall_time=0.0)
 
+    def old_kernel(self, q, track):
+        return old_guided(q, track, self.centers, self.rho, self.reach)
+
     monkeypatch.setattr(homotopy, "guided_halfspaces", old_guided)
+    monkeypatch.setattr(kernel.GuidedKernel, "__call__", old_kernel)
     monkeypatch.setattr(visibility, "check_replan", old_check)
     old = run()
     assert new.n_solves == old.n_solves
-    assert np.array_equal(new.x, old.x)
-    assert np.array_equal(new.d, old.d)
+    # the controllers' compiled half-spaces agree with the old ones to rounding, not bit for
+    # bit (tests/drmpc/test_planning_kernel.py); what follows from them, to 1e-9
+    np.testing.assert_allclose(new.x, old.x, rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(new.d, old.d, rtol=0.0, atol=1e-7)
     assert np.array_equal(new.extra["replan"], old.extra["replan"], equal_nan=True)
     assert [p["path"] for p in new.info["planner"]["plans"]] == \
         [p["path"] for p in old.info["planner"]["plans"]]

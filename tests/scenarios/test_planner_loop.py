@@ -131,6 +131,25 @@ def test_the_first_call_plans_and_later_calls_track_the_same_path(goal_only):
     assert ref.plan is None and ref.summary()["planner"]["plans"] == []
 
 
+@pytest.mark.parametrize("name", ["three_zones_goal", "obstacle_row"])
+def test_the_stage_positions_are_plan_reference_exactly(name):
+    """The reference's per-period fast path equals plan_reference (a point, a finish line)."""
+    from drmpc.planning import plan_reference
+
+    sc = load_scenario(name)
+    ref = PlannerReference.for_scenario(sc, 1.5)
+    rng = np.random.default_rng(4)
+    x = np.array([0.0, 0.0, 0.0])
+    for j in range(1, 60):
+        target = ref(_now(x, j))
+        want = plan_reference(ref.plan, x, ref.horizon, ref.dt, ref.speed,
+                              extend=ref.plan.finish_line)
+        np.testing.assert_array_equal(target.positions[1:], want)
+        np.testing.assert_array_equal(target.positions[0], x[:2])
+        x = np.append(want[0] + rng.normal(0.0, 0.01, 2), 0.0)
+    assert x[0] > 3.0                                        # it went along the path
+
+
 def test_a_robot_that_stops_makes_the_reference_plan_again(goal_only):
     ref = PlannerReference.for_scenario(goal_only, 1.5)   # checks every 5 calls, 1 s window
     stuck = [0.5, -0.1, -0.2]
