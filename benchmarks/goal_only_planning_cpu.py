@@ -35,8 +35,9 @@ from scenarios.closed_loop import closed_loop
 from scenarios.config import load_scenario
 from scenarios.controllers import build_controller
 
-SCENARIOS = ("three_zones", "three_zones_goal", "heavy_tail_goal", "narrow_gap", "yaw_slip",
-             "obstacle_row", "gap_ahead", "zone_obstacles", "rest_near_obstacle")
+SCENARIOS = ("three_zones", "three_zones_goal", "heavy_tail_goal", "gap_after_change_goal",
+             "noisy_road_goal", "slippery_uturn_goal", "narrow_gap", "yaw_slip", "obstacle_row",
+             "gap_ahead", "zone_obstacles", "rest_near_obstacle")
 CONTROLLERS = ("nominal", "drmpc")
 
 _clock = {"guided": 0.0, "tangents": 0.0}

@@ -1,10 +1,11 @@
 """Issue 8's targets on the goal-only library, as a resumable campaign on the local Dask cluster.
 
-Every library scenario in goal-only form (``three_zones_goal``, ``heavy_tail_goal`` and the
-scenarios without ``goal.path``) and the two drawn-path originals (``three_zones``,
-``heavy_tail``, for the time-to-goal comparison), for the nominal MPC and the DR-MPC, on
-paired seeds, through :func:`scenarios.campaign.run_campaign` (the same runs as ``drmpc
-compare``; resumable, keyed by scenario digest and code version). Printed per scenario and
+Every library scenario in goal-only form (the ``*_goal`` twins and the scenarios without
+``goal.path``; the two ``calibration_*`` instruments, whose drawn path is what they measure,
+have none) and the drawn-path originals of the twins (for the time-to-goal comparison), for
+the nominal MPC and the DR-MPC, on paired seeds, through
+:func:`scenarios.campaign.run_campaign` (the same runs as ``drmpc compare``; resumable, keyed
+by scenario digest and code version). Printed per scenario and
 controller: runs, goal reached (target >= 95 %), stalled (deadlocked runs, counted as not
 reaching the goal), collisions (target for the DR-MPC: 0), the median time to goal and,
 where a drawn twin exists, its ratio to the twin's (target: within 10 %), the replans and the
@@ -28,9 +29,12 @@ from scenarios.campaign import run_campaign
 from scenarios.runspec import plan_runs
 from scenarios.versioning import code_version
 
-GOAL_ONLY = ("three_zones_goal", "heavy_tail_goal", "narrow_gap", "yaw_slip", "obstacle_row",
-             "gap_ahead", "zone_obstacles", "rest_near_obstacle", "paper_open_loop")
-TWINS = {"three_zones_goal": "three_zones", "heavy_tail_goal": "heavy_tail"}
+GOAL_ONLY = ("three_zones_goal", "heavy_tail_goal", "gap_after_change_goal", "noisy_road_goal",
+             "slippery_uturn_goal", "narrow_gap", "yaw_slip", "obstacle_row", "gap_ahead",
+             "zone_obstacles", "rest_near_obstacle", "paper_open_loop")
+TWINS = {"three_zones_goal": "three_zones", "heavy_tail_goal": "heavy_tail",
+         "gap_after_change_goal": "gap_after_change", "noisy_road_goal": "noisy_road",
+         "slippery_uturn_goal": "slippery_uturn"}
 CONTROLLERS = ("nominal", "drmpc")
 
 

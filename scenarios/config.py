@@ -615,10 +615,13 @@ class PlannerSettings(_Model):
     """Plan when ``goal.path`` is omitted; ``false``: the controllers track the straight
     line to the goal (the behaviour before the planner)."""
     clearance: Real = Field(default=0.1, ge=0.0, le=MAX_LENGTH)
-    """Distance (m) the planned path keeps from every obstacle beyond the body radius."""
+    """Distance (m) the planned path keeps from every obstacle beyond the body radius. A
+    preference: where no path keeps it (a gap the body fits through with less room), the
+    plan keeps half of it, then none (``scenarios.reference.FALLBACK_CLEARANCE``; the
+    clearance of each plan is in the run's planner log, ``info["planner"]["plans"]``)."""
     edge_clearance: Real | None = Field(default=None, ge=0.0, le=MAX_LENGTH)
     """Distance (m) the planned path keeps from every road edge beyond the body radius;
-    omitted: ``clearance``."""
+    omitted: ``clearance``. Halved, then zero, with ``clearance``."""
     guide: Flag = True
     """The obstacle half-spaces of the convex controllers keep to the side of each obstacle
     the reference path takes, planned or given (``drmpc.planning.side_halfspaces``);

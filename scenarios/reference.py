@@ -31,8 +31,8 @@ from scenarios.instant import Instant
 if TYPE_CHECKING:
     from scenarios.config import Scenario
 
-__all__ = ["MAX_STALL_STEPS", "PlannerReference", "Reference", "ScenarioReference", "Target",
-           "path_reference", "scenario_reference"]
+__all__ = ["FALLBACK_CLEARANCE", "MAX_STALL_STEPS", "PlannerReference", "Reference",
+           "ScenarioReference", "Target", "path_reference", "scenario_reference"]
 
 
 class Reference(Protocol):
@@ -152,6 +152,11 @@ MAX_STALL_STEPS = 4
 """Consecutive stalls after which the clearance of a replan stops growing (see
 :class:`PlannerReference`)."""
 
+FALLBACK_CLEARANCE = (0.5, 0.0)
+"""Fractions of the scenario's clearance (``[planner] clearance`` and ``edge_clearance``)
+tried in turn when no path keeps it: half, then none (the path keeps the body's radius from
+every obstacle and edge). See :class:`PlannerReference`."""
+
 STALL_RESET = 1.0
 """Arc length (m) the robot must drive along a path planned after a stall before the next
 stall counts as a first one again (see :class:`PlannerReference`)."""
@@ -175,6 +180,12 @@ class PlannerReference:
     a map of each clearance is built once, on first use); if no path keeps that clearance,
     the next smaller one is tried, down to the scenario's; other replans keep the clearance
     reached. Driving ``STALL_RESET`` (1 m) along the path resets ``k``.
+
+    When no path keeps the scenario's clearance (a gap the body fits through, but with less
+    room than that), the plan is made with the fractions ``FALLBACK_CLEARANCE`` of it (half,
+    then none: the body's radius alone), first or replan alike; the clearance of every plan
+    is in :meth:`summary`. The MPC's own constraints keep the body off the obstacles
+    whatever the path's clearance.
 
     Every call returns a :class:`Target`: stage positions along the path
     (:func:`drmpc.planning.plan_reference`, continued past a finish line), the plan as the
@@ -253,37 +264,63 @@ class PlannerReference:
         self._stalls = 0
         self._log: list[dict[str, Any]] = []
 
-    def _clearance(self, stalls: int) -> float:
-        """Return the clearance (m) of a plan after ``stalls`` consecutive stalls."""
-        return self.planner.world.clearance + (2 ** stalls - 1) * self.stall_clearance
+    def _clearance(self, level: int) -> float:
+        """Return the clearance (m) of a plan at ``level``.
 
-    def _planner(self, stalls: int) -> Any:
-        """Return the planner of the clearance after ``stalls`` stalls (built on first use)."""
-        if stalls not in self._planners:
+        ``level >= 0``: after that many consecutive stalls; ``level < 0``: the fallbacks
+        below the scenario's clearance, ``FALLBACK_CLEARANCE[-level - 1]`` times it.
+        """
+        if level >= 0:
+            return self.planner.world.clearance + (2 ** level - 1) * self.stall_clearance
+        return self.planner.world.clearance * FALLBACK_CLEARANCE[-level - 1]
+
+    def _levels(self, top: int) -> list[int]:
+        """Levels to try, from ``top`` down to the fallbacks, each clearance once."""
+        levels, seen = [], set()
+        for level in range(top, -len(FALLBACK_CLEARANCE) - 1, -1):
+            clearance = self._clearance(level)
+            if clearance not in seen:
+                seen.add(clearance)
+                levels.append(level)
+        return levels
+
+    def _planner(self, level: int) -> Any:
+        """Return the planner of the clearance at ``level`` (built on first use)."""
+        if level not in self._planners:
             from dataclasses import replace
 
             from drmpc.planning import Planner
 
-            planner = Planner(replace(self.planner.world, clearance=self._clearance(stalls)))
-            self._planners[stalls] = planner
+            world = self.planner.world
+            if level >= 0:
+                world = replace(world, clearance=self._clearance(level))
+            else:                                # obstacles and road edges alike
+                factor = FALLBACK_CLEARANCE[-level - 1]
+                world = replace(world, clearance=world.clearance * factor,
+                                edge_clearance=world.edge_clearance * factor)
+            planner = Planner(world)
+            self._planners[level] = planner
             self._build_cpu_time += planner.build_cpu_time
-        return self._planners[stalls]
+        return self._planners[level]
 
     def _new_plan(self, now: Instant, reason: str) -> bool:
         """Plan from ``now`` (replan if a plan exists); return whether the path changed."""
         c0 = time.thread_time()
-        if self.plan is None:
-            plan, stalls = self.planner.plan(now.x, self.goal), 0
-        else:
-            if "stalled" in reason and self.stall_clearance > 0.0:
-                self._stalls = min(self._stalls + 1, MAX_STALL_STEPS)
-            for stalls in range(self._stalls, -1, -1):   # the clearance reached, or less
-                plan = self._planner(stalls).replan(self.plan, now.x)
-                if plan.ok:
-                    break
+        first = self.plan is None
+        if not first and "stalled" in reason and self.stall_clearance > 0.0:
+            self._stalls = min(self._stalls + 1, MAX_STALL_STEPS)
+        # the clearance reached (the scenario's for a first plan), else less, down to the
+        # fallbacks: the clearance is a preference, the body a constraint (a gap the body
+        # fits through with less room than the clearance)
+        for level in self._levels(0 if first else self._stalls):
+            planner = self._planner(level)
+            plan = (planner.plan(now.x, self.goal) if first
+                    else planner.replan(self.plan, now.x))
+            if plan.ok:
+                break
         self._log.append({"j": int(now.j), "reason": reason, "status": str(plan.status),
                           "cpu_time": time.thread_time() - c0, "length": plan.length,
-                          "clearance": self._clearance(stalls), "path": plan.path.tolist()})
+                          "clearance": self._clearance(level), "path": plan.path.tolist()})
         if not plan.ok:
             return False
         self.plan = plan

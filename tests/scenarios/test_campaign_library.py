@@ -30,8 +30,8 @@ def test_it_takes_the_whole_library_but_the_open_loop_run_and_the_instruments(ha
     assert set(names) == set(library) - {"paper_open_loop"} - instruments
     assert harness.choose_scenarios("calibration_*", None) == sorted(instruments)
     assert {"gap_after_change", "noisy_road", "slippery_uturn"} <= set(names)
-    assert harness.choose_scenarios("three_zones,slip*", None) == ["three_zones",
-                                                                  "slippery_uturn"]
+    assert harness.choose_scenarios("three_zones,slip*", None) == [
+        "three_zones", "slippery_uturn", "slippery_uturn_goal"]
     assert "noisy_road" not in harness.choose_scenarios(None, "noisy*")
     assert harness.choose_scenarios("paper_open_loop", None) == ["paper_open_loop"]
     with pytest.raises(SystemExit, match="match no library scenario"):

@@ -187,6 +187,42 @@ def test_without_a_path_the_reference_is_the_goal_until_a_plan_succeeds(goal_onl
     assert [p["reason"] for p in ref.summary()["planner"]["plans"]] == ["initial", "retry"]
 
 
+def test_a_gap_narrower_than_the_clearance_is_planned_with_less_of_it():
+    """gap_after_change_goal: 7.5 cm per side, the planner's clearance 0.1 m: half of it."""
+    from drmpc.planning import plan_path
+    from drmpc.planning.world import PlanningMap
+
+    sc = load_scenario("gap_after_change_goal")
+    ref = PlannerReference.for_scenario(sc, 1.5)
+    world = ref.planner.world
+    assert world.clearance == 0.1
+    assert not plan_path(np.array([0.0, 0.7]), np.array(sc.goal.position), world).ok
+    target = ref(_now([0.0, 0.7, 0.0]))
+    assert ref.plan.ok and target.guide is ref.plan
+    (log,) = ref.summary()["planner"]["plans"]
+    assert log["status"] == "ok" and log["clearance"] == 0.05
+    # the path keeps half the clearance (obstacles and edges alike), and the body's radius
+    half = PlanningMap(obstacles=world.obstacles, edges=world.edges,
+                       body_radius=world.body_radius, clearance=0.05, edge_clearance=0.05)
+    assert plan_path(np.array([0.0, 0.7]), np.array(sc.goal.position), half).ok
+
+
+def test_no_path_at_any_clearance_keeps_the_straight_reference_and_tries_each_once():
+    """The road blocked by a wall of obstacles: every clearance fails, the goal is tracked."""
+    sc = load_scenario("three_zones_goal")
+    wall = [{"center": [5.0, y], "radius": 0.45} for y in np.arange(-1.8, 2.0, 0.6)]
+    data = sc.model_dump()
+    data["obstacles"] = wall
+    blocked = type(sc).model_validate(data)
+    ref = PlannerReference.for_scenario(blocked, 1.5)
+    target = ref(_now([0.0, 0.0, 0.0]))
+    assert ref.plan is None and target.guide is None
+    np.testing.assert_array_equal(target.positions, [11.0, 0.0])
+    (log,) = ref.summary()["planner"]["plans"]
+    assert log["status"] != "ok" and log["clearance"] == 0.0    # the last one tried
+    assert sorted(ref._planners) == [-2, -1, 0]                 # 0.1, 0.05 and 0 m, once
+
+
 def test_a_finish_line_reference_runs_on_past_the_line():
     sc = load_scenario("obstacle_row")
     ref = PlannerReference.for_scenario(sc, 1.5)
