@@ -35,7 +35,7 @@ import numpy as np
 import shapely
 from shapely.ops import nearest_points
 
-from drmpc.planning._paths import dedupe
+from drmpc.planning._paths import Track, dedupe
 from drmpc.planning.homotopy import obstacle_sides
 from drmpc.planning.plan import Plan, PlanStatus
 from drmpc.planning.replan import ReplanCheck, ReplanCriteria, check_replan
@@ -98,6 +98,9 @@ class Planner:
     -----
     Not thread-safe: a query adds the start to a cached graph and removes it afterwards.
     """
+
+    _straight_shortcut = True
+    """Return the straight segment when it is free and costs are lengths (tests: off)."""
 
     def __init__(self, world: PlanningMap) -> None:
         if not isinstance(world, PlanningMap):
@@ -499,17 +502,24 @@ class Planner:
         def done(status: PlanStatus, path: np.ndarray | None = None, cost: float = np.inf,
                  esc_s: bool = False, esc_g: bool = False, nodes: int = 0, edges: int = 0
                  ) -> Plan:
+            track = None
             if path is None:
                 path, length, sides = np.zeros((0, 2)), np.inf, np.zeros(k, dtype=int)
             else:
+                # the path's segments, once: for its sides, its length and Plan.track
+                track = Track(dedupe(path))
                 length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
-                sides = (obstacle_sides(path, self.world.circles)
+                sides = (obstacle_sides(track, self.world.circles)
                          if k else np.zeros(0, dtype=int))
             path.setflags(write=False)
-            return Plan(status=status, path=path, start=s, goal=goal, length=length, cost=cost,
+            plan = Plan(status=status, path=path, start=s, goal=goal, length=length, cost=cost,
                         sides=sides, escape_start=esc_s, escape_goal=esc_g, replan=replan,
-                        cpu_time=time.thread_time() - c0, wall_time=time.perf_counter() - w0,
-                        n_nodes=nodes, n_edges=edges)
+                        cpu_time=0.0, wall_time=0.0, n_nodes=nodes, n_edges=edges)
+            if track is not None and plan.ok:
+                plan.__dict__["track"] = track           # the cached_property, filled
+            object.__setattr__(plan, "cpu_time", time.thread_time() - c0)
+            object.__setattr__(plan, "wall_time", time.perf_counter() - w0)
+            return plan
 
         if self._collides(s):
             return done(PlanStatus.START_IN_COLLISION)
@@ -539,6 +549,15 @@ class Planner:
             path = np.vstack([path, path[-1:]]) if path.shape[0] == 1 else path
             return done(PlanStatus.OK, path, float(self._path_cost(path)), len(head) > 1)
 
+        if (self._straight_shortcut and self._zone_tree is None
+                and not isinstance(g, FinishLine)
+                and not self._blocked(s_search[None], g[None])[0]):
+            # lengths alone and the straight way free: it is the shortest path (A* on the
+            # graph would return it, at the cost of joining the start to every node)
+            path = dedupe(np.vstack([*head, g, *tail]))
+            path = np.vstack([path, path]) if path.shape[0] == 1 else path
+            return done(PlanStatus.OK, path, float(self._path_cost(np.vstack([*head, g, *tail]))),
+                        len(head) > 1, bool(tail))
         graph, exits = self._goal_graph(g)
         start_exits: dict = {}
         self._join_start(graph, start_exits, s_search, g)

@@ -585,3 +585,29 @@ def test_plan_path_includes_the_build_in_its_time():
     world = PlanningMap(obstacles=[((3.0, 0.0), 0.5)], body_radius=0.2)
     plan = plan_path([0.0, 0.0], [6.0, 0.0], world)
     assert isinstance(plan, Plan) and plan.ok and plan.cpu_time > 0.0
+
+
+def test_the_straight_shortcut_is_the_graph_search_result():
+    """Without zone costs a free straight segment is the shortest path: the same plan as A*
+    on the visibility graph (its length, and its geometry up to collinear waypoints)."""
+    rng = np.random.default_rng(12)
+    world = PlanningMap(obstacles=[((3.0, 0.4), 0.5), ((6.0, -0.6), 0.4), ((8.5, 0.9), 0.3)],
+                        edges=[((0.0, 1.0), 2.0), ((0.0, -1.0), 2.0)], body_radius=0.2,
+                        clearance=0.1)
+    fast, graph = Planner(world), Planner(world)
+    graph._straight_shortcut = False
+    straight = found = 0
+    for _ in range(200):
+        start, goal = rng.uniform([-1.0, -1.5], [11.0, 1.5], (2, 2))
+        a, b = fast.plan(start, goal), graph.plan(start, goal)
+        assert a.status == b.status
+        if not a.ok:
+            continue
+        found += 1
+        assert a.length == pytest.approx(b.length, rel=1e-12, abs=1e-12)
+        assert a.cost == pytest.approx(b.cost, rel=1e-12, abs=1e-12)
+        assert np.array_equal(a.sides, b.sides)
+        if a.path.shape[0] == 2:
+            straight += 1
+            np.testing.assert_allclose(a.path, [start, goal], atol=1e-12)
+    assert 20 < straight < found - 20          # the shortcut was taken, and not always
