@@ -158,6 +158,7 @@ from scenarios.schema_types import (
     MAX_WHEEL_RADIUS,
     MAX_WHEEL_SPEED,
     MAX_ZONE_COST,
+    MAX_ZONE_NODES,
     MAX_ZONES,
     NAME_PATTERN,
     Angle,
@@ -744,12 +745,15 @@ class Scenario(_Model):
         p0 = np.asarray(self.start.pose[:2])
         body = self.robot.body_radius
         line = self.goal.finish_x
+        marker = ""
         if line is not None:
             if p0[0] >= line:
                 raise FieldError("goal.finish_x", f"the start (p_x = {p0[0]:g}) is already "
                                  f"past the finish line p_x = {line:g}")
             if self.goal.position is None:
                 object.__setattr__(self.goal, "position", (line, float(p0[1])))
+                marker = (f" (it defaults to (finish_x, p_y of the start) = ({line:g}, "
+                          f"{p0[1]:g}); give a position past the line that the body fits)")
         d0 = self.start.d0
         if d0 is not None and not all(self.robot.wheel_speed_min <= v
                                       <= self.robot.wheel_speed_max for v in d0):
@@ -762,14 +766,37 @@ class Scenario(_Model):
                 raise FieldError("start.pose", f"the robot's body overlaps obstacles[{i}]")
             if np.hypot(*(goal - ob.center)) < ob.radius + body:
                 raise FieldError("goal.position", f"the robot's body at the goal overlaps "
-                                 f"obstacles[{i}] (the goal cannot be reached)")
+                                 f"obstacles[{i}] (the goal cannot be reached){marker}")
         for i, edge in enumerate(self.road.edges):
             if float(np.dot(edge.normal, p0)) > edge.offset - body:
                 raise FieldError("start.pose", f"the robot's body crosses road.edges[{i}]")
             if float(np.dot(edge.normal, goal)) > edge.offset - body:
                 raise FieldError("goal.position", f"lies outside the road: the robot's body "
                                  f"at the goal crosses road.edges[{i}] (the goal cannot be "
-                                 "reached)")
+                                 f"reached){marker}")
+        return self
+
+    @model_validator(mode="after")
+    def _planner_fits(self) -> Scenario:
+        period = self.timing.mpc_period
+        if self.planner.stall_window < period:
+            # the history holds one position per period: a shorter window held one, and the
+            # replanning checks (blocked, strayed, stalled) never ran
+            raise FieldError("planner.stall_window", f"must be at least one MPC period "
+                             f"(timing.mpc_period = {period:g} s): progress is measured "
+                             f"between MPC instants, got {self.planner.stall_window:g} s")
+        if (self.goal.path is None and self.planner.enabled
+                and any(z.plan_cost != 1.0 for z in self.zones)):
+            from drmpc.planning.visibility import zone_node_count
+            from scenarios.reference import planning_map
+
+            nodes = zone_node_count(planning_map(self))
+            if nodes > MAX_ZONE_NODES:
+                raise FieldError("zones", f"the planner would place {nodes} graph nodes on "
+                                 f"the boundaries of the zones with a plan_cost other than 1 "
+                                 f"inside the road (one per vertex and per 0.5 m; at most "
+                                 f"{MAX_ZONE_NODES}: it joins nearly every pair of them); give "
+                                 "fewer or smaller zones a plan_cost, or a plan_cost of 1")
         return self
 
 

@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from scenarios.config import Scenario
 
 __all__ = ["MAX_STALL_STEPS", "PlannerReference", "Reference", "ScenarioReference", "Target",
-           "path_reference", "scenario_reference"]
+           "path_reference", "planning_map", "scenario_reference"]
 
 
 class Reference(Protocol):
@@ -173,8 +173,10 @@ class PlannerReference:
     path's clearance). So the ``k``-th consecutive stall plans with the clearance
     ``clearance + (2^k - 1) stall_clearance`` (``k <= MAX_STALL_STEPS``: 1, 3, 7, 15 steps;
     a map of each clearance is built once, on first use); if no path keeps that clearance,
-    the next smaller one is tried, down to the scenario's; other replans keep the clearance
-    reached. Driving ``STALL_RESET`` (1 m) along the path resets ``k``.
+    or its escape segment (the robot or the goal inside the larger margin) is longer than
+    the way to the goal, the next smaller one is tried, down to the scenario's; other
+    replans keep the clearance reached. Driving ``STALL_RESET`` (1 m) along the path resets
+    ``k``.
 
     Every call returns a :class:`Target`: stage positions along the path
     (:func:`drmpc.planning.plan_reference`, continued past a finish line), the plan as the
@@ -218,7 +220,9 @@ class PlannerReference:
         self.guide = bool(guide)
         self.stall_clearance = float(stall_clearance)
         self.criteria = ReplanCriteria() if criteria is None else criteria
-        self._window = int(round(self.criteria.window / self.dt)) + 1
+        # positions kept for the checks: at least two (a window shorter than a period held
+        # one, and no check ever ran; the schema refuses such a window)
+        self._window = max(int(round(self.criteria.window / self.dt)) + 1, 2)
         self._planners = {0: planner}         # by the number of consecutive stalls
         self._build_cpu_time = float(planner.build_cpu_time)
         self._plan_reference, self._reference_states = plan_reference, reference_states
@@ -227,15 +231,10 @@ class PlannerReference:
     @classmethod
     def for_scenario(cls, scenario: Scenario, cruise_speed: float) -> PlannerReference:
         """Build the planner of ``scenario`` (obstacles, edges, zone costs, ``[planner]``)."""
-        from drmpc.planning import FinishLine, Planner, PlanningMap, ReplanCriteria
+        from drmpc.planning import FinishLine, Planner, ReplanCriteria
 
         p = scenario.planner
-        world = PlanningMap(
-            obstacles=[(o.center, o.radius) for o in scenario.obstacles],
-            edges=[(e.normal, e.offset) for e in scenario.road.edges],
-            body_radius=scenario.robot.body_radius, clearance=p.clearance,
-            edge_clearance=p.edge_clearance,
-            zones=[(z.vertices(), z.plan_cost) for z in scenario.zones])
+        world = planning_map(scenario)
         g = scenario.goal
         goal = FinishLine(g.finish_x) if g.finish_x is not None else np.asarray(g.position)
         criteria = ReplanCriteria(window=p.stall_window, min_speed=p.stall_speed,
@@ -268,6 +267,24 @@ class PlannerReference:
             self._build_cpu_time += planner.build_cpu_time
         return self._planners[stalls]
 
+    def _escapes_away(self, plan: Any) -> bool:
+        """Whether an escape segment of ``plan`` is longer than the way to the goal.
+
+        With more clearance after a stall the margins can cover the whole road, and the
+        nearest point outside them lie farther than the goal (a 2 m road, 100 m of
+        ``stall_clearance``: a 100 m escape, keeping the body radius alone, then 100 m
+        back); such a plan of more clearance is not taken, the next smaller one is tried.
+        """
+        path = plan.path
+        if isinstance(self.goal, np.ndarray):
+            way = float(np.hypot(*(self.goal - path[0])))
+        else:
+            way = max(self.goal.x - float(path[0, 0]), 0.0)
+        ends = [(path[0], path[1])] if plan.escape_start else []
+        if plan.escape_goal:
+            ends.append((path[-2], path[-1]))
+        return any(float(np.hypot(*(b - a))) > way for a, b in ends)
+
     def _new_plan(self, now: Instant, reason: str) -> bool:
         """Plan from ``now`` (replan if a plan exists); return whether the path changed."""
         c0 = time.thread_time()
@@ -278,7 +295,7 @@ class PlannerReference:
                 self._stalls = min(self._stalls + 1, MAX_STALL_STEPS)
             for stalls in range(self._stalls, -1, -1):   # the clearance reached, or less
                 plan = self._planner(stalls).replan(self.plan, now.x)
-                if plan.ok:
+                if plan.ok and (stalls == 0 or not self._escapes_away(plan)):
                     break
         self._log.append({"j": int(now.j), "reason": reason, "status": str(plan.status),
                           "cpu_time": time.thread_time() - c0, "length": plan.length,
@@ -343,6 +360,28 @@ class PlannerReference:
         """
         return {"planner": {"kind": "planned", "build_cpu_time": self._build_cpu_time,
                             "plans": list(self._log)}}
+
+
+def planning_map(scenario: Scenario) -> Any:
+    """Return the planner's map of ``scenario`` (obstacles, edges, zone costs, clearances).
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Returns
+    -------
+    drmpc.planning.PlanningMap
+    """
+    from drmpc.planning import PlanningMap
+
+    p = scenario.planner
+    return PlanningMap(
+        obstacles=[(o.center, o.radius) for o in scenario.obstacles],
+        edges=[(e.normal, e.offset) for e in scenario.road.edges],
+        body_radius=scenario.robot.body_radius, clearance=p.clearance,
+        edge_clearance=p.edge_clearance,
+        zones=[(z.vertices(), z.plan_cost) for z in scenario.zones])
 
 
 def scenario_reference(scenario: Scenario, cruise_speed: float

@@ -151,6 +151,12 @@ MAX_ZONE_COST = 100.0
 """Largest planner cost per metre of a zone (``zones[i].plan_cost``, 1 outside zones): a zone
 100 times as costly as the open road is all but forbidden; larger ratios only spread the
 graph's edge weights over more decades."""
+MAX_ZONE_NODES = 500
+"""Most nodes the reference planner places on the boundaries of the zones with a
+``plan_cost`` other than 1, inside the road (a vertex of each zone and a point every 0.5 m
+of its boundary; ``drmpc.planning.visibility.MAX_ZONE_NODES``). Open road hides no node from
+another, so the planner's graph joins nearly every pair: 400 nodes took 0.6 s to build and
+0.2 s a plan, 1600 nodes 10 s and 3.6 s, and 32 zones of 256 vertices ran out of memory."""
 MAX_NAME = 64
 """Longest scenario or zone name, characters: the scenario name is a directory name."""
 MAX_TEXT = 500
@@ -201,6 +207,8 @@ LIMITS: tuple[Limit, ...] = (
           "the longest run"),
     Limit("MAX_ZONE_COST", MAX_ZONE_COST, "", "zones[i].plan_cost",
           "all but forbidden at the bound"),
+    Limit("MAX_ZONE_NODES", MAX_ZONE_NODES, "nodes", "boundaries of zones with a plan_cost, "
+          "inside the road (one node per vertex and per 0.5 m)", "planner graph: pairs of nodes"),
     Limit("MAX_NAME", MAX_NAME, "characters", "name, zone names", "a directory name"),
     Limit("MAX_TEXT", MAX_TEXT, "characters", "description", "one line of output"),
     Limit("MAX_FILE_BYTES", MAX_FILE_BYTES, "bytes", "the scenario file",

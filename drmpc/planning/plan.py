@@ -20,7 +20,10 @@ class PlanStatus(StrEnum):
     OK = "ok"
     """A path was found (it may start or end with an escape segment, see :class:`Plan`)."""
     NO_PATH = "no_path"
-    """Start and goal are not connected in the free space (e.g. the road is blocked)."""
+    """Start and goal are not connected in the free space (e.g. the road is blocked), or a
+    start or goal point that is free by the body radius lies inside the clearance margin
+    and no point outside the margin can be reached straight from it (e.g. a clearance wider
+    than the road)."""
     START_IN_COLLISION = "start_in_collision"
     """The start overlaps an obstacle or a road edge by the body radius alone."""
     GOAL_IN_COLLISION = "goal_in_collision"

@@ -43,7 +43,7 @@ from drmpc.planning.world import FinishLine, PlanningMap
 from robots.errors import ConfigurationError, ShapeError
 from robots.validation import finite_array
 
-__all__ = ["Planner", "plan_path"]
+__all__ = ["MAX_ZONE_NODES", "Planner", "plan_path", "zone_node_count"]
 
 #: Gap (m) between the polygons the path must miss and the polygons that carry the nodes.
 _TOL = 1e-6
@@ -51,6 +51,31 @@ _TOL = 1e-6
 _EPS = 1e-7
 _START, _GOAL = -1, -2
 _GOAL_CACHE = 8
+MAX_ZONE_NODES = 500
+"""Most graph nodes on the boundaries of zones with a cost (inside the road). Nothing blocks
+the view between two points of open road, so these nodes are joined nearly pairwise: 400
+of them (a 100 m square zone) took 0.6 s to build and 0.2 s a plan, 1600 (a 400 m square)
+10 s and 3.6 s, and 32 zones of 256 vertices ran out of memory."""
+
+
+def zone_node_count(world: PlanningMap) -> int:
+    """Graph nodes the planner of ``world`` places on zone boundaries, without building it.
+
+    Parameters
+    ----------
+    world : PlanningMap
+
+    Returns
+    -------
+    int
+        Zone-boundary nodes inside the road and outside every inflated obstacle; a
+        :class:`Planner` of ``world`` refuses more than :data:`MAX_ZONE_NODES`.
+    """
+    if not isinstance(world, PlanningMap):
+        raise ConfigurationError(f"world must be a PlanningMap, got {type(world).__name__}")
+    probe = object.__new__(Planner)
+    probe._geometry(world)
+    return int(np.isnan(probe._radial[:, 0]).sum())
 
 
 def _circumscribed(centers: np.ndarray, rho: np.ndarray, n: int) -> np.ndarray:
@@ -94,6 +119,12 @@ class Planner:
     n_edges : int
         Edges of the map's graph.
 
+    Raises
+    ------
+    ConfigurationError
+        If the zones with a cost would put more than :data:`MAX_ZONE_NODES` nodes in the
+        graph (its build time grows with their square).
+
     Notes
     -----
     Not thread-safe: a query adds the start to a cached graph and removes it afterwards.
@@ -103,21 +134,15 @@ class Planner:
         if not isinstance(world, PlanningMap):
             raise ConfigurationError(f"world must be a PlanningMap, got {type(world).__name__}")
         c0, w0 = time.thread_time(), time.perf_counter()
-        self.world = world
+        self._geometry(world)
+        zone_nodes = int(np.isnan(self._radial[:, 0]).sum())
+        if zone_nodes > MAX_ZONE_NODES:   # every pair of them is a segment to test and weigh
+            raise ConfigurationError(
+                f"zones: the planner would place {zone_nodes} graph nodes on the boundaries of "
+                f"the zones with a cost other than 1 inside the road (at most "
+                f"{MAX_ZONE_NODES}: the graph joins nearly every pair of them); give fewer or "
+                f"smaller zones a cost, or widen zone_spacing")
         n = world.segments
-        rho = world.inflated_radii
-        centers = world.centers
-        self._hard = shapely.polygons(_circumscribed(centers, rho, n))  # paths must miss these
-        self._tree = shapely.STRtree(self._hard)
-        self._node_polys = shapely.polygons(_circumscribed(centers, rho + _TOL, n))
-        self._zones = self._zone_regions()
-        self._cost_geoms, self._cost_weights = self._cost_terms()
-        self._zone_tree = (shapely.STRtree(self._cost_geoms) if self._cost_geoms.size
-                           else None)
-        self._min_cost = float(min(1.0, *world.zone_costs)) if world.zone_costs.size else 1.0
-        xy, radial = self._candidate_nodes()
-        valid = self._valid_nodes(xy)
-        self._xy, self._radial = xy[valid], radial[valid]
         self._cos = float(np.cos(np.pi / n))
         self._graph = nx.Graph()
         self._graph.add_nodes_from(range(self._xy.shape[0]))
@@ -142,6 +167,24 @@ class Planner:
         return int(self._graph.number_of_edges())
 
     # ------------------------------------------------------------------ construction
+    def _geometry(self, world: PlanningMap) -> None:
+        """Polygons, trees, zone terms and graph nodes of ``world`` (no graph yet; cheap)."""
+        self.world = world
+        n = world.segments
+        rho = world.inflated_radii
+        centers = world.centers
+        self._hard = shapely.polygons(_circumscribed(centers, rho, n))  # paths must miss these
+        self._tree = shapely.STRtree(self._hard)
+        self._node_polys = shapely.polygons(_circumscribed(centers, rho + _TOL, n))
+        self._zones = self._zone_regions()
+        self._cost_geoms, self._cost_weights = self._cost_terms()
+        self._zone_tree = (shapely.STRtree(self._cost_geoms) if self._cost_geoms.size
+                           else None)
+        self._min_cost = float(min(1.0, *world.zone_costs)) if world.zone_costs.size else 1.0
+        xy, radial = self._candidate_nodes()
+        valid = self._valid_nodes(xy)
+        self._xy, self._radial = xy[valid], radial[valid]
+
     def _zone_regions(self) -> list:
         """Zones made disjoint (the first listed wins), as shapely geometries."""
         regions, covered = [], shapely.Polygon()
@@ -236,14 +279,31 @@ class Planner:
         return np.isnan(cross) | (cross >= (self._cos - 1e-9) * norm)
 
     def _tangent_pairs(self) -> tuple[np.ndarray, np.ndarray]:
-        """Node pairs ``i < j`` whose segment is tangent at both ends (see :meth:`_tangent`)."""
+        """Node pairs ``i < j`` whose segment is tangent at both ends (see :meth:`_tangent`).
+
+        Computed by blocks of rows, so memory stays at about ``2^22`` pairs at a time (200
+        obstacles, 5,700 nodes: 0.26 GB per ``(V, V)`` array otherwise).
+        """
         xy, u = self._xy, self._radial
-        dx = xy[None, :, 0] - xy[:, None, 0]           # (V, V): from node i (row) to j
-        dy = xy[None, :, 1] - xy[:, None, 1]
-        cross = np.abs(dx * u[:, None, 1] - dy * u[:, None, 0])
-        ok = (cross >= (self._cos - 1e-9) * np.hypot(dx, dy)) | np.isnan(u[:, None, 0])
-        ok &= ok.T
-        return np.nonzero(np.triu(ok, 1))
+        v = xy.shape[0]
+        zone = np.isnan(u[:, 0])
+        cols = np.arange(v)
+        step = max(1, (1 << 22) // max(v, 1))
+        rows_out, cols_out = [], []
+        for a in range(0, v, step):
+            b = min(a + step, v)
+            dx = xy[None, :, 0] - xy[a:b, None, 0]       # (B, V): from node i (row) to j
+            dy = xy[None, :, 1] - xy[a:b, None, 1]
+            bound = (self._cos - 1e-9) * np.hypot(dx, dy)
+            ok = (np.abs(dx * u[a:b, None, 1] - dy * u[a:b, None, 0]) >= bound) | zone[a:b, None]
+            ok &= (np.abs(dx * u[None, :, 1] - dy * u[None, :, 0]) >= bound) | zone[None, :]
+            ok &= cols[None, :] > np.arange(a, b)[:, None]
+            r, c = np.nonzero(ok)
+            rows_out.append(r + a)
+            cols_out.append(c)
+        if not rows_out:
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        return np.concatenate(rows_out), np.concatenate(cols_out)
 
     def _blocked(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Whether the segments ``a -> b`` (shape (M, 2) each) touch an obstacle polygon."""
@@ -519,8 +579,8 @@ class Planner:
         head = [s]
         if self._needs_escape(s):
             e = self._escape(s, other)
-            if e is None:
-                return done(PlanStatus.START_IN_COLLISION)
+            if e is None:   # free, but boxed in by the margins: not connected
+                return done(PlanStatus.NO_PATH)
             head.append(e)
         tail: list = []
         g = goal
@@ -530,7 +590,7 @@ class Planner:
             if self._needs_escape(goal):
                 e = self._escape(goal, s)
                 if e is None:
-                    return done(PlanStatus.GOAL_IN_COLLISION)
+                    return done(PlanStatus.NO_PATH)
                 tail = [goal]
                 g = e
         s_search = head[-1]

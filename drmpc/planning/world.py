@@ -19,7 +19,12 @@ import shapely
 from robots.errors import ConfigurationError, ShapeError
 from robots.validation import finite_array, integer, point_array, real
 
-__all__ = ["Circles", "FinishLine", "PlanningMap", "as_circles"]
+__all__ = ["Circles", "FinishLine", "MAX_SEGMENTS", "PlanningMap", "as_circles"]
+
+MAX_SEGMENTS = 1024
+"""Most sides of the polygon around an inflated circle (0.0005 % longer paths than the
+circle's): every side is a graph node, so one obstacle of 2048 sides took 0.4 s to build
+and one of 10^6 did not finish in 5 minutes."""
 
 
 @dataclass(frozen=True)
@@ -170,7 +175,8 @@ class PlanningMap:
         every zone). Where zones overlap the first one listed counts (as in
         ``scenarios.zones.ZoneMap``). Zones of cost 1 change nothing and are dropped.
     segments : int
-        Sides of the polygon that circumscribes each inflated circle (``>= 8``); the path is
+        Sides of the polygon that circumscribes each inflated circle (8 to
+        :data:`MAX_SEGMENTS`); the path is
         at most ``1/cos(pi/segments) - 1`` longer than around the true circle (0.5 % for 32).
     zone_spacing : float
         Spacing (m) of the extra graph nodes placed along zone boundaries, where a path of
@@ -234,7 +240,10 @@ class PlanningMap:
         set_(self, "edge_clearance", edge_clearance)
         set_(self, "zone_polygons", tuple(polys))
         set_(self, "zone_costs", np.array(costs, dtype=float))
-        set_(self, "segments", integer(self.segments, "segments", low=8))
+        segments = integer(self.segments, "segments", low=8)
+        if segments > MAX_SEGMENTS:   # K * segments graph nodes, compared pairwise
+            raise ConfigurationError(f"segments must be at most {MAX_SEGMENTS}, got {segments}")
+        set_(self, "segments", segments)
         set_(self, "zone_spacing", real(self.zone_spacing, "zone_spacing (m)", low=0.0,
                                         low_open=True))
         for arr in (centers, radii, self.edge_normals, self.edge_offsets, self.zone_costs):

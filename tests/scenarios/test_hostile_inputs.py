@@ -44,9 +44,10 @@ def _plans(result):
 def test_an_edge_clearance_wider_than_the_road_is_a_planner_status_not_a_crash():
     # The free region of the planner is empty: shapely raised GEOSException on the NaN
     # bounds of the empty polygon ("Points of LinearRing do not form a closed linestring").
+    # The start is free by the body radius, so this is no path (it read start_in_collision).
     sc = parse_scenario(_doc(planner={"edge_clearance": 100.0}))
     r = run_scenario(sc, "drmpc", seed=0)
-    assert _plans(r) and set(_plans(r)) == {"start_in_collision"}
+    assert _plans(r) and set(_plans(r)) == {"no_path"}
     assert np.all(np.isfinite(r.x))
 
 
