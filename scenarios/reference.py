@@ -32,7 +32,8 @@ if TYPE_CHECKING:
     from scenarios.config import Scenario
 
 __all__ = ["FALLBACK_CLEARANCE", "MAX_STALL_STEPS", "PlannerReference", "Reference",
-           "ScenarioReference", "Target", "path_reference", "scenario_reference"]
+           "ScenarioReference", "Target", "path_reference", "planning_map",
+           "scenario_reference"]
 
 
 class Reference(Protocol):
@@ -178,8 +179,10 @@ class PlannerReference:
     path's clearance). So the ``k``-th consecutive stall plans with the clearance
     ``clearance + (2^k - 1) stall_clearance`` (``k <= MAX_STALL_STEPS``: 1, 3, 7, 15 steps;
     a map of each clearance is built once, on first use); if no path keeps that clearance,
-    the next smaller one is tried, down to the scenario's; other replans keep the clearance
-    reached. Driving ``STALL_RESET`` (1 m) along the path resets ``k``.
+    or its escape segment (the robot or the goal inside the larger margin) is longer than
+    the way to the goal, the next smaller one is tried, down to the scenario's; other
+    replans keep the clearance reached. Driving ``STALL_RESET`` (1 m) along the path resets
+    ``k``.
 
     When no path keeps the scenario's clearance (a gap the body fits through, but with less
     room than that), the plan is made with the fractions ``FALLBACK_CLEARANCE`` of it (half,
@@ -229,7 +232,9 @@ class PlannerReference:
         self.guide = bool(guide)
         self.stall_clearance = float(stall_clearance)
         self.criteria = ReplanCriteria() if criteria is None else criteria
-        self._window = int(round(self.criteria.window / self.dt)) + 1
+        # positions kept for the checks: at least two (a window shorter than a period held
+        # one, and no check ever ran; the schema refuses such a window)
+        self._window = max(int(round(self.criteria.window / self.dt)) + 1, 2)
         self._planners = {0: planner}         # by the number of consecutive stalls
         self._build_cpu_time = float(planner.build_cpu_time)
         self._reference_states = reference_states
@@ -239,15 +244,10 @@ class PlannerReference:
     @classmethod
     def for_scenario(cls, scenario: Scenario, cruise_speed: float) -> PlannerReference:
         """Build the planner of ``scenario`` (obstacles, edges, zone costs, ``[planner]``)."""
-        from drmpc.planning import FinishLine, Planner, PlanningMap, ReplanCriteria
+        from drmpc.planning import FinishLine, Planner, ReplanCriteria
 
         p = scenario.planner
-        world = PlanningMap(
-            obstacles=[(o.center, o.radius) for o in scenario.obstacles],
-            edges=[(e.normal, e.offset) for e in scenario.road.edges],
-            body_radius=scenario.robot.body_radius, clearance=p.clearance,
-            edge_clearance=p.edge_clearance,
-            zones=[(z.vertices(), z.plan_cost) for z in scenario.zones])
+        world = planning_map(scenario)
         g = scenario.goal
         goal = FinishLine(g.finish_x) if g.finish_x is not None else np.asarray(g.position)
         criteria = ReplanCriteria(window=p.stall_window, min_speed=p.stall_speed,
@@ -303,6 +303,24 @@ class PlannerReference:
             self._build_cpu_time += planner.build_cpu_time
         return self._planners[level]
 
+    def _escapes_away(self, plan: Any) -> bool:
+        """Whether an escape segment of ``plan`` is longer than the way to the goal.
+
+        With more clearance after a stall the margins can cover the whole road, and the
+        nearest point outside them lie farther than the goal (a 2 m road, 100 m of
+        ``stall_clearance``: a 100 m escape, keeping the body radius alone, then 100 m
+        back); such a plan of more clearance is not taken, the next smaller one is tried.
+        """
+        path = plan.path
+        if isinstance(self.goal, np.ndarray):
+            way = float(np.hypot(*(self.goal - path[0])))
+        else:
+            way = max(self.goal.x - float(path[0, 0]), 0.0)
+        ends = [(path[0], path[1])] if plan.escape_start else []
+        if plan.escape_goal:
+            ends.append((path[-2], path[-1]))
+        return any(float(np.hypot(*(b - a))) > way for a, b in ends)
+
     def _new_plan(self, now: Instant, reason: str) -> bool:
         """Plan from ``now`` (replan if a plan exists); return whether the path changed."""
         c0 = time.thread_time()
@@ -311,12 +329,13 @@ class PlannerReference:
             self._stalls = min(self._stalls + 1, MAX_STALL_STEPS)
         # the clearance reached (the scenario's for a first plan), else less, down to the
         # fallbacks: the clearance is a preference, the body a constraint (a gap the body
-        # fits through with less room than the clearance)
+        # fits through with less room than the clearance); a plan of more clearance than
+        # the scenario's whose escape is longer than the way to the goal is not taken
         for level in self._levels(0 if first else self._stalls):
             planner = self._planner(level)
             plan = (planner.plan(now.x, self.goal) if first
                     else planner.replan(self.plan, now.x))
-            if plan.ok:
+            if plan.ok and (level <= 0 or not self._escapes_away(plan)):
                 break
         self._log.append({"j": int(now.j), "reason": reason, "status": str(plan.status),
                           "cpu_time": time.thread_time() - c0, "length": plan.length,
@@ -383,6 +402,28 @@ class PlannerReference:
         """
         return {"planner": {"kind": "planned", "build_cpu_time": self._build_cpu_time,
                             "plans": list(self._log)}}
+
+
+def planning_map(scenario: Scenario) -> Any:
+    """Return the planner's map of ``scenario`` (obstacles, edges, zone costs, clearances).
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Returns
+    -------
+    drmpc.planning.PlanningMap
+    """
+    from drmpc.planning import PlanningMap
+
+    p = scenario.planner
+    return PlanningMap(
+        obstacles=[(o.center, o.radius) for o in scenario.obstacles],
+        edges=[(e.normal, e.offset) for e in scenario.road.edges],
+        body_radius=scenario.robot.body_radius, clearance=p.clearance,
+        edge_clearance=p.edge_clearance,
+        zones=[(z.vertices(), z.plan_cost) for z in scenario.zones])
 
 
 def scenario_reference(scenario: Scenario, cruise_speed: float

@@ -44,9 +44,12 @@ def _plans(result):
 def test_an_edge_clearance_wider_than_the_road_is_a_planner_status_not_a_crash():
     # The free region of the planner is empty: shapely raised GEOSException on the NaN
     # bounds of the empty polygon ("Points of LinearRing do not form a closed linestring").
+    # The start is free by the body radius: no path at that clearance (it read
+    # start_in_collision), and the plan falls back to none (the body's radius alone).
     sc = parse_scenario(_doc(planner={"edge_clearance": 100.0}))
     r = run_scenario(sc, "drmpc", seed=0)
-    assert _plans(r) and set(_plans(r)) == {"start_in_collision"}
+    assert _plans(r) and set(_plans(r)) == {"ok"}
+    assert r.info["planner"]["plans"][0]["clearance"] == 0.0
     assert np.all(np.isfinite(r.x))
 
 
