@@ -398,6 +398,10 @@ def run_command(
         raise _fail(exc) from None
     except KeyboardInterrupt:
         raise _interrupted(None) from None
+    except Exception as err:  # not a refused input: one line, the traceback with -v
+        if _caused_by_interrupt(err):
+            raise _interrupted(None) from None
+        raise _internal_error(err, "building the controller") from None
     try:
         with Progress(TextColumn(f"{sc.name} / {name} / seed {seed}"), BarColumn(),
                       TextColumn("{task.completed}/{task.total} MPC periods"),

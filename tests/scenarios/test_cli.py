@@ -229,6 +229,23 @@ def test_a_defect_while_writing_the_figures_leaves_no_half_run(short_scenario, t
     assert [p.name for p in out.parent.iterdir()] == ["run"]   # no staging folder left
 
 
+def test_a_defect_while_building_the_controller_is_one_line_and_writes_nothing(
+        short_scenario, tmp_path, monkeypatch):
+    import importlib
+
+    controllers = importlib.import_module("scenarios.controllers")
+
+    def broken(*args, **kwargs):
+        raise MemoryError("a planner graph too large")
+
+    monkeypatch.setattr(controllers, "build_controller", broken)
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["run", str(short_scenario), "-c", "nominal", "-o", str(out)])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    assert "internal error during building the controller: MemoryError" in result.output
+    assert not out.exists()
+
+
 def test_a_defect_inside_the_loop_is_one_line_and_writes_nothing(short_scenario, tmp_path,
                                                                   monkeypatch):
     import importlib
