@@ -111,8 +111,9 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
     edges = [drmpc.HalfSpace(normal=e.normal, offset=e.offset) for e in scenario.road.edges]
     cfg = mpc_config(scenario, seed=int(seed), **overrides)
     controller = getattr(drmpc, class_name)(model, cfg, obstacles=obstacles, edges=edges)
-    reference = scenario_reference(scenario, controller.cfg.cruise_speed)
     warm_start = getattr(controller, "path_warm_start", None)
+    reference = scenario_reference(scenario, controller.cfg.cruise_speed,
+                                   poses=warm_start is not None)
     return MPCPolicy(controller, reference, t.steps_per_period, extra=extra,
                      warm_start=warm_start)
 

@@ -223,6 +223,18 @@ def test_no_path_at_any_clearance_keeps_the_straight_reference_and_tries_each_on
     assert sorted(ref._planners) == [-2, -1, 0]                 # 0.1, 0.05 and 0 m, once
 
 
+def test_only_a_controller_with_a_path_warm_start_gets_the_poses_of_a_new_path():
+    from scenarios.controllers import mpc_policy
+
+    sc = load_scenario("three_zones_goal")
+    for class_name, wanted in (("NominalMPC", False), ("DRMPC", False),
+                               ("NonlinearMPC", True)):
+        policy = mpc_policy(class_name, sc, 0)
+        assert policy.reference.poses is wanted
+        target = policy.reference(_now([0.0, 0.0, 0.0]))
+        assert (target.poses is not None) is wanted and target.guide is not None
+
+
 def test_a_finish_line_reference_runs_on_past_the_line():
     sc = load_scenario("obstacle_row")
     ref = PlannerReference.for_scenario(sc, 1.5)
