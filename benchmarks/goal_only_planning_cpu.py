@@ -17,7 +17,7 @@ process (one thread) and timed with ``time.thread_time``:
 
 The share is ``(build + reference + guided) / run``. Usage::
 
-    python benchmarks/goal_only_planning_cpu.py [--seeds 5]
+    python benchmarks/goal_only_planning_cpu.py [--seeds 5] [--scenarios a,b]
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def _timed_guided(self, positions, guide):
     return out
 
 
-def _kernel_builds() -> None:
+def _kernel_builds(scenarios: tuple[str, ...]) -> None:
     """Print the CPU time of building the compiled half-space functions, once per process.
 
     A controller with obstacles builds its :class:`drmpc.planning.kernel.GuidedKernel` in
@@ -65,7 +65,7 @@ def _kernel_builds() -> None:
     from drmpc.planning import kernel
 
     sizes = sorted({(sc.controller.horizon, len(sc.obstacles))
-                    for sc in map(load_scenario, SCENARIOS)})
+                    for sc in map(load_scenario, scenarios)})
     for (n, k) in sizes:
         kernel._plain_function.cache_clear()
         kernel._sided_function.cache_clear()
@@ -80,11 +80,14 @@ def _kernel_builds() -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--scenarios", default=",".join(SCENARIOS),
+                        help="comma-separated library names (default: the list above)")
     args = parser.parse_args()
+    scenarios = tuple(n.strip() for n in args.scenarios.split(",") if n.strip())
     BaseMPC._guided_obstacles = _timed_guided
     print(f"machine: {platform.platform()}, {os.cpu_count()} CPUs; thread CPU time")
-    _kernel_builds()
-    built = {(s, c): build_controller(c, load_scenario(s)) for s in SCENARIOS
+    _kernel_builds(scenarios)
+    built = {(s, c): build_controller(c, load_scenario(s)) for s in scenarios
              for c in CONTROLLERS}
     rows: dict[tuple[str, str], list[dict]] = {k: [] for k in built}
     for seed in range(args.seeds):              # interleaved: every pair once per seed

@@ -362,10 +362,12 @@ class Planner:
 
         None if there is none, or if the straight way out collides (body radius alone).
         """
-        region = self._free_region(np.vstack([p, other]))
-        if region.is_empty:
-            return None
-        e = np.asarray(nearest_points(region, shapely.Point(p))[0].coords[0])
+        e = self._edge_escape(p)
+        if e is None:
+            region = self._free_region(np.vstack([p, other]))
+            if region.is_empty:
+                return None
+            e = np.asarray(nearest_points(region, shapely.Point(p))[0].coords[0])
         w = self.world
         seg = shapely.LineString([p, e])
         if w.n_obstacles and np.any(
@@ -373,6 +375,34 @@ class Planner:
             return None
         if self._hits_polygon(e[None])[0] or not self._in_road(e[None], 0.0)[0]:
             return None
+        return e
+
+    def _edge_escape(self, p: np.ndarray) -> np.ndarray | None:
+        """Return the nearest point of the free region if one edge's margin alone holds ``p``.
+
+        The free region of :meth:`_free_region` lies in every edge's half-plane; if ``p``
+        is outside one of them only, the foot of ``p`` on its boundary is the nearest
+        point of that half-plane, and so of the free region when it belongs to it: inside
+        every other half-plane and outside every obstacle's node polygon (tested on its
+        circumscribed circle, a sufficient test). ``None``: not this case (the shapely
+        construction decides). The common case of a start on a road's margin, without the
+        polygon operations (about 1 ms).
+        """
+        w = self.world
+        if not w.edge_normals.shape[0]:
+            return None
+        limits = w.edge_limits - 2 * _TOL
+        over = w.edge_normals @ p - limits
+        out = np.flatnonzero(over > 0.0)
+        if out.size != 1:
+            return None
+        e = p - over[out[0]] * w.edge_normals[out[0]]
+        if np.any(w.edge_normals @ e > limits):                # rounding, or another edge
+            return None
+        if w.n_obstacles:
+            circum = (w.inflated_radii + _TOL) / np.cos(np.pi / w.segments)
+            if np.any(np.hypot(*(w.centers - e).T) <= circum * (1.0 + 1e-9)):
+                return None
         return e
 
     def _needs_escape(self, p: np.ndarray) -> bool:

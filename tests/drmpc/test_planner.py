@@ -611,3 +611,28 @@ def test_the_straight_shortcut_is_the_graph_search_result():
             straight += 1
             np.testing.assert_allclose(a.path, [start, goal], atol=1e-12)
     assert 20 < straight < found - 20          # the shortcut was taken, and not always
+
+
+def test_the_edge_escape_is_the_nearest_point_of_the_free_region():
+    """The closed-form escape from one edge's margin equals shapely's nearest point of the
+    free region (to rounding), and is used only where it is that point."""
+    from shapely import Point
+    from shapely.ops import nearest_points
+
+    world = PlanningMap(obstacles=[((3.0, 0.4), 0.5), ((6.0, -0.9), 0.4)],
+                        edges=[((0.0, 1.0), 1.2), ((0.0, -1.0), 1.2), ((1.0, 0.0), 9.0)],
+                        body_radius=0.2, clearance=0.1)
+    planner = Planner(world)
+    rng = np.random.default_rng(0)
+    fast = total = 0
+    for p in rng.uniform([-1.0, -1.3], [9.5, 1.3], (3000, 2)):
+        if not planner._needs_escape(p) or planner._collides(p):
+            continue
+        region = planner._free_region(np.vstack([p, [8.0, 0.0]]))
+        want = np.asarray(nearest_points(region, Point(p))[0].coords[0])
+        total += 1
+        got = planner._edge_escape(p)
+        if got is not None:
+            fast += 1
+            np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-12)
+    assert total > 200 and total - 20 > fast > total / 2   # both ways were exercised
