@@ -1,6 +1,6 @@
 """The guided half-spaces of a controller's every period, as compiled CasADi calls.
 
-:func:`~drmpc.planning.homotopy.guided_halfspaces` on numpy costs some fifty array
+``guided_halfspaces`` (:mod:`drmpc.planning.homotopy`) on numpy costs some fifty array
 operations per period on arrays of a few dozen numbers, so its cost is the operations' fixed
 overhead (60-100 us a period in a closed loop whose period costs about 2 ms). Here the same
 half-spaces are three CasADi ``Function`` s, built once per process for a horizon and an
@@ -22,7 +22,7 @@ an anchor inside the disk gives the plain tangent at ``q``; ``q`` on a centre gi
 normal ``+x``. The two forms agree to rounding (``tests/drmpc/test_planning_kernel.py``:
 1e-12 on random and degenerate cases).
 
-A path of more segments than :data:`MAX_SEGMENTS` takes :meth:`Track.feet` for its feet,
+A path of more segments than :data:`MAX_SEGMENTS` takes ``Track.feet`` for its feet,
 and points of another number of stages the numpy form: same contract, same values to
 rounding.
 """
@@ -40,7 +40,7 @@ __all__ = ["MAX_SEGMENTS", "GuidedKernel"]
 
 MAX_SEGMENTS = 16
 """Most path segments the compiled form takes (a visibility-graph path has a few per
-obstacle it passes); the feet of a longer path are :meth:`Track.feet`'s."""
+obstacle it passes); the feet of a longer path are ``Track.feet``'s."""
 
 _SIZES = (4, 8, 16)
 """Segment counts the kernels are built for (a path is padded to the next one)."""
@@ -89,7 +89,7 @@ def _plain_function(n_stage: int, n_obstacle: int) -> Any:
 
 @lru_cache(maxsize=64)
 def _feet_function(n_stage: int, n_segment: int) -> Any:
-    """Build the point of a polyline nearest each ``q`` (:meth:`Track.feet`'s formulas).
+    """Build the point of a polyline nearest each ``q`` (``Track.feet``'s formulas).
 
     Inputs: ``q`` (2, N), ``seg`` (S, 5) (columns ``a_x, a_y, d_x, d_y, 1/|d|^2``, numpy's
     C-order ``(5, S)``). Output: ``r`` (2, N). The first nearest segment wins a tie.
@@ -178,7 +178,7 @@ class GuidedKernel:
 
     Per call: the plain tangents of every obstacle and its nearest approach (one
     evaluation); if an obstacle comes within ``reach``, the path's feet (one evaluation, or
-    :meth:`Track.feet` for a path of more than :data:`MAX_SEGMENTS` segments) and the sided
+    ``Track.feet`` for a path of more than :data:`MAX_SEGMENTS` segments) and the sided
     half-spaces of each such obstacle (one evaluation each).
 
     Parameters
