@@ -17,7 +17,7 @@ from drmpc.model import Linearization, ParametricModel, UnicycleModel
 from drmpc.reference import Goal, Reference
 from drmpc.risk import closed_form_tightening, worst_case_cvar
 from drmpc.solution import MPCSolution
-from drmpc.warm_start import WarmStart
+from drmpc.warm_start import WarmStart, path_warm_start
 
 __all__ = [
     "AmbiguityLike",
@@ -43,6 +43,7 @@ __all__ = [
     "WarmStart",
     "closed_form_tightening",
     "empirical_cvar",
+    "path_warm_start",
     "stage_ambiguity",
     "worst_case_cvar",
 ]

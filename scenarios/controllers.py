@@ -78,8 +78,9 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
     """Build the :mod:`drmpc` controller ``class_name`` for ``scenario``, tracking its reference.
 
     The reference is :func:`scenarios.reference.scenario_reference`: the drawn path, or a
-    path planned on the map when the scenario gives only a goal; the nonlinear controller is
-    warm-started from each new planned path (:meth:`drmpc.NonlinearMPC.path_warm_start`).
+    path planned on the map when the scenario gives only a goal; every controller is
+    warm-started from each new planned path (:func:`drmpc.path_warm_start`: the nonlinear
+    one starts IPOPT there, the convex ones linearize around it on that period).
 
     Parameters
     ----------
@@ -112,7 +113,8 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
     cfg = mpc_config(scenario, seed=int(seed), **overrides)
     controller = getattr(drmpc, class_name)(model, cfg, obstacles=obstacles, edges=edges)
     reference = scenario_reference(scenario, controller.cfg.cruise_speed)
-    warm_start = getattr(controller, "path_warm_start", None)
+    # every controller starts from each new planned path (convex ones linearize around it)
+    warm_start = partial(drmpc.path_warm_start, controller)
     return MPCPolicy(controller, reference, t.steps_per_period, extra=extra,
                      warm_start=warm_start)
 

@@ -106,7 +106,7 @@ class MPCPolicy:
     warm_start : callable, optional
         ``warm_start(x0, poses, alpha) -> drmpc.WarmStart``: the initial guess built from the
         poses of a path the reference has just planned (``Target.poses``), e.g.
-        :meth:`drmpc.NonlinearMPC.path_warm_start`; ``None``: new paths give no warm start.
+        :func:`drmpc.path_warm_start`; ``None``: new paths give no warm start.
     """
 
     controller: Any

@@ -8,11 +8,10 @@ import numpy as np
 
 from drmpc.backend import Backend, RawSolve, StepData
 from drmpc.config import MPCConfig
-from drmpc.controllers.base import BaseMPC, as_vector
+from drmpc.controllers.base import BaseMPC
 from drmpc.geometry import HalfSpace, Obstacle
-from drmpc.model import ParametricModel, UnicycleModel
-from drmpc.warm_start import WarmStart
-from robots.validation import finite_array
+from drmpc.model import ParametricModel
+from drmpc.warm_start import WarmStart, path_warm_start
 
 __all__ = ["NonlinearMPC"]
 
@@ -77,13 +76,8 @@ class NonlinearMPC(BaseMPC):
                         alpha: np.ndarray | None = None) -> WarmStart:
         """Return an initial guess for IPOPT from poses along a planned path.
 
-        The states are ``x0`` followed by the poses; for the unicycle the wheel speeds are
-        those that drive each period's displacement and turn with the mean road parameter
-        ``e = sum_i alpha_i e_i`` of the model: ``u1 = ||p_j - p_{j-1}|| / dt``, ``u2 =
-        -(theta_j - theta_{j-1}) / dt`` (angle difference wrapped to ``[-pi, pi)``), then
-        ``v_l + v_r = 2 u1 / r - e1`` and ``v_l - v_r = 2 R u2 / r - e2``, clipped to the
-        wheel-speed bounds (not to the rate limits: it is a guess). For another model only
-        the states are given.
+        :func:`drmpc.warm_start.path_warm_start` for this controller: the poses as states,
+        and for the unicycle the wheel speeds that drive them (clipped to the wheel limits).
 
         Parameters
         ----------
@@ -105,27 +99,7 @@ class NonlinearMPC(BaseMPC):
         ShapeError
             If ``x0``, ``poses`` or ``alpha`` has the wrong shape or is not finite.
         """
-        model, cfg = self.model, self.cfg
-        x0 = as_vector(x0, model.n, "x0")
-        poses = finite_array(poses, (cfg.horizon, model.n), "poses")
-        states = np.vstack([x0, poses])
-        if not isinstance(model, UnicycleModel):
-            return WarmStart(states=states)
-        a = np.zeros(model.p) if alpha is None else self._model_alpha(
-            as_vector(alpha, model.p, "alpha"))
-        if alpha is None:
-            a[0] = 1.0
-        e = a @ np.asarray(model.e_list)
-        i, k = model.position_components
-        step = np.diff(states[:, [i, k]], axis=0)
-        u1 = np.hypot(step[:, 0], step[:, 1]) / model.dt
-        turn = np.diff(states[:, model.heading_component])
-        u2 = -((turn + np.pi) % (2.0 * np.pi) - np.pi) / model.dt
-        total = 2.0 * u1 / model.r - e[0]
-        diff = 2.0 * model.R * u2 / model.r - e[1]
-        inputs = np.clip(np.column_stack([total + diff, total - diff]) / 2.0, cfg.v_min,
-                         cfg.v_max)
-        return WarmStart(states=states, inputs=inputs)
+        return path_warm_start(self, x0, poses, alpha)
 
     def _iterate(self, step, raw: RawSolve, data: StepData
                  ) -> tuple[RawSolve, StepData, int]:
