@@ -74,6 +74,12 @@ TIERS = {
              "facing_gap": (0.3, 1.2), "theta_wide": 0.2, "cluster": 0.2,
              "goal_near": 0.3, "edge_obstacle": 0.2},
 }
+#: ``tight``: the wide tier with every gap 2-8 cm per side narrower than the planner's
+#: clearance (a passage the body fits with 2-8 cm per side, as ``gap_after_change``'s 7.5 cm
+#: in goal-only form) and more gaps; solvable is checked with 2 cm of clearance only.
+TIERS["tight"] = {**TIERS["wide"], "gap_extra": (-0.16, -0.04), "gap_share": 0.8,
+                  "check_clearance": 0.02}
+
 CONTROLLERS = ("nominal", "drmpc")
 ZONE_E = {"slippery": (4.0, 0.0), "sandy": (-6.0, 0.0)}
 NOISE = {"kind": "mixture", "weights": [0.5, 0.5],
@@ -83,9 +89,10 @@ NOISE = {"kind": "mixture", "weights": [0.5, 0.5],
 
 # ----------------------------------------------------------------------------- the maps
 def _free_region(top: float, bottom: float, x_lo: float, x_hi: float,
-                 obstacles: list[tuple[tuple[float, float], float]]) -> shapely.Geometry:
-    """Free space for the robot centre at the planner's clearance (independent check)."""
-    m = BODY + CLEARANCE
+                 obstacles: list[tuple[tuple[float, float], float]],
+                 clearance: float = CLEARANCE) -> shapely.Geometry:
+    """Free space for the robot centre at ``clearance`` (independent of the planner)."""
+    m = BODY + clearance
     region = shapely.box(x_lo, -bottom + m, x_hi, top - m)
     if obstacles:
         disks = [shapely.Point(c).buffer(r + m, quad_segs=32) for c, r in obstacles]
@@ -93,7 +100,7 @@ def _free_region(top: float, bottom: float, x_lo: float, x_hi: float,
     return region
 
 
-def solvable(sc: dict) -> bool:
+def solvable(sc: dict, clearance: float = CLEARANCE) -> bool:
     """Whether a connected piece of the free space holds the goal and nears the start."""
     top = sc["road"]["edges"][0]["offset"]
     bottom = sc["road"]["edges"][1]["offset"]
@@ -101,7 +108,7 @@ def solvable(sc: dict) -> bool:
     start = np.array(sc["start"]["pose"][:2])
     g = sc["goal"]
     x_goal = g.get("finish_x", g.get("position", [0.0])[0])
-    region = _free_region(top, bottom, start[0] - 2.0, x_goal + 3.0, obstacles)
+    region = _free_region(top, bottom, start[0] - 2.0, x_goal + 3.0, obstacles, clearance)
     parts = list(shapely.get_parts(region))
     sp = shapely.Point(start)
     for part in parts:
@@ -110,7 +117,7 @@ def solvable(sc: dict) -> bool:
             has_goal = part.intersects(beyond)
         else:
             has_goal = part.contains(shapely.Point(g["position"]))
-        if has_goal and part.distance(sp) <= CLEARANCE + 1e-9:
+        if has_goal and part.distance(sp) <= clearance + 1e-9:
             return True
     return False
 
@@ -167,7 +174,7 @@ def draw_map(index: int, seed: int, tier: str = "wide") -> tuple[dict, int]:
     rng = np.random.default_rng([MAP_SEED_BASE, seed, list(TIERS).index(tier)])
     for attempt in range(500):
         sc = _draw(rng, index, TIERS[tier], tier)
-        if sc is not None and solvable(sc):
+        if sc is not None and solvable(sc, TIERS[tier].get("check_clearance", CLEARANCE)):
             return sc, attempt
     raise RuntimeError(f"map {index}: no solvable draw in 500 attempts")
 
@@ -210,7 +217,7 @@ def _draw(rng: np.random.Generator, index: int, t: dict, tier: str) -> dict | No
     x_end = length + (0.3 if finish else -1.2)        # a finish line may cut an obstacle
     while len(obstacles) < n_target and x < x_end:
         y_line = y_goal * x / length
-        if n_target - len(obstacles) >= 2 and rng.random() < 0.4:
+        if n_target - len(obstacles) >= 2 and rng.random() < t.get("gap_share", 0.4):
             new, kind = _gap(rng, x, top, bottom, t), "gap"
         else:
             new, kind = _single(rng, x, top, bottom, y_line, t), "single"

@@ -31,8 +31,8 @@ from scenarios.instant import Instant
 if TYPE_CHECKING:
     from scenarios.config import Scenario
 
-__all__ = ["MAX_STALL_STEPS", "PlannerReference", "Reference", "ScenarioReference", "Target",
-           "path_reference", "scenario_reference"]
+__all__ = ["MAX_STALL_STEPS", "NARROW_FRACTIONS", "PlannerReference", "Reference",
+           "ScenarioReference", "Target", "path_reference", "scenario_reference"]
 
 
 class Reference(Protocol):
@@ -156,6 +156,11 @@ STALL_RESET = 1.0
 """Arc length (m) the robot must drive along a path planned after a stall before the next
 stall counts as a first one again (see :class:`PlannerReference`)."""
 
+NARROW_FRACTIONS = (0.75, 0.5, 0.25, 0.0)
+"""Fractions of the scenario's clearances (obstacles and edges) tried, in this order, when
+no path keeps the scenario's own: a passage wider than the body but narrower than the body
+plus both clearances is still taken (see :class:`PlannerReference`)."""
+
 
 class PlannerReference:
     """A path planned on the map, tracked, and planned again when the robot stalls or strays.
@@ -175,6 +180,14 @@ class PlannerReference:
     a map of each clearance is built once, on first use); if no path keeps that clearance,
     the next smaller one is tried, down to the scenario's; other replans keep the clearance
     reached. Driving ``STALL_RESET`` (1 m) along the path resets ``k``.
+
+    If no path keeps even the scenario's clearance (``no_path``: the only passage is wider
+    than the body but narrower than the body plus the clearances, or a goal that only a
+    smaller clearance lets the path reach), the plan keeps the largest of the fractions
+    :data:`NARROW_FRACTIONS` of the scenario's obstacle and edge clearances that has a path
+    (down to the body radius alone), rather than leaving the controllers a straight line to
+    the goal that runs into the obstacles. A start in collision is not helped by less
+    clearance and is not retried so.
 
     Every call returns a :class:`Target`: stage positions along the path
     (:func:`drmpc.planning.plan_reference`, continued past a finish line), the plan as the
@@ -253,36 +266,59 @@ class PlannerReference:
         self._log: list[dict[str, Any]] = []
 
     def _clearance(self, stalls: int) -> float:
-        """Return the clearance (m) of a plan after ``stalls`` consecutive stalls."""
+        """Return the clearance (m) of a plan after ``stalls`` consecutive stalls.
+
+        A negative ``stalls`` ``-i`` is the ``i``-th of :data:`NARROW_FRACTIONS` of the
+        scenario's clearance.
+        """
+        if stalls < 0:
+            return self.planner.world.clearance * NARROW_FRACTIONS[-stalls - 1]
         return self.planner.world.clearance + (2 ** stalls - 1) * self.stall_clearance
 
     def _planner(self, stalls: int) -> Any:
-        """Return the planner of the clearance after ``stalls`` stalls (built on first use)."""
+        """Return the planner of the clearance after ``stalls`` stalls (built on first use).
+
+        A negative ``stalls`` narrows the edge clearance by the same fraction.
+        """
         if stalls not in self._planners:
             from dataclasses import replace
 
             from drmpc.planning import Planner
 
-            planner = Planner(replace(self.planner.world, clearance=self._clearance(stalls)))
+            world = self.planner.world
+            edge = (world.edge_clearance * NARROW_FRACTIONS[-stalls - 1] if stalls < 0
+                    else world.edge_clearance)
+            planner = Planner(replace(world, clearance=self._clearance(stalls),
+                                      edge_clearance=edge))
             self._planners[stalls] = planner
             self._build_cpu_time += planner.build_cpu_time
         return self._planners[stalls]
 
     def _new_plan(self, now: Instant, reason: str) -> bool:
         """Plan from ``now`` (replan if a plan exists); return whether the path changed."""
+        from drmpc.planning import PlanStatus
+
         c0 = time.thread_time()
         if self.plan is None:
-            plan, stalls = self.planner.plan(now.x, self.goal), 0
+            levels: list[int] = [0]
         else:
             if "stalled" in reason and self.stall_clearance > 0.0:
                 self._stalls = min(self._stalls + 1, MAX_STALL_STEPS)
-            for stalls in range(self._stalls, -1, -1):   # the clearance reached, or less
-                plan = self._planner(stalls).replan(self.plan, now.x)
-                if plan.ok:
-                    break
+            levels = list(range(self._stalls, -1, -1))   # the clearance reached, or less
+        levels += [-i for i in range(1, len(NARROW_FRACTIONS) + 1)]
+        plan, used = None, 0
+        for stalls in levels:
+            if stalls < 0 and plan.status is PlanStatus.START_IN_COLLISION:
+                break
+            planner = self._planner(stalls)
+            plan = (planner.plan(now.x, self.goal) if self.plan is None
+                    else planner.replan(self.plan, now.x))
+            used = stalls
+            if plan.ok:
+                break
         self._log.append({"j": int(now.j), "reason": reason, "status": str(plan.status),
                           "cpu_time": time.thread_time() - c0, "length": plan.length,
-                          "clearance": self._clearance(stalls), "path": plan.path.tolist()})
+                          "clearance": self._clearance(used), "path": plan.path.tolist()})
         if not plan.ok:
             return False
         self.plan = plan

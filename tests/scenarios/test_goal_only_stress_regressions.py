@@ -80,3 +80,61 @@ def test_the_free_path_warm_start_is_the_nonlinear_controllers(alpha):
     b = drmpc.path_warm_start(nl, x0, poses, alpha)
     np.testing.assert_array_equal(a.inputs, b.inputs)
     np.testing.assert_array_equal(a.states, b.states)
+
+
+# ------------------------------------------------------------------ a passage narrower than
+# the clearance: the planner found no path at the scenario's clearance (0.1 m) and the
+# controllers tracked the straight line to the goal into the obstacles; now the largest of
+# NARROW_FRACTIONS of the clearance with a path is kept.
+def _narrow():
+    """The only passage: a gap 0.55 m wide (7.5 cm per side of the body), off the straight
+    line from the start to the goal, which runs into the lower obstacle."""
+    return parse_scenario({
+        "name": "narrow_off_line",
+        "road": {"edges": [{"normal": [0.0, 1.0], "offset": 1.5},
+                           {"normal": [0.0, -1.0], "offset": 1.5}]},
+        "zones": [{"name": "sandy", "e": [-6.0, 0.0], "rectangle": [4.2, 8.0, -1.5, 1.5]}],
+        "obstacles": [{"center": [5.0, 1.05], "radius": 0.55},
+                      {"center": [5.0, -0.6], "radius": 0.55}],
+        "start": {"pose": [0.0, 0.9, 0.0]}, "goal": {"position": [9.0, -0.9]},
+        "robot": {"body_radius": 0.2, "wheel_speed_max": 20.0}, "noise": NOISE,
+        "timing": {"h": 0.001, "mpc_period": 0.05, "duration": 14.0},
+        "controller": {"horizon": 20, "beta": 0.05}})
+
+
+def test_a_passage_narrower_than_the_clearance_is_planned_with_less_clearance():
+    from scenarios.reference import NARROW_FRACTIONS, PlannerReference
+
+    sc = _narrow()
+    ref = PlannerReference.for_scenario(sc, 1.0)
+    assert not ref.planner.plan(np.array([0.0, 0.9, 0.0]), ref.goal).ok   # at 0.1 m: none
+    now = Instant(j=1, k=50, x=np.array([0.0, 0.9, 0.0]), d_held=np.zeros(2),
+                  alpha_star=np.zeros(3))
+    target = ref(now)
+    (log,) = ref.summary()["planner"]["plans"]
+    assert log["status"] == "ok" and target.guide is not None
+    assert log["clearance"] in [0.1 * f for f in NARROW_FRACTIONS]
+    assert 0.0 < log["clearance"] < 0.1                  # the largest that fits, not zero
+    path = np.asarray(log["path"])
+    assert np.min(np.abs(path[:, 0] - 5.0)) < 0.6        # through the gap
+
+
+def test_the_nominal_mpc_takes_the_narrow_passage_instead_of_the_straight_line():
+    """Before: the planner failed at every check (no_path) and the nominal MPC, on the
+    straight line, grazed the lower obstacle (1.5 mm deep, seed 0)."""
+    sc = _narrow()
+    m = run_metrics(closed_loop(sc, build_controller("nominal", sc, seed=0), 0))
+    assert m["plan_status"] == "ok"
+    assert m["reached_goal"] and not m["collision"] and not m["stalled"]
+
+
+def test_a_start_in_collision_is_not_retried_with_less_clearance():
+    from scenarios.reference import PlannerReference
+
+    sc = _narrow()
+    ref = PlannerReference.for_scenario(sc, 1.0)
+    inside = np.array([5.0, -0.6 + 0.5, 0.0])            # the body overlaps the obstacle
+    ref(Instant(j=1, k=50, x=inside, d_held=np.zeros(2), alpha_star=np.zeros(3)))
+    (log,) = ref.summary()["planner"]["plans"]
+    assert log["status"] == "start_in_collision" and log["clearance"] == 0.1
+    assert set(ref._planners) == {0}                     # no narrower map was built
