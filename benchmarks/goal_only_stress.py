@@ -18,13 +18,23 @@ seed (``MAP_SEEDS``, fixed before the first run) and is:
 * a goal point or a finish line, a horizon of 10 or 20, a cruise speed of 1 or 1.5 m/s, and a
   duration of 1.6 times a generous path length at the cruise speed plus 3 s.
 
+These are the ranges of the ``library`` tier (``--tier library``). The default ``wide`` tier
+pushes them to what a reviewer may write (``TIERS``): roads down to 2.0 m, stations 0.6 m
+apart, gaps from exactly the body plus the clearance, obstacles over an edge or in
+overlapping clusters, starts facing an obstacle from 0.3 m or facing anywhere (even away from
+the goal), goals 2-25 cm beside an obstacle, obstacles across the finish line. The ``tight``
+tier makes every gap 2-8 cm per side narrower than the planner's clearance (the body still
+fits: ``gap_after_change``'s 7.5 cm per side in goal-only form). ``--holdout`` draws other
+maps (``HOLDOUT_SEEDS``), on which nothing was fixed.
+
 Every map is valid (it goes through :func:`scenarios.config.parse_scenario`, the schema the
 TOML files go through) and solvable by construction, checked independently of the planner
 under test with shapely: the free space at the planner's clearance (the road shrunk by the
 body and the edge clearance, minus the obstacles inflated by body and clearance) holds a
 connected piece that contains the goal (or reaches the finish line) and comes within the
-clearance of the start. A drawn map that fails the check is drawn again (the count is
-printed); no map is ever dropped because a controller failed on it.
+clearance of the start (2 cm of clearance for the ``tight`` tier). A drawn map that fails
+the check is drawn again (the count is printed); no map is ever dropped because a controller
+failed on it.
 
 Each map is run with ``nominal`` and ``drmpc`` on paired seeds (``--seeds``, default 5)
 through :func:`scenarios.run_scenario` and :func:`scenarios.run_metrics`; per map and overall
@@ -32,8 +42,10 @@ the script prints: goal reached, collisions, stalled runs, replans, the median t
 planner failures (plans whose status was not ``ok``) and exceptions, and the machine. With
 ``--out`` it writes every run's metrics (and the generated scenarios) as JSON. Usage::
 
-    python benchmarks/goal_only_stress.py [--maps 30] [--seeds 5] [--workers 1]
-        [--only 3,17] [--out results/goal_only_stress] [--dump 3]
+    python benchmarks/goal_only_stress.py [--tier wide|library|tight] [--holdout]
+        [--maps 30] [--seeds 5] [--workers 1] [--only 3,17] [--out DIR] [--dump 3]
+
+About 230 s of CPU for the default 300 runs (2 shared cores: 330 s wall with --workers 2).
 """
 
 from __future__ import annotations
@@ -58,12 +70,8 @@ MAP_SEEDS = tuple(range(30))
 #: Seeds of maps no fix was made on (``--holdout``): drawn only after the fixes, to check
 #: that they generalize.
 HOLDOUT_SEEDS = tuple(range(1000, 1030))
-#: Ranges of the two tiers. ``library``: about the library's own scenarios (the first run of
-#: this script: 300/300 runs fine). ``wide`` (the default): the same class with the knobs
-#: pushed to what a reviewer may write: roads down to 2.0 m, stations down to 0.6 m apart,
-#: gaps from exactly the body plus clearance, obstacles over an edge or in clusters, starts
-#: facing an obstacle from 0.3 m or facing away from the goal, goals beside an obstacle,
-#: obstacles across the finish line.
+#: Ranges of the tiers (module docstring). ``library`` was the first version of this script
+#: (its first run: 300/300 runs fine), ``wide`` the default.
 TIERS = {
     "library": {"half_width": (1.2, 2.2), "length": (7.0, 13.0), "spacing": (1.0, 3.0),
                 "gap_extra": (0.02, 0.6), "passage_extra": (0.05, 0.8),

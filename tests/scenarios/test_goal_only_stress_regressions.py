@@ -5,7 +5,7 @@ held input ``start.d0 = 0`` rolled out: a straight creep into the obstacle, alon
 guided half-space is the tangent facing the robot. With the DR-MPC's margin no plan fitted
 before that tangent, standing still was the plan of least slack, its roll-out the next
 linearization, and on a slippery road with wheels that cannot reverse the robot crept into
-the obstacle (stress maps 23 and 27 of the wide tier: 7 of 10 DR-MPC runs collided, 2
+the obstacle (stress maps 23 and 27 of the wide tier: 8 of 10 DR-MPC runs collided, 2 of them
 deadlocked inside the obstacle; the nominal MPC, without margin, passed). Every controller
 now starts from each new planned path (``drmpc.path_warm_start``).
 """
