@@ -31,7 +31,7 @@ from scenarios.instant import Instant
 if TYPE_CHECKING:
     from scenarios.config import Scenario
 
-__all__ = ["FALLBACK_CLEARANCE", "MAX_STALL_STEPS", "PlannerReference", "Reference",
+__all__ = ["MAX_STALL_STEPS", "NARROW_FRACTIONS", "PlannerReference", "Reference",
            "ScenarioReference", "Target", "path_reference", "planning_map",
            "scenario_reference"]
 
@@ -153,14 +153,14 @@ MAX_STALL_STEPS = 4
 """Consecutive stalls after which the clearance of a replan stops growing (see
 :class:`PlannerReference`)."""
 
-FALLBACK_CLEARANCE = (0.5, 0.0)
-"""Fractions of the scenario's clearance (``[planner] clearance`` and ``edge_clearance``)
-tried in turn when no path keeps it: half, then none (the path keeps the body's radius from
-every obstacle and edge). See :class:`PlannerReference`."""
-
 STALL_RESET = 1.0
 """Arc length (m) the robot must drive along a path planned after a stall before the next
 stall counts as a first one again (see :class:`PlannerReference`)."""
+
+NARROW_FRACTIONS = (0.75, 0.5, 0.25, 0.0)
+"""Fractions of the scenario's clearances (obstacles and edges) tried, in this order, when
+no path keeps the scenario's own: a passage wider than the body but narrower than the body
+plus both clearances is still taken (see :class:`PlannerReference`)."""
 
 
 class PlannerReference:
@@ -184,11 +184,15 @@ class PlannerReference:
     replans keep the clearance reached. Driving ``STALL_RESET`` (1 m) along the path resets
     ``k``.
 
-    When no path keeps the scenario's clearance (a gap the body fits through, but with less
-    room than that), the plan is made with the fractions ``FALLBACK_CLEARANCE`` of it (half,
-    then none: the body's radius alone), first or replan alike; the clearance of every plan
-    is in :meth:`summary`. The MPC's own constraints keep the body off the obstacles
-    whatever the path's clearance.
+    If no path keeps even the scenario's clearance (``no_path``: the only passage is wider
+    than the body but narrower than the body plus the clearances, or a goal that only a
+    smaller clearance lets the path reach), the plan keeps the largest of the fractions
+    :data:`NARROW_FRACTIONS` of the scenario's obstacle and edge clearances that has a path
+    (down to the body radius alone), rather than leaving the controllers a straight line to
+    the goal that runs into the obstacles; first plan or replan alike, each clearance
+    tried once. A start in collision is not helped by less clearance and is not retried
+    so. The clearance of every plan is in :meth:`summary`; the MPC's own constraints keep
+    the body off the obstacles whatever the path's clearance.
 
     Every call returns a :class:`Target`: stage positions along the path
     (:func:`drmpc.planning.plan_reference`, continued past a finish line), the plan as the
@@ -269,20 +273,23 @@ class PlannerReference:
     def _clearance(self, level: int) -> float:
         """Return the clearance (m) of a plan at ``level``.
 
-        ``level >= 0``: after that many consecutive stalls; ``level < 0``: the fallbacks
-        below the scenario's clearance, ``FALLBACK_CLEARANCE[-level - 1]`` times it.
+        ``level >= 0``: after that many consecutive stalls; ``level < 0``: the narrow
+        fractions below the scenario's clearance, ``NARROW_FRACTIONS[-level - 1]`` times it
+        (its edge clearance too).
         """
         if level >= 0:
             return self.planner.world.clearance + (2 ** level - 1) * self.stall_clearance
-        return self.planner.world.clearance * FALLBACK_CLEARANCE[-level - 1]
+        return self.planner.world.clearance * NARROW_FRACTIONS[-level - 1]
 
     def _levels(self, top: int) -> list[int]:
-        """Levels to try, from ``top`` down to the fallbacks, each clearance once."""
+        """Levels to try, from ``top`` down to the narrow fractions, each map once."""
         levels, seen = [], set()
-        for level in range(top, -len(FALLBACK_CLEARANCE) - 1, -1):
-            clearance = self._clearance(level)
-            if clearance not in seen:
-                seen.add(clearance)
+        edge = self.planner.world.edge_clearance
+        for level in range(top, -len(NARROW_FRACTIONS) - 1, -1):
+            key = (self._clearance(level),
+                   edge * NARROW_FRACTIONS[-level - 1] if level < 0 else edge)
+            if key not in seen:
+                seen.add(key)
                 levels.append(level)
         return levels
 
@@ -297,7 +304,7 @@ class PlannerReference:
             if level >= 0:
                 world = replace(world, clearance=self._clearance(level))
             else:                                # obstacles and road edges alike
-                factor = FALLBACK_CLEARANCE[-level - 1]
+                factor = NARROW_FRACTIONS[-level - 1]
                 world = replace(world, clearance=world.clearance * factor,
                                 edge_clearance=world.edge_clearance * factor)
             planner = Planner(world)
@@ -325,23 +332,31 @@ class PlannerReference:
 
     def _new_plan(self, now: Instant, reason: str) -> bool:
         """Plan from ``now`` (replan if a plan exists); return whether the path changed."""
+        from drmpc.planning import PlanStatus
+
         c0 = time.thread_time()
         first = self.plan is None
         if not first and "stalled" in reason and self.stall_clearance > 0.0:
             self._stalls = min(self._stalls + 1, MAX_STALL_STEPS)
         # the clearance reached (the scenario's for a first plan), else less, down to the
-        # fallbacks: the clearance is a preference, the body a constraint (a gap the body
-        # fits through with less room than the clearance); a plan of more clearance than
-        # the scenario's whose escape is longer than the way to the goal is not taken
+        # narrow fractions: the clearance is a preference, the body a constraint (a passage
+        # the body fits through with less room than the clearance); a plan of more clearance
+        # than the scenario's whose escape is longer than the way to the goal is not taken;
+        # a start in collision is not helped by less clearance
+        plan: Any = None
+        used = 0
         for level in self._levels(0 if first else self._stalls):
+            if level < 0 and plan.status is PlanStatus.START_IN_COLLISION:
+                break
             planner = self._planner(level)
             plan = (planner.plan(now.x, self.goal) if first
                     else planner.replan(self.plan, now.x))
+            used = level
             if plan.ok and (level <= 0 or not self._escapes_away(plan)):
                 break
         self._log.append({"j": int(now.j), "reason": reason, "status": str(plan.status),
                           "cpu_time": time.thread_time() - c0, "length": plan.length,
-                          "clearance": self._clearance(level), "path": plan.path.tolist()})
+                          "clearance": self._clearance(used), "path": plan.path.tolist()})
         if not plan.ok:
             return False
         self.plan = plan

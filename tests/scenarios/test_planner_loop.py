@@ -220,19 +220,20 @@ def test_no_path_at_any_clearance_keeps_the_straight_reference_and_tries_each_on
     np.testing.assert_array_equal(target.positions, [11.0, 0.0])
     (log,) = ref.summary()["planner"]["plans"]
     assert log["status"] != "ok" and log["clearance"] == 0.0    # the last one tried
-    assert sorted(ref._planners) == [-2, -1, 0]                 # 0.1, 0.05 and 0 m, once
+    assert sorted(ref._planners) == [-4, -3, -2, -1, 0]   # 0.1, 0.075, ..., 0 m, each once
 
 
-def test_only_a_controller_with_a_path_warm_start_gets_the_poses_of_a_new_path():
+def test_the_poses_of_a_new_path_are_given_to_every_controller_and_can_be_left_out():
     from scenarios.controllers import mpc_policy
 
     sc = load_scenario("three_zones_goal")
-    for class_name, wanted in (("NominalMPC", False), ("DRMPC", False),
-                               ("NonlinearMPC", True)):
-        policy = mpc_policy(class_name, sc, 0)
-        assert policy.reference.poses is wanted
-        target = policy.reference(_now([0.0, 0.0, 0.0]))
-        assert (target.poses is not None) is wanted and target.guide is not None
+    for class_name in ("NominalMPC", "DRMPC", "NonlinearMPC"):
+        policy = mpc_policy(class_name, sc, 0)      # every one warm-starts from a new path
+        assert policy.warm_start is not None and policy.reference.poses is True
+        assert policy.reference(_now([0.0, 0.0, 0.0])).poses.shape == (10, 3)
+    bare = scenario_reference(sc, 1.5, poses=False)
+    target = bare(_now([0.0, 0.0, 0.0]))
+    assert target.poses is None and target.guide is bare.plan
 
 
 def test_a_finish_line_reference_runs_on_past_the_line():
