@@ -618,7 +618,7 @@ class PlannerSettings(_Model):
     clearance: Real = Field(default=0.1, ge=0.0, le=MAX_LENGTH)
     """Distance (m) the planned path keeps from every obstacle beyond the body radius. A
     preference: where no path keeps it (a passage the body fits through with less room),
-    the plan keeps the largest of 0.75, 0.5, 0.25 and 0 times it that has a path
+    the plan keeps the largest of 0.5, 0.25 and 0 times it that has a path
     (``scenarios.reference.NARROW_FRACTIONS``; the clearance of each plan is in the run's
     planner log, ``info["planner"]["plans"]``)."""
     edge_clearance: Real | None = Field(default=None, ge=0.0, le=MAX_LENGTH)

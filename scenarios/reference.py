@@ -157,10 +157,13 @@ STALL_RESET = 1.0
 """Arc length (m) the robot must drive along a path planned after a stall before the next
 stall counts as a first one again (see :class:`PlannerReference`)."""
 
-NARROW_FRACTIONS = (0.75, 0.5, 0.25, 0.0)
+NARROW_FRACTIONS = (0.5, 0.25, 0.0)
 """Fractions of the scenario's clearances (obstacles and edges) tried, in this order, when
 no path keeps the scenario's own: a passage wider than the body but narrower than the body
-plus both clearances is still taken (see :class:`PlannerReference`)."""
+plus both clearances is still taken (see :class:`PlannerReference`). Each fraction tried
+costs a map (about 1 ms, once per reference) and a plan; a 0.75 step, measured, made the
+first plan of ``gap_after_change_goal`` (7.5 cm per side) cost three maps instead of two,
+its run's planning share 5.2 % at most instead of 4.1-4.3 %."""
 
 
 class PlannerReference:

@@ -220,7 +220,7 @@ def test_no_path_at_any_clearance_keeps_the_straight_reference_and_tries_each_on
     np.testing.assert_array_equal(target.positions, [11.0, 0.0])
     (log,) = ref.summary()["planner"]["plans"]
     assert log["status"] != "ok" and log["clearance"] == 0.0    # the last one tried
-    assert sorted(ref._planners) == [-4, -3, -2, -1, 0]   # 0.1, 0.075, ..., 0 m, each once
+    assert sorted(ref._planners) == [-3, -2, -1, 0]       # 0.1, 0.05, 0.025, 0 m, each once
 
 
 def test_the_poses_of_a_new_path_are_given_to_every_controller_and_can_be_left_out():
