@@ -23,8 +23,8 @@ normal ``+x``. The two forms agree to rounding (``tests/drmpc/test_planning_kern
 1e-12 on random and degenerate cases).
 
 A path of more segments than :data:`MAX_SEGMENTS` takes ``Track.feet`` for its feet,
-and points of another number of stages the numpy form: same contract, same values to
-rounding.
+and points of another number of stages, or a map of more than :data:`MAX_OBSTACLES`
+obstacles, the numpy form: same contract, same values to rounding.
 """
 
 from __future__ import annotations
@@ -36,11 +36,17 @@ import numpy as np
 
 from drmpc.planning._paths import Track
 
-__all__ = ["MAX_SEGMENTS", "GuidedKernel"]
+__all__ = ["MAX_OBSTACLES", "MAX_SEGMENTS", "GuidedKernel"]
 
 MAX_SEGMENTS = 16
 """Most path segments the compiled form takes (a visibility-graph path has a few per
 obstacle it passes); the feet of a longer path are ``Track.feet``'s."""
+
+MAX_OBSTACLES = 64
+"""Most obstacles the compiled form takes. Its plain tangents are evaluated for every stage
+and obstacle on CasADi's virtual machine, numpy's on vectors: measured for N = 20, 10
+obstacles 31 us against 46, 50 obstacles 171 against 209, 200 obstacles 349 against 254 us a
+call. A map of more obstacles takes the numpy form."""
 
 _SIZES = (4, 8, 16)
 """Segment counts the kernels are built for (a path is padded to the next one)."""
@@ -221,6 +227,9 @@ class GuidedKernel:
             "sided_n": np.zeros((k, n, 2)), "sided_o": np.zeros((k, n)),
             "keep": [],   # every buffer and function: the buffers hold raw pointers
         }
+        if k > MAX_OBSTACLES:                                # numpy is faster there
+            b["ok"] = False
+            return b
         plain = _plain_function(n, k)
         if not hasattr(plain, "buffer"):                     # CasADi without buffers
             b["ok"] = False

@@ -159,3 +159,20 @@ def test_without_casadi_buffers_the_numpy_form_is_used(monkeypatch):
     kernel = GuidedKernel(q.shape[0], centers, rho, reach)
     assert not kernel._bound["ok"]
     assert_close(kernel(q, track), guided_halfspaces(q, track, centers, rho, reach))
+
+
+def test_a_map_of_many_obstacles_takes_the_numpy_form():
+    from drmpc.planning.kernel import MAX_OBSTACLES
+
+    rng = np.random.default_rng(9)
+    k = MAX_OBSTACLES + 1
+    centers, rho = rng.uniform([0.0, -2.0], [40.0, 2.0], (k, 2)), np.full(k, 0.3)
+    q = np.column_stack([np.linspace(0.0, 3.0, 10), np.zeros(10)])
+    track = Track(np.array([[0.0, 0.0], [20.0, 0.5], [40.0, 0.0]]))
+    kernel = GuidedKernel(10, centers, rho, 0.5)
+    assert not kernel._bound["ok"]
+    assert_close(kernel(q, track), guided_halfspaces(q, track, centers, rho, 0.5))
+    small = GuidedKernel(10, centers[:MAX_OBSTACLES], rho[:MAX_OBSTACLES], 0.5)
+    assert small._bound["ok"]
+    assert_close(small(q, track), guided_halfspaces(q, track, centers[:MAX_OBSTACLES],
+                                                    rho[:MAX_OBSTACLES], 0.5))
