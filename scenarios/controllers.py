@@ -114,8 +114,7 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
     controller = getattr(drmpc, class_name)(model, cfg, obstacles=obstacles, edges=edges)
     # every controller starts from each new planned path (convex ones linearize around it)
     warm_start = partial(drmpc.path_warm_start, controller)
-    reference = scenario_reference(scenario, controller.cfg.cruise_speed,
-                                   poses=warm_start is not None)
+    reference = scenario_reference(scenario, controller.cfg.cruise_speed)
     return MPCPolicy(controller, reference, t.steps_per_period, extra=extra,
                      warm_start=warm_start)
 

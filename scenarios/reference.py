@@ -199,11 +199,10 @@ class PlannerReference:
 
     Every call returns a :class:`Target`: stage positions along the path
     (:func:`drmpc.planning.plan_reference`, continued past a finish line), the plan as the
-    guide, the poses of the new path after a (re)plan (a warm start; not computed when the
-    attribute ``poses`` is false, as :func:`scenario_reference` sets it for a controller
-    that takes none), and per-instant values: ``plan_cpu_time`` (s, CPU time of this call:
-    planning, checking, building a map of more clearance and the stage positions) and
-    ``replan`` (1 where a replan was made, 0 elsewhere; the first plan is not a replan).
+    guide, the poses of the new path after a (re)plan (warm start), and per-instant values:
+    ``plan_cpu_time`` (s, CPU time of this call: planning, checking, building a map of more
+    clearance and the stage positions) and ``replan`` (1 where a replan was made, 0
+    elsewhere; the first plan is not a replan).
 
     Parameters
     ----------
@@ -247,7 +246,6 @@ class PlannerReference:
         self._build_cpu_time = float(planner.build_cpu_time)
         self._reference_states = reference_states
         self._step = self.dt * self.speed                   # m between stages, as plan_reference
-        self.poses = True                   # Target.poses after a (re)plan (a warm start)
         self.reset()
 
     @classmethod
@@ -397,7 +395,7 @@ class PlannerReference:
             ).reshape(self.horizon + 1, 2)
             guide = plan if self.guide else None
             poses = (self._reference_states(plan, now.x, self.horizon, self.dt, self.speed,
-                                            extend=extend) if changed and self.poses else None)
+                                            extend=extend) if changed else None)
         extra = {"plan_cpu_time": time.thread_time() - c0, "replan": replan}
         return Target(positions, guide=guide, poses=poses, extra=extra)
 
@@ -446,7 +444,7 @@ def planning_map(scenario: Scenario) -> Any:
         zones=[(z.vertices(), z.plan_cost) for z in scenario.zones])
 
 
-def scenario_reference(scenario: Scenario, cruise_speed: float, poses: bool = True
+def scenario_reference(scenario: Scenario, cruise_speed: float
                        ) -> ScenarioReference | PlannerReference:
     """Return the reference of ``scenario`` (see the module docstring for which kind).
 
@@ -455,18 +453,13 @@ def scenario_reference(scenario: Scenario, cruise_speed: float, poses: bool = Tr
     scenario : Scenario
     cruise_speed : float
         Speed of the reference point (m/s).
-    poses : bool
-        Whether a planner's :class:`Target` carries the poses of a new path (the warm start
-        of a controller that takes one); ``False`` saves computing them.
 
     Returns
     -------
     ScenarioReference or PlannerReference
     """
     if scenario.goal.path is None and scenario.planner.enabled:
-        reference = PlannerReference.for_scenario(scenario, cruise_speed)
-        reference.poses = bool(poses)
-        return reference
+        return PlannerReference.for_scenario(scenario, cruise_speed)
     return ScenarioReference.for_scenario(scenario, cruise_speed)
 
 

@@ -269,8 +269,9 @@ class GuidedKernel:
         track : Track
             The guide path's segments.
         """
-        b = self._bound or self._bind()
-        self._bound = b
+        b = self._bound
+        if not b:                                            # unpickled: bind anew
+            b = self._bound = self._bind()
         if not b["ok"] or q.shape[0] != self.n_stage:
             from drmpc.planning.homotopy import guided_halfspaces
 

@@ -79,6 +79,11 @@ def plot_map(results: Sequence, ax=None, title: str | None = None, legend_inside
     for nx, ny, off in first.edges:
         _draw_edge(ax, nx, ny, off, lo, hi)
     clearance = None if sc is None or not plans[0] else sc.planner.clearance
+    info = first.info if isinstance(first.info, dict) else {}
+    for plan in (info.get("planner") or {}).get("plans", []):
+        if plan.get("status") == "ok" and plan.get("clearance") is not None:
+            clearance = plan["clearance"]    # the first path's: less where no path kept it
+            break
     for k, (cx, cy, rad) in enumerate(first.obstacles):
         ax.add_patch(Circle((cx, cy), rad, color="0.25", zorder=3,
                             label="obstacle" if k == 0 else None))
@@ -87,7 +92,8 @@ def plot_map(results: Sequence, ax=None, title: str | None = None, legend_inside
         if clearance:
             ax.add_patch(Circle((cx, cy), rad + first.body_radius + clearance, fill=False,
                                 ls=(0, (1, 3)), lw=0.8, color="0.45", zorder=3,
-                                label="kept by the planner" if k == 0 else None))
+                                label=f"kept by the planner ({clearance:g} m)" if k == 0
+                                else None))
     if sc is not None and sc.goal.path is not None:
         path = np.asarray(sc.goal.path)
         ax.plot(path[:, 0], path[:, 1], ls="--", color="0.45", lw=1.0, zorder=3,

@@ -28,6 +28,10 @@ HERE = Path(__file__).resolve().parent
 SCENARIO_DIR = HERE / "scenarios"
 SCENARIO_CASES = tomllib.loads((SCENARIO_DIR / "index.toml").read_text())["case"]
 CLI_CASES = tomllib.loads((HERE / "cli" / "cases.toml").read_text())["case"]
+
+sys.path.insert(0, str(HERE))
+from corpus_checks import assert_one_line, snapshot  # noqa: E402
+
 DRMPC = shutil.which("drmpc") or str(Path(sys.executable).with_name("drmpc"))
 
 TINY = """\
@@ -47,26 +51,6 @@ runner = CliRunner()
 
 
 # ------------------------------------------------------------------------- helpers
-def snapshot(root: Path) -> dict:
-    """Every file and folder under ``root`` with its size and modification time."""
-    out = {}
-    for path in [root, *root.rglob("*")]:
-        st = path.lstat()
-        out[str(path.relative_to(root))] = (path.is_dir(), st.st_size, st.st_mtime_ns)
-    return out
-
-
-def error_lines(text: str) -> list[str]:
-    return [line for line in text.splitlines() if line.strip()]
-
-
-def assert_one_line(text: str, needles: list[str], where: str) -> None:
-    lines = error_lines(text)
-    assert any(all(n in line for n in needles) for line in lines), (
-        f"{where}: no line holds all of {needles}; stderr was:\n{text}")
-    assert "Traceback" not in text, f"{where}: traceback\n{text}"
-
-
 class _Quiet(http.server.SimpleHTTPRequestHandler):
     def log_message(self, *args):
         pass

@@ -14,6 +14,7 @@ Each case names what it did before the fix where that differed (``before``).
 import copy
 import json
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -31,6 +32,10 @@ from scenarios.closed_loop import run_scenario
 from scenarios.config import load_scenario, parse_scenario
 from scenarios.errors import ScenarioError
 from scenarios.reference import PlannerReference
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from corpus_checks import assert_one_line, snapshot  # noqa: E402
+from make_corpus import to_toml  # noqa: E402
 
 runner = CliRunner()
 
@@ -56,53 +61,6 @@ def doc(**tables):
         else:
             d[key] = value
     return d
-
-
-def _value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    return "{" + ", ".join(f"{k} = {_value(x)}" for k, x in v.items()) + "}"
-
-
-def to_toml(d: dict) -> str:
-    """Top-level keys, tables and arrays of tables (enough for these documents)."""
-    lines = [f"{k} = {_value(v)}" for k, v in d.items()
-             if not isinstance(v, dict) and not (isinstance(v, list) and v
-                                                  and isinstance(v[0], dict))]
-    for k, v in d.items():
-        if isinstance(v, dict):
-            lines += [f"\n[{k}]"] + [f"{kk} = {_value(vv)}" for kk, vv in v.items()]
-        elif isinstance(v, list) and v and isinstance(v[0], dict):
-            for item in v:
-                lines += [f"\n[[{k}]]"] + [f"{kk} = {_value(vv)}" for kk, vv in item.items()]
-    return "\n".join(lines) + "\n"
-
-
-def snapshot(root: Path) -> dict:
-    out = {}
-    for path in [root, *root.rglob("*")]:
-        st = path.lstat()
-        out[str(path.relative_to(root))] = (path.is_dir(), st.st_size, st.st_mtime_ns)
-    return out
-
-
-def assert_one_line(text: str, needles: list[str], where: str) -> None:
-    lines = [line for line in text.splitlines() if line.strip()]
-    assert any(all(n in line for n in needles) for line in lines), (
-        f"{where}: no line holds all of {needles}; stderr was:\n{text}")
-    assert "Traceback" not in text, f"{where}: traceback\n{text}"
 
 
 def _square_zone(half: float) -> dict:

@@ -1,5 +1,6 @@
 import json
 
+import pytest
 from typer.testing import CliRunner
 
 from scenarios.cli import app
@@ -229,38 +230,25 @@ def test_a_defect_while_writing_the_figures_leaves_no_half_run(short_scenario, t
     assert [p.name for p in out.parent.iterdir()] == ["run"]   # no staging folder left
 
 
-def test_a_defect_while_building_the_controller_is_one_line_and_writes_nothing(
-        short_scenario, tmp_path, monkeypatch):
+@pytest.mark.parametrize(("module", "name", "error", "during"), [
+    ("scenarios.controllers", "build_controller", MemoryError("a planner graph too large"),
+     "building the controller"),
+    # (the package exports the function under the module's name: patch the module's)
+    ("scenarios.closed_loop", "closed_loop", ZeroDivisionError("division by zero"),
+     "the run"),
+])
+def test_a_defect_is_one_line_and_writes_nothing(module, name, error, during, short_scenario,
+                                                 tmp_path, monkeypatch):
     import importlib
 
-    controllers = importlib.import_module("scenarios.controllers")
-
     def broken(*args, **kwargs):
-        raise MemoryError("a planner graph too large")
+        raise error
 
-    monkeypatch.setattr(controllers, "build_controller", broken)
+    monkeypatch.setattr(importlib.import_module(module), name, broken)
     out = tmp_path / "run"
     result = runner.invoke(app, ["run", str(short_scenario), "-c", "nominal", "-o", str(out)])
     assert result.exit_code == 1 and "Traceback" not in result.output
-    assert "internal error during building the controller: MemoryError" in result.output
-    assert not out.exists()
-
-
-def test_a_defect_inside_the_loop_is_one_line_and_writes_nothing(short_scenario, tmp_path,
-                                                                  monkeypatch):
-    import importlib
-
-    loop = importlib.import_module("scenarios.closed_loop")   # (the package exports the
-                                                              # function under the same name)
-
-    def broken(*args, **kwargs):
-        raise ZeroDivisionError("division by zero")
-
-    monkeypatch.setattr(loop, "closed_loop", broken)
-    out = tmp_path / "run"
-    result = runner.invoke(app, ["run", str(short_scenario), "-c", "nominal", "-o", str(out)])
-    assert result.exit_code == 1 and "Traceback" not in result.output
-    assert "internal error during the run: ZeroDivisionError" in result.output
+    assert f"internal error during {during}: {type(error).__name__}" in result.output
     assert not out.exists()
 
 

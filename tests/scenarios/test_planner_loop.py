@@ -223,17 +223,14 @@ def test_no_path_at_any_clearance_keeps_the_straight_reference_and_tries_each_on
     assert sorted(ref._planners) == [-3, -2, -1, 0]       # 0.1, 0.05, 0.025, 0 m, each once
 
 
-def test_the_poses_of_a_new_path_are_given_to_every_controller_and_can_be_left_out():
+def test_the_poses_of_a_new_path_are_given_to_every_controller():
     from scenarios.controllers import mpc_policy
 
     sc = load_scenario("three_zones_goal")
     for class_name in ("NominalMPC", "DRMPC", "NonlinearMPC"):
         policy = mpc_policy(class_name, sc, 0)      # every one warm-starts from a new path
-        assert policy.warm_start is not None and policy.reference.poses is True
+        assert policy.warm_start is not None
         assert policy.reference(_now([0.0, 0.0, 0.0])).poses.shape == (10, 3)
-    bare = scenario_reference(sc, 1.5, poses=False)
-    target = bare(_now([0.0, 0.0, 0.0]))
-    assert target.poses is None and target.guide is bare.plan
 
 
 def test_a_finish_line_reference_runs_on_past_the_line():
@@ -453,4 +450,12 @@ def test_the_map_draws_the_planned_path_and_the_finish_line():
     assert "planned path" in labels and "finish line" in labels
     line = next(ln for ln in fig.axes[0].lines if ln.get_label() == "planned path")
     np.testing.assert_allclose(np.column_stack(line.get_data()), planned_paths(r)[0][2])
+    plt.close(fig)
+    assert "kept by the planner (0.1 m)" in labels
+    # a path planned with less than the scenario's clearance shows the clearance it kept
+    narrow = run_scenario(_with(load_scenario("gap_after_change_goal"),
+                                timing={"duration": 0.5}), "nominal", seed=0)
+    fig = plot_map([narrow])
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert "kept by the planner (0.05 m)" in labels
     plt.close(fig)
