@@ -351,7 +351,7 @@ def scenarios_command(
     "scenarios.ClosedLoopResult.load), timeseries.csv (one row per MPC instant), "
     "metrics.json (collision, max_violation_rate, min_clearance, time_to_goal, "
     "solve_time_median, ...) and map.png, ambiguity.png, learning.png, clearance.png, "
-    "solve_times.png (and run.gif with --gif)."))
+    "solve_times.png (and run.gif with --gif; a ROS 2 bag in bag/ with --bag)."))
 def run_command(
     scenario: Annotated[str, typer.Argument(help=_SCENARIO_HELP)] = "three_zones",
     controller: Annotated[str | None, typer.Option(
@@ -366,6 +366,8 @@ def run_command(
                    ] = False,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write PNG figures.")
                        ] = True,
+    bag: Annotated[bool, typer.Option("--bag/--no-bag", help="Also write OUT/bag, a ROS 2 bag "
+                                      "(MCAP) of the run for Foxglove or RViz.")] = False,
     verbose: Verbose = 0,
     quiet: Quiet = False,
 ) -> None:
@@ -435,8 +437,14 @@ def run_command(
 
             with console.status("drawing figures"):
                 written += [p.name for p in save_run_figures(result, staging, gif=gif)]
+        if bag:
+            from scenarios.bags import write_run_bag
+
+            written.append(write_run_bag(result, staging / "bag").name)
         out.mkdir(parents=True, exist_ok=True)
         for path in staging.iterdir():      # whatever was written, not a list kept in step
+            if path.is_dir() and (out / path.name).is_dir():    # the bag of a previous run
+                shutil.rmtree(out / path.name)
             os.replace(path, out / path.name)
     except OSError as exc:
         raise _fail(f"--out {out}: cannot write: {exc}", code=1) from None
@@ -814,6 +822,89 @@ def _ignore_sigint() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@app.command("learn", help=(
+    "Learn the road from a recorded run: a CSV or Parquet log (columns t, x, y, theta, "
+    "v_left, v_right; or v, omega) or a ROS 2 bag (a folder or an .mcap file; odometry and "
+    "command topics).\n\n"
+    "FILE.toml holds the scenario schema's [robot], [timing] (its h is the learner's step) "
+    "and [learner] tables (a scenario file will do). Writes DIR/alpha.csv (t, alpha_1..p, "
+    "one row per learner step), the radius and the detected changes over time (CSV and "
+    "Parquet), figures and report.md, report.html. The rules (times, resampling, gaps) are "
+    "in docs/logs.md."))
+def learn_command(
+    log: Annotated[Path, typer.Argument(help="The log: .csv, .parquet, a bag folder or .mcap.")],
+    robot: Annotated[Path, typer.Option("--robot", help="Robot file (.toml): [robot], "
+                                        "[timing], [learner].")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path(
+        "results/learn"),
+    pose_topic: Annotated[str | None, typer.Option(
+        "--pose-topic", help="Bag topic of the poses (nav_msgs/msg/Odometry, or a "
+        "Float64MultiArray x, y, theta). Default: /drmpc/state, else /odom.")] = None,
+    cmd_topic: Annotated[str | None, typer.Option(
+        "--cmd-topic", help="Bag topic of the commands (geometry_msgs/msg/Twist, or a "
+        "Float64MultiArray v_left, v_right). Default: /drmpc/wheel_speeds, else /cmd_vel.")
+    ] = None,
+    max_gap: Annotated[float | None, typer.Option(
+        "--max-gap", help="An interval between samples longer than this (s) is a gap: the "
+        "learner's window is emptied there. Default: 5 times the median interval.")] = None,
+    figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write PNG figures.")
+                       ] = True,
+    verbose: Verbose = 0,
+    quiet: Quiet = False,
+) -> None:
+    """Learn the road from a recorded run (a CSV/Parquet log or a ROS 2 bag)."""
+    from scenarios.errors import ScenarioPackageError
+    from scenarios.logs.command import run_learn
+
+    _command_logging(verbose, quiet)
+    try:
+        res, written = run_learn(log, robot, out, pose_topic=pose_topic, cmd_topic=cmd_topic,
+                                 max_gap=max_gap, figures=figures)
+    except ScenarioPackageError as exc:
+        raise _fail(exc) from None
+    except OSError as exc:
+        raise _fail(f"--out {out}: cannot write: {exc}", code=1) from None
+    except KeyboardInterrupt:
+        raise _interrupted(None) from None
+    except Exception as err:
+        raise _internal_error(err, "learning from the log") from None
+    if not quiet:
+        alpha = ", ".join(f"{v:.4f}" for v in res.alpha[-1])
+        sys.stderr.write(f"{len(res.t)} learner steps, {len(res.gaps)} gaps, "
+                         f"{len(res.change_t)} changes; final alpha = ({alpha})\n"
+                         f"wrote {', '.join(written)} to {out.resolve()}\n")
+
+
+@app.command("export", help=(
+    "Write a stored run (the --out of `drmpc run`) as a ROS 2 bag (MCAP storage) that "
+    "replays in Foxglove or RViz: pose, planned path, obstacles, road edges and zones, wheel "
+    "commands and alpha (topics: docs/logs.md)."))
+def export_command(
+    run_dir: Annotated[Path, typer.Argument(help="A run folder (result.npz, result.json).")],
+    out: Annotated[Path | None, typer.Option(
+        "--out", "-o", help="The bag folder to write. Default: RUN_DIR/bag.")] = None,
+    verbose: Verbose = 0,
+    quiet: Quiet = False,
+) -> None:
+    """Write a stored run as a ROS 2 bag (MCAP storage)."""
+    from scenarios.bags.command import run_export
+    from scenarios.errors import ScenarioPackageError
+
+    _command_logging(verbose, quiet)
+    try:
+        bag = run_export(run_dir, out)
+    except ScenarioPackageError as exc:
+        raise _fail(exc) from None
+    except OSError as exc:
+        raise _fail(f"--out {out}: cannot write: {exc}", code=1) from None
+    except KeyboardInterrupt:
+        raise _interrupted(None) from None
+    except Exception as err:
+        raise _internal_error(err, "writing the bag") from None
+    if not quiet:
+        sys.stderr.write(f"wrote the bag {bag.resolve()}\n")
 
 
 def main() -> None:

@@ -1,0 +1,83 @@
+"""The body of ``drmpc learn LOG --robot FILE.toml --out DIR`` (registered in scenarios.cli).
+
+Everything is read, checked and learned before anything is written; the outputs are then
+written into a fresh folder beside ``DIR`` and moved in (as ``drmpc run`` does), so that an
+error or a Ctrl-C leaves ``DIR`` as it was.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from scenarios.logs.learn import LogLearning, learn_from_log
+
+__all__ = ["run_learn", "stage_and_move"]
+
+
+def stage_and_move(out: Path, write) -> list[str]:
+    """Call ``write(staging)`` on a fresh folder beside ``out``, then move its files into ``out``.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The output folder (created if needed; files of the same names are replaced, a folder
+        of the same name is replaced whole).
+    write : callable
+        ``write(folder) -> list of names written``.
+
+    Returns
+    -------
+    list of str
+        What ``write`` returned.
+    """
+    staging = None
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+        written = write(staging)
+        out.mkdir(parents=True, exist_ok=True)
+        for path in staging.iterdir():
+            target = out / path.name
+            if path.is_dir() and target.is_dir():
+                shutil.rmtree(target)
+            os.replace(path, target)
+        return written
+    finally:
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
+
+
+def run_learn(log: Path, robot: Path, out: Path, *, pose_topic: str | None = None,
+              cmd_topic: str | None = None, max_gap: float | None = None,
+              figures: bool = True) -> tuple[LogLearning, list[str]]:
+    """Learn from ``log`` and write the outputs into ``out``.
+
+    Returns
+    -------
+    (LogLearning, list of str)
+        The result and the names of the files written.
+
+    Raises
+    ------
+    scenarios.logs.LogError
+        For an unusable input (nothing is written).
+    scenarios.errors.CampaignError
+        For an ``--out`` that cannot be written (nothing is written).
+    OSError
+        If writing fails midway (``out`` is left as it was).
+    """
+    from scenarios.logs.outputs import write_learning_outputs
+    from scenarios.preflight import check_output_dir
+
+    check_output_dir(out)
+    res = learn_from_log(log, robot, pose_topic=pose_topic, cmd_topic=cmd_topic,
+                         max_gap=max_gap)
+    if figures:
+        import matplotlib
+
+        matplotlib.use("Agg")
+    written = stage_and_move(out, lambda d: write_learning_outputs(res, d, figures=figures))
+    return res, written
