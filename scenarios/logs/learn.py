@@ -35,6 +35,8 @@ __all__ = ["LogLearning", "learn_from_log", "learn_from_run", "read_log"]
 
 MAX_LOG_BYTES = 8 << 30
 """Largest log file read, bytes."""
+MAX_STEPS = 50_000_000
+"""Most learner steps of one log (about 15 min of CPU; 14 hours of data at 1 kHz)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -196,6 +198,11 @@ def learn_from_run(run: RecordedRun, robot: RobotFile, *,
     elif not (math.isfinite(max_gap) and max_gap > 0):
         raise LogError(f"--max-gap {max_gap}: give a positive number of seconds")
     bounds = split_at_gaps(run, max_gap)
+    steps = sum(float(run.t[b] - run.t[a]) for a, b in bounds) / h
+    if steps > MAX_STEPS:
+        raise LogError(f"{run.source}: {run.names[0]}: the log spans {steps * h:.4g} s, "
+                       f"{steps:.3g} learner steps of h = {h:g} s, more than {MAX_STEPS:.3g} "
+                       "(are the times in seconds?)")
     gaps = [(float(run.t[b]), float(run.t[a])) for (_, b), (a, _) in zip(bounds, bounds[1:],
                                                                           strict=False)]
     segments = [resample(run, a, b, h) for a, b in bounds]

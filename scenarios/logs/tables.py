@@ -111,7 +111,7 @@ def _read_csv(path: Path, where: str):
         reader = csv.open_csv(path, read_options=csv.ReadOptions(block_size=CSV_BLOCK_BYTES))
         names = list(reader.schema.names)
     except (pa.ArrowInvalid, pa.ArrowTypeError, UnicodeDecodeError) as err:
-        raise LogError(f"{where}: not a CSV table: {_first_line(err)}") from None
+        raise LogError(f"{where}: {_csv_problem(err, [])}") from None
     cols, body = _columns(names, where)
     reader.close()
     try:
@@ -137,7 +137,7 @@ def _csv_problem(err: Exception, names: list[str]) -> str:
         if value:
             return f"{col}: not a number: {printable(value.group(1))[:40]!r}"
         return f"{col}: {text}"
-    return f"not a CSV table of numbers: {text}"
+    return f"not a CSV table of numbers: {text[:160]}"
 
 
 def _first_line(err: Exception) -> str:
