@@ -102,7 +102,8 @@ def measure(log: Path, robot: Path, out: Path) -> None:
     system = float(re.search(r"System time \(seconds\): ([\d.]+)", proc.stderr).group(1))
     rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr).group(1))
     rows = len(pd.read_csv(out / "alpha.csv", usecols=["t"]))
-    print(f"{log.name:14s} {log.stat().st_size / 2**20:8.1f} MB  alpha rows {rows}  "
+    size = sum(f.stat().st_size for f in log.rglob("*")) if log.is_dir() else log.stat().st_size
+    print(f"{log.name:14s} {size / 2**20:8.1f} MB  alpha rows {rows}  "
           f"CPU {user + system:6.2f} s (user {user:.2f}, sys {system:.2f})  wall {wall:6.2f} s"
           f"  peak RSS {rss / 2**20:.3f} GiB")
     print("   ", [ln for ln in proc.stderr.splitlines() if "final alpha" in ln][0])

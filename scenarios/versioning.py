@@ -50,6 +50,8 @@ PRESENTATION_MODULES = (
     "scenarios/frontier.py",
     "scenarios/plots/*",
     "scenarios/templates/*",
+    "scenarios/logs/*",
+    "scenarios/bags/*",
 )
 """Modules that only run, store or present campaigns (patterns relative to the packages'
 parent). A module not listed here counts as run code: list a new module here only if no
