@@ -185,3 +185,56 @@ def test_headings_past_pi_are_unwrapped(rows, robot, tmp_path):
     res = learn_from_log(path, robot)
     assert np.max(np.abs(res.alpha[-1] - ALPHA_AFTER)) < 1e-6
     assert res.change_t.size >= 1 and abs(res.change_t[0] - 1.5) < 0.2
+
+
+def test_the_command_writes_alpha_csv_and_the_rest(csv_log, robot, tmp_path):
+    from typer.testing import CliRunner
+
+    from scenarios.cli import app
+
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["learn", str(csv_log), "--robot", str(robot), "--out",
+                                      str(out)])
+    assert result.exit_code == 0, result.output
+    alpha = pd.read_csv(out / "alpha.csv")
+    assert list(alpha.columns) == ["t", "alpha_1", "alpha_2", "alpha_3"]
+    assert len(alpha) == 3000          # one row per learner step (3001 samples)
+    np.testing.assert_allclose(alpha["t"], np.arange(1, 3001) * 1e-3, atol=1e-12)
+    api = learn_from_log(csv_log, robot)
+    np.testing.assert_array_equal(alpha[["alpha_1", "alpha_2", "alpha_3"]].to_numpy(),
+                                  api.alpha)
+    np.testing.assert_array_equal(pd.read_parquet(out / "alpha.parquet")["alpha_2"],
+                                  api.alpha[:, 1])
+    radius = pd.read_csv(out / "radius.csv")
+    assert list(radius.columns) == ["t", "window", "radius", "eps", "gamma", "H"]
+    assert len(radius) == 60           # once per 50 steps
+    changes = pd.read_parquet(out / "changes.parquet")
+    np.testing.assert_array_equal(changes["t"], api.change_t)
+    page = (out / "report.html").read_text()
+    assert page.count('src="data:image/png;base64,') == 3
+    assert "http://" not in page and "https://" not in page
+    assert "No gap" in (out / "report.md").read_text()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out.partial")]
+
+
+def test_a_failure_while_writing_leaves_the_output_folder_as_it_was(csv_log, robot, tmp_path,
+                                                                    monkeypatch):
+    from typer.testing import CliRunner
+
+    import scenarios.logs.outputs as outputs
+    from scenarios.cli import app
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "alpha.csv").write_text("t,alpha_1\n0.5,1.0\n")
+
+    def broken(res, directory, *, figures=True):
+        (Path(directory) / "alpha.csv").write_text("half")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(outputs, "write_learning_outputs", broken)
+    result = CliRunner().invoke(app, ["learn", str(csv_log), "--robot", str(robot), "--out",
+                                      str(out), "--no-figures"])
+    assert result.exit_code == 1 and "disk full" in result.stderr
+    assert (out / "alpha.csv").read_text() == "t,alpha_1\n0.5,1.0\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
