@@ -74,8 +74,6 @@ class _Loop:
         self.x, self.d = np.zeros(3), np.zeros(2)
         self.rec = {"cpu": [], "wall": [], "clarabel": [], "call_cpu": []}
         self.statuses: list[str] = []
-        backend = getattr(ctrl, "_backend", None)
-        self._direct = backend if hasattr(backend, "last_solver_call_cpu") else None
 
     def step(self, amb, record: bool) -> None:
         sol = self.ctrl.solve(self.x, self.alpha, amb, GOAL, self.d)
@@ -83,8 +81,7 @@ class _Loop:
             self.rec["cpu"].append(sol.cpu_time)
             self.rec["wall"].append(sol.wall_time)
             self.rec["clarabel"].append(sol.solve_time)
-            if self._direct is not None:
-                self.rec["call_cpu"].append(self._direct.last_solver_call_cpu)
+            self.rec["call_cpu"].append(sol.solver_cpu_time)
             self.statuses.append(sol.status)
         self.d = sol.d
         self.x = self.model.period_map(self.x, self.d, self.alpha) \

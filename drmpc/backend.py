@@ -121,9 +121,17 @@ class RawSolve:
     cost : float
         Objective value.
     solve_time : float
-        Solver-only time (s).
+        Solver-only wall time (s): the solver's own figure where it is sound (IPOPT's
+        ``t_wall_total``, Clarabel's ``solve_time`` of a freshly built solver), else the wall
+        time measured around the solver call (a reused Clarabel solver, whose own
+        ``solve_time`` grows from solve to solve, see ``docs/benchmarks.md``); ``nan`` if
+        unavailable.
     iterations : int
         Solver iterations (``-1`` if unknown).
+    solver_cpu_time : float
+        CPU time of the calling thread in the solver call(s) of this solve (s,
+        ``time.thread_time`` around the call, the data updates excluded); ``nan`` if no solver
+        ran.
     """
 
     ok: bool
@@ -137,23 +145,26 @@ class RawSolve:
     cost: float = math.nan
     solve_time: float = math.nan
     iterations: int = -1
+    solver_cpu_time: float = math.nan
 
     @classmethod
     def solved(cls, *, accurate: bool, solver_status: str, X: np.ndarray, D: np.ndarray,
                slack: np.ndarray, slack_physical: np.ndarray, cost: float, solve_time: float,
-               iterations: int) -> RawSolve:
+               iterations: int, solver_cpu_time: float = math.nan) -> RawSolve:
         """Return a usable plan (``"optimal"``, or ``"optimal_inaccurate"``)."""
         return cls(ok=True, status="optimal" if accurate else "optimal_inaccurate",
                    solver_status=solver_status, X=X, D=D, slack=np.maximum(slack, 0.0),
                    slack_physical=np.maximum(slack_physical, 0.0), cost=float(cost),
-                   solve_time=float(solve_time), iterations=int(iterations))
+                   solve_time=float(solve_time), iterations=int(iterations),
+                   solver_cpu_time=float(solver_cpu_time))
 
     @classmethod
     def failed(cls, solver_status: str, *, solve_time: float = math.nan,
-               iterations: int = -1) -> RawSolve:
+               iterations: int = -1, solver_cpu_time: float = math.nan) -> RawSolve:
         """Return the result of a solver that ran and returned no usable plan."""
         return cls(ok=False, status="failed", solver_status=solver_status,
-                   solve_time=float(solve_time), iterations=int(iterations))
+                   solve_time=float(solve_time), iterations=int(iterations),
+                   solver_cpu_time=float(solver_cpu_time))
 
     @classmethod
     def solver_error(cls, message: str) -> RawSolve:

@@ -66,8 +66,9 @@ class MPCSolution:
     cost : float
         Objective value of the convex (or nonlinear) problem; ``nan`` for a fallback.
     solve_time : float
-        The solver's own time for this solve (s): Clarabel's ``solve_time`` minus its setup
-        time, or IPOPT's ``t_wall_total``; ``nan`` if unavailable.
+        Solver-only wall time of this solve (s): the wall time of the Clarabel call(s), or
+        IPOPT's ``t_wall_total`` (:attr:`drmpc.backend.RawSolve.solve_time`); ``nan`` if
+        unavailable.
     iterations : int
         Solver iterations (``-1`` if unavailable).
     wall_time : float
@@ -116,6 +117,10 @@ class MPCSolution:
     tightening_parts : mapping of str to numpy.ndarray
         What ``tightening`` is made of, each ``(N, K)`` (m): ``"model"`` and ``"noise"`` for
         the split constructions of :mod:`drmpc.risk`; empty otherwise.
+    solver_cpu_time : float
+        CPU time of the calling thread in the solver call(s) of this solve (s,
+        ``time.thread_time`` around each call; summed over the SCP solves): the part of
+        ``cpu_time`` the solver takes. ``nan`` if no solver ran.
     """
 
     status: str
@@ -140,6 +145,7 @@ class MPCSolution:
     slack: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     slack_physical: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     tightening_parts: Mapping[str, np.ndarray] = field(default_factory=dict)
+    solver_cpu_time: float = math.nan
 
     @property
     def solved(self) -> bool:

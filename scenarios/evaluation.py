@@ -287,7 +287,8 @@ def solver_metrics(result: ClosedLoopResult) -> dict[str, Any]:
     """Return the solver's metrics.
 
     Solves, fallbacks, statuses, the largest slack (m), the run's wall time (s), its
-    real-time factor, and statistics of the solver's and of ``solve``'s times (s).
+    real-time factor, and statistics of the solver's wall time (``solve_time``), of its
+    thread CPU time (``solver_cpu_time``) and of ``solve``'s wall time (s).
     """
     statuses, counts = np.unique(result.status.astype(str), return_counts=True)
     slack = result.max_slack[np.isfinite(result.max_slack)]
@@ -301,6 +302,7 @@ def solver_metrics(result: ClosedLoopResult) -> dict[str, Any]:
         else None,
     }
     out.update(_m.summary_stats(result.solve_time, "solve_time"))
+    out.update(_m.summary_stats(result.solver_cpu_time, "solver_cpu_time"))
     out.update(_m.summary_stats(result.wall_time, "wall_time"))
     return out
 

@@ -85,6 +85,7 @@ RUN_COLUMNS = (
     ("progress", "progress", "{:.2f}", 1.0),
     ("replans", "replans", "{:d}", 1.0),
     ("solve_time_median", "solver time (ms)", "{:.2f}", 1e3),
+    ("solver_cpu_time_median", "solver CPU (ms)", "{:.2f}", 1e3),
     ("wall_time_median", "solve wall (ms)", "{:.2f}", 1e3),
     ("wall_time_p95", "solve wall p95 (ms)", "{:.2f}", 1e3),
     ("fallback_count", "fallbacks", "{:d}", 1.0),

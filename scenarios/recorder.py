@@ -50,6 +50,7 @@ class Recorder:
         self.confidence = np.full(J, nan)
         self.cost = np.full(J, nan)
         self.solve_time = np.full(J, nan)
+        self.solver_cpu_time = np.full(J, nan)
         self.wall_time = np.full(J, nan)
         self.max_slack = np.full(J, nan)
         self.iterations = np.full(J, -1, dtype=int)
@@ -82,6 +83,7 @@ class Recorder:
     def _solution(self, j: int, sol: Any) -> None:
         self.cost[j] = sol.cost
         self.solve_time[j] = sol.solve_time
+        self.solver_cpu_time[j] = getattr(sol, "solver_cpu_time", np.nan)
         self.wall_time[j] = sol.wall_time
         self.max_slack[j] = sol.max_slack
         self.iterations[j] = sol.iterations

@@ -45,6 +45,7 @@ COMPARISON_COLUMNS = (
     ("cost_median", "cost", "{:.4g}"),
     ("control_effort_median", "effort", "{:.4g}"),
     ("solve_time_median", "solver time (ms)", "{:.2f}"),
+    ("solver_cpu_time_median", "solver CPU (ms)", "{:.2f}"),
     ("wall_time_median", "solve wall (ms)", "{:.2f}"),
     ("wall_time_p95", "solve wall p95 (ms)", "{:.2f}"),
     ("fallback_total", "fallbacks", "{:d}"),
@@ -137,6 +138,8 @@ def aggregate(rows: Sequence[dict[str, Any]], baseline: str = BASELINE) -> pd.Da
             "cost_median": _median(g["cost"]),
             "control_effort_median": _median(g["control_effort"]),
             "solve_time_median": 1e3 * _median(g["solve_time_median"]),
+            "solver_cpu_time_median": 1e3 * _median(
+                g.get("solver_cpu_time_median", ())),
             "wall_time_median": 1e3 * _median(g["wall_time_median"]),
             "wall_time_p95": 1e3 * _median(g["wall_time_p95"]),
             "fallback_total": int(g["fallback_count"].sum()),

@@ -46,8 +46,11 @@ _META_FIELDS = ("scenario", "controller", "seed", "h", "steps_per_period", "body
 PER_INSTANT_FIELDS = ("d", "alpha", "alpha_star", "eps_hat", "eps", "gamma", "H",
                       "confidence", "cost", "solve_time", "wall_time", "max_slack",
                       "iterations", "status", "fallback", "stage1_normals", "stage1_offsets",
-                      "stage1_tightening", "plan_x")
+                      "stage1_tightening", "plan_x", "solver_cpu_time")
 """Arrays with one row per MPC instant (the recorder fills them)."""
+
+_OPTIONAL_ARRAYS = ("solver_cpu_time",)
+"""Arrays added after format 2 was written: absent from older files, read as NaN."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,6 +123,10 @@ class ClosedLoopResult:
     extra : dict of str to numpy.ndarray
         Further per-MPC-instant arrays, shape ``(J, ...)``, recorded from
         ``Decision.extra`` (float with NaN, or str with "", where an instant recorded none).
+    solver_cpu_time : numpy.ndarray, shape (J,)
+        Thread CPU time of the solver call(s) of each solve (s,
+        :attr:`drmpc.MPCSolution.solver_cpu_time`); NaN where no solver ran, and for results
+        written before it was recorded (``None`` given: all NaN).
     """
 
     scenario: str
@@ -164,6 +171,11 @@ class ClosedLoopResult:
     run_wall_time: float = float("nan")
     info: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, np.ndarray] = field(default_factory=dict)
+    solver_cpu_time: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.solver_cpu_time is None:
+            object.__setattr__(self, "solver_cpu_time", np.full(len(self.d), np.nan))
 
     # ---------------------------------------------------------------- time axes
     @property
@@ -231,6 +243,8 @@ class ClosedLoopResult:
             arrays["snapshot_residuals"] = (arrays.pop("snapshot_atoms")
                                             - arrays.pop("snapshot_center")[:, None, :])
         array_names = [f.name for f in fields(cls) if f.name not in (*_META_FIELDS, "extra")]
+        for name in _OPTIONAL_ARRAYS:
+            arrays.setdefault(name, None)
         for name, present, wanted in (("result.json", meta, _META_FIELDS),
                                       ("result.npz", arrays, array_names)):
             missing = [n for n in wanted if n not in present]

@@ -13,7 +13,7 @@ from scenarios.result import ClosedLoopResult
 __all__ = ["to_dataframe"]
 
 _COPIED = ("eps_hat", "eps", "gamma", "H", "confidence", "cost", "solve_time", "wall_time",
-           "iterations", "status", "fallback", "max_slack")
+           "iterations", "status", "fallback", "max_slack", "solver_cpu_time")
 """Per-instant arrays of the result copied as columns."""
 
 
@@ -29,7 +29,8 @@ def to_dataframe(result: ClosedLoopResult) -> pd.DataFrame:
     pandas.DataFrame
         Columns ``t, p_x, p_y, theta, v_l, v_r, alpha_1..p, alpha_star_1..p, alpha_error,
         eps_hat, eps, gamma, H, confidence, cost, solve_time, wall_time, iterations, status,
-        fallback, max_slack, n_violated, min_clearance`` (seconds, metres, radians, rad/s),
+        fallback, max_slack, solver_cpu_time, n_violated, min_clearance`` (seconds, metres,
+        radians, rad/s),
         then one column per ``result.extra`` array of one value per instant; indexed by
         the MPC instant ``j``. ``min_clearance`` is the smallest over the period's plant
         steps.

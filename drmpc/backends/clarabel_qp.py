@@ -87,34 +87,31 @@ class ClarabelQP:
         self.two = _ClarabelProblem(cfg, cost)
         self.one = (None if cost.layout.levels == 1 or cost.layout.n_constraints == 0 else
                     _ClarabelProblem(cfg, cost.with_layout(replace(cost.layout, levels=1))))
-        self.setup_time = self.two.setup_time
-        self.last_solver_call_time = np.nan
-        self.last_solver_call_cpu = np.nan
         self.last_levels_solved = 0
 
     def reset(self) -> None:
         """Nothing to forget: every solve starts from Clarabel's own initial point."""
 
     def solve(self, data: StepData) -> RawSolve:
-        """Solve (the one-level problem first, see the class docstring); never raises."""
-        raw, solver_cpu, solver_wall = None, 0.0, 0.0
+        """Solve (the one-level problem first, see the class docstring); never raises.
+
+        ``solve_time`` and ``solver_cpu_time`` of the result are the sums over the problems
+        solved (one or two).
+        """
+        first = None
         if self.one is not None:
-            raw = self.one.solve(data)
-            solver_cpu, solver_wall = self.one.last_solver_call_cpu, self.one.last_solver_call_time
+            first = self.one.solve(data)
             self.last_levels_solved = 1
-            if raw.ok and float(raw.slack.max()) <= self.cfg.slack_tol:
-                self.last_solver_call_cpu, self.last_solver_call_time = solver_cpu, solver_wall
-                return raw
-        first_time = 0.0 if raw is None else raw.solve_time
+            if first.ok and float(first.slack.max()) <= self.cfg.slack_tol:
+                return first
         raw = self.two.solve(data)
         self.last_levels_solved = 2
-        self.last_solver_call_cpu = solver_cpu + self.two.last_solver_call_cpu
-        self.last_solver_call_time = solver_wall + self.two.last_solver_call_time
-        if not np.isfinite(first_time):
+        if first is None:
             return raw
         from dataclasses import replace
 
-        return replace(raw, solve_time=raw.solve_time + first_time)
+        return replace(raw, solve_time=raw.solve_time + first.solve_time,
+                       solver_cpu_time=raw.solver_cpu_time + first.solver_cpu_time)
 
 
 class _ClarabelProblem:
@@ -130,17 +127,11 @@ class _ClarabelProblem:
         settings = clarabel.DefaultSettings()
         settings.verbose = False
         settings.presolve_enable = False
-        settings.max_iter = 0
+        settings.max_iter = cfg.max_iter
         b0 = np.zeros(self.m_rows)
         b0[self.n_eq:] = 1.0
         self.solver = clarabel.DefaultSolver(self.P, cost.c.copy(), self.A, b0, self.cones,
                                              settings)
-        # Calibrate Clarabel's setup time (see CvxpyLTVProblem._calibrate).
-        self.setup_time = float(self.solver.solve().solve_time)
-        settings.max_iter = cfg.max_iter
-        self.solver.update(settings=settings)
-        self.last_solver_call_time = np.nan
-        self.last_solver_call_cpu = np.nan
 
     # ------------------------------------------------------------------ matrices
     def _build_A(self) -> None:
@@ -250,19 +241,25 @@ class _ClarabelProblem:
         return const
 
     def solve(self, data: StepData) -> RawSolve:
-        """Update the data in place and solve; never raises on solver failure."""
+        """Update the data in place and solve; never raises on solver failure.
+
+        The times are measured around the solver call: ``solver_cpu_time`` its thread CPU
+        time, ``solve_time`` its wall time. Clarabel's own ``solve_time`` is not used: on a
+        solver re-solved in place (0.11.1) it includes the construction's setup and grows by
+        about 1 us per solve against the call's CPU time (``docs/benchmarks.md``).
+        """
         const = self._update_data(data)
         t0, c0 = time.perf_counter(), time.thread_time()
         sol = self.solver.solve()
-        self.last_solver_call_cpu = time.thread_time() - c0
-        self.last_solver_call_time = time.perf_counter() - t0
+        solver_cpu = time.thread_time() - c0
+        solve_time = time.perf_counter() - t0
         status = str(sol.status)
-        solve_time = max(float(sol.solve_time) - self.setup_time, 0.0)
         if status not in ("Solved", "AlmostSolved"):
-            return RawSolve.failed(status, solve_time=solve_time, iterations=sol.iterations)
+            return RawSolve.failed(status, solve_time=solve_time, iterations=sol.iterations,
+                                   solver_cpu_time=solver_cpu)
         X, D, slack, slack_p = self.layout.split(sol.x)
         return RawSolve.solved(accurate=status == "Solved", solver_status=status,
                                X=np.vstack([data.x0, X]), D=D, slack=slack,
                                slack_physical=slack_p,
                                cost=float(sol.obj_val) + const, solve_time=solve_time,
-                               iterations=sol.iterations)
+                               iterations=sol.iterations, solver_cpu_time=solver_cpu)

@@ -13,6 +13,7 @@ right-hand sides (tightening included) and the cost targets. The cost is
 
 from __future__ import annotations
 
+import time
 import warnings
 
 import cvxpy as cp
@@ -33,16 +34,17 @@ def _clarabel_settings(cfg: MPCConfig, max_iter: int | None = None) -> dict:
 
 
 def _raw_from_problem(problem: cp.Problem, X: cp.Variable, D: cp.Variable, slack: np.ndarray,
-                      slack_physical: np.ndarray, solve_time: float, iterations: int
-                      ) -> RawSolve:
+                      slack_physical: np.ndarray, solve_time: float, iterations: int,
+                      solver_cpu_time: float) -> RawSolve:
     status = problem.status
     if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or X.value is None:
-        return RawSolve.failed(str(status), solve_time=solve_time, iterations=iterations)
+        return RawSolve.failed(str(status), solve_time=solve_time, iterations=iterations,
+                               solver_cpu_time=solver_cpu_time)
     return RawSolve.solved(accurate=status == cp.OPTIMAL, solver_status=str(status),
                            X=np.array(X.value), D=np.array(D.value), slack=np.array(slack),
                            slack_physical=np.array(slack_physical),
                            cost=float(problem.value), solve_time=solve_time,
-                           iterations=iterations)
+                           iterations=iterations, solver_cpu_time=solver_cpu_time)
 
 
 class CvxpyLTVProblem:
@@ -88,7 +90,6 @@ class CvxpyLTVProblem:
         self.problem = cp.Problem(cp.Minimize(self._cost()), cons)
         if not self.problem.is_dpp():
             raise NotDPPError(f"{type(self).__name__}: the cvxpy problem is not DPP")
-        self._setup_time: float | None = None
 
     # ------------------------------------------------------------------ building blocks
     def _z(self) -> cp.Expression:
@@ -136,32 +137,19 @@ class CvxpyLTVProblem:
             self.rhs.value = data.offsets - data.tau
             self.tau.value = np.maximum(data.tau, 0.0)
 
-    def _calibrate(self) -> None:
-        """Measure Clarabel's setup time once (a zero-iteration solve builds the solver).
-
-        Clarabel's ``solve_time`` after an in-place update still includes the setup time of the
-        solver's construction; subtracting the zero-iteration figure leaves the solve itself.
-        The zero-iteration solve also pays for the initial point (one factorization), so the
-        difference slightly under-states the solve time.
-        """
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            try:
-                self.problem.solve(solver=cp.CLARABEL, warm_start=True,
-                                   **_clarabel_settings(self.cfg, max_iter=0))
-            except cp.error.SolverError:
-                pass
-        stats = self.problem.solver_stats
-        self._setup_time = float(stats.solve_time) if stats is not None else 0.0
-
     def reset(self) -> None:
         """Nothing to forget: every solve starts from Clarabel's own initial point."""
 
     def solve(self, data: StepData) -> RawSolve:
-        """Set the parameters and solve; never raises on solver failure."""
+        """Set the parameters and solve; never raises on solver failure.
+
+        ``solve_time`` and ``solver_cpu_time`` are the wall and thread CPU time of
+        ``problem.solve`` (cvxpy's update of the problem data included): cvxpy re-solves
+        one Clarabel solver in place, whose own ``solve_time`` grows from solve to solve
+        (``docs/benchmarks.md``).
+        """
         self._set_parameters(data)
-        if self._setup_time is None:
-            self._calibrate()
+        t0, c0 = time.perf_counter(), time.thread_time()
         try:
             with warnings.catch_warnings():
                 # cvxpy warns on inaccurate solutions; the status carries that information
@@ -170,13 +158,13 @@ class CvxpyLTVProblem:
                                    **_clarabel_settings(self.cfg))
         except cp.error.SolverError as exc:
             return RawSolve.solver_error(str(exc))
+        solver_cpu, solve_time = time.thread_time() - c0, time.perf_counter() - t0
         stats = self.problem.solver_stats
-        solve_time, iterations = np.nan, -1
-        if stats is not None:
-            solve_time = max(float(stats.solve_time) - self._setup_time, 0.0)
-            iterations = int(stats.num_iters) if stats.num_iters is not None else -1
+        iterations = -1
+        if stats is not None and stats.num_iters is not None:
+            iterations = int(stats.num_iters)
         return _raw_from_problem(self.problem, self.X, self.D, *self._slack_values(),
-                                 solve_time, iterations)
+                                 solve_time, iterations, solver_cpu)
 
     def _slack_values(self) -> tuple[np.ndarray, np.ndarray]:
         zeros = np.zeros((self.cfg.horizon, self.K))
@@ -252,17 +240,20 @@ class CvxpyConicLTVProblem(CvxpyLTVProblem):
         """Build the conic block from the data, solve afresh; never raises on solver failure.
 
         ``solve_time`` is Clarabel's own ``solve_time`` of a freshly built solver (setup
-        included).
+        included); ``solver_cpu_time`` the thread CPU time of ``problem.solve`` (cvxpy's
+        compilation included).
         """
         self._set_parameters(data)
         problem = cp.Problem(self.problem.objective,
                              self.problem.constraints + self._conic_constraints(data))
+        c0 = time.thread_time()
         try:
             problem.solve(solver=cp.CLARABEL, ignore_dpp=True, **_clarabel_settings(self.cfg))
         except cp.error.SolverError as exc:
             return RawSolve.solver_error(str(exc))
+        solver_cpu = time.thread_time() - c0
         stats = problem.solver_stats
         solve_time = float(stats.solve_time) if stats is not None else np.nan
         iterations = int(stats.num_iters) if stats is not None and stats.num_iters else -1
         return _raw_from_problem(problem, self.X, self.D, *self._slack_values(), solve_time,
-                                 iterations)
+                                 iterations, solver_cpu)

@@ -24,6 +24,7 @@ built on first use.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Mapping, Sequence
 
 import casadi as ca
@@ -170,18 +171,24 @@ class IpoptNLP:
                 shift(lam_g, ((L.n_x, L.n), (L.n_d, L.n_input), (L.n_level, K))))
 
     def _call(self, closed: bool, duals: tuple[np.ndarray, np.ndarray] | None,
-              args: dict) -> tuple[dict | None, str, int, float]:
-        """One IPOPT run (warm if ``duals``): outputs or ``None``, status, iterations, time."""
+              args: dict) -> tuple[dict | None, str, int, float, float]:
+        """One IPOPT run (warm if ``duals``).
+
+        Returns the outputs or ``None``, the status, the iterations, IPOPT's wall time and the
+        thread CPU time of the call.
+        """
         solver = self.solver(closed, duals is not None)
         if duals is not None:
             args = {**args, "lam_x0": duals[0], "lam_g0": duals[1]}
+        c0 = time.thread_time()
         try:
             out = solver(**args)
         except RuntimeError as exc:  # CasADi raises RuntimeError for IPOPT exceptions
-            return None, str(exc), -1, math.nan
+            return None, str(exc), -1, math.nan, time.thread_time() - c0
+        cpu = time.thread_time() - c0
         stats = solver.stats()
         return (out, str(stats.get("return_status", "")), int(stats.get("iter_count", -1)),
-                float(stats.get("t_wall_total", math.nan)))
+                float(stats.get("t_wall_total", math.nan)), cpu)
 
     def initial_guess(self, data: StepData) -> np.ndarray:
         """Return the ``z`` to start IPOPT from: the warm start if given, else the nominal."""
@@ -216,14 +223,16 @@ class IpoptNLP:
         duals = (self._shifted_duals() if self.warm_start_duals and self._duals is not None
                  else None)
         self._duals = None
-        out, status, iters, t_solver = self._call(closed, duals, args)
+        out, status, iters, t_solver, cpu = self._call(closed, duals, args)
         if duals is not None and status not in _IPOPT_OK:  # retry cold once
-            out, status, iters, t_cold = self._call(closed, None, args)
+            out, status, iters, t_cold, cpu_cold = self._call(closed, None, args)
             t_solver += t_cold
+            cpu += cpu_cold
         if out is None:
             return RawSolve.solver_error(status)
         if status not in _IPOPT_OK:
-            return RawSolve.failed(status, solve_time=t_solver, iterations=iters)
+            return RawSolve.failed(status, solve_time=t_solver, iterations=iters,
+                                   solver_cpu_time=cpu)
         self._duals = (np.asarray(out["lam_x"]).reshape(-1),
                        np.asarray(out["lam_g"]).reshape(-1))
         X, D, slack, slack_p = self.layout.split(np.asarray(out["x"]).reshape(-1))
@@ -234,4 +243,4 @@ class IpoptNLP:
         return RawSolve.solved(accurate=status == "Solve_Succeeded", solver_status=status,
                                X=np.vstack([data.x0, X]), D=D, slack=slack,
                                slack_physical=slack_p, cost=cost,
-                               solve_time=t_solver, iterations=iters)
+                               solve_time=t_solver, iterations=iters, solver_cpu_time=cpu)

@@ -353,10 +353,11 @@ class BaseMPC:
             next_raw = self._solve_backend(next_data)
             solves += 1
             total = raw.solve_time + next_raw.solve_time
+            total_cpu = raw.solver_cpu_time + next_raw.solver_cpu_time
             if not next_raw.ok:
-                raw = replace(raw, solve_time=total)
+                raw = replace(raw, solve_time=total, solver_cpu_time=total_cpu)
                 break
-            raw = replace(next_raw, solve_time=total,
+            raw = replace(next_raw, solve_time=total, solver_cpu_time=total_cpu,
                           iterations=raw.iterations + next_raw.iterations)
             step, data = next_step, next_data
         return raw, data, solves
@@ -430,6 +431,7 @@ class BaseMPC:
             slack=slack_t,
             slack_physical=slack_p,
             tightening_parts={k: np.array(v) for k, v in data.tightening.parts.items()},
+            solver_cpu_time=float(raw.solver_cpu_time),
         )
 
     # ------------------------------------------------------------------ hooks

@@ -14,6 +14,9 @@ __all__ = ["plot_solve_times"]
 def plot_solve_times(results: Sequence, ax=None):
     """Histogram of the end-to-end time of each ``solve`` (ms), one per controller.
 
+    The legend gives each controller's median and the median CPU time of its solver calls
+    (``solver_cpu_time``; Clarabel's own ``solve_time`` drifts on a re-solved solver).
+
     Parameters
     ----------
     results : sequence of ClosedLoopResult
@@ -32,9 +35,9 @@ def plot_solve_times(results: Sequence, ax=None):
     allv = np.concatenate(list(values.values()))
     bins = np.logspace(np.log10(max(allv.min(), 1e-3)), np.log10(allv.max() * 1.01), 40)
     for name, v in values.items():
-        solver = next(r for r in results if r.controller == name).solve_time
+        solver = next(r for r in results if r.controller == name).solver_cpu_time
         solver = solver[np.isfinite(solver)]
-        med_s = f", solver {1e3 * np.median(solver):.2f} ms" if solver.size else ""
+        med_s = f", solver CPU {1e3 * np.median(solver):.2f} ms" if solver.size else ""
         ax.hist(v, bins=bins, histtype="step", lw=1.5, color=controller_color(name),
                 label=f"{name}: median {np.median(v):.2f} ms{med_s}")
     ax.set_xscale("log")

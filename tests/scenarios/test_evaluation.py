@@ -21,7 +21,7 @@ KEYS = [
     "stage1_margin_model_median", "stage1_margin_noise_median", "reached_goal",
     "time_to_goal", "path_length", "duration", "cost", "control_effort", "n_solves",
     "fallback_count", "status_counts", "max_slack", "run_wall_time", "realtime_factor",
-    *(f"{q}_{s}" for q in ("solve_time", "wall_time", "alpha_error", "eps_hat")
+    *(f"{q}_{s}" for q in ("solve_time", "solver_cpu_time", "wall_time", "alpha_error", "eps_hat")
       for s in ("median", "mean", "p95", "max")),
     "progress", "stalled", "stalled_at", "planner", "plan_status", "replans", "plan_cpu_time",
     "plan_build_cpu_time",

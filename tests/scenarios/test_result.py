@@ -62,17 +62,22 @@ def test_a_format_1_file_of_the_previous_code_loads_with_the_same_metrics_and_ta
     assert json.loads((V1 / "result.json").read_text())["format_version"] == 1
     new, old_metrics = run_metrics(r), json.loads((V1 / "metrics.json").read_text())
     assert {k: new[k] for k in old_metrics} == old_metrics
-    # keys added since (issue 7: constraint levels and margins; issue 8: the planner's
-    # groups), in the order they come
+    # keys added since (issue 22: the solver's CPU time, None for a file without it; issue 7:
+    # constraint levels and margins; issue 8: the planner's groups), in the order they come
     assert [k for k in new if k not in old_metrics] == [
         "constraint_level_counts", "stage1_level_counts", "binding_kept_count",
         "binding_kept_violation_count", "gave_way_count", "gave_way_violation_count",
         "stage1_margin_median", "stage1_margin_binding_median", "stage1_margin_binding_p95",
-        "stage1_margin_model_median", "stage1_margin_noise_median", "progress", "stalled",
+        "stage1_margin_model_median", "stage1_margin_noise_median", "solver_cpu_time_median",
+        "solver_cpu_time_mean", "solver_cpu_time_p95", "solver_cpu_time_max", "progress",
+        "stalled",
         "stalled_at", "planner", "plan_status", "replans",
         "plan_cpu_time", "plan_build_cpu_time"]
+    assert new["solver_cpu_time_median"] is None and np.isnan(r.solver_cpu_time).all()
     old = pd.read_csv(V1 / "timeseries.csv", index_col="j")
-    pd.testing.assert_frame_equal(to_dataframe(r), old, check_dtype=False)
+    table = to_dataframe(r)
+    assert table.pop("solver_cpu_time").isna().all()     # the column added since
+    pd.testing.assert_frame_equal(table, old, check_dtype=False)
     # format 1 stored atoms and their centre: the residuals are their difference
     assert r.snapshot_residuals.shape == (2, 300, 3)
     with np.load(V1 / "result.npz") as npz:
