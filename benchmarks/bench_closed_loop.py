@@ -1,7 +1,10 @@
 """CPU and wall time of 10 s of simulated driving, and where the CPU goes.
 
-Target (issue 10): the DR-MPC closed loop on ``three_zones`` costs <= 0.05 s of CPU per
-simulated second, learner, plant and recording included.
+Target (issue 22): the DR-MPC closed loop on ``three_zones`` costs <= 10 yardsticks of CPU per
+simulated second, learner, plant and recording included (issue 10's was <= 0.05 s). The
+yardstick (``_yardstick.py``: Clarabel on a fixed MPC-shaped QP, a fresh solver each solve,
+thread-CPU median) is measured before the runs, after each seed and at the end, in this
+process: the host's speed drifts by up to 1.8x within a minute, the ratio much less.
 
 10 s at h = 1 ms and a 50 ms MPC period: 10,000 plant steps, 10,000 learner updates and
 200 MPC periods (the first is the warm-up period with d = 0, so 199 solves). The scenario is
@@ -24,7 +27,10 @@ For each seed the script runs the closed loop twice:
 Usage::
 
     python benchmarks/bench_closed_loop.py [--seeds 5] [--controller drmpc]
-        [--scenario three_zones] [--seconds 10]
+        [--scenario three_zones] [--seconds 10] [--no-breakdown]
+
+With ``PYTHONPATH=TREE`` it measures another source tree (``benchmarks/ab.py`` interleaves
+two trees); ``--no-breakdown`` skips the instrumented runs.
 """
 
 from __future__ import annotations
@@ -37,6 +43,7 @@ import time
 from collections import defaultdict
 
 import numpy as np
+from _yardstick import Yardstick
 
 from scenarios.build import build_learner, build_plant
 from scenarios.closed_loop import closed_loop
@@ -150,6 +157,8 @@ def main() -> None:
     parser.add_argument("--controller", default="drmpc")
     parser.add_argument("--scenario", default=DEFAULT_SCENARIO)
     parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--no-breakdown", action="store_true",
+                        help="only the runs as shipped (no instrumented runs)")
     args = parser.parse_args()
 
     base = load_scenario(args.scenario)
@@ -162,18 +171,27 @@ def main() -> None:
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}, Python "
           f"{platform.python_version()}, numpy {np.__version__}, clarabel "
           f"{clarabel.__version__}")
+    yard = Yardstick()
     c0 = cpu()
     built = build_controller(args.controller, sc)
     print(f"scenario {sc.name}, controller {args.controller}, {args.seconds:g} s simulated: "
           f"build {cpu() - c0:.3f} s CPU (not timed below)")
     closed_loop(sc, built, 10_000)   # warm-up run (first-call costs), not reported
-    cpus, walls, parts = [], [], defaultdict(list)
+    cpus, walls, parts, per_ys = [], [], defaultdict(list), []
     for seed in range(args.seeds):
         c0, w0 = cpu(), wall()
         r = closed_loop(sc, built, seed)
         c, w = cpu() - c0, wall() - w0
         cpus.append(c)
         walls.append(w)
+        ys = yard.measure()
+        per_ys.append(c / float(r.t[-1]) / ys)
+        solver_cpu = float(np.nansum(getattr(r, "solver_cpu_time", np.nan)))
+        if args.no_breakdown:
+            print(f"seed {seed}: CPU {c:.3f} s ({c / float(r.t[-1]):.4f} s per simulated s = "
+                  f"{per_ys[-1]:.1f} yardsticks of {1e3 * ys:.3f} ms), wall {w:.3f} s, solver "
+                  f"calls' CPU {solver_cpu:.3f} s", flush=True)
+            continue
         ri, acc, total, D = _instrumented(sc, built, seed)
         if not np.array_equal(ri.x, r.x):
             raise RuntimeError("the instrumented run differs from the run as shipped")
@@ -184,10 +202,19 @@ def main() -> None:
         sim = float(r.t[-1])
         solves = int(np.isfinite(r.wall_time).sum())
         print(f"seed {seed}: {len(r.t) - 1} plant steps, {solves} solves: CPU {c:.3f} s "
-              f"({c / sim:.4f} s per simulated s), wall {w:.3f} s; solver (Clarabel's own) "
-              f"{np.nansum(r.solve_time):.3f} s; collision={run_metrics(r)['collision']}; "
-              "instrumented: " + ", ".join(f"{k} {acc[k]:.3f}" for k in PARTS))
+              f"({c / sim:.4f} s per simulated s = {per_ys[-1]:.1f} yardsticks of "
+              f"{1e3 * ys:.3f} ms), wall {w:.3f} s; solver calls' CPU {solver_cpu:.3f} s; "
+              f"collision={run_metrics(r)['collision']}; "
+              "instrumented: " + ", ".join(f"{k} {acc[k]:.3f}" for k in PARTS), flush=True)
     sim = args.seconds
+    print(yard.describe())
+    ys_med = float(np.median(per_ys))
+    print(f"TARGET <= 10 yardsticks of CPU per simulated second: {ys_med:.1f} ("
+          f"{'met' if ys_med <= 10 else 'NOT met'}; median over {args.seeds} seeds, per seed "
+          f"{', '.join(f'{v:.1f}' for v in per_ys)})")
+    print(f"RESULT ys_per_sim_s={ys_med:.3f} cpu_per_sim_s={np.median(cpus) / sim:.5f}")
+    if args.no_breakdown:
+        return
     med = {k: float(np.median(v)) for k, v in parts.items()}
     print(f"\nmedians over {args.seeds} seeds, CPU s per simulated second (CPU s per run):")
     print(f"  {'total (as shipped)':<20} {np.median(cpus) / sim:.4f}  ({np.median(cpus):.3f})"
@@ -196,9 +223,8 @@ def main() -> None:
         print(f"  {k:<20} {med[k] / sim:.4f}  ({med[k]:.3f})")
     nonsolver = np.median(cpus) - med["solve"]
     print(f"  {'all but solve':<20} {nonsolver / sim:.4f}  ({nonsolver:.3f})")
-    target = np.median(cpus) / sim <= 0.05
-    print(f"TARGET <= 0.05 s CPU per simulated second: {np.median(cpus) / sim:.4f} "
-          f"({'met' if target else 'NOT met'}; median over {args.seeds} seeds)")
+    print(f"(issue 10's target, <= 0.05 s CPU per simulated second: "
+          f"{np.median(cpus) / sim:.4f}, median over {args.seeds} seeds)")
 
 
 if __name__ == "__main__":

@@ -15,6 +15,10 @@ TREE``) every repetition also runs the same command with ``PYTHONPATH=TREE``, so
 packages (scenarios, drmpc, learning, robots) are those of TREE, in alternating order
 (A/B, A/B, ... then B/A): on a shared machine the two are measured under the same load.
 
+The yardstick (``_yardstick.py``) is measured in this script's process before the first and
+after every repetition; CPU figures are also printed in yardsticks (the host's speed drifts,
+issue 22), and with ``--against`` the per-repetition CPU ratios this install / TREE.
+
 Usage::
 
     python benchmarks/bench_compare.py [--runs 3] [--keep DIR] [--against TREE]
@@ -34,6 +38,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from _yardstick import Yardstick
 
 
 def _gnu_time(text: str) -> dict[str, float]:
@@ -95,6 +100,7 @@ def main() -> int:
           f"{os.getloadavg()[0]:.2f} at start")
     labels = ["this install"] + ([f"PYTHONPATH={args.against}"] if args.against else [])
     rows: dict[str, list] = {label: [] for label in labels}
+    yard = Yardstick()
     for k in range(args.runs):
         order = labels if k % 2 == 0 else labels[::-1]
         for label in order:
@@ -112,11 +118,24 @@ def main() -> int:
                   f"s, after it {t['wall'] - t['campaign']:.1f} s, peak RSS "
                   f"{t['rss_kb'] / 1024:.0f} MB, load average {t['load']:.2f} before",
                   flush=True)
+        ys = yard.measure()
+        for label in labels:
+            rows[label][-1]["ys"] = rows[label][-1]["cpu"] / ys
+        print(f"  yardstick {1e3 * ys:.3f} ms: CPU in yardsticks " + ", ".join(
+            f"{label} {rows[label][-1]['ys']:.0f}" for label in labels), flush=True)
+    print(yard.describe())
+    if len(labels) == 2:
+        ratio = [a["cpu"] / b["cpu"] for a, b in zip(*rows.values(), strict=True)]
+        wall = [a["wall"] / b["wall"] for a, b in zip(*rows.values(), strict=True)]
+        print(f"CPU this install / {labels[1]}: per repetition "
+              f"{', '.join(f'{x:.3f}' for x in ratio)}, median {np.median(ratio):.3f} "
+              f"(TARGET <= 0.70: {'met' if np.median(ratio) <= 0.7 else 'NOT met'}); wall "
+              f"{', '.join(f'{x:.3f}' for x in wall)}, median {np.median(wall):.3f}")
     for label in labels:
         med = {key: float(np.median([r[key] for r in rows[label]]))
-               for key in ("wall", "cpu", "campaign")}
+               for key in ("wall", "cpu", "campaign", "ys")}
         print(f"{label}: median over {len(rows[label])} runs: wall {med['wall']:.1f} s, CPU "
-              f"{med['cpu']:.1f} s, campaign phase {med['campaign']:.1f} s, after it "
+              f"{med['cpu']:.1f} s ({med['ys']:.0f} yardsticks), campaign phase {med['campaign']:.1f} s, after it "
               f"{med['wall'] - med['campaign']:.1f} s; TARGET wall <= 20 s: "
               f"{'met' if med['wall'] <= 20.0 else 'NOT met'}")
     return 0

@@ -36,6 +36,7 @@ import platform
 import time
 
 import numpy as np
+from _yardstick import Yardstick
 
 from learning import ChangeDetection, PLearner, unicycle_predictors
 from scenarios.noise import paper_noise
@@ -159,6 +160,7 @@ def main() -> None:
     print(f"machine: {platform.platform()} | {platform.processor() or platform.machine()} | "
           f"cpu_count={os.cpu_count()} | load avg {os.getloadavg()[0]:.2f} | "
           f"python {platform.python_version()} | numpy {np.__version__}")
+    yard = Yardstick()
     oc, ow = _overhead()
     print(f"clock overhead (median of an empty timed region, included below): CPU {oc:.2f} us, "
           f"wall {ow:.2f} us")
@@ -225,6 +227,11 @@ def main() -> None:
                                    args.amb_calls)[key]
             print(f"{key[0]:11s} {key[1]:6d} {np.median(c):10.1f} {np.percentile(c, 90):10.1f} "
                   f"{np.median(w):11.1f}")
+        ys = yard.measure()
+        print(f"run {run}: default update+alpha, interleaved, in yardsticks (x 1000): "
+              + ", ".join(f"T0={T0} {1e3 * 1e-6 * med[('default', T0, 'update+alpha')] / ys:.2f}"
+                          for T0 in args.T0) + f" (yardstick {1e3 * ys:.3f} ms)")
+    print(yard.describe())
 
 
 if __name__ == "__main__":

@@ -11,19 +11,24 @@ Times per call (medians):
 - ``cpu``: CPU time of the calling thread in ``solve`` (``MPCSolution.cpu_time``,
   ``time.thread_time``): immune to descheduling on a loaded machine;
 - ``wall``: end-to-end ``solve`` (``MPCSolution.wall_time``);
-- ``clarabel``: Clarabel's own solve time (its ``solve_time`` minus the setup time measured
-  once by a zero-iteration solve, because after an in-place update Clarabel's ``solve_time``
-  still contains the construction's setup; a slight lower bound: the calibration solve also
-  pays for the initial factorization);
-- ``solve() cpu`` (direct path only): CPU time of the Python call ``solver.solve()``.
+- ``solver``: thread CPU time of the solver call(s) (``MPCSolution.solver_cpu_time``; on the
+  cvxpy path ``problem.solve``, cvxpy's data update included);
+- ``cpu/solver``: the median over the steps of each step's ratio (issue 22's target: <= 1.3
+  for the default DR-MPC, at N = 20 with 3 obstacles and at the shipped N = 10 with 2).
 
-Contenders: the DR-MPC and the nominal MPC on the direct Clarabel path (the default) and on
-cvxpy (the reference), and the DR-MPC on the direct path with weights that do not sum to one
-(``alpha = (0.6, 0.4, 1e-9)``: the composed period map instead of the closed form, i.e. what
-the closed-form linearization saves).
+The host's speed drifts (issue 22), so the script measures a yardstick (``_yardstick.py``:
+Clarabel on a fixed MPC-shaped QP, a fresh solver each solve) before and after, and prints
+the CPU figures in yardsticks (``ys``) beside the absolute ones.
+
+Contenders at N = 20, 3 obstacles: the DR-MPC and the nominal MPC on the direct Clarabel path
+(the default) and on cvxpy (the reference; ``--no-cvxpy`` leaves them out), and the DR-MPC on
+the direct path with weights that do not sum to one (``alpha = (0.6, 0.4, 1e-9)``: the
+composed period map instead of the closed form). At N = 10 with the first 2 obstacles (the
+shipped horizon of ``three_zones``): the DR-MPC and the nominal MPC, direct path.
 
 Run: ``python benchmarks/bench_mpc.py`` (about 1 minute on 2 cores; ``--conic-steps 50`` adds
-the general conic reformulation, several minutes).
+the general conic reformulation, several minutes). With ``PYTHONPATH=TREE`` it measures the
+drmpc of another source tree (``benchmarks/ab.py`` interleaves two trees).
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ import casadi
 import clarabel
 import cvxpy
 import numpy as np
+from _yardstick import Yardstick
 
 from drmpc import (
     DRMPC,
@@ -81,7 +87,7 @@ class _Loop:
             self.rec["cpu"].append(sol.cpu_time)
             self.rec["wall"].append(sol.wall_time)
             self.rec["clarabel"].append(sol.solve_time)
-            self.rec["call_cpu"].append(sol.solver_cpu_time)
+            self.rec["call_cpu"].append(getattr(sol, "solver_cpu_time", np.nan))
             self.statuses.append(sol.status)
         self.d = sol.d
         self.x = self.model.period_map(self.x, self.d, self.alpha) \
@@ -91,7 +97,10 @@ class _Loop:
             self.ctrl.reset()
 
     def medians(self) -> dict[str, float]:
-        return {k: float(np.nanmedian(v)) if v else np.nan for k, v in self.rec.items()}
+        out = {k: float(np.nanmedian(v)) if v else np.nan for k, v in self.rec.items()}
+        ratio = np.array(self.rec["cpu"]) / np.array(self.rec["call_cpu"])
+        out["ratio"] = float(np.nanmedian(ratio)) if np.isfinite(ratio).any() else np.nan
+        return out
 
 
 def run_interleaved(loops, model, n_atoms: int, steps: int, seed: int = 0):
@@ -103,34 +112,36 @@ def run_interleaved(loops, model, n_atoms: int, steps: int, seed: int = 0):
     return loops
 
 
-def _print_loop(lp) -> None:
+def _print_loop(lp, ys: float) -> None:
     m = lp.medians()
     counts = {s: lp.statuses.count(s) for s in sorted(set(lp.statuses))}
-    call = f"  solve() cpu {1e3 * m['call_cpu']:5.2f}" if lp.rec["call_cpu"] else " " * 19
-    print(f"  {lp.name:<36} n={len(lp.rec['cpu']):3d}  cpu {1e3 * m['cpu']:6.2f}  wall "
-          f"{1e3 * m['wall']:6.2f}  clarabel {1e3 * m['clarabel']:5.2f}{call}  {counts}")
+    print(f"  {lp.name:<36} n={len(lp.rec['cpu']):3d}  cpu {1e3 * m['cpu']:6.2f} ms "
+          f"({m['cpu'] / ys:5.2f} ys)  solver {1e3 * m['call_cpu']:5.2f} ms "
+          f"({m['call_cpu'] / ys:5.2f} ys)  cpu/solver {m['ratio']:5.2f}  wall "
+          f"{1e3 * m['wall']:6.2f} ms  {counts}")
 
 
-def one_run(model, n_atoms: int, steps: int, seed: int) -> dict[str, dict[str, float]]:
-    N = 20
-    cfg_cl = MPCConfig(horizon=N, beta=0.05)  # backend "clarabel": the default
-    cfg_cp = MPCConfig(horizon=N, beta=0.05, backend="cvxpy")
+def one_run(model, n_atoms: int, steps: int, seed: int, horizon: int, obstacles,
+            cvxpy_too: bool) -> list:
+    cfg_cl = MPCConfig(horizon=horizon, beta=0.05)  # backend "clarabel": the default
+    cfg_cp = MPCConfig(horizon=horizon, beta=0.05, backend="cvxpy")
     loops = [
-        _Loop("dr  direct clarabel (default)", DRMPC(model, cfg_cl, OBSTACLES, EDGES), model,
+        _Loop("dr  direct clarabel (default)", DRMPC(model, cfg_cl, obstacles, EDGES), model,
               ALPHA, seed),
-        _Loop("dr  direct clarabel, composed map", DRMPC(model, cfg_cl, OBSTACLES, EDGES),
-              model, ALPHA_COMPOSED, seed),
-        _Loop("dr  cvxpy (reference)", DRMPC(model, cfg_cp, OBSTACLES, EDGES), model, ALPHA,
-              seed),
-        _Loop("nominal  direct clarabel", NominalMPC(model, cfg_cl, OBSTACLES, EDGES), model,
+        _Loop("nominal  direct clarabel", NominalMPC(model, cfg_cl, obstacles, EDGES), model,
               ALPHA, seed),
-        _Loop("nominal  cvxpy", NominalMPC(model, cfg_cp, OBSTACLES, EDGES), model, ALPHA,
-              seed),
     ]
+    if horizon == 20:
+        loops.insert(1, _Loop("dr  direct clarabel, composed map",
+                              DRMPC(model, cfg_cl, obstacles, EDGES), model, ALPHA_COMPOSED,
+                              seed))
+    if cvxpy_too:
+        loops += [_Loop("dr  cvxpy (reference)", DRMPC(model, cfg_cp, obstacles, EDGES),
+                        model, ALPHA, seed),
+                  _Loop("nominal  cvxpy", NominalMPC(model, cfg_cp, obstacles, EDGES), model,
+                        ALPHA, seed)]
     run_interleaved(loops, model, n_atoms, steps, seed)
-    for lp in loops:
-        _print_loop(lp)
-    return {lp.name: lp.medians() for lp in loops}
+    return loops
 
 
 def main() -> None:
@@ -138,25 +149,41 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=60, help="re-solves per controller")
     parser.add_argument("--runs", type=int, default=2, help="independent repetitions")
     parser.add_argument("--atoms", type=int, default=300)
+    parser.add_argument("--no-cvxpy", action="store_true", help="leave the cvxpy paths out")
     parser.add_argument("--conic-steps", type=int, default=0,
                         help="re-solves of the general conic form per S (0: skip)")
     args = parser.parse_args()
 
     print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
-          f"cpu_count={os.cpu_count()}, python {platform.python_version()}, numpy "
-          f"{np.__version__}, clarabel {clarabel.__version__}, cvxpy {cvxpy.__version__}, "
-          f"casadi {casadi.__version__}")
+          f"cpu_count={os.cpu_count()}, load average {os.getloadavg()[0]:.2f}, python "
+          f"{platform.python_version()}, numpy {np.__version__}, clarabel "
+          f"{clarabel.__version__}, cvxpy {cvxpy.__version__}, casadi {casadi.__version__}")
+    yard = Yardstick()
     model = UnicycleModel()
-    print(f"N=20, obstacles={len(OBSTACLES)}, edges={len(EDGES)}, S={args.atoms} atoms, "
-          f"steps_per_period={model.steps_per_period}, {args.steps} re-solves per run; "
-          f"medians in ms")
+    print(f"S={args.atoms} atoms, edges={len(EDGES)}, steps_per_period="
+          f"{model.steps_per_period}, {args.steps} re-solves per run; medians")
+    results = {}
     for r in range(args.runs):
-        print(f"run {r + 1}:")
-        res = one_run(model, args.atoms, args.steps, seed=r)
-        dr = res["dr  direct clarabel (default)"]
-        print(f"  TARGET DR step CPU {1e3 * dr['cpu']:.2f} ms (<= 2.6); CPU / Clarabel's own "
-              f"{dr['cpu'] / dr['clarabel']:.2f} (<= 2); wall / Clarabel's own "
-              f"{dr['wall'] / dr['clarabel']:.2f}")
+        for horizon, obstacles in ((20, OBSTACLES), (10, OBSTACLES[:2])):
+            print(f"run {r + 1}, N={horizon}, obstacles={len(obstacles)}:")
+            loops = one_run(model, args.atoms, args.steps, r, horizon, obstacles,
+                            cvxpy_too=horizon == 20 and not args.no_cvxpy)
+            ys = yard.measure()
+            for lp in loops:
+                _print_loop(lp, ys)
+            dr = loops[0].medians()
+            results.setdefault(horizon, []).append((dr, ys))
+            print(f"  TARGET DR step CPU / its Clarabel call's CPU {dr['ratio']:.2f} (<= 1.3: "
+                  f"{'met' if dr['ratio'] <= 1.3 else 'NOT met'}); step {1e3 * dr['cpu']:.2f} "
+                  f"ms = {dr['cpu'] / ys:.2f} yardsticks (yardstick {1e3 * ys:.3f} ms)")
+    print(yard.describe())
+    for horizon, rows in results.items():
+        ratios = [dr["ratio"] for dr, _ in rows]
+        steps = [dr["cpu"] / ys for dr, ys in rows]
+        ms = 1e3 * np.median([dr["cpu"] for dr, _ in rows])
+        print(f"RESULT N={horizon} dr_step_over_solver={np.median(ratios):.3f} "
+              f"dr_step_ys={np.median(steps):.3f} dr_step_ms={ms:.3f} "
+              f"(runs: ratios {', '.join(f'{x:.2f}' for x in ratios)})")
 
     if args.conic_steps:
         print("\ngeneral conic reformulation (cvxpy + Clarabel) vs closed form, per S:")
