@@ -135,7 +135,8 @@ def main() -> int:
         med = {key: float(np.median([r[key] for r in rows[label]]))
                for key in ("wall", "cpu", "campaign", "ys")}
         print(f"{label}: median over {len(rows[label])} runs: wall {med['wall']:.1f} s, CPU "
-              f"{med['cpu']:.1f} s ({med['ys']:.0f} yardsticks), campaign phase {med['campaign']:.1f} s, after it "
+              f"{med['cpu']:.1f} s ({med['ys']:.0f} yardsticks), campaign phase "
+              f"{med['campaign']:.1f} s, after it "
               f"{med['wall'] - med['campaign']:.1f} s; TARGET wall <= 20 s: "
               f"{'met' if med['wall'] <= 20.0 else 'NOT met'}")
     return 0
