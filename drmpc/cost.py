@@ -31,10 +31,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 
 from drmpc.config import MPCConfig
 from drmpc.layout import DecisionLayout
+from drmpc.sparse import CSCMatrix, SparseRows
 
 __all__ = ["CostTerm", "MPCCost"]
 
@@ -123,17 +123,18 @@ class MPCCost:
             add("trust", cfg.w_trust, [(np.arange(L.n_d), d_all, 1.0)], L.n_d)
         self.terms = tuple(terms)
         self.n_rows = n_rows
-        self.G = sp.csr_matrix(
-            (np.concatenate(vals) if vals else np.zeros(0),
-             (np.concatenate(rows) if rows else np.zeros(0, int),
-              np.concatenate(cols) if cols else np.zeros(0, int))),
-            shape=(n_rows, L.size))
+        #: ``G`` (sparse rows: ``G.matvec``, ``G.toarray()``; no ``scipy.sparse``, whose
+        #: import costs more than building a controller, see :mod:`drmpc.sparse`)
+        self.G = SparseRows(np.concatenate(rows) if rows else np.zeros(0, int),
+                            np.concatenate(cols) if cols else np.zeros(0, int),
+                            np.concatenate(vals) if vals else np.zeros(0),
+                            (n_rows, L.size))
         self.c = np.zeros(L.size)
         self.c[L.slack0:L.physical0] = cfg.slack_penalty
         if L.levels == 2:
             self.c[L.physical0:] = (cfg.physical_penalty if physical_penalty is None
                                     else physical_penalty)
-        self._GT = self.G.T.tocsr()
+        self._GT = self.G.transpose()
         self._scale = {t.name: np.sqrt(t.weight) for t in self.terms}
 
     def with_layout(self, layout: DecisionLayout) -> MPCCost:
@@ -181,26 +182,30 @@ class MPCCost:
     # ------------------------------------------------------------------ generated forms
     def value(self, z: np.ndarray, g: np.ndarray) -> float:
         """Return ``J(z)`` for a numeric ``z`` (the definition itself)."""
-        r = self.G @ z - g
+        r = self.G.matvec(np.asarray(z, dtype=float)) - g
         return float(r @ r + self.c @ z)
 
     def cvxpy(self, z: Any, g: Any) -> Any:
         """Return the cvxpy expression of ``J`` (``z`` affine, ``g`` a Parameter); DPP."""
         import cvxpy as cp
+        import scipy.sparse as sp  # cvxpy imports scipy anyway
 
-        return cp.sum_squares(self.G @ z - g) + self.c @ z
+        G = sp.csr_matrix((self.G.vals, (self.G.rows, self.G.cols)), shape=self.G.shape)
+        return cp.sum_squares(G @ z - g) + self.c @ z
 
-    def clarabel_P(self) -> sp.csc_matrix:
+    def clarabel_P(self) -> CSCMatrix:
         """Return the upper triangle of ``P = 2 G^T G`` (``J = 1/2 z'Pz + q'z + const``)."""
-        return sp.triu(2.0 * (self._GT @ self.G), format="csc")
+        return self.G.gram_upper(2.0)
 
     def clarabel_q(self, g: np.ndarray) -> tuple[np.ndarray, float]:
         """Return ``q = c - 2 G^T g`` and the constant ``g^T g`` of one solve."""
-        return self.c - 2.0 * (self._GT @ g), float(g @ g)
+        return self.c - 2.0 * self._GT.matvec(g), float(g @ g)
 
     def casadi(self, z: Any, g: Any) -> Any:
         """Return the CasADi expression of ``J`` (``z`` and ``g`` SX/MX columns)."""
         import casadi as ca
 
-        r = ca.mtimes(ca.DM(self.G.tocsc()), z) - g
+        G = ca.DM.triplet(self.G.rows.tolist(), self.G.cols.tolist(), self.G.vals.tolist(),
+                          *self.G.shape)
+        r = ca.mtimes(G, z) - g
         return ca.sumsqr(r) + ca.dot(ca.DM(self.c), z)

@@ -195,13 +195,33 @@ class ParametricModel:
         x, d, alpha = ca.SX.sym("x", n), ca.SX.sym("d", nu), ca.SX.sym("alpha", p)
         self._fn["step"] = ca.Function(
             "step", [x, d, alpha], [ca.cse(self.mixture_step_expr(x, d, alpha))])
-        for closed in ((False, True) if self.has_closed_form else (False,)):
-            xk = self.period_map_expr(x, d, alpha, closed)
-            names = (["x", "d", "alpha"], ["x_next"])
-            self._fn["F", closed] = ca.Function("F", [x, d, alpha], [xk], *names)
-            outs = ca.cse([xk, ca.jacobian(xk, x), ca.jacobian(xk, d), ca.jacobian(xk, alpha)])
-            self._fn["F_lin", closed] = ca.Function(
-                "F_lin", [x, d, alpha], outs, ["x", "d", "alpha"], ["x_next", "A", "B", "G"])
+        if self.has_closed_form:  # the default learner's map; the composition on first use
+            self._build_map(True)
+
+    def _build_map(self, closed: bool) -> None:
+        """Build ``F`` and ``F_lin`` of one period map.
+
+        The composed one costs about 80 ms of CPU (mostly the common-subexpression pass over
+        its 50 steps): it is built only when a caller needs it, e.g. for paper mode's weights
+        that do not sum to one.
+        """
+        n, nu, p = self.n, self.n_input, self.p
+        x, d, alpha = ca.SX.sym("x", n), ca.SX.sym("d", nu), ca.SX.sym("alpha", p)
+        xk = self.period_map_expr(x, d, alpha, closed)
+        names = (["x", "d", "alpha"], ["x_next"])
+        self._fn["F", closed] = ca.Function("F", [x, d, alpha], [xk], *names)
+        outs = ca.cse([xk, ca.jacobian(xk, x), ca.jacobian(xk, d), ca.jacobian(xk, alpha)])
+        self._fn["F_lin", closed] = ca.Function(
+            "F_lin", [x, d, alpha], outs, ["x", "d", "alpha"], ["x_next", "A", "B", "G"])
+
+    def _map(self, kind: str, closed: bool) -> ca.Function:
+        """``F`` or ``F_lin`` of the closed-form or the composed period map (built once)."""
+        key = (kind, bool(closed))
+        fn = self._fn.get(key)
+        if fn is None:
+            self._build_map(bool(closed))
+            fn = self._fn[key]
+        return fn
 
     def _along(self, n_stages: int, closed: bool) -> ca.Function:
         """Roll out ``F`` from ``x0`` over ``n_stages`` held inputs, linearized at each stage."""
@@ -210,7 +230,7 @@ class ParametricModel:
             x0 = ca.MX.sym("x0", self.n)
             D = ca.MX.sym("D", self.n_input, n_stages)
             alpha = ca.MX.sym("alpha", self.p)
-            lin = self._fn["F_lin", closed]
+            lin = self._map("F_lin", closed)
             xs, As, Bs, Gs = [x0], [], [], []
             for j in range(n_stages):
                 xn, Aj, Bj, Gj = lin(xs[-1], D[:, j], alpha)
@@ -229,7 +249,7 @@ class ParametricModel:
 
         ``closed_form=True`` is valid only for weights with ``sum(alpha) = 1``.
         """
-        return self._fn["F", bool(closed_form)]
+        return self._map("F", bool(closed_form))
 
     @property
     def casadi_step(self) -> ca.Function:
@@ -265,7 +285,7 @@ class ParametricModel:
     def period_map(self, x: np.ndarray, d: np.ndarray, alpha: np.ndarray) -> np.ndarray:
         """State after one MPC period (input held), shape ``(n,)``."""
         a = self.check_alpha(alpha)
-        return np.asarray(self._fn["F", self.uses_closed_form(a)](x, d, a)).reshape(self.n)
+        return np.asarray(self._map("F", self.uses_closed_form(a))(x, d, a)).reshape(self.n)
 
     def jacobians(
         self, x: np.ndarray, d: np.ndarray, alpha: np.ndarray
@@ -282,7 +302,7 @@ class ParametricModel:
             ``dF/dd``, shape ``(n, n_input)``.
         """
         a = self.check_alpha(alpha)
-        xn, A, B, _ = self._fn["F_lin", self.uses_closed_form(a)](x, d, a)
+        xn, A, B, _ = self._map("F_lin", self.uses_closed_form(a))(x, d, a)
         return np.asarray(xn).reshape(self.n), np.asarray(A), np.asarray(B)
 
     def rollout(self, x0: np.ndarray, d_plan: np.ndarray, alpha: np.ndarray) -> np.ndarray:

@@ -39,7 +39,6 @@ import numbers
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import chdtri, lambertw
 
 from learning.errors import ConfigurationError
 from robots.validation import integer, probability
@@ -166,12 +165,30 @@ def chow_threshold(q: int, level: float, bound: str = "hkz") -> float:
     if bound == "hkz":
         return q + 2.0 * math.sqrt(q * L) + 2.0 * L
     if bound == "chernoff":
-        u = -lambertw(-math.exp(-1.0 - 2.0 * L / q), k=-1).real
-        return q * float(u)
+        return q * _chernoff_root(2.0 * L / q)
     if bound == "gaussian":
+        from scipy.special import chdtri  # here: the default bounds need no scipy
+
         return float(chdtri(q, level))  # = scipy.stats.chi2.isf(level, q) (its definition),
         # without importing scipy.stats (0.4 s of CPU in every process)
     raise ConfigurationError(f"bound must be 'hkz', 'chernoff' or 'gaussian', got {bound!r}")
+
+
+def _chernoff_root(c: float) -> float:
+    """Return the root ``u > 1`` of ``u - 1 - ln u = c`` (``c > 0``), ``-W_{-1}(-e^{-1-c})``.
+
+    Newton's method from above (``f(u) = u - 1 - ln u - c`` is convex and increasing for
+    ``u > 1``, so the iterates decrease monotonically to the root); within a few ulps of
+    ``scipy.special.lambertw`` (tested), without importing scipy (0.3-0.5 s of CPU in every
+    process that builds a learner).
+    """
+    u = 1.0 + c + math.log1p(c) + math.sqrt(2.0 * c)    # above the root
+    for _ in range(100):
+        step = (u - 1.0 - math.log(u) - c) / (1.0 - 1.0 / u)
+        u -= step
+        if abs(step) <= 4.0 * math.ulp(u):
+            break
+    return u
 
 
 def _quad_inv(upper: list[float], v: list[float], q: int) -> float | None:

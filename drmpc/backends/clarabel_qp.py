@@ -15,11 +15,11 @@ import time
 
 import clarabel
 import numpy as np
-import scipy.sparse as sp
 
 from drmpc.backend import RawSolve, StepData
 from drmpc.config import MPCConfig
 from drmpc.cost import MPCCost
+from drmpc.sparse import CSCMatrix, csc_from_triplets
 
 __all__ = ["ClarabelQP"]
 
@@ -44,17 +44,14 @@ class _Triplets:
         self.size += rows.size
         return slice(start, self.size)
 
-    def to_csc(self, shape: tuple[int, int]) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
+    def to_csc(self, shape: tuple[int, int]) -> tuple[CSCMatrix, np.ndarray, np.ndarray]:
         """CSC matrix keeping explicit zeros, the COO values and the COO->CSC permutation."""
-        rows = np.concatenate(self.rows)
-        cols = np.concatenate(self.cols)
         vals = np.concatenate(self.vals)
-        order = np.lexsort((rows, cols))
-        key = cols[order] * shape[0] + rows[order]
-        if np.any(np.diff(key) == 0):
-            raise RuntimeError("duplicate entries in the Clarabel matrix pattern")
-        indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=shape[1]))])
-        mat = sp.csc_matrix((vals[order], rows[order], indptr), shape=shape)
+        try:
+            mat, order = csc_from_triplets(np.concatenate(self.rows), np.concatenate(self.cols),
+                                           vals, shape)
+        except ValueError:
+            raise RuntimeError("duplicate entries in the Clarabel matrix pattern") from None
         return mat, vals, order
 
 

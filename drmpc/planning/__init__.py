@@ -26,12 +26,19 @@ In a closed loop (one planner per run; times in ``Plan.cpu_time``/``wall_time``)
             plan = planner.replan(plan, x)
 """
 
-from drmpc.planning.homotopy import obstacle_sides, project_onto_path, side_halfspaces
-from drmpc.planning.plan import Plan, PlanStatus
-from drmpc.planning.reference import path_progress, plan_reference, reference_states
-from drmpc.planning.replan import ReplanCheck, ReplanCriteria, check_replan
-from drmpc.planning.visibility import Planner, plan_path
-from drmpc.planning.world import Circles, FinishLine, PlanningMap, as_circles
+import importlib
+
+# The names are imported on first use (PEP 562): the controllers import
+# drmpc.planning.kernel, and importing networkx and shapely for the planner costs about
+# 0.2-0.3 s of CPU in every process that never plans (a campaign's workers on drawn paths).
+_MODULE_OF = {
+    "obstacle_sides": "homotopy", "project_onto_path": "homotopy",
+    "side_halfspaces": "homotopy", "Plan": "plan", "PlanStatus": "plan",
+    "path_progress": "reference", "plan_reference": "reference",
+    "reference_states": "reference", "ReplanCheck": "replan", "ReplanCriteria": "replan",
+    "check_replan": "replan", "Planner": "visibility", "plan_path": "visibility",
+    "Circles": "world", "FinishLine": "world", "PlanningMap": "world", "as_circles": "world",
+}
 
 __all__ = [
     "Circles",
@@ -52,3 +59,16 @@ __all__ = [
     "reference_states",
     "side_halfspaces",
 ]
+
+
+def __getattr__(name: str):
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"drmpc.planning.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -28,8 +28,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-
-from scipy.special import ndtri
+from statistics import NormalDist
 
 from drmpc.backend import Tightening
 from drmpc.errors import ConfigurationError
@@ -37,7 +36,7 @@ from drmpc.risk.base import RiskContext
 from drmpc.risk.model_error import model_error_margin, stage_sensitivities
 from drmpc.risk.noise import stage_covariances, std_along
 
-__all__ = ["SplitRule", "tail_factor"]
+__all__ = ["SplitRule", "normal_isf", "tail_factor"]
 
 
 @lru_cache(maxsize=64)
@@ -60,13 +59,24 @@ def tail_factor(tail: str, level: float) -> float:
     if not 0.0 < level < 1.0:
         raise ConfigurationError(f"the tail probability must lie in (0, 1), got {level}")
     if tail == "gaussian":
-        return float(-ndtri(level))  # = scipy.stats.norm.isf (its definition), without
-        # importing scipy.stats (0.4 s of CPU in every process)
+        return normal_isf(level)
     if tail == "subgaussian":
         return math.sqrt(2.0 * math.log(1.0 / level))
     if tail == "chebyshev":
         return math.sqrt((1.0 - level) / level)
     raise ConfigurationError(f"unknown tail {tail!r}")
+
+
+def normal_isf(level: float) -> float:
+    """Upper ``level`` quantile ``z`` of the standard normal law, ``P(Z > z) = level``.
+
+    The standard library's quantile (Wichura's AS 241) polished by one Newton step on
+    ``erfc``: within 1e-15 relative of ``scipy.special.ndtri(1 - level)`` (tested), without
+    importing scipy (0.3-0.5 s of CPU in every process).
+    """
+    z = -NormalDist().inv_cdf(level)
+    density = math.exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi)
+    return z + (0.5 * math.erfc(z / math.sqrt(2.0)) - level) / density
 
 
 def noise_and_model_margins(ctx: RiskContext, tail: str, model_error: bool):
