@@ -318,8 +318,9 @@ class PLearner:
 
         Equivalent to ``sum(update(X[k], D[k], X[k + 1]) for k in range(K))`` (the same
         state, bit for bit, tested), at about half the cost per transition where a batch
-        path exists: the unicycle predictors in default mode without change detection (the
-        closed loop's case), when every transition is finite. Otherwise it is that loop.
+        path exists: the unicycle predictors in default mode, with or without change
+        detection (the closed loop's case), when every transition is finite. Otherwise it is
+        that loop.
 
         Parameters
         ----------
@@ -347,19 +348,41 @@ class PLearner:
                              f"{K} inputs")
         flat_many = getattr(self.predictors, "flat_many", None)
         terms_many = getattr(self._est, "terms_many", None)
-        if K and self._cd is None and flat_many is not None and terms_many is not None and \
+        if K and flat_many is not None and terms_many is not None and \
                 np.isfinite(X).all() and np.isfinite(D).all():
             with np.errstate(over="ignore", invalid="ignore"):   # non-finite: the loop below
                 F = flat_many(X[:-1], D)
                 terms = terms_many(F, X[1:])
             if np.isfinite(F).all() and np.isfinite(terms).all():
-                self._window.push_many(np.hstack((F, X[1:])), list(map(tuple, terms.tolist())))
-                self._t += K
-                self._x_t = X[-1].tolist()
-                self._solution = None
-                self._estimate = None
+                self._push_block(np.hstack((F, X[1:])), list(map(tuple, terms.tolist())),
+                                 X[-1].tolist())
                 return K
         return sum(self.update(X[k], D[k], X[k + 1]) for k in range(K))
+
+    def _push_block(self, rows: np.ndarray, terms: list[tuple[float, ...]],
+                    x_last: list[float]) -> None:
+        """Push K accepted transitions as K :meth:`update` calls would.
+
+        With change detection, the block is pushed in segments that end where a test falls
+        due (the detector's counters do not read the window), and the test runs on the
+        window and the time index of that moment, as in :meth:`update`.
+        """
+        cd, win = self._cd, self._window
+        t0 = self._t
+        start = 0
+        if cd is not None:
+            for k, term in enumerate(terms):
+                if cd.push(term):
+                    win.push_many(rows[start:k + 1], terms[start:k + 1])
+                    start = k + 1
+                    self._t = t0 + start
+                    self._check_change()
+        if start < len(terms):
+            win.push_many(rows[start:], terms[start:])
+        self._t = t0 + len(terms)
+        self._x_t = x_last
+        self._solution = None
+        self._estimate = None
 
     @staticmethod
     def _real_block(v: object, name: str, width: int) -> np.ndarray:

@@ -453,19 +453,30 @@ def _plant_transitions(K, seed):
     return plant.simulate(np.array([4.0, 0.2, 0.1]), D), D
 
 
-@pytest.mark.parametrize("T0, block", [(300, 50), (37, 50), (50, 50), (7, 3), (1000, 1)])
-def test_update_many_is_update_after_update_bit_for_bit(T0, block):
-    # window wrap-around, blocks longer than the window, the exact re-sum every T0 pushes
+@pytest.mark.parametrize("cd", [False, True])
+@pytest.mark.parametrize("T0, block", [(300, 50), (37, 50), (50, 50), (7, 3), (1000, 1),
+                                       (300, 73)])
+def test_update_many_is_update_after_update_bit_for_bit(T0, block, cd):
+    # window wrap-around, blocks longer than the window, the exact re-sum every T0 pushes;
+    # with change detection (the default of the scenarios) the tests fall inside blocks
+    from learning import ChangeDetection
+
+    if cd and T0 <= 50:
+        pytest.skip("change detection needs T0 above its longest recent length")
+    kw = {"change_detection": ChangeDetection()} if cd else {}
     X, D = _plant_transitions(2400, seed=T0)
-    A = PLearner(unicycle_predictors(), T0=T0)
-    B = PLearner(unicycle_predictors(), T0=T0)
+    A = PLearner(unicycle_predictors(), T0=T0, **kw)
+    B = PLearner(unicycle_predictors(), T0=T0, **kw)
     for k0 in range(0, len(D), block):
         k1 = min(k0 + block, len(D))
         for k in range(k0, k1):
             A.update(X[k], D[k], X[k + 1])
         assert B.update_many(X[k0:k1 + 1], D[k0:k1]) == k1 - k0
         assert _state(A) == _state(B)
+        assert A.last_change_t == B.last_change_t
     assert A.ambiguity_set(D[-1]).radius == B.ambiguity_set(D[-1]).radius
+    if cd and T0 == 300:
+        assert A.n_changes > 0        # the zones' changes were detected: the path was tested
 
 
 def test_update_many_falls_back_to_update_for_rejections_change_detection_and_paper_mode():
