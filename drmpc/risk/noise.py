@@ -56,11 +56,19 @@ def period_covariance(A: np.ndarray, sigma: float, m: int) -> np.ndarray:
         Shape ``(..., n, n)``, squared state units.
     """
     A = np.asarray(A, dtype=float)
-    n = A.shape[-1]
+    eye = _identity(A.shape[-1])
     s1, s2 = _interpolation_sums(int(m))
-    D = A - np.eye(n)
+    D = A - eye
     DT = np.swapaxes(D, -1, -2)
-    return sigma * sigma * (m * np.eye(n) + s1 * (D + DT) + s2 * (D @ DT))
+    return sigma * sigma * (m * eye + s1 * (D + DT) + s2 * (D @ DT))
+
+
+@lru_cache(maxsize=8)
+def _identity(n: int) -> np.ndarray:
+    """Return a read-only identity matrix (``np.eye`` costs microseconds per call)."""
+    eye = np.eye(n)
+    eye.setflags(write=False)
+    return eye
 
 
 def stage_covariances(A: np.ndarray, sigma: float, m: int, mode: str) -> np.ndarray:
@@ -86,9 +94,11 @@ def stage_covariances(A: np.ndarray, sigma: float, m: int, mode: str) -> np.ndar
     if mode == "period":
         return Q
     out = np.empty_like(Q)
-    out[0] = Q[0]
-    for j in range(1, Q.shape[0]):
-        out[j] = A[j] @ out[j - 1] @ A[j].T + Q[j]
+    prev = out[0] = Q[0]
+    matmul = np.matmul
+    for j in range(1, Q.shape[0]):   # the same products as A[j] @ out[j-1] @ A[j].T + Q[j]
+        Aj = A[j]
+        prev = out[j] = matmul(matmul(Aj, prev), Aj.T) + Q[j]
     return out
 
 
