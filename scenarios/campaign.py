@@ -53,6 +53,7 @@ from scenarios.integrity import (
     write_manifest,
 )
 from scenarios.runspec import RunSpec, dedupe, plan_runs, resolve, run_dir
+from scenarios.safe_io import inside
 
 if TYPE_CHECKING:   # pandas is imported by write_summary only: a Dask worker does not need it
     import pandas as pd
@@ -235,6 +236,11 @@ def parse_seeds(text: str) -> list[int]:
         raise CampaignError(f"--seeds {raw!r}: names no seed ({form})")
     if any(s < 0 for s in seeds):
         raise CampaignError(f"--seeds {raw!r}: seeds must be non-negative")
+    from scenarios.campaign_folder import MAX_SEED
+
+    if max(seeds) > MAX_SEED:
+        raise CampaignError(f"--seeds {raw!r}: seed {max(seeds)} is above the largest seed "
+                            f"{MAX_SEED} (the same rule as `drmpc run --seed`)")
     return seeds
 
 
@@ -336,7 +342,10 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
     specs = dedupe(specs)
     if not specs:
         raise CampaignError("no runs to do")
+    from scenarios.campaign_folder import check_campaign_outputs
+
     out = Path(out)
+    check_campaign_outputs(out, {s.scenario_label for s in specs})
     out.mkdir(parents=True, exist_ok=True)
     version = code_version()
     with campaign_lock(out):
@@ -623,6 +632,31 @@ def _specs_of(out: Path, specs: Iterable[RunSpec] | None) -> tuple[list[RunSpec]
     from scenarios.versioning import code_version
 
     return specs, code_version()
+
+
+def check_campaign_folder(out: str | Path) -> None:
+    """Check every run a report of ``out`` would read, moving and writing nothing.
+
+    Damage a crash can cause (a truncated ``metrics.json``) passes: the report quarantines
+    it. What a crash cannot cause does not (:class:`scenarios.safe_io.UnsafeFolderError`): a
+    path that leads outside the folder, a pipe or a device, a file beyond its size bound.
+
+    Raises
+    ------
+    CampaignError
+        Naming the file and what is wrong with it.
+    """
+    from scenarios.integrity import check_run_files
+
+    out = Path(out)
+    specs, _ = _specs_of(out, None)
+    for spec in specs:
+        d = inside(out, run_dir(out, spec))
+        if (d / "metrics.json").exists() or (d / "metrics.json").is_symlink():
+            try:
+                check_run_files(d, out)
+            except ResultFormatError:
+                continue
 
 
 def load_run_metrics(out: str | Path, specs: Iterable[RunSpec] | None = None) -> list[dict]:

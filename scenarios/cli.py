@@ -22,6 +22,8 @@ from typing import Annotated, Any
 
 import typer
 
+from scenarios.exits import guarded
+
 app = typer.Typer(help="drmpc: P-Learning of uncertain environments and a DR-CVaR MPC.",
                   no_args_is_help=True, add_completion=False, rich_markup_mode=None)
 
@@ -109,6 +111,7 @@ def _command_logging(verbose: int, quiet: bool) -> None:
 
 
 @app.command("reproduce-paper")
+@guarded
 def reproduce_paper(
     out: Annotated[Path, typer.Option("--out", help="Output directory.")] = Path(
         "results/paper"),
@@ -297,6 +300,7 @@ def parse_controllers(text: str) -> list[str]:
 
 
 @app.command("scenarios")
+@guarded
 def scenarios_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print the list as JSON.")] = False,
     verbose: Verbose = 0,
@@ -352,6 +356,7 @@ def scenarios_command(
     "metrics.json (collision, max_violation_rate, min_clearance, time_to_goal, "
     "solve_time_median, ...) and map.png, ambiguity.png, learning.png, clearance.png, "
     "solve_times.png (and run.gif with --gif)."))
+@guarded
 def run_command(
     scenario: Annotated[str, typer.Argument(help=_SCENARIO_HELP)] = "three_zones",
     controller: Annotated[str | None, typer.Option(
@@ -366,6 +371,9 @@ def run_command(
                    ] = False,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write PNG figures.")
                        ] = True,
+    run_timeout: Annotated[float, typer.Option(
+        "--run-timeout", help="Wall-time limit of the run, s (0: none); past it the run "
+        "stops, nothing is written and the exit code is 1.")] = DEFAULT_RUN_TIMEOUT,
     verbose: Verbose = 0,
     quiet: Quiet = False,
 ) -> None:
@@ -374,13 +382,16 @@ def run_command(
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from scenarios.build import check_buildable
+    from scenarios.campaign_folder import check_run_outputs
     from scenarios.closed_loop import closed_loop
     from scenarios.config import load_scenario
     from scenarios.controllers import build_controller, get_spec
     from scenarios.errors import CampaignError, ScenarioPackageError
     from scenarios.evaluation import run_metrics
     from scenarios.preflight import check_output_dir
+    from scenarios.timeout import RunTimeout, check, deadline
     from scenarios.timeseries import to_dataframe
+    from scenarios.work import estimate_work
 
     _command_logging(verbose, quiet)
     console = Console(highlight=False, quiet=quiet)
@@ -392,8 +403,16 @@ def run_command(
         except CampaignError as err:
             raise CampaignError(f"--controller: {err}") from None
         check_buildable(sc, [name])
-        built = build_controller(name, sc, seed=seed)
+        if not (math.isfinite(run_timeout) and run_timeout >= 0):
+            raise CampaignError(f"--run-timeout {run_timeout}: give seconds >= 0 (0: none)")
         check_output_dir(out)
+        check_run_outputs(out)
+        work = estimate_work(sc)
+        if work.large:
+            logging.getLogger("scenarios").warning(
+                "a large run: %s; --run-timeout %g s stops it%s", work.describe(),
+                run_timeout, "" if run_timeout else " (0: never)")
+        built = build_controller(name, sc, seed=seed)
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     except KeyboardInterrupt:
@@ -407,10 +426,19 @@ def run_command(
                       TextColumn("{task.completed}/{task.total} MPC periods"),
                       TimeRemainingColumn(), console=console, transient=True) as bar:
             task = bar.add_task("run", total=sc.timing.n_periods)
-            result = closed_loop(sc, built, seed,
-                                 progress=lambda j, total: bar.update(task, completed=j))
+
+            def progress(j: int, total: int) -> None:
+                bar.update(task, completed=j)
+                check(j, total)
+
+            with deadline(run_timeout or None):
+                result = closed_loop(sc, built, seed, progress=progress)
     except KeyboardInterrupt:
         raise _interrupted(None) from None
+    except RunTimeout as stop:
+        raise _fail(f"{sc.name} / {name} / seed {seed}: {stop} (--run-timeout); nothing "
+                    "was written (give a larger --run-timeout, or 0 for none)", code=1
+                    ) from None
     except Exception as err:  # a Ctrl-C inside CasADi's C code arrives as another error
         if _caused_by_interrupt(err):
             raise _interrupted(None) from None
@@ -439,7 +467,9 @@ def run_command(
         for path in staging.iterdir():      # whatever was written, not a list kept in step
             os.replace(path, out / path.name)
     except OSError as exc:
-        raise _fail(f"--out {out}: cannot write: {exc}", code=1) from None
+        from scenarios.safe_io import os_error_text
+
+        raise _fail(f"--out {out}: cannot write: {os_error_text(exc)}") from None
     except KeyboardInterrupt:
         raise _interrupted(None) from None
     except Exception as err:
@@ -593,6 +623,7 @@ def _write_comparison_outputs(out: Path, specs, console, as_json: bool = False,
     "report adds, per scenario, the risk-performance frontier: collision rate, violation "
     "rate when binding and time to goal against beta for each controller "
     "(frontier_<scenario>.png and a table)."))
+@guarded
 def compare_command(
     scenario: Annotated[list[str] | None, typer.Argument(
         help=_SCENARIO_HELP + " Several may be given.")] = None,
@@ -648,6 +679,7 @@ def compare_command(
         plan_runs,
         run_campaign,
     )
+    from scenarios.campaign_folder import check_campaign_outputs
     from scenarios.errors import CampaignError, ScenarioPackageError
     from scenarios.library import DEFAULT_SCENARIO
     from scenarios.preflight import (
@@ -679,6 +711,7 @@ def compare_command(
         if remote:
             probe_scheduler(scheduler)
         check_output_dir(out)  # last: its probe touches the nearest existing folder
+        check_campaign_outputs(out, {s.scenario_label for s in specs})
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     except KeyboardInterrupt:
@@ -717,6 +750,7 @@ def compare_command(
 
 
 @app.command("report")
+@guarded
 def report_command(
     out: Annotated[Path, typer.Argument(help="Campaign directory written by `drmpc compare`.")],
     as_json: Annotated[bool, typer.Option("--json", help="Print the comparison as JSON.")
@@ -731,6 +765,8 @@ def report_command(
     """
     from rich.console import Console
 
+    from scenarios.campaign import check_campaign_folder
+    from scenarios.campaign_folder import check_campaign_outputs, legacy_message
     from scenarios.errors import CampaignError, ScenarioPackageError
     from scenarios.integrity import campaign_lock, discover_specs, read_manifest
     from scenarios.preflight import check_output_dir
@@ -747,8 +783,11 @@ def report_command(
         if rebuilt:
             manifest = discover_specs(out)
         if not manifest.specs:
-            raise CampaignError(f"{out}: no finished runs under {out / 'runs'}")
+            raise CampaignError(legacy_message(out, manifest.legacy) if manifest.legacy
+                                else f"{out}: no finished runs under {out / 'runs'}")
         check_output_dir(out, "OUT")
+        check_campaign_outputs(out, {s.scenario_label for s in manifest.specs})
+        check_campaign_folder(out)   # the whole folder is checked before anything is written
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     try:
@@ -772,7 +811,11 @@ def _report(out: Path, manifest, rebuilt: bool, console, as_json: bool) -> None:
             "%s: no campaign.json; rebuilt it from the %d keyed runs found", out,
             len(manifest.specs))
     if not load_run_metrics(out):
-        raise CampaignError(f"{out}: none of the {len(manifest.specs)} runs of its campaign "
+        from scenarios.campaign_folder import legacy_message, legacy_runs
+
+        legacy = legacy_runs(out)
+        raise CampaignError(legacy_message(out, legacy, len(manifest.specs)) if legacy else
+                            f"{out}: none of the {len(manifest.specs)} runs of its campaign "
                             "is on disk and readable")
     write_summary(out)
     with _figure_pool(len(load_run_metrics(out))) as pool:
@@ -825,6 +868,11 @@ def main() -> None:
     rest of a campaign's imports) costs 0.4-1 s of wall time that nothing needs. An
     exception that escapes the command ends the process the ordinary way (its traceback).
     """
+    from scenarios.exits import prepare_streams
+
+    code = prepare_streams()
+    if code is not None:
+        _quick_exit(code)
     try:
         app()
     except SystemExit as stop:
@@ -841,10 +889,20 @@ def _quick_exit(code: int | str | None) -> None:
     elif not isinstance(code, int):
         sys.stderr.write(f"{code}\n")
         code = 1
+    import errno
+
+    from scenarios.exits import EXIT_INPUT, say_error
+    from scenarios.safe_io import os_error_text
+
     for stream in (sys.stdout, sys.stderr):
         try:
-            stream.flush()
-        except (OSError, ValueError):  # a closed pipe or stream: nothing left to say
+            if stream is not None:
+                stream.flush()
+        except OSError as err:  # a full device: the output is lost, say so
+            if stream is sys.stdout and err.errno != errno.EPIPE and code == 0:
+                say_error(f"stdout: {os_error_text(err)} (the output is lost)")
+                code = EXIT_INPUT
+        except ValueError:  # a closed stream: nothing left to say
             pass
     logging.shutdown()
     os._exit(code)

@@ -26,8 +26,23 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from scenarios.campaign_folder import (
+    check_manifest_header,
+    check_manifest_record,
+    check_metrics,
+)
 from scenarios.errors import CampaignError, ResultFormatError
 from scenarios.runspec import RunSpec, run_dir
+from scenarios.safe_io import (
+    MAX_JSON_BYTES,
+    MAX_MANIFEST_BYTES,
+    MAX_NPZ_BYTES,
+    UnsafeFolderError,
+    check_output_paths,
+    check_regular,
+    inside,
+    read_json_bounded,
+)
 
 __all__ = ["LOCK_FILE", "MANIFEST", "QUARANTINE_DIR", "Inspection", "Manifest",
            "campaign_lock", "check_run_files", "discover_specs", "inspect_runs", "load_result",
@@ -48,25 +63,30 @@ REQUIRED_KEYS = {"scenario": str, "controller": str, "seed": int, "scenario_dige
 """Fields every ``metrics.json`` of a keyed run has, with their types."""
 
 
-def read_json(path: Path) -> Any:
+def read_json(path: Path, root: Path | None = None) -> Any:
     """Read a JSON file, raising :class:`ResultFormatError` that names it.
+
+    Only a regular file of at most :data:`scenarios.safe_io.MAX_JSON_BYTES` is read, without
+    blocking (:func:`scenarios.safe_io.read_json_bounded`).
 
     Parameters
     ----------
     path : pathlib.Path
+    root : pathlib.Path, optional
+        The campaign folder the file must stay inside.
 
     Returns
     -------
     object
+
+    Raises
+    ------
+    ResultFormatError
+        If the file is missing, unreadable or not JSON.
+    scenarios.safe_io.UnsafeFolderError
+        If it leads outside ``root``, is not a regular file or is too large.
     """
-    try:
-        return json.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ResultFormatError(f"{path}: missing") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ResultFormatError(f"{path}: cannot be read: {err}") from None
-    except (json.JSONDecodeError, RecursionError) as err:
-        raise ResultFormatError(f"{path}: not valid JSON (truncated?): {err}") from None
+    return read_json_bounded(path, MAX_JSON_BYTES, root)
 
 
 def write_json_atomic(path: Path, data: Any) -> None:
@@ -81,16 +101,22 @@ def write_json_atomic(path: Path, data: Any) -> None:
             tmp.unlink()
 
 
-def check_run_files(directory: Path) -> dict[str, Any]:
+def check_run_files(directory: Path, root: Path | None = None) -> dict[str, Any]:
     """Read a run's ``metrics.json`` and check its other files cheaply.
 
     Every ``*.json`` must parse and every ``*.npz`` must have a readable zip directory
-    (a truncated file has none). ``metrics.json`` must hold :data:`REQUIRED_KEYS`.
+    (a truncated file has none) whose members add up to at most
+    :data:`scenarios.safe_io.MAX_NPZ_BYTES`. ``metrics.json`` must hold
+    :data:`REQUIRED_KEYS` and range-checked values
+    (:func:`scenarios.campaign_folder.check_metrics`).
 
     Parameters
     ----------
     directory : pathlib.Path
         The run folder.
+    root : pathlib.Path, optional
+        The campaign folder: the run folder and its files must stay inside it and be
+        regular files of bounded size (else :class:`~scenarios.safe_io.UnsafeFolderError`).
 
     Returns
     -------
@@ -101,10 +127,14 @@ def check_run_files(directory: Path) -> dict[str, Any]:
     ------
     ResultFormatError
         Naming the first bad file and what is wrong with it.
+    scenarios.safe_io.UnsafeFolderError
+        If a file leads outside ``root``, is not a regular file or is too large.
     """
     directory = Path(directory)
+    if root is not None:
+        inside(root, directory)
     path = directory / "metrics.json"
-    metrics = read_json(path)
+    metrics = read_json(path, root)
     if not isinstance(metrics, dict):
         raise ResultFormatError(f"{path}: not a JSON object")
     for key, kind in REQUIRED_KEYS.items():
@@ -113,15 +143,20 @@ def check_run_files(directory: Path) -> dict[str, Any]:
             what = "missing" if key not in metrics else f"not a {kind.__name__}"
             raise ResultFormatError(f"{path}: field {key!r} {what} (written by an older "
                                     "drmpc, or damaged)")
+    check_metrics(path, metrics)
     for other in sorted(directory.glob("*.json")):
         if other.name != "metrics.json":
-            read_json(other)
+            read_json(other, root)
     for npz in sorted(directory.glob("*.npz")):
+        check_regular(npz, MAX_NPZ_BYTES, root)
         try:
             with zipfile.ZipFile(npz) as z:
-                z.namelist()
+                unpacked = sum(info.file_size for info in z.infolist())
         except (zipfile.BadZipFile, OSError, EOFError, ValueError) as err:
             raise ResultFormatError(f"{npz}: not a readable .npz (truncated?): {err}") from None
+        if unpacked > MAX_NPZ_BYTES:
+            raise UnsafeFolderError(f"{npz}: its arrays unpack to {unpacked} bytes, more "
+                                    f"than the {MAX_NPZ_BYTES} a run can have; it is not read")
     return metrics
 
 
@@ -143,6 +178,8 @@ def load_result(directory: Path):
     from scenarios.result import ClosedLoopResult
 
     try:
+        check_regular(Path(directory) / "result.json", MAX_JSON_BYTES)
+        check_regular(Path(directory) / "result.npz", MAX_NPZ_BYTES)
         return ClosedLoopResult.load(directory)
     except ResultFormatError:
         raise
@@ -170,10 +207,15 @@ def quarantine(out: Path, directory: Path, reason: str) -> Path:
         Where the folder now is.
     """
     out, directory = Path(out), Path(directory)
+    inside(out, directory)   # never move anything from outside the campaign
+    if directory.is_symlink():
+        raise UnsafeFolderError(f"{directory}: a symlink where a run folder belongs; the "
+                                "folder was altered, nothing is moved")
     try:
         rel = directory.relative_to(out)
     except ValueError:
         rel = Path(directory.name)
+    inside(out, out / QUARANTINE_DIR)
     stamp = time.strftime("%Y%m%d-%H%M%S") + "-" + uuid.uuid4().hex[:6]
     dest = out / QUARANTINE_DIR / stamp / rel
     dest.parent.mkdir(parents=True, exist_ok=True)
@@ -249,25 +291,26 @@ def inspect_runs(out: str | Path, specs: Iterable[RunSpec], *, code_version: str
     """
     out = Path(out)
     state = Inspection()
+    bad: list[tuple[Path, str]] = []   # moved only once every run has been checked
     for spec in specs:
-        d = run_dir(out, spec)
-        if not (d / "metrics.json").exists():
+        d = inside(out, run_dir(out, spec))
+        if not (d / "metrics.json").exists() and not (d / "metrics.json").is_symlink():
             if d.is_dir() and any(d.iterdir()):
-                reason = f"{d / 'metrics.json'}: missing (the run folder is incomplete)"
-                _bad(out, d, reason, state, quarantine_bad)
+                bad.append((d, f"{d / 'metrics.json'}: missing (the run folder is "
+                            "incomplete)"))
             state.missing.append(spec)
             continue
         try:
-            metrics = check_run_files(d)
+            metrics = check_run_files(d, out)
         except ResultFormatError as err:
-            _bad(out, d, str(err), state, quarantine_bad)
+            bad.append((d, str(err)))
             state.missing.append(spec)
             continue
         found = (metrics["scenario_digest"], metrics["controller"], metrics["seed"])
-        if found != spec.key:
-            _bad(out, d, f"{d / 'metrics.json'}: holds run {found[1]}/seed {found[2]} of "
-                 f"scenario digest {found[0][:12]}, not this folder's run", state,
-                 quarantine_bad)
+        if found != spec.key or metrics.get("scenario") != spec.scenario_label:
+            bad.append((d, f"{d / 'metrics.json'}: holds run {found[1]}/seed {found[2]} of "
+                        f"scenario {str(metrics.get('scenario'))!r} (digest "
+                        f"{found[0][:12]}), not this folder's run"))
             state.missing.append(spec)
         elif code_version is not None and metrics["code_version"] != code_version:
             state.stale.append((spec, metrics["code_version"]))
@@ -275,6 +318,8 @@ def inspect_runs(out: str | Path, specs: Iterable[RunSpec], *, code_version: str
             state.retry.append(spec)
         else:
             state.done.append((spec, metrics))
+    for d, reason in bad:
+        _bad(out, d, reason, state, quarantine_bad)
     return state
 
 
@@ -299,11 +344,15 @@ class Manifest:
         Code version of the campaign.
     wall_limit : float or None
         Per-run wall-time limit, s.
+    legacy : tuple of pathlib.Path
+        Run folders of an older layout (no run keys) found by :func:`discover_specs`,
+        relative to the campaign folder; they are not in ``specs``.
     """
 
     specs: list[RunSpec]
     code_version: str
     wall_limit: float | None
+    legacy: tuple[Path, ...] = ()
 
 
 def write_manifest(out: Path, specs: Sequence[RunSpec], code_version: str,
@@ -328,25 +377,22 @@ def read_manifest(out: str | Path) -> Manifest | None:
         If the file exists but cannot be used (the message names it).
     """
     path = Path(out) / MANIFEST
-    if not path.exists():
+    if not path.exists() and not path.is_symlink():
         return None
     try:
-        data = read_json(path)
+        data = read_json_bounded(path, MAX_MANIFEST_BYTES, out)
         if not isinstance(data, dict) or data.get("format") != MANIFEST_FORMAT:
             raise ResultFormatError(f"{path}: not a campaign manifest of format "
                                     f"{MANIFEST_FORMAT}")
-        specs = [RunSpec(str(r["scenario"]), str(r["controller"]), int(r["seed"]),
-                         digest=str(r["digest"]), name=str(r["name"]),
-                         beta=None if r.get("beta") is None else float(r["beta"]))
-                 for r in data["runs"]]
-        limit = data.get("wall_limit")
-        return Manifest(specs, str(data["code_version"]),
-                        float(limit) if isinstance(limit, int | float) else None)
     except ResultFormatError as err:
         raise CampaignError(f"{err}; run `drmpc compare` again to rewrite it") from None
-    except (KeyError, TypeError, ValueError) as err:
-        raise CampaignError(f"{path}: damaged campaign manifest ({type(err).__name__}: "
-                            f"{err}); run `drmpc compare` again to rewrite it") from None
+    version, limit = check_manifest_header(path, data)
+    specs = []
+    for i, record in enumerate(data["runs"]):
+        r = check_manifest_record(path, i, record)
+        specs.append(RunSpec(r["scenario"], r["controller"], r["seed"], digest=r["digest"],
+                             name=r["name"], beta=r["beta"]))
+    return Manifest(specs, version, limit)
 
 
 def discover_specs(out: str | Path) -> Manifest:
@@ -361,13 +407,15 @@ def discover_specs(out: str | Path) -> Manifest:
     out = Path(out)
     specs, versions = [], set()
     names: dict[str, set[str]] = {}
-    legacy = 0
+    legacy = []
+    if (out / "runs").exists():
+        inside(out, out / "runs")
     for path in sorted((out / "runs").glob("*/*/seed_*/metrics.json")):
         try:
-            m = check_run_files(path.parent)
+            m = check_run_files(path.parent, out)
         except ResultFormatError as err:
             if "older drmpc" in str(err):
-                legacy += 1
+                legacy.append(path.parent.relative_to(out))
             else:
                 log.warning("skipped unreadable run: %s", err)
             continue
@@ -377,8 +425,9 @@ def discover_specs(out: str | Path) -> Manifest:
                              beta=float(beta) if isinstance(beta, int | float) else None))
         versions.add(m["code_version"])
         names.setdefault(m["scenario"], set()).add(m["scenario_digest"])
-    if legacy:
-        log.warning("skipped %d run(s) written by an older drmpc without run keys", legacy)
+    if legacy and specs:
+        log.warning("skipped %d run(s) written by an older drmpc without run keys (first: "
+                    "%s)", len(legacy), legacy[0])
     if len(versions) > 1:
         raise CampaignError(f"{out}: no {MANIFEST}, and its runs come from "
                             f"{len(versions)} code versions; re-run `drmpc compare` to "
@@ -388,7 +437,7 @@ def discover_specs(out: str | Path) -> Manifest:
         raise CampaignError(f"{out}: no {MANIFEST}, and it holds runs of different "
                             f"scenarios named {', '.join(twice)}; re-run `drmpc compare` "
                             "to choose")
-    return Manifest(specs, versions.pop() if versions else "", None)
+    return Manifest(specs, versions.pop() if versions else "", None, tuple(legacy))
 
 
 # --------------------------------------------------------------------------- tables
@@ -430,6 +479,7 @@ def campaign_lock(out: Path) -> Iterator[None]:
     import fcntl
 
     path = Path(out) / LOCK_FILE
+    check_output_paths(out, [LOCK_FILE])   # not a symlink to a file elsewhere, not a pipe
     with open(path, "a+") as fh:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -70,9 +70,10 @@ def check_output_dir(path: Path, option: str = "--out") -> None:
         raise CampaignError(f"{option}: empty path")
     path = Path(path)
     for part in path.parts:
-        if len(part.encode()) > 255:
+        if len(os.fsencode(part)) > 255:
             raise CampaignError(f"{option} {text[:60]}...: a path component is longer "
                                 "than 255 bytes")
+    _check_links(path, option)
     if path.exists() and not path.is_dir():
         raise CampaignError(f"{option} {path}: is a file, not a folder")
     existing = path
@@ -89,6 +90,24 @@ def check_output_dir(path: Path, option: str = "--out") -> None:
         where = "" if existing == path else f" (its nearest existing parent {existing})"
         raise CampaignError(f"{option} {path}: cannot write there{where}: "
                             f"{err.strerror or err}") from None
+
+
+def _check_links(path: Path, option: str) -> None:
+    """Refuse a path (or a parent of it) that is a symlink loop or a dangling symlink."""
+    import errno
+
+    for candidate in [path, *path.parents]:
+        if not candidate.is_symlink():
+            continue
+        try:
+            os.stat(candidate)
+        except OSError as err:
+            what = ("is a symlink loop" if err.errno == errno.ELOOP else
+                    f"is a symlink to {os.readlink(candidate)}, which does not exist"
+                    if err.errno == errno.ENOENT else f"cannot be followed ({err.strerror})")
+            where = "" if candidate == path else f" (its parent {candidate})"
+            raise CampaignError(f"{option} {path}{where}: {what}; give a folder or a new "
+                                "path") from None
 
 
 def parse_scheduler(address: str) -> tuple[str, str, int]:
