@@ -783,7 +783,8 @@ class Scenario(_Model):
     @model_validator(mode="after")
     def _planner_fits(self) -> Scenario:
         period = self.timing.mpc_period
-        if self.planner.stall_window < period:
+        planned = self.goal.path is None and self.planner.enabled   # else no planner runs
+        if planned and self.planner.stall_window < period:
             # the history holds one position per period: a shorter window held one, and the
             # replanning checks (blocked, strayed, stalled) never ran
             raise FieldError("planner.stall_window", f"must be at least one MPC period "

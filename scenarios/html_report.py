@@ -72,6 +72,7 @@ DRILLDOWN_DPI = 55
 
 RUN_COLUMNS = (
     ("controller", "controller", "{}", 1.0),
+    ("scenario", "scenario", "{}", 1.0),
     ("seed", "seed", "{:d}", 1.0),
     ("collision", "collision", "{}", 1.0),
     ("min_clearance", "min clearance (cm)", "{:.1f}", 100.0),
@@ -359,6 +360,9 @@ def comparison_columns(table: pd.DataFrame) -> list[tuple[str, str, str, str | N
     for key, head, fmt in COMPARISON_COLUMNS:
         if key.endswith("_ci") or key not in table.columns:
             continue
+        if key != "controller" and "scenario" in table.columns and not any(
+                c[0] == "scenario" for c in out):   # second: which scenario the row is
+            out.append(("scenario", "scenario", "{}", None))
         base = key.removesuffix("_rate") if key.endswith("_rate") else None
         if base is not None and not {f"{base}_ci_low", f"{base}_ci_high"} <= set(table.columns):
             base = None
@@ -382,11 +386,47 @@ def _comparison_rows(table: pd.DataFrame, columns) -> list[list[dict[str, str]]]
     return rows
 
 
-def _generic_table(frame: pd.DataFrame) -> dict[str, Any]:
-    """Return a slot's DataFrame as headers and cells (4 significant digits)."""
+def _generic_table(frame: pd.DataFrame, scenario: str | None = None) -> dict[str, Any]:
+    """Return a slot's DataFrame as headers and cells (4 significant digits).
+
+    A named index (e.g. ``controller``) becomes the first column, and a ``scenario`` column
+    is put next if the frame has none: every table of the page says which scenario and
+    controller a row is.
+    """
+    if any(name is not None for name in frame.index.names):
+        frame = frame.reset_index()
+    if scenario is not None and "scenario" not in frame.columns:
+        frame = frame.copy()
+        frame.insert(1 if "controller" in frame.columns[:1] else 0, "scenario", scenario)
     heads = [str(c) for c in frame.columns]
     rows = [[_cell(v, "{:.4g}") for v in r] for r in frame.itertuples(index=False)]
     return {"heads": heads, "rows": rows}
+
+
+def run_argument(out: Path, label: str) -> str:
+    """Return the SCENARIO argument of ``drmpc run`` that reruns scenario ``label``.
+
+    A library scenario is named; a scenario given to ``drmpc compare`` as a file is that
+    file's path, as given (shell-quoted), read from the folder's ``campaign.json``; without
+    a manifest, the label.
+    """
+    import shlex
+
+    from scenarios.errors import ScenarioPackageError
+    from scenarios.integrity import read_manifest
+    from scenarios.library import list_scenarios
+
+    try:
+        manifest = read_manifest(out)
+    except ScenarioPackageError:
+        manifest = None
+    for spec in manifest.specs if manifest is not None else ():
+        if spec.scenario_label == label:
+            source = spec.scenario
+            if source in {e.name for e in list_scenarios()}:
+                return source
+            return shlex.quote(source)
+    return shlex.quote(label)
 
 
 def run_id(scenario: str, controller: str, seed: int) -> str:
@@ -668,9 +708,10 @@ def _scenario_context(out: Path, label: str, rows: list[dict[str, Any]], table: 
     view = CampaignView(out, label, rows, table, beta, figure_dir)
     slots = [s for s in (slot(view) for slot in SLOTS) if s is not None]
     slot_blocks = [{"title": s.title, "text": list(s.text), "figures": list(s.figures),
-                    "table": None if s.table is None else _generic_table(s.table)}
+                    "table": None if s.table is None else _generic_table(s.table, label)}
                    for s in slots]
     present = [c for c in RUN_COLUMNS if any(c[0] in r for r in rows)]
+    scenario_arg = run_argument(out, label)
     order = {name: i for i, name in enumerate(table["controller"])}
     runs = []
     for r in sorted(rows, key=lambda r: (order.get(r["controller"], len(order)),
@@ -681,7 +722,7 @@ def _scenario_context(out: Path, label: str, rows: list[dict[str, Any]], table: 
             "cells": [_cell(r.get(k), fmt, scale) for k, _h, fmt, scale in present],
             "figures": drilled.figures(key),
             "metrics": _run_metrics(r),
-            "command": f"drmpc run {label} -c {r['controller']} -s {int(r['seed'])} "
+            "command": f"drmpc run {scenario_arg} -c {r['controller']} -s {int(r['seed'])} "
                        f"-o results/{label}_{r['controller']}_{int(r['seed'])}",
         })
     summary = [line.removeprefix("- ") for line in summary_lines(table, beta) if line]

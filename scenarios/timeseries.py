@@ -32,7 +32,9 @@ def to_dataframe(result: ClosedLoopResult) -> pd.DataFrame:
         fallback, max_slack, n_violated, min_clearance`` (seconds, metres, radians, rad/s),
         then one column per ``result.extra`` array of one value per instant; indexed by
         the MPC instant ``j``. ``min_clearance`` is the smallest over the period's plant
-        steps.
+        steps. A value that does not exist (no obstacle or edge to be clear of, no solve)
+        is NaN, written as an empty cell in ``timeseries.csv``: the convention of
+        ``metrics.json``, which writes ``null``; never ``inf``.
     """
     xm = result.x_mpc
     cols: dict[str, Any] = {"t": result.t_mpc, "p_x": xm[:, 0], "p_y": xm[:, 1],
@@ -48,5 +50,7 @@ def to_dataframe(result: ClosedLoopResult) -> pd.DataFrame:
                              if J else np.zeros(0))
     cols.update({k: v for k, v in result.extra.items() if np.ndim(v) == 1})
     df = pd.DataFrame(cols)
+    numeric = df.select_dtypes(include="number").columns
+    df[numeric] = df[numeric].where(np.isfinite(df[numeric]))   # inf: no value, as null
     df.index.name = "j"
     return df

@@ -134,7 +134,9 @@ def test_a_slot_section_is_rendered_in_place(campaign, monkeypatch, tmp_path):
     block = soup.select_one("section.slot")
     assert block.h3.get_text() == "Calibration (test)" and "slot text" in block.get_text()
     assert block.find("img")["alt"] == "slot figure"
-    assert [td.get_text() for td in block.select("tbody tr")[1].find_all("td")] == ["0.1", "0.2"]
+    # issue 21: every table names the scenario of its rows (a slot's table gets the column)
+    assert [td.get_text() for td in block.select("tbody tr")[1].find_all("td")] == [
+        "tiny", "0.1", "0.2"]
     assert len(seen) == 1 and seen[0].scenario == "tiny" and len(seen[0].rows) == 4
     assert not soup.select("table.runs ~ section.run-detail img")   # drill-down cap 0
 
@@ -363,6 +365,9 @@ def test_report_in_headless_chromium(campaign, tmp_path):
             for row in cells:
                 expected = comparison.loc[row[0]]
                 for head, shown in zip(heads[1:], row[1:], strict=True):
+                    if head == "scenario":   # issue 21: the rows name their scenario
+                        assert shown == expected["scenario"]
+                        continue
                     key = key_of[head.removesuffix(" [95% CI]")]
                     assert _close(shown, expected[key]), (row[0], head, shown, expected[key])
                     interval = re.search(r"\[(.*), (.*)\]", shown)
