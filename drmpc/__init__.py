@@ -10,7 +10,13 @@ from drmpc.ambiguity import AmbiguityLike, SimpleAmbiguity
 from drmpc.config import MPCConfig
 from drmpc.controllers import DRMPC, NominalMPC, NonlinearMPC, SampleAverageMPC
 from drmpc.cvar import empirical_cvar
-from drmpc.errors import ConfigurationError, DRMPCError, NotDPPError, ShapeError
+from drmpc.errors import (
+    ConcurrentUseError,
+    ConfigurationError,
+    DRMPCError,
+    NotDPPError,
+    ShapeError,
+)
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.horizon import StageAmbiguity, stage_ambiguity
 from drmpc.model import Linearization, ParametricModel, UnicycleModel
@@ -21,6 +27,7 @@ from drmpc.warm_start import WarmStart, path_warm_start
 
 __all__ = [
     "AmbiguityLike",
+    "ConcurrentUseError",
     "ConfigurationError",
     "DRMPC",
     "DRMPCError",

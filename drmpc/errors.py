@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from robots.errors import ConfigurationError, ShapeError
 
-__all__ = ["ConfigurationError", "DRMPCError", "NotDPPError", "ShapeError"]
+__all__ = ["ConcurrentUseError", "ConfigurationError", "DRMPCError", "NotDPPError",
+           "ShapeError"]
 
 
 class DRMPCError(Exception):
@@ -20,3 +21,11 @@ class DRMPCError(Exception):
 
 class NotDPPError(DRMPCError):
     """The cvxpy problem built by a controller is not DPP, so it cannot be re-solved fast."""
+
+
+class ConcurrentUseError(DRMPCError):
+    """A controller was entered by a second thread while one was inside it.
+
+    A controller is not shared between threads: build one per thread (see
+    :mod:`drmpc.concurrency`).
+    """

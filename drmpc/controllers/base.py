@@ -31,6 +31,7 @@ import numpy as np
 
 from drmpc.ambiguity import AmbiguityLike
 from drmpc.backend import Backend, RawSolve, StepData, Tightening
+from drmpc.concurrency import exclusive
 from drmpc.config import MPCConfig
 from drmpc.cost import MPCCost
 from drmpc.errors import ConfigurationError
@@ -85,6 +86,13 @@ class BaseMPC:
         Static circular obstacles, on the model's position components.
     edges : sequence of HalfSpace
         Road edges ``normal . p <= offset``.
+
+    Notes
+    -----
+    Not shared between threads: a controller carries its closed loop's plan from one
+    ``solve`` to the next, and a second thread entering ``solve`` or ``reset`` while one is
+    inside raises :class:`~drmpc.errors.ConcurrentUseError` (:mod:`drmpc.concurrency`).
+    Build one controller per thread or process.
     """
 
     def __init__(
@@ -134,9 +142,10 @@ class BaseMPC:
     # ------------------------------------------------------------------ public
     def reset(self) -> None:
         """Forget the previous plan (the next call linearizes around ``d_prev`` held)."""
-        self._prev_plan_d = None
-        self._n_shifts = 0
-        self._backend.reset()
+        with exclusive(self, "reset"):
+            self._prev_plan_d = None
+            self._n_shifts = 0
+            self._backend.reset()
 
     def constraint_geometry(self, positions: np.ndarray, guide: Any = None
                             ) -> tuple[np.ndarray, np.ndarray]:
@@ -224,17 +233,18 @@ class BaseMPC:
         ConfigurationError
             If ``reference`` is missing or the ambiguity radius is not a number >= 0.
         """
-        t_start, c_start = time.perf_counter(), time.thread_time()
-        step = self._prepare(x0, alpha, ambiguity, reference, d_prev, warm_start)
-        if guide is not None:
-            step = replace(step, guide=self._checked_guide(guide))
-        data, reason = self._step_data(step)
-        raw = RawSolve.not_called(reason) if reason else self._solve_backend(data)
-        solves = 1
-        if raw.ok and self.cfg.scp_iterations > 1:
-            raw, data, solves = self._iterate(step, raw, data)
-        solution = self._finish(raw, data, t_start, c_start)
-        return solution if solves == 1 else replace(solution, scp_solves=solves)
+        with exclusive(self, "solve"):   # one thread at a time (drmpc.concurrency)
+            t_start, c_start = time.perf_counter(), time.thread_time()
+            step = self._prepare(x0, alpha, ambiguity, reference, d_prev, warm_start)
+            if guide is not None:
+                step = replace(step, guide=self._checked_guide(guide))
+            data, reason = self._step_data(step)
+            raw = RawSolve.not_called(reason) if reason else self._solve_backend(data)
+            solves = 1
+            if raw.ok and self.cfg.scp_iterations > 1:
+                raw, data, solves = self._iterate(step, raw, data)
+            solution = self._finish(raw, data, t_start, c_start)
+            return solution if solves == 1 else replace(solution, scp_solves=solves)
 
     # ------------------------------------------------------------------ the template
     def _prepare(self, x0: object, alpha: object, ambiguity: object, reference: object,
