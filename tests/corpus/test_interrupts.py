@@ -2,6 +2,14 @@
 
 The command must exit with code 130 without a traceback on the terminal and leave no
 process behind; a resumed campaign then completes.
+
+The children get the default SIGINT disposition whatever the test runner inherited: a suite
+started as a background job of a shell (``pytest ... &``, ``nohup``) has SIGINT ignored, and
+a child would inherit that and never see the Ctrl-C (issue 21). Each test also runs beside a
+CPU hog, so that the moments chosen hold on a loaded machine; the moments are measured in
+the child's CPU time or by files it writes, not in wall time alone.
+``benchmarks/interrupt_repeat.py`` runs this file many times, in the foreground and as a
+background job, and prints the counts.
 """
 
 import os
@@ -41,12 +49,43 @@ def group_alive(pgid: int) -> list[int]:
     return alive
 
 
+def _default_sigint() -> None:
+    """In the child, before exec: SIGINT to its default (Python then installs its handler)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.fixture(autouse=True)
+def cpu_hog():
+    """A process that spins on one core for the length of the test (load)."""
+    hog = subprocess.Popen([sys.executable, "-c", "while True: pass"],
+                           start_new_session=True)
+    yield hog
+    hog.kill()
+    hog.wait()
+
+
+def test_children_get_the_default_sigint_even_if_the_runner_ignores_it():
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)   # as in a background job
+    try:
+        code = ("import signal; h = signal.getsignal(signal.SIGINT); "
+                "print(h is signal.default_int_handler)")
+        inherited = subprocess.run([sys.executable, "-c", code], capture_output=True,
+                                   text=True, timeout=60)
+        ours = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              timeout=60, preexec_fn=_default_sigint)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert inherited.stdout.strip() == "False"     # the trap this file avoids
+    assert ours.stdout.strip() == "True"
+
+
 def interrupt(args, cwd, when, timeout=120):
-    """Start ``drmpc args``, wait until ``when()`` is true, send SIGINT to its group."""
+    """Start ``drmpc args``, wait until ``when(p)`` is true, send SIGINT to its group."""
     p = subprocess.Popen([DRMPC, *args], cwd=cwd, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+                         stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=_default_sigint)
     deadline = time.monotonic() + timeout
-    while not when() and p.poll() is None and time.monotonic() < deadline:
+    while not when(p) and p.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
     assert p.poll() is None, "finished before the moment to interrupt it"
     os.killpg(p.pid, signal.SIGINT)
@@ -68,7 +107,7 @@ def test_ctrl_c_while_the_local_cluster_starts(tmp_path, delay):
     out = tmp_path / "out"
     log = out / "workers.log"  # opened just before the cluster starts
 
-    def started():
+    def started(_p):
         if not log.exists():
             return False
         started.t = getattr(started, "t", time.monotonic())
@@ -90,10 +129,12 @@ def test_ctrl_c_during_a_single_run(tmp_path):
     (tmp_path / "long.toml").write_text(
         TINY.replace("duration = 0.2", "duration = 900.0\nstop_at_goal = false"))
     out = tmp_path / "run"
-    start = time.monotonic()
-
-    def running():  # imports and the build take 2-4 s; 900 s of driving takes far longer than 8 s
-        return time.monotonic() - start > 8.0
+    def running(p):  # imports and the build take 2-4 s of CPU; 900 s of driving far more
+        try:
+            cpu = psutil.Process(p.pid).cpu_times()
+        except psutil.NoSuchProcess:
+            return False
+        return cpu.user + cpu.system > 6.0
 
     code, _, err, left = interrupt(["run", "long.toml", "-c", "nominal", "-o", str(out)],
                                    tmp_path, running)
