@@ -785,9 +785,9 @@ def report_command(
         if not manifest.specs:
             raise CampaignError(legacy_message(out, manifest.legacy) if manifest.legacy
                                 else f"{out}: no finished runs under {out / 'runs'}")
-        check_output_dir(out, "OUT")
         check_campaign_outputs(out, {s.scenario_label for s in manifest.specs})
         check_campaign_folder(out)   # the whole folder is checked before anything is written
+        check_output_dir(out, "OUT")
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     try:
