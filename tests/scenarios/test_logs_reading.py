@@ -235,6 +235,6 @@ def test_a_failure_while_writing_leaves_the_output_folder_as_it_was(csv_log, rob
     monkeypatch.setattr(outputs, "write_learning_outputs", broken)
     result = CliRunner().invoke(app, ["learn", str(csv_log), "--robot", str(robot), "--out",
                                       str(out), "--no-figures"])
-    assert result.exit_code == 1 and "disk full" in result.stderr
+    assert result.exit_code == 2 and "disk full" in result.stderr
     assert (out / "alpha.csv").read_text() == "t,alpha_1\n0.5,1.0\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
