@@ -8,9 +8,6 @@ from typing import Literal
 from drmpc.errors import ConfigurationError
 from robots.validation import integer, real
 
-RISK_RULES = ("split", "subgaussian", "gelbrich", "noise-quantile", "paper", "exact-w1")
-"""Names of the risk constructions (:mod:`drmpc.risk`), the values of ``MPCConfig.risk``."""
-
 STAGE_MARGINS = ("period", "propagated")
 """Values of ``MPCConfig.stage_margins``."""
 
@@ -63,8 +60,8 @@ class MPCConfig:
     cruise_speed : float
         Speed (m/s) of the straight-line reference built when ``solve`` is given a goal.
     risk : str
-        The risk construction of :class:`~drmpc.DRMPC` (:mod:`drmpc.risk`, one of
-        :data:`RISK_RULES`): ``"split"`` (default: model error in a type-infinity ball plus
+        The risk construction of :class:`~drmpc.DRMPC`, a name of
+        :data:`drmpc.risk.RULES`: ``"split"`` (default: model error in a type-infinity ball plus
         the Gaussian quantile of the period noise), ``"subgaussian"`` (the same with the
         sub-Gaussian tail), ``"gelbrich"`` (mean-covariance ambiguity), ``"noise-quantile"``
         (no model error: the oracle's rule), ``"paper"`` (type-1 Wasserstein ball of radius
@@ -127,8 +124,7 @@ class MPCConfig:
     slack_penalty: float = 1e4
     physical_penalty: float | None = None
     cruise_speed: float = 1.0
-    risk: Literal["split", "subgaussian", "gelbrich", "noise-quantile", "paper",
-                  "exact-w1"] = "split"
+    risk: str = "split"
     risk_share: float = 0.5
     stage_margins: Literal["period", "propagated"] = "propagated"
     radius_growth: Literal["sqrt", "linear", "constant"] = "constant"
@@ -163,9 +159,11 @@ class MPCConfig:
             raise ConfigurationError(
                 f"physical_penalty must exceed slack_penalty (the margin gives way before the "
                 f"physical constraint), got {self.physical_penalty} <= {self.slack_penalty}")
-        if self.risk not in RISK_RULES:
+        from drmpc.risk import RULES  # local: the rules' modules import this one
+
+        if not isinstance(self.risk, str) or self.risk not in RULES:
             raise ConfigurationError(
-                f"risk must be one of {', '.join(RISK_RULES)}, got {self.risk!r}")
+                f"risk must be one of {', '.join(RULES)}, got {self.risk!r}")
         real(self.risk_share, "risk_share", low=0.0, low_open=True, high=1.0)
         if self.risk_share == 1.0:
             raise ConfigurationError("risk_share must lie in (0, 1), got 1.0")

@@ -127,6 +127,8 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from drmpc.config import STAGE_MARGINS
+from drmpc.risk import RULES
 from scenarios.errors import ScenarioError, printable
 from scenarios.schema_types import (
     MAX_CHECK_EVERY,
@@ -678,6 +680,12 @@ class ControllerWeights(_Model):
         return self
 
 
+RiskName = Literal[tuple(RULES)]
+"""``[controller] risk``: a name of ``drmpc.risk.RULES`` (the one list of them)."""
+StageMarginsName = Literal[STAGE_MARGINS]
+"""``[controller] stage_margins``: one of ``drmpc.config.STAGE_MARGINS``."""
+
+
 class ControllerSettings(_Model):
     """Settings shared by every MPC controller of a scenario (mapped onto ``MPCConfig``)."""
 
@@ -692,13 +700,12 @@ class ControllerSettings(_Model):
     """Speed (m/s) of the reference towards the goal or along ``goal.path``."""
     dv_max: Real | None = Field(default=None, gt=0.0, le=MAX_RATE)
     """Largest change of a wheel speed from one period to the next (rad/s)."""
-    risk: Literal["split", "subgaussian", "gelbrich", "noise-quantile", "paper",
-                  "exact-w1"] | None = None
+    risk: RiskName | None = None
     """Risk construction of the DR-MPC (``drmpc.MPCConfig.risk``; omitted: ``"split"``)."""
     risk_share: Real | None = Field(default=None, gt=0.0, lt=1.0)
     """Share of beta given to the model-error set, the rest to the noise
     (``drmpc.MPCConfig.risk_share``; omitted: 0.5)."""
-    stage_margins: Literal["period", "propagated"] | None = None
+    stage_margins: StageMarginsName | None = None
     """Margins of stages 2..N of the calibrated constructions
     (``drmpc.MPCConfig.stage_margins``; omitted: ``"propagated"``)."""
     radius_growth: Literal["constant", "sqrt", "linear"] | None = None

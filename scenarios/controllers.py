@@ -16,10 +16,12 @@ drmpc             ``drmpc.DRMPC``            LearnedSetFeed   learned; the learn
                                                               (residuals, eps_hat, sigma,
                                                               parameter ellipsoid), the
                                                               scenario's risk construction
-drmpc-<risk>      ``drmpc.DRMPC``            LearnedSetFeed   the same with the risk
-                                                              construction paper,
-                                                              exact-w1, split, subgaussian
-                                                              or gelbrich
+drmpc-paper       ``drmpc.DRMPC``            LearnedSetFeed   the same with risk "paper"
+drmpc-exact-w1    ``drmpc.DRMPC``            LearnedSetFeed   the same with risk "exact-w1"
+drmpc-split       ``drmpc.DRMPC``            LearnedSetFeed   the same with risk "split"
+drmpc-subgaussian ``drmpc.DRMPC``            LearnedSetFeed   the same with risk
+                                                              "subgaussian"
+drmpc-gelbrich    ``drmpc.DRMPC``            LearnedSetFeed   the same with risk "gelbrich"
 oracle            ``drmpc.DRMPC``            OracleFeed       alpha* of the zone; atoms of
                                                               the true noise, the Lemma's
                                                               radius, the noise's std

@@ -16,8 +16,8 @@ from drmpc.errors import ConfigurationError
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.horizon import StageAmbiguity
 from drmpc.model import Linearization, ParametricModel
-from drmpc.risk import RiskContext, RiskInputs, get_rule, read_risk_inputs
-from drmpc.risk.paper import PaperRule, paper_stage_ambiguity
+from drmpc.risk import RiskContext, RiskInputs, RiskRule, get_rule, read_risk_inputs
+from drmpc.risk.paper import PaperRule
 
 __all__ = ["DRMPC", "SampleAverageMPC"]
 
@@ -71,7 +71,7 @@ class DRMPC(ConvexMPC):
                                      "MPCConfig(risk='paper')")
         super().__init__(model, cfg, obstacles, edges)
         self.reformulation = reformulation
-        self.rule = get_rule(cfg.risk)
+        self.rule: RiskRule = get_rule(cfg.risk)
         self._conic: dict = {}
 
     def _read_ambiguity(self, ambiguity: object) -> RiskInputs:
@@ -97,11 +97,8 @@ class DRMPC(ConvexMPC):
         """
         inputs = self._read_ambiguity(ambiguity)
         ctx = self._context(lin, np.zeros((lin.A.shape[0], 0, 2)), inputs)
-        return paper_stage_ambiguity(ctx, self._paper_radius(inputs.eps_hat))
-
-    def _paper_radius(self, eps_hat: float) -> float:
-        """One-step radius used by the paper's construction (m)."""
-        return eps_hat
+        rule = self.rule if isinstance(self.rule, PaperRule) else PaperRule()
+        return rule.stage_ambiguity(ctx)
 
     def _tightening(self, lin: Linearization, normals: np.ndarray,
                     ambiguity: RiskInputs) -> Tightening:
@@ -125,8 +122,8 @@ class SampleAverageMPC(DRMPC):
     """Empirical-CVaR MPC over the atoms: the paper's construction with radius zero.
 
     Parameters are those of :class:`DRMPC`; ``cfg.risk`` is ignored (the construction is the
-    empirical CVaR of the stage error atoms) and so is the ambiguity set's radius (but it is
-    validated).
+    empirical CVaR of the stage error atoms, the rule ``PaperRule(radius=0)``) and so is the
+    ambiguity set's radius (but it is validated).
     """
 
     def __init__(self, model: ParametricModel, cfg: MPCConfig,
@@ -137,16 +134,7 @@ class SampleAverageMPC(DRMPC):
 
             cfg = replace(cfg, risk="paper")
         super().__init__(model, cfg, obstacles, edges, reformulation)
-        self.rule = PaperRule()
-
-    def _paper_radius(self, eps_hat: float) -> float:
-        return 0.0
-
-    def _tightening(self, lin: Linearization, normals: np.ndarray,
-                    ambiguity: RiskInputs) -> Tightening:
-        if _faulty(ambiguity):
-            return Tightening(tau=np.full(normals.shape[:2], np.nan))
-        return self.rule.tightening(self._context(lin, normals, ambiguity), eps_hat=0.0)
+        self.rule = PaperRule(name="sample-average", radius=0.0)
 
 
 def _faulty(inputs: RiskInputs) -> bool:

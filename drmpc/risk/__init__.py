@@ -28,7 +28,15 @@ beta`` and ``delta = share beta`` the union-bound split. ``docs/formulation.md``
 has the proofs and what each one assumes.
 """
 
-from drmpc.risk.base import RULES, RiskContext, RiskInputs, RiskRule, get_rule, read_risk_inputs
+from collections.abc import Mapping
+from types import MappingProxyType
+
+from drmpc.errors import ConfigurationError
+from drmpc.risk.base import RiskContext, RiskInputs, RiskRule, read_risk_inputs
+from drmpc.risk.exact_w1 import ExactW1Rule
+from drmpc.risk.gelbrich import GelbrichRule
+from drmpc.risk.paper import PaperRule
+from drmpc.risk.split import SplitRule
 from drmpc.risk.wasserstein_cvar import (
     closed_form_tightening,
     conic_worst_case_cvar,
@@ -36,6 +44,37 @@ from drmpc.risk.wasserstein_cvar import (
     worst_case_cvar,
 )
 
-__all__ = ["RULES", "RiskContext", "RiskInputs", "RiskRule", "closed_form_tightening",
-           "conic_worst_case_cvar", "conic_worst_case_cvar_constraint", "get_rule",
-           "read_risk_inputs", "worst_case_cvar"]
+RULES: Mapping[str, RiskRule] = MappingProxyType({rule.name: rule for rule in (
+    SplitRule("split", tail="gaussian"),
+    SplitRule("subgaussian", tail="subgaussian"),
+    GelbrichRule(),
+    SplitRule("noise-quantile", tail="gaussian", model_error=False),
+    PaperRule(),
+    ExactW1Rule(),
+)})
+"""Every construction by name, built once when the package is imported (read-only).
+
+The one list of the names: ``MPCConfig.risk`` is checked against it and the scenario
+schema's ``[controller] risk`` takes its choices from it; the table above is tested equal to
+it (``tests/test_registries.py``). A new construction is one line here."""
+
+
+def get_rule(name: str) -> RiskRule:
+    """Return the construction called ``name``.
+
+    Raises
+    ------
+    ConfigurationError
+        If there is none.
+    """
+    try:
+        return RULES[name]
+    except KeyError:
+        raise ConfigurationError(f"unknown risk construction {name!r}; choose from "
+                                 f"{', '.join(RULES)}") from None
+
+
+__all__ = ["RULES", "ExactW1Rule", "GelbrichRule", "PaperRule", "RiskContext", "RiskInputs",
+           "RiskRule", "SplitRule", "closed_form_tightening", "conic_worst_case_cvar",
+           "conic_worst_case_cvar_constraint", "get_rule", "read_risk_inputs",
+           "worst_case_cvar"]

@@ -1,4 +1,4 @@
-"""What every risk construction reads and returns, and the registry of constructions by name.
+"""What every risk construction reads and returns (the registry is :data:`drmpc.risk.RULES`).
 
 A construction (:class:`RiskRule`) turns the data of one MPC call (:class:`RiskContext`: the
 linearization along the nominal plan, the constraint normals, the ambiguity set's contents
@@ -12,16 +12,18 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from drmpc.backend import Tightening
-from drmpc.config import MPCConfig
 from drmpc.errors import ConfigurationError
 from drmpc.model import Linearization
 
-__all__ = ["RULES", "RiskContext", "RiskInputs", "RiskRule", "get_rule", "read_risk_inputs"]
+if TYPE_CHECKING:   # MPCConfig validates its risk name against drmpc.risk.RULES
+    from drmpc.config import MPCConfig
+
+__all__ = ["RiskContext", "RiskInputs", "RiskRule", "read_risk_inputs"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,38 +168,3 @@ class RiskRule(Protocol):
     def tightening(self, ctx: RiskContext) -> Tightening:
         """Return the margins ``tau`` ``(N, K)`` (m) and what they were made of."""
         ...
-
-
-def _registry() -> dict[str, RiskRule]:
-    from drmpc.risk.exact_w1 import ExactW1Rule
-    from drmpc.risk.gelbrich import GelbrichRule
-    from drmpc.risk.paper import PaperRule
-    from drmpc.risk.split import SplitRule
-
-    rules: list[RiskRule] = [
-        SplitRule("split", tail="gaussian"), SplitRule("subgaussian", tail="subgaussian"),
-        SplitRule("noise-quantile", tail="gaussian", model_error=False), GelbrichRule(),
-        PaperRule(), ExactW1Rule()]
-    return {r.name: r for r in rules}
-
-
-RULES: dict[str, RiskRule] = {}
-"""Every construction by name (filled on first use: ``split``, ``subgaussian``,
-``noise-quantile``, ``gelbrich``, ``paper``, ``exact-w1``)."""
-
-
-def get_rule(name: str) -> RiskRule:
-    """Return the construction called ``name``.
-
-    Raises
-    ------
-    ConfigurationError
-        If there is none.
-    """
-    if not RULES:
-        RULES.update(_registry())
-    try:
-        return RULES[name]
-    except KeyError:
-        raise ConfigurationError(f"unknown risk construction {name!r}; choose from "
-                                 f"{', '.join(RULES)}") from None

@@ -5,8 +5,9 @@ The stage error atoms and radii come from the learner's one-step residuals and r
 ``eps_1 = m eps_hat``); the margin is the worst-case CVaR over the ball,
 ``tau_jk = CVaR_beta(a_jk^T e_j) + eps_j ||a_jk|| / beta``
 (:func:`drmpc.risk.wasserstein_cvar.closed_form_tightening`). Kept selectable by name
-(``MPCConfig(risk="paper")``); ``docs/formulation.md`` section 4 explains why its ``1/beta``
-multiplier of the radius cannot be calibrated.
+(``MPCConfig(risk="paper")``); with ``radius=0`` it is the sample average's rule
+(:class:`~drmpc.SampleAverageMPC`: the empirical CVaR of the atoms). ``docs/formulation.md``
+section 4 explains why its ``1/beta`` multiplier of the radius cannot be calibrated.
 """
 
 from __future__ import annotations
@@ -49,15 +50,23 @@ class PaperRule:
     Attributes
     ----------
     name : str
-        ``"paper"``.
+        ``"paper"`` (registered); ``"sample-average"`` for the sample average's instance.
+    radius : float or None
+        The one-step radius ``eps_hat`` (m) to use instead of the set's; ``None``: the set's
+        (the paper's rule); ``0``: the sample average (empirical CVaR of the atoms).
     """
 
     name: str = "paper"
+    radius: float | None = None
     uses_atoms: bool = True
 
-    def tightening(self, ctx: RiskContext, eps_hat: float | None = None) -> Tightening:
+    def stage_ambiguity(self, ctx: RiskContext) -> StageAmbiguity:
+        """Return the stage error atoms and radii this rule tightens with."""
+        return paper_stage_ambiguity(ctx, self.radius)
+
+    def tightening(self, ctx: RiskContext) -> Tightening:
         """Return the closed-form worst-case CVaR margins and the stage ambiguity."""
-        sa = paper_stage_ambiguity(ctx, eps_hat)
+        sa = self.stage_ambiguity(ctx)
         tau = closed_form_tightening(ctx.normals, sa.atoms, sa.eps, ctx.beta,
                                      ctx.position_components)
         return Tightening(tau=tau, stage_ambiguity=sa)

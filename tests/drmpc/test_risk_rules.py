@@ -223,8 +223,11 @@ def test_split_margin_by_hand_at_rest(unicycle):
 
 
 def test_every_construction_is_registered_and_selectable(unicycle):
-    assert set(RULES or {}) <= set(("split", "subgaussian", "gelbrich", "noise-quantile",
-                                    "paper", "exact-w1"))
+    assert list(RULES) == ["split", "subgaussian", "gelbrich", "noise-quantile", "paper",
+                           "exact-w1"]
+    assert all(rule.name == name for name, rule in RULES.items())
+    with pytest.raises(TypeError):
+        RULES["mine"] = RULES["split"]      # read-only: built once, at import
     amb = SimpleAmbiguity(5e-4 * np.random.default_rng(2).standard_normal((300, 3)), 1e-4,
                           sigma=SIGMA)
     taus = {}
@@ -241,8 +244,10 @@ def test_every_construction_is_registered_and_selectable(unicycle):
     assert taus["exact-w1"] == pytest.approx(taus["paper"], rel=1e-9)  # eps / beta >> spread
     with pytest.raises(ConfigurationError):
         get_rule("nope")
-    with pytest.raises(ConfigurationError):
+    with pytest.raises(ConfigurationError, match="risk must be one of split, subgaussian"):
         MPCConfig(risk="nope")
+    with pytest.raises(ConfigurationError, match="risk must be one of"):
+        MPCConfig(risk=["split"])
     with pytest.raises(ConfigurationError):
         MPCConfig(risk_share=1.0)
     with pytest.raises(ConfigurationError):
@@ -252,3 +257,31 @@ def test_every_construction_is_registered_and_selectable(unicycle):
 def test_empirical_cvar_reference_still_agrees():  # the paper's construction is unchanged
     losses = np.arange(1.0, 11.0)
     assert float(empirical_cvar(losses, 0.25)) == pytest.approx(9.2)
+
+
+def test_a_new_rule_is_one_registry_line(unicycle, monkeypatch):
+    """The recipe of docs/architecture.md: a RiskRule plus its line in RULES is selectable by
+    MPCConfig.risk and runs in DRMPC with no other change (here a constant 5 cm margin)."""
+    from dataclasses import dataclass
+    from types import MappingProxyType
+
+    import drmpc.risk
+    from drmpc.backend import Tightening
+
+    @dataclass(frozen=True)
+    class ConstantRule:
+        name: str = "constant"
+        uses_atoms: bool = False
+
+        def tightening(self, ctx):
+            return Tightening(tau=np.full(ctx.normals.shape[:2], 0.05))
+
+    with pytest.raises(ConfigurationError):
+        MPCConfig(risk="constant")
+    monkeypatch.setattr(drmpc.risk, "RULES",
+                        MappingProxyType({**drmpc.risk.RULES, "constant": ConstantRule()}))
+    ctrl = DRMPC(unicycle, MPCConfig(horizon=5, risk="constant"), [], [HalfSpace((0, 1), 1.0)])
+    sol = ctrl.solve(np.zeros(3), np.array([1.0, 0, 0]), None, np.array([2.0, 0.0]),
+                     np.array([6.0, 6.0]))
+    assert sol.solved
+    assert np.allclose(sol.tightening, 0.05)
