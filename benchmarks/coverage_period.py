@@ -224,7 +224,7 @@ def main() -> None:
             continue
         d = D[t]
         amb = L.ambiguity_set(d, t=t)
-        conf.append(amb.confidence)
+        conf.append(amb.claimed_confidence)
         amb_data = dataclasses.replace(amb, radius=data_driven_radius(amb, cfg.beta, cfg.sigma))
         lin = model.linearize(X[t], np.tile(d, (N, 1)), amb.alpha)
         xbar1 = lin.x_nom[1]

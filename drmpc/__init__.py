@@ -6,7 +6,7 @@
 :class:`ParametricModel` (:class:`UnicycleModel` for the paper's robot).
 """
 
-from drmpc.ambiguity import AmbiguityLike, SimpleAmbiguity
+from drmpc.ambiguity import AmbiguityLike, CalibratedAmbiguity, ParameterSet, SimpleAmbiguity
 from drmpc.config import MPCConfig
 from drmpc.controllers import DRMPC, NominalMPC, NonlinearMPC, SampleAverageMPC
 from drmpc.cvar import empirical_cvar
@@ -14,13 +14,14 @@ from drmpc.errors import ConfigurationError, DRMPCError, NotDPPError, ShapeError
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.horizon import StageAmbiguity, stage_ambiguity
 from drmpc.model import Linearization, ParametricModel, UnicycleModel
-from drmpc.reference import Goal, Reference
+from drmpc.reference import Goal
 from drmpc.risk import closed_form_tightening, worst_case_cvar
 from drmpc.solution import MPCSolution
 from drmpc.warm_start import WarmStart, path_warm_start
 
 __all__ = [
     "AmbiguityLike",
+    "CalibratedAmbiguity",
     "ConfigurationError",
     "DRMPC",
     "DRMPCError",
@@ -33,8 +34,8 @@ __all__ = [
     "NonlinearMPC",
     "NotDPPError",
     "Obstacle",
+    "ParameterSet",
     "ParametricModel",
-    "Reference",
     "SampleAverageMPC",
     "ShapeError",
     "SimpleAmbiguity",

@@ -2,11 +2,12 @@
 
 An ambiguity set is anything with ``residuals`` (T, n) and ``radius`` (the
 :class:`AmbiguityLike` protocol): ``learning.AmbiguitySet`` satisfies it, and so does
-:class:`SimpleAmbiguity` for residuals from elsewhere. Two optional attributes feed the
-calibrated risk constructions of :mod:`drmpc.risk`: ``sigma`` (the sub-Gaussian parameter of
-the one-step noise) and ``parameter_confidence`` (a confidence set of the true weights with
-a ``support(g)`` method); both ``learning.AmbiguitySet`` (default mode) and
-:class:`SimpleAmbiguity` can carry them. The residuals are the one-step errors
+:class:`SimpleAmbiguity` for residuals from elsewhere. A set that also has ``sigma`` (the
+sub-Gaussian parameter of the one-step noise, ``None`` when unknown) and
+``parameter_confidence`` (a :class:`ParameterSet`: a confidence set of the true weights with
+``support(g)`` and ``with_delta(delta)``, or ``None``) is a :class:`CalibratedAmbiguity`, what
+the calibrated risk constructions of :mod:`drmpc.risk` read; ``learning.AmbiguitySet`` and
+:class:`SimpleAmbiguity` are both. The residuals are the one-step errors
 ``rho_k = x_{k+1} - sum_i alpha_i f^(i)_k`` of the learned model (state units, oldest first);
 the ball of radius ``eps_hat`` around their empirical law is the learner's statement about
 the next one-step error. :mod:`drmpc.horizon` carries both over the horizon.
@@ -16,13 +17,14 @@ from __future__ import annotations
 
 import numbers
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import Protocol, TypeGuard, runtime_checkable
 
 import numpy as np
 
 from drmpc.errors import ConfigurationError, ShapeError
 
-__all__ = ["AmbiguityLike", "SimpleAmbiguity", "read_ambiguity"]
+__all__ = ["AmbiguityLike", "CalibratedAmbiguity", "ParameterSet", "SimpleAmbiguity",
+           "is_calibrated", "read_ambiguity"]
 
 
 @runtime_checkable
@@ -40,6 +42,46 @@ class AmbiguityLike(Protocol):
 
     residuals: np.ndarray
     radius: float
+
+
+@runtime_checkable
+class ParameterSet(Protocol):
+    """A confidence set of the true weights alpha* (e.g. ``learning.ParameterConfidence``)."""
+
+    def support(self, g: np.ndarray) -> float | np.ndarray:
+        """Largest ``g . (alpha* - alpha)`` over the set, for ``g`` ``(p,)`` or ``(K, p)``."""
+        ...
+
+    def with_delta(self, delta: float) -> ParameterSet:
+        """Return the same set at failure probability ``delta`` (``self`` if it cannot move)."""
+        ...
+
+
+@runtime_checkable
+class CalibratedAmbiguity(AmbiguityLike, Protocol):
+    """An :class:`AmbiguityLike` that also states its noise scale and its parameter set.
+
+    Attributes
+    ----------
+    sigma : float or None
+        Sub-Gaussian parameter of each component of the one-step additive noise (state
+        units); ``None``: unknown (the constructions then use a plug-in estimate from the
+        residuals). A NaN or an infinity is a faulty source: the controllers fall back.
+    parameter_confidence : ParameterSet or None
+        Confidence set of the true weights; ``None``: no model-error term.
+    """
+
+    sigma: float | None
+    parameter_confidence: ParameterSet | None
+
+
+def is_calibrated(ambiguity: object) -> TypeGuard[CalibratedAmbiguity]:
+    """Whether ``ambiguity`` has the attributes of :class:`CalibratedAmbiguity`.
+
+    An attribute test (``isinstance`` against a runtime Protocol costs ~15 us a call); the
+    types of the values are checked by :func:`drmpc.risk.read_risk_inputs`.
+    """
+    return hasattr(ambiguity, "sigma") and hasattr(ambiguity, "parameter_confidence")
 
 
 def _radius(value: object, name: str) -> float:
@@ -66,7 +108,7 @@ def _residuals(value: object, name: str, n: int | None) -> np.ndarray:
 
 @dataclass(frozen=True)
 class SimpleAmbiguity:
-    """A minimal :class:`AmbiguityLike` built from arrays (residuals from any source).
+    """A minimal :class:`CalibratedAmbiguity` built from arrays (residuals from any source).
 
     Shapes and types are checked when built. Non-finite values are accepted on purpose: they
     model a faulty source, and the controllers answer them with their fallback (never with
@@ -82,16 +124,15 @@ class SimpleAmbiguity:
     sigma : float or None
         Sub-Gaussian parameter of each component of the one-step noise (m), ``None``:
         unknown (see :class:`drmpc.risk.RiskInputs`).
-    parameter_confidence : object or None
-        Confidence set of the true weights with ``support(g)`` (e.g.
-        ``learning.ParameterConfidence``); ``None``: no model-error term (e.g. the weights
-        given are the true ones).
+    parameter_confidence : ParameterSet or None
+        Confidence set of the true weights (e.g. ``learning.ParameterConfidence``); ``None``:
+        no model-error term (e.g. the weights given are the true ones).
     """
 
     residuals: np.ndarray
     radius: float
     sigma: float | None = None
-    parameter_confidence: Any = None
+    parameter_confidence: ParameterSet | None = None
 
     def __post_init__(self) -> None:
         res = self.residuals

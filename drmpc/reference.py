@@ -35,10 +35,6 @@ class Goal:
         object.__setattr__(self, "position", (float(g[0]), float(g[1])))
 
 
-#: Alias kept for readers of the contract ``Goal/Reference``.
-Reference = Goal
-
-
 def reference_positions(
     reference: Goal | np.ndarray, p0: np.ndarray, horizon: int, dt: float, cruise_speed: float
 ) -> np.ndarray:

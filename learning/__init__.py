@@ -6,6 +6,7 @@ Environments with Finite-sample Guarantees". See docs/learning.md.
 
 from learning.ambiguity import AmbiguitySet
 from learning.change import ChangeDetection
+from learning.config import LearnerConfig
 from learning.errors import ConfigurationError, LearningError, NonFiniteError, ShapeError
 from learning.estimators import Estimate
 from learning.learner import PLearner
@@ -23,6 +24,7 @@ __all__ = [
     "ChangeDetection",
     "ConfigurationError",
     "Estimate",
+    "LearnerConfig",
     "FunctionPredictors",
     "LearningError",
     "NonFiniteError",

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -22,9 +21,11 @@ def _frozen(value: object) -> np.ndarray:
     return arr
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class AmbiguitySet:
     """Wasserstein ball around the empirical distribution of the next state.
+
+    Built with keywords only (``AmbiguitySet(residuals=..., center=..., ...)``).
 
     The ball ``{P : d_W(P, (1/T) sum_k delta_{center + residuals[k]}) <= radius}`` (type-1
     Wasserstein, Euclidean ground norm on R^n), built at time t for the candidate input
@@ -80,10 +81,10 @@ class AmbiguitySet:
     radius_rule : str
         ``"theorem"`` (radius = eps + gamma H) or ``"data"`` (data-driven radius of
         :func:`learning.radius.data_driven_radius`).
-    sigma : float
+    sigma : float or None
         The learner's sub-Gaussian parameter of each component of the one-step additive noise
-        (state units), what a risk layer needs for the noise part (``drmpc.risk``); NaN when
-        not given.
+        (state units), what a risk layer needs for the noise part (``drmpc.risk``); ``None``
+        when unknown (the one convention of the project, as ``drmpc.CalibratedAmbiguity``).
     parameter_confidence : ParameterConfidence or None
         The confidence ellipsoid of alpha* at the learner's ``delta``
         (:meth:`learning.PLearner.parameter_confidence`, same window); None in paper mode.
@@ -104,7 +105,7 @@ class AmbiguitySet:
     mode: str
     identifiable: bool = True
     radius_rule: str = "theorem"
-    sigma: float = math.nan
+    sigma: float | None = None
     parameter_confidence: ParameterConfidence | None = None
 
     def __post_init__(self) -> None:
@@ -117,11 +118,6 @@ class AmbiguitySet:
         out = self.center[None, :] + self.residuals
         out.setflags(write=False)
         return out
-
-    @property
-    def confidence(self) -> float:
-        """Transitional name of :attr:`claimed_confidence` (kept until its callers move)."""
-        return self.claimed_confidence
 
     @property
     def model_term(self) -> float:

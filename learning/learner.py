@@ -6,19 +6,20 @@ import dataclasses
 import math
 import numbers
 from collections.abc import Sequence
-from typing import Literal
+from typing import Any
 
 import numpy as np
 
 from learning.ambiguity import AmbiguitySet
-from learning.change import ChangeDetection, ChowDetector, locate_change
+from learning.change import ChowDetector, locate_change
+from learning.config import LearnerConfig
 from learning.errors import ConfigurationError, LearningError, NonFiniteError, ShapeError
 from learning.estimators import DefaultEstimator, Estimate, PaperEstimator, Solution
 from learning.parameter_confidence import ParameterConfidence
 from learning.predictors import PredictorSet
 from learning.radius import data_driven_radius, ellipsoid_2x2, eps_lemma
 from learning.window import MAX_WINDOW_BYTES, RollingWindow
-from robots.validation import integer, probability, real, real_array
+from robots.validation import probability, real_array
 
 __all__ = ["PLearner"]
 
@@ -93,40 +94,15 @@ class PLearner:
     ----------
     predictors : PredictorSet
         The p predictors f^(i) (e.g. :func:`learning.unicycle_predictors`).
-    T0 : int, default 300
-        Window length (samples). At most what fits in :data:`learning.window.MAX_WINDOW_BYTES`
-        (1 GiB) of window memory: about 2 million transitions for the unicycle
-        (:attr:`max_T0` gives the bound for a predictor set; larger raises
-        ConfigurationError).
-    beta : float, default 0.05
-        Confidence parameter of eps (Lemma "perfectenv").
-    theta : float, default 0.01
-        Slack of gamma = n c + theta (paper mode only).
-    sigma : float, default 5e-4
-        SubGaussian parameter (Assumption "subG") of the additive term ``w_t``, state units;
-        for the paper this is ``h * 0.5 = 5e-4``.
-    mode : {"default", "paper"}
-        ``"paper"``: the literal recipe of Theorem "proj". ``"default"``: sum-to-one least
-        squares on increments with a self-normalized gamma (docs/learning.md).
-    delta : float, default 0.05
-        Failure probability of the default mode's gamma bound.
-    lam : float, default 1e-8
-        Regularization of the default mode's gamma bound, fixed a priori, in squared state
-        units (its effect on gamma is logarithmic).
-    alpha0 : array_like, shape (p,), optional
-        Weights used before (or along directions where) the data identify alpha. Default
-        ``(1, 0, ..., 0)``: predictor 1 is the nominal model. Must sum to one in default mode.
-    radius_rule : {"theorem", "data"}, default "theorem"
-        ``"theorem"``: ``radius = eps + gamma H`` (eq. "tractable_epsilon"). ``"data"``: the
-        data-driven radius of :func:`learning.radius.data_driven_radius` (Remark
-        "select_eps"; no theorem guarantee: ``claimed_confidence`` is then NaN). See
-        docs/learning.md.
-    change_detection : ChangeDetection or None, default None
-        Opt-in (default mode only): every ``change_detection.interval`` updates, test whether
-        the most recent transitions follow the same alpha as the rest of the window
-        (:mod:`learning.change`); on detection the older part of the window is dropped and
-        the event counted in :attr:`n_changes` and :attr:`last_change_t`. None (default):
-        no test, behaviour unchanged.
+    config : LearnerConfig, optional
+        The settings (:class:`learning.LearnerConfig`: ``T0``, ``beta``, ``theta``,
+        ``sigma``, ``mode``, ``delta``, ``lam``, ``alpha0``, ``radius_rule``,
+        ``change_detection``, with their meaning and defaults); default
+        ``LearnerConfig(**settings)``.
+    **settings
+        The fields of a :class:`~learning.LearnerConfig`, as keywords, when ``config`` is not
+        given (``PLearner(pred, T0=200)`` is ``PLearner(pred, LearnerConfig(T0=200))``).
+        The settings are also attributes of the learner (``learner.T0``, ...).
 
     Attributes
     ----------
@@ -156,27 +132,23 @@ class PLearner:
     ``d`` or ``x``.
     """
 
-    def __init__(self, predictors: PredictorSet, T0: int = 300, beta: float = 0.05,
-                 theta: float = 0.01, sigma: float = 5e-4,
-                 mode: Literal["default", "paper"] = "default", delta: float = 0.05,
-                 lam: float = 1e-8, alpha0: np.ndarray | None = None,
-                 radius_rule: Literal["theorem", "data"] = "theorem",
-                 change_detection: ChangeDetection | None = None) -> None:
+    def __init__(self, predictors: PredictorSet, config: LearnerConfig | None = None,
+                 **settings: Any) -> None:
         if not isinstance(predictors, PredictorSet):
             raise ConfigurationError(
                 f"predictors must be a PredictorSet (e.g. learning.unicycle_predictors()), got "
                 f"{type(predictors).__name__}")
-        T0 = integer(T0, "T0", low=1)
-        beta = probability(beta, "beta")
-        delta = probability(delta, "delta")
-        sigma = real(sigma, "sigma", low=0.0, low_open=True)
-        theta = real(theta, "theta", low=0.0)
-        lam = real(lam, "lam", low=0.0, low_open=True)
-        if not isinstance(radius_rule, str) or radius_rule not in ("theorem", "data"):
-            raise ConfigurationError(
-                f"radius_rule must be 'theorem' or 'data', got {radius_rule!r}")
-        if not isinstance(mode, str) or mode not in ("default", "paper"):
-            raise ConfigurationError(f"mode must be 'default' or 'paper', got {mode!r}")
+        if config is None:
+            config = LearnerConfig(**settings)
+        elif settings:
+            raise ConfigurationError(f"give the settings in config or as keywords, not both "
+                                     f"(got config and {', '.join(settings)})")
+        elif not isinstance(config, LearnerConfig):
+            raise ConfigurationError(f"config must be a learning.LearnerConfig, got "
+                                     f"{type(config).__name__}")
+        T0, beta, delta, sigma = config.T0, config.beta, config.delta, config.sigma
+        theta, lam, mode, radius_rule = config.theta, config.lam, config.mode, config.radius_rule
+        alpha0, change_detection = config.alpha0, config.change_detection
         self.radius_rule = radius_rule
         self.predictors = predictors
         self.n, self.m, self.p = int(predictors.n), int(predictors.m), int(predictors.p)
@@ -200,6 +172,8 @@ class PLearner:
                                          self.lam, alpha0)
         self.mode = mode
         self.alpha0 = alpha0
+        self.config = dataclasses.replace(config, alpha0=tuple(float(v) for v in alpha0))
+        """The learner's settings (:class:`learning.LearnerConfig`, ``alpha0`` filled in)."""
         pn = self.p * self.n
         self._off_xn = pn
         self._off_extra = pn + self.n
@@ -225,18 +199,6 @@ class PLearner:
         self.n_changes = 0
         self.last_change_t: int | None = None
         if change_detection is not None:
-            if not isinstance(change_detection, ChangeDetection):
-                raise ConfigurationError(
-                    f"change_detection must be None or a learning.ChangeDetection, got "
-                    f"{type(change_detection).__name__}")
-            if mode != "default":
-                raise ConfigurationError(
-                    "change_detection is implemented for mode='default' only (its test uses "
-                    "the default estimator's least-squares statistics)")
-            if change_detection.longest >= self.T0:
-                raise ConfigurationError(
-                    f"change_detection.recent must be < T0 = {self.T0}, got "
-                    f"{change_detection.recent}")
             if self.p < 2:
                 raise ConfigurationError("change_detection needs p >= 2 predictors")
             self._cd = ChowDetector(change_detection, self.p - 1, self._est.n_stat, sigma)
@@ -499,26 +461,27 @@ class PLearner:
         q = self.p - 1
         basis = np.vstack([-np.ones((1, q)), np.eye(q)])
         if q == 0:            # one predictor: alpha = alpha* = (1,), the set is a point
-            return ParameterConfidence(sol.alpha, basis, np.zeros((0, 0)), 0.0, delta, T,
-                                       sigma=self.sigma)
+            return ParameterConfidence(alpha=sol.alpha, basis=basis, shape=np.zeros((0, 0)),
+                                       radius=0.0, delta=delta, T=T, sigma=self.sigma)
         if T == 0 or not sol.identifiable:
-            return ParameterConfidence(sol.alpha, basis, np.zeros((q, q)), math.inf, delta, T,
-                                       identifiable=False, sigma=self.sigma)
+            return ParameterConfidence(alpha=sol.alpha, basis=basis, shape=np.zeros((q, q)),
+                                       radius=math.inf, delta=delta, T=T, identifiable=False,
+                                       sigma=self.sigma)
         if q == 2:   # the unicycle: closed form in plain floats (the per-period hot path)
             M, _ = self._est.matrices(self._window.sums(), T)  # type: ignore[union-attr]
             e = ellipsoid_2x2(float(M[0, 0]), float(M[0, 1]), float(M[1, 1]), self.sigma,
                               self.lam, delta)
             if e is not None:
-                pc = ParameterConfidence(sol.alpha, basis, e[0], e[2], delta, T,
-                                         sigma=self.sigma)
+                pc = ParameterConfidence(alpha=sol.alpha, basis=basis, shape=e[0],
+                                         radius=e[2], delta=delta, T=T, sigma=self.sigma)
                 inverse = e[1]
                 inverse.setflags(write=False)
                 pc.__dict__["shape_inverse"] = inverse      # the cached property, known here
                 return pc
         shape, radius = self._est.ellipsoid(  # type: ignore[union-attr]
             self._window.sums(), T, delta)
-        return ParameterConfidence(sol.alpha, basis, shape, radius, delta, T,
-                                   sigma=self.sigma)
+        return ParameterConfidence(alpha=sol.alpha, basis=basis, shape=shape, radius=radius,
+                                   delta=delta, T=T, sigma=self.sigma)
 
     def ambiguity_set(self, d: np.ndarray, x: np.ndarray | None = None,
                       t: float | None = None) -> AmbiguitySet:
@@ -580,9 +543,12 @@ class PLearner:
         T = len(self._window)
         pc = self.parameter_confidence() if self.mode == "default" else None
         if T == 0:
-            return AmbiguitySet(np.zeros((1, self.n)), center, d, math.inf, math.inf,
-                                math.inf, 0.0, alpha, 0.0, 0.0, 0, int(t_now), self.mode,
-                                False, self.radius_rule, self.sigma, pc)
+            return AmbiguitySet(residuals=np.zeros((1, self.n)), center=center, d=d,
+                                radius=math.inf, eps=math.inf, gamma=math.inf, H=0.0,
+                                alpha=alpha, claimed_confidence=0.0, gamma_confidence=0.0,
+                                T=0, t=int(t_now), mode=self.mode, identifiable=False,
+                                radius_rule=self.radius_rule, sigma=self.sigma,
+                                parameter_confidence=pc)
         est = self.estimate()
         coef = self._coef
         coef[: self.p] = alpha
@@ -596,9 +562,11 @@ class PLearner:
         if math.isnan(model):
             model = math.inf
         claimed = self._est.claimed_confidence(est, T)
-        amb = AmbiguitySet(residuals, center, d, eps + model, eps, est.gamma, H, alpha,
-                           claimed, self._est.gamma_confidence(T), T, int(t_now), self.mode,
-                           est.identifiable, "theorem", self.sigma, pc)
+        amb = AmbiguitySet(residuals=residuals, center=center, d=d, radius=eps + model, eps=eps,
+                           gamma=est.gamma, H=H, alpha=alpha, claimed_confidence=claimed,
+                           gamma_confidence=self._est.gamma_confidence(T), T=T,
+                           t=int(t_now), mode=self.mode, identifiable=est.identifiable,
+                           radius_rule="theorem", sigma=self.sigma, parameter_confidence=pc)
         if self.radius_rule == "data":
             amb = dataclasses.replace(
                 amb, radius=data_driven_radius(amb, self.beta, self.sigma), radius_rule="data",

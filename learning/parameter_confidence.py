@@ -28,11 +28,12 @@ from learning.errors import ShapeError
 __all__ = ["ParameterConfidence"]
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class ParameterConfidence:
     """Ellipsoid that contains alpha* with probability at least ``1 - delta``.
 
     ``{alpha + basis @ u : u^T shape u <= radius^2}``: a set of weight vectors that sum to one.
+    Built with keywords only; satisfies ``drmpc.ParameterSet`` (``support``, ``with_delta``).
 
     Attributes
     ----------
@@ -55,9 +56,9 @@ class ParameterConfidence:
     identifiable : bool
         False when M is singular: the set is then the whole sum-to-one plane (every support
         value is infinite except along ``g = c 1``, where it is 0).
-    sigma : float
+    sigma : float or None
         The sub-Gaussian parameter the radius was computed with (state units); it lets
-        :meth:`with_delta` move the set to another confidence. NaN when unknown.
+        :meth:`with_delta` move the set to another confidence. ``None`` when unknown.
     """
 
     alpha: np.ndarray
@@ -67,7 +68,7 @@ class ParameterConfidence:
     delta: float
     T: int
     identifiable: bool = True
-    sigma: float = math.nan
+    sigma: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("alpha", "basis", "shape"):
@@ -107,12 +108,12 @@ class ParameterConfidence:
             raise ValueError(f"delta must lie in (0, 1), got {delta}")
         if delta == self.delta or self.radius == 0.0 or not math.isfinite(self.radius):
             return self
-        if not math.isfinite(self.sigma):
+        if self.sigma is None:
             raise ValueError("with_delta needs the sigma the set was built with")
         r2 = self.radius ** 2 + 2.0 * self.sigma ** 2 * (math.log(self.delta / delta))
-        new = ParameterConfidence(self.alpha, self.basis, self.shape,
-                                  math.sqrt(max(r2, 0.0)), delta, self.T, self.identifiable,
-                                  self.sigma)
+        new = ParameterConfidence(alpha=self.alpha, basis=self.basis, shape=self.shape,
+                                  radius=math.sqrt(max(r2, 0.0)), delta=delta, T=self.T,
+                                  identifiable=self.identifiable, sigma=self.sigma)
         if "shape_inverse" in self.__dict__:      # the shape is the same: keep its inverse
             new.__dict__["shape_inverse"] = self.shape_inverse
         return new

@@ -78,13 +78,14 @@ def learner_sigma(scenario: Scenario) -> float:
 
 def build_learner(scenario: Scenario):
     """Return the ``learning.PLearner`` of the scenario on the paper's three predictors."""
-    from learning import PLearner, unicycle_predictors
+    from learning import LearnerConfig, PLearner, unicycle_predictors
 
     pred = unicycle_predictors(h=scenario.timing.h, r=scenario.robot.r, R=scenario.robot.R)
     ls = scenario.learner
-    return PLearner(pred, T0=ls.T0, beta=ls.beta, theta=ls.theta, sigma=learner_sigma(scenario),
-                    mode=ls.mode, radius_rule=ls.radius_rule,
-                    change_detection=change_detection(scenario))
+    return PLearner(pred, LearnerConfig(T0=ls.T0, beta=ls.beta, theta=ls.theta,
+                                        sigma=learner_sigma(scenario), mode=ls.mode,
+                                        radius_rule=ls.radius_rule,
+                                        change_detection=change_detection(scenario)))
 
 
 def change_detection(scenario: Scenario):

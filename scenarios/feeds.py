@@ -25,7 +25,6 @@ A new feed is any object with the three members of :class:`Feed`; give it a
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
@@ -200,13 +199,13 @@ class OracleFeed:
         Number of atoms (the learner's window length, so the two sets are comparable).
     radius : float
         ``eps(T0, beta)`` of Lemma "perfectenv" for the noise's sub-Gaussian parameter, m.
-    sigma : float
-        ``h`` times the noise's per-component standard deviation, m.
+    sigma : float or None
+        ``h`` times the noise's per-component standard deviation, m (``None``: unknown).
     """
 
     T0: int
     radius: float
-    sigma: float = math.nan
+    sigma: float | None = None
     learns: ClassVar[bool] = False
 
     @classmethod
@@ -228,20 +227,14 @@ class OracleFeed:
         """Return ``T0`` residuals ``h * w`` of the true law, the Lemma's radius and ``sigma``."""
         from drmpc.ambiguity import SimpleAmbiguity
 
-        sigma = None if math.isnan(self.sigma) else self.sigma
         return SimpleAmbiguity(residuals=run.truth.residuals(self.T0), radius=self.radius,
-                               sigma=sigma)
+                               sigma=self.sigma)
 
 
 def set_residuals(ambiguity: Any) -> np.ndarray:
-    """Return the one-step residual atoms of an ambiguity set, shape ``(T, 3)``, metres.
+    """Return the one-step residual atoms of an ambiguity set, shape ``(T, n)``, state units.
 
-    ``rho_k = x_{k+1} - sum_i alpha_i f^(i)_k``: the set's ``residuals`` where it has them
-    (the agreed seam), otherwise ``atoms - center`` (main's ``learning.AmbiguitySet`` and
-    ``drmpc.SimpleAmbiguity``).
+    ``rho_k = x_{k+1} - sum_i alpha_i f^(i)_k``: the set's ``residuals`` (the
+    ``drmpc.AmbiguityLike`` seam).
     """
-    residuals = getattr(ambiguity, "residuals", None)
-    if residuals is None:
-        return np.asarray(ambiguity.atoms, dtype=float) - np.asarray(ambiguity.center,
-                                                                     dtype=float)
-    return np.asarray(residuals, dtype=float)
+    return np.asarray(ambiguity.residuals, dtype=float)

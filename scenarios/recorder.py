@@ -15,8 +15,8 @@ from scenarios.result import PER_INSTANT_FIELDS, ClosedLoopResult
 
 __all__ = ["Recorder"]
 
-_SET_PARTS = ("eps", "gamma", "H", "confidence")
-"""Parts of the radius read from a ``learning.AmbiguitySet`` (NaN for other sets)."""
+_SET_PARTS = {"eps": "eps", "gamma": "gamma", "H": "H", "confidence": "claimed_confidence"}
+"""Recorded field -> attribute of a ``learning.AmbiguitySet`` (NaN for other sets)."""
 
 
 class Recorder:
@@ -102,8 +102,8 @@ class Recorder:
 
     def _ambiguity(self, j: int, ambiguity: Any) -> None:
         self.eps_hat[j] = ambiguity.radius
-        for name in _SET_PARTS:
-            getattr(self, name)[j] = getattr(ambiguity, name, np.nan)
+        for name, attribute in _SET_PARTS.items():
+            getattr(self, name)[j] = getattr(ambiguity, attribute, np.nan)
         if self.snapshot_every > 0 and j % self.snapshot_every == 1:
             residuals = np.full((self.T0, 3), np.nan)
             r = set_residuals(ambiguity)[-self.T0:]

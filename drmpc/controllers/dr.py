@@ -138,13 +138,15 @@ class SampleAverageMPC(DRMPC):
 
 
 def _faulty(inputs: RiskInputs) -> bool:
-    """Whether the set is unusable: a non-finite radius or residual.
+    """Whether the set is unusable: a non-finite radius, residual or sigma.
 
     An infinite radius is a source's statement that it knows nothing (the learner without
-    data), a NaN a faulty source. Every construction then gives NaN margins, so the
-    controller falls back instead of solving (``docs/formulation.md`` section 7), whether or
-    not it reads the radius.
+    data), a NaN a faulty source; so is a NaN or infinite ``sigma`` (unknown is ``None``).
+    Every construction then gives NaN margins, so the controller falls back instead of
+    solving (``docs/formulation.md`` section 7), whether or not it reads the radius.
     """
     if not math.isfinite(inputs.eps_hat):
+        return True
+    if inputs.sigma is not None and not math.isfinite(inputs.sigma):
         return True
     return inputs.residuals is not None and not np.isfinite(inputs.residuals).all()

@@ -9,13 +9,13 @@ depends only on the configuration (quantiles, constants) is cached.
 
 from __future__ import annotations
 
-import math
 import numbers
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
+from drmpc.ambiguity import ParameterSet, is_calibrated, read_ambiguity
 from drmpc.backend import Tightening
 from drmpc.errors import ConfigurationError
 from drmpc.model import Linearization
@@ -41,19 +41,20 @@ class RiskInputs:
         Sub-Gaussian parameter of each component of the one-step additive noise (state
         units; the learner's ``sigma``, an upper bound of its standard deviation); ``None``:
         unknown (the constructions then use the residuals' largest per-component standard
-        deviation, a plug-in estimate).
-    parameter_confidence : object or None
-        A confidence set of the true weights with a ``support(g)`` method
-        (``learning.ParameterConfidence``: ``max g . (alpha* - alpha)`` over the set) and,
-        optionally, ``with_delta(delta)`` returning the set at another confidence; ``None``:
-        no model-error term (a source that knows alpha*, or the learner's paper mode, which
+        deviation, a plug-in estimate); NaN or infinite: a faulty source (the controllers
+        fall back).
+    parameter_confidence : ParameterSet or None
+        A confidence set of the true weights (:class:`drmpc.ambiguity.ParameterSet`:
+        ``support(g)``, ``max g . (alpha* - alpha)`` over the set, and ``with_delta(delta)``,
+        the set at another confidence; ``learning.ParameterConfidence``); ``None``: no
+        model-error term (a source that knows alpha*, or the learner's paper mode, which
         offers no valid set).
     """
 
     residuals: np.ndarray | None
     eps_hat: float
     sigma: float | None = None
-    parameter_confidence: Any = None
+    parameter_confidence: ParameterSet | None = None
 
     def noise_scale(self) -> float:
         """Return ``sigma``, or the plug-in estimate from the residuals when it is unknown.
@@ -77,9 +78,7 @@ def _optional_sigma(value: object) -> float | None:
         raise ConfigurationError(f"ambiguity.sigma must be a real number (state units) or "
                                  f"None, got {value!r}")
     sigma = float(value)
-    if math.isnan(sigma):
-        return None
-    if sigma < 0:
+    if sigma < 0:   # NaN and inf pass: a faulty source, answered by the fallback
         raise ConfigurationError(f"ambiguity.sigma must be >= 0, got {value!r}")
     return sigma
 
@@ -88,8 +87,9 @@ def read_risk_inputs(ambiguity: object, n: int) -> RiskInputs:
     """Validate an ambiguity set into :class:`RiskInputs`.
 
     Reads ``residuals`` and ``radius`` (the :class:`~drmpc.ambiguity.AmbiguityLike`
-    protocol, :func:`drmpc.ambiguity.read_ambiguity`) and, when present, ``sigma`` and
-    ``parameter_confidence`` (``learning.AmbiguitySet`` in default mode has both).
+    protocol, :func:`drmpc.ambiguity.read_ambiguity`) and, for a
+    :class:`~drmpc.ambiguity.CalibratedAmbiguity` (``learning.AmbiguitySet``,
+    ``SimpleAmbiguity``), ``sigma`` and ``parameter_confidence``.
 
     Parameters
     ----------
@@ -106,19 +106,19 @@ def read_risk_inputs(ambiguity: object, n: int) -> RiskInputs:
     ------
     ShapeError, ConfigurationError
         As :func:`drmpc.ambiguity.read_ambiguity`; also if ``sigma`` is not a number >= 0
-        or ``parameter_confidence`` has no ``support`` method.
+        or ``parameter_confidence`` is not a ``ParameterSet``.
     """
-    from drmpc.ambiguity import read_ambiguity
-
     if ambiguity is None:
         return RiskInputs(residuals=None, eps_hat=0.0)
     residuals, radius = read_ambiguity(ambiguity, n)
-    sigma = _optional_sigma(getattr(ambiguity, "sigma", None))
-    pc = getattr(ambiguity, "parameter_confidence", None)
-    if pc is not None and not callable(getattr(pc, "support", None)):
-        raise ConfigurationError("ambiguity.parameter_confidence must have a support(g) "
-                                 f"method (learning.ParameterConfidence), got "
-                                 f"{type(pc).__name__}")
+    if not is_calibrated(ambiguity):
+        return RiskInputs(residuals=residuals, eps_hat=radius)
+    sigma = _optional_sigma(ambiguity.sigma)
+    pc = ambiguity.parameter_confidence
+    if pc is not None and not isinstance(pc, ParameterSet):
+        raise ConfigurationError("ambiguity.parameter_confidence must be a ParameterSet with "
+                                 "support(g) and with_delta(delta) methods "
+                                 f"(learning.ParameterConfidence), got {type(pc).__name__}")
     return RiskInputs(residuals=residuals, eps_hat=radius, sigma=sigma,
                       parameter_confidence=pc)
 

@@ -84,9 +84,7 @@ def noise_and_model_margins(ctx: RiskContext, tail: str, model_error: bool):
     pc = ctx.inputs.parameter_confidence if model_error else None
     if pc is None:
         return noise * 0.0, noise
-    with_delta = getattr(pc, "with_delta", None)
-    if callable(with_delta):
-        pc = with_delta(share * ctx.beta)
+    pc = pc.with_delta(share * ctx.beta)
     if lin.G is None:
         raise ConfigurationError("the model-error margin needs the sensitivities dF/dalpha "
                                  "of the linearization (Linearization.G)")

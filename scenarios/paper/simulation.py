@@ -185,7 +185,7 @@ def run_paper(config: PaperConfig, seed: int, mode: str) -> PaperRun:
         out["eps"][k] = amb.eps
         out["H"][k] = amb.H
         out["eps_hat"][k] = amb.radius
-        out["confidence"][k] = amb.confidence
+        out["confidence"][k] = amb.claimed_confidence
     return PaperRun(mode, seed, config.T0, p.h * np.arange(1, K + 1), X, D, names.astype(str),
                     alpha, alpha_star, X_plan=X_plan, **out)
 
@@ -211,6 +211,6 @@ def confidence_sweep(config: PaperConfig, seed: int, mode: str) -> dict[int, np.
             L.update(X[k], D[k], X[k + 1], t=k)
             if (k + 1) % config.sweep_every == 0:
                 amb = L.ambiguity_set(D[min(k + 1, K - 1)], t=k + 1)
-                rows.append((p.h * (k + 1), amb.confidence))
+                rows.append((p.h * (k + 1), amb.claimed_confidence))
         res[T0] = np.array(rows)
     return res

@@ -105,7 +105,8 @@ def test_model_error_margin_is_the_support_of_the_ellipsoid_by_brute_force():
     A = rng.standard_normal((2, 2))
     shape = A @ A.T + 0.5 * np.eye(2)
     basis = np.vstack([-np.ones((1, 2)), np.eye(2)])
-    pc = ParameterConfidence(np.array([0.6, 0.4, 0.0]), basis, shape, 0.3, 0.05, 300)
+    pc = ParameterConfidence(alpha=np.array([0.6, 0.4, 0.0]), basis=basis, shape=shape,
+                             radius=0.3, delta=0.05, T=300)
     S = rng.standard_normal((3, 3, 3))                       # (N, n, p)
     normals = rng.standard_normal((3, 2, 2))
     normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
@@ -285,3 +286,36 @@ def test_a_new_rule_is_one_registry_line(unicycle, monkeypatch):
                      np.array([6.0, 6.0]))
     assert sol.solved
     assert np.allclose(sol.tightening, 0.05)
+
+
+def test_the_calibrated_seam_is_declared_and_unknown_sigma_is_none(unicycle):
+    """learning's sets satisfy drmpc's CalibratedAmbiguity and ParameterSet Protocols; None is
+    the one spelling of an unknown sigma, and a NaN sigma is a faulty source (fallback)."""
+    from drmpc import CalibratedAmbiguity, ParameterSet
+
+    learner = PLearner(unicycle_predictors(), T0=50)
+    amb = learner.ambiguity_set(np.zeros(2), x=np.zeros(3))
+    assert isinstance(amb, CalibratedAmbiguity)
+    assert isinstance(amb.parameter_confidence, ParameterSet)
+    res = 5e-4 * np.random.default_rng(4).standard_normal((200, 3))
+    assert isinstance(SimpleAmbiguity(res, 1e-4), CalibratedAmbiguity)
+    assert read_risk_inputs(SimpleAmbiguity(res, 1e-4), 3).sigma is None
+
+    class Plain:             # an AmbiguityLike only: no sigma, no parameter set
+        residuals, radius = res, 1e-4
+
+    inputs = read_risk_inputs(Plain(), 3)
+    assert inputs.sigma is None and inputs.parameter_confidence is None
+
+    class SupportOnly:       # a set without with_delta is not a ParameterSet
+        def support(self, g):
+            return 0.0
+
+    with pytest.raises(ConfigurationError, match="ParameterSet"):
+        read_risk_inputs(SimpleAmbiguity(res, 1e-4, parameter_confidence=SupportOnly()), 3)
+    ctrl = DRMPC(unicycle, MPCConfig(horizon=5), [], [HalfSpace((0, 1), 1.0)])
+    args = (np.zeros(3), np.array([1.0, 0, 0]))
+    goal = (np.array([2.0, 0.0]), np.array([6.0, 6.0]))
+    assert ctrl.solve(*args, SimpleAmbiguity(res, 1e-4, sigma=5e-4), *goal).fallback is None
+    sol = ctrl.solve(*args, SimpleAmbiguity(res, 1e-4, sigma=math.nan), *goal)
+    assert sol.fallback is not None and np.all(np.isnan(sol.tightening))

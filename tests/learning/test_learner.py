@@ -215,7 +215,7 @@ def test_ambiguity_set_fields_follow_the_formulas(mode, sim):
         assert A.claimed_confidence == pytest.approx(0.9) and A.gamma_confidence == 0.95
     else:
         assert 0.0 <= A.claimed_confidence <= 0.95 and A.gamma_confidence == 0.0
-    assert A.confidence == A.claimed_confidence          # transitional name
+    assert not hasattr(A, "confidence")     # the transitional alias is gone
 
 
 def test_residuals_do_not_depend_on_d_and_the_set_is_a_snapshot(sim):

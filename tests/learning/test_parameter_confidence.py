@@ -15,8 +15,8 @@ def test_support_and_distance_by_hand_on_a_diagonal_example():
     sigma, delta = 0.5, 0.1
     r = sigma * math.sqrt(2 * (0.5 * math.log(5 * 2) + math.log(10)))
     B = np.array([[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]])
-    pc = ParameterConfidence(np.array([0.2, 0.5, 0.3]), B, np.diag([16 / 5, 0.5]), r, delta,
-                             T=10)
+    pc = ParameterConfidence(alpha=np.array([0.2, 0.5, 0.3]), basis=B,
+                             shape=np.diag([16 / 5, 0.5]), radius=r, delta=delta, T=10)
     g = np.array([1.0, 3.0, -2.0])
     h = np.array([3.0 - 1.0, -2.0 - 1.0])                       # B^T g
     assert pc.support(g) == pytest.approx(r * math.sqrt(5 / 16 * h[0] ** 2 + 2 * h[1] ** 2),

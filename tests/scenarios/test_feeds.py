@@ -94,7 +94,8 @@ def test_oracle_feed_of_a_scenario_uses_the_learners_window_and_the_lemmas_radiu
     assert feed.radius == eps_lemma(300, sc.learner.beta, learner_sigma(sc), 3)
 
 
-def test_set_residuals_reads_the_residuals_or_atoms_minus_centre():
+def test_set_residuals_reads_the_residuals_only():
+    """The atoms - centre path of the old sets is gone (review of 540ef8f, item 5)."""
     class New:
         residuals = np.ones((2, 3))
 
@@ -103,7 +104,8 @@ def test_set_residuals_reads_the_residuals_or_atoms_minus_centre():
         center = np.array([4.0, 4.0, 4.0])
 
     np.testing.assert_array_equal(set_residuals(New()), np.ones((2, 3)))
-    np.testing.assert_array_equal(set_residuals(Old()), np.ones((2, 3)))
+    with pytest.raises(AttributeError, match="residuals"):
+        set_residuals(Old())
 
 
 def test_mpc_policy_holds_the_first_input_and_passes_the_held_one_as_d_prev():
