@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from drmpc.errors import ConfigurationError
+from robots.model import InputsForPath
 from robots.validation import finite_array
 
 __all__ = ["WarmStart", "path_warm_start"]
@@ -74,14 +75,12 @@ def path_warm_start(controller: Any, x0: np.ndarray, poses: np.ndarray,
                     alpha: np.ndarray | None = None) -> WarmStart:
     """Return the initial guess of any controller from poses along a planned path.
 
-    The states are ``x0`` followed by the poses; for the unicycle the wheel speeds are those
-    that drive each period's displacement and turn with the mean road parameter ``e = sum_i
-    alpha_i e_i`` of the controller's model (``controller._model_alpha(alpha)``, e.g. the
-    fixed weights of the smooth-road nominal): ``u1 = ||p_j - p_{j-1}|| / dt``, ``u2 =
-    -(theta_j - theta_{j-1}) / dt`` (angle difference wrapped to ``[-pi, pi)``), then
-    ``v_l + v_r = 2 u1 / r - e1`` and ``v_l - v_r = 2 R u2 / r - e2``, clipped to the
-    wheel-speed bounds (not to the rate limits: it is a guess). For another model only the
-    states are given.
+    The states are ``x0`` followed by the poses; for a robot with inverse kinematics
+    (:class:`robots.model.InputsForPath`, e.g. the unicycle and the bicycle) the inputs are
+    ``robot.inputs_for(states, e, dt)`` with the mean road parameter ``e = sum_i alpha_i e_i``
+    of the controller's model (``controller.model_alpha(alpha)``, e.g. the fixed weights of
+    the smooth-road nominal), clipped to the input bounds (not to the rate limits: it is a
+    guess). For another robot only the states are given.
 
     The nonlinear controller starts IPOPT from it; the convex ones linearize around its
     inputs instead of their previous plan shifted. That matters on the period a path is new:
@@ -94,7 +93,7 @@ def path_warm_start(controller: Any, x0: np.ndarray, poses: np.ndarray,
     Parameters
     ----------
     controller : drmpc.controllers.base.BaseMPC
-        The controller the guess is for (its ``model``, ``cfg`` and weights).
+        The controller the guess is for (its ``model``, ``cfg`` and ``model_alpha``).
     x0 : numpy.ndarray
         Measured state, shape ``(n,)``.
     poses : numpy.ndarray
@@ -113,27 +112,18 @@ def path_warm_start(controller: Any, x0: np.ndarray, poses: np.ndarray,
     ShapeError
         If ``x0``, ``poses`` or ``alpha`` has the wrong shape or is not finite.
     """
-    from drmpc.model import UnicycleModel
-
     model, cfg = controller.model, controller.cfg
     x0 = finite_array(x0, (model.n,), "x0")
     poses = finite_array(poses, (cfg.horizon, model.n), "poses")
     states = np.vstack([x0, poses])
-    if not isinstance(model, UnicycleModel):
+    robot = model.robot
+    if not isinstance(robot, InputsForPath):
         return WarmStart(states=states)
     if alpha is None:
         a = np.zeros(model.p)
         a[0] = 1.0
     else:
-        a = controller._model_alpha(finite_array(alpha, (model.p,), "alpha"))
+        a = controller.model_alpha(finite_array(alpha, (model.p,), "alpha"))
     e = a @ np.asarray(model.e_list)
-    i, k = model.position_components
-    step = np.diff(states[:, [i, k]], axis=0)
-    u1 = np.hypot(step[:, 0], step[:, 1]) / model.dt
-    turn = np.diff(states[:, model.heading_component])
-    u2 = -((turn + np.pi) % (2.0 * np.pi) - np.pi) / model.dt
-    total = 2.0 * u1 / model.r - e[0]
-    diff = 2.0 * model.R * u2 / model.r - e[1]
-    inputs = np.clip(np.column_stack([total + diff, total - diff]) / 2.0, cfg.v_min,
-                     cfg.v_max)
+    inputs = np.clip(robot.inputs_for(states, e, model.dt), cfg.v_min, cfg.v_max)
     return WarmStart(states=states, inputs=inputs)

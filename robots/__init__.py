@@ -7,16 +7,20 @@ namespace (:mod:`robots.namespace`), so that its numeric and symbolic versions a
 source.
 """
 
+from robots.bicycle import BICYCLE_E, Bicycle
 from robots.errors import ConfigurationError, ShapeError
-from robots.model import HeldInputMap, RobotModel
+from robots.model import HeldInputMap, InputsForPath, RobotModel
 from robots.namespace import NUMPY, PYMATH, MathNamespace, casadi_namespace
 from robots.unicycle import Unicycle
 
 __all__ = [
+    "BICYCLE_E",
     "NUMPY",
     "PYMATH",
+    "Bicycle",
     "ConfigurationError",
     "HeldInputMap",
+    "InputsForPath",
     "MathNamespace",
     "RobotModel",
     "ShapeError",

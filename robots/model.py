@@ -12,9 +12,11 @@ from __future__ import annotations
 
 from typing import Any, Protocol, runtime_checkable
 
+import numpy as np
+
 from robots.namespace import MathNamespace
 
-__all__ = ["HeldInputMap", "RobotModel"]
+__all__ = ["HeldInputMap", "InputsForPath", "RobotModel"]
 
 
 @runtime_checkable
@@ -80,4 +82,21 @@ class HeldInputMap(Protocol):
 
     def held_input_map(self, x: Any, d: Any, e: Any, steps: int, ns: MathNamespace) -> Any:
         """``f^steps(x)`` with ``d`` and ``e`` held, same conventions as ``RobotModel.step``."""
+        ...
+
+
+@runtime_checkable
+class InputsForPath(Protocol):
+    """Optional: the inputs that drive a robot along given states (its inverse kinematics).
+
+    :func:`drmpc.path_warm_start` uses it to start a controller on a planned path: a robot
+    that has it gets inputs with the states, one that has not only the states.
+    """
+
+    def inputs_for(self, states: np.ndarray, e: np.ndarray, dt: float) -> np.ndarray:
+        """Return the inputs ``(N, n_input)`` that drive ``states`` ``(N + 1, n)``.
+
+        Each input is held over a period of ``dt`` seconds on the road ``e`` ``(n_road,)``;
+        the inputs need not satisfy any bound (the caller clips them).
+        """
         ...

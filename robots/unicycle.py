@@ -25,6 +25,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+import numpy as np
+
 from robots.namespace import NUMPY, MathNamespace
 from robots.validation import integer, real
 
@@ -33,7 +35,7 @@ __all__ = ["Unicycle"]
 
 @dataclass(frozen=True)
 class Unicycle:
-    """The paper's unicycle; satisfies :class:`robots.model.RobotModel` and ``HeldInputMap``.
+    """The paper's unicycle: a ``RobotModel``, ``HeldInputMap`` and ``InputsForPath``.
 
     Parameters
     ----------
@@ -99,3 +101,32 @@ class Unicycle:
         hu = self.h * u1 * gain
         return ns.stack([x[0] + hu * ns.cos(mid), x[1] + hu * ns.sin(mid),
                          x[2] - steps * self.h * u2])
+
+    def inputs_for(self, states: np.ndarray, e: np.ndarray, dt: float) -> np.ndarray:
+        """Wheel speeds that drive each period's displacement and turn on the road ``e``.
+
+        ``u1 = ||p_j - p_{j-1}|| / dt``, ``u2 = -(theta_j - theta_{j-1}) / dt`` (angle
+        difference wrapped to ``[-pi, pi)``), then ``v_l + v_r = 2 u1 / r - e1`` and
+        ``v_l - v_r = 2 R u2 / r - e2``.
+
+        Parameters
+        ----------
+        states : numpy.ndarray
+            States ``x_0..x_N``, shape ``(N + 1, 3)``.
+        e : numpy.ndarray
+            The mean road parameter of the model, shape ``(2,)`` (rad/s).
+        dt : float
+            The period (s) over which each input is held.
+
+        Returns
+        -------
+        numpy.ndarray
+            Wheel speeds ``(v_l, v_r)``, shape ``(N, 2)`` (rad/s), not clipped.
+        """
+        step = np.diff(states[:, [0, 1]], axis=0)
+        u1 = np.hypot(step[:, 0], step[:, 1]) / dt
+        turn = np.diff(states[:, 2])
+        u2 = -((turn + np.pi) % (2.0 * np.pi) - np.pi) / dt
+        total = 2.0 * u1 / self.r - e[0]
+        diff = 2.0 * self.R * u2 / self.r - e[1]
+        return np.column_stack([total + diff, total - diff]) / 2.0

@@ -439,6 +439,10 @@ class BaseMPC:
     def _model_alpha(self, alpha: np.ndarray) -> np.ndarray:
         return alpha
 
+    def model_alpha(self, alpha: np.ndarray) -> np.ndarray:
+        """Return the weights the model runs with for the given ``alpha`` (e.g. fixed ones)."""
+        return self._model_alpha(alpha)
+
     def _read_ambiguity(self, ambiguity: object) -> Any:
         """Validate ``ambiguity`` into what ``_tightening`` reads (default: ignored)."""
         return None
