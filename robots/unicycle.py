@@ -129,4 +129,5 @@ class Unicycle:
         u2 = -((turn + np.pi) % (2.0 * np.pi) - np.pi) / dt
         total = 2.0 * u1 / self.r - e[0]
         diff = 2.0 * self.R * u2 / self.r - e[1]
-        return np.column_stack([total + diff, total - diff]) / 2.0
+        inputs: np.ndarray = np.column_stack([total + diff, total - diff]) / 2.0
+        return inputs

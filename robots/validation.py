@@ -96,7 +96,7 @@ def finite_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray
     if len(shape) == 1:
         arr = arr.reshape(-1)
     if arr.shape != shape:
-        raise ShapeError(f"{name} must have shape {shape}, got {np.shape(value)}")
+        raise ShapeError(f"{name} must have shape {shape}, got {np.shape(value)}")  # type: ignore[call-overload]
     if not np.all(np.isfinite(arr)):
         raise ShapeError(f"{name} must be finite, got {arr}")
     return arr
@@ -160,7 +160,7 @@ def real_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray:
     if len(shape) == 1:
         arr = arr.reshape(-1)
     if arr.shape != shape:
-        raise ShapeError(f"{name} must have shape {shape}, got {np.shape(value)}")
+        raise ShapeError(f"{name} must have shape {shape}, got {np.shape(value)}")  # type: ignore[call-overload]
     return arr
 
 

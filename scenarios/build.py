@@ -6,6 +6,9 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from learning import unicycle_predictors
+from learning.predictors import RobotPredictors
+from robots import Unicycle
 from scenarios.config import (
     GaussianNoiseSpec,
     MixtureNoiseSpec,
@@ -13,8 +16,10 @@ from scenarios.config import (
     UniformNoiseSpec,
 )
 from scenarios.errors import ScenarioError
+from scenarios.robot_kinds import robot_kind, robot_of
 
 __all__ = ["DEFAULT_CHANGE_DETECTION", "build_learner", "build_noise", "build_plant",
+           "build_predictors",
            "build_zone_map", "change_detection", "check_buildable", "learner_sigma", "plant_rng",
            "zone_index"]
 
@@ -31,15 +36,19 @@ _PLANT_STREAM = 0
 _ORACLE_STREAM = 1
 
 
-def build_noise(spec: GaussianNoiseSpec | UniformNoiseSpec | MixtureNoiseSpec):
-    """Return the :mod:`scenarios.noise` law of ``w`` described by ``spec`` (n = 3)."""
+def build_noise(spec: GaussianNoiseSpec | UniformNoiseSpec | MixtureNoiseSpec, n: int = 3):
+    """Return the :mod:`scenarios.noise` law of ``w`` described by ``spec``, on R^n.
+
+    ``n`` is the robot's state dimension (``robot.n``; 3 for both robot kinds).
+    """
     from scenarios.noise import GaussianNoise, MixtureNoise, UniformNoise
 
     if isinstance(spec, GaussianNoiseSpec):
-        return GaussianNoise(spec.sigma, n=3)
+        return GaussianNoise(spec.sigma, n=n)
     if isinstance(spec, UniformNoiseSpec):
-        return UniformNoise(spec.half_width, n=3)
-    return MixtureNoise(tuple(build_noise(c) for c in spec.components), tuple(spec.weights))
+        return UniformNoise(spec.half_width, n=n)
+    return MixtureNoise(tuple(build_noise(c, n) for c in spec.components),
+                        tuple(spec.weights))
 
 
 def build_zone_map(scenario: Scenario):
@@ -61,31 +70,51 @@ def oracle_rng(seed: int) -> np.random.Generator:
 
 
 def build_plant(scenario: Scenario, seed: int):
-    """Return the plant of the scenario with the noise realization of ``seed``."""
-    from scenarios.plant import UnicycleParams, UnicyclePlant
+    """Return the plant of the scenario with the noise realization of ``seed``.
 
-    params = UnicycleParams(h=scenario.timing.h, r=scenario.robot.r, R=scenario.robot.R)
-    return UnicyclePlant(params, build_zone_map(scenario), build_noise(scenario.noise),
-                         plant_rng(seed))
+    The generic :class:`scenarios.plant.Plant` of the scenario's robot; for the unicycle its
+    fast path :class:`~scenarios.plant.UnicyclePlant` (the same bits, tested).
+    """
+    from scenarios.plant import Plant, UnicycleParams, UnicyclePlant
+
+    robot = robot_of(scenario)
+    noise = build_noise(scenario.noise, robot.n)
+    if isinstance(robot, Unicycle):
+        params = UnicycleParams(h=robot.h, r=robot.r, R=robot.R)
+        return UnicyclePlant(params, build_zone_map(scenario), noise, plant_rng(seed))
+    return Plant(robot, build_zone_map(scenario), noise, plant_rng(seed))
 
 
 def learner_sigma(scenario: Scenario) -> float:
     """Sub-Gaussian parameter of ``h * w`` given to the learner (metres)."""
     if scenario.learner.sigma is not None:
         return scenario.learner.sigma
-    return scenario.timing.h * build_noise(scenario.noise).subgaussian_sigma
+    return scenario.timing.h * build_noise(scenario.noise, robot_of(scenario).n
+                                           ).subgaussian_sigma
+
+
+def build_predictors(scenario: Scenario):
+    """Return the learner's predictors ``robot.step(., ., e^(i))`` of the scenario's robot.
+
+    The road parameters are the robot kind's (``scenarios.robot_kinds``); for the unicycle
+    the paper's three, on the learner's scalar fast path
+    (:func:`learning.unicycle_predictors`, tested equal to the generic definition).
+    """
+    robot, road = robot_of(scenario), robot_kind(scenario).road
+    if isinstance(robot, Unicycle):
+        return unicycle_predictors(h=robot.h, r=robot.r, R=robot.R, e=road)
+    return RobotPredictors(robot, road)
 
 
 def build_learner(scenario: Scenario):
-    """Return the ``learning.PLearner`` of the scenario on the paper's three predictors."""
-    from learning import LearnerConfig, PLearner, unicycle_predictors
+    """Return the ``learning.PLearner`` of the scenario on its robot kind's predictors."""
+    from learning import LearnerConfig, PLearner
 
-    pred = unicycle_predictors(h=scenario.timing.h, r=scenario.robot.r, R=scenario.robot.R)
     ls = scenario.learner
-    return PLearner(pred, LearnerConfig(T0=ls.T0, beta=ls.beta, theta=ls.theta,
-                                        sigma=learner_sigma(scenario), mode=ls.mode,
-                                        radius_rule=ls.radius_rule,
-                                        change_detection=change_detection(scenario)))
+    config = LearnerConfig(T0=ls.T0, beta=ls.beta, theta=ls.theta,
+                           sigma=learner_sigma(scenario), mode=ls.mode,
+                           radius_rule=ls.radius_rule, change_detection=change_detection(scenario))
+    return PLearner(build_predictors(scenario), config)
 
 
 def change_detection(scenario: Scenario):

@@ -31,6 +31,7 @@ from scenarios.instant import Instant
 from scenarios.policies import warmup_decision
 from scenarios.recorder import Recorder
 from scenarios.result import ClosedLoopResult
+from scenarios.robot_kinds import initial_state
 
 __all__ = ["closed_loop", "run_scenario"]
 
@@ -99,33 +100,37 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
     goal = scenario.goal
     d0 = None if scenario.start.d0 is None else np.asarray(scenario.start.d0, dtype=float)
     plant, learner = build_plant(scenario, seed), build_learner(scenario)
+    robot = plant.robot
+    pos = list(robot.position_components)
+    i, k = pos
     run = Sources(learner=learner, predictors=learner.predictors,
                   truth=Truth(noise=plant.noise, rng=oracle_rng(seed), h=timing.h))
     feed, policy = controller.feed, controller.policy
     policy.reset()  # a controller reused across seeds must not carry its last plan over
     recorder = Recorder(scenario, run.predictors.p, snapshot_every)
 
-    X = np.empty((J_max * m + 1, 3))
-    X[0] = scenario.start.pose
-    d_held = np.zeros(2) if d0 is None else d0.copy()
+    X = np.empty((J_max * m + 1, robot.n))
+    X[0] = initial_state(robot, scenario.start.pose)
+    d_held = np.zeros(robot.n_input) if d0 is None else d0.copy()
     alpha_star_of: dict[tuple[float, float], np.ndarray] = {}   # one least squares per zone
     J = 0
     for j in range(J_max):
         k0 = j * m
         x = X[k0].copy()
-        e = plant.zones.e_xy(float(x[0]), float(x[1]))
+        e = plant.zones.e_xy(float(x[i]), float(x[k]))
         if e not in alpha_star_of:
             alpha_star_of[e] = run.predictors.alpha_star(e)
         now = Instant(j=j, k=k0, x=x, d_held=d_held, alpha_star=alpha_star_of[e].copy())
         alpha = feed.alpha(now, run)
         if j < policy.warmup_periods:
-            ambiguity, decision = None, warmup_decision(m, d0)
+            ambiguity, decision = None, warmup_decision(m, d0, robot.n_input)
         else:
             ambiguity = feed.ambiguity(now, run)
             decision = policy.decide(now, alpha, ambiguity)
-        if np.shape(decision.inputs) != (m, 2):
+        if np.shape(decision.inputs) != (m, robot.n_input):
             raise ValueError(f"{controller.spec.name}: a decision holds inputs of shape "
-                             f"{np.shape(decision.inputs)}, not (m, 2) = ({m}, 2)")
+                             f"{np.shape(decision.inputs)}, not (m, n_input) = ({m}, "
+                             f"{robot.n_input})")
         recorder.record(now, alpha, ambiguity, decision)
         # the period's m plant steps at once, then the learner's m updates at once (each
         # bit-identical to m single calls; the plant does not depend on the learner)
@@ -136,7 +141,7 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
         J = j + 1
         if progress is not None:
             progress(J, J_max)
-        if timing.stop_at_goal and goal.reached(X[J * m, :2])[0]:
+        if timing.stop_at_goal and goal.reached(X[J * m, pos])[0]:
             break
     summary = getattr(policy, "summary", None)
     return recorder.finish(X[: J * m + 1], J, controller.spec.name,

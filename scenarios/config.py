@@ -58,6 +58,8 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     [robot]
     r = 0.15
     R = 0.4                                 # distance between the wheels
+    kind = "unicycle"                       # or "bicycle" (inputs: speed, steering angle)
+    wheelbase = 0.3                         # distance between the axles (bicycle only)
     body_radius = 0.2
     wheel_speed_max = 20.0
     wheel_speed_min = -20.0                 # default -wheel_speed_max; 0 forbids reversing
@@ -130,6 +132,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from drmpc.config import STAGE_MARGINS
 from drmpc.risk import RULES
 from scenarios.errors import ScenarioError, printable
+from scenarios.robot_kinds import ROBOT_KINDS
 from scenarios.schema_types import (
     MAX_CHECK_EVERY,
     MAX_COMPONENTS,
@@ -402,19 +405,30 @@ class GoalSpec(_Model):
         return self
 
 
-class RobotSpec(_Model):
-    """The differential-drive robot of the paper's Simulations section."""
+RobotKindName = Literal[tuple(ROBOT_KINDS)]
+"""``[robot] kind``: a name of ``scenarios.robot_kinds.ROBOT_KINDS``."""
 
+
+class RobotSpec(_Model):
+    """The robot: the paper's differential drive (default) or another kind."""
+
+    kind: RobotKindName = "unicycle"
+    """Robot kind (``scenarios.robot_kinds.ROBOT_KINDS``): ``"unicycle"``, the paper's
+    differential drive (inputs: wheel speeds, rad/s), or ``"bicycle"``, a kinematic bicycle
+    (inputs: speed m/s and steering angle rad; ``wheelbase``)."""
     r: Real = Field(default=0.15, gt=0.0, le=MAX_WHEEL_RADIUS)
     """Wheel radius in metres."""
     R: Real = Field(default=0.4, gt=0.0, le=MAX_LENGTH)
     """Distance between the wheels in metres (the paper's R; paper: 0.4)."""
+    wheelbase: Real = Field(default=0.3, gt=0.0, le=MAX_LENGTH)
+    """Distance between the axles of the bicycle, metres (``kind = "bicycle"`` only)."""
     body_radius: Real = Field(default=0.2, ge=0.0, le=MAX_LENGTH)
     """Radius of the disc that must not touch obstacles or road edges, metres."""
     wheel_speed_max: Real = Field(default=20.0, gt=0.0, le=MAX_WHEEL_SPEED)
-    """Upper limit of each wheel speed, rad/s."""
+    """Upper limit of each input component: each wheel speed (rad/s) of the unicycle; the
+    speed (m/s) and the steering angle (rad) of the bicycle (keep it below 1.5 rad)."""
     wheel_speed_min: WheelSpeed | None = None
-    """Lower limit of each wheel speed, rad/s (default ``-wheel_speed_max``)."""
+    """Lower limit of each input component, same units (default ``-wheel_speed_max``)."""
 
     @model_validator(mode="after")
     def _limits(self) -> RobotSpec:

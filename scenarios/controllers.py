@@ -50,6 +50,7 @@ from scenarios.config import Scenario
 from scenarios.errors import CampaignError
 from scenarios.feeds import Feed, FixedMeanFeed, LearnedMeanFeed, LearnedSetFeed, OracleFeed
 from scenarios.policies import MPCPolicy, OpenLoopPolicy, Policy
+from scenarios.robot_kinds import robot_kind, robot_of
 
 __all__ = ["COMPARE_DEFAULT", "CONTROLLERS", "BuiltController", "ControllerSpec",
            "build_controller", "controller_names", "get_spec", "mpc_config", "mpc_policy",
@@ -103,13 +104,12 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
     MPCPolicy
     """
     import drmpc
-    from learning import PAPER_E
     from scenarios.reference import scenario_reference
 
     t = scenario.timing
-    model = _unicycle_model(h=t.h, r=scenario.robot.r, R=scenario.robot.R,
-                            e_list=tuple(tuple(float(v) for v in e) for e in PAPER_E),
-                            steps_per_period=t.steps_per_period)
+    model = _parametric_model(robot_of(scenario),
+                              tuple(tuple(float(v) for v in e) for e in robot_kind(scenario).road),
+                              t.steps_per_period)
     obstacles = [drmpc.Obstacle(center=o.center, radius=o.radius) for o in scenario.obstacles]
     edges = [drmpc.HalfSpace(normal=e.normal, offset=e.offset) for e in scenario.road.edges]
     cfg = mpc_config(scenario, seed=int(seed), **overrides)
@@ -122,8 +122,8 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
 
 
 @lru_cache(maxsize=16)
-def _unicycle_model(**params: Any):
-    """``drmpc.UnicycleModel(**params)``, built once per process for each set of parameters.
+def _parametric_model(robot: Any, e_list: tuple, steps_per_period: int):
+    """``drmpc.ParametricModel(robot, e_list, steps_per_period)``, built once per process.
 
     Building it (CasADi functions of the period map and its Jacobians) costs about 30 ms,
     nine tenths of building a controller; a campaign builds one controller per run. The
@@ -132,7 +132,7 @@ def _unicycle_model(**params: Any):
     """
     import drmpc
 
-    return drmpc.UnicycleModel(**params)
+    return drmpc.ParametricModel(robot, e_list, steps_per_period)
 
 
 def open_loop_policy(scenario: Scenario, seed: int) -> OpenLoopPolicy:

@@ -19,6 +19,7 @@ import numpy as np
 
 from scenarios import metrics as _m
 from scenarios.result import ClosedLoopResult, jsonable
+from scenarios.robot_kinds import result_positions
 
 __all__ = ["BINDING_TOL", "METRICS", "STALL_DISTANCE", "STALL_TIME", "alpha_error", "binding",
            "binding_kept", "body_clearance", "chance_constraint_metrics",
@@ -44,7 +45,8 @@ MetricGroup = Callable[[ClosedLoopResult], dict[str, Any]]
 # ------------------------------------------------------------------ per-step quantities
 def body_clearance(result: ClosedLoopResult) -> np.ndarray:
     """Body clearance to each obstacle and edge at each plant step, ``(K + 1, M + E)``, m."""
-    return _m.clearance(result.x[:, :2], result.obstacles, result.edges, result.body_radius)
+    return _m.clearance(result.x[:, result_positions(result)], result.obstacles, result.edges,
+                        result.body_radius)
 
 
 def min_clearance_t(result: ClosedLoopResult) -> np.ndarray:
@@ -68,7 +70,8 @@ def violations(result: ClosedLoopResult) -> tuple[np.ndarray, np.ndarray]:
     violated, imposed : numpy.ndarray of bool, shape (J, C)
     """
     bound = result.stage1_offsets + np.nan_to_num(result.stage1_tightening)
-    return _m.constraint_violations(result.stage1_normals, bound, result.x_next_mpc[:, :2])
+    return _m.constraint_violations(result.stage1_normals, bound,
+                                    result.x_next_mpc[:, result_positions(result)])
 
 
 def binding(result: ClosedLoopResult) -> np.ndarray:
@@ -78,7 +81,8 @@ def binding(result: ClosedLoopResult) -> np.ndarray:
     constraint at that instant. Bool, shape ``(J, C)``.
     """
     J = result.n_solves
-    p1 = result.plan_x[:, 1, :2] if result.plan_x.shape[1] > 1 else np.full((J, 2), np.nan)
+    pos = result_positions(result)
+    p1 = result.plan_x[:, 1, pos] if result.plan_x.shape[1] > 1 else np.full((J, 2), np.nan)
     lhs = np.einsum("jkc,jc->jk", np.nan_to_num(result.stage1_normals), np.nan_to_num(p1))
     imposed = violations(result)[1]
     ok = imposed & np.all(np.isfinite(p1), axis=1)[:, None]
@@ -99,7 +103,7 @@ def goal_distance(result: ClosedLoopResult) -> np.ndarray:
     ``max(||p - goal|| - tolerance, 0)``. Zero exactly where the goal is reached.
     """
     finish_x = _goal_info(result).get("finish_x")
-    p = result.x[:, :2]
+    p = result.x[:, result_positions(result)]
     if finish_x is not None:
         return np.maximum(float(finish_x) - p[:, 0], 0.0)
     return np.maximum(np.hypot(*(p - result.goal).T) - result.goal_tolerance, 0.0)
@@ -118,7 +122,7 @@ def reference_path(result: ClosedLoopResult) -> np.ndarray:
     drawn = _goal_info(result).get("path")
     if drawn is not None:
         return np.asarray(drawn, dtype=float)
-    return np.vstack([result.x[0, :2], result.goal])
+    return np.vstack([result.x[0, result_positions(result)], result.goal])
 
 
 def stage1_levels(result: ClosedLoopResult) -> np.ndarray:
@@ -144,7 +148,8 @@ def binding_kept(result: ClosedLoopResult) -> np.ndarray:
     imposed and binding. Bool, shape ``(J, C)``.
     """
     J = result.n_solves
-    p1 = result.plan_x[:, 1, :2] if result.plan_x.shape[1] > 1 else np.full((J, 2), np.nan)
+    pos = result_positions(result)
+    p1 = result.plan_x[:, 1, pos] if result.plan_x.shape[1] > 1 else np.full((J, 2), np.nan)
     lhs = np.einsum("jkc,jc->jk", np.nan_to_num(result.stage1_normals), np.nan_to_num(p1))
     imposed = violations(result)[1] & np.all(np.isfinite(p1), axis=1)[:, None]
     kept = (stage1_levels(result) == "tightened")[:, None]
@@ -272,11 +277,12 @@ def drive_metrics(result: ClosedLoopResult) -> dict[str, Any]:
         hit = np.flatnonzero(goal_distance(result) <= 0.0)
         ttg = float(result.t[hit[0]]) if hit.size else None
     else:
-        ttg = _m.time_to_goal(result.t, result.x[:, :2], result.goal, result.goal_tolerance)
+        p = result.x[:, result_positions(result)]
+        ttg = _m.time_to_goal(result.t, p, result.goal, result.goal_tolerance)
     return {
         "reached_goal": ttg is not None,
         "time_to_goal": ttg,
-        "path_length": _m.path_length(result.x[:, :2]),
+        "path_length": _m.path_length(result.x[:, result_positions(result)]),
         "duration": float(result.t[-1]),
         "cost": float(np.nansum(result.cost)),
         "control_effort": float(np.sum(result.d ** 2) * result.h * result.steps_per_period),
@@ -335,7 +341,7 @@ def progress_metrics(result: ClosedLoopResult) -> dict[str, Any]:
     if reached or length <= 0.0:
         progress = 1.0 if reached else 0.0
     else:
-        _, s = project_onto_path(path, result.x[:, :2])
+        _, s = project_onto_path(path, result.x[:, result_positions(result)])
         progress = float(np.clip(s.max() / length, 0.0, 1.0))
     stalled_at = None
     n = int(round(STALL_TIME / result.h))

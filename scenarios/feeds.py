@@ -62,7 +62,7 @@ class Truth:
     h: float
 
     def residuals(self, T: int) -> np.ndarray:
-        """Draw ``T`` one-step residuals ``h * w`` of the true law, shape ``(T, 3)``, m."""
+        """Draw ``T`` one-step residuals ``h * w`` of the true law, shape ``(T, n)``, m."""
         return self.h * np.asarray(self.noise.sample(self.rng, T), dtype=float)
 
 
@@ -213,11 +213,12 @@ class OracleFeed:
         """Return the feed with the learner's ``T0`` and the Lemma's radius for its beta, sigma."""
         from learning.radius import eps_lemma
         from scenarios.build import build_noise, learner_sigma
+        from scenarios.robot_kinds import robot_of
 
-        T0 = scenario.learner.T0
+        T0, n = scenario.learner.T0, robot_of(scenario).n
         return cls(T0=T0, radius=eps_lemma(T0, scenario.learner.beta, learner_sigma(scenario),
-                                           3),
-                   sigma=scenario.timing.h * build_noise(scenario.noise).std)
+                                           n),
+                   sigma=scenario.timing.h * build_noise(scenario.noise, n).std)
 
     def alpha(self, now: Instant, run: Sources) -> np.ndarray:
         """Return ``alpha*`` of the zone the robot is in."""

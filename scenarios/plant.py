@@ -1,20 +1,22 @@
-"""The differential-drive plant of the Simulations section, with road zones and noise.
+"""The plant: any robot model on a zoned road with additive noise (the paper's unicycle fast).
 
-``x+ = f_e(x, d) + h w`` (eq. "unicycle") with ``e`` the road parameter of the zone at the
-robot's position and ``w`` drawn from the plant's noise law. The heading is NOT wrapped
-(x3 is a real number), so that every quantity computed from consecutive states is
-continuous.
+``x+ = f_e(x, d) + h w`` with ``f`` the robot's step (:class:`robots.RobotModel`, e.g. eq.
+"unicycle"), ``e`` the road parameter of the zone at the robot's position and ``w`` drawn
+from the plant's noise law. Angles are NOT wrapped (the heading is a real number), so that
+every quantity computed from consecutive states is continuous.
 
 Noise reproducibility: the plant draws w from its own generator in pre-drawn blocks of
 ``noise_block`` steps (``noise.sample(rng, noise_block)``) and consumes one row per step,
-whichever of :meth:`UnicyclePlant.step` and :meth:`UnicyclePlant.simulate` is called. Same
-seed and same ``noise_block`` therefore give the same noise realization w_0, w_1, ... for
-every controller, however the calls are interleaved.
+whichever of :meth:`Plant.step` and :meth:`Plant.simulate` is called. Same seed and same
+``noise_block`` therefore give the same noise realization w_0, w_1, ... for every
+controller, however the calls are interleaved.
 
-:meth:`UnicyclePlant.step` is the definition; :meth:`UnicyclePlant.simulate` (what the closed
-loop calls once per MPC period) computes the same steps on Python floats, in the same
-operations in the same order, so its states are bit-identical to repeated ``step`` calls
-(``tests/scenarios/test_plant.py`` checks it) at about a quarter of the cost.
+:class:`Plant` steps any robot with ``robot.step(x, d, e, PYMATH)``.
+:class:`UnicyclePlant` is its fast path for the unicycle (selected by type in
+:func:`scenarios.build.build_plant`): :meth:`UnicyclePlant.simulate` (what the closed loop
+calls once per MPC period) computes the same steps on Python floats, in the same operations
+in the same order, so its states are bit-identical to repeated ``step`` calls and to the
+generic plant (``tests/scenarios/test_plant.py`` checks both) at about a quarter of the cost.
 """
 
 from __future__ import annotations
@@ -25,13 +27,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from robots.errors import ConfigurationError
+from robots.model import RobotModel
 from robots.namespace import PYMATH
 from robots.unicycle import Unicycle
 from scenarios.errors import ScenarioError
 from scenarios.noise import Noise
 from scenarios.zones import ZoneMap
 
-__all__ = ["UnicycleParams", "UnicyclePlant", "paper_wheel_plan"]
+__all__ = ["Plant", "UnicycleParams", "UnicyclePlant", "paper_wheel_plan"]
 
 
 @dataclass(frozen=True)
@@ -101,8 +104,109 @@ def paper_wheel_plan(K: int, h: float = 1e-3) -> np.ndarray:
     return np.column_stack([10.0 - s, 10.0 + s])
 
 
-class UnicyclePlant:
-    """Differential-drive robot on a zoned road with additive noise ``h * w``.
+class Plant:
+    """Any robot model on a zoned road with additive noise ``h * w``.
+
+    Parameters
+    ----------
+    robot : robots.RobotModel
+        The physical model; :meth:`step` is ``robot.step(x, d, e, PYMATH) + h w``.
+    zones : ZoneMap
+        Road parameter e as a function of the position ``x[robot.position_components]``.
+    noise : Noise
+        Law of w (``n = robot.n``); the additive term of a step is ``h * w``.
+    rng : numpy.random.Generator
+        Source of the noise; the plant is its only consumer.
+    noise_block : int, default 1024
+        Steps of noise pre-drawn at once (part of the reproducibility contract).
+    """
+
+    def __init__(self, robot: RobotModel, zones: ZoneMap, noise: Noise,
+                 rng: np.random.Generator, noise_block: int = 1024) -> None:
+        if noise.n != robot.n:
+            raise ScenarioError(f"the {type(robot).__name__.lower()} needs {robot.n}-dimensional "
+                                f"noise, got n={noise.n}")
+        if noise_block < 1:
+            raise ScenarioError(f"noise_block must be >= 1, got {noise_block}")
+        self.robot = robot
+        self.h = float(robot.h)
+        self.zones = zones
+        self.noise = noise
+        self.rng = rng
+        self.noise_block = int(noise_block)
+        self._positions = list(robot.position_components)
+        self._block = np.empty((0, robot.n))
+        self._rows: list[list[float]] | None = []   # the block as floats (None: not float64)
+        self._pos = 0
+        self.steps_taken = 0
+
+    def _refill(self) -> None:
+        """Draw the next block of noise (the reproducibility contract: one draw per block)."""
+        self._block = self.noise.sample(self.rng, self.noise_block)
+        self._pos = 0
+        # the float rows serve simulate(); h * w of another dtype would round differently
+        # from the float64 product, so such a block is left to step()
+        is_f64 = isinstance(self._block, np.ndarray) and self._block.dtype == np.float64
+        self._rows = self._block.tolist() if is_f64 else None
+
+    def next_noise(self) -> np.ndarray:
+        """Return the next w of the realization (advances it), shape ``(n,)``."""
+        if self._pos >= self._block.shape[0]:
+            self._refill()
+        w = self._block[self._pos]
+        self._pos += 1
+        return w
+
+    def e_at(self, x: np.ndarray) -> np.ndarray:
+        """Road parameter at the position of x, shape ``(n_road,)``."""
+        return self.zones.e_at(np.asarray(x)[self._positions])
+
+    def mean_step(self, x: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Noise-free next state f(t, x, d) with e of the zone at x's position, ``(n,)``."""
+        x = np.asarray(x, dtype=float)
+        return self.robot.step(x, np.asarray(d, dtype=float), self.e_at(x), PYMATH)
+
+    def step(self, x: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """One plant step ``mean_step(x, d) + h * w``, shape ``(n,)``."""
+        self.steps_taken += 1
+        return self.mean_step(x, d) + self.h * self.next_noise()
+
+    def simulate(self, x0: np.ndarray, D: np.ndarray) -> np.ndarray:
+        """Apply the inputs D step by step from x0.
+
+        Parameters
+        ----------
+        x0 : numpy.ndarray, shape (n,)
+        D : numpy.ndarray, shape (K, n_input)
+            Inputs at steps 0..K-1 (wheel speeds, rad/s, for the unicycle).
+
+        Returns
+        -------
+        numpy.ndarray, shape (K + 1, n)
+            States; row 0 is x0.
+        """
+        D = np.asarray(D, dtype=float)
+        n_input = self.robot.n_input
+        if D.ndim != 2 or D.shape[1] != n_input:
+            raise ScenarioError(f"D must have shape (K, {n_input}), got {D.shape}")
+        X = np.empty((D.shape[0] + 1, self.robot.n))
+        X[0] = x0
+        if D.shape[0]:
+            X[1:] = self._steps(X[0].tolist(), D.tolist())
+        return X
+
+    def _steps(self, x: list[float], D: list[list[float]]) -> list:
+        """Return the states after each input of D from x (:meth:`step`, one by one)."""
+        out = []
+        state = np.array(x)
+        for d in D:
+            state = self.step(state, np.array(d))
+            out.append(state)
+        return out
+
+
+class UnicyclePlant(Plant):
+    """The differential-drive plant on a zoned road: :class:`Plant`'s fast path.
 
     Parameters
     ----------
@@ -119,36 +223,9 @@ class UnicyclePlant:
 
     def __init__(self, params: UnicycleParams, zones: ZoneMap, noise: Noise,
                  rng: np.random.Generator, noise_block: int = 1024) -> None:
-        if noise.n != 3:
-            raise ScenarioError(f"the unicycle needs 3-dimensional noise, got n={noise.n}")
-        if noise_block < 1:
-            raise ScenarioError(f"noise_block must be >= 1, got {noise_block}")
+        super().__init__(params.robot, zones, noise, rng, noise_block)
         self.params = params
-        self.zones = zones
-        self.noise = noise
-        self.rng = rng
-        self.noise_block = int(noise_block)
-        self._block = np.empty((0, 3))
-        self._rows: list[list[float]] | None = []   # the block as floats (None: not float64)
-        self._pos = 0
-        self.steps_taken = 0
-
-    def _refill(self) -> None:
-        """Draw the next block of noise (the reproducibility contract: one draw per block)."""
-        self._block = self.noise.sample(self.rng, self.noise_block)
-        self._pos = 0
-        # the float rows serve simulate(); h * w of another dtype would round differently
-        # from the float64 product, so such a block is left to step()
-        is_f64 = isinstance(self._block, np.ndarray) and self._block.dtype == np.float64
-        self._rows = self._block.tolist() if is_f64 else None
-
-    def next_noise(self) -> np.ndarray:
-        """Return the next w of the realization (advances it), shape (3,)."""
-        if self._pos >= self._block.shape[0]:
-            self._refill()
-        w = self._block[self._pos]
-        self._pos += 1
-        return w
+        self.h = params.h
 
     def e_at(self, x: np.ndarray) -> np.ndarray:
         """Road parameter at the position of x, shape (2,)."""
@@ -158,34 +235,6 @@ class UnicyclePlant:
         """Noise-free next state f(t, x, d) with e of the zone at x[:2], shape (3,)."""
         x = np.asarray(x, dtype=float)
         return unicycle_mean_step(self.params, x, np.asarray(d, dtype=float), self.e_at(x))
-
-    def step(self, x: np.ndarray, d: np.ndarray) -> np.ndarray:
-        """One plant step ``mean_step(x, d) + h * w``, shape (3,)."""
-        self.steps_taken += 1
-        return self.mean_step(x, d) + self.params.h * self.next_noise()
-
-    def simulate(self, x0: np.ndarray, D: np.ndarray) -> np.ndarray:
-        """Apply the inputs D step by step from x0.
-
-        Parameters
-        ----------
-        x0 : numpy.ndarray, shape (3,)
-        D : numpy.ndarray, shape (K, 2)
-            Wheel speeds at steps 0..K-1, rad/s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (K + 1, 3)
-            States; row 0 is x0.
-        """
-        D = np.asarray(D, dtype=float)
-        if D.ndim != 2 or D.shape[1] != 2:
-            raise ScenarioError(f"D must have shape (K, 2), got {D.shape}")
-        X = np.empty((D.shape[0] + 1, 3))
-        X[0] = x0
-        if D.shape[0]:
-            X[1:] = self._steps(X[0].tolist(), D.tolist())
-        return X
 
     def _steps(self, x: list[float], D: list[list[float]]) -> list[tuple[float, float, float]]:
         """Return the states after each input of D from x: :meth:`step` on Python floats.

@@ -48,7 +48,7 @@ class Decision:
         return self.inputs[0]
 
 
-def warmup_decision(m: int, d0: np.ndarray | None = None) -> Decision:
+def warmup_decision(m: int, d0: np.ndarray | None = None, n_input: int = 2) -> Decision:
     """``d0`` (default 0) held for the ``m`` plant steps of a warm-up period, status ``"warmup"``.
 
     Parameters
@@ -56,10 +56,13 @@ def warmup_decision(m: int, d0: np.ndarray | None = None) -> Decision:
     m : int
         Plant steps per period.
     d0 : numpy.ndarray or None
-        Wheel speeds (rad/s), shape ``(2,)`` (the scenario's ``start.d0``); ``None``: zeros.
+        Inputs (wheel speeds, rad/s, for the unicycle), shape ``(n_input,)`` (the scenario's
+        ``start.d0``); ``None``: zeros.
+    n_input : int
+        The robot's input dimension (``robot.n_input``), for ``d0 = None``.
     """
     if d0 is None:
-        return Decision(np.zeros((m, 2)), "warmup")
+        return Decision(np.zeros((m, n_input)), "warmup")
     return Decision(np.tile(np.asarray(d0, dtype=float), (m, 1)), "warmup")
 
 
@@ -139,7 +142,8 @@ class MPCPolicy:
         d = np.asarray(sol.d, dtype=float)
         if self.extra is not None:
             extra.update(self.extra(sol))
-        return Decision(np.broadcast_to(d, (self.m, 2)), str(sol.status), sol, extra)
+        return Decision(np.broadcast_to(d, (self.m, d.shape[-1])), str(sol.status), sol,
+                        extra)
 
     def summary(self) -> dict[str, Any]:
         """Return the reference's ``summary()`` (e.g. the planned paths), or ``{}``."""

@@ -12,6 +12,7 @@ from scenarios.feeds import set_residuals
 from scenarios.instant import Instant
 from scenarios.policies import Decision
 from scenarios.result import PER_INSTANT_FIELDS, ClosedLoopResult
+from scenarios.robot_kinds import robot_of
 
 __all__ = ["Recorder"]
 
@@ -40,7 +41,9 @@ class Recorder:
         self.scenario = scenario
         self.T0 = scenario.learner.T0
         self.snapshot_every = snapshot_every
-        self.d = np.zeros((J, 2))
+        robot = robot_of(scenario)
+        self.n = n = robot.n
+        self.d = np.zeros((J, robot.n_input))
         self.alpha = np.full((J, p), nan)
         self.alpha_star = np.full((J, p), nan)
         self.eps_hat = np.full(J, nan)
@@ -58,7 +61,7 @@ class Recorder:
         self.stage1_normals = np.full((J, C, 2), nan)
         self.stage1_offsets = np.full((J, C), nan)
         self.stage1_tightening = np.full((J, C), nan)
-        self.plan_x = np.full((J, N + 1, 3), nan)
+        self.plan_x = np.full((J, N + 1, n), nan)
         self.snapshot_index: list[int] = []
         self.snapshot_residuals: list[np.ndarray] = []
         self.snapshot_radius: list[float] = []
@@ -105,7 +108,7 @@ class Recorder:
         for name, attribute in _SET_PARTS.items():
             getattr(self, name)[j] = getattr(ambiguity, attribute, np.nan)
         if self.snapshot_every > 0 and j % self.snapshot_every == 1:
-            residuals = np.full((self.T0, 3), np.nan)
+            residuals = np.full((self.T0, self.n), np.nan)
             r = set_residuals(ambiguity)[-self.T0:]
             residuals[: len(r)] = r
             self.snapshot_index.append(j)
@@ -134,7 +137,7 @@ class Recorder:
 
         Parameters
         ----------
-        X : numpy.ndarray, shape (J m + 1, 3)
+        X : numpy.ndarray, shape (J m + 1, n)
             States at every plant step.
         J : int
             MPC periods run.
@@ -163,7 +166,7 @@ class Recorder:
             t=np.arange(len(X)) * h, x=X, zone=zone_index(sc, X), **per_instant,
             snapshot_index=np.array([self.snapshot_index[i] for i in keep], dtype=int),
             snapshot_residuals=np.array([self.snapshot_residuals[i] for i in keep]).reshape(
-                -1, self.T0, 3),
+                -1, self.T0, self.n),
             snapshot_radius=np.array([self.snapshot_radius[i] for i in keep], dtype=float),
             constraint_names=[f"obstacle[{i}]" for i in range(len(sc.obstacles))]
             + [f"edge[{i}]" for i in range(len(sc.road.edges))],

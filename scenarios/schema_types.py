@@ -168,7 +168,8 @@ LIMITS: tuple[Limit, ...] = (
     Limit("MAX_COORDINATE", MAX_COORDINATE, "m", "positions, centres, waypoints, zone "
           "vertices, edge offsets", "solver tolerance: 1 mm must stay resolvable"),
     Limit("MAX_ANGLE", MAX_ANGLE, "rad", "start heading", "typo guard (degrees)"),
-    Limit("MAX_LENGTH", MAX_LENGTH, "m", "obstacle radius, goal tolerance, R, body radius",
+    Limit("MAX_LENGTH", MAX_LENGTH, "m",
+          "obstacle radius, goal tolerance, R, wheelbase, body radius",
           "a tenth of the coordinate range"),
     Limit("MAX_WHEEL_RADIUS", MAX_WHEEL_RADIUS, "m", "robot.r", "typo guard"),
     Limit("MAX_WHEEL_SPEED", MAX_WHEEL_SPEED, "rad/s", "wheel speed limits, zone e, "

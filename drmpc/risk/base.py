@@ -160,10 +160,15 @@ class RiskContext:
 class RiskRule(Protocol):
     """A construction of the margins from an ambiguity set."""
 
-    name: str
-    """Its name (the value of ``MPCConfig.risk``)."""
-    uses_atoms: bool
-    """Whether it builds the stage error atoms (:mod:`drmpc.horizon`), i.e. needs residuals."""
+    @property
+    def name(self) -> str:
+        """Its name (the value of ``MPCConfig.risk``)."""
+        ...
+
+    @property
+    def uses_atoms(self) -> bool:
+        """Whether it builds the stage error atoms (:mod:`drmpc.horizon`), i.e. needs residuals."""
+        ...
 
     def tightening(self, ctx: RiskContext) -> Tightening:
         """Return the margins ``tau`` ``(N, K)`` (m) and what they were made of."""

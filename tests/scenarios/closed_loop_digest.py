@@ -1,4 +1,4 @@
-"""Digests of a few short closed loops of library scenarios (the bit-identity guard).
+"""Digests of a few closed loops of library scenarios (the bit-identity guard).
 
 ``python tests/scenarios/closed_loop_digest.py`` prints the digests of :data:`CASES` with the
 code of the checkout; ``tests/scenarios/test_closed_loop_digest.py`` asserts them against the
@@ -12,13 +12,13 @@ import hashlib
 
 import numpy as np
 
-#: (library scenario, controller, seed, MPC periods run)
+#: (library scenario, controller, seed): whole runs (to the goal or the end of the duration)
 CASES = (
-    ("three_zones", "drmpc", 0, 30),
-    ("three_zones", "sample-average", 1, 20),
-    ("slippery_uturn_goal", "drmpc", 2, 25),
-    ("noisy_road", "nominal", 3, 20),
-    ("gap_after_change", "drmpc-paper", 4, 20),
+    ("three_zones", "drmpc", 0),
+    ("three_zones", "sample-average", 1),
+    ("slippery_uturn_goal", "drmpc", 2),
+    ("noisy_road", "nominal", 3),
+    ("gap_after_change", "drmpc-paper", 4),
 )
 
 #: The result arrays that the digest covers (none of them a time measurement).
@@ -27,15 +27,11 @@ FIELDS = ("x", "zone", "d", "alpha", "alpha_star", "eps_hat", "eps", "gamma", "H
           "stage1_tightening", "plan_x", "snapshot_residuals", "snapshot_radius")
 
 
-def digest(name: str, controller: str, seed: int, periods: int) -> str:
-    """Return the sha256 of the covered arrays of one short closed loop (hex, 16 digits)."""
+def digest(name: str, controller: str, seed: int) -> str:
+    """Return the sha256 of the covered arrays of one closed loop (hex, 16 digits)."""
     from scenarios.closed_loop import run_scenario
-    from scenarios.config import load_scenario
 
-    scenario = load_scenario(name)
-    timing = scenario.timing.model_copy(update={"n_periods": periods})
-    scenario = scenario.model_copy(update={"timing": timing})
-    result = run_scenario(scenario, controller, seed)
+    result = run_scenario(name, controller, seed)
     h = hashlib.sha256()
     for field in FIELDS:
         arr = np.ascontiguousarray(getattr(result, field))

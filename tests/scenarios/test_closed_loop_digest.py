@@ -12,11 +12,11 @@ import pytest
 from closed_loop_digest import CASES, digest
 
 AT_540EF8F = {
-    ('three_zones', 'drmpc', 0, 30): '71d168e6a760b064',
-    ('three_zones', 'sample-average', 1, 20): '968623d20da8d6f3',
-    ('slippery_uturn_goal', 'drmpc', 2, 25): '96e5da8ebcdb95b1',
-    ('noisy_road', 'nominal', 3, 20): '7d6b68c199abbef5',
-    ('gap_after_change', 'drmpc-paper', 4, 20): '6cc661772a943f3a',
+    ("three_zones", "drmpc", 0): "71d168e6a760b064",
+    ("three_zones", "sample-average", 1): "968623d20da8d6f3",
+    ("slippery_uturn_goal", "drmpc", 2): "96e5da8ebcdb95b1",
+    ("noisy_road", "nominal", 3): "7d6b68c199abbef5",
+    ("gap_after_change", "drmpc-paper", 4): "6cc661772a943f3a",
 }
 
 

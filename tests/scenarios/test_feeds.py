@@ -222,7 +222,8 @@ def test_a_policy_that_returns_the_wrong_number_of_inputs_is_refused(one_second)
 
     spec = ControllerSpec("short", "test policy", lambda sc, seed: Short(),
                           LearnedMeanFeed.for_scenario)
-    with pytest.raises(ValueError, match=r"short: .* shape \(49, 2\), not \(m, 2\) = \(50, 2\)"):
+    with pytest.raises(ValueError,
+                       match=r"short: .* shape \(49, 2\), not \(m, n_input\) = \(50, 2\)"):
         closed_loop(one_second, BuiltController(spec, Short(), LearnedMeanFeed()), seed=0)
 
 
