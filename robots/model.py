@@ -43,13 +43,22 @@ class RobotModel(Protocol):
         has no heading (the controllers then drop the heading term of their cost).
     """
 
-    h: float
-    n: int
-    n_input: int
-    n_road: int
-    angle_components: tuple[int, ...]
-    position_components: tuple[int, ...]
-    heading_component: int | None
+    # read-only members (properties), so that a frozen dataclass with class-level constants
+    # (robots.Unicycle) satisfies the Protocol for a type checker too
+    @property
+    def h(self) -> float: ...  # noqa: D102
+    @property
+    def n(self) -> int: ...  # noqa: D102
+    @property
+    def n_input(self) -> int: ...  # noqa: D102
+    @property
+    def n_road(self) -> int: ...  # noqa: D102
+    @property
+    def angle_components(self) -> tuple[int, ...]: ...  # noqa: D102
+    @property
+    def position_components(self) -> tuple[int, ...]: ...  # noqa: D102
+    @property
+    def heading_component(self) -> int | None: ...  # noqa: D102
 
     def step(self, x: Any, d: Any, e: Any, ns: MathNamespace) -> Any:
         """One plant step ``f(x, d, e)`` (no noise).

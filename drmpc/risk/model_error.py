@@ -19,7 +19,12 @@ sensitivity of the stage state to the weights along the plan, ``S_1 = G_0``,
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from drmpc.ambiguity import ParameterSet
 
 __all__ = ["model_error_margin", "stage_sensitivities"]
 
@@ -50,7 +55,8 @@ def stage_sensitivities(G: np.ndarray, A: np.ndarray, mode: str) -> np.ndarray:
     return out
 
 
-def model_error_margin(S: np.ndarray, normals: np.ndarray, parameter_confidence: object,
+def model_error_margin(S: np.ndarray, normals: np.ndarray,
+                       parameter_confidence: ParameterSet | None,
                        position_components: tuple[int, int]) -> np.ndarray:
     """Support ``r_jk`` of the confidence set in the direction ``S_j^T a_jk`` of each constraint.
 
