@@ -6,7 +6,7 @@
 :class:`ParametricModel` (:class:`UnicycleModel` for the paper's robot).
 """
 
-from drmpc.ambiguity import AmbiguityLike, SimpleAmbiguity
+from drmpc.ambiguity import AmbiguityLike, CalibratedAmbiguity, ParameterSet, SimpleAmbiguity
 from drmpc.config import MPCConfig
 from drmpc.controllers import DRMPC, NominalMPC, NonlinearMPC, SampleAverageMPC
 from drmpc.cvar import empirical_cvar
@@ -20,13 +20,14 @@ from drmpc.errors import (
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.horizon import StageAmbiguity, stage_ambiguity
 from drmpc.model import Linearization, ParametricModel, UnicycleModel
-from drmpc.reference import Goal, Reference
+from drmpc.reference import Goal
 from drmpc.risk import closed_form_tightening, worst_case_cvar
 from drmpc.solution import MPCSolution
 from drmpc.warm_start import WarmStart, path_warm_start
 
 __all__ = [
     "AmbiguityLike",
+    "CalibratedAmbiguity",
     "ConcurrentUseError",
     "ConfigurationError",
     "DRMPC",
@@ -40,8 +41,8 @@ __all__ = [
     "NonlinearMPC",
     "NotDPPError",
     "Obstacle",
+    "ParameterSet",
     "ParametricModel",
-    "Reference",
     "SampleAverageMPC",
     "ShapeError",
     "SimpleAmbiguity",

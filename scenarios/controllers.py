@@ -16,10 +16,12 @@ drmpc             ``drmpc.DRMPC``            LearnedSetFeed   learned; the learn
                                                               (residuals, eps_hat, sigma,
                                                               parameter ellipsoid), the
                                                               scenario's risk construction
-drmpc-<risk>      ``drmpc.DRMPC``            LearnedSetFeed   the same with the risk
-                                                              construction paper,
-                                                              exact-w1, split, subgaussian
-                                                              or gelbrich
+drmpc-paper       ``drmpc.DRMPC``            LearnedSetFeed   the same with risk "paper"
+drmpc-exact-w1    ``drmpc.DRMPC``            LearnedSetFeed   the same with risk "exact-w1"
+drmpc-split       ``drmpc.DRMPC``            LearnedSetFeed   the same with risk "split"
+drmpc-subgaussian ``drmpc.DRMPC``            LearnedSetFeed   the same with risk
+                                                              "subgaussian"
+drmpc-gelbrich    ``drmpc.DRMPC``            LearnedSetFeed   the same with risk "gelbrich"
 oracle            ``drmpc.DRMPC``            OracleFeed       alpha* of the zone; atoms of
                                                               the true noise, the Lemma's
                                                               radius, the noise's std
@@ -48,6 +50,7 @@ from scenarios.config import Scenario
 from scenarios.errors import CampaignError
 from scenarios.feeds import Feed, FixedMeanFeed, LearnedMeanFeed, LearnedSetFeed, OracleFeed
 from scenarios.policies import MPCPolicy, OpenLoopPolicy, Policy
+from scenarios.robot_kinds import robot_kind, robot_of
 
 __all__ = ["COMPARE_DEFAULT", "CONTROLLERS", "BuiltController", "ControllerSpec",
            "build_controller", "controller_names", "get_spec", "mpc_config", "mpc_policy",
@@ -101,13 +104,12 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
     MPCPolicy
     """
     import drmpc
-    from learning import PAPER_E
     from scenarios.reference import scenario_reference
 
     t = scenario.timing
-    model = _unicycle_model(h=t.h, r=scenario.robot.r, R=scenario.robot.R,
-                            e_list=tuple(tuple(float(v) for v in e) for e in PAPER_E),
-                            steps_per_period=t.steps_per_period)
+    model = _parametric_model(robot_of(scenario),
+                              tuple(tuple(float(v) for v in e) for e in robot_kind(scenario).road),
+                              t.steps_per_period)
     obstacles = [drmpc.Obstacle(center=o.center, radius=o.radius) for o in scenario.obstacles]
     edges = [drmpc.HalfSpace(normal=e.normal, offset=e.offset) for e in scenario.road.edges]
     cfg = mpc_config(scenario, seed=int(seed), **overrides)
@@ -120,8 +122,8 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
 
 
 @lru_cache(maxsize=16)
-def _unicycle_model(**params: Any):
-    """``drmpc.UnicycleModel(**params)``, built once per process for each set of parameters.
+def _parametric_model(robot: Any, e_list: tuple, steps_per_period: int):
+    """``drmpc.ParametricModel(robot, e_list, steps_per_period)``, built once per process.
 
     Building it (CasADi functions of the period map and its Jacobians) costs about 30 ms,
     nine tenths of building a controller; a campaign builds one controller per run. The
@@ -130,7 +132,7 @@ def _unicycle_model(**params: Any):
     """
     import drmpc
 
-    return drmpc.UnicycleModel(**params)
+    return drmpc.ParametricModel(robot, e_list, steps_per_period)
 
 
 def open_loop_policy(scenario: Scenario, seed: int) -> OpenLoopPolicy:

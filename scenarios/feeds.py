@@ -25,7 +25,6 @@ A new feed is any object with the three members of :class:`Feed`; give it a
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
@@ -63,7 +62,7 @@ class Truth:
     h: float
 
     def residuals(self, T: int) -> np.ndarray:
-        """Draw ``T`` one-step residuals ``h * w`` of the true law, shape ``(T, 3)``, m."""
+        """Draw ``T`` one-step residuals ``h * w`` of the true law, shape ``(T, n)``, m."""
         return self.h * np.asarray(self.noise.sample(self.rng, T), dtype=float)
 
 
@@ -200,13 +199,13 @@ class OracleFeed:
         Number of atoms (the learner's window length, so the two sets are comparable).
     radius : float
         ``eps(T0, beta)`` of Lemma "perfectenv" for the noise's sub-Gaussian parameter, m.
-    sigma : float
-        ``h`` times the noise's per-component standard deviation, m.
+    sigma : float or None
+        ``h`` times the noise's per-component standard deviation, m (``None``: unknown).
     """
 
     T0: int
     radius: float
-    sigma: float = math.nan
+    sigma: float | None = None
     learns: ClassVar[bool] = False
 
     @classmethod
@@ -214,11 +213,12 @@ class OracleFeed:
         """Return the feed with the learner's ``T0`` and the Lemma's radius for its beta, sigma."""
         from learning.radius import eps_lemma
         from scenarios.build import build_noise, learner_sigma
+        from scenarios.robot_kinds import robot_of
 
-        T0 = scenario.learner.T0
+        T0, n = scenario.learner.T0, robot_of(scenario).n
         return cls(T0=T0, radius=eps_lemma(T0, scenario.learner.beta, learner_sigma(scenario),
-                                           3),
-                   sigma=scenario.timing.h * build_noise(scenario.noise).std)
+                                           n),
+                   sigma=scenario.timing.h * build_noise(scenario.noise, n).std)
 
     def alpha(self, now: Instant, run: Sources) -> np.ndarray:
         """Return ``alpha*`` of the zone the robot is in."""
@@ -228,20 +228,14 @@ class OracleFeed:
         """Return ``T0`` residuals ``h * w`` of the true law, the Lemma's radius and ``sigma``."""
         from drmpc.ambiguity import SimpleAmbiguity
 
-        sigma = None if math.isnan(self.sigma) else self.sigma
         return SimpleAmbiguity(residuals=run.truth.residuals(self.T0), radius=self.radius,
-                               sigma=sigma)
+                               sigma=self.sigma)
 
 
 def set_residuals(ambiguity: Any) -> np.ndarray:
-    """Return the one-step residual atoms of an ambiguity set, shape ``(T, 3)``, metres.
+    """Return the one-step residual atoms of an ambiguity set, shape ``(T, n)``, state units.
 
-    ``rho_k = x_{k+1} - sum_i alpha_i f^(i)_k``: the set's ``residuals`` where it has them
-    (the agreed seam), otherwise ``atoms - center`` (main's ``learning.AmbiguitySet`` and
-    ``drmpc.SimpleAmbiguity``).
+    ``rho_k = x_{k+1} - sum_i alpha_i f^(i)_k``: the set's ``residuals`` (the
+    ``drmpc.AmbiguityLike`` seam).
     """
-    residuals = getattr(ambiguity, "residuals", None)
-    if residuals is None:
-        return np.asarray(ambiguity.atoms, dtype=float) - np.asarray(ambiguity.center,
-                                                                     dtype=float)
-    return np.asarray(residuals, dtype=float)
+    return np.asarray(ambiguity.residuals, dtype=float)
