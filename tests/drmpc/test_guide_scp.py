@@ -116,7 +116,7 @@ def test_scp_iterations_relinearize_and_shrink_the_linearization_error(model):
     assert one.scp_solves == 1 and err1 > 0.1          # 23 cm between plan and roll-out
     five, err5 = _turn_away(model, scp_iterations=5, scp_tol=0.0)
     assert five.scp_solves == 5 and err5 < err1 / 5
-    assert five.iterations > one.iterations and five.solve_time > one.solve_time
+    assert five.iterations > one.iterations and five.solver_cpu_time > one.solver_cpu_time
 
 
 def test_scp_stops_once_the_plan_stays_within_scp_tol_of_its_linearization(model):
