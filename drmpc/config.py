@@ -11,7 +11,7 @@ from robots.validation import integer, real
 RISK_RULES = ("split", "subgaussian", "gelbrich", "noise-quantile", "paper", "exact-w1")
 """Names of the risk constructions (:mod:`drmpc.risk`), the values of ``MPCConfig.risk``."""
 
-STAGE_MARGINS = ("period", "propagated")
+STAGE_MARGINS = ("period", "propagated", "feedback")
 """Values of ``MPCConfig.stage_margins``."""
 
 
@@ -73,14 +73,17 @@ class MPCConfig:
         Share of ``beta`` given to the model-error set (``delta = risk_share * beta``; the
         noise gets ``(1 - risk_share) beta``), in (0, 1); read by ``split``,
         ``subgaussian`` and ``gelbrich``.
-    stage_margins : {"propagated", "period"}
+    stage_margins : {"propagated", "period", "feedback"}
         Margins of stages 2..N of the ``split``, ``subgaussian``, ``gelbrich`` and
         ``noise-quantile`` constructions (planning margins, no guarantee): ``"propagated"``
         (default), the open-loop covariance and model-error sensitivity propagated through
         the plan (a tube: the plan keeps room to absorb the next periods' noise), or
         ``"period"``, the one-period margin at each stage's linearization (what that
         constraint will get when it becomes the stage-1 constraint; a plan that rides the
-        bounds more, and gives way more often). See ``docs/formulation.md`` section 4.6.
+        bounds more, and gives way more often), or ``"feedback"``, the covariance and
+        sensitivity propagated under the ancillary feedback of re-planning
+        (:mod:`drmpc.risk.feedback`; between the two). Stage 1 is the same in every mode.
+        See ``docs/formulation.md`` section 4.6.
     radius_growth : {"constant", "sqrt", "linear"}
         Radius of stages 2..N of the ``paper`` and ``exact-w1`` constructions:
         ``"constant"`` keeps ``eps_1`` (the spread growth is carried by the propagated
@@ -130,7 +133,7 @@ class MPCConfig:
     risk: Literal["split", "subgaussian", "gelbrich", "noise-quantile", "paper",
                   "exact-w1"] = "split"
     risk_share: float = 0.5
-    stage_margins: Literal["period", "propagated"] = "propagated"
+    stage_margins: Literal["period", "propagated", "feedback"] = "propagated"
     radius_growth: Literal["sqrt", "linear", "constant"] = "constant"
     period_atoms: Literal["blocks", "convolution"] = "blocks"
     backend: Literal["clarabel", "cvxpy"] = "clarabel"
@@ -171,7 +174,8 @@ class MPCConfig:
             raise ConfigurationError("risk_share must lie in (0, 1), got 1.0")
         if self.stage_margins not in STAGE_MARGINS:
             raise ConfigurationError(
-                f"stage_margins must be 'period' or 'propagated', got {self.stage_margins!r}")
+                f"stage_margins must be one of {', '.join(STAGE_MARGINS)}, got "
+                f"{self.stage_margins!r}")
         real(self.cruise_speed, "cruise_speed (m/s)", low=0.0, low_open=True)
         if self.radius_growth not in ("sqrt", "linear", "constant"):
             raise ConfigurationError(

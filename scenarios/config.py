@@ -97,7 +97,7 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     dv_max = 4.0
     risk = "split"                          # or "subgaussian", "gelbrich", "paper", ...
     risk_share = 0.5                        # share of beta for the model-error set
-    stage_margins = "propagated"            # or "period"
+    stage_margins = "propagated"            # or "period", "feedback"
     radius_growth = "constant"              # or "sqrt", "linear" (risk = "paper")
     backend = "cvxpy"                       # or "clarabel"
     default = "drmpc"
@@ -698,7 +698,7 @@ class ControllerSettings(_Model):
     risk_share: Real | None = Field(default=None, gt=0.0, lt=1.0)
     """Share of beta given to the model-error set, the rest to the noise
     (``drmpc.MPCConfig.risk_share``; omitted: 0.5)."""
-    stage_margins: Literal["period", "propagated"] | None = None
+    stage_margins: Literal["period", "propagated", "feedback"] | None = None
     """Margins of stages 2..N of the calibrated constructions
     (``drmpc.MPCConfig.stage_margins``; omitted: ``"propagated"``)."""
     radius_growth: Literal["constant", "sqrt", "linear"] | None = None

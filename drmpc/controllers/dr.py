@@ -81,7 +81,8 @@ class DRMPC(ConvexMPC):
                  inputs: RiskInputs) -> RiskContext:
         return RiskContext(lin=lin, normals=normals, inputs=inputs, cfg=self.cfg,
                            steps_per_period=self.model.steps_per_period,
-                           position_components=self.model.position_components)
+                           position_components=self.model.position_components,
+                           heading_component=self.model.heading_component)
 
     def stage_ambiguity(self, lin: Linearization,
                         ambiguity: AmbiguityLike | None) -> StageAmbiguity:

@@ -140,6 +140,9 @@ class RiskContext:
         Plant steps ``m`` per MPC period.
     position_components : tuple of int
         The two state components of the position.
+    heading_component : int or None
+        The heading's state component (weighted by ``w_heading`` in the ancillary feedback of
+        ``stage_margins = "feedback"``, :mod:`drmpc.risk.feedback`); ``None``: none.
     """
 
     lin: Linearization
@@ -148,6 +151,7 @@ class RiskContext:
     cfg: MPCConfig
     steps_per_period: int
     position_components: tuple[int, int]
+    heading_component: int | None = None
 
     @property
     def beta(self) -> float:

@@ -14,7 +14,9 @@ the support function ``r_a = max_{alpha* in E} (G^T a) . (alpha* - alpha)``
 Stages beyond the first (``MPCConfig.stage_margins``): ``"propagated"`` (default) the
 sensitivity of the stage state to the weights along the plan, ``S_1 = G_0``,
 ``S_{j+1} = A_j S_j + G_j`` (the same error ``alpha* - alpha`` acting at every period);
-``"period"`` the one-period sensitivity at each stage's linearization, ``S_j = G_{j-1}``.
+``"period"`` the one-period sensitivity at each stage's linearization, ``S_j = G_{j-1}``;
+``"feedback"`` the sensitivity under the re-planning's ancillary feedback
+(:mod:`drmpc.risk.feedback`), ``S_{j+1} = (A_j + B_j K_j) S_j + G_j``.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ import numpy as np
 __all__ = ["model_error_margin", "stage_sensitivities"]
 
 
-def stage_sensitivities(G: np.ndarray, A: np.ndarray, mode: str) -> np.ndarray:
+def stage_sensitivities(G: np.ndarray, A: np.ndarray, mode: str,
+                        A_cl: np.ndarray | None = None) -> np.ndarray:
     """Sensitivities of the stage states to the weights along the plan.
 
     Parameters
@@ -33,20 +36,27 @@ def stage_sensitivities(G: np.ndarray, A: np.ndarray, mode: str) -> np.ndarray:
         Period-map sensitivities ``dF/dalpha`` at stages 0..N-1, shape ``(N, n, p)``.
     A : numpy.ndarray
         Period Jacobians ``dF/dx``, shape ``(N, n, n)``.
-    mode : {"period", "propagated"}
+    mode : {"period", "propagated", "feedback"}
         See the module docstring.
+    A_cl : numpy.ndarray or None
+        For ``"feedback"``: the closed-loop Jacobians ``A_j + B_j K_j``, shape ``(N, n, n)``;
+        ignored otherwise.
 
     Returns
     -------
     numpy.ndarray
-        ``S_j``, shape ``(N, n, p)``; row ``j - 1`` is stage ``j``.
+        ``S_j``, shape ``(N, n, p)``; row ``j - 1`` is stage ``j``. Row 0 is ``G_0`` in every
+        mode.
     """
     if mode == "period":
         return G
+    T = A_cl if mode == "feedback" else A
+    if T is None:
+        raise ValueError("stage_margins = 'feedback' needs the closed-loop Jacobians A_cl")
     out = np.empty_like(G)
     out[0] = G[0]
     for j in range(1, G.shape[0]):
-        out[j] = A[j] @ out[j - 1] + G[j]
+        out[j] = T[j] @ out[j - 1] + G[j]
     return out
 
 

@@ -19,7 +19,11 @@ Stages beyond the first (``MPCConfig.stage_margins``, planning margins without g
   ``Sigma_{j+1} = A_j Sigma_j A_j^T + Q(A_j)`` (a tube without feedback);
 * ``"period"``: stage ``j`` gets the one-period bound at its own linearization, ``Q(A_{j-1})``
   (the margin that stage's constraint will have when it becomes the stage-1 constraint of a
-  later call).
+  later call);
+* ``"feedback"``: the covariance under the re-planning's ancillary feedback
+  (:mod:`drmpc.risk.feedback`), ``Sigma_1 = Q(A_0)``,
+  ``Sigma_{j+1} = (A_j + B_j K_j) Sigma_j (A_j + B_j K_j)^T + Q(A_j)`` (the input is held
+  within a period, so ``Q`` keeps the open-loop ``A_j``).
 """
 
 from __future__ import annotations
@@ -63,7 +67,8 @@ def period_covariance(A: np.ndarray, sigma: float, m: int) -> np.ndarray:
     return sigma * sigma * (m * np.eye(n) + s1 * (D + DT) + s2 * (D @ DT))
 
 
-def stage_covariances(A: np.ndarray, sigma: float, m: int, mode: str) -> np.ndarray:
+def stage_covariances(A: np.ndarray, sigma: float, m: int, mode: str,
+                      A_cl: np.ndarray | None = None) -> np.ndarray:
     """Covariance bounds of the stage errors ``e_1..e_N`` along the plan.
 
     Parameters
@@ -74,21 +79,27 @@ def stage_covariances(A: np.ndarray, sigma: float, m: int, mode: str) -> np.ndar
         One-step noise scale (state units).
     m : int
         Plant steps per period.
-    mode : {"period", "propagated"}
+    mode : {"period", "propagated", "feedback"}
         See the module docstring.
+    A_cl : numpy.ndarray or None
+        For ``"feedback"``: the closed-loop Jacobians ``A_j + B_j K_j``, shape ``(N, n, n)``
+        (:func:`drmpc.risk.feedback.closed_loop_dynamics`); ignored otherwise.
 
     Returns
     -------
     numpy.ndarray
-        Shape ``(N, n, n)``; row ``j - 1`` is stage ``j``.
+        Shape ``(N, n, n)``; row ``j - 1`` is stage ``j``. Row 0 is ``Q(A_0)`` in every mode.
     """
     Q = period_covariance(A, sigma, m)
     if mode == "period":
         return Q
+    T = A_cl if mode == "feedback" else A
+    if T is None:
+        raise ValueError("stage_margins = 'feedback' needs the closed-loop Jacobians A_cl")
     out = np.empty_like(Q)
     out[0] = Q[0]
     for j in range(1, Q.shape[0]):
-        out[j] = A[j] @ out[j - 1] @ A[j].T + Q[j]
+        out[j] = T[j] @ out[j - 1] @ T[j].T + Q[j]
     return out
 
 

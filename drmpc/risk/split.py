@@ -34,6 +34,7 @@ from scipy.special import ndtri
 from drmpc.backend import Tightening
 from drmpc.errors import ConfigurationError
 from drmpc.risk.base import RiskContext
+from drmpc.risk.feedback import closed_loop_dynamics
 from drmpc.risk.model_error import model_error_margin, stage_sensitivities
 from drmpc.risk.noise import stage_covariances, std_along
 
@@ -79,7 +80,11 @@ def noise_and_model_margins(ctx: RiskContext, tail: str, model_error: bool):
     share = cfg.risk_share if model_error else 0.0
     beta_w = (1.0 - share) * ctx.beta
     sigma = ctx.inputs.noise_scale()
-    cov = stage_covariances(lin.A, sigma, ctx.steps_per_period, cfg.stage_margins)
+    A_cl = None
+    if cfg.stage_margins == "feedback":
+        A_cl = closed_loop_dynamics(lin.A, lin.B, cfg, ctx.position_components,
+                                    ctx.heading_component)
+    cov = stage_covariances(lin.A, sigma, ctx.steps_per_period, cfg.stage_margins, A_cl)
     noise = tail_factor(tail, beta_w) * std_along(cov, ctx.normals, ctx.position_components)
     pc = ctx.inputs.parameter_confidence if model_error else None
     if pc is None:
@@ -90,7 +95,7 @@ def noise_and_model_margins(ctx: RiskContext, tail: str, model_error: bool):
     if lin.G is None:
         raise ConfigurationError("the model-error margin needs the sensitivities dF/dalpha "
                                  "of the linearization (Linearization.G)")
-    S = stage_sensitivities(lin.G, lin.A, cfg.stage_margins)
+    S = stage_sensitivities(lin.G, lin.A, cfg.stage_margins, A_cl)
     r = model_error_margin(S, ctx.normals, pc, ctx.position_components)
     return r, noise
 
