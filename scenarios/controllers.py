@@ -20,11 +20,14 @@ drmpc-<risk>      ``drmpc.DRMPC``            LearnedSetFeed   the same with the 
                                                               construction paper,
                                                               exact-w1, split, subgaussian
                                                               or gelbrich
-oracle            ``drmpc.DRMPC``            OracleFeed       alpha* of the zone; atoms of
-                                                              the true noise, the Lemma's
-                                                              radius, the noise's std
-oracle-quantile   ``drmpc.DRMPC``            OracleFeed       the same; margin z_{1-beta}
-                                                              times the true period std
+oracle            ``drmpc.DRMPC``            OracleFeed       alpha* of the zone it is in;
+                  (``noise-quantile``)                        the noise's std: no model
+                                                              error, the whole beta to the
+                                                              true period noise (z_{1-beta}
+                                                              times its std), the same beta
+                                                              and stage margins as drmpc
+oracle-quantile   the same as ``oracle``     OracleFeed       (the name that
+                                                              benchmarks/calibration.py uses)
 nonlinear         ``drmpc.NonlinearMPC``     LearnedMeanFeed  learned; none (IPOPT)
 open-loop         the paper's wheel plan     LearnedMeanFeed  learned (recorded only); none
 ================= ========================== ================ ============================
@@ -49,9 +52,9 @@ from scenarios.errors import CampaignError
 from scenarios.feeds import Feed, FixedMeanFeed, LearnedMeanFeed, LearnedSetFeed, OracleFeed
 from scenarios.policies import MPCPolicy, OpenLoopPolicy, Policy
 
-__all__ = ["COMPARE_DEFAULT", "CONTROLLERS", "BuiltController", "ControllerSpec",
-           "build_controller", "controller_names", "get_spec", "mpc_config", "mpc_policy",
-           "open_loop_policy", "solution_extra"]
+__all__ = ["COMPARE_DEFAULT", "CONTROLLERS", "ORACLE_DESCRIPTION", "BuiltController",
+           "ControllerSpec", "build_controller", "controller_lines", "controller_names",
+           "get_spec", "mpc_config", "mpc_policy", "open_loop_policy", "solution_extra"]
 
 
 def solution_extra(solution: Any) -> dict[str, Any]:
@@ -164,6 +167,13 @@ class ControllerSpec:
     feed: Callable[[Scenario], Feed]
 
 
+ORACLE_DESCRIPTION = (
+    "reference with perfect knowledge at the same per-step beta and stage margins as drmpc: "
+    "knows alpha* of the zone it is in (not the next one) and the noise law, so no "
+    "model-error margin and the whole beta to the true period noise (z_{1-beta} times its "
+    "std); it spends its per-step budget, it does not promise fewer collisions per run")
+"""What ``oracle`` is (issue 17; ``docs/formulation.md`` section 4.6)."""
+
 CONTROLLERS: dict[str, ControllerSpec] = {
     spec.name: spec for spec in (
         ControllerSpec("nominal", "nominal MPC on the learned mean model (certainty "
@@ -195,11 +205,11 @@ CONTROLLERS: dict[str, ControllerSpec] = {
                        "model-error mean set + Chebyshev factor",
                        partial(mpc_policy, "DRMPC", risk="gelbrich"),
                        LearnedSetFeed.for_scenario),
-        ControllerSpec("oracle", "DR-MPC fed alpha* of the current zone, atoms drawn from the "
-                       "true noise and its standard deviation (scenario's construction)",
-                       partial(mpc_policy, "DRMPC"), OracleFeed.for_scenario),
-        ControllerSpec("oracle-quantile", "perfect knowledge: alpha* and the (1 - beta) "
-                       "quantile of the true period noise (the margin calibration needs)",
+        ControllerSpec("oracle", ORACLE_DESCRIPTION,
+                       partial(mpc_policy, "DRMPC", risk="noise-quantile"),
+                       OracleFeed.for_scenario),
+        ControllerSpec("oracle-quantile", "the same controller as oracle (the name "
+                       "benchmarks/calibration.py uses)",
                        partial(mpc_policy, "DRMPC", risk="noise-quantile"),
                        OracleFeed.for_scenario),
         ControllerSpec("nonlinear", "nonlinear nominal MPC (CasADi + IPOPT) on the learned "
@@ -214,6 +224,12 @@ CONTROLLERS: dict[str, ControllerSpec] = {
 
 COMPARE_DEFAULT = ("nominal", "nominal-smooth", "sample-average", "drmpc", "oracle")
 """Controllers compared by ``drmpc compare`` when none are named."""
+
+
+def controller_lines(names) -> list[str]:
+    """Return one Markdown line ``- `name`: description`` per known controller of ``names``."""
+    return [f"- `{n}`: {CONTROLLERS[n].description}" for n in dict.fromkeys(names)
+            if n in CONTROLLERS]
 
 
 def controller_names() -> list[str]:

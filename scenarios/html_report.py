@@ -763,6 +763,10 @@ def write_html_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd
         if beta is not None:
             page.facts.append(f"Chance constraints at beta = {beta:g}: a robust controller "
                               f"should violate at most a fraction {beta:g} of the time.")
+        from scenarios.controllers import CONTROLLERS
+
+        page.facts += [f"{c}: {CONTROLLERS[c].description}." for c in controllers
+                       if c in CONTROLLERS]
     drilled = drilldown if drilldown is not None else DrilldownFigures(
         out, rows, max_drilldown_runs, dpi, executor)
     try:

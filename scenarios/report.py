@@ -303,6 +303,11 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
         "reaching it); *median progress* = fraction of the reference path covered (1 at the "
         "goal); *replans* = new paths the planner made after the first (goal-only "
         "scenarios); *paired Δ* = median over seeds of (controller − nominal).", ""]
+    from scenarios.controllers import controller_lines
+
+    described = controller_lines(str(r["controller"]) for r in rows)
+    if described:
+        lines += ["Controllers:", "", *described, ""]
     from scenarios.frontier import frontier_markdown  # campaigns over several betas
 
     lines += frontier_markdown(out, rows)
