@@ -73,7 +73,7 @@ def main() -> None:
     ap.add_argument("--controllers", default="nominal,drmpc,drmpc-paper")
     ap.add_argument("--betas", default="",
                     help="also run the DR-MPC controllers at these beta (e.g. 0.005,0.001)")
-    ap.add_argument("--stage-margins", default=None, choices=("period", "propagated"),
+    ap.add_argument("--stage-margins", default=None, choices=("period", "propagated", "feedback"),
                     help="controller.stage_margins of the DR-MPC runs (default: the scenario's)")
     args = ap.parse_args()
     from concurrent.futures import ProcessPoolExecutor
