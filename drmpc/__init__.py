@@ -6,21 +6,29 @@
 :class:`ParametricModel` (:class:`UnicycleModel` for the paper's robot).
 """
 
-from drmpc.ambiguity import AmbiguityLike, SimpleAmbiguity
+from drmpc.ambiguity import AmbiguityLike, CalibratedAmbiguity, ParameterSet, SimpleAmbiguity
 from drmpc.config import MPCConfig
 from drmpc.controllers import DRMPC, NominalMPC, NonlinearMPC, SampleAverageMPC
 from drmpc.cvar import empirical_cvar
-from drmpc.errors import ConfigurationError, DRMPCError, NotDPPError, ShapeError
+from drmpc.errors import (
+    ConcurrentUseError,
+    ConfigurationError,
+    DRMPCError,
+    NotDPPError,
+    ShapeError,
+)
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.horizon import StageAmbiguity, stage_ambiguity
 from drmpc.model import Linearization, ParametricModel, UnicycleModel
-from drmpc.reference import Goal, Reference
+from drmpc.reference import Goal
 from drmpc.risk import closed_form_tightening, worst_case_cvar
 from drmpc.solution import MPCSolution
 from drmpc.warm_start import WarmStart, path_warm_start
 
 __all__ = [
     "AmbiguityLike",
+    "CalibratedAmbiguity",
+    "ConcurrentUseError",
     "ConfigurationError",
     "DRMPC",
     "DRMPCError",
@@ -33,8 +41,8 @@ __all__ = [
     "NonlinearMPC",
     "NotDPPError",
     "Obstacle",
+    "ParameterSet",
     "ParametricModel",
-    "Reference",
     "SampleAverageMPC",
     "ShapeError",
     "SimpleAmbiguity",

@@ -39,6 +39,10 @@ PRESENTATION_MODULES = (
     "scenarios/cli.py",
     "scenarios/campaign.py",
     "scenarios/integrity.py",
+    "scenarios/campaign_folder.py",
+    "scenarios/safe_io.py",
+    "scenarios/exits.py",
+    "scenarios/work.py",
     "scenarios/preflight.py",
     "scenarios/runspec.py",
     "scenarios/versioning.py",
@@ -50,6 +54,8 @@ PRESENTATION_MODULES = (
     "scenarios/frontier.py",
     "scenarios/plots/*",
     "scenarios/templates/*",
+    "scenarios/logs/*",
+    "scenarios/bags/*",
 )
 """Modules that only run, store or present campaigns (patterns relative to the packages'
 parent). A module not listed here counts as run code: list a new module here only if no

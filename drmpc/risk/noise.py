@@ -60,11 +60,19 @@ def period_covariance(A: np.ndarray, sigma: float, m: int) -> np.ndarray:
         Shape ``(..., n, n)``, squared state units.
     """
     A = np.asarray(A, dtype=float)
-    n = A.shape[-1]
+    eye = _identity(A.shape[-1])
     s1, s2 = _interpolation_sums(int(m))
-    D = A - np.eye(n)
+    D = A - eye
     DT = np.swapaxes(D, -1, -2)
-    return sigma * sigma * (m * np.eye(n) + s1 * (D + DT) + s2 * (D @ DT))
+    return sigma * sigma * (m * eye + s1 * (D + DT) + s2 * (D @ DT))
+
+
+@lru_cache(maxsize=8)
+def _identity(n: int) -> np.ndarray:
+    """Return a read-only identity matrix (``np.eye`` costs microseconds per call)."""
+    eye = np.eye(n)
+    eye.setflags(write=False)
+    return eye
 
 
 def stage_covariances(A: np.ndarray, sigma: float, m: int, mode: str,
@@ -97,9 +105,11 @@ def stage_covariances(A: np.ndarray, sigma: float, m: int, mode: str,
     if T is None:
         raise ValueError("stage_margins = 'feedback' needs the closed-loop Jacobians A_cl")
     out = np.empty_like(Q)
-    out[0] = Q[0]
-    for j in range(1, Q.shape[0]):
-        out[j] = T[j] @ out[j - 1] @ T[j].T + Q[j]
+    prev = out[0] = Q[0]
+    matmul = np.matmul
+    for j in range(1, Q.shape[0]):   # the same products as T[j] @ out[j-1] @ T[j].T + Q[j]
+        Tj = T[j]
+        prev = out[j] = matmul(matmul(Tj, prev), Tj.T) + Q[j]
     return out
 
 

@@ -25,6 +25,9 @@ class _Ellipsoid:
     def support(self, g):
         return np.linalg.norm(np.asarray(g) @ self.L, axis=-1)
 
+    def with_delta(self, delta):
+        return self
+
 
 @pytest.fixture(scope="module")
 def unicycle():
