@@ -110,6 +110,15 @@ class MPCConfig:
     scp_tol : float
         Largest distance (m) between a stage's planned position and its linearization point
         that ends the iterations (default 0.05).
+    run_risk : float or None
+        Run budget ``delta`` in (0, 1): the admissible probability that a run has any
+        violation of the constraints at the period ends. Set, the DR-MPC keeps a risk ledger
+        (:mod:`drmpc.risk.ledger`) that turns it into a level per instant and stage
+        constraint (``beta`` is then unused); ``None`` (default): the per-step mode, every
+        constraint at ``beta``. See ``docs/formulation.md`` section 4.9.
+    run_instants : int
+        Expected number of MPC instants of a run at which a stage-1 constraint is within
+        reach of the plan (the ledger's ``instants``; read only with ``run_risk``).
     """
 
     horizon: int = 20
@@ -139,6 +148,8 @@ class MPCConfig:
     slack_tol: float = 1e-6
     scp_iterations: int = 1
     scp_tol: float = 0.05
+    run_risk: float | None = None
+    run_instants: int = 100
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "horizon", integer(self.horizon, "horizon", low=1))
@@ -189,3 +200,9 @@ class MPCConfig:
         object.__setattr__(self, "scp_iterations",
                            integer(self.scp_iterations, "scp_iterations", low=1))
         real(self.scp_tol, "scp_tol (m)", low=0.0)
+        if self.run_risk is not None:
+            real(self.run_risk, "run_risk", low=0.0, low_open=True, high=1.0)
+            if self.run_risk == 1.0:
+                raise ConfigurationError("run_risk must lie in (0, 1), got 1.0")
+        object.__setattr__(self, "run_instants",
+                           integer(self.run_instants, "run_instants", low=1))

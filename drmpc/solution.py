@@ -115,7 +115,14 @@ class MPCSolution:
         ``(N, K)``.
     tightening_parts : mapping of str to numpy.ndarray
         What ``tightening`` is made of, each ``(N, K)`` (m): ``"model"`` and ``"noise"`` for
-        the split constructions of :mod:`drmpc.risk`; empty otherwise.
+        the split constructions of :mod:`drmpc.risk` (and ``"noise_std"``, the standard
+        deviation bound ``s`` they multiply); empty otherwise.
+    ledger : mapping of str to float or None
+        With a run budget (``MPCConfig.run_risk``), the risk ledger at this instant
+        (:meth:`drmpc.DRMPC.ledger_record`): ``rate``, ``beta_min``, ``beta_max`` (stage-1
+        levels), ``in_reach`` (stage-1 constraints within reach), ``charge`` (what this
+        instant risked), ``remaining``, ``spent``, ``instants_left``, ``exhausted`` (0 or
+        1); ``None`` in the per-step mode.
     """
 
     status: str
@@ -140,6 +147,7 @@ class MPCSolution:
     slack: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     slack_physical: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     tightening_parts: Mapping[str, np.ndarray] = field(default_factory=dict)
+    ledger: Mapping[str, float] | None = None
 
     @property
     def solved(self) -> bool:

@@ -100,6 +100,7 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     stage_margins = "propagated"            # or "period"
     radius_growth = "constant"              # or "sqrt", "linear" (risk = "paper")
     backend = "cvxpy"                       # or "clarabel"
+    run_risk = 0.05                         # P(a run has any violation); omitted: per step
     default = "drmpc"
     [controller.weights]
     track = 10.0
@@ -706,6 +707,11 @@ class ControllerSettings(_Model):
     ``drmpc.MPCConfig``)."""
     backend: Literal["cvxpy", "clarabel"] | None = None
     """Solver path of the convex controllers (see ``drmpc.MPCConfig``)."""
+    run_risk: Real | None = Field(default=None, gt=0.0, lt=1.0)
+    """Run budget delta: the admissible probability that a run has any collision or
+    road-edge crossing at the MPC instants. Set, the DR-MPC's risk ledger spends it where a
+    constraint can bind (``drmpc.risk.ledger``; ``beta`` is then unused by it); omitted:
+    the per-step mode, every chance constraint at ``beta``."""
     default: Text = Field(default="drmpc", max_length=MAX_NAME)
     """Controller used by ``drmpc run`` when ``--controller`` is not given."""
 

@@ -60,7 +60,8 @@ def solution_extra(solution: Any) -> dict[str, Any]:
     ``constraint_level`` and ``stage1_level`` (:data:`drmpc.solution.CONSTRAINT_LEVELS`:
     which level of the constraints the plan kept) and, where the risk construction splits
     its margin, the stage-1 margins' model-error and noise parts ``tau_model``,
-    ``tau_noise`` (m, one per constraint).
+    ``tau_noise`` (m, one per constraint); with a run budget, the ledger's values
+    ``ledger_<name>`` (``drmpc.MPCSolution.ledger``: rate, levels, charge, remaining, ...).
     """
     out: dict[str, Any] = {"constraint_level": str(solution.constraint_level),
                            "stage1_level": str(solution.stage1_level)}
@@ -69,6 +70,9 @@ def solution_extra(solution: Any) -> dict[str, Any]:
         part = parts.get(name)
         if part is not None and np.ndim(part) == 2 and len(part):
             out[f"tau_{name}"] = np.asarray(part[0], dtype=float)
+    ledger = getattr(solution, "ledger", None)
+    if ledger:
+        out.update({f"ledger_{k}": float(v) for k, v in ledger.items()})
     return out
 
 
@@ -262,8 +266,12 @@ def mpc_config(scenario: Scenario, **overrides: Any):
                 "physical_penalty": w.physical, "cruise_speed": c.cruise_speed,
                 "dv_max": c.dv_max, "risk": c.risk, "risk_share": c.risk_share,
                 "stage_margins": c.stage_margins, "radius_growth": c.radius_growth,
-                "backend": c.backend}
+                "backend": c.backend, "run_risk": c.run_risk}
     kwargs.update({k: v for k, v in optional.items() if v is not None})
+    if c.run_risk is not None:   # the ledger's instants, along the reference path
+        from scenarios.run_budget import expected_instants
+
+        kwargs["run_instants"] = expected_instants(scenario, cruise_speed=c.cruise_speed)
     kwargs.update(overrides)
     return MPCConfig(**kwargs)
 

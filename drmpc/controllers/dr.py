@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
@@ -17,7 +18,9 @@ from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.horizon import StageAmbiguity
 from drmpc.model import Linearization, ParametricModel
 from drmpc.risk import RiskContext, RiskInputs, get_rule, read_risk_inputs
+from drmpc.risk.ledger import Allocation, LedgerState, RiskLedger, charge_split
 from drmpc.risk.paper import PaperRule, paper_stage_ambiguity
+from drmpc.solution import MPCSolution
 
 __all__ = ["DRMPC", "SampleAverageMPC"]
 
@@ -73,15 +76,122 @@ class DRMPC(ConvexMPC):
         self.reformulation = reformulation
         self.rule = get_rule(cfg.risk)
         self._conic: dict = {}
+        self.ledger = None if cfg.run_risk is None else RiskLedger(cfg.run_risk,
+                                                                   cfg.run_instants)
+        """The run budget's policy (:class:`drmpc.risk.ledger.RiskLedger`), or ``None``."""
+        self.ledger_state = None if self.ledger is None else self.ledger.start()
+        """The ledger after the instants solved since the last :meth:`reset`."""
+        self._allocation: Allocation | None = None
+        self._confidence = None
+
+    def reset(self) -> None:
+        """Forget the previous plan and start the run budget's ledger again."""
+        super().reset()
+        if self.ledger is not None:
+            self.ledger_state = self.ledger.start()
+
+    def solve(self, *args, **kwargs) -> MPCSolution:
+        """Plan as :meth:`drmpc.controllers.base.BaseMPC.solve`; with a run budget, charge it.
+
+        With ``cfg.run_risk`` the levels of this instant come from the ledger
+        (:meth:`drmpc.risk.ledger.RiskLedger.allocate`, at the gaps of the linearization
+        points), and after the solve the instant is charged what its plan risks at stage 1
+        (:func:`drmpc.risk.ledger.charge_split` for the split and Gelbrich constructions; for
+        the atom-based ones, the levels of the stage-1 constraints within reach of the
+        plan). The solution's ``ledger`` records it (:meth:`ledger_record`).
+        """
+        self._allocation = None
+        solution = super().solve(*args, **kwargs)
+        if self.ledger is None:
+            return solution
+        state = self.ledger_state
+        allocation = self._allocation
+        if allocation is None:   # no tightening was computed (a non-finite linearization)
+            allocation = self.ledger.allocate(state, np.zeros(solution.tightening.shape))
+            cost = math.nan
+        else:
+            cost = self._charge(solution, allocation)
+        self.ledger_state = self.ledger.charge(state, allocation, cost)
+        charged = self.ledger_state.spent - state.spent
+        return replace(solution, ledger=self.ledger_record(allocation, self.ledger_state,
+                                                           charged))
+
+    @staticmethod
+    def ledger_record(allocation: Allocation, state: LedgerState, charge: float
+                      ) -> dict[str, float]:
+        """Return what an instant's solution records of the ledger (``MPCSolution.ledger``).
+
+        Parameters
+        ----------
+        allocation : Allocation
+            The instant's levels.
+        state : LedgerState
+            The ledger after the instant was charged.
+        charge : float
+            What the instant was charged.
+        """
+        beta1 = allocation.beta[0] if allocation.beta.size else np.array([allocation.rate])
+        return {"rate": allocation.rate, "beta_min": float(np.min(beta1)),
+                "beta_max": float(np.max(beta1)),
+                "in_reach": float(allocation.stage1_in_reach), "charge": float(charge),
+                "remaining": state.remaining, "spent": state.spent,
+                "instants_left": float(state.instants_left),
+                "exhausted": float(state.exhausted)}
+
+    def _levels(self, lin: Linearization, normals: np.ndarray) -> np.ndarray | None:
+        """Return the ledger's levels ``(N, K)`` at the linearization points, or ``None``."""
+        if self.ledger is None:
+            return None
+        positions = lin.x_nom[1:][:, list(self.model.position_components)]
+        gaps = self._physical_offsets(normals) - np.einsum("jka,ja->jk", normals, positions)
+        self._allocation = self.ledger.allocate(self.ledger_state, gaps)
+        return self._allocation.beta
+
+    def _physical_offsets(self, normals: np.ndarray) -> np.ndarray:
+        """Offsets ``(N, K)`` (m) of the untightened stage constraints of these normals.
+
+        Every obstacle half-space, tangent or guided, is ``a . p <= a . c - R`` (a tangent
+        of the inflated disk, ``R`` = radius + body radius); the edges' are fixed.
+        """
+        n_obs = len(self.obstacles)
+        N = normals.shape[0]
+        out = np.empty(normals.shape[:2])
+        if n_obs:
+            centers = np.array([o.center for o in self.obstacles])
+            radii = np.array([o.radius for o in self.obstacles]) + self.cfg.body_radius
+            out[:, :n_obs] = np.einsum("jka,ka->jk", normals[:, :n_obs], centers) - radii
+        if self.edges:
+            out[:, n_obs:] = (self._edge_offsets if N == self.cfg.horizon else
+                              np.tile(self._edge_offsets[:1], (N, 1)))
+        return out
+
+    def _charge(self, solution: MPCSolution, allocation: Allocation) -> float:
+        """Return what the plan of ``solution`` risks at stage 1 (see :meth:`solve`)."""
+        if solution.tightening.size == 0:
+            return 0.0
+        p1 = solution.plan_x[1, list(self.model.position_components)]
+        gaps = solution.stage1_offsets + solution.tightening[0] - solution.stage1_normals @ p1
+        parts = solution.tightening_parts
+        tail = _rule_tail(self.rule)
+        if tail is None or "noise_std" not in parts:
+            within = ~(gaps > self.ledger.reach)
+            return float(np.sum(allocation.beta[0][within]))
+        beta1 = allocation.beta[0]
+        model, levels = parts["model"][0], np.zeros(1)
+        pc = self._confidence
+        if pc is not None and _models_error(self.rule):
+            levels, model = _model_candidates(pc, self.cfg.risk_share * beta1, model)
+        return charge_split(gaps, model, parts["noise_std"][0], levels, tail)
 
     def _read_ambiguity(self, ambiguity: object) -> RiskInputs:
         return read_risk_inputs(ambiguity, self.model.n)
 
     def _context(self, lin: Linearization, normals: np.ndarray,
-                 inputs: RiskInputs) -> RiskContext:
+                 inputs: RiskInputs, levels: np.ndarray | None = None) -> RiskContext:
         return RiskContext(lin=lin, normals=normals, inputs=inputs, cfg=self.cfg,
                            steps_per_period=self.model.steps_per_period,
-                           position_components=self.model.position_components)
+                           position_components=self.model.position_components,
+                           beta_levels=levels)
 
     def stage_ambiguity(self, lin: Linearization,
                         ambiguity: AmbiguityLike | None) -> StageAmbiguity:
@@ -107,7 +217,9 @@ class DRMPC(ConvexMPC):
                     ambiguity: RiskInputs) -> Tightening:
         if _faulty(ambiguity):
             return Tightening(tau=np.full(normals.shape[:2], np.nan))
-        return self.rule.tightening(self._context(lin, normals, ambiguity))
+        self._confidence = ambiguity.parameter_confidence
+        ctx = self._context(lin, normals, ambiguity, self._levels(lin, normals))
+        return self.rule.tightening(ctx)
 
     def _solve_backend(self, data: StepData) -> RawSolve:
         if self.reformulation == "closed_form" or self.K == 0:
@@ -146,7 +258,53 @@ class SampleAverageMPC(DRMPC):
                     ambiguity: RiskInputs) -> Tightening:
         if _faulty(ambiguity):
             return Tightening(tau=np.full(normals.shape[:2], np.nan))
-        return self.rule.tightening(self._context(lin, normals, ambiguity), eps_hat=0.0)
+        ctx = self._context(lin, normals, ambiguity, self._levels(lin, normals))
+        return self.rule.tightening(ctx, eps_hat=0.0)
+
+
+def _rule_tail(rule: object) -> str | None:
+    """Return the noise tail of a split-type construction (exact charge), or ``None``."""
+    from drmpc.risk.gelbrich import GelbrichRule
+    from drmpc.risk.split import SplitRule
+
+    if isinstance(rule, SplitRule):
+        return rule.tail
+    if isinstance(rule, GelbrichRule):
+        return "chebyshev"
+    return None
+
+
+MODEL_CANDIDATES = 6
+"""Candidate levels of the model-error event in a charge: the largest allocated one and
+each tenth of it below, down to 1e-5 of it (:func:`drmpc.risk.ledger.charge_split`)."""
+
+
+def _model_candidates(pc: object, allocated: np.ndarray, margins: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Return candidate levels ``(I,)`` and the stage-1 model margins there ``(I, K)``.
+
+    The margin of a parameter ellipsoid scales with its radius, so ``r_k(L) = r_k
+    radius(L) / radius(allocated_k)`` (``learning.ParameterConfidence.with_delta``); a set
+    that cannot move to another level gives the allocated levels alone.
+    """
+    top = float(np.max(allocated))
+    with_delta = getattr(pc, "with_delta", None)
+    radius = getattr(pc, "radius", None)
+    if not callable(with_delta) or not isinstance(radius, float) or not (
+            math.isfinite(radius) and radius > 0.0):
+        return np.array([top]), margins[None, :]
+    try:
+        levels = top * 10.0 ** -np.arange(MODEL_CANDIDATES)
+        at = np.array([with_delta(L).radius for L in levels])
+        own = np.array([with_delta(a).radius for a in allocated])
+    except ValueError:          # a set without its sigma
+        return np.array([top]), margins[None, :]
+    return levels, margins[None, :] * at[:, None] / own[None, :]
+
+
+def _models_error(rule: object) -> bool:
+    """Whether a construction gives a share of each level to the model-error set."""
+    return bool(getattr(rule, "model_error", True))
 
 
 def _faulty(inputs: RiskInputs) -> bool:

@@ -21,7 +21,8 @@ from drmpc.config import MPCConfig
 from drmpc.errors import ConfigurationError
 from drmpc.model import Linearization
 
-__all__ = ["RULES", "RiskContext", "RiskInputs", "RiskRule", "get_rule", "read_risk_inputs"]
+__all__ = ["RULES", "RiskContext", "RiskInputs", "RiskRule", "by_level", "check_levels", "get_rule",
+           "read_risk_inputs"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,11 +149,86 @@ class RiskContext:
     cfg: MPCConfig
     steps_per_period: int
     position_components: tuple[int, int]
+    beta_levels: np.ndarray | None = None
+    """Per-constraint levels overriding ``cfg.beta`` (a run budget's allocation,
+    :mod:`drmpc.risk.ledger`): shape ``(N, K)`` or ``(K,)`` (the same at every stage), each
+    in (0, 1); ``None``: ``cfg.beta`` everywhere."""
+
+    def __post_init__(self) -> None:
+        if self.beta_levels is not None:
+            object.__setattr__(self, "beta_levels",
+                               check_levels(self.beta_levels, self.normals.shape[:2]))
 
     @property
     def beta(self) -> float:
-        """Risk level: the admissible violation probability of each chance constraint."""
-        return self.cfg.beta
+        """Risk level: the admissible violation probability of each chance constraint.
+
+        With per-constraint levels (``beta_levels``), their largest (use :attr:`levels`).
+        """
+        if self.beta_levels is None:
+            return self.cfg.beta
+        return float(np.max(self.beta_levels)) if self.beta_levels.size else self.cfg.beta
+
+    @property
+    def levels(self) -> float | np.ndarray:
+        """The level of each stage constraint: ``cfg.beta`` (a float) or an ``(N, K)`` array."""
+        return self.cfg.beta if self.beta_levels is None else self.beta_levels
+
+
+def check_levels(levels: object, shape: tuple[int, int]) -> np.ndarray:
+    """Validate per-constraint risk levels into an ``(N, K)`` array.
+
+    Parameters
+    ----------
+    levels : array_like
+        Shape ``(N, K)``, ``(K,)`` (broadcast over the stages) or a scalar, each in (0, 1).
+    shape : tuple of int
+        ``(N, K)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(N, K)``, float.
+
+    Raises
+    ------
+    ConfigurationError
+        If the shape does not broadcast to ``(N, K)`` or a level is not in (0, 1).
+    """
+    arr = np.asarray(levels, dtype=float)
+    if arr.ndim > 2 or (arr.ndim == 2 and arr.shape != tuple(shape)) or (
+            arr.ndim == 1 and arr.shape[0] != shape[1]):
+        raise ConfigurationError(f"beta levels must have shape (N, K) = {tuple(shape)} or "
+                                 f"(K,) = ({shape[1]},), got {arr.shape}")
+    if arr.size and not np.all((arr > 0.0) & (arr < 1.0)):
+        raise ConfigurationError("every beta level must lie in (0, 1)")
+    return np.array(np.broadcast_to(arr, shape), dtype=float)
+
+
+def by_level(levels: float | np.ndarray, shape: tuple[int, int], margin) -> np.ndarray:
+    """Evaluate ``margin(beta) -> (N, K)`` once per distinct level and pick each entry's.
+
+    Parameters
+    ----------
+    levels : float or numpy.ndarray
+        A scalar level or an ``(N, K)`` array of them.
+    shape : tuple of int
+        ``(N, K)``.
+    margin : callable
+        ``margin(beta: float) -> numpy.ndarray`` of shape ``(N, K)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(N, K)``: entry ``jk`` is ``margin(levels[jk])[jk]``.
+    """
+    if np.ndim(levels) == 0:
+        return np.asarray(margin(float(levels)), dtype=float)
+    out = np.empty(shape)
+    for value in np.unique(levels):
+        mask = levels == value
+        out[mask] = np.asarray(margin(float(value)), dtype=float)[mask]
+    return out
 
 
 class RiskRule(Protocol):

@@ -26,7 +26,7 @@ import numpy as np
 
 from drmpc.backend import Tightening
 from drmpc.errors import ConfigurationError
-from drmpc.risk.base import RiskContext
+from drmpc.risk.base import RiskContext, by_level
 from drmpc.risk.paper import paper_stage_ambiguity
 
 __all__ = ["ExactW1Rule", "exact_w1_threshold"]
@@ -102,10 +102,13 @@ class ExactW1Rule:
         losses = np.matmul(ctx.normals, pos.transpose(0, 2, 1))        # (N, K, S)
         a_norm = np.linalg.norm(ctx.normals, axis=-1)
         budget = np.asarray(sa.eps)[:, None] * a_norm
-        if np.all(budget > 0):
-            tau = exact_w1_threshold(losses, budget, ctx.beta)
-        else:   # radius 0 (or a zero normal): the empirical quantile (upper beta-quantile)
+        def threshold(beta: float) -> np.ndarray:
+            if np.all(budget > 0):
+                return exact_w1_threshold(losses, budget, beta)
+            # radius 0 (or a zero normal): the empirical quantile (upper beta-quantile)
             S = losses.shape[-1]
-            k = min(int(np.floor(ctx.beta * S + 1e-12)), S - 1)
-            tau = np.partition(losses, S - k - 1, axis=-1)[..., S - k - 1]
+            k = min(int(np.floor(beta * S + 1e-12)), S - 1)
+            return np.partition(losses, S - k - 1, axis=-1)[..., S - k - 1]
+
+        tau = by_level(ctx.levels, ctx.normals.shape[:2], threshold)
         return Tightening(tau=tau, stage_ambiguity=sa)

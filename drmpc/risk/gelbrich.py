@@ -42,5 +42,5 @@ class GelbrichRule:
 
     def tightening(self, ctx: RiskContext) -> Tightening:
         """Return ``tau = r + sqrt((1 - beta_w)/beta_w) s`` (m), shape ``(N, K)``."""
-        r, noise = noise_and_model_margins(ctx, "chebyshev", True)
-        return Tightening(tau=r + noise, parts={"model": r, "noise": noise})
+        r, noise, std = noise_and_model_margins(ctx, "chebyshev", True, True)
+        return Tightening(tau=r + noise, parts={"model": r, "noise": noise, "noise_std": std})

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from drmpc.backend import Tightening
 from drmpc.horizon import StageAmbiguity, stage_ambiguity
-from drmpc.risk.base import RiskContext
+from drmpc.risk.base import RiskContext, by_level
 from drmpc.risk.wasserstein_cvar import closed_form_tightening
 
 __all__ = ["PaperRule", "paper_stage_ambiguity"]
@@ -58,6 +58,6 @@ class PaperRule:
     def tightening(self, ctx: RiskContext, eps_hat: float | None = None) -> Tightening:
         """Return the closed-form worst-case CVaR margins and the stage ambiguity."""
         sa = paper_stage_ambiguity(ctx, eps_hat)
-        tau = closed_form_tightening(ctx.normals, sa.atoms, sa.eps, ctx.beta,
-                                     ctx.position_components)
+        tau = by_level(ctx.levels, ctx.normals.shape[:2], lambda beta: closed_form_tightening(
+            ctx.normals, sa.atoms, sa.eps, beta, ctx.position_components))
         return Tightening(tau=tau, stage_ambiguity=sa)

@@ -29,15 +29,16 @@ import math
 from dataclasses import dataclass
 from functools import lru_cache
 
+import numpy as np
 from scipy.special import ndtri
 
 from drmpc.backend import Tightening
 from drmpc.errors import ConfigurationError
-from drmpc.risk.base import RiskContext
+from drmpc.risk.base import RiskContext, by_level
 from drmpc.risk.model_error import model_error_margin, stage_sensitivities
 from drmpc.risk.noise import stage_covariances, std_along
 
-__all__ = ["SplitRule", "tail_factor"]
+__all__ = ["SplitRule", "noise_and_model_margins", "tail_factor", "tail_factors"]
 
 
 @lru_cache(maxsize=64)
@@ -69,30 +70,54 @@ def tail_factor(tail: str, level: float) -> float:
     raise ConfigurationError(f"unknown tail {tail!r}")
 
 
-def noise_and_model_margins(ctx: RiskContext, tail: str, model_error: bool):
+def tail_factors(tail: str, levels: float | np.ndarray) -> float | np.ndarray:
+    """:func:`tail_factor` of a scalar level, or of each entry of an array of levels."""
+    if np.ndim(levels) == 0:
+        return tail_factor(tail, float(levels))
+    levels = np.asarray(levels, dtype=float)
+    if levels.size and not np.all((levels > 0.0) & (levels < 1.0)):
+        raise ConfigurationError("the tail probabilities must lie in (0, 1)")
+    if tail == "gaussian":
+        return -ndtri(levels)
+    if tail == "subgaussian":
+        return np.sqrt(2.0 * np.log(1.0 / levels))
+    if tail == "chebyshev":
+        return np.sqrt((1.0 - levels) / levels)
+    raise ConfigurationError(f"unknown tail {tail!r}")
+
+
+def noise_and_model_margins(ctx: RiskContext, tail: str, model_error: bool,
+                            with_std: bool = False):
     """Return ``(r, q s)``, each ``(N, K)`` (m): the model-error and the noise margins.
 
     ``delta = risk_share * beta`` goes to the model error (``0`` and no model term when
-    ``model_error`` is False), ``beta_w = beta - delta`` to the noise.
+    ``model_error`` is False), ``beta_w = beta - delta`` to the noise; ``beta`` is
+    ``ctx.levels``, one level or one per stage constraint (a run budget's allocation). With
+    ``with_std`` the standard deviation bounds ``s`` ``(N, K)`` are returned third.
     """
     cfg, lin = ctx.cfg, ctx.lin
     share = cfg.risk_share if model_error else 0.0
-    beta_w = (1.0 - share) * ctx.beta
+    levels = ctx.levels
+    beta_w = (1.0 - share) * levels
     sigma = ctx.inputs.noise_scale()
     cov = stage_covariances(lin.A, sigma, ctx.steps_per_period, cfg.stage_margins)
-    noise = tail_factor(tail, beta_w) * std_along(cov, ctx.normals, ctx.position_components)
+    std = std_along(cov, ctx.normals, ctx.position_components)
+    noise = tail_factors(tail, beta_w) * std
     pc = ctx.inputs.parameter_confidence if model_error else None
     if pc is None:
-        return noise * 0.0, noise
-    with_delta = getattr(pc, "with_delta", None)
-    if callable(with_delta):
-        pc = with_delta(share * ctx.beta)
+        return (noise * 0.0, noise, std) if with_std else (noise * 0.0, noise)
     if lin.G is None:
         raise ConfigurationError("the model-error margin needs the sensitivities dF/dalpha "
                                  "of the linearization (Linearization.G)")
     S = stage_sensitivities(lin.G, lin.A, cfg.stage_margins)
-    r = model_error_margin(S, ctx.normals, pc, ctx.position_components)
-    return r, noise
+    with_delta = getattr(pc, "with_delta", None)
+
+    def model_margin(beta: float) -> np.ndarray:
+        at = with_delta(share * beta) if callable(with_delta) else pc
+        return model_error_margin(S, ctx.normals, at, ctx.position_components)
+
+    r = by_level(levels, ctx.normals.shape[:2], model_margin)
+    return (r, noise, std) if with_std else (r, noise)
 
 
 @dataclass(frozen=True)
@@ -116,5 +141,5 @@ class SplitRule:
 
     def tightening(self, ctx: RiskContext) -> Tightening:
         """Return ``tau = r + q s`` for every stage and constraint (see the module docstring)."""
-        r, noise = noise_and_model_margins(ctx, self.tail, self.model_error)
-        return Tightening(tau=r + noise, parts={"model": r, "noise": noise})
+        r, noise, std = noise_and_model_margins(ctx, self.tail, self.model_error, True)
+        return Tightening(tau=r + noise, parts={"model": r, "noise": noise, "noise_std": std})
