@@ -174,6 +174,10 @@ def run_one(spec: RunSpec, out: str | Path, run_function: RunFunction | None = N
         if spec.beta is not None:  # a beta variant: where it belongs on the frontier
             metrics["controller_beta"] = float(spec.beta)
             metrics["scenario_family"] = spec.family
+        if spec.config is not None:  # where it belongs on the run-level frontier
+            from scenarios.run_budget import run_level_keys
+
+            metrics.update(run_level_keys(spec.config, spec.controller))
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2))
         if final.exists():
             again = _stored(final, spec, version, wall_limit)

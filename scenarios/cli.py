@@ -607,6 +607,17 @@ def compare_command(
         "each, as a variant of its scenario with controller.beta replaced (named "
         "<scenario>-beta<beta>, its own runs), with the same seeds; the report adds the "
         "risk-performance frontier. Default: each scenario's own beta.")] = None,
+    run_risks: Annotated[str | None, typer.Option(
+        "--run-risks", help="Run budgets, comma-separated (0.01,0.05,0.2): the probability "
+        "that a run has any collision. Every run of a controller that spends one (the DR-MPCs) "
+        "is also made at each, as a variant with controller.run_risk replaced (named "
+        "<scenario>-risk<delta>), same seeds; the report adds the run-level frontier.")
+    ] = None,
+    clearances: Annotated[str | None, typer.Option(
+        "--clearances", help="Hand planner clearances, m, comma-separated "
+        "(0,0.025,0.05,0.1,0.2): every run of a goal-only scenario is also made at each, as "
+        "a variant with planner.clearance replaced (<scenario>-clear<m>), same seeds.")
+    ] = None,
     out: Annotated[Path, typer.Option("--out", "-o", help="Campaign directory.")] = Path(
         "results/compare"),
     scheduler: Annotated[str | None, typer.Option(
@@ -670,6 +681,14 @@ def compare_command(
         if remote:
             parse_scheduler(scheduler)
         specs = plan_runs(names, ctrl_names, seed_list, beta_list)
+        if run_risks is not None or clearances is not None:
+            from scenarios.run_budget import parse_clearances, parse_run_risks, variant_specs
+            from scenarios.runspec import dedupe
+
+            specs = dedupe(specs + variant_specs(
+                [s for s in specs if s.beta is None],
+                None if run_risks is None else parse_run_risks(run_risks),
+                None if clearances is None else parse_clearances(clearances)))
         configs = {s.key[0]: s.config for s in specs}
         for config in configs.values():
             check_buildable(config, sorted(set(ctrl_names)))

@@ -46,7 +46,7 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
 
     [planner]                              # the reference planner of a goal without path
     enabled = true
-    clearance = 0.1                        # m kept from obstacles beyond the body
+    clearance = 0.1                        # m kept by hand (default 0: the margins do it)
     edge_clearance = 0.05                  # m kept from road edges (default: clearance)
     guide = true                           # obstacle half-spaces keep to the path's side
     check_every = 10                       # periods between two replanning checks
@@ -616,8 +616,12 @@ class PlannerSettings(_Model):
     enabled: Flag = True
     """Plan when ``goal.path`` is omitted; ``false``: the controllers track the straight
     line to the goal (the behaviour before the planner)."""
-    clearance: Real = Field(default=0.1, ge=0.0, le=MAX_LENGTH)
-    """Distance (m) the planned path keeps from every obstacle beyond the body radius. A
+    clearance: Real = Field(default=0.0, ge=0.0, le=MAX_LENGTH)
+    """Distance (m) the planned path keeps from every obstacle beyond the body radius. The
+    default, 0, leaves the safety to the controllers' own margins (the DR-MPC's risk
+    margins, calibrated; the nominal MPC has none): a clearance set here is a margin set by
+    hand, the option that makes "nominal MPC with a clearance" the tuned baseline
+    (``drmpc compare --clearances`` runs several; ``docs/formulation.md`` section 4.9). A
     preference: where no path keeps it (a passage the body fits through with less room),
     the plan keeps the largest of 0.5, 0.25 and 0 times it that has a path
     (``scenarios.reference.NARROW_FRACTIONS``; the clearance of each plan is in the run's

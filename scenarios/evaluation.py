@@ -374,10 +374,37 @@ def planner_metrics(result: ClosedLoopResult) -> dict[str, Any]:
     }
 
 
+def ledger_metrics(result: ClosedLoopResult) -> dict[str, Any]:
+    """Return the run budget's ledger at the end of the run (empty without one).
+
+    ``ledger_spent`` (total charged), ``ledger_remaining``, ``ledger_overspent`` (spent more
+    than the budget: the promise is void for this run), ``ledger_exhausted_at`` (s, first
+    instant at the floor; None if never) and ``ledger_max_charge``.
+    """
+    extra = result.extra
+    if "ledger_spent" not in extra:
+        return {}
+    spent = np.asarray(extra["ledger_spent"], dtype=float)
+    remaining = np.asarray(extra["ledger_remaining"], dtype=float)
+    ok = np.isfinite(spent)
+    if not ok.any():
+        return {}
+    last = int(np.flatnonzero(ok)[-1])
+    delta = float(np.nanmax(spent + remaining))
+    exhausted = np.flatnonzero(np.asarray(extra["ledger_exhausted"], dtype=float) > 0)
+    t = result.t_mpc[:len(spent)]
+    return {"ledger_spent": float(spent[last]), "ledger_remaining": float(remaining[last]),
+            "ledger_overspent": bool(spent[last] > delta * (1 + 1e-9) or (
+                exhausted.size > 0 and spent[last] >= delta * (1 - 1e-9))),
+            "ledger_exhausted_at": float(t[exhausted[0]]) if exhausted.size else None,
+            "ledger_max_charge": float(np.nanmax(extra["ledger_charge"]))}
+
+
 METRICS: tuple[MetricGroup, ...] = (identity_metrics, safety_metrics,
                                     chance_constraint_metrics, constraint_level_metrics,
                                     margin_metrics, drive_metrics, solver_metrics,
-                                    learning_metrics, progress_metrics, planner_metrics)
+                                    learning_metrics, progress_metrics, planner_metrics,
+                                    ledger_metrics)
 """The groups of ``metrics.json``, in the order of its keys."""
 
 

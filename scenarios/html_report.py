@@ -277,8 +277,18 @@ def frontier_section(view: CampaignView) -> ReportSection | None:
     return section(view)
 
 
+def run_budget_section(view: CampaignView) -> ReportSection | None:
+    """Slot (issue 17): per-run collision rates against the run budget, the ledger.
+
+    See :func:`scenarios.run_frontier.run_budget_section`; None without run budgets.
+    """
+    from scenarios.run_frontier import run_budget_section as section
+
+    return section(view)
+
+
 SLOTS: tuple[Callable[[CampaignView], ReportSection | None], ...] = (
-    calibration_section, frontier_section)
+    calibration_section, frontier_section, run_budget_section)
 """The slot functions, in the order their blocks appear (after the map)."""
 
 

@@ -306,6 +306,9 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
     from scenarios.frontier import frontier_markdown  # campaigns over several betas
 
     lines += frontier_markdown(out, rows)
+    from scenarios.run_frontier import run_level_markdown  # run budgets (issue 17)
+
+    lines += run_level_markdown(out, rows)
     for scenario, g in table.groupby("scenario", sort=False):
         lines += [f"## {scenario}", ""]
         lines += summary_lines(g, beta)

@@ -99,7 +99,8 @@ def _narrow():
         "start": {"pose": [0.0, 0.9, 0.0]}, "goal": {"position": [9.0, -0.9]},
         "robot": {"body_radius": 0.2, "wheel_speed_max": 20.0}, "noise": NOISE,
         "timing": {"h": 0.001, "mpc_period": 0.05, "duration": 14.0},
-        "controller": {"horizon": 20, "beta": 0.05}})
+        "controller": {"horizon": 20, "beta": 0.05},
+        "planner": {"clearance": 0.1}})    # a hand clearance (default 0 since issue 17)
 
 
 def test_a_passage_narrower_than_the_clearance_is_planned_with_less_clearance():

@@ -192,7 +192,8 @@ def test_a_gap_narrower_than_the_clearance_is_planned_with_less_of_it():
     from drmpc.planning import plan_path
     from drmpc.planning.world import PlanningMap
 
-    sc = load_scenario("gap_after_change_goal")
+    # a hand clearance (the default is 0 since issue 17: the margins keep the body off)
+    sc = _with(load_scenario("gap_after_change_goal"), planner={"clearance": 0.1})
     ref = PlannerReference.for_scenario(sc, 1.5)
     world = ref.planner.world
     assert world.clearance == 0.1
@@ -213,6 +214,7 @@ def test_no_path_at_any_clearance_keeps_the_straight_reference_and_tries_each_on
     wall = [{"center": [5.0, y], "radius": 0.45} for y in np.arange(-1.8, 2.0, 0.6)]
     data = sc.model_dump()
     data["obstacles"] = wall
+    data["planner"]["clearance"] = 0.1          # a hand clearance (default 0 since issue 17)
     blocked = type(sc).model_validate(data)
     ref = PlannerReference.for_scenario(blocked, 1.5)
     target = ref(_now([0.0, 0.0, 0.0]))
@@ -442,7 +444,8 @@ def test_the_map_draws_the_planned_path_and_the_finish_line():
 
     from scenarios.plots.map import planned_paths, plot_map
 
-    sc = _with(load_scenario("obstacle_row"), timing={"duration": 1.0})
+    sc = _with(load_scenario("obstacle_row"), timing={"duration": 1.0},
+               planner={"clearance": 0.1})     # a hand clearance (default 0, issue 17)
     r = run_scenario(sc, "nominal", seed=0)
     assert len(planned_paths(r)) == 1
     fig = plot_map([r])
@@ -454,7 +457,8 @@ def test_the_map_draws_the_planned_path_and_the_finish_line():
     assert "kept by the planner (0.1 m)" in labels
     # a path planned with less than the scenario's clearance shows the clearance it kept
     narrow = run_scenario(_with(load_scenario("gap_after_change_goal"),
-                                timing={"duration": 0.5}), "nominal", seed=0)
+                                timing={"duration": 0.5}, planner={"clearance": 0.1}),
+                          "nominal", seed=0)
     fig = plot_map([narrow])
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert "kept by the planner (0.05 m)" in labels
