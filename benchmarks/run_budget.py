@@ -23,6 +23,7 @@ Usage::
 
     python benchmarks/run_budget.py [--part three_zones,targets,frontier] [--seeds-tz 100]
         [--seeds 10] [--seeds-frontier 12] [--out results/run_budget] [--workers 2]
+        [--tables three_zones]      # tabulate a part already run, without running it
 """
 
 from __future__ import annotations
@@ -114,8 +115,10 @@ def main() -> None:
     parser.add_argument("--scenarios", default=",".join(TARGET_SCENARIOS))
     parser.add_argument("--out", type=Path, default=Path("results/run_budget"))
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--tables", default="",
+                        help="further campaign parts to tabulate without running them")
     args = parser.parse_args()
-    parts = args.part.split(",")
+    parts = args.part.split(",") if args.part else []
     print(f"machine: {platform.platform()}, {os.cpu_count()} CPUs, Python "
           f"{platform.python_version()}; load average before: {os.getloadavg()}")
     spent = {}
@@ -136,7 +139,7 @@ def main() -> None:
     for part, (wall, cpu) in spent.items():
         print(f"campaign {part}: {wall:.0f} s wall, {cpu:.0f} s CPU (runs found on disk "
               "are not recomputed)")
-    for part in parts:
+    for part in dict.fromkeys(parts + [p for p in args.tables.split(",") if p]):
         out = args.out / part
         if not (out / "campaign.json").is_file():
             continue
