@@ -139,12 +139,13 @@ def run_level_table(rows: Sequence[dict[str, Any]]) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def _label(row: pd.Series) -> str:
+def _kind(row) -> tuple[str, float]:
+    """``("delta", value)`` for a run budget, ``("clearance", value)`` or ``("", nan)``."""
     if math.isfinite(row["run_risk"]):
-        return f"{row['controller']} delta={row['run_risk']:g}"
+        return "delta", float(row["run_risk"])
     if math.isfinite(row["clearance"]):
-        return f"{row['controller']} clearance={row['clearance']:g}"
-    return str(row["controller"])
+        return "clearance", float(row["clearance"])
+    return "", math.nan
 
 
 def plot_run_frontier(table: pd.DataFrame, family: str):
@@ -159,33 +160,52 @@ def plot_run_frontier(table: pd.DataFrame, family: str):
     Returns
     -------
     matplotlib.figure.Figure
-        One point per (variant, controller), labelled with its budget or clearance; a short
-        dashed line at ``delta`` beside each point that spent a run budget.
+        One curve per (controller, kind): the controller at each hand clearance (squares)
+        and, for a controller that spends a run budget, at each budget (circles), each point
+        labelled with its value; a short dashed line at ``delta`` beside each budget point.
     """
     import matplotlib.pyplot as plt
 
     from scenarios.plots._style import controller_color
 
-    g = table[table["family"] == family]
+    g = table[table["family"] == family].copy()
+    g["kind"], g["value"] = zip(*(_kind(r) for _, r in g.iterrows()), strict=True) \
+        if len(g) else ((), ())
     fig, ax = plt.subplots(figsize=(8.5, 4.8), layout="constrained")
-    for _, r in g.iterrows():
-        x, y = r["time_to_goal_median"], r["collision_rate"]
-        if not math.isfinite(x):
+    x_all = g["time_to_goal_median"].to_numpy(float)
+    span = np.nanmax(x_all) - np.nanmin(x_all) if np.isfinite(x_all).any() else 1.0
+    dash = 0.04 * (span if span > 0 else 1.0)
+    for (controller, kind), curve in g.groupby(["controller", "kind"], sort=False):
+        curve = curve.sort_values("value")
+        ok = np.isfinite(curve["time_to_goal_median"].to_numpy(float))
+        curve = curve[ok]
+        if curve.empty:
             continue
-        color = controller_color(str(r["controller"]))
-        err = [[max(y - r["cp_low"], 0.0)], [max(r["cp_high"] - y, 0.0)]]
-        ax.errorbar([x], [y], yerr=err, marker="o", ms=5, capsize=3, color=color, lw=1.0)
-        ax.annotate(_label(r), (x, y), textcoords="offset points", xytext=(5, 4),
-                    fontsize=7, color=color)
-        if math.isfinite(r["run_risk"]):
-            ax.plot([x - 0.05, x + 0.05], [r["run_risk"]] * 2, ls="--", color=color, lw=1.0)
+        color = controller_color(str(controller))
+        marker = {"delta": "o", "clearance": "s"}.get(kind, "*")
+        x, y = curve["time_to_goal_median"].to_numpy(float), curve["collision_rate"].to_numpy(
+            float)
+        err = np.vstack([np.clip(y - curve["cp_low"], 0, None),
+                         np.clip(curve["cp_high"] - y, 0, None)])
+        name = f"{controller} ({kind})" if kind else f"{controller} (scenario's own)"
+        ax.errorbar(x, y, yerr=err, marker=marker, ms=5, capsize=3, color=color, lw=1.0,
+                    ls="-" if kind else "none", label=name, alpha=0.9)
+        for xi, yi, v in zip(x, y, curve["value"], strict=True):
+            if math.isfinite(v):
+                ax.annotate(f"{'d' if kind == 'delta' else 'c'}={v:g}", (xi, yi),
+                            textcoords="offset points", xytext=(4, 6 if kind == "delta" else -10),
+                            fontsize=7, color=color)
+                if kind == "delta":
+                    ax.plot([xi - dash, xi + dash], [v, v], ls="--", color=color, lw=0.9)
     ax.set_xlabel("median time to goal (s, runs that reached it)")
     ax.set_ylabel("per-run collision rate")
     ax.set_ylim(bottom=-0.02)
     ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
     n = int(g["n_runs"].max()) if len(g) else 0
-    ax.set_title(f"{family}: per-run collision rate against time to goal ({n} paired seeds; "
-                 "bars: Clopper-Pearson 95%; dashes: delta)", fontsize=9)
+    ax.set_title(f"{family}: per-run collision rate against time to goal, {n} paired seeds\n"
+                 "bars: Clopper-Pearson 95%; c = hand planner clearance (m), d = run budget "
+                 "delta (dashes at delta)", fontsize=9)
     return fig
 
 

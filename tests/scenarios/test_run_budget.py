@@ -197,3 +197,23 @@ def test_a_library_scenario_has_a_ledger_per_instant():
     nominal = run_scenario(short, "nominal", seed=0)
     assert not any(k.startswith("ledger_") for k in nominal.extra)
     assert re.match(r"^three_zones", sc.name)
+
+
+def test_the_run_level_report_section_is_written_only_with_budgets_or_clearances(tmp_path):
+    from scenarios.run_frontier import run_level_markdown
+
+    def row(scenario, controller, seed, **kw):
+        return {"scenario": scenario, "controller": controller, "seed": seed,
+                "collision": False, "reached_goal": True, "time_to_goal": 7.0 + seed / 10,
+                "violation_count_per_constraint": [0], "scenario_digest": "0" * 64,
+                "run_family": "m", "controller_run_risk": None, "planner_clearance": 0.0} | kw
+
+    plain = [row("m", "nominal", s) for s in range(3)]
+    assert run_level_markdown(tmp_path, plain) == []           # nothing to say
+    rows = plain + [row("m-risk0.05", "drmpc", s, controller_run_risk=0.05) for s in range(3)]
+    rows += [row("m-clear0.1", "nominal", s, planner_clearance=0.1) for s in range(3)]
+    lines = run_level_markdown(tmp_path, rows)
+    text = "\n".join(lines)
+    assert "per-run collision rate against delta" in text and "Clopper-Pearson" in text
+    assert (tmp_path / "run_frontier_m.png").is_file() and "run_frontier_m.png" in text
+    assert "m-risk0.05" in text and "[0.000, 0.708]" in text    # 0 of 3: 1 - 0.025^(1/3)
