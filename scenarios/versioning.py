@@ -48,6 +48,7 @@ PRESENTATION_MODULES = (
     "scenarios/report*.py",
     "scenarios/html_report.py",
     "scenarios/frontier.py",
+    "scenarios/run_frontier.py",
     "scenarios/plots/*",
     "scenarios/templates/*",
 )
