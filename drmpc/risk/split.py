@@ -30,14 +30,17 @@ from dataclasses import dataclass
 from functools import lru_cache
 from statistics import NormalDist
 
+import numpy as np
+
 from drmpc.backend import Tightening
 from drmpc.errors import ConfigurationError
-from drmpc.risk.base import RiskContext
+from drmpc.risk.base import RiskContext, by_level
 from drmpc.risk.feedback import closed_loop_dynamics
 from drmpc.risk.model_error import model_error_margin, stage_sensitivities
 from drmpc.risk.noise import stage_covariances, std_along
 
-__all__ = ["SplitRule", "normal_isf", "tail_factor"]
+__all__ = ["SplitRule", "noise_and_model_margins", "normal_isf", "tail_factor",
+           "tail_factors"]
 
 
 @lru_cache(maxsize=64)
@@ -80,32 +83,57 @@ def normal_isf(level: float) -> float:
     return z + (0.5 * math.erfc(z / math.sqrt(2.0)) - level) / density
 
 
-def noise_and_model_margins(ctx: RiskContext, tail: str, model_error: bool):
+def tail_factors(tail: str, levels: float | np.ndarray) -> float | np.ndarray:
+    """:func:`tail_factor` of a scalar level, or of each entry of an array of levels.
+
+    An array is evaluated once per distinct level (a run budget's allocation repeats few
+    values), without scipy.
+    """
+    if np.ndim(levels) == 0:
+        return tail_factor(tail, float(levels))
+    levels = np.asarray(levels, dtype=float)
+    if levels.size and not np.all((levels > 0.0) & (levels < 1.0)):
+        raise ConfigurationError("the tail probabilities must lie in (0, 1)")
+    values, inverse = np.unique(levels, return_inverse=True)
+    factors = np.array([tail_factor(tail, float(v)) for v in values])
+    return factors[inverse].reshape(levels.shape)
+
+
+def noise_and_model_margins(ctx: RiskContext, tail: str, model_error: bool,
+                            with_std: bool = False):
     """Return ``(r, q s)``, each ``(N, K)`` (m): the model-error and the noise margins.
 
     ``delta = risk_share * beta`` goes to the model error (``0`` and no model term when
-    ``model_error`` is False), ``beta_w = beta - delta`` to the noise.
+    ``model_error`` is False), ``beta_w = beta - delta`` to the noise; ``beta`` is
+    ``ctx.levels``, one level or one per stage constraint (a run budget's allocation). With
+    ``with_std`` the standard deviation bounds ``s`` ``(N, K)`` are returned third.
     """
     cfg, lin = ctx.cfg, ctx.lin
     share = cfg.risk_share if model_error else 0.0
-    beta_w = (1.0 - share) * ctx.beta
+    levels = ctx.levels
+    beta_w = (1.0 - share) * levels
     sigma = ctx.inputs.noise_scale()
     A_cl = None
     if cfg.stage_margins == "feedback":
         A_cl = closed_loop_dynamics(lin.A, lin.B, cfg, ctx.position_components,
                                     ctx.heading_component)
     cov = stage_covariances(lin.A, sigma, ctx.steps_per_period, cfg.stage_margins, A_cl)
-    noise = tail_factor(tail, beta_w) * std_along(cov, ctx.normals, ctx.position_components)
+    std = std_along(cov, ctx.normals, ctx.position_components)
+    noise = tail_factors(tail, beta_w) * std
     pc = ctx.inputs.parameter_confidence if model_error else None
     if pc is None:
-        return noise * 0.0, noise
-    pc = pc.with_delta(share * ctx.beta)
+        return (noise * 0.0, noise, std) if with_std else (noise * 0.0, noise)
     if lin.G is None:
         raise ConfigurationError("the model-error margin needs the sensitivities dF/dalpha "
                                  "of the linearization (Linearization.G)")
     S = stage_sensitivities(lin.G, lin.A, cfg.stage_margins, A_cl)
-    r = model_error_margin(S, ctx.normals, pc, ctx.position_components)
-    return r, noise
+
+    def model_margin(beta: float) -> np.ndarray:
+        return model_error_margin(S, ctx.normals, pc.with_delta(share * beta),
+                                  ctx.position_components)
+
+    r = by_level(levels, ctx.normals.shape[:2], model_margin)
+    return (r, noise, std) if with_std else (r, noise)
 
 
 @dataclass(frozen=True)
@@ -129,5 +157,5 @@ class SplitRule:
 
     def tightening(self, ctx: RiskContext) -> Tightening:
         """Return ``tau = r + q s`` for every stage and constraint (see the module docstring)."""
-        r, noise = noise_and_model_margins(ctx, self.tail, self.model_error)
-        return Tightening(tau=r + noise, parts={"model": r, "noise": noise})
+        r, noise, std = noise_and_model_margins(ctx, self.tail, self.model_error, True)
+        return Tightening(tau=r + noise, parts={"model": r, "noise": noise, "noise_std": std})
