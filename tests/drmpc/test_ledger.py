@@ -140,8 +140,9 @@ def _ctx(levels, beta=0.05, pc=None):
 
 def _pc():
     basis = np.vstack([-np.ones((1, 2)), np.eye(2)])
-    return ParameterConfidence(np.array([0.6, 0.4, 0.0]), basis, np.diag([4e4, 9e4]), 0.3,
-                               0.05, 300, sigma=5e-4)
+    return ParameterConfidence(alpha=np.array([0.6, 0.4, 0.0]), basis=basis,
+                               shape=np.diag([4e4, 9e4]), radius=0.3, delta=0.05, T=300,
+                               sigma=5e-4)
 
 
 @pytest.mark.parametrize("name", ["split", "subgaussian", "gelbrich", "noise-quantile"])
