@@ -154,27 +154,98 @@ def _choose(where: str, topics: dict[str, str], given: str | None, defaults: tup
     return given
 
 
+CHUNK = 50_000
+"""Messages decoded at once (bounded memory: an ``Odometry`` is 724 bytes)."""
+
+
 def _read_topic(reader, where: str, topic: str, msgtype: str, values) -> tuple[np.ndarray,
                                                                                np.ndarray]:
+    """Return the times (ns) and values of every message of ``topic``, decoded in chunks."""
     conns = [c for c in reader.connections if c.topic == topic]
     stamps, logged, rows = [], [], []
+    raws: list[bytes] = []
+
+    def flush() -> None:
+        first = len(logged) - len(raws)
+        s, r = _decode(reader, where, topic, msgtype, values, raws, first)
+        stamps.append(s)
+        rows.append(r)
+        raws.clear()
+
     try:
-        for i, (conn, t_log, raw) in enumerate(reader.messages(connections=conns)):
-            msg = reader.deserialize(raw, conn.msgtype)
-            header = getattr(msg, "header", None)
-            stamps.append(0 if header is None else
-                          int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec))
+        for _conn, t_log, raw in reader.messages(connections=conns):
             logged.append(int(t_log))
-            rows.append(values(msg, where, topic, i))
+            raws.append(bytes(raw))
+            if len(raws) >= CHUNK:
+                flush()
     except LogError:
         raise
     except Exception as err:  # noqa: BLE001  (a truncated or corrupt message or chunk)
         raise LogError(f"{where}: topic {printable(topic)}: cannot read message "
-                       f"{len(rows)}: {_short(err)}") from None
-    if not rows:
+                       f"{len(logged)}: {_short(err)}") from None
+    if raws:
+        flush()
+    if not logged:
         raise LogError(f"{where}: topic {printable(topic)}: no message")
-    t = np.array(stamps if any(stamps) else logged, dtype=np.int64)
-    return t, np.array(rows, dtype=float)
+    stamp = np.concatenate(stamps)
+    t = stamp if stamp.any() else np.array(logged, dtype=np.int64)
+    return t, np.concatenate(rows)
+
+
+def _decode(reader, where: str, topic: str, msgtype: str, values, raws: list[bytes],
+            first: int) -> tuple[np.ndarray, np.ndarray]:
+    """Stamps (ns, 0 without a header) and values of a chunk of messages."""
+    from scenarios.logs.cdr import bulk_decode
+
+    def deserialize(raw):
+        return reader.deserialize(raw, msgtype)
+
+    try:
+        bulk = bulk_decode(msgtype, raws, deserialize)
+    except Exception:  # noqa: BLE001  (a corrupt message: decoded one by one below, named)
+        bulk = None
+    if bulk is not None:
+        stamp, fields = bulk
+        stamp = np.zeros(len(raws), dtype=np.int64) if stamp is None else stamp
+        return stamp, _bulk_values(fields, where, topic, values, first)
+    stamp_list, rows = [], []
+    try:
+        for i, raw in enumerate(raws):
+            msg = deserialize(raw)
+            header = getattr(msg, "header", None)
+            stamp_list.append(0 if header is None else
+                              int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec))
+            rows.append(values(msg, where, topic, first + i))
+    except LogError:
+        raise
+    except Exception as err:  # noqa: BLE001  (a truncated or corrupt message)
+        raise LogError(f"{where}: topic {printable(topic)}: cannot read message "
+                       f"{first + len(rows)}: {_short(err)}") from None
+    return np.array(stamp_list, dtype=np.int64), np.array(rows, dtype=float).reshape(len(raws),
+                                                                                   -1)
+
+
+def _bulk_values(fields: dict[str, np.ndarray], where: str, topic: str, values,
+                 first: int) -> np.ndarray:
+    """Return the rows ``values`` would give, from bulk-decoded fields (the same checks)."""
+    if "qw" in fields:
+        q = [fields[k] for k in ("qx", "qy", "qz", "qw")]
+        norm = np.sqrt(sum(c * c for c in q))
+        bad = ~(np.abs(norm - 1.0) < 1e-3)
+        if bad.any():
+            i = int(np.nonzero(bad)[0][0])
+            raise LogError(f"{where}: topic {printable(topic)}: message {first + i}: "
+                           f"pose.pose.orientation is not a unit quaternion (norm "
+                           f"{norm[i]:.6g})")
+        return np.column_stack((fields["x"], fields["y"], yaw(*q)))
+    if "omega" in fields:
+        return np.column_stack((fields["v"], fields["omega"]))
+    want = 3 if values is _pose_values else 2
+    what = "x, y, theta" if want == 3 else "v_left, v_right"
+    if len(fields) != want:
+        raise LogError(f"{where}: topic {printable(topic)}: message {first}: data has "
+                       f"{len(fields)} values, not {want} ({what})")
+    return np.column_stack([fields[f"data{i}"] for i in range(want)])
 
 
 def _pose_values(msg, where: str, topic: str, i: int) -> tuple[float, float, float]:

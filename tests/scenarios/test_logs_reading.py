@@ -150,8 +150,13 @@ def _write_bag(rows, path, storage: str) -> None:
             w.write(odom, ns, ts.serialize_cdr(msg, "nav_msgs/msg/Odometry"))
 
 
+@pytest.mark.parametrize("bulk", [True, False], ids=["bulk", "message-by-message"])
 @pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
-def test_odometry_and_twist_bag(rows, robot, tmp_path, storage, csv_log):
+def test_odometry_and_twist_bag(rows, robot, tmp_path, storage, csv_log, bulk, monkeypatch):
+    if not bulk:       # rosbags' decoding of every message, as for a topic of mixed layouts
+        import scenarios.logs.cdr as cdr
+
+        monkeypatch.setattr(cdr, "bulk_decode", lambda *args: None)
     bag = tmp_path / "bag"
     _write_bag(rows[:2001], bag, storage)
     res = learn_from_log(bag, robot, pose_topic="/robot/odom", cmd_topic="/robot/cmd")
@@ -238,3 +243,68 @@ def test_a_failure_while_writing_leaves_the_output_folder_as_it_was(csv_log, rob
     assert result.exit_code == 1 and "disk full" in result.stderr
     assert (out / "alpha.csv").read_text() == "t,alpha_1\n0.5,1.0\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def _serialized(kind: str, count: int, frame=lambda k: "odom"):
+    """``count`` messages of a type, serialized by rosbags, with known values."""
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    T = ts.types
+    vec = T["geometry_msgs/msg/Vector3"]
+    out = []
+    for k in range(count):
+        header = T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](
+            sec=1_700_000_000 + k, nanosec=1000 * k), frame_id=frame(k))
+        twist = T["geometry_msgs/msg/Twist"](linear=vec(x=0.1 * k, y=1.0, z=2.0),
+                                             angular=vec(x=3.0, y=4.0, z=-0.2 * k))
+        if kind == "geometry_msgs/msg/TwistStamped":
+            msg = T[kind](header=header, twist=twist)
+        elif kind == "std_msgs/msg/Float32MultiArray":
+            msg = T[kind](layout=T["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0),
+                          data=np.array([0.5 * k, -1.25], dtype=np.float32))
+        else:
+            th = 0.01 * k
+            msg = T[kind](
+                header=header, child_frame_id="base_link",
+                pose=T["geometry_msgs/msg/PoseWithCovariance"](
+                    pose=T["geometry_msgs/msg/Pose"](
+                        position=T["geometry_msgs/msg/Point"](x=0.3 * k, y=-0.7 * k, z=9.0),
+                        orientation=T["geometry_msgs/msg/Quaternion"](
+                            x=0.0, y=0.0, z=math.sin(th / 2), w=math.cos(th / 2))),
+                    covariance=np.arange(36.0)),
+                twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=twist,
+                                                                  covariance=np.ones(36)))
+        out.append(bytes(ts.serialize_cdr(msg, kind)))
+    return out, (lambda raw, kind=kind: ts.deserialize_cdr(raw, kind))
+
+
+@pytest.mark.parametrize("kind", ["nav_msgs/msg/Odometry", "geometry_msgs/msg/TwistStamped",
+                                  "std_msgs/msg/Float32MultiArray"])
+def test_bulk_decoding_equals_rosbags_message_by_message(kind):
+    from scenarios.logs.cdr import bulk_decode
+
+    raws, deserialize = _serialized(kind, 40)
+    stamps, fields = bulk_decode(kind, raws, deserialize)
+    for k, raw in enumerate(raws):
+        msg = deserialize(raw)
+        if kind == "std_msgs/msg/Float32MultiArray":
+            assert stamps is None
+            assert [fields["data0"][k], fields["data1"][k]] == msg.data.tolist()
+            continue
+        assert stamps[k] == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        if kind == "nav_msgs/msg/Odometry":
+            p, q = msg.pose.pose.position, msg.pose.pose.orientation
+            assert (fields["x"][k], fields["y"][k], fields["qz"][k], fields["qw"][k]) == (
+                p.x, p.y, q.z, q.w)
+        else:
+            assert (fields["v"][k], fields["omega"][k]) == (msg.twist.linear.x,
+                                                            msg.twist.angular.z)
+
+
+def test_bulk_decoding_declines_messages_of_several_layouts():
+    from scenarios.logs.cdr import bulk_decode
+
+    raws, deserialize = _serialized("nav_msgs/msg/Odometry", 10,
+                                    frame=lambda k: "odom" if k < 5 else "odometry_frame")
+    assert bulk_decode("nav_msgs/msg/Odometry", raws, deserialize) is None
