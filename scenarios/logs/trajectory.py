@@ -165,8 +165,10 @@ def check_run(run: RecordedRun, robot) -> RecordedRun:
             more = f" (and {count - 1} more rows)" if count > 1 else ""
             raise LogError(f"{src}: {names[offset + c]}: {block[i, c]} at row {i} (t = "
                            f"{_t_text(run.t, i)}){more}: every value must be finite")
-    if not np.isfinite(run.D[-1]).all():     # the last speeds are not used: not an error
-        run.D[-1] = 0.0
+    D = run.D
+    if not np.isfinite(D[-1]).all():          # the last speeds are not used: not an error
+        D = D.copy()
+        D[-1] = 0.0
     dt = np.diff(run.t)
     if (dt <= 0).any():
         i = int(np.nonzero(dt <= 0)[0][0])
@@ -178,7 +180,7 @@ def check_run(run: RecordedRun, robot) -> RecordedRun:
     X = run.X.copy()
     _check_heading_units(run, dt, robot)
     X[:, 2] = np.unwrap(run.X[:, 2])
-    out = RecordedRun(src, run.t, X, run.D, names, run.notes)
+    out = RecordedRun(src, run.t, X, D, names, run.notes)
     _check_speed_units(out, dt, robot)
     return out
 
