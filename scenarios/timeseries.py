@@ -13,7 +13,7 @@ from scenarios.result import ClosedLoopResult
 __all__ = ["to_dataframe"]
 
 _COPIED = ("eps_hat", "eps", "gamma", "H", "confidence", "cost", "solve_time", "wall_time",
-           "iterations", "status", "fallback", "max_slack")
+           "iterations", "status", "fallback", "max_slack", "solver_cpu_time")
 """Per-instant arrays of the result copied as columns."""
 
 
@@ -29,10 +29,13 @@ def to_dataframe(result: ClosedLoopResult) -> pd.DataFrame:
     pandas.DataFrame
         Columns ``t, p_x, p_y, theta, v_l, v_r, alpha_1..p, alpha_star_1..p, alpha_error,
         eps_hat, eps, gamma, H, confidence, cost, solve_time, wall_time, iterations, status,
-        fallback, max_slack, n_violated, min_clearance`` (seconds, metres, radians, rad/s),
+        fallback, max_slack, solver_cpu_time, n_violated, min_clearance`` (seconds, metres,
+        radians, rad/s),
         then one column per ``result.extra`` array of one value per instant; indexed by
         the MPC instant ``j``. ``min_clearance`` is the smallest over the period's plant
-        steps.
+        steps. A value that does not exist (no obstacle or edge to be clear of, no solve)
+        is NaN, written as an empty cell in ``timeseries.csv``: the convention of
+        ``metrics.json``, which writes ``null``; never ``inf``.
     """
     xm = result.x_mpc
     cols: dict[str, Any] = {"t": result.t_mpc, "p_x": xm[:, 0], "p_y": xm[:, 1],
@@ -48,5 +51,7 @@ def to_dataframe(result: ClosedLoopResult) -> pd.DataFrame:
                              if J else np.zeros(0))
     cols.update({k: v for k, v in result.extra.items() if np.ndim(v) == 1})
     df = pd.DataFrame(cols)
+    numeric = df.select_dtypes(include="number").columns
+    df[numeric] = df[numeric].where(np.isfinite(df[numeric]))   # inf: no value, as null
     df.index.name = "j"
     return df
