@@ -405,6 +405,10 @@ def run_command(
         except CampaignError as err:
             raise CampaignError(f"--controller: {err}") from None
         check_buildable(sc, [name])
+        if bag:
+            from scenarios.bags import check_bag_support
+
+            check_bag_support(sc.robot.kind, "--bag")
         if not (math.isfinite(run_timeout) and run_timeout >= 0):
             raise CampaignError(f"--run-timeout {run_timeout}: give seconds >= 0 (0: none)")
         check_output_dir(out)

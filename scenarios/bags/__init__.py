@@ -5,6 +5,6 @@
 * :mod:`scenarios.bags.command`: the body of ``drmpc export``.
 """
 
-from scenarios.bags.writer import BAG_TOPICS, write_run_bag
+from scenarios.bags.writer import BAG_TOPICS, check_bag_support, write_run_bag
 
-__all__ = ["BAG_TOPICS", "write_run_bag"]
+__all__ = ["BAG_TOPICS", "check_bag_support", "write_run_bag"]

@@ -37,7 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["BAG_TOPICS", "FRAME", "ROBOT_FRAME", "write_run_bag"]
+__all__ = ["BAG_TOPICS", "BAG_ROBOT_KINDS", "FRAME", "ROBOT_FRAME", "check_bag_support",
+           "write_run_bag"]
 
 FRAME = "map"
 """The fixed frame of every pose and marker."""
@@ -59,6 +60,10 @@ BAG_TOPICS = {
     "/drmpc/map": "visualization_msgs/msg/MarkerArray",
 }
 """Topic -> message type of every topic written."""
+
+BAG_ROBOT_KINDS = ("unicycle",)
+"""Robot kinds whose runs are written as bags (the topics' wheel speeds and odometry speeds
+are those of the differential drive)."""
 
 EDGE_MARGIN = 2.0
 """A road edge is drawn over the run's extent widened by this much, metres."""
@@ -200,6 +205,16 @@ def _reference(result, scenario) -> np.ndarray | None:
     return np.column_stack((path, np.append(heading, heading[-1])))
 
 
+def check_bag_support(kind: str, what: str) -> None:
+    """Refuse a robot kind whose runs are not written as bags (CampaignError naming ``what``)."""
+    from scenarios.errors import CampaignError
+
+    if kind not in BAG_ROBOT_KINDS:
+        raise CampaignError(f"{what}: the bag's topics are those of a differential drive "
+                            f"(robot.kind = {', '.join(map(repr, BAG_ROBOT_KINDS))}); this "
+                            f"run's robot is {kind!r}")
+
+
 def write_run_bag(result, path: str | Path) -> Path:
     """Write the run as a ROS 2 bag folder at ``path`` (MCAP storage; topics: module docs).
 
@@ -224,6 +239,8 @@ def write_run_bag(result, path: str | Path) -> Path:
         scenario = scenario_of(result)
     except Exception:  # noqa: BLE001  (an old result's scenario: the bag goes without zones)
         scenario = None
+    if scenario is not None:
+        check_bag_support(scenario.robot.kind, f"the run of {result.scenario}")
     r = float(scenario.robot.r) if scenario is not None else 0.15
     R = float(scenario.robot.R) if scenario is not None else 0.4
     m = int(result.steps_per_period)

@@ -138,6 +138,11 @@ def load_robot_file(path: str | Path) -> RobotFile:
             raise LogError(lines[0].replace(f"{where}: field '", f"{where}: field '{key}.", 1)
                            .replace(f"{where}: top level", f"{where}: field '{key}'", 1)
                            ) from None
+    kind = getattr(parts["robot"], "kind", "unicycle")
+    if kind != "unicycle":
+        raise LogError(f"{where}: field 'robot.kind': drmpc learn reads the logs of a "
+                       f"differential drive (x, y, theta and wheel speeds): kind 'unicycle' "
+                       f"only, got {kind!r}")
     learner = parts["learner"]
     if learner.sigma is not None:
         sigma = float(learner.sigma)

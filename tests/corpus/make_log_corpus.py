@@ -360,6 +360,8 @@ CASES = [
          robot="[robot]\nr = 0.15\n"),
     Case("robot-h-not-dividing", _good_csv, ("{robot}", "field 'timing.mpc_period'"),
          robot="[timing]\nh = 0.003\n[learner]\nsigma = 5e-4\n"),
+    Case("robot-bicycle", _good_csv, ("{robot}", "field 'robot.kind'", "'bicycle'"),
+         robot="[robot]\nkind = \"bicycle\"\n[learner]\nsigma = 5e-4\n"),
     Case("robot-bad-noise", _good_csv, ("{robot}", "field 'noise"),
          robot="[noise]\nkind = \"gaussian\"\nsigma = -1.0\n"),
     # ------------------------------------------------------------------ options

@@ -128,3 +128,21 @@ def test_export_refuses_a_folder_that_is_no_run(tmp_path):
     lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "norun" in lines[0] and "Traceback" not in result.stderr
     assert sorted(p.name for p in tmp_path.rglob("*")) == before
+
+
+def test_a_bicycle_run_is_refused_in_one_line(run_and_bag, tmp_path):
+    import dataclasses
+
+    result, _ = run_and_bag
+    info = json.loads(json.dumps(result.info))
+    info["scenario"]["robot"]["kind"] = "bicycle"
+    dataclasses.replace(result, info=info).save(tmp_path / "bike")
+    before = sorted(p.name for p in tmp_path.rglob("*"))
+    export = runner.invoke(app, ["export", str(tmp_path / "bike")])
+    assert export.exit_code == 2
+    lines = [ln for ln in export.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "'bicycle'" in lines[0] and "differential drive" in lines[0]
+    assert sorted(p.name for p in tmp_path.rglob("*")) == before
+    run = runner.invoke(app, ["run", "bicycle_sand", "--bag", "--out", str(tmp_path / "b")])
+    assert run.exit_code == 2 and "--bag" in run.stderr and "'bicycle'" in run.stderr
+    assert not (tmp_path / "b").exists()
