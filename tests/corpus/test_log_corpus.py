@@ -46,3 +46,22 @@ def test_bad_log_is_refused_in_one_line(case, tmp_path):
     assert_one_line(result.stderr, needles, case.id)
     assert len(error_lines(result.stderr)) == 1, result.stderr
     assert contents(tmp_path) == before, f"{case.id}: something was written"
+
+
+@pytest.mark.parametrize("case_id", ["csv-nan-x", "bag-text-mcap", "robot-no-sigma"])
+def test_bad_log_through_the_real_console_script(case_id, tmp_path):
+    import shutil
+    import subprocess
+
+    drmpc = shutil.which("drmpc") or str(Path(sys.executable).with_name("drmpc"))
+    case = next(c for c in CASES if c.id == case_id)
+    log, robot = write_case(case, tmp_path / "case")
+    before = contents(tmp_path)
+    proc = subprocess.run([drmpc, "learn", str(log), "--robot", str(robot), "--out",
+                           str(tmp_path / "case" / "out"), *case.args],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert_one_line(proc.stderr, ["error: "] + [n.format(log=log, robot=robot)
+                                               for n in case.expect], case_id)
+    assert len(error_lines(proc.stderr)) == 1, proc.stderr
+    assert contents(tmp_path) == before
