@@ -250,11 +250,10 @@ def tail_probability(tail: str, x: np.ndarray) -> np.ndarray:
     numpy.ndarray
         In ``[0, 1]``, the shape of ``x``.
     """
-    from scipy.special import ndtr
-
     x = np.asarray(x, dtype=float)
-    if tail == "gaussian":
-        return ndtr(-x)
+    if tail == "gaussian":     # 1 - Phi(x) = erfc(x / sqrt 2) / 2, without importing scipy
+        upper = [0.5 * math.erfc(v / math.sqrt(2.0)) for v in x.ravel().tolist()]
+        return np.array(upper, dtype=float).reshape(x.shape)
     pos = np.maximum(x, 0.0)
     if tail == "subgaussian":
         return np.where(x > 0, np.exp(-0.5 * pos * pos), 1.0)
