@@ -40,6 +40,7 @@ BETA_KEY = "controller_beta"
 
 FRONTIER_COLUMNS = (
     ("controller", "controller", "{}"),
+    ("scenario", "scenario", "{}"),          # the beta variant: every table names its rows
     ("beta", "beta", "{:g}"),
     ("n_runs", "runs", "{:d}"),
     ("collision_rate", "collision rate", "{:.2f}"),

@@ -139,10 +139,11 @@ def test_report_md_shows_the_frontier_table_and_figure(campaign):
         assert len(lines) == len(table)
         for line, (_, r) in zip(lines, table.iterrows(), strict=True):
             cells = [c.strip() for c in line.strip("|").split("|")]
-            assert cells[0] == r["controller"] and float(cells[1]) == r["beta"]
-            assert cells[3] == f"{r['collision_rate']:.2f}" and cells[4] == r["collision_ci"]
-            assert cells[5] == f"{r['binding_violation_rate']:.3f}"
-            assert cells[6] == r["binding_violation_ci"]
+            assert cells[0] == r["controller"] and cells[1] == r["scenario"]
+            assert float(cells[2]) == r["beta"]
+            assert cells[4] == f"{r['collision_rate']:.2f}" and cells[5] == r["collision_ci"]
+            assert cells[6] == f"{r['binding_violation_rate']:.3f}"
+            assert cells[7] == r["binding_violation_ci"]
     # the frontier comes before the per-beta sections, which keep their own tables
     assert text.index("Risk-performance frontier: alpha") < text.index("## alpha-beta0.02")
     assert "## bravo-beta0.1" in text
@@ -174,13 +175,15 @@ def test_report_html_has_the_frontier_under_the_first_variant(campaign):
     for block, family in zip(full, ("alpha", "bravo"), strict=True):
         table = frontier_table(rows, family)
         heads = [th.get_text(strip=True) for th in block.select("thead th")]
-        assert heads[:4] == ["controller", "beta", "runs", "collision rate"]
+        # every table of the report says which controller and scenario a row is (issue 21)
+        assert heads[:5] == ["controller", "scenario", "beta", "runs", "collision rate"]
         body = block.select("tbody tr")
         assert len(body) == len(table)
         col = {h: i for i, h in enumerate(heads)}
         for tr, (_, r) in zip(body, table.iterrows(), strict=True):
             cells = [td.get_text(strip=True) for td in tr.find_all("td")]
             assert cells[col["controller"]] == r["controller"]
+            assert cells[col["scenario"]] == r["scenario"]
             assert float(cells[col["beta"]]) == r["beta"]
             assert float(cells[col["collision rate"]]) == pytest.approx(
                 r["collision_rate"], rel=5e-4)
@@ -240,7 +243,7 @@ def test_frontier_in_headless_chromium(campaign, tmp_path):
             header.click()
             first = page.eval_on_selector_all(
                 "section.slot table", "ts => Array.from(ts[0].tBodies[0].rows, "
-                                      "r => r.cells[1].innerText.trim())")
+                                      "r => r.cells[2].innerText.trim())")
             assert [float(b) for b in first] == sorted(float(b) for b in first)
         finally:
             browser.close()
