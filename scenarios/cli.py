@@ -405,8 +405,8 @@ def run_command(
         check_buildable(sc, [name])
         if not (math.isfinite(run_timeout) and run_timeout >= 0):
             raise CampaignError(f"--run-timeout {run_timeout}: give seconds >= 0 (0: none)")
-        check_output_dir(out)
         check_run_outputs(out)
+        check_output_dir(out)  # after: its probe touches the nearest existing folder
         work = estimate_work(sc)
         if work.large:
             logging.getLogger("scenarios").warning(
@@ -710,8 +710,8 @@ def compare_command(
                         else workers)
         if remote:
             probe_scheduler(scheduler)
-        check_output_dir(out)  # last: its probe touches the nearest existing folder
         check_campaign_outputs(out, {s.scenario_label for s in specs})
+        check_output_dir(out)  # last: its probe touches the nearest existing folder
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     except KeyboardInterrupt:
