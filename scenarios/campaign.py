@@ -345,7 +345,7 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
     from scenarios.campaign_folder import check_campaign_outputs
 
     out = Path(out)
-    check_campaign_outputs(out, {s.scenario_label for s in specs})
+    check_campaign_outputs(out, {s.scenario_label for s in specs} | {s.family for s in specs})
     out.mkdir(parents=True, exist_ok=True)
     version = code_version()
     with campaign_lock(out):

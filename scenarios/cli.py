@@ -710,7 +710,7 @@ def compare_command(
                         else workers)
         if remote:
             probe_scheduler(scheduler)
-        check_campaign_outputs(out, {s.scenario_label for s in specs})
+        check_campaign_outputs(out, {s.scenario_label for s in specs} | {s.family for s in specs})
         check_output_dir(out)  # last: its probe touches the nearest existing folder
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
@@ -785,7 +785,8 @@ def report_command(
         if not manifest.specs:
             raise CampaignError(legacy_message(out, manifest.legacy) if manifest.legacy
                                 else f"{out}: no finished runs under {out / 'runs'}")
-        check_campaign_outputs(out, {s.scenario_label for s in manifest.specs})
+        check_campaign_outputs(out, {s.scenario_label for s in manifest.specs}
+                               | {s.family for s in manifest.specs})
         check_campaign_folder(out)   # the whole folder is checked before anything is written
         check_output_dir(out, "OUT")
     except ScenarioPackageError as exc:

@@ -236,7 +236,8 @@ def calibration_section(view: CampaignView) -> ReportSection | None:
         model = [float(r["stage1_margin_model_median"]) for r in runs
                  if _finite(r.get("stage1_margin_model_median"))]
         records.append({
-            "controller": controller, "runs": len(runs), "binding (margin kept)": kept,
+            "controller": controller, "scenario": view.scenario, "runs": len(runs),
+            "binding (margin kept)": kept,
             "violations": viol, "rate": viol / kept if kept else math.nan,
             "Wilson low": lo, "Wilson high": hi, "margin gave way": gave,
             "violations after": gave_viol,
@@ -386,18 +387,14 @@ def _comparison_rows(table: pd.DataFrame, columns) -> list[list[dict[str, str]]]
     return rows
 
 
-def _generic_table(frame: pd.DataFrame, scenario: str | None = None) -> dict[str, Any]:
+def _generic_table(frame: pd.DataFrame) -> dict[str, Any]:
     """Return a slot's DataFrame as headers and cells (4 significant digits).
 
-    A named index (e.g. ``controller``) becomes the first column, and a ``scenario`` column
-    is put next if the frame has none: every table of the page says which scenario and
-    controller a row is.
+    A named index (e.g. ``controller``) becomes the first column: it is what tells the rows
+    apart.
     """
     if any(name is not None for name in frame.index.names):
         frame = frame.reset_index()
-    if scenario is not None and "scenario" not in frame.columns:
-        frame = frame.copy()
-        frame.insert(1 if "controller" in frame.columns[:1] else 0, "scenario", scenario)
     heads = [str(c) for c in frame.columns]
     rows = [[_cell(v, "{:.4g}") for v in r] for r in frame.itertuples(index=False)]
     return {"heads": heads, "rows": rows}
@@ -708,7 +705,7 @@ def _scenario_context(out: Path, label: str, rows: list[dict[str, Any]], table: 
     view = CampaignView(out, label, rows, table, beta, figure_dir)
     slots = [s for s in (slot(view) for slot in SLOTS) if s is not None]
     slot_blocks = [{"title": s.title, "text": list(s.text), "figures": list(s.figures),
-                    "table": None if s.table is None else _generic_table(s.table, label)}
+                    "table": None if s.table is None else _generic_table(s.table)}
                    for s in slots]
     present = [c for c in RUN_COLUMNS if any(c[0] in r for r in rows)]
     scenario_arg = run_argument(out, label)

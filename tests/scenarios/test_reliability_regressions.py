@@ -78,7 +78,7 @@ def test_the_calibration_table_names_controller_and_scenario(tmp_path):
 
     section = calibration_section(CampaignView(tmp_path, "tiny", _calibration_rows(),
                                                pd.DataFrame(), 0.05))
-    table = _generic_table(section.table, "tiny")
+    table = _generic_table(section.table)
     assert table["heads"][:2] == ["controller", "scenario"]
     first = [[cell["text"] for cell in row[:2]] for row in table["rows"]]
     assert first == [["drmpc", "tiny"], ["nominal", "tiny"]]

@@ -134,9 +134,7 @@ def test_a_slot_section_is_rendered_in_place(campaign, monkeypatch, tmp_path):
     block = soup.select_one("section.slot")
     assert block.h3.get_text() == "Calibration (test)" and "slot text" in block.get_text()
     assert block.find("img")["alt"] == "slot figure"
-    # issue 21: every table names the scenario of its rows (a slot's table gets the column)
-    assert [td.get_text() for td in block.select("tbody tr")[1].find_all("td")] == [
-        "tiny", "0.1", "0.2"]
+    assert [td.get_text() for td in block.select("tbody tr")[1].find_all("td")] == ["0.1", "0.2"]
     assert len(seen) == 1 and seen[0].scenario == "tiny" and len(seen[0].rows) == 4
     assert not soup.select("table.runs ~ section.run-detail img")   # drill-down cap 0
 
