@@ -35,7 +35,11 @@ def run_once(background: bool) -> tuple[bool, float, str]:
     done = subprocess.run(["bash", "-c", command], cwd=ROOT, capture_output=True, text=True,
                           timeout=1800)
     lines = [line for line in done.stdout.splitlines() if line.strip()]
-    return done.returncode == 0, time.perf_counter() - start, lines[-1] if lines else ""
+    summary = lines[-1] if lines else ""
+    if done.returncode != 0:   # which test and why: the assertion lines and the short summary
+        why = [line for line in lines if line.startswith(("E ", "FAILED", "ERROR"))]
+        summary += "\n      " + "\n      ".join(why[-12:])
+    return done.returncode == 0, time.perf_counter() - start, summary
 
 
 def main() -> None:
