@@ -47,6 +47,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="runs of the file each way")
     parser.add_argument("--hogs", type=int, default=0, help="extra CPU hogs for the script")
+    parser.add_argument("--modes", default="foreground,background",
+                        help="comma-separated: foreground, background")
     args = parser.parse_args()
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
             for _ in range(args.hogs)]
@@ -55,7 +57,8 @@ def main() -> None:
     t0 = time.perf_counter()
     try:
         for i in range(args.repeat):
-            for background in (False, True):   # interleaved: the same load for both
+            modes = [m.strip() for m in args.modes.split(",")]
+            for background in [m == "background" for m in modes]:   # interleaved
                 ok, wall, last = run_once(background)
                 counts[background][0 if ok else 1] += 1
                 print(f"{i + 1:3d} {'background' if background else 'foreground'}: "
