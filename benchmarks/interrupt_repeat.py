@@ -35,7 +35,11 @@ def run_once(background: bool) -> tuple[bool, float, str]:
     done = subprocess.run(["bash", "-c", command], cwd=ROOT, capture_output=True, text=True,
                           timeout=1800)
     lines = [line for line in done.stdout.splitlines() if line.strip()]
-    return done.returncode == 0, time.perf_counter() - start, lines[-1] if lines else ""
+    summary = lines[-1] if lines else ""
+    if done.returncode != 0:   # which test and why: the assertion lines and the short summary
+        why = [line for line in lines if line.startswith(("E ", "FAILED", "ERROR"))]
+        summary += "\n      " + "\n      ".join(why[-12:])
+    return done.returncode == 0, time.perf_counter() - start, summary
 
 
 def main() -> None:
@@ -43,6 +47,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="runs of the file each way")
     parser.add_argument("--hogs", type=int, default=0, help="extra CPU hogs for the script")
+    parser.add_argument("--modes", default="foreground,background",
+                        help="comma-separated: foreground, background")
     args = parser.parse_args()
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
             for _ in range(args.hogs)]
@@ -51,7 +57,8 @@ def main() -> None:
     t0 = time.perf_counter()
     try:
         for i in range(args.repeat):
-            for background in (False, True):   # interleaved: the same load for both
+            modes = [m.strip() for m in args.modes.split(",")]
+            for background in [m == "background" for m in modes]:   # interleaved
                 ok, wall, last = run_once(background)
                 counts[background][0 if ok else 1] += 1
                 print(f"{i + 1:3d} {'background' if background else 'foreground'}: "

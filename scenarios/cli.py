@@ -411,8 +411,8 @@ def run_command(
             check_bag_support(sc.robot.kind, "--bag")
         if not (math.isfinite(run_timeout) and run_timeout >= 0):
             raise CampaignError(f"--run-timeout {run_timeout}: give seconds >= 0 (0: none)")
-        check_output_dir(out)
         check_run_outputs(out)
+        check_output_dir(out)  # after: its probe touches the nearest existing folder
         work = estimate_work(sc)
         if work.large:
             logging.getLogger("scenarios").warning(
@@ -741,8 +741,8 @@ def compare_command(
                         else workers)
         if remote:
             probe_scheduler(scheduler)
+        check_campaign_outputs(out, {s.scenario_label for s in specs} | {s.family for s in specs})
         check_output_dir(out)  # last: its probe touches the nearest existing folder
-        check_campaign_outputs(out, {s.scenario_label for s in specs})
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     except KeyboardInterrupt:
@@ -816,7 +816,8 @@ def report_command(
         if not manifest.specs:
             raise CampaignError(legacy_message(out, manifest.legacy) if manifest.legacy
                                 else f"{out}: no finished runs under {out / 'runs'}")
-        check_campaign_outputs(out, {s.scenario_label for s in manifest.specs})
+        check_campaign_outputs(out, {s.scenario_label for s in manifest.specs}
+                               | {s.family for s in manifest.specs})
         check_campaign_folder(out)   # the whole folder is checked before anything is written
         check_output_dir(out, "OUT")
     except ScenarioPackageError as exc:
