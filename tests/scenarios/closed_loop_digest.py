@@ -1,9 +1,11 @@
 """Digests of a few closed loops of library scenarios (the bit-identity guard).
 
 ``python tests/scenarios/closed_loop_digest.py`` prints the digests of :data:`CASES` with the
-code of the checkout; ``tests/scenarios/test_closed_loop_digest.py`` asserts them against the
-values stored there, which were produced from main at 540ef8f, before the application learned
-other robot kinds.
+code of the checkout (``--library``: of every unicycle scenario of the library with the
+nominal MPC and the DR-MPC, seed 0; run it with ``PYTHONPATH`` at another checkout to
+compare two); ``tests/scenarios/test_closed_loop_digest.py`` asserts them against the values
+stored there, which were produced from main at 540ef8f, before the application learned other
+robot kinds.
 """
 
 from __future__ import annotations
@@ -41,6 +43,20 @@ def digest(name: str, controller: str, seed: int) -> str:
     return h.hexdigest()[:16]
 
 
+def library_cases(controllers: tuple[str, ...] = ("nominal", "drmpc"),
+                  seed: int = 0) -> list[tuple[str, str, int]]:
+    """Every unicycle scenario of the library (but the paper's open loop) x ``controllers``."""
+    from scenarios.config import load_scenario
+    from scenarios.library import list_scenarios
+
+    names = [e.name for e in list_scenarios() if e.name != "paper_open_loop"
+             and getattr(load_scenario(e.name).robot, "kind", "unicycle") == "unicycle"]
+    return [(name, c, seed) for name in names for c in controllers]
+
+
 if __name__ == "__main__":
-    for case in CASES:
+    import sys
+
+    cases = library_cases() if "--library" in sys.argv else CASES
+    for case in cases:
         print(f"    {case!r}: {digest(*case)!r},")
