@@ -24,7 +24,7 @@ import numpy as np
 from drmpc.errors import ConfigurationError, ShapeError
 
 __all__ = ["AmbiguityLike", "CalibratedAmbiguity", "ParameterSet", "SimpleAmbiguity",
-           "is_calibrated", "read_ambiguity"]
+           "is_calibrated", "is_parameter_set", "read_ambiguity"]
 
 
 @runtime_checkable
@@ -73,6 +73,15 @@ class CalibratedAmbiguity(AmbiguityLike, Protocol):
 
     sigma: float | None
     parameter_confidence: ParameterSet | None
+
+
+def is_parameter_set(obj: object) -> TypeGuard[ParameterSet]:
+    """Whether ``obj`` has the methods of :class:`ParameterSet` (``support``, ``with_delta``).
+
+    A method test (``isinstance`` against the runtime Protocol costs ~15 us a call).
+    """
+    return (callable(getattr(obj, "support", None))
+            and callable(getattr(obj, "with_delta", None)))
 
 
 def is_calibrated(ambiguity: object) -> TypeGuard[CalibratedAmbiguity]:

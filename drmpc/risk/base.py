@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from drmpc.ambiguity import ParameterSet, is_calibrated, read_ambiguity
+from drmpc.ambiguity import ParameterSet, is_calibrated, is_parameter_set, read_ambiguity
 from drmpc.backend import Tightening
 from drmpc.errors import ConfigurationError
 from drmpc.model import Linearization
@@ -115,7 +115,7 @@ def read_risk_inputs(ambiguity: object, n: int) -> RiskInputs:
         return RiskInputs(residuals=residuals, eps_hat=radius)
     sigma = _optional_sigma(ambiguity.sigma)
     pc = ambiguity.parameter_confidence
-    if pc is not None and not isinstance(pc, ParameterSet):
+    if pc is not None and not is_parameter_set(pc):
         raise ConfigurationError("ambiguity.parameter_confidence must be a ParameterSet with "
                                  "support(g) and with_delta(delta) methods "
                                  f"(learning.ParameterConfidence), got {type(pc).__name__}")
