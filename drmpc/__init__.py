@@ -14,6 +14,7 @@ from drmpc.errors import ConfigurationError, DRMPCError, NotDPPError, ShapeError
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.horizon import StageAmbiguity, stage_ambiguity
 from drmpc.model import Linearization, ParametricModel, UnicycleModel
+from drmpc.obstacles import ObstacleForecast
 from drmpc.reference import Goal, Reference
 from drmpc.risk import closed_form_tightening, worst_case_cvar
 from drmpc.solution import MPCSolution
@@ -33,6 +34,7 @@ __all__ = [
     "NonlinearMPC",
     "NotDPPError",
     "Obstacle",
+    "ObstacleForecast",
     "ParametricModel",
     "Reference",
     "SampleAverageMPC",

@@ -13,7 +13,10 @@ transitions in the learner's window; it is the same for every controller, so com
 paired. The run stops at the goal (``timing.stop_at_goal``): within ``goal.tolerance`` of a
 point goal, or past a finish line (``goal.finish_x``). The plant draws its
 noise from its own generator seeded by the run's seed only (:func:`scenarios.build.plant_rng`):
-the same seed gives every controller the same noise realization.
+the same seed gives every controller the same noise realization. Moving obstacles
+(:mod:`scenarios.traffic`) move after the robot over each period, on a stream of their own;
+at each instant the robot measures them and the forecast goes to the controller with the
+instant (``Instant.obstacles``).
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from scenarios.instant import Instant
 from scenarios.policies import warmup_decision
 from scenarios.recorder import Recorder
 from scenarios.result import ClosedLoopResult
+from scenarios.traffic import build_traffic
 
 __all__ = ["closed_loop", "run_scenario"]
 
@@ -99,6 +103,7 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
     goal = scenario.goal
     d0 = None if scenario.start.d0 is None else np.asarray(scenario.start.d0, dtype=float)
     plant, learner = build_plant(scenario, seed), build_learner(scenario)
+    traffic = build_traffic(scenario, seed)   # None when no obstacle moves
     run = Sources(learner=learner, predictors=learner.predictors,
                   truth=Truth(noise=plant.noise, rng=oracle_rng(seed), h=timing.h))
     feed, policy = controller.feed, controller.policy
@@ -116,7 +121,8 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
         e = plant.zones.e_xy(float(x[0]), float(x[1]))
         if e not in alpha_star_of:
             alpha_star_of[e] = run.predictors.alpha_star(e)
-        now = Instant(j=j, k=k0, x=x, d_held=d_held, alpha_star=alpha_star_of[e].copy())
+        now = Instant(j=j, k=k0, x=x, d_held=d_held, alpha_star=alpha_star_of[e].copy(),
+                      obstacles=None if traffic is None else traffic.forecast())
         alpha = feed.alpha(now, run)
         if j < policy.warmup_periods:
             ambiguity, decision = None, warmup_decision(m, d0)
@@ -130,6 +136,8 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
         # the period's m plant steps at once, then the learner's m updates at once (each
         # bit-identical to m single calls; the plant does not depend on the learner)
         X[k0 + 1: k0 + m + 1] = plant.simulate(X[k0], decision.inputs)[1:]
+        if traffic is not None:
+            traffic.advance(m)
         if feed.learns:
             learner.update_many(X[k0: k0 + m + 1], decision.inputs)
         d_held = decision.d
@@ -142,4 +150,5 @@ def closed_loop(scenario: Scenario, controller: BuiltController, seed: int, *,
     return recorder.finish(X[: J * m + 1], J, controller.spec.name,
                            controller.spec.description, seed,
                            time.perf_counter() - start_wall,
-                           info={} if summary is None else summary())
+                           info={} if summary is None else summary(),
+                           obstacle_track=None if traffic is None else traffic.track())

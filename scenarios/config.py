@@ -34,6 +34,13 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     center = [3.0, 0.2]
     radius = 0.3
 
+    [[obstacles]]                          # a moving one (scenarios.traffic)
+    center = [6.0, -1.5]                   # m, position at t = 0
+    radius = 0.25
+    velocity = [0.0, 0.5]                  # m/s, mean velocity; omitted: static
+    accel_std = 0.2                        # m/s^2 per axis, white acceleration noise
+    measurement_std = 0.02                 # m per axis, noise of the measured position
+
     [start]
     pose = [0.0, 0.0, 0.0]                 # p_x, p_y, theta
     d0 = [0.0, 0.0]                        # wheel speeds held before the first solve
@@ -200,6 +207,9 @@ __all__ = [
 Vec2 = Point
 """A point or 2-vector of the plane, metres (bounded coordinates)."""
 
+Speed = Annotated[Real, Field(ge=-MAX_SPEED, le=MAX_SPEED)]
+"""A velocity component, m/s (bounded)."""
+
 MAX_ERROR_LINES = 20
 """At most this many problems are listed (the rest are counted)."""
 
@@ -317,6 +327,31 @@ class ObstacleSpec(_Model):
     """Centre in metres."""
     radius: Real = Field(gt=0.0, le=MAX_LENGTH)
     """Radius in metres (the robot's body radius is added by the controller)."""
+    velocity: tuple[Speed, Speed] | None = None
+    """Mean velocity ``(v_x, v_y)`` in m/s of a moving obstacle (``center`` is its position
+    at ``t = 0``); omitted: a static obstacle (:mod:`scenarios.traffic`)."""
+    accel_std: Real = Field(default=0.0, ge=0.0, le=MAX_SPEED)
+    """Per-axis intensity of the white acceleration noise, m/s^2: the velocity is a random
+    walk whose change over ``t`` seconds has the standard deviation ``accel_std sqrt(t * 1
+    s)`` (default 0: constant velocity). Needs ``velocity``."""
+    measurement_std: Real = Field(default=0.0, ge=0.0, le=MAX_LENGTH)
+    """Per-axis standard deviation (m) of the position the robot measures at every MPC
+    instant (default 0: exact). Needs ``velocity``."""
+
+    @model_validator(mode="after")
+    def _moving_fields(self) -> ObstacleSpec:
+        if self.velocity is None:
+            for name in ("accel_std", "measurement_std"):
+                if getattr(self, name) != 0.0:
+                    raise FieldError(name, "needs a velocity (an obstacle without one is "
+                                     "static: give velocity = [0.0, 0.0] for one that "
+                                     "starts at rest)")
+        return self
+
+    @property
+    def moving(self) -> bool:
+        """Whether the obstacle moves (it has a ``velocity``)."""
+        return self.velocity is not None
 
 
 class StartSpec(_Model):
@@ -768,7 +803,7 @@ class Scenario(_Model):
         for i, ob in enumerate(self.obstacles):
             if np.hypot(*(p0 - ob.center)) < ob.radius + body:
                 raise FieldError("start.pose", f"the robot's body overlaps obstacles[{i}]")
-            if np.hypot(*(goal - ob.center)) < ob.radius + body:
+            if not ob.moving and np.hypot(*(goal - ob.center)) < ob.radius + body:
                 raise FieldError("goal.position", f"the robot's body at the goal overlaps "
                                  f"obstacles[{i}] (the goal cannot be reached){marker}")
         for i, edge in enumerate(self.road.edges):

@@ -108,10 +108,18 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
     model = _unicycle_model(h=t.h, r=scenario.robot.r, R=scenario.robot.R,
                             e_list=tuple(tuple(float(v) for v in e) for e in PAPER_E),
                             steps_per_period=t.steps_per_period)
-    obstacles = [drmpc.Obstacle(center=o.center, radius=o.radius) for o in scenario.obstacles]
+    # static obstacles are built in; moving ones are data of every solve (scenarios.traffic)
+    obstacles = [drmpc.Obstacle(center=o.center, radius=o.radius) for o in scenario.obstacles
+                 if o.velocity is None]
     edges = [drmpc.HalfSpace(normal=e.normal, offset=e.offset) for e in scenario.road.edges]
     cfg = mpc_config(scenario, seed=int(seed), **overrides)
-    controller = getattr(drmpc, class_name)(model, cfg, obstacles=obstacles, edges=edges)
+    n_moving = len(scenario.obstacles) - len(obstacles)
+    moving = {"max_moving": n_moving} if n_moving else {}
+    if n_moving and class_name == "NonlinearMPC":
+        raise CampaignError(f"{scenario.name}: the nonlinear MPC does not handle moving "
+                            "obstacles; choose a convex controller")
+    controller = getattr(drmpc, class_name)(model, cfg, obstacles=obstacles, edges=edges,
+                                            **moving)
     # every controller starts from each new planned path (convex ones linearize around it)
     warm_start = partial(drmpc.path_warm_start, controller)
     reference = scenario_reference(scenario, controller.cfg.cruise_speed)

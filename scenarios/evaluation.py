@@ -24,6 +24,8 @@ __all__ = ["BINDING_TOL", "METRICS", "STALL_DISTANCE", "STALL_TIME", "alpha_erro
            "binding_kept", "body_clearance", "chance_constraint_metrics",
            "constraint_level_metrics", "drive_metrics", "gave_way", "goal_distance",
            "identity_metrics", "learning_metrics", "margin_metrics", "min_clearance_t",
+           "moving_mask",
+           "moving_obstacle_metrics", "moving_violations",
            "planner_metrics", "progress_metrics", "reference_path", "run_metrics",
            "safety_metrics", "solver_metrics", "stage1_levels", "violations"]
 
@@ -43,8 +45,55 @@ MetricGroup = Callable[[ClosedLoopResult], dict[str, Any]]
 
 # ------------------------------------------------------------------ per-step quantities
 def body_clearance(result: ClosedLoopResult) -> np.ndarray:
-    """Body clearance to each obstacle and edge at each plant step, ``(K + 1, M + E)``, m."""
-    return _m.clearance(result.x[:, :2], result.obstacles, result.edges, result.body_radius)
+    """Body clearance to each obstacle and edge at each plant step, ``(K + 1, M + E)``, m.
+
+    Moving obstacles (``result.obstacle_track``) are where they were at each step.
+    """
+    if result.obstacle_track is None:
+        return _m.clearance(result.x[:, :2], result.obstacles, result.edges,
+                            result.body_radius)
+    return _m.moving_clearance(result.x[:, :2], result.obstacle_track,
+                               result.obstacles[:, 2], result.edges, result.body_radius)
+
+
+def moving_mask(result: ClosedLoopResult) -> np.ndarray:
+    """Which of the result's obstacles move, bool ``(M,)`` (from the scenario stored with it)."""
+    obstacles = ((result.info or {}).get("scenario") or {}).get("obstacles") or []
+    mask = np.array([o.get("velocity") is not None for o in obstacles], dtype=bool)
+    return mask if mask.shape == (len(result.obstacles),) else np.zeros(
+        len(result.obstacles), dtype=bool)
+
+
+def moving_violations(result: ClosedLoopResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Violations of the moving obstacles' chance constraints, on the realized relative position.
+
+    The row of moving obstacle ``k`` imposed at instant ``j`` is ``a . p <= a . c - rho -
+    tau`` with ``c`` the centre predicted for instant ``j + 1``; the chance constraint is on
+    the relative position, ``P(a . (p - c*) > -rho) <= beta`` with ``c*`` the centre the
+    obstacle really had at ``j + 1``: a violation is ``a . p_{j+1} > offset + tau + a .
+    (c* - c)``. Binding as :func:`binding_kept`.
+
+    Returns
+    -------
+    violated, imposed, binding : numpy.ndarray of bool, shape (J, K_m)
+        ``K_m`` moving obstacles, in the order of their rows (scenario order).
+    """
+    J = result.n_solves
+    moving = np.flatnonzero(moving_mask(result))
+    centers = result.extra.get("moving_centers")
+    empty = np.zeros((J, len(moving)), dtype=bool)
+    if not moving.size or centers is None or result.obstacle_track is None:
+        return empty, empty, empty
+    cols = len(result.obstacles) - moving.size + np.arange(moving.size)   # static rows first
+    m = result.steps_per_period
+    true_next = result.obstacle_track[m: (J + 1) * m: m][:, moving]      # (J, K_m, 2)
+    predicted = np.asarray(centers, dtype=float)[:, 0]                    # (J, K_m, 2)
+    a = result.stage1_normals[:, cols]
+    shift = np.einsum("jkc,jkc->jk", np.nan_to_num(a), np.nan_to_num(true_next - predicted))
+    bound = result.stage1_offsets[:, cols] + np.nan_to_num(result.stage1_tightening[:, cols])
+    violated, imposed = _m.constraint_violations(a, bound + shift, result.x_next_mpc[:, :2])
+    imposed &= np.all(np.isfinite(predicted), axis=-1)
+    return violated & imposed, imposed, binding_kept(result)[:, cols] & imposed
 
 
 def min_clearance_t(result: ClosedLoopResult) -> np.ndarray:
@@ -374,10 +423,36 @@ def planner_metrics(result: ClosedLoopResult) -> dict[str, Any]:
     }
 
 
+def moving_obstacle_metrics(result: ClosedLoopResult) -> dict[str, Any]:
+    """Collisions with moving obstacles and the calibration of their chance constraints.
+
+    ``collision_moving``: the body penetrated a moving obstacle at some plant step (also
+    counted in ``collision``); ``min_clearance_moving`` (m, None without moving
+    obstacles); ``moving_binding_count`` and ``moving_binding_violation_count``: instants
+    and moving rows where the plan rode the tightened row (:func:`binding_kept`) and how
+    often the realized relative position broke it (:func:`moving_violations`);
+    ``moving_violation_count`` and ``moving_violation_trials`` over every imposed row.
+    """
+    mask = moving_mask(result)
+    if not mask.any():
+        return {"collision_moving": False, "min_clearance_moving": None,
+                "moving_violation_count": 0, "moving_violation_trials": 0,
+                "moving_binding_count": 0, "moving_binding_violation_count": 0}
+    c = body_clearance(result)[:, : len(mask)][:, mask]
+    viol, imp, bind = moving_violations(result)
+    return {"collision_moving": bool(np.any(c < 0.0)),
+            "min_clearance_moving": float(c.min()),
+            "moving_violation_count": int(viol.sum()),
+            "moving_violation_trials": int(imp.sum()),
+            "moving_binding_count": int(bind.sum()),
+            "moving_binding_violation_count": int((bind & viol).sum())}
+
+
 METRICS: tuple[MetricGroup, ...] = (identity_metrics, safety_metrics,
                                     chance_constraint_metrics, constraint_level_metrics,
                                     margin_metrics, drive_metrics, solver_metrics,
-                                    learning_metrics, progress_metrics, planner_metrics)
+                                    learning_metrics, progress_metrics, planner_metrics,
+                                    moving_obstacle_metrics)
 """The groups of ``metrics.json``, in the order of its keys."""
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -29,6 +30,9 @@ class Instant:
     alpha_star : numpy.ndarray, shape (p,)
         The true weights ``alpha*`` of the zone at ``x`` (known in simulation only; the
         oracle is fed them, every result records them).
+    obstacles : drmpc.ObstacleForecast or None
+        The moving obstacles as the robot learned them from their measured positions, over
+        the horizon (:mod:`scenarios.traffic`); ``None`` when none moves.
     """
 
     j: int
@@ -36,3 +40,4 @@ class Instant:
     x: np.ndarray
     d_held: np.ndarray
     alpha_star: np.ndarray
+    obstacles: Any = None

@@ -13,6 +13,7 @@ import numpy as np
 __all__ = [
     "clearance",
     "constraint_violations",
+    "moving_clearance",
     "path_length",
     "summary_stats",
     "time_to_goal",
@@ -48,6 +49,36 @@ def clearance(positions: np.ndarray, obstacles: np.ndarray, edges: np.ndarray,
     edges = np.asarray(edges, dtype=float).reshape(-1, 3)
     d_obs = (np.linalg.norm(p[:, None, :] - obstacles[None, :, :2], axis=2)
              - obstacles[None, :, 2] - body_radius)
+    d_edge = edges[None, :, 2] - p @ edges[:, :2].T - body_radius
+    return np.concatenate([d_obs, d_edge], axis=1)
+
+
+def moving_clearance(positions: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                     edges: np.ndarray, body_radius: float) -> np.ndarray:
+    """Signed clearance of the body to obstacles whose centres change with the step.
+
+    Parameters
+    ----------
+    positions : numpy.ndarray, shape (K, 2)
+        Positions of the robot's centre, metres.
+    centers : numpy.ndarray, shape (K, M, 2)
+        Centre of each obstacle at each step, metres.
+    radii : numpy.ndarray, shape (M,)
+        Radii, metres.
+    edges : numpy.ndarray, shape (E, 3)
+        As :func:`clearance`.
+    body_radius : float
+
+    Returns
+    -------
+    numpy.ndarray, shape (K, M + E)
+        As :func:`clearance`, each obstacle at its step's centre.
+    """
+    p = np.asarray(positions, dtype=float).reshape(-1, 2)
+    c = np.asarray(centers, dtype=float)[: len(p)]
+    d_obs = (np.linalg.norm(p[:, None, :] - c, axis=2) - np.asarray(radii, dtype=float)[None]
+             - body_radius)
+    edges = np.asarray(edges, dtype=float).reshape(-1, 3)
     d_edge = edges[None, :, 2] - p @ edges[:, :2].T - body_radius
     return np.concatenate([d_obs, d_edge], axis=1)
 

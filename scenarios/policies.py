@@ -130,11 +130,15 @@ class MPCPolicy:
                 options["guide"] = target.guide
             if target.poses is not None and self.warm_start is not None:
                 options["warm_start"] = self.warm_start(now.x, target.poses, alpha)
+            if now.obstacles is not None:
+                options["obstacles"] = now.obstacles
             sol = self.controller.solve(now.x, alpha, ambiguity, target.positions,
                                         now.d_held, **options)
             extra = dict(target.extra)
         else:
-            sol = self.controller.solve(now.x, alpha, ambiguity, target, now.d_held)
+            options = {} if now.obstacles is None else {"obstacles": now.obstacles}
+            sol = self.controller.solve(now.x, alpha, ambiguity, target, now.d_held,
+                                        **options)
             extra = {}
         d = np.asarray(sol.d, dtype=float)
         if self.extra is not None:

@@ -78,6 +78,9 @@ class Recorder:
             self._ambiguity(j, ambiguity)
         for key, value in decision.extra.items():
             self.extra.setdefault(key, {})[j] = value
+        if now.obstacles is not None:   # the moving obstacles' forecast (figures)
+            self.extra.setdefault("moving_centers", {})[j] = now.obstacles.centers
+            self.extra.setdefault("moving_covariances", {})[j] = now.obstacles.covariances
 
     def _solution(self, j: int, sol: Any) -> None:
         self.cost[j] = sol.cost
@@ -128,8 +131,8 @@ class Recorder:
         return out
 
     def finish(self, X: np.ndarray, J: int, controller: str, description: str, seed: int,
-               run_wall_time: float, info: dict[str, Any] | None = None
-               ) -> ClosedLoopResult:
+               run_wall_time: float, info: dict[str, Any] | None = None,
+               obstacle_track: np.ndarray | None = None) -> ClosedLoopResult:
         """Return the result of the run after ``J`` MPC periods.
 
         Parameters
@@ -146,6 +149,9 @@ class Recorder:
         info : dict, optional
             More metadata merged into ``ClosedLoopResult.info`` (JSON-serializable), e.g. the
             policy's ``summary()`` (a planner's paths under ``"planner"``).
+        obstacle_track : numpy.ndarray or None
+            Centres of every obstacle at every plant step, ``(J m + 1, M, 2)``, where one
+            moves (:meth:`scenarios.traffic.Traffic.track`); ``None``: all static.
         """
         sc = self.scenario
         h, m = sc.timing.h, sc.timing.steps_per_period
@@ -165,10 +171,18 @@ class Recorder:
             snapshot_residuals=np.array([self.snapshot_residuals[i] for i in keep]).reshape(
                 -1, self.T0, 3),
             snapshot_radius=np.array([self.snapshot_radius[i] for i in keep], dtype=float),
-            constraint_names=[f"obstacle[{i}]" for i in range(len(sc.obstacles))]
+            constraint_names=[f"obstacle[{i}]" for i in _constraint_order(sc)]
             + [f"edge[{i}]" for i in range(len(sc.road.edges))],
             run_wall_time=run_wall_time,
             info={"scenario": sc.model_dump(mode="json"), "controller": controller,
                   "controller_description": description, **(info or {})},
             extra=self._extra_arrays(J),
+            **({} if obstacle_track is None
+               else {"obstacle_track": np.asarray(obstacle_track)[: len(X)]}),
         )
+
+
+def _constraint_order(scenario: Scenario) -> list[int]:
+    """Obstacle indices in the controllers' row order: the static ones, then the moving ones."""
+    moving = [i for i, o in enumerate(scenario.obstacles) if o.velocity is not None]
+    return [i for i in range(len(scenario.obstacles)) if i not in moving] + moving

@@ -125,7 +125,8 @@ class ScenarioReference:
         path = None if path is None else np.asarray(path, dtype=float)
         guide = None
         if path is not None and scenario.planner.guide:
-            guide = _drawn_plan(path, [(o.center, o.radius) for o in scenario.obstacles])
+            guide = _drawn_plan(path, [(o.center, o.radius) for o in scenario.obstacles
+                                       if o.velocity is None])
         return cls(goal=np.asarray(scenario.goal.position, dtype=float), path=path,
                    horizon=scenario.controller.horizon,
                    spacing=cruise_speed * t.h * t.steps_per_period, guide=guide)
@@ -425,6 +426,9 @@ class PlannerReference:
 def planning_map(scenario: Scenario) -> Any:
     """Return the planner's map of ``scenario`` (obstacles, edges, zone costs, clearances).
 
+    Static obstacles only: the moving ones are the controllers' (:mod:`scenarios.traffic`);
+    one standing in the path stalls the robot, and the stall replans.
+
     Parameters
     ----------
     scenario : Scenario
@@ -437,7 +441,7 @@ def planning_map(scenario: Scenario) -> Any:
 
     p = scenario.planner
     return PlanningMap(
-        obstacles=[(o.center, o.radius) for o in scenario.obstacles],
+        obstacles=[(o.center, o.radius) for o in scenario.obstacles if o.velocity is None],
         edges=[(e.normal, e.offset) for e in scenario.road.edges],
         body_radius=scenario.robot.body_radius, clearance=p.clearance,
         edge_clearance=p.edge_clearance,

@@ -38,6 +38,9 @@ READABLE_VERSIONS = (1, 2)
 _EXTRA_PREFIX = "extra."
 """Prefix of the ``extra`` arrays' names in ``result.npz``."""
 
+_OPTIONAL_ARRAYS = ("obstacle_track",)
+"""Array fields that may be absent (``None``), e.g. in results of scenarios without motion."""
+
 _META_FIELDS = ("scenario", "controller", "seed", "h", "steps_per_period", "body_radius",
                 "beta", "goal", "goal_tolerance", "zone_names", "constraint_names",
                 "run_wall_time", "info")
@@ -120,6 +123,10 @@ class ClosedLoopResult:
     extra : dict of str to numpy.ndarray
         Further per-MPC-instant arrays, shape ``(J, ...)``, recorded from
         ``Decision.extra`` (float with NaN, or str with "", where an instant recorded none).
+    obstacle_track : numpy.ndarray or None, shape (K + 1, M, 2)
+        Centre of every obstacle at every plant step (m) when one moves
+        (:mod:`scenarios.traffic`); ``None``: every obstacle is static (at ``obstacles``).
+        Stored in ``result.npz`` only when present.
     """
 
     scenario: str
@@ -164,6 +171,7 @@ class ClosedLoopResult:
     run_wall_time: float = float("nan")
     info: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, np.ndarray] = field(default_factory=dict)
+    obstacle_track: np.ndarray | None = None
 
     # ---------------------------------------------------------------- time axes
     @property
@@ -203,6 +211,8 @@ class ClosedLoopResult:
             if f.name in _META_FIELDS or f.name == "extra":
                 continue
             value = getattr(self, f.name)
+            if f.name in _OPTIONAL_ARRAYS and value is None:
+                continue
             arrays[f.name] = np.asarray(value).astype(str) if f.name == "status" \
                 else np.asarray(value)
         arrays.update({_EXTRA_PREFIX + k: np.asarray(v) for k, v in self.extra.items()})
@@ -231,6 +241,8 @@ class ClosedLoopResult:
             arrays["snapshot_residuals"] = (arrays.pop("snapshot_atoms")
                                             - arrays.pop("snapshot_center")[:, None, :])
         array_names = [f.name for f in fields(cls) if f.name not in (*_META_FIELDS, "extra")]
+        for name in _OPTIONAL_ARRAYS:
+            arrays.setdefault(name, None)
         for name, present, wanted in (("result.json", meta, _META_FIELDS),
                                       ("result.npz", arrays, array_names)):
             missing = [n for n in wanted if n not in present]
@@ -285,6 +297,8 @@ def _check_lengths(result: ClosedLoopResult, path: Path) -> None:
     """Check that every array has the length of its time axis (``K + 1`` or ``J``)."""
     K1, J = len(result.t), len(result.d)
     plant = {"x": result.x, "zone": result.zone}
+    if result.obstacle_track is not None:
+        plant["obstacle_track"] = result.obstacle_track
     per_instant = {f.name: getattr(result, f.name) for f in fields(result)
                    if f.name in PER_INSTANT_FIELDS}
     per_instant.update({f"extra.{k}": v for k, v in result.extra.items()})

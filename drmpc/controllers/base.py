@@ -69,6 +69,7 @@ class _Prepared:
     ambiguity: Any
     warm_start: WarmStart | None
     guide: Any = None
+    obstacles: Any = None  # the ObstacleForecast padded to max_moving, or None
 
 
 class BaseMPC:
@@ -85,6 +86,10 @@ class BaseMPC:
         Static circular obstacles, on the model's position components.
     edges : sequence of HalfSpace
         Road edges ``normal . p <= offset``.
+    max_moving : int
+        Slots for moving obstacles, given at every call (``solve(..., obstacles=...)``,
+        :class:`drmpc.obstacles.ObstacleForecast`); their rows come after the static
+        obstacles' and before the edges'. Default 0.
     """
 
     def __init__(
@@ -93,6 +98,8 @@ class BaseMPC:
         cfg: MPCConfig,
         obstacles: Sequence[Obstacle] = (),
         edges: Sequence[HalfSpace] = (),
+        *,
+        max_moving: int = 0,
     ) -> None:
         if not isinstance(model, ParametricModel):
             raise ConfigurationError(
@@ -114,7 +121,10 @@ class BaseMPC:
         for e in self.edges:
             if not isinstance(e, HalfSpace):
                 raise ConfigurationError(f"edges must be HalfSpace, got {type(e).__name__}")
-        self.K = len(self.obstacles) + len(self.edges)
+        if isinstance(max_moving, bool) or not isinstance(max_moving, int) or max_moving < 0:
+            raise ConfigurationError(f"max_moving must be an int >= 0, got {max_moving!r}")
+        self.max_moving = max_moving
+        self.K = len(self.obstacles) + max_moving + len(self.edges)
         self.layout = DecisionLayout(cfg.horizon, model.n, model.n_input, self.K)
         self._pos = list(model.position_components)
         # the road edges do not move: their stage constraints are computed once
@@ -138,8 +148,8 @@ class BaseMPC:
         self._n_shifts = 0
         self._backend.reset()
 
-    def constraint_geometry(self, positions: np.ndarray, guide: Any = None
-                            ) -> tuple[np.ndarray, np.ndarray]:
+    def constraint_geometry(self, positions: np.ndarray, guide: Any = None,
+                            obstacles: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """Half-spaces of every stage: obstacles linearized at ``positions``, then edges.
 
         Without a guide, each obstacle's half-space is tangent at the point of the inflated
@@ -154,6 +164,10 @@ class BaseMPC:
             Linearization points of the stages (m), shape ``(N_s, 2)``.
         guide : numpy.ndarray, drmpc.planning.Plan or None
             A path (m), shape ``(W, 2)``, or a plan with a path; ``None``: no guide.
+        obstacles : drmpc.obstacles.ObstacleForecast or None
+            The moving obstacles, padded to ``max_moving`` slots: their rows follow the
+            static obstacles' (:func:`drmpc.obstacles.moving_halfspaces`, the plain tangent
+            at each stage's predicted centre, whatever the guide); ``None``: inactive rows.
 
         Returns
         -------
@@ -170,6 +184,13 @@ class BaseMPC:
             n_e, b_e = self._edge_normals, self._edge_offsets
         else:
             n_e, b_e = edge_constraints(self.edges, self.cfg.body_radius, positions.shape[0])
+        if self.max_moving:
+            from drmpc.obstacles import moving_halfspaces
+
+            n_m, b_m = moving_halfspaces(positions, obstacles, self.cfg.body_radius,
+                                         self.max_moving)
+            return (np.concatenate([n_o, n_m, n_e], axis=1),
+                    np.concatenate([b_o, b_m, b_e], axis=1))
         return np.concatenate([n_o, n_e], axis=1), np.concatenate([b_o, b_e], axis=1)
 
     def solve(
@@ -181,6 +202,7 @@ class BaseMPC:
         d_prev: np.ndarray | None = None,
         warm_start: WarmStart | None = None,
         guide: Any = None,
+        obstacles: Any = None,
     ) -> MPCSolution:
         """Plan from the measured state and return the input to apply now.
 
@@ -208,6 +230,10 @@ class BaseMPC:
             with a path (faster: its segments are cached): the obstacle half-spaces keep to
             the side of each obstacle it takes (:meth:`constraint_geometry`). It need not be
             the reference. ``None``: tangents at the linearization points.
+        obstacles : drmpc.obstacles.ObstacleForecast or None
+            The moving obstacles at this call (at most ``max_moving``; predicted centres,
+            radii, covariances over the horizon): data of this solve, the problem is not
+            rebuilt. ``None``: none (every slot inactive).
 
         Returns
         -------
@@ -228,6 +254,8 @@ class BaseMPC:
         step = self._prepare(x0, alpha, ambiguity, reference, d_prev, warm_start)
         if guide is not None:
             step = replace(step, guide=self._checked_guide(guide))
+        if obstacles is not None:
+            step = replace(step, obstacles=self._checked_forecast(obstacles))
         data, reason = self._step_data(step)
         raw = RawSolve.not_called(reason) if reason else self._solve_backend(data)
         solves = 1
@@ -283,9 +311,11 @@ class BaseMPC:
         # the geometry is then taken at the current position and no solver is called
         positions = (lin.x_nom[1:, self._pos] if lin_ok
                      else np.tile(step.x0[self._pos], (self.cfg.horizon, 1)))
-        normals, offsets = self.constraint_geometry(positions, step.guide)
+        normals, offsets = self.constraint_geometry(positions, step.guide, step.obstacles)
         tight = (self._tightening(lin, normals, step.ambiguity) if lin_ok
                  else Tightening(tau=np.zeros(normals.shape[:2])))
+        if lin_ok and step.obstacles is not None:
+            tight = self._moving_tightening(tight, normals, step.obstacles)
         data = StepData(x0=step.x0, alpha=step.alpha, lin=lin, reference=step.reference,
                         heading=step.heading, d_prev=step.d_prev, normals=normals,
                         offsets=offsets, tightening=tight, warm_start=step.warm_start)
@@ -295,6 +325,33 @@ class BaseMPC:
             # e.g. an infinite radius or NaN atoms from the learner: do not feed the solver
             return data, "non-finite tightening (check the ambiguity set)"
         return data, ""
+
+    # ------------------------------------------------------------------ moving obstacles
+    def _checked_forecast(self, obstacles: Any) -> Any:
+        """Return the forecast padded to ``max_moving`` slots (validated).
+
+        Raises
+        ------
+        ConfigurationError
+            If it is not an :class:`~drmpc.obstacles.ObstacleForecast`, has another horizon
+            or more obstacles than ``max_moving``.
+        """
+        from drmpc.obstacles import ObstacleForecast
+
+        if not isinstance(obstacles, ObstacleForecast):
+            raise ConfigurationError(f"obstacles must be an ObstacleForecast, got "
+                                     f"{type(obstacles).__name__}")
+        return obstacles.checked(self.cfg.horizon, self.max_moving)
+
+    def moving_columns(self) -> slice:
+        """Columns of the moving obstacles' rows among the ``K`` stage constraints."""
+        start = len(self.obstacles)
+        return slice(start, start + self.max_moving)
+
+    def _moving_tightening(self, tight: Tightening, normals: np.ndarray,
+                           forecast: Any) -> Tightening:
+        """Return the margins with the moving obstacles' uncertainty (default: the mean)."""
+        return tight
 
     # ------------------------------------------------------------------ guide path
     def _checked_guide(self, guide: Any) -> Any:

@@ -16,10 +16,14 @@ from drmpc.errors import ConfigurationError
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.horizon import StageAmbiguity
 from drmpc.model import Linearization, ParametricModel
+from drmpc.obstacles import ObstacleForecast
 from drmpc.risk import RiskContext, RiskInputs, get_rule, read_risk_inputs
 from drmpc.risk.paper import PaperRule, paper_stage_ambiguity
 
-__all__ = ["DRMPC", "SampleAverageMPC"]
+__all__ = ["DRMPC", "OBSTACLE_SAMPLES", "SampleAverageMPC"]
+
+OBSTACLE_SAMPLES = 200
+"""Samples of each moving obstacle's prediction error the sample-average MPC uses."""
 
 
 class DRMPC(ConvexMPC):
@@ -50,6 +54,9 @@ class DRMPC(ConvexMPC):
         ``CVaR + eps ||a|| / beta`` (fast); ``"conic"``: the general conic program of
         Mohajerin Esfahani and Kuhn (2018, Cor. 5.1), size growing with the number of atoms
         ``S`` (reference; needs ``cfg.backend = "cvxpy"``).
+    max_moving : int
+        Slots for moving obstacles (:class:`~drmpc.controllers.base.BaseMPC`); their rows
+        are tightened by :meth:`_moving_tightening`.
     """
 
     def __init__(
@@ -59,6 +66,8 @@ class DRMPC(ConvexMPC):
         obstacles: Sequence[Obstacle] = (),
         edges: Sequence[HalfSpace] = (),
         reformulation: Literal["closed_form", "conic"] = "closed_form",
+        *,
+        max_moving: int = 0,
     ) -> None:
         if reformulation not in ("closed_form", "conic"):
             raise ConfigurationError(
@@ -69,7 +78,9 @@ class DRMPC(ConvexMPC):
         if reformulation == "conic" and cfg.risk != "paper":
             raise ConfigurationError("the conic reformulation is the paper's construction: set "
                                      "MPCConfig(risk='paper')")
-        super().__init__(model, cfg, obstacles, edges)
+        if max_moving and reformulation == "conic":
+            raise ConfigurationError("moving obstacles need the closed-form reformulation")
+        super().__init__(model, cfg, obstacles, edges, max_moving=max_moving)
         self.reformulation = reformulation
         self.rule = get_rule(cfg.risk)
         self._conic: dict = {}
@@ -109,6 +120,43 @@ class DRMPC(ConvexMPC):
             return Tightening(tau=np.full(normals.shape[:2], np.nan))
         return self.rule.tightening(self._context(lin, normals, ambiguity))
 
+    def _moving_tightening(self, tight: Tightening, normals: np.ndarray,
+                           forecast: ObstacleForecast) -> Tightening:
+        """Add the moving obstacles' uncertainty to their rows' margins.
+
+        For the split constructions (``split``, ``subgaussian``, ``noise-quantile``) the
+        obstacle's error and the robot's are independent and enter the relative position
+        with opposite signs, so their variances add under the rule's one noise quantile:
+        ``q sqrt(s_robot^2 + a^T Sigma_jk a)`` replaces ``q s_robot`` (the robot's noise
+        share ``beta_w`` covers both). For the other constructions the obstacle's Gaussian
+        quantile ``z_{1-beta} sqrt(a^T Sigma_jk a)`` is added to the rule's margin (a
+        planning margin: conservative for Gaussian errors, no joint guarantee). The
+        forecast's ``translation`` is added in both cases. The addition is the part
+        ``"obstacle"`` of the margins.
+        """
+        from drmpc.obstacles import moving_std
+        from drmpc.risk.split import SplitRule, tail_factor
+
+        cols = self.moving_columns()
+        sd_obs = moving_std(normals[:, cols], forecast)
+        noise = tight.parts.get("noise")
+        if isinstance(self.rule, SplitRule) and noise is not None:
+            share = self.cfg.risk_share if self.rule.model_error else 0.0
+            q = tail_factor(self.rule.tail, (1.0 - share) * self.cfg.beta)
+            robot = noise[:, cols]
+            added = q * np.sqrt((robot / q) ** 2 + sd_obs ** 2) - robot
+        else:
+            added = self._obstacle_quantile(sd_obs, normals[:, cols], forecast)
+        added = added + np.where(forecast.active[None, :], forecast.translation, 0.0)
+        return _with_obstacle_part(tight, cols, added)
+
+    def _obstacle_quantile(self, sd_obs: np.ndarray, normals: np.ndarray,
+                           forecast: ObstacleForecast) -> np.ndarray:
+        """Margin (m) of the obstacle error alone, ``(N, K_m)``: ``z_{1-beta}`` times its std."""
+        from drmpc.risk.split import tail_factor
+
+        return tail_factor("gaussian", self.cfg.beta) * sd_obs
+
     def _solve_backend(self, data: StepData) -> RawSolve:
         if self.reformulation == "closed_form" or self.K == 0:
             return self._backend.solve(data)
@@ -131,13 +179,17 @@ class SampleAverageMPC(DRMPC):
 
     def __init__(self, model: ParametricModel, cfg: MPCConfig,
                  obstacles: Sequence[Obstacle] = (), edges: Sequence[HalfSpace] = (),
-                 reformulation: Literal["closed_form", "conic"] = "closed_form") -> None:
+                 reformulation: Literal["closed_form", "conic"] = "closed_form", *,
+                 max_moving: int = 0) -> None:
         if reformulation == "conic" and cfg.risk != "paper":
             from dataclasses import replace
 
             cfg = replace(cfg, risk="paper")
-        super().__init__(model, cfg, obstacles, edges, reformulation)
+        super().__init__(model, cfg, obstacles, edges, reformulation, max_moving=max_moving)
         self.rule = PaperRule()
+        # fixed standard-normal draws of the obstacles' errors (the sample average's samples)
+        self._obstacle_draws = np.random.default_rng(
+            [int(cfg.seed), 7]).standard_normal((OBSTACLE_SAMPLES, 2))
 
     def _paper_radius(self, eps_hat: float) -> float:
         return 0.0
@@ -147,6 +199,38 @@ class SampleAverageMPC(DRMPC):
         if _faulty(ambiguity):
             return Tightening(tau=np.full(normals.shape[:2], np.nan))
         return self.rule.tightening(self._context(lin, normals, ambiguity), eps_hat=0.0)
+
+    def _obstacle_quantile(self, sd_obs: np.ndarray, normals: np.ndarray,
+                           forecast: ObstacleForecast) -> np.ndarray:
+        """Empirical CVaR_beta (m) of ``-a . e`` over ``OBSTACLE_SAMPLES`` samples of each error.
+
+        The samples are ``e = L_jk z_s``, ``L_jk L_jk^T = Sigma_jk``, ``z_s`` fixed standard
+        normal draws of the controller's seed; added to the atoms' CVaR (CVaR is
+        sub-additive, so the sum bounds the CVaR of the relative position's error).
+        """
+        cov = forecast.covariances[:normals.shape[0]]
+        # a . L z = (L^T a) . z; ||L^T a|| = sqrt(a^T Sigma a): the projected samples are
+        # sd * (u . z) with u the unit vector L^T a / ||L^T a||
+        L = np.linalg.cholesky(cov + 1e-15 * np.eye(2))
+        u = np.einsum("jkba,jkb->jka", L, normals)             # L^T a
+        proj = -np.einsum("jka,sa->jks", u, self._obstacle_draws)
+        k = max(1, int(math.ceil(self.cfg.beta * proj.shape[-1])))
+        worst = -np.sort(-proj, axis=-1)[..., :k]
+        return np.where(forecast.active[None, :], np.maximum(worst.mean(axis=-1), 0.0), 0.0)
+
+
+def _with_obstacle_part(tight: Tightening, cols: slice, added: np.ndarray) -> Tightening:
+    """Return ``tight`` plus ``added`` (m, ``(N, K_m)``) on the columns ``cols``.
+
+    The addition is the margins' part ``"obstacle"``.
+    """
+    from dataclasses import replace
+
+    extra = np.zeros_like(tight.tau)
+    extra[:, cols] = added
+    parts = dict(tight.parts)
+    parts["obstacle"] = extra
+    return replace(tight, tau=tight.tau + extra, parts=parts)
 
 
 def _faulty(inputs: RiskInputs) -> bool:

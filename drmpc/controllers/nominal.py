@@ -31,6 +31,9 @@ class NominalMPC(ConvexMPC):
         If given, shape ``(p,)``: the model weights used at every call whatever ``alpha`` is
         passed to ``solve`` (e.g. ``(1, 0, 0)``, the smooth road): a controller that does not
         learn.
+    max_moving : int
+        Slots for moving obstacles (:class:`~drmpc.controllers.base.BaseMPC`); the nominal
+        MPC avoids their predicted (mean) centres, without margin.
     """
 
     def __init__(
@@ -40,8 +43,10 @@ class NominalMPC(ConvexMPC):
         obstacles: Sequence[Obstacle] = (),
         edges: Sequence[HalfSpace] = (),
         fixed_alpha: np.ndarray | None = None,
+        *,
+        max_moving: int = 0,
     ) -> None:
-        super().__init__(model, cfg, obstacles, edges)
+        super().__init__(model, cfg, obstacles, edges, max_moving=max_moving)
         self.fixed_alpha = (None if fixed_alpha is None
                             else as_vector(fixed_alpha, model.p, "fixed_alpha"))
 

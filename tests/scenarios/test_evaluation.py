@@ -24,7 +24,9 @@ KEYS = [
     *(f"{q}_{s}" for q in ("solve_time", "wall_time", "alpha_error", "eps_hat")
       for s in ("median", "mean", "p95", "max")),
     "progress", "stalled", "stalled_at", "planner", "plan_status", "replans", "plan_cpu_time",
-    "plan_build_cpu_time",
+    "plan_build_cpu_time", "collision_moving", "min_clearance_moving",
+    "moving_violation_count", "moving_violation_trials", "moving_binding_count",
+    "moving_binding_violation_count",
 ]
 
 

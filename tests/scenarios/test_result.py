@@ -63,14 +63,16 @@ def test_a_format_1_file_of_the_previous_code_loads_with_the_same_metrics_and_ta
     new, old_metrics = run_metrics(r), json.loads((V1 / "metrics.json").read_text())
     assert {k: new[k] for k in old_metrics} == old_metrics
     # keys added since (issue 7: constraint levels and margins; issue 8: the planner's
-    # groups), in the order they come
+    # groups; issue 18: moving obstacles), in the order they come
     assert [k for k in new if k not in old_metrics] == [
         "constraint_level_counts", "stage1_level_counts", "binding_kept_count",
         "binding_kept_violation_count", "gave_way_count", "gave_way_violation_count",
         "stage1_margin_median", "stage1_margin_binding_median", "stage1_margin_binding_p95",
         "stage1_margin_model_median", "stage1_margin_noise_median", "progress", "stalled",
         "stalled_at", "planner", "plan_status", "replans",
-        "plan_cpu_time", "plan_build_cpu_time"]
+        "plan_cpu_time", "plan_build_cpu_time", "collision_moving", "min_clearance_moving",
+        "moving_violation_count", "moving_violation_trials", "moving_binding_count",
+        "moving_binding_violation_count"]
     old = pd.read_csv(V1 / "timeseries.csv", index_col="j")
     pd.testing.assert_frame_equal(to_dataframe(r), old, check_dtype=False)
     # format 1 stored atoms and their centre: the residuals are their difference
