@@ -7,8 +7,9 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.patches import Circle, Polygon
 
-from scenarios.evaluation import min_clearance_t
+from scenarios.evaluation import min_clearance_t, moving_mask
 from scenarios.plots._style import ZONE_COLORS, controller_color, new_axes, scenario_of
+from scenarios.plots.tracks import draw_tracks, moving_extent
 
 __all__ = ["planned_paths", "plot_map"]
 
@@ -58,6 +59,7 @@ def plot_map(results: Sequence, ax=None, title: str | None = None, legend_inside
     if sc is not None:
         extra += [z.vertices() for z in sc.zones]
     extra += [first.obstacles[:, :2] + s * first.obstacles[:, 2:3] for s in (-1, 1)]
+    extra.append(moving_extent(first))
     allp = np.concatenate(pts + extra)
     lo, hi = allp.min(axis=0) - 0.5, allp.max(axis=0) + 0.5
     if len(first.edges):
@@ -84,7 +86,9 @@ def plot_map(results: Sequence, ax=None, title: str | None = None, legend_inside
         if plan.get("status") == "ok" and plan.get("clearance") is not None:
             clearance = plan["clearance"]    # the first path's: less where no path kept it
             break
-    for k, (cx, cy, rad) in enumerate(first.obstacles):
+    draw_tracks(ax, results)
+    static = ~moving_mask(first)
+    for k, (cx, cy, rad) in enumerate(first.obstacles[static]):
         ax.add_patch(Circle((cx, cy), rad, color="0.25", zorder=3,
                             label="obstacle" if k == 0 else None))
         ax.add_patch(Circle((cx, cy), rad + first.body_radius, fill=False, ls=":", color="0.25",
