@@ -17,7 +17,7 @@ instant in the ellipse of the claimed level :data:`scenarios.traffic.PREDICTION_
 its Wilson 95 % lower bound.
 
 ``speed`` times ``DRMPC.solve`` (thread CPU time, :attr:`MPCSolution.cpu_time`) at ``N = 20``
-with 3 static obstacles, two road edges and 1, 5, 10, 20 moving ones, the contenders
+with 3 static obstacles, two road edges and 0, 1, 5, 10, 20 moving ones, the contenders
 interleaved call by call, and the nominal MPC beside it.
 """
 
@@ -121,7 +121,7 @@ def speed(args: argparse.Namespace) -> None:
     rng = np.random.default_rng(0)
     amb = drmpc.SimpleAmbiguity(residuals=5e-4 * rng.standard_normal((300, 3)), radius=2e-4,
                                 sigma=6e-4)
-    counts = (1, 5, 10, 20)
+    counts = (0, 1, 5, 10, 20)
     ctrls = {(cls.__name__, k): cls(model, cfg, static, edges, max_moving=k)
              for cls in (drmpc.DRMPC, drmpc.NominalMPC) for k in counts}
     times: dict = {key: [] for key in ctrls}
@@ -146,7 +146,8 @@ def speed(args: argparse.Namespace) -> None:
                 c.reset()
                 state[key] = np.zeros(3)
         for key, c in ctrls.items():          # interleaved call by call
-            sol = c.solve(state[key], alpha, amb, goal, obstacles=forecast(key[1], 0.05 * i))
+            f = forecast(key[1], 0.05 * i) if key[1] else None
+            sol = c.solve(state[key], alpha, amb, goal, obstacles=f)
             times[key].append(sol.cpu_time)
             state[key] = sol.plan_x[1]
     print(f"N = {N}, 3 static obstacles + 2 edges + K moving, {args.repeats} calls each, "

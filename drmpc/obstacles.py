@@ -22,13 +22,19 @@ tightening; ``docs/formulation.md``, "Moving obstacles").
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from drmpc.errors import ConfigurationError, ShapeError
 
-__all__ = ["INACTIVE_GAP", "ObstacleForecast", "moving_halfspaces", "moving_std"]
+__all__ = ["INACTIVE_GAP", "MIN_SIDE_ANGLE", "ObstacleForecast", "moving_halfspaces",
+           "moving_std"]
+
+MIN_SIDE_ANGLE = math.radians(30.0)
+"""Least angle (rad) between a moving obstacle's normal and the plan's direction of motion
+(:func:`moving_halfspaces`): a normal met more head on is turned to it on the obstacle's side."""
 
 INACTIVE_GAP = 100.0
 """Distance (m) beyond the linearization point of the half-space of an inactive slot: a row
@@ -158,8 +164,10 @@ def moving_halfspaces(positions: np.ndarray, forecast: ObstacleForecast | None,
 
     Stage ``j``'s row of obstacle ``k`` is tangent to the disk of centre ``c_jk`` and
     radius ``rho_k = radius_k + body_radius`` at its point nearest the linearization point
-    ``q_j`` (:func:`drmpc.geometry.linearize_obstacles` with ``c_jk`` for the centre);
-    inactive slots get ``a = (1, 0)``, ``b = a . q_j + INACTIVE_GAP``.
+    ``q_j`` (:func:`drmpc.geometry.linearize_obstacles` with ``c_jk`` for the centre),
+    except where that normal is within :data:`MIN_SIDE_ANGLE` of the plan's direction of
+    motion: it is then turned aside (:func:`_turned_aside`); inactive slots get
+    ``a = (1, 0)``, ``b = a . q_j + INACTIVE_GAP``.
 
     Parameters
     ----------
@@ -193,11 +201,40 @@ def moving_halfspaces(positions: np.ndarray, forecast: ObstacleForecast | None,
     degenerate = dist < 1e-9
     diff = np.where(degenerate[..., None], np.array([1.0, 0.0]), diff)
     dist = np.where(degenerate, 1.0, dist)
-    normals = diff / dist[..., None]
+    normals = _turned_aside(diff / dist[..., None], q)
     offsets = np.einsum("nki,nki->nk", normals, centers) - rho[None, :]
     act = forecast.active[None, :]
     return (np.where(act[..., None], normals, inactive_n),
             np.where(act, offsets, inactive_b))
+
+
+def _turned_aside(normals: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Turn the normals met head on aside (:data:`MIN_SIDE_ANGLE` from the motion).
+
+    A tangent half-space whose normal is the direction the plan moves in stops the plan in
+    front of the obstacle (nothing in the convex problem prefers a side; section 9 of
+    ``docs/formulation.md``), and an oncoming obstacle then pushes the robot back. Where the
+    angle between the normal ``a`` and the plan's direction ``u_j`` (``q_{j+1} - q_j``, the
+    last stage's repeated) is below the threshold, ``a`` is turned to that angle on the side
+    of the obstacle, so that the half-space opens towards the other side. Any unit normal
+    with the offset ``a . c - rho`` keeps the half-space disjoint from the disk: the turn
+    changes which side is kept, never safety.
+    """
+    if q.shape[0] < 2:
+        return normals
+    u = np.diff(q, axis=0)
+    u = np.concatenate([u, u[-1:]], axis=0)                       # (N, 2)
+    speed = np.linalg.norm(u, axis=1)
+    moving = speed > 1e-6
+    u = np.where(moving[:, None], u / np.where(moving, speed, 1.0)[:, None], 0.0)
+    cos_t = np.einsum("nki,ni->nk", normals, u)
+    cross = u[:, None, 0] * normals[..., 1] - u[:, None, 1] * normals[..., 0]
+    side = np.where(cross >= 0.0, 1.0, -1.0)                      # obstacle left: +1
+    c, s = math.cos(MIN_SIDE_ANGLE), math.sin(MIN_SIDE_ANGLE)
+    turned = np.stack([c * u[:, None, 0] - side * s * u[:, None, 1],
+                       side * s * u[:, None, 0] + c * u[:, None, 1]], axis=-1)
+    head_on = moving[:, None] & (cos_t > c)
+    return np.where(head_on[..., None], turned, normals)
 
 
 def moving_std(normals: np.ndarray, forecast: ObstacleForecast | None) -> np.ndarray:

@@ -29,8 +29,9 @@ def forecast(N, centers, radius=0.3, sigma=0.0, translation=None):
 
 
 def test_halfspaces_at_each_stage_are_linearize_obstacles_at_that_stage_s_centre():
+    # a plan that does not move: no normal is turned aside
     rng = np.random.default_rng(0)
-    q = rng.normal(size=(6, 2))
+    q = np.tile(rng.normal(size=(1, 2)), (6, 1))
     centers = rng.normal(size=(6, 3, 2)) + 2.0
     f = ObstacleForecast(centers=centers, radii=np.array([0.3, 0.5, 0.2]))
     normals, offsets = moving_halfspaces(q, f, 0.2, 3)
@@ -40,6 +41,26 @@ def test_halfspaces_at_each_stage_are_linearize_obstacles_at_that_stage_s_centre
         n_ref, b_ref = linearize_obstacles(q[j:j + 1], obs, 0.2)
         np.testing.assert_allclose(normals[j], n_ref[0], rtol=0, atol=1e-14)
         np.testing.assert_allclose(offsets[j], b_ref[0], rtol=0, atol=1e-13)
+
+
+def test_a_normal_met_head_on_is_turned_aside_and_the_half_space_stays_clear_of_the_disk():
+    q = np.column_stack([np.linspace(0.0, 1.0, 5), np.zeros(5)])   # moving along +x
+    centre = np.array([3.0, 0.05])                                  # ahead, a little left
+    f = ObstacleForecast(centers=np.tile(centre, (5, 1, 1)), radii=np.array([0.3]))
+    normals, offsets = moving_halfspaces(q, f, 0.2, 1)
+    angle = np.degrees(np.arctan2(normals[:, 0, 1], normals[:, 0, 0]))
+    np.testing.assert_allclose(angle, 30.0, atol=1e-9)             # turned to the left
+    # every point of the inflated disk violates the half-space (or touches it)
+    t = np.linspace(0, 2 * np.pi, 400)
+    disk = centre + 0.5 * np.column_stack([np.cos(t), np.sin(t)])
+    assert np.all(disk @ normals[0, 0] >= offsets[0, 0] - 1e-12)
+    # the robot's line of motion below the obstacle stays admissible
+    assert np.all(q @ normals[0, 0] <= offsets[0, 0])
+    # an obstacle to the side is left alone
+    side = ObstacleForecast(centers=np.tile([1.0, 2.0], (5, 1, 1)), radii=np.array([0.3]))
+    n_side, _ = moving_halfspaces(q, side, 0.2, 1)
+    d = np.array([1.0, 2.0]) - q
+    np.testing.assert_allclose(n_side[:, 0], d / np.linalg.norm(d, axis=1)[:, None])
 
 
 def test_inactive_slots_are_half_spaces_far_beyond_the_linearization_point():
