@@ -1,4 +1,8 @@
-"""An animated GIF of a run: the robot, its plan and its trail on the map."""
+"""An animated GIF of a run: the robot, its plan and its trail on the map.
+
+Moving obstacles move with the frames, and the sets the controller was given for them over
+the horizon are drawn at each frame (:func:`scenarios.plots.tracks.moving_frames`).
+"""
 
 from __future__ import annotations
 
@@ -10,6 +14,7 @@ from matplotlib.patches import Circle
 
 from scenarios.plots._style import controller_color
 from scenarios.plots.map import plot_map
+from scenarios.plots.tracks import moving_frames
 
 __all__ = ["save_gif"]
 
@@ -45,6 +50,7 @@ def save_gif(result, path: str | Path, max_frames: int = 80, fps: int = 10) -> P
     trail, = ax.plot([], [], color=col, lw=2.0, zorder=8)
     plan, = ax.plot([], [], color="k", lw=1.0, ls="--", zorder=8)
     label = ax.text(0.01, 0.02, "", transform=ax.transAxes, fontsize=9)
+    moving = moving_frames(ax, result)
     m = result.steps_per_period
     frames = np.unique(np.linspace(0, result.n_solves - 1, min(max_frames, result.n_solves))
                        .round().astype(int))
@@ -56,6 +62,8 @@ def save_gif(result, path: str | Path, max_frames: int = 80, fps: int = 10) -> P
         p = result.plan_x[j]
         plan.set_data(p[:, 0], p[:, 1])
         label.set_text(f"t = {result.t[k]:.2f} s   {result.status[j]}")
+        if moving is not None:
+            moving(j)
         return body, trail, plan, label
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)

@@ -10,7 +10,7 @@ from matplotlib.patches import Circle, Ellipse
 from scenarios.evaluation import body_clearance, moving_mask
 from scenarios.plots._style import controller_color
 
-__all__ = ["draw_forecast", "draw_tracks", "moving_extent"]
+__all__ = ["draw_forecast", "draw_tracks", "moving_extent", "moving_frames"]
 
 
 def moving_extent(result) -> np.ndarray:
@@ -80,3 +80,52 @@ def draw_forecast(ax, result, j: int, level: float = 0.9, every: int = 4) -> Non
                                  color="tab:red", lw=0.8, alpha=0.4 + 0.6 * (1 - s / N),
                                  zorder=4, label=f"predicted sets ({level:g})"
                                  if k == 0 and s == 0 else None))
+
+
+def _ellipse_shape(cov: np.ndarray, chi2: float) -> tuple[float, float, float]:
+    vals, vecs = np.linalg.eigh(cov)
+    angle = float(np.degrees(np.arctan2(vecs[1, 1], vecs[0, 1])))
+    w, h = 2.0 * np.sqrt(chi2 * np.maximum(vals[::-1], 0.0))
+    return float(w), float(h), angle
+
+
+def moving_frames(ax, result, level: float = 0.9, every: int = 4):
+    """Add the moving obstacles to an animation: their disks and their predicted sets.
+
+    Returns
+    -------
+    callable or None
+        ``update(j)`` moves the disks to instant ``j`` and draws the predicted sets the
+        controller was given there (every ``every``-th stage, level ``level``); None when no
+        obstacle of the run moves.
+    """
+    mask = moving_mask(result)
+    centers = result.extra.get("moving_centers")
+    covs = result.extra.get("moving_covariances")
+    if result.obstacle_track is None or not mask.any() or centers is None or covs is None:
+        return None
+    index = np.flatnonzero(mask)
+    chi2 = -2.0 * np.log(1.0 - level)
+    m = result.steps_per_period
+    disks = [ax.add_patch(Circle(result.obstacle_track[0, k], result.obstacles[k, 2],
+                                 color="0.2", zorder=7)) for k in index]
+    stages = range(0, centers.shape[1], every)
+    sets = [[ax.add_patch(Ellipse((0.0, 0.0), 0.0, 0.0, fill=False, color="tab:red", lw=0.8,
+                                  zorder=7)) for _ in stages] for _ in index]
+
+    def update(j: int) -> None:
+        for n, k in enumerate(index):
+            disks[n].center = result.obstacle_track[min(j * m, len(result.obstacle_track) - 1),
+                                                    k]
+            for e, s in zip(sets[n], stages, strict=True):
+                if not np.all(np.isfinite(centers[j, s, n])):
+                    e.set_visible(False)
+                    continue
+                w, h, angle = _ellipse_shape(covs[j, s, n], chi2)
+                e.set_visible(True)
+                e.set_center(centers[j, s, n])
+                e.set_width(w)
+                e.set_height(h)
+                e.set_angle(angle)
+
+    return update
