@@ -129,3 +129,23 @@ def test_closed_loops_without_moving_obstacles_are_bit_identical_to_main():
     for key, digest in expected.items():
         name, controller, seed = key.split("/")
         assert _digest(run_scenario(name, controller, int(seed))) == digest, key
+
+
+def test_the_map_and_the_gif_show_the_moving_obstacles(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from scenarios.plots.animation import save_gif
+    from scenarios.plots.map import plot_map
+
+    sc = load_scenario("crossing_slippery")
+    short = sc.model_copy(update={"timing": sc.timing.model_copy(update={"duration": 1.0})})
+    result = run_scenario(short, "drmpc", 0)
+    fig = plot_map([result])
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert any("moving obstacle track" in t for t in labels)
+    track = [line for line in fig.axes[0].lines
+             if line.get_label().startswith("moving obstacle track")][0]
+    np.testing.assert_allclose(track.get_xydata(), result.obstacle_track[:, 0])
+    path = save_gif(result, tmp_path / "run.gif", max_frames=3)
+    assert path.stat().st_size > 0
