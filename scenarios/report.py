@@ -29,6 +29,7 @@ COMPARISON_COLUMNS = (
     ("n_runs", "runs", "{:d}"),
     ("collision_rate", "collision rate", "{:.2f}"),
     ("collision_ci", "95% CI", "{}"),
+    ("collision_moving_rate", "with moving obstacles", "{:.2f}"),
     ("max_constraint_violation_rate", "max violation rate", "{:.4f}"),
     ("max_constraint_violation_ci", "95% CI", "{}"),
     ("binding_violation_rate", "violation rate when binding", "{:.3f}"),
@@ -120,6 +121,8 @@ def aggregate(rows: Sequence[dict[str, Any]], baseline: str = BASELINE) -> pd.Da
             "timed_out": timed_out.get((scenario, controller), 0),
             "collision_rate": n_coll / n, "collision_ci_low": c_lo, "collision_ci_high": c_hi,
             "collision_ci": _ci_text(c_lo, c_hi),
+            "collision_moving_rate": (float(g["collision_moving"].astype(bool).mean())
+                                      if "collision_moving" in g else 0.0),
             "max_constraint_violation_rate": v_rate, "worst_constraint": worst,
             "max_constraint_violation_ci_low": v_lo, "max_constraint_violation_ci_high": v_hi,
             "max_constraint_violation_ci": _ci_text(v_lo, v_hi),
@@ -292,7 +295,9 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
                   f"should show a violation rate at most {beta}.", ""]
     lines += [
         "Columns: *collision rate* = fraction of runs in which the body penetrated an "
-        "obstacle or a road edge at any plant step (Wilson 95% CI over runs); *max violation "
+        "obstacle or a road edge at any plant step (Wilson 95% CI over runs); *with moving "
+        "obstacles* = the fraction with such a penetration of a moving obstacle (counted in "
+        "the collision rate too); *max violation "
         "rate* = for the worst constraint, the fraction of MPC steps at which the realized "
         "position one period later broke the stage-1 constraint the controller imposed, "
         "pooled over seeds (Wilson 95% CI; steps within a run are correlated, so this "
