@@ -168,14 +168,16 @@ LIMITS: tuple[Limit, ...] = (
     Limit("MAX_COORDINATE", MAX_COORDINATE, "m", "positions, centres, waypoints, zone "
           "vertices, edge offsets", "solver tolerance: 1 mm must stay resolvable"),
     Limit("MAX_ANGLE", MAX_ANGLE, "rad", "start heading", "typo guard (degrees)"),
-    Limit("MAX_LENGTH", MAX_LENGTH, "m", "obstacle radius, goal tolerance, R, body radius",
+    Limit("MAX_LENGTH", MAX_LENGTH, "m", "obstacle radius and measurement_std, goal "
+          "tolerance, R, body radius",
           "a tenth of the coordinate range"),
     Limit("MAX_WHEEL_RADIUS", MAX_WHEEL_RADIUS, "m", "robot.r", "typo guard"),
     Limit("MAX_WHEEL_SPEED", MAX_WHEEL_SPEED, "rad/s", "wheel speed limits, zone e, "
           "default e", "plant step stays within the coordinate precision"),
     Limit("MAX_NOISE", MAX_NOISE, "(state units)/s", "noise sigma, half_width",
           "200 times the paper's noise"),
-    Limit("MAX_SPEED", MAX_SPEED, "m/s", "controller.cruise_speed", "typo guard"),
+    Limit("MAX_SPEED", MAX_SPEED, "m/s", "controller.cruise_speed, obstacle velocity "
+          "components (and accel_std, m/s^2)", "typo guard"),
     Limit("MIN_H", MIN_H, "s", "timing.h", "run time (with MAX_PLANT_STEPS)"),
     Limit("MAX_H", MAX_H, "s", "timing.h", "Euler step of the model"),
     Limit("MAX_MPC_PERIOD", MAX_MPC_PERIOD, "s", "timing.mpc_period", "typo guard"),
