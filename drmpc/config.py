@@ -8,10 +8,7 @@ from typing import Literal
 from drmpc.errors import ConfigurationError
 from robots.validation import integer, real
 
-RISK_RULES = ("split", "subgaussian", "gelbrich", "noise-quantile", "paper", "exact-w1")
-"""Names of the risk constructions (:mod:`drmpc.risk`), the values of ``MPCConfig.risk``."""
-
-STAGE_MARGINS = ("period", "propagated")
+STAGE_MARGINS = ("period", "propagated", "feedback")
 """Values of ``MPCConfig.stage_margins``."""
 
 
@@ -63,8 +60,8 @@ class MPCConfig:
     cruise_speed : float
         Speed (m/s) of the straight-line reference built when ``solve`` is given a goal.
     risk : str
-        The risk construction of :class:`~drmpc.DRMPC` (:mod:`drmpc.risk`, one of
-        :data:`RISK_RULES`): ``"split"`` (default: model error in a type-infinity ball plus
+        The risk construction of :class:`~drmpc.DRMPC`, a name of
+        :data:`drmpc.risk.RULES`: ``"split"`` (default: model error in a type-infinity ball plus
         the Gaussian quantile of the period noise), ``"subgaussian"`` (the same with the
         sub-Gaussian tail), ``"gelbrich"`` (mean-covariance ambiguity), ``"noise-quantile"``
         (no model error: the oracle's rule), ``"paper"`` (type-1 Wasserstein ball of radius
@@ -73,14 +70,17 @@ class MPCConfig:
         Share of ``beta`` given to the model-error set (``delta = risk_share * beta``; the
         noise gets ``(1 - risk_share) beta``), in (0, 1); read by ``split``,
         ``subgaussian`` and ``gelbrich``.
-    stage_margins : {"propagated", "period"}
+    stage_margins : {"propagated", "period", "feedback"}
         Margins of stages 2..N of the ``split``, ``subgaussian``, ``gelbrich`` and
         ``noise-quantile`` constructions (planning margins, no guarantee): ``"propagated"``
         (default), the open-loop covariance and model-error sensitivity propagated through
         the plan (a tube: the plan keeps room to absorb the next periods' noise), or
         ``"period"``, the one-period margin at each stage's linearization (what that
         constraint will get when it becomes the stage-1 constraint; a plan that rides the
-        bounds more, and gives way more often). See ``docs/formulation.md`` section 4.6.
+        bounds more, and gives way more often), or ``"feedback"``, the covariance and
+        sensitivity propagated under the ancillary feedback of re-planning
+        (:mod:`drmpc.risk.feedback`; between the two). Stage 1 is the same in every mode.
+        See ``docs/formulation.md`` section 4.6.
     radius_growth : {"constant", "sqrt", "linear"}
         Radius of stages 2..N of the ``paper`` and ``exact-w1`` constructions:
         ``"constant"`` keeps ``eps_1`` (the spread growth is carried by the propagated
@@ -110,6 +110,15 @@ class MPCConfig:
     scp_tol : float
         Largest distance (m) between a stage's planned position and its linearization point
         that ends the iterations (default 0.05).
+    run_risk : float or None
+        Run budget ``delta`` in (0, 1): the admissible probability that a run has any
+        violation of the constraints at the period ends. Set, the DR-MPC keeps a risk ledger
+        (:mod:`drmpc.risk.ledger`) that turns it into a level per instant and stage
+        constraint (``beta`` is then unused); ``None`` (default): the per-step mode, every
+        constraint at ``beta``. See ``docs/formulation.md`` section 4.9.
+    run_instants : int
+        Expected number of MPC instants of a run at which a stage-1 constraint is within
+        reach of the plan (the ledger's ``instants``; read only with ``run_risk``).
     """
 
     horizon: int = 20
@@ -127,10 +136,9 @@ class MPCConfig:
     slack_penalty: float = 1e4
     physical_penalty: float | None = None
     cruise_speed: float = 1.0
-    risk: Literal["split", "subgaussian", "gelbrich", "noise-quantile", "paper",
-                  "exact-w1"] = "split"
+    risk: str = "split"
     risk_share: float = 0.5
-    stage_margins: Literal["period", "propagated"] = "propagated"
+    stage_margins: Literal["period", "propagated", "feedback"] = "propagated"
     radius_growth: Literal["sqrt", "linear", "constant"] = "constant"
     period_atoms: Literal["blocks", "convolution"] = "blocks"
     backend: Literal["clarabel", "cvxpy"] = "clarabel"
@@ -139,6 +147,8 @@ class MPCConfig:
     slack_tol: float = 1e-6
     scp_iterations: int = 1
     scp_tol: float = 0.05
+    run_risk: float | None = None
+    run_instants: int = 100
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "horizon", integer(self.horizon, "horizon", low=1))
@@ -163,15 +173,18 @@ class MPCConfig:
             raise ConfigurationError(
                 f"physical_penalty must exceed slack_penalty (the margin gives way before the "
                 f"physical constraint), got {self.physical_penalty} <= {self.slack_penalty}")
-        if self.risk not in RISK_RULES:
+        from drmpc.risk import RULES  # local: the rules' modules import this one
+
+        if not isinstance(self.risk, str) or self.risk not in RULES:
             raise ConfigurationError(
-                f"risk must be one of {', '.join(RISK_RULES)}, got {self.risk!r}")
+                f"risk must be one of {', '.join(RULES)}, got {self.risk!r}")
         real(self.risk_share, "risk_share", low=0.0, low_open=True, high=1.0)
         if self.risk_share == 1.0:
             raise ConfigurationError("risk_share must lie in (0, 1), got 1.0")
         if self.stage_margins not in STAGE_MARGINS:
             raise ConfigurationError(
-                f"stage_margins must be 'period' or 'propagated', got {self.stage_margins!r}")
+                f"stage_margins must be one of {', '.join(STAGE_MARGINS)}, got "
+                f"{self.stage_margins!r}")
         real(self.cruise_speed, "cruise_speed (m/s)", low=0.0, low_open=True)
         if self.radius_growth not in ("sqrt", "linear", "constant"):
             raise ConfigurationError(
@@ -189,3 +202,9 @@ class MPCConfig:
         object.__setattr__(self, "scp_iterations",
                            integer(self.scp_iterations, "scp_iterations", low=1))
         real(self.scp_tol, "scp_tol (m)", low=0.0)
+        if self.run_risk is not None:
+            real(self.run_risk, "run_risk", low=0.0, low_open=True, high=1.0)
+            if self.run_risk == 1.0:
+                raise ConfigurationError("run_risk must lie in (0, 1), got 1.0")
+        object.__setattr__(self, "run_instants",
+                           integer(self.run_instants, "run_instants", low=1))

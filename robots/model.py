@@ -12,9 +12,11 @@ from __future__ import annotations
 
 from typing import Any, Protocol, runtime_checkable
 
+import numpy as np
+
 from robots.namespace import MathNamespace
 
-__all__ = ["HeldInputMap", "RobotModel"]
+__all__ = ["HeldInputMap", "InputsForPath", "RobotModel"]
 
 
 @runtime_checkable
@@ -41,13 +43,22 @@ class RobotModel(Protocol):
         has no heading (the controllers then drop the heading term of their cost).
     """
 
-    h: float
-    n: int
-    n_input: int
-    n_road: int
-    angle_components: tuple[int, ...]
-    position_components: tuple[int, ...]
-    heading_component: int | None
+    # read-only members (properties), so that a frozen dataclass with class-level constants
+    # (robots.Unicycle) satisfies the Protocol for a type checker too
+    @property
+    def h(self) -> float: ...  # noqa: D102
+    @property
+    def n(self) -> int: ...  # noqa: D102
+    @property
+    def n_input(self) -> int: ...  # noqa: D102
+    @property
+    def n_road(self) -> int: ...  # noqa: D102
+    @property
+    def angle_components(self) -> tuple[int, ...]: ...  # noqa: D102
+    @property
+    def position_components(self) -> tuple[int, ...]: ...  # noqa: D102
+    @property
+    def heading_component(self) -> int | None: ...  # noqa: D102
 
     def step(self, x: Any, d: Any, e: Any, ns: MathNamespace) -> Any:
         """One plant step ``f(x, d, e)`` (no noise).
@@ -80,4 +91,21 @@ class HeldInputMap(Protocol):
 
     def held_input_map(self, x: Any, d: Any, e: Any, steps: int, ns: MathNamespace) -> Any:
         """``f^steps(x)`` with ``d`` and ``e`` held, same conventions as ``RobotModel.step``."""
+        ...
+
+
+@runtime_checkable
+class InputsForPath(Protocol):
+    """Optional: the inputs that drive a robot along given states (its inverse kinematics).
+
+    :func:`drmpc.path_warm_start` uses it to start a controller on a planned path: a robot
+    that has it gets inputs with the states, one that has not only the states.
+    """
+
+    def inputs_for(self, states: np.ndarray, e: np.ndarray, dt: float) -> np.ndarray:
+        """Return the inputs ``(N, n_input)`` that drive ``states`` ``(N + 1, n)``.
+
+        Each input is held over a period of ``dt`` seconds on the road ``e`` ``(n_road,)``;
+        the inputs need not satisfy any bound (the caller clips them).
+        """
         ...

@@ -53,7 +53,7 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
 
     [planner]                              # the reference planner of a goal without path
     enabled = true
-    clearance = 0.1                        # m kept from obstacles beyond the body
+    clearance = 0.1                        # m kept by hand (default 0: the margins do it)
     edge_clearance = 0.05                  # m kept from road edges (default: clearance)
     guide = true                           # obstacle half-spaces keep to the path's side
     check_every = 10                       # periods between two replanning checks
@@ -65,6 +65,8 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     [robot]
     r = 0.15
     R = 0.4                                 # distance between the wheels
+    kind = "unicycle"                       # or "bicycle" (inputs: speed, steering angle)
+    wheelbase = 0.3                         # distance between the axles (bicycle only)
     body_radius = 0.2
     wheel_speed_max = 20.0
     wheel_speed_min = -20.0                 # default -wheel_speed_max; 0 forbids reversing
@@ -104,9 +106,10 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     dv_max = 4.0
     risk = "split"                          # or "subgaussian", "gelbrich", "paper", ...
     risk_share = 0.5                        # share of beta for the model-error set
-    stage_margins = "propagated"            # or "period"
+    stage_margins = "propagated"            # or "period", "feedback"
     radius_growth = "constant"              # or "sqrt", "linear" (risk = "paper")
     backend = "cvxpy"                       # or "clarabel"
+    run_risk = 0.05                         # P(a run has any violation); omitted: per step
     default = "drmpc"
     [controller.weights]
     track = 10.0
@@ -134,7 +137,10 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from drmpc.config import STAGE_MARGINS
+from drmpc.risk import RULES
 from scenarios.errors import ScenarioError, printable
+from scenarios.robot_kinds import ROBOT_KINDS
 from scenarios.schema_types import (
     MAX_CHECK_EVERY,
     MAX_COMPONENTS,
@@ -435,19 +441,30 @@ class GoalSpec(_Model):
         return self
 
 
-class RobotSpec(_Model):
-    """The differential-drive robot of the paper's Simulations section."""
+RobotKindName = Literal[tuple(ROBOT_KINDS)]
+"""``[robot] kind``: a name of ``scenarios.robot_kinds.ROBOT_KINDS``."""
 
+
+class RobotSpec(_Model):
+    """The robot: the paper's differential drive (default) or another kind."""
+
+    kind: RobotKindName = "unicycle"
+    """Robot kind (``scenarios.robot_kinds.ROBOT_KINDS``): ``"unicycle"``, the paper's
+    differential drive (inputs: wheel speeds, rad/s), or ``"bicycle"``, a kinematic bicycle
+    (inputs: speed m/s and steering angle rad; ``wheelbase``)."""
     r: Real = Field(default=0.15, gt=0.0, le=MAX_WHEEL_RADIUS)
     """Wheel radius in metres."""
     R: Real = Field(default=0.4, gt=0.0, le=MAX_LENGTH)
     """Distance between the wheels in metres (the paper's R; paper: 0.4)."""
+    wheelbase: Real = Field(default=0.3, gt=0.0, le=MAX_LENGTH)
+    """Distance between the axles of the bicycle, metres (``kind = "bicycle"`` only)."""
     body_radius: Real = Field(default=0.2, ge=0.0, le=MAX_LENGTH)
     """Radius of the disc that must not touch obstacles or road edges, metres."""
     wheel_speed_max: Real = Field(default=20.0, gt=0.0, le=MAX_WHEEL_SPEED)
-    """Upper limit of each wheel speed, rad/s."""
+    """Upper limit of each input component: each wheel speed (rad/s) of the unicycle; the
+    speed (m/s) and the steering angle (rad) of the bicycle (keep it below 1.5 rad)."""
     wheel_speed_min: WheelSpeed | None = None
-    """Lower limit of each wheel speed, rad/s (default ``-wheel_speed_max``)."""
+    """Lower limit of each input component, same units (default ``-wheel_speed_max``)."""
 
     @model_validator(mode="after")
     def _limits(self) -> RobotSpec:
@@ -650,8 +667,12 @@ class PlannerSettings(_Model):
     enabled: Flag = True
     """Plan when ``goal.path`` is omitted; ``false``: the controllers track the straight
     line to the goal (the behaviour before the planner)."""
-    clearance: Real = Field(default=0.1, ge=0.0, le=MAX_LENGTH)
-    """Distance (m) the planned path keeps from every obstacle beyond the body radius. A
+    clearance: Real = Field(default=0.0, ge=0.0, le=MAX_LENGTH)
+    """Distance (m) the planned path keeps from every obstacle beyond the body radius. The
+    default, 0, leaves the safety to the controllers' own margins (the DR-MPC's risk
+    margins, calibrated; the nominal MPC has none): a clearance set here is a margin set by
+    hand, the option that makes "nominal MPC with a clearance" the tuned baseline
+    (``drmpc compare --clearances`` runs several; ``docs/formulation.md`` section 4.9). A
     preference: where no path keeps it (a passage the body fits through with less room),
     the plan keeps the largest of 0.5, 0.25 and 0 times it that has a path
     (``scenarios.reference.NARROW_FRACTIONS``; the clearance of each plan is in the run's
@@ -713,6 +734,12 @@ class ControllerWeights(_Model):
         return self
 
 
+RiskName = Literal[tuple(RULES)]
+"""``[controller] risk``: a name of ``drmpc.risk.RULES`` (the one list of them)."""
+StageMarginsName = Literal[STAGE_MARGINS]
+"""``[controller] stage_margins``: one of ``drmpc.config.STAGE_MARGINS``."""
+
+
 class ControllerSettings(_Model):
     """Settings shared by every MPC controller of a scenario (mapped onto ``MPCConfig``)."""
 
@@ -727,13 +754,12 @@ class ControllerSettings(_Model):
     """Speed (m/s) of the reference towards the goal or along ``goal.path``."""
     dv_max: Real | None = Field(default=None, gt=0.0, le=MAX_RATE)
     """Largest change of a wheel speed from one period to the next (rad/s)."""
-    risk: Literal["split", "subgaussian", "gelbrich", "noise-quantile", "paper",
-                  "exact-w1"] | None = None
+    risk: RiskName | None = None
     """Risk construction of the DR-MPC (``drmpc.MPCConfig.risk``; omitted: ``"split"``)."""
     risk_share: Real | None = Field(default=None, gt=0.0, lt=1.0)
     """Share of beta given to the model-error set, the rest to the noise
     (``drmpc.MPCConfig.risk_share``; omitted: 0.5)."""
-    stage_margins: Literal["period", "propagated"] | None = None
+    stage_margins: StageMarginsName | None = None
     """Margins of stages 2..N of the calibrated constructions
     (``drmpc.MPCConfig.stage_margins``; omitted: ``"propagated"``)."""
     radius_growth: Literal["constant", "sqrt", "linear"] | None = None
@@ -741,6 +767,11 @@ class ControllerSettings(_Model):
     ``drmpc.MPCConfig``)."""
     backend: Literal["cvxpy", "clarabel"] | None = None
     """Solver path of the convex controllers (see ``drmpc.MPCConfig``)."""
+    run_risk: Real | None = Field(default=None, gt=0.0, lt=1.0)
+    """Run budget delta: the admissible probability that a run has any collision or
+    road-edge crossing at the MPC instants. Set, the DR-MPC's risk ledger spends it where a
+    constraint can bind (``drmpc.risk.ledger``; ``beta`` is then unused by it); omitted:
+    the per-step mode, every chance constraint at ``beta``."""
     default: Text = Field(default="drmpc", max_length=MAX_NAME)
     """Controller used by ``drmpc run`` when ``--controller`` is not given."""
 
@@ -818,7 +849,8 @@ class Scenario(_Model):
     @model_validator(mode="after")
     def _planner_fits(self) -> Scenario:
         period = self.timing.mpc_period
-        if self.planner.stall_window < period:
+        planned = self.goal.path is None and self.planner.enabled   # else no planner runs
+        if planned and self.planner.stall_window < period:
             # the history holds one position per period: a shorter window held one, and the
             # replanning checks (blocked, strayed, stalled) never ran
             raise FieldError("planner.stall_window", f"must be at least one MPC period "

@@ -16,15 +16,20 @@ drmpc             ``drmpc.DRMPC``            LearnedSetFeed   learned; the learn
                                                               (residuals, eps_hat, sigma,
                                                               parameter ellipsoid), the
                                                               scenario's risk construction
-drmpc-<risk>      ``drmpc.DRMPC``            LearnedSetFeed   the same with the risk
-                                                              construction paper,
-                                                              exact-w1, split, subgaussian
-                                                              or gelbrich
-oracle            ``drmpc.DRMPC``            OracleFeed       alpha* of the zone; atoms of
-                                                              the true noise, the Lemma's
-                                                              radius, the noise's std
-oracle-quantile   ``drmpc.DRMPC``            OracleFeed       the same; margin z_{1-beta}
-                                                              times the true period std
+drmpc-paper       ``drmpc.DRMPC``            LearnedSetFeed   the same with risk "paper"
+drmpc-exact-w1    ``drmpc.DRMPC``            LearnedSetFeed   the same with risk "exact-w1"
+drmpc-split       ``drmpc.DRMPC``            LearnedSetFeed   the same with risk "split"
+drmpc-subgaussian ``drmpc.DRMPC``            LearnedSetFeed   the same with risk
+                                                              "subgaussian"
+drmpc-gelbrich    ``drmpc.DRMPC``            LearnedSetFeed   the same with risk "gelbrich"
+oracle            ``drmpc.DRMPC``            OracleFeed       alpha* of the zone it is in;
+                  (``noise-quantile``)                        the noise's std: no model
+                                                              error, the whole beta to the
+                                                              true period noise (z_{1-beta}
+                                                              times its std), the same beta
+                                                              and stage margins as drmpc
+oracle-quantile   the same as ``oracle``     OracleFeed       (the name that
+                                                              benchmarks/calibration.py uses)
 nonlinear         ``drmpc.NonlinearMPC``     LearnedMeanFeed  learned; none (IPOPT)
 open-loop         the paper's wheel plan     LearnedMeanFeed  learned (recorded only); none
 ================= ========================== ================ ============================
@@ -48,10 +53,11 @@ from scenarios.config import Scenario
 from scenarios.errors import CampaignError
 from scenarios.feeds import Feed, FixedMeanFeed, LearnedMeanFeed, LearnedSetFeed, OracleFeed
 from scenarios.policies import MPCPolicy, OpenLoopPolicy, Policy
+from scenarios.robot_kinds import robot_kind, robot_of
 
-__all__ = ["COMPARE_DEFAULT", "CONTROLLERS", "BuiltController", "ControllerSpec",
-           "build_controller", "controller_names", "get_spec", "mpc_config", "mpc_policy",
-           "open_loop_policy", "solution_extra"]
+__all__ = ["COMPARE_DEFAULT", "CONTROLLERS", "ORACLE_DESCRIPTION", "BuiltController",
+           "ControllerSpec", "build_controller", "controller_lines", "controller_names",
+           "get_spec", "mpc_config", "mpc_policy", "open_loop_policy", "solution_extra"]
 
 
 def solution_extra(solution: Any) -> dict[str, Any]:
@@ -60,7 +66,8 @@ def solution_extra(solution: Any) -> dict[str, Any]:
     ``constraint_level`` and ``stage1_level`` (:data:`drmpc.solution.CONSTRAINT_LEVELS`:
     which level of the constraints the plan kept) and, where the risk construction splits
     its margin, the stage-1 margins' model-error and noise parts ``tau_model``,
-    ``tau_noise`` (m, one per constraint).
+    ``tau_noise`` (m, one per constraint); with a run budget, the ledger's values
+    ``ledger_<name>`` (``drmpc.MPCSolution.ledger``: rate, levels, charge, remaining, ...).
     """
     out: dict[str, Any] = {"constraint_level": str(solution.constraint_level),
                            "stage1_level": str(solution.stage1_level)}
@@ -69,6 +76,9 @@ def solution_extra(solution: Any) -> dict[str, Any]:
         part = parts.get(name)
         if part is not None and np.ndim(part) == 2 and len(part):
             out[f"tau_{name}"] = np.asarray(part[0], dtype=float)
+    ledger = getattr(solution, "ledger", None)
+    if ledger:
+        out.update({f"ledger_{k}": float(v) for k, v in ledger.items()})
     return out
 
 
@@ -101,13 +111,12 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
     MPCPolicy
     """
     import drmpc
-    from learning import PAPER_E
     from scenarios.reference import scenario_reference
 
     t = scenario.timing
-    model = _unicycle_model(h=t.h, r=scenario.robot.r, R=scenario.robot.R,
-                            e_list=tuple(tuple(float(v) for v in e) for e in PAPER_E),
-                            steps_per_period=t.steps_per_period)
+    model = _parametric_model(robot_of(scenario),
+                              tuple(tuple(float(v) for v in e) for e in robot_kind(scenario).road),
+                              t.steps_per_period)
     # static obstacles are built in; moving ones are data of every solve (scenarios.traffic)
     obstacles = [drmpc.Obstacle(center=o.center, radius=o.radius) for o in scenario.obstacles
                  if o.velocity is None]
@@ -128,8 +137,8 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
 
 
 @lru_cache(maxsize=16)
-def _unicycle_model(**params: Any):
-    """``drmpc.UnicycleModel(**params)``, built once per process for each set of parameters.
+def _parametric_model(robot: Any, e_list: tuple, steps_per_period: int):
+    """``drmpc.ParametricModel(robot, e_list, steps_per_period)``, built once per process.
 
     Building it (CasADi functions of the period map and its Jacobians) costs about 30 ms,
     nine tenths of building a controller; a campaign builds one controller per run. The
@@ -138,7 +147,7 @@ def _unicycle_model(**params: Any):
     """
     import drmpc
 
-    return drmpc.UnicycleModel(**params)
+    return drmpc.ParametricModel(robot, e_list, steps_per_period)
 
 
 def open_loop_policy(scenario: Scenario, seed: int) -> OpenLoopPolicy:
@@ -172,6 +181,13 @@ class ControllerSpec:
     feed: Callable[[Scenario], Feed]
 
 
+ORACLE_DESCRIPTION = (
+    "reference with perfect knowledge at the same per-step beta and stage margins as drmpc: "
+    "knows alpha* of the zone it is in (not the next one) and the noise law, so no "
+    "model-error margin and the whole beta to the true period noise (z_{1-beta} times its "
+    "std); it spends its per-step budget, it does not promise fewer collisions per run")
+"""What ``oracle`` is (issue 17; ``docs/formulation.md`` section 4.6)."""
+
 CONTROLLERS: dict[str, ControllerSpec] = {
     spec.name: spec for spec in (
         ControllerSpec("nominal", "nominal MPC on the learned mean model (certainty "
@@ -203,11 +219,11 @@ CONTROLLERS: dict[str, ControllerSpec] = {
                        "model-error mean set + Chebyshev factor",
                        partial(mpc_policy, "DRMPC", risk="gelbrich"),
                        LearnedSetFeed.for_scenario),
-        ControllerSpec("oracle", "DR-MPC fed alpha* of the current zone, atoms drawn from the "
-                       "true noise and its standard deviation (scenario's construction)",
-                       partial(mpc_policy, "DRMPC"), OracleFeed.for_scenario),
-        ControllerSpec("oracle-quantile", "perfect knowledge: alpha* and the (1 - beta) "
-                       "quantile of the true period noise (the margin calibration needs)",
+        ControllerSpec("oracle", ORACLE_DESCRIPTION,
+                       partial(mpc_policy, "DRMPC", risk="noise-quantile"),
+                       OracleFeed.for_scenario),
+        ControllerSpec("oracle-quantile", "the same controller as oracle (the name "
+                       "benchmarks/calibration.py uses)",
                        partial(mpc_policy, "DRMPC", risk="noise-quantile"),
                        OracleFeed.for_scenario),
         ControllerSpec("nonlinear", "nonlinear nominal MPC (CasADi + IPOPT) on the learned "
@@ -222,6 +238,12 @@ CONTROLLERS: dict[str, ControllerSpec] = {
 
 COMPARE_DEFAULT = ("nominal", "nominal-smooth", "sample-average", "drmpc", "oracle")
 """Controllers compared by ``drmpc compare`` when none are named."""
+
+
+def controller_lines(names) -> list[str]:
+    """Return one Markdown line ``- `name`: description`` per known controller of ``names``."""
+    return [f"- `{n}`: {CONTROLLERS[n].description}" for n in dict.fromkeys(names)
+            if n in CONTROLLERS]
 
 
 def controller_names() -> list[str]:
@@ -270,8 +292,12 @@ def mpc_config(scenario: Scenario, **overrides: Any):
                 "physical_penalty": w.physical, "cruise_speed": c.cruise_speed,
                 "dv_max": c.dv_max, "risk": c.risk, "risk_share": c.risk_share,
                 "stage_margins": c.stage_margins, "radius_growth": c.radius_growth,
-                "backend": c.backend}
+                "backend": c.backend, "run_risk": c.run_risk}
     kwargs.update({k: v for k, v in optional.items() if v is not None})
+    if c.run_risk is not None:   # the ledger's instants, along the reference path
+        from scenarios.run_budget import expected_instants
+
+        kwargs["run_instants"] = expected_instants(scenario, cruise_speed=c.cruise_speed)
     kwargs.update(overrides)
     return MPCConfig(**kwargs)
 

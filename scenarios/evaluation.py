@@ -19,6 +19,7 @@ import numpy as np
 
 from scenarios import metrics as _m
 from scenarios.result import ClosedLoopResult, jsonable
+from scenarios.robot_kinds import result_positions
 
 __all__ = ["BINDING_TOL", "METRICS", "STALL_DISTANCE", "STALL_TIME", "alpha_error", "binding",
            "binding_kept", "body_clearance", "chance_constraint_metrics",
@@ -49,11 +50,11 @@ def body_clearance(result: ClosedLoopResult) -> np.ndarray:
 
     Moving obstacles (``result.obstacle_track``) are where they were at each step.
     """
+    positions = result.x[:, result_positions(result)]
     if result.obstacle_track is None:
-        return _m.clearance(result.x[:, :2], result.obstacles, result.edges,
-                            result.body_radius)
-    return _m.moving_clearance(result.x[:, :2], result.obstacle_track,
-                               result.obstacles[:, 2], result.edges, result.body_radius)
+        return _m.clearance(positions, result.obstacles, result.edges, result.body_radius)
+    return _m.moving_clearance(positions, result.obstacle_track, result.obstacles[:, 2],
+                               result.edges, result.body_radius)
 
 
 def moving_mask(result: ClosedLoopResult) -> np.ndarray:
@@ -91,7 +92,8 @@ def moving_violations(result: ClosedLoopResult) -> tuple[np.ndarray, np.ndarray,
     a = result.stage1_normals[:, cols]
     shift = np.einsum("jkc,jkc->jk", np.nan_to_num(a), np.nan_to_num(true_next - predicted))
     bound = result.stage1_offsets[:, cols] + np.nan_to_num(result.stage1_tightening[:, cols])
-    violated, imposed = _m.constraint_violations(a, bound + shift, result.x_next_mpc[:, :2])
+    p_next = result.x_next_mpc[:, result_positions(result)]
+    violated, imposed = _m.constraint_violations(a, bound + shift, p_next)
     imposed &= np.all(np.isfinite(predicted), axis=-1)
     return violated & imposed, imposed, binding_kept(result)[:, cols] & imposed
 
@@ -117,7 +119,8 @@ def violations(result: ClosedLoopResult) -> tuple[np.ndarray, np.ndarray]:
     violated, imposed : numpy.ndarray of bool, shape (J, C)
     """
     bound = result.stage1_offsets + np.nan_to_num(result.stage1_tightening)
-    return _m.constraint_violations(result.stage1_normals, bound, result.x_next_mpc[:, :2])
+    return _m.constraint_violations(result.stage1_normals, bound,
+                                    result.x_next_mpc[:, result_positions(result)])
 
 
 def binding(result: ClosedLoopResult) -> np.ndarray:
@@ -127,7 +130,8 @@ def binding(result: ClosedLoopResult) -> np.ndarray:
     constraint at that instant. Bool, shape ``(J, C)``.
     """
     J = result.n_solves
-    p1 = result.plan_x[:, 1, :2] if result.plan_x.shape[1] > 1 else np.full((J, 2), np.nan)
+    pos = result_positions(result)
+    p1 = result.plan_x[:, 1, pos] if result.plan_x.shape[1] > 1 else np.full((J, 2), np.nan)
     lhs = np.einsum("jkc,jc->jk", np.nan_to_num(result.stage1_normals), np.nan_to_num(p1))
     imposed = violations(result)[1]
     ok = imposed & np.all(np.isfinite(p1), axis=1)[:, None]
@@ -148,7 +152,7 @@ def goal_distance(result: ClosedLoopResult) -> np.ndarray:
     ``max(||p - goal|| - tolerance, 0)``. Zero exactly where the goal is reached.
     """
     finish_x = _goal_info(result).get("finish_x")
-    p = result.x[:, :2]
+    p = result.x[:, result_positions(result)]
     if finish_x is not None:
         return np.maximum(float(finish_x) - p[:, 0], 0.0)
     return np.maximum(np.hypot(*(p - result.goal).T) - result.goal_tolerance, 0.0)
@@ -167,7 +171,7 @@ def reference_path(result: ClosedLoopResult) -> np.ndarray:
     drawn = _goal_info(result).get("path")
     if drawn is not None:
         return np.asarray(drawn, dtype=float)
-    return np.vstack([result.x[0, :2], result.goal])
+    return np.vstack([result.x[0, result_positions(result)], result.goal])
 
 
 def stage1_levels(result: ClosedLoopResult) -> np.ndarray:
@@ -193,7 +197,8 @@ def binding_kept(result: ClosedLoopResult) -> np.ndarray:
     imposed and binding. Bool, shape ``(J, C)``.
     """
     J = result.n_solves
-    p1 = result.plan_x[:, 1, :2] if result.plan_x.shape[1] > 1 else np.full((J, 2), np.nan)
+    pos = result_positions(result)
+    p1 = result.plan_x[:, 1, pos] if result.plan_x.shape[1] > 1 else np.full((J, 2), np.nan)
     lhs = np.einsum("jkc,jc->jk", np.nan_to_num(result.stage1_normals), np.nan_to_num(p1))
     imposed = violations(result)[1] & np.all(np.isfinite(p1), axis=1)[:, None]
     kept = (stage1_levels(result) == "tightened")[:, None]
@@ -321,11 +326,12 @@ def drive_metrics(result: ClosedLoopResult) -> dict[str, Any]:
         hit = np.flatnonzero(goal_distance(result) <= 0.0)
         ttg = float(result.t[hit[0]]) if hit.size else None
     else:
-        ttg = _m.time_to_goal(result.t, result.x[:, :2], result.goal, result.goal_tolerance)
+        p = result.x[:, result_positions(result)]
+        ttg = _m.time_to_goal(result.t, p, result.goal, result.goal_tolerance)
     return {
         "reached_goal": ttg is not None,
         "time_to_goal": ttg,
-        "path_length": _m.path_length(result.x[:, :2]),
+        "path_length": _m.path_length(result.x[:, result_positions(result)]),
         "duration": float(result.t[-1]),
         "cost": float(np.nansum(result.cost)),
         "control_effort": float(np.sum(result.d ** 2) * result.h * result.steps_per_period),
@@ -336,7 +342,8 @@ def solver_metrics(result: ClosedLoopResult) -> dict[str, Any]:
     """Return the solver's metrics.
 
     Solves, fallbacks, statuses, the largest slack (m), the run's wall time (s), its
-    real-time factor, and statistics of the solver's and of ``solve``'s times (s).
+    real-time factor, and statistics of the solver's wall time (``solve_time``), of its
+    thread CPU time (``solver_cpu_time``) and of ``solve``'s wall time (s).
     """
     statuses, counts = np.unique(result.status.astype(str), return_counts=True)
     slack = result.max_slack[np.isfinite(result.max_slack)]
@@ -350,6 +357,7 @@ def solver_metrics(result: ClosedLoopResult) -> dict[str, Any]:
         else None,
     }
     out.update(_m.summary_stats(result.solve_time, "solve_time"))
+    out.update(_m.summary_stats(result.solver_cpu_time, "solver_cpu_time"))
     out.update(_m.summary_stats(result.wall_time, "wall_time"))
     return out
 
@@ -384,7 +392,7 @@ def progress_metrics(result: ClosedLoopResult) -> dict[str, Any]:
     if reached or length <= 0.0:
         progress = 1.0 if reached else 0.0
     else:
-        _, s = project_onto_path(path, result.x[:, :2])
+        _, s = project_onto_path(path, result.x[:, result_positions(result)])
         progress = float(np.clip(s.max() / length, 0.0, 1.0))
     stalled_at = None
     n = int(round(STALL_TIME / result.h))
@@ -423,6 +431,32 @@ def planner_metrics(result: ClosedLoopResult) -> dict[str, Any]:
     }
 
 
+def ledger_metrics(result: ClosedLoopResult) -> dict[str, Any]:
+    """Return the run budget's ledger at the end of the run (empty without one).
+
+    ``ledger_spent`` (total charged), ``ledger_remaining``, ``ledger_overspent`` (spent more
+    than the budget: the promise is void for this run), ``ledger_exhausted_at`` (s, first
+    instant at the floor; None if never) and ``ledger_max_charge``.
+    """
+    extra = result.extra
+    if "ledger_spent" not in extra:
+        return {}
+    spent = np.asarray(extra["ledger_spent"], dtype=float)
+    remaining = np.asarray(extra["ledger_remaining"], dtype=float)
+    ok = np.isfinite(spent)
+    if not ok.any():
+        return {}
+    last = int(np.flatnonzero(ok)[-1])
+    delta = float(np.nanmax(spent + remaining))
+    exhausted = np.flatnonzero(np.asarray(extra["ledger_exhausted"], dtype=float) > 0)
+    t = result.t_mpc[:len(spent)]
+    return {"ledger_spent": float(spent[last]), "ledger_remaining": float(remaining[last]),
+            "ledger_overspent": bool(spent[last] > delta * (1 + 1e-9) or (
+                exhausted.size > 0 and spent[last] >= delta * (1 - 1e-9))),
+            "ledger_exhausted_at": float(t[exhausted[0]]) if exhausted.size else None,
+            "ledger_max_charge": float(np.nanmax(extra["ledger_charge"]))}
+
+
 def moving_obstacle_metrics(result: ClosedLoopResult) -> dict[str, Any]:
     """Collisions with moving obstacles and the calibration of their chance constraints.
 
@@ -452,7 +486,7 @@ METRICS: tuple[MetricGroup, ...] = (identity_metrics, safety_metrics,
                                     chance_constraint_metrics, constraint_level_metrics,
                                     margin_metrics, drive_metrics, solver_metrics,
                                     learning_metrics, progress_metrics, planner_metrics,
-                                    moving_obstacle_metrics)
+                                    ledger_metrics, moving_obstacle_metrics)
 """The groups of ``metrics.json``, in the order of its keys."""
 
 

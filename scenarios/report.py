@@ -46,6 +46,7 @@ COMPARISON_COLUMNS = (
     ("cost_median", "cost", "{:.4g}"),
     ("control_effort_median", "effort", "{:.4g}"),
     ("solve_time_median", "solver time (ms)", "{:.2f}"),
+    ("solver_cpu_time_median", "solver CPU (ms)", "{:.2f}"),
     ("wall_time_median", "solve wall (ms)", "{:.2f}"),
     ("wall_time_p95", "solve wall p95 (ms)", "{:.2f}"),
     ("fallback_total", "fallbacks", "{:d}"),
@@ -140,6 +141,8 @@ def aggregate(rows: Sequence[dict[str, Any]], baseline: str = BASELINE) -> pd.Da
             "cost_median": _median(g["cost"]),
             "control_effort_median": _median(g["control_effort"]),
             "solve_time_median": 1e3 * _median(g["solve_time_median"]),
+            "solver_cpu_time_median": 1e3 * _median(
+                g.get("solver_cpu_time_median", ())),
             "wall_time_median": 1e3 * _median(g["wall_time_median"]),
             "wall_time_p95": 1e3 * _median(g["wall_time_p95"]),
             "fallback_total": int(g["fallback_count"].sum()),
@@ -308,9 +311,17 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
         "reaching it); *median progress* = fraction of the reference path covered (1 at the "
         "goal); *replans* = new paths the planner made after the first (goal-only "
         "scenarios); *paired Δ* = median over seeds of (controller − nominal).", ""]
+    from scenarios.controllers import controller_lines
+
+    described = controller_lines(str(r["controller"]) for r in rows)
+    if described:
+        lines += ["Controllers:", "", *described, ""]
     from scenarios.frontier import frontier_markdown  # campaigns over several betas
 
     lines += frontier_markdown(out, rows)
+    from scenarios.run_frontier import run_level_markdown  # run budgets (issue 17)
+
+    lines += run_level_markdown(out, rows)
     for scenario, g in table.groupby("scenario", sort=False):
         lines += [f"## {scenario}", ""]
         lines += summary_lines(g, beta)

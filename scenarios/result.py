@@ -38,9 +38,6 @@ READABLE_VERSIONS = (1, 2)
 _EXTRA_PREFIX = "extra."
 """Prefix of the ``extra`` arrays' names in ``result.npz``."""
 
-_OPTIONAL_ARRAYS = ("obstacle_track",)
-"""Array fields that may be absent (``None``), e.g. in results of scenarios without motion."""
-
 _META_FIELDS = ("scenario", "controller", "seed", "h", "steps_per_period", "body_radius",
                 "beta", "goal", "goal_tolerance", "zone_names", "constraint_names",
                 "run_wall_time", "info")
@@ -49,8 +46,12 @@ _META_FIELDS = ("scenario", "controller", "seed", "h", "steps_per_period", "body
 PER_INSTANT_FIELDS = ("d", "alpha", "alpha_star", "eps_hat", "eps", "gamma", "H",
                       "confidence", "cost", "solve_time", "wall_time", "max_slack",
                       "iterations", "status", "fallback", "stage1_normals", "stage1_offsets",
-                      "stage1_tightening", "plan_x")
+                      "stage1_tightening", "plan_x", "solver_cpu_time")
 """Arrays with one row per MPC instant (the recorder fills them)."""
+
+_OPTIONAL_ARRAYS = ("solver_cpu_time", "obstacle_track")
+"""Arrays that may be absent: added after format 2 was written (absent from older files, read
+as NaN), or present only where an obstacle moves (``obstacle_track``, else ``None``)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,6 +128,10 @@ class ClosedLoopResult:
         Centre of every obstacle at every plant step (m) when one moves
         (:mod:`scenarios.traffic`); ``None``: every obstacle is static (at ``obstacles``).
         Stored in ``result.npz`` only when present.
+    solver_cpu_time : numpy.ndarray, shape (J,)
+        Thread CPU time of the solver call(s) of each solve (s,
+        :attr:`drmpc.MPCSolution.solver_cpu_time`); NaN where no solver ran, and for results
+        written before it was recorded (``None`` given: all NaN).
     """
 
     scenario: str
@@ -172,6 +177,11 @@ class ClosedLoopResult:
     info: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, np.ndarray] = field(default_factory=dict)
     obstacle_track: np.ndarray | None = None
+    solver_cpu_time: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.solver_cpu_time is None:
+            object.__setattr__(self, "solver_cpu_time", np.full(len(self.d), np.nan))
 
     # ---------------------------------------------------------------- time axes
     @property

@@ -39,6 +39,10 @@ PRESENTATION_MODULES = (
     "scenarios/cli.py",
     "scenarios/campaign.py",
     "scenarios/integrity.py",
+    "scenarios/campaign_folder.py",
+    "scenarios/safe_io.py",
+    "scenarios/exits.py",
+    "scenarios/work.py",
     "scenarios/preflight.py",
     "scenarios/runspec.py",
     "scenarios/versioning.py",
@@ -48,8 +52,11 @@ PRESENTATION_MODULES = (
     "scenarios/report*.py",
     "scenarios/html_report.py",
     "scenarios/frontier.py",
+    "scenarios/run_frontier.py",
     "scenarios/plots/*",
     "scenarios/templates/*",
+    "scenarios/logs/*",
+    "scenarios/bags/*",
 )
 """Modules that only run, store or present campaigns (patterns relative to the packages'
 parent). A module not listed here counts as run code: list a new module here only if no

@@ -31,6 +31,7 @@ import numpy as np
 
 from drmpc.ambiguity import AmbiguityLike
 from drmpc.backend import Backend, RawSolve, StepData, Tightening
+from drmpc.concurrency import exclusive
 from drmpc.config import MPCConfig
 from drmpc.cost import MPCCost
 from drmpc.errors import ConfigurationError
@@ -90,6 +91,13 @@ class BaseMPC:
         Slots for moving obstacles, given at every call (``solve(..., obstacles=...)``,
         :class:`drmpc.obstacles.ObstacleForecast`); their rows come after the static
         obstacles' and before the edges'. Default 0.
+
+    Notes
+    -----
+    Not shared between threads: a controller carries its closed loop's plan from one
+    ``solve`` to the next, and a second thread entering ``solve`` or ``reset`` while one is
+    inside raises :class:`~drmpc.errors.ConcurrentUseError` (:mod:`drmpc.concurrency`).
+    Build one controller per thread or process.
     """
 
     def __init__(
@@ -144,9 +152,10 @@ class BaseMPC:
     # ------------------------------------------------------------------ public
     def reset(self) -> None:
         """Forget the previous plan (the next call linearizes around ``d_prev`` held)."""
-        self._prev_plan_d = None
-        self._n_shifts = 0
-        self._backend.reset()
+        with exclusive(self, "reset"):
+            self._prev_plan_d = None
+            self._n_shifts = 0
+            self._backend.reset()
 
     def constraint_geometry(self, positions: np.ndarray, guide: Any = None,
                             obstacles: Any = None) -> tuple[np.ndarray, np.ndarray]:
@@ -250,19 +259,20 @@ class BaseMPC:
         ConfigurationError
             If ``reference`` is missing or the ambiguity radius is not a number >= 0.
         """
-        t_start, c_start = time.perf_counter(), time.thread_time()
-        step = self._prepare(x0, alpha, ambiguity, reference, d_prev, warm_start)
-        if guide is not None:
-            step = replace(step, guide=self._checked_guide(guide))
-        if obstacles is not None:
-            step = replace(step, obstacles=self._checked_forecast(obstacles))
-        data, reason = self._step_data(step)
-        raw = RawSolve.not_called(reason) if reason else self._solve_backend(data)
-        solves = 1
-        if raw.ok and self.cfg.scp_iterations > 1:
-            raw, data, solves = self._iterate(step, raw, data)
-        solution = self._finish(raw, data, t_start, c_start)
-        return solution if solves == 1 else replace(solution, scp_solves=solves)
+        with exclusive(self, "solve"):   # one thread at a time (drmpc.concurrency)
+            t_start, c_start = time.perf_counter(), time.thread_time()
+            step = self._prepare(x0, alpha, ambiguity, reference, d_prev, warm_start)
+            if guide is not None:
+                step = replace(step, guide=self._checked_guide(guide))
+            if obstacles is not None:
+                step = replace(step, obstacles=self._checked_forecast(obstacles))
+            data, reason = self._step_data(step)
+            raw = RawSolve.not_called(reason) if reason else self._solve_backend(data)
+            solves = 1
+            if raw.ok and self.cfg.scp_iterations > 1:
+                raw, data, solves = self._iterate(step, raw, data)
+            solution = self._finish(raw, data, t_start, c_start)
+            return solution if solves == 1 else replace(solution, scp_solves=solves)
 
     # ------------------------------------------------------------------ the template
     def _prepare(self, x0: object, alpha: object, ambiguity: object, reference: object,
@@ -410,10 +420,11 @@ class BaseMPC:
             next_raw = self._solve_backend(next_data)
             solves += 1
             total = raw.solve_time + next_raw.solve_time
+            total_cpu = raw.solver_cpu_time + next_raw.solver_cpu_time
             if not next_raw.ok:
-                raw = replace(raw, solve_time=total)
+                raw = replace(raw, solve_time=total, solver_cpu_time=total_cpu)
                 break
-            raw = replace(next_raw, solve_time=total,
+            raw = replace(next_raw, solve_time=total, solver_cpu_time=total_cpu,
                           iterations=raw.iterations + next_raw.iterations)
             step, data = next_step, next_data
         return raw, data, solves
@@ -487,6 +498,7 @@ class BaseMPC:
             slack=slack_t,
             slack_physical=slack_p,
             tightening_parts={k: np.array(v) for k, v in data.tightening.parts.items()},
+            solver_cpu_time=float(raw.solver_cpu_time),
         )
 
     # ------------------------------------------------------------------ hooks
@@ -495,6 +507,10 @@ class BaseMPC:
 
     def _model_alpha(self, alpha: np.ndarray) -> np.ndarray:
         return alpha
+
+    def model_alpha(self, alpha: np.ndarray) -> np.ndarray:
+        """Return the weights the model runs with for the given ``alpha`` (e.g. fixed ones)."""
+        return self._model_alpha(alpha)
 
     def _read_ambiguity(self, ambiguity: object) -> Any:
         """Validate ``ambiguity`` into what ``_tightening`` reads (default: ignored)."""

@@ -28,16 +28,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from statistics import NormalDist
 
-from scipy.special import ndtri
+import numpy as np
 
 from drmpc.backend import Tightening
 from drmpc.errors import ConfigurationError
-from drmpc.risk.base import RiskContext
+from drmpc.risk.base import RiskContext, by_level
+from drmpc.risk.feedback import closed_loop_dynamics
 from drmpc.risk.model_error import model_error_margin, stage_sensitivities
 from drmpc.risk.noise import stage_covariances, std_along
 
-__all__ = ["SplitRule", "tail_factor"]
+__all__ = ["SplitRule", "noise_and_model_margins", "normal_isf", "tail_factor",
+           "tail_factors"]
 
 
 @lru_cache(maxsize=64)
@@ -60,8 +63,7 @@ def tail_factor(tail: str, level: float) -> float:
     if not 0.0 < level < 1.0:
         raise ConfigurationError(f"the tail probability must lie in (0, 1), got {level}")
     if tail == "gaussian":
-        return float(-ndtri(level))  # = scipy.stats.norm.isf (its definition), without
-        # importing scipy.stats (0.4 s of CPU in every process)
+        return normal_isf(level)
     if tail == "subgaussian":
         return math.sqrt(2.0 * math.log(1.0 / level))
     if tail == "chebyshev":
@@ -69,30 +71,69 @@ def tail_factor(tail: str, level: float) -> float:
     raise ConfigurationError(f"unknown tail {tail!r}")
 
 
-def noise_and_model_margins(ctx: RiskContext, tail: str, model_error: bool):
+def normal_isf(level: float) -> float:
+    """Upper ``level`` quantile ``z`` of the standard normal law, ``P(Z > z) = level``.
+
+    The standard library's quantile (Wichura's AS 241) polished by one Newton step on
+    ``erfc``: within 1e-15 relative of ``scipy.special.ndtri(1 - level)`` (tested), without
+    importing scipy (0.3-0.5 s of CPU in every process).
+    """
+    z = -NormalDist().inv_cdf(level)
+    density = math.exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi)
+    return z + (0.5 * math.erfc(z / math.sqrt(2.0)) - level) / density
+
+
+def tail_factors(tail: str, levels: float | np.ndarray) -> float | np.ndarray:
+    """:func:`tail_factor` of a scalar level, or of each entry of an array of levels.
+
+    An array is evaluated once per distinct level (a run budget's allocation repeats few
+    values), without scipy.
+    """
+    if np.ndim(levels) == 0:
+        return tail_factor(tail, float(levels))
+    levels = np.asarray(levels, dtype=float)
+    if levels.size and not np.all((levels > 0.0) & (levels < 1.0)):
+        raise ConfigurationError("the tail probabilities must lie in (0, 1)")
+    values, inverse = np.unique(levels, return_inverse=True)
+    factors = np.array([tail_factor(tail, float(v)) for v in values])
+    return factors[inverse].reshape(levels.shape)
+
+
+def noise_and_model_margins(ctx: RiskContext, tail: str, model_error: bool,
+                            with_std: bool = False):
     """Return ``(r, q s)``, each ``(N, K)`` (m): the model-error and the noise margins.
 
     ``delta = risk_share * beta`` goes to the model error (``0`` and no model term when
-    ``model_error`` is False), ``beta_w = beta - delta`` to the noise.
+    ``model_error`` is False), ``beta_w = beta - delta`` to the noise; ``beta`` is
+    ``ctx.levels``, one level or one per stage constraint (a run budget's allocation). With
+    ``with_std`` the standard deviation bounds ``s`` ``(N, K)`` are returned third.
     """
     cfg, lin = ctx.cfg, ctx.lin
     share = cfg.risk_share if model_error else 0.0
-    beta_w = (1.0 - share) * ctx.beta
+    levels = ctx.levels
+    beta_w = (1.0 - share) * levels
     sigma = ctx.inputs.noise_scale()
-    cov = stage_covariances(lin.A, sigma, ctx.steps_per_period, cfg.stage_margins)
-    noise = tail_factor(tail, beta_w) * std_along(cov, ctx.normals, ctx.position_components)
+    A_cl = None
+    if cfg.stage_margins == "feedback":
+        A_cl = closed_loop_dynamics(lin.A, lin.B, cfg, ctx.position_components,
+                                    ctx.heading_component)
+    cov = stage_covariances(lin.A, sigma, ctx.steps_per_period, cfg.stage_margins, A_cl)
+    std = std_along(cov, ctx.normals, ctx.position_components)
+    noise = tail_factors(tail, beta_w) * std
     pc = ctx.inputs.parameter_confidence if model_error else None
     if pc is None:
-        return noise * 0.0, noise
-    with_delta = getattr(pc, "with_delta", None)
-    if callable(with_delta):
-        pc = with_delta(share * ctx.beta)
+        return (noise * 0.0, noise, std) if with_std else (noise * 0.0, noise)
     if lin.G is None:
         raise ConfigurationError("the model-error margin needs the sensitivities dF/dalpha "
                                  "of the linearization (Linearization.G)")
-    S = stage_sensitivities(lin.G, lin.A, cfg.stage_margins)
-    r = model_error_margin(S, ctx.normals, pc, ctx.position_components)
-    return r, noise
+    S = stage_sensitivities(lin.G, lin.A, cfg.stage_margins, A_cl)
+
+    def model_margin(beta: float) -> np.ndarray:
+        return model_error_margin(S, ctx.normals, pc.with_delta(share * beta),
+                                  ctx.position_components)
+
+    r = by_level(levels, ctx.normals.shape[:2], model_margin)
+    return (r, noise, std) if with_std else (r, noise)
 
 
 @dataclass(frozen=True)
@@ -116,5 +157,5 @@ class SplitRule:
 
     def tightening(self, ctx: RiskContext) -> Tightening:
         """Return ``tau = r + q s`` for every stage and constraint (see the module docstring)."""
-        r, noise = noise_and_model_margins(ctx, self.tail, self.model_error)
-        return Tightening(tau=r + noise, parts={"model": r, "noise": noise})
+        r, noise, std = noise_and_model_margins(ctx, self.tail, self.model_error, True)
+        return Tightening(tau=r + noise, parts={"model": r, "noise": noise, "noise_std": std})
