@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -203,7 +204,7 @@ def moving_halfspaces(positions: np.ndarray, forecast: ObstacleForecast | None,
     dist = np.where(degenerate, 1.0, dist)
     normals = _turned_aside(diff / dist[..., None], q)
     offsets = np.einsum("nki,nki->nk", normals, centers) - rho[None, :]
-    act = forecast.active[None, :]
+    act = cast(np.ndarray, forecast.active)[None, :]
     return (np.where(act[..., None], normals, inactive_n),
             np.where(act, offsets, inactive_b))
 
@@ -254,6 +255,7 @@ def moving_std(normals: np.ndarray, forecast: ObstacleForecast | None) -> np.nda
     """
     if forecast is None or normals.shape[1] == 0:
         return np.zeros(normals.shape[:2])
-    cov = forecast.covariances[:normals.shape[0]]
+    cov = cast(np.ndarray, forecast.covariances)[:normals.shape[0]]
     quad = np.einsum("jka,jkab,jkb->jk", normals, cov, normals)
-    return np.where(forecast.active[None, :], np.sqrt(np.maximum(quad, 0.0)), 0.0)
+    active = cast(np.ndarray, forecast.active)
+    return np.where(active[None, :], np.sqrt(np.maximum(quad, 0.0)), 0.0)
