@@ -20,6 +20,7 @@ from drmpc.errors import (
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.horizon import StageAmbiguity, stage_ambiguity
 from drmpc.model import Linearization, ParametricModel, UnicycleModel
+from drmpc.obstacles import ObstacleForecast
 from drmpc.reference import Goal
 from drmpc.risk import closed_form_tightening, worst_case_cvar
 from drmpc.solution import MPCSolution
@@ -41,6 +42,7 @@ __all__ = [
     "NonlinearMPC",
     "NotDPPError",
     "Obstacle",
+    "ObstacleForecast",
     "ParameterSet",
     "ParametricModel",
     "SampleAverageMPC",

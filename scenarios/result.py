@@ -49,8 +49,9 @@ PER_INSTANT_FIELDS = ("d", "alpha", "alpha_star", "eps_hat", "eps", "gamma", "H"
                       "stage1_tightening", "plan_x", "solver_cpu_time")
 """Arrays with one row per MPC instant (the recorder fills them)."""
 
-_OPTIONAL_ARRAYS = ("solver_cpu_time",)
-"""Arrays added after format 2 was written: absent from older files, read as NaN."""
+_OPTIONAL_ARRAYS = ("solver_cpu_time", "obstacle_track")
+"""Arrays that may be absent: added after format 2 was written (absent from older files, read
+as NaN), or present only where an obstacle moves (``obstacle_track``, else ``None``)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,6 +124,10 @@ class ClosedLoopResult:
     extra : dict of str to numpy.ndarray
         Further per-MPC-instant arrays, shape ``(J, ...)``, recorded from
         ``Decision.extra`` (float with NaN, or str with "", where an instant recorded none).
+    obstacle_track : numpy.ndarray or None, shape (K + 1, M, 2)
+        Centre of every obstacle at every plant step (m) when one moves
+        (:mod:`scenarios.traffic`); ``None``: every obstacle is static (at ``obstacles``).
+        Stored in ``result.npz`` only when present.
     solver_cpu_time : numpy.ndarray, shape (J,)
         Thread CPU time of the solver call(s) of each solve (s,
         :attr:`drmpc.MPCSolution.solver_cpu_time`); NaN where no solver ran, and for results
@@ -171,6 +176,7 @@ class ClosedLoopResult:
     run_wall_time: float = float("nan")
     info: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, np.ndarray] = field(default_factory=dict)
+    obstacle_track: np.ndarray | None = None
     solver_cpu_time: np.ndarray | None = None
 
     def __post_init__(self) -> None:
@@ -215,6 +221,8 @@ class ClosedLoopResult:
             if f.name in _META_FIELDS or f.name == "extra":
                 continue
             value = getattr(self, f.name)
+            if f.name in _OPTIONAL_ARRAYS and value is None:
+                continue
             arrays[f.name] = np.asarray(value).astype(str) if f.name == "status" \
                 else np.asarray(value)
         arrays.update({_EXTRA_PREFIX + k: np.asarray(v) for k, v in self.extra.items()})
@@ -299,6 +307,8 @@ def _check_lengths(result: ClosedLoopResult, path: Path) -> None:
     """Check that every array has the length of its time axis (``K + 1`` or ``J``)."""
     K1, J = len(result.t), len(result.d)
     plant = {"x": result.x, "zone": result.zone}
+    if result.obstacle_track is not None:
+        plant["obstacle_track"] = result.obstacle_track
     per_instant = {f.name: getattr(result, f.name) for f in fields(result)
                    if f.name in PER_INSTANT_FIELDS}
     per_instant.update({f"extra.{k}": v for k, v in result.extra.items()})

@@ -63,7 +63,8 @@ def test_a_format_1_file_of_the_previous_code_loads_with_the_same_metrics_and_ta
     new, old_metrics = run_metrics(r), json.loads((V1 / "metrics.json").read_text())
     assert {k: new[k] for k in old_metrics} == old_metrics
     # keys added since (issue 22: the solver's CPU time, None for a file without it; issue 7:
-    # constraint levels and margins; issue 8: the planner's groups), in the order they come
+    # constraint levels and margins; issue 8: the planner's groups; issue 18: moving
+    # obstacles), in the order they come
     assert [k for k in new if k not in old_metrics] == [
         "constraint_level_counts", "stage1_level_counts", "binding_kept_count",
         "binding_kept_violation_count", "gave_way_count", "gave_way_violation_count",
@@ -72,7 +73,9 @@ def test_a_format_1_file_of_the_previous_code_loads_with_the_same_metrics_and_ta
         "solver_cpu_time_mean", "solver_cpu_time_p95", "solver_cpu_time_max", "progress",
         "stalled",
         "stalled_at", "planner", "plan_status", "replans",
-        "plan_cpu_time", "plan_build_cpu_time"]
+        "plan_cpu_time", "plan_build_cpu_time", "collision_moving", "min_clearance_moving",
+        "moving_violation_count", "moving_violation_trials", "moving_binding_count",
+        "moving_binding_violation_count"]
     assert new["solver_cpu_time_median"] is None and np.isnan(r.solver_cpu_time).all()
     old = pd.read_csv(V1 / "timeseries.csv", index_col="j")
     table = to_dataframe(r)
