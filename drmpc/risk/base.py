@@ -10,6 +10,7 @@ depends only on the configuration (quantiles, constants) is cached.
 from __future__ import annotations
 
 import numbers
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
@@ -211,7 +212,8 @@ def check_levels(levels: object, shape: tuple[int, int]) -> np.ndarray:
     return np.array(np.broadcast_to(arr, shape), dtype=float)
 
 
-def by_level(levels: float | np.ndarray, shape: tuple[int, int], margin) -> np.ndarray:
+def by_level(levels: float | np.ndarray, shape: tuple[int, int],
+             margin: Callable[[float], np.ndarray]) -> np.ndarray:
     """Evaluate ``margin(beta) -> (N, K)`` once per distinct level and pick each entry's.
 
     Parameters

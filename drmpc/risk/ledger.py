@@ -163,6 +163,11 @@ class RiskLedger:
             raise ConfigurationError(f"cap must lie in (floor, 1), got {self.cap}")
         real(self.reserve, "reserve", low=0.0, low_open=True, high=1.0)
 
+    @property
+    def level_floor(self) -> float:
+        """The smallest level handed out (``floor`` as built: a float)."""
+        return float(self.floor if self.floor is not None else self.delta / 1000.0)
+
     def start(self) -> LedgerState:
         """Return the state before the first instant: ``R_0 = delta``, ``n_0 = instants``."""
         return LedgerState(remaining=float(self.delta), instants_left=int(self.instants))
@@ -170,9 +175,9 @@ class RiskLedger:
     def rate(self, state: LedgerState) -> float:
         """Return ``R_t / max(n_t, reserve * instants, 1)`` within ``[floor, cap]``."""
         if state.exhausted:
-            return float(self.floor)
+            return self.level_floor
         denominator = max(float(state.instants_left), self.reserve * self.instants, 1.0)
-        return float(min(max(state.remaining / denominator, self.floor), self.cap))
+        return float(min(max(state.remaining / denominator, self.level_floor), self.cap))
 
     def allocate(self, state: LedgerState, gaps: np.ndarray) -> Allocation:
         """Return the levels of every stage constraint at this instant.
@@ -195,10 +200,10 @@ class RiskLedger:
         in_reach = ~(gaps > self.reach)          # NaN counts as within reach
         rate = self.rate(state)
         if state.exhausted:
-            beta = np.full(gaps.shape, float(self.floor))
+            beta = np.full(gaps.shape, self.level_floor)
         else:
             shared = np.maximum(np.count_nonzero(in_reach, axis=1), 1)[:, None]
-            beta = np.clip(rate / shared, self.floor, self.cap) * np.ones(gaps.shape)
+            beta = np.clip(rate / shared, self.level_floor, self.cap) * np.ones(gaps.shape)
         return Allocation(beta=beta, in_reach=in_reach, rate=rate, exhausted=state.exhausted)
 
     def charge(self, state: LedgerState, allocation: Allocation, cost: float) -> LedgerState:
@@ -226,7 +231,7 @@ class RiskLedger:
         left = state.instants_left - (1 if allocation.stage1_in_reach else 0)
         return replace(state, remaining=remaining, instants_left=max(left, 0),
                        spent=state.spent + cost, instant=state.instant + 1,
-                       exhausted=state.exhausted or remaining <= self.floor)
+                       exhausted=state.exhausted or remaining <= self.level_floor)
 
     def overspent(self, state: LedgerState) -> bool:
         """Whether the run has been charged more than ``delta`` (its promise is void)."""
