@@ -115,14 +115,13 @@ FLOAT_FIELDS = [
     "obstacles[0].center[0]", "obstacles[0].center[1]", "obstacles[0].radius",
     "start.pose[0]", "start.pose[1]", "start.pose[2]", "goal.position[0]",
     "goal.position[1]", "goal.tolerance", "goal.path[1][0]", "goal.path[1][1]", "robot.r",
-    "robot.R", "robot.wheelbase", "robot.body_radius", "robot.wheel_speed_max",
-    "robot.wheel_speed_min",
+    "robot.R", "robot.body_radius", "robot.wheel_speed_max", "robot.wheel_speed_min",
     "noise.weights[0]", "noise.components[0].sigma", "noise.components[1].half_width",
     "timing.h", "timing.mpc_period", "timing.duration", "learner.beta", "learner.theta",
     "learner.sigma", "learner.change_detection.level", "controller.beta",
     "controller.cruise_speed", "controller.dv_max", "controller.weights.track",
     "controller.weights.terminal", "controller.weights.effort", "controller.weights.smooth",
-    "controller.weights.trust", "controller.weights.slack",
+    "controller.weights.trust", "controller.weights.slack", "robot.wheelbase",
 ]
 """Every float field of the full example (the generated test covers them all again)."""
 
