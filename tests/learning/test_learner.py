@@ -453,16 +453,16 @@ def _plant_transitions(K, seed):
     return plant.simulate(np.array([4.0, 0.2, 0.1]), D), D
 
 
-@pytest.mark.parametrize("cd", [False, True])
-@pytest.mark.parametrize("T0, block", [(300, 50), (37, 50), (50, 50), (7, 3), (1000, 1),
-                                       (300, 73)])
+@pytest.mark.parametrize("T0, block, cd", [
+    *((T0, block, False) for T0, block in ((300, 50), (37, 50), (50, 50), (7, 3), (1000, 1),
+                                           (300, 73))),
+    # change detection (the scenarios' default; T0 above its longest recent length): its
+    # tests fall inside blocks
+    (300, 50, True), (300, 73, True), (1000, 1, True)])
 def test_update_many_is_update_after_update_bit_for_bit(T0, block, cd):
-    # window wrap-around, blocks longer than the window, the exact re-sum every T0 pushes;
-    # with change detection (the default of the scenarios) the tests fall inside blocks
+    # window wrap-around, blocks longer than the window, the exact re-sum every T0 pushes
     from learning import ChangeDetection
 
-    if cd and T0 <= 50:
-        pytest.skip("change detection needs T0 above its longest recent length")
     kw = {"change_detection": ChangeDetection()} if cd else {}
     X, D = _plant_transitions(2400, seed=T0)
     A = PLearner(unicycle_predictors(), T0=T0, **kw)
