@@ -83,9 +83,6 @@ class DRMPC(ConvexMPC):
                                      "MPCConfig(risk='paper')")
         if max_moving and reformulation == "conic":
             raise ConfigurationError("moving obstacles need the closed-form reformulation")
-        if max_moving and cfg.run_risk is not None:
-            raise ConfigurationError("the run budget (run_risk) does not cover moving "
-                                     "obstacles yet: build the controller without one")
         super().__init__(model, cfg, obstacles, edges, max_moving=max_moving)
         self.reformulation = reformulation
         self.rule: RiskRule = get_rule(cfg.risk)
@@ -157,9 +154,26 @@ class DRMPC(ConvexMPC):
         if self.ledger is None:
             return None
         positions = lin.x_nom[1:][:, list(self.model.position_components)]
-        gaps = self._physical_offsets(normals) - np.einsum("jka,ja->jk", normals, positions)
+        cols = self._ledger_columns()
+        covered = normals[:, cols]
+        gaps = self._physical_offsets(covered) - np.einsum("jka,ja->jk", covered, positions)
         self._allocation = self.ledger.allocate(self.ledger_state, gaps)
-        return self._allocation.beta
+        if cols.all():
+            return self._allocation.beta
+        levels = np.full(normals.shape[:2], self.cfg.beta)
+        levels[:, cols] = self._allocation.beta
+        return levels
+
+    def _ledger_columns(self) -> np.ndarray:
+        """Which of the ``K`` stage constraints the run budget covers, ``(K,)`` booleans.
+
+        The static obstacles and the road edges; the moving obstacles' rows keep the
+        per-step ``cfg.beta`` and are not charged (the ledger does not cover them yet:
+        ``docs/formulation.md`` 4.9).
+        """
+        cols = np.ones(self.K, dtype=bool)
+        cols[self.moving_columns()] = False
+        return cols
 
     def _physical_offsets(self, normals: np.ndarray) -> np.ndarray:
         """Offsets ``(N, K)`` (m) of the untightened stage constraints of these normals.
@@ -183,19 +197,21 @@ class DRMPC(ConvexMPC):
         """Return what the plan of ``solution`` risks at stage 1 (see :meth:`solve`)."""
         if solution.tightening.size == 0:
             return 0.0
+        cols = self._ledger_columns()
         p1 = solution.plan_x[1, list(self.model.position_components)]
-        gaps = solution.stage1_offsets + solution.tightening[0] - solution.stage1_normals @ p1
+        gaps = (solution.stage1_offsets + solution.tightening[0]
+                - solution.stage1_normals @ p1)[cols]
         parts = solution.tightening_parts
         tail = _rule_tail(self.rule)
         if tail is None or "noise_std" not in parts:
             within = ~(gaps > self.ledger.reach)
             return float(np.sum(allocation.beta[0][within]))
         beta1 = allocation.beta[0]
-        model, levels = parts["model"][0], np.zeros(1)
+        model, levels = parts["model"][0][cols], np.zeros(1)
         pc = self._confidence
         if pc is not None and _models_error(self.rule):
             levels, model = _model_candidates(pc, self.cfg.risk_share * beta1, model)
-        return charge_split(gaps, model, parts["noise_std"][0], levels, tail)
+        return charge_split(gaps, model, parts["noise_std"][0][cols], levels, tail)
 
     def _read_ambiguity(self, ambiguity: object) -> RiskInputs:
         return read_risk_inputs(ambiguity, self.model.n)
@@ -302,6 +318,10 @@ class SampleAverageMPC(DRMPC):
             cfg = replace(cfg, risk="paper")
         super().__init__(model, cfg, obstacles, edges, reformulation, max_moving=max_moving)
         self.rule = PaperRule(name="sample-average", radius=0.0)
+        # a per-step baseline: its charge would not be a bound (no tail to invert), so it
+        # keeps cfg.beta at every constraint whatever cfg.run_risk says
+        self.ledger = None
+        self.ledger_state = None
         # fixed standard-normal draws of the obstacles' errors (the sample average's samples)
         self._obstacle_draws = np.random.default_rng(
             [int(cfg.seed), 7]).standard_normal((OBSTACLE_SAMPLES, 2))

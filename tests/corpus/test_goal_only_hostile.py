@@ -295,8 +295,10 @@ def test_a_goal_within_tolerance_of_the_start_is_reached_at_once(tmp_path):
 def test_more_clearance_after_a_stall_does_not_escape_farther_than_the_goal():
     # before: stall_clearance = 100 on a 2 m road planned a 100 m escape keeping the body
     # radius alone (start -> (102, -0.7) -> goal); the robot drove past the goal and missed
+    # (the clearance set by hand: its default is 0 since the run budget, issue 17)
     sc = parse_scenario(doc(planner={"stall_speed": 100.0, "stall_clearance": 100.0,
-                                     "check_every": 1}, timing={"duration": 3.0}))
+                                     "check_every": 1, "clearance": 0.1},
+                            timing={"duration": 3.0}))
     r = run_scenario(sc, "nominal", seed=0)
     plans = r.info["planner"]["plans"]
     assert any("stalled" in p["reason"] for p in plans)

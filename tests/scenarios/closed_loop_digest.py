@@ -29,11 +29,23 @@ FIELDS = ("x", "zone", "d", "alpha", "alpha_star", "eps_hat", "eps", "gamma", "H
           "stage1_tightening", "plan_x", "snapshot_residuals", "snapshot_radius")
 
 
-def digest(name: str, controller: str, seed: int) -> str:
-    """Return the sha256 of the covered arrays of one closed loop (hex, 16 digits)."""
-    from scenarios.closed_loop import run_scenario
+def digest(name: str, controller: str, seed: int,
+           overrides: dict[tuple[str, str], object] | None = None) -> str:
+    """Return the sha256 of the covered arrays of one closed loop (hex, 16 digits).
 
-    result = run_scenario(name, controller, seed)
+    ``overrides`` maps ``(table, key)`` to a value set in the validated scenario before the
+    run (e.g. the defaults of an older checkout).
+    """
+    from scenarios.closed_loop import run_scenario
+    from scenarios.config import load_scenario
+
+    scenario = load_scenario(name)
+    if overrides:
+        data = scenario.model_dump()
+        for (table, key), value in overrides.items():
+            data[table][key] = value
+        scenario = type(scenario).model_validate(data)
+    result = run_scenario(scenario, controller, seed)
     h = hashlib.sha256()
     for field in FIELDS:
         arr = np.ascontiguousarray(getattr(result, field))
