@@ -67,7 +67,7 @@ class MPCSolution:
         Objective value of the convex (or nonlinear) problem; ``nan`` for a fallback.
     solve_time : float
         Solver-only wall time of this solve (s): the wall time of the Clarabel call(s), or
-        IPOPT's ``t_wall_total`` (:attr:`drmpc.backend.RawSolve.solve_time`); ``nan`` if
+        IPOPT's ``t_wall_total`` (``RawSolve.solve_time``); ``nan`` if
         unavailable.
     iterations : int
         Solver iterations (``-1`` if unavailable).

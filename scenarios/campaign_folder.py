@@ -5,7 +5,7 @@ checked here before it is used to build a path or enters a table
 (``docs/reliability.md``, "A campaign folder from someone else"):
 
 * :func:`check_manifest_record`: a run of ``campaign.json`` has a scenario name and a
-  controller that are single folder names (:data:`scenarios.schema_types.NAME_PATTERN`), a
+  controller that are single folder names (``scenarios.schema_types.NAME_PATTERN``), a
   digest of 64 hex digits, an integer seed within :data:`MAX_SEED` (a fractional seed is
   refused, not truncated) and a beta in (0, 1);
 * :func:`check_metrics`: a run's ``metrics.json`` holds finite numbers (``NaN`` is refused

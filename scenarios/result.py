@@ -130,7 +130,7 @@ class ClosedLoopResult:
         Stored in ``result.npz`` only when present.
     solver_cpu_time : numpy.ndarray, shape (J,)
         Thread CPU time of the solver call(s) of each solve (s,
-        :attr:`drmpc.MPCSolution.solver_cpu_time`); NaN where no solver ran, and for results
+        ``drmpc.MPCSolution.solver_cpu_time``); NaN where no solver ran, and for results
         written before it was recorded (``None`` given: all NaN).
     """
 
