@@ -201,14 +201,17 @@ def with_clearance(scenario: Scenario, clearance: float) -> Scenario:
 
 
 def reads_run_risk(controller: str) -> bool:
-    """Whether controller ``controller`` spends a run budget (a DR-MPC of :mod:`drmpc`)."""
+    """Whether controller ``controller`` spends a run budget (a :class:`drmpc.DRMPC`).
+
+    The sample-average MPC keeps its per-step beta (``drmpc.SampleAverageMPC``: no tail to
+    invert, so a charge would bound nothing).
+    """
     from scenarios.controllers import CONTROLLERS
 
     if controller not in CONTROLLERS:
         return False
     policy = CONTROLLERS[controller].policy
-    return bool(getattr(policy, "args", None)) and policy.args[0] in ("DRMPC",
-                                                                       "SampleAverageMPC")
+    return bool(getattr(policy, "args", None)) and policy.args[0] == "DRMPC"
 
 
 def plans_its_path(scenario: Scenario) -> bool:
