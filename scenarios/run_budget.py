@@ -55,7 +55,8 @@ def expected_instants(scenario: Scenario, reach: float | None = None,
 
     The reference path (:func:`reference_path`) is sampled every ``cruise_speed x
     mpc_period`` metres (one sample per instant); a sample counts when the robot's body
-    there is within ``reach`` of an obstacle or a road edge. The count times
+    there is within ``reach`` of an obstacle or a road edge (a moving obstacle at its mean
+    position at that sample's instant, ``center + velocity t``). The count times
     :data:`SLOWDOWN`, at least :data:`MIN_INSTANTS`, at most the run's periods.
 
     Parameters
@@ -80,6 +81,7 @@ def expected_instants(scenario: Scenario, reach: float | None = None,
     seg = np.diff(path, axis=0)
     length = np.concatenate([[0.0], np.cumsum(np.hypot(*seg.T))])
     if length[-1] <= 0.0:
+        s = np.zeros(1)
         samples = path[:1]
     else:
         s = np.arange(0.0, length[-1] + 1e-9, step)
@@ -87,8 +89,12 @@ def expected_instants(scenario: Scenario, reach: float | None = None,
                                    np.interp(s, length, path[:, 1])])
     body = scenario.robot.body_radius
     gaps = [np.full(len(samples), np.inf)]
+    t = s / float(speed)
     for o in scenario.obstacles:
-        gaps.append(np.hypot(*(samples - np.asarray(o.center)).T) - o.radius - body)
+        center = np.asarray(o.center, dtype=float)
+        if o.velocity is not None:
+            center = center + t[:, None] * np.asarray(o.velocity, dtype=float)
+        gaps.append(np.hypot(*(samples - center).T) - o.radius - body)
     for e in scenario.road.edges:
         n = np.asarray(e.normal, dtype=float)
         gaps.append((e.offset - samples @ n) / np.hypot(*n) - body)

@@ -94,6 +94,9 @@ class DRMPC(ConvexMPC):
         """The ledger after the instants solved since the last :meth:`reset`."""
         self._allocation: Allocation | None = None
         self._confidence = None
+        self._forecast: ObstacleForecast | None = None   # this step's, padded
+        self._level_grid: np.ndarray | None = None        # this step's levels (N, K)
+        self._moving_stage1: tuple[np.ndarray, np.ndarray] | None = None
 
     def reset(self) -> None:
         """Forget the previous plan and start the run budget's ledger again."""
@@ -112,6 +115,7 @@ class DRMPC(ConvexMPC):
         plan). The solution's ``ledger`` records it (:meth:`ledger_record`).
         """
         self._allocation = None
+        self._forecast = self._level_grid = self._moving_stage1 = None
         solution = super().solve(*args, **kwargs)
         if self.ledger is None:
             return solution
@@ -149,6 +153,11 @@ class DRMPC(ConvexMPC):
                 "instants_left": float(state.instants_left),
                 "exhausted": float(state.exhausted)}
 
+    def _step_data(self, step):
+        """Keep this step's moving obstacles (the ledger's gaps and charge read them)."""
+        self._forecast = step.obstacles
+        return super()._step_data(step)
+
     def _levels(self, lin: Linearization, normals: np.ndarray) -> np.ndarray | None:
         """Return the ledger's levels ``(N, K)`` at the linearization points, or ``None``."""
         if self.ledger is None:
@@ -156,62 +165,95 @@ class DRMPC(ConvexMPC):
         positions = lin.x_nom[1:][:, list(self.model.position_components)]
         cols = self._ledger_columns()
         covered = normals[:, cols]
-        gaps = self._physical_offsets(covered) - np.einsum("jka,ja->jk", covered, positions)
+        gaps = self._physical_offsets(covered, cols) - np.einsum("jka,ja->jk", covered,
+                                                                 positions)
         self._allocation = self.ledger.allocate(self.ledger_state, gaps)
         if cols.all():
+            self._level_grid = self._allocation.beta
             return self._allocation.beta
         levels = np.full(normals.shape[:2], self.cfg.beta)
         levels[:, cols] = self._allocation.beta
+        self._level_grid = levels
         return levels
 
     def _ledger_columns(self) -> np.ndarray:
         """Which of the ``K`` stage constraints the run budget covers, ``(K,)`` booleans.
 
-        The static obstacles and the road edges; the moving obstacles' rows keep the
-        per-step ``cfg.beta`` and are not charged (the ledger does not cover them yet:
-        ``docs/formulation.md`` 4.9).
+        The static obstacles, the road edges and the moving obstacles of this step's
+        forecast (``docs/formulation.md`` 4.9 and 11); the slots without an obstacle (no
+        forecast, or ``active`` false) are not covered: they keep ``cfg.beta``, and with no
+        moving obstacle the levels are those of a controller without slots.
         """
         cols = np.ones(self.K, dtype=bool)
-        cols[self.moving_columns()] = False
+        moving = self.moving_columns()
+        f = self._forecast
+        cols[moving] = False if f is None else f.active
         return cols
 
-    def _physical_offsets(self, normals: np.ndarray) -> np.ndarray:
-        """Offsets ``(N, K)`` (m) of the untightened stage constraints of these normals.
+    def _physical_offsets(self, normals: np.ndarray,
+                          cols: np.ndarray | None = None) -> np.ndarray:
+        """Offsets ``(N, K')`` (m) of the untightened stage constraints of these normals.
 
         Every obstacle half-space, tangent or guided, is ``a . p <= a . c - R`` (a tangent
-        of the inflated disk, ``R`` = radius + body radius); the edges' are fixed.
+        of the inflated disk, ``R`` = radius + body radius; a moving obstacle's ``c`` its
+        predicted centre at the stage); the edges' are fixed. ``cols`` (``(K,)`` bool)
+        says which of the ``K`` constraints ``normals`` holds (default: all).
         """
         n_obs = len(self.obstacles)
         N = normals.shape[0]
-        out = np.empty(normals.shape[:2])
+        out = np.empty((N, self.K))
+        full = np.zeros((N, self.K, 2))
+        cols = np.ones(self.K, dtype=bool) if cols is None else cols
+        full[:, cols] = normals
         if n_obs:
             centers = np.array([o.center for o in self.obstacles])
             radii = np.array([o.radius for o in self.obstacles]) + self.cfg.body_radius
-            out[:, :n_obs] = np.einsum("jka,ka->jk", normals[:, :n_obs], centers) - radii
+            out[:, :n_obs] = np.einsum("jka,ka->jk", full[:, :n_obs], centers) - radii
+        if self.max_moving:
+            moving = self.moving_columns()
+            f = self._forecast
+            if f is None:
+                out[:, moving] = np.inf
+            else:
+                out[:, moving] = (np.einsum("jka,jka->jk", full[:, moving], f.centers[:N])
+                                  - (f.radii + self.cfg.body_radius)[None, :])
         if self.edges:
-            out[:, n_obs:] = (self._edge_offsets if N == self.cfg.horizon else
-                              np.tile(self._edge_offsets[:1], (N, 1)))
-        return out
+            out[:, n_obs + self.max_moving:] = (self._edge_offsets if N == self.cfg.horizon else
+                                         np.tile(self._edge_offsets[:1], (N, 1)))
+        return out[:, cols]
 
     def _charge(self, solution: MPCSolution, allocation: Allocation) -> float:
-        """Return what the plan of ``solution`` risks at stage 1 (see :meth:`solve`)."""
+        """Return what the plan of ``solution`` risks at stage 1 (see :meth:`solve`).
+
+        A moving obstacle's row is charged on the relative position (``docs/formulation.md``
+        4.9, "Moving obstacles"): its gap less the forecast's translation bound, and the
+        standard deviation ``sqrt(s_robot^2 + a^T Sigma_1k a)`` of the robot's period noise
+        and the obstacle's one-period error, independent, under the construction's tail.
+        """
         if solution.tightening.size == 0:
             return 0.0
         cols = self._ledger_columns()
         p1 = solution.plan_x[1, list(self.model.position_components)]
         gaps = (solution.stage1_offsets + solution.tightening[0]
-                - solution.stage1_normals @ p1)[cols]
+                - solution.stage1_normals @ p1)
         parts = solution.tightening_parts
         tail = _rule_tail(self.rule)
         if tail is None or "noise_std" not in parts:
-            within = ~(gaps > self.ledger.reach)
+            within = ~(gaps[cols] > self.ledger.reach)
             return float(np.sum(allocation.beta[0][within]))
+        noise_std = parts["noise_std"][0]
+        if self._moving_stage1 is not None:
+            sd_obs, translation = self._moving_stage1
+            gaps, noise_std = gaps.copy(), noise_std.copy()
+            moving = self.moving_columns()
+            gaps[moving] -= translation
+            noise_std[moving] = np.sqrt(noise_std[moving] ** 2 + sd_obs ** 2)
         beta1 = allocation.beta[0]
         model, levels = parts["model"][0][cols], np.zeros(1)
         pc = self._confidence
         if pc is not None and _models_error(self.rule):
             levels, model = _model_candidates(pc, self.cfg.risk_share * beta1, model)
-        return charge_split(gaps, model, parts["noise_std"][0][cols], levels, tail)
+        return charge_split(gaps[cols], model, noise_std[cols], levels, tail)
 
     def _read_ambiguity(self, ambiguity: object) -> RiskInputs:
         return read_risk_inputs(ambiguity, self.model.n)
@@ -261,32 +303,40 @@ class DRMPC(ConvexMPC):
         quantile ``z_{1-beta} sqrt(a^T Sigma_jk a)`` is added to the rule's margin (a
         planning margin: conservative for Gaussian errors, no joint guarantee). The
         forecast's ``translation`` is added in both cases. The addition is the part
-        ``"obstacle"`` of the margins.
+        ``"obstacle"`` of the margins. ``beta`` is ``cfg.beta``, or under a run budget each
+        row's level from the ledger (:meth:`_levels`).
         """
         from drmpc.obstacles import moving_std
-        from drmpc.risk.split import SplitRule, tail_factor
+        from drmpc.risk.split import SplitRule, tail_factors
 
         cols = self.moving_columns()
         sd_obs = moving_std(normals[:, cols], forecast)
+        translation = np.where(forecast.active[None, :], forecast.translation, 0.0)
+        levels = (self.cfg.beta if self._level_grid is None
+                  else self._level_grid[:normals.shape[0], cols])
         noise = tight.parts.get("noise")
         if isinstance(self.rule, SplitRule) and noise is not None:
             share = self.cfg.risk_share if self.rule.model_error else 0.0
-            q = tail_factor(self.rule.tail, (1.0 - share) * self.cfg.beta)
+            q = tail_factors(self.rule.tail, (1.0 - share) * levels)
             robot = noise[:, cols]
             std = tight.parts.get("noise_std")
             s_robot = robot / q if std is None else std[:, cols]
             added = q * np.sqrt(s_robot ** 2 + sd_obs ** 2) - robot
         else:
-            added = self._obstacle_quantile(sd_obs, normals[:, cols], forecast)
-        added = added + np.where(forecast.active[None, :], forecast.translation, 0.0)
-        return _with_obstacle_part(tight, cols, added)
+            added = self._obstacle_quantile(sd_obs, normals[:, cols], forecast, levels)
+        if self.ledger is not None:   # what the charge reads (stage 1, active slots)
+            active = forecast.active
+            self._moving_stage1 = (np.where(active, sd_obs[0], 0.0),
+                                   np.where(active, translation[0], 0.0))
+        return _with_obstacle_part(tight, cols, added + translation)
 
     def _obstacle_quantile(self, sd_obs: np.ndarray, normals: np.ndarray,
-                           forecast: ObstacleForecast) -> np.ndarray:
+                           forecast: ObstacleForecast,
+                           levels: float | np.ndarray) -> np.ndarray:
         """Margin (m) of the obstacle error alone, ``(N, K_m)``: ``z_{1-beta}`` times its std."""
-        from drmpc.risk.split import tail_factor
+        from drmpc.risk.split import tail_factors
 
-        return tail_factor("gaussian", self.cfg.beta) * sd_obs
+        return tail_factors("gaussian", levels) * sd_obs
 
     def _solve_backend(self, data: StepData) -> RawSolve:
         if self.reformulation == "closed_form" or self.K == 0:
@@ -327,7 +377,8 @@ class SampleAverageMPC(DRMPC):
             [int(cfg.seed), 7]).standard_normal((OBSTACLE_SAMPLES, 2))
 
     def _obstacle_quantile(self, sd_obs: np.ndarray, normals: np.ndarray,
-                           forecast: ObstacleForecast) -> np.ndarray:
+                           forecast: ObstacleForecast,
+                           levels: float | np.ndarray) -> np.ndarray:
         """Empirical CVaR_beta (m) of ``-a . e`` over ``OBSTACLE_SAMPLES`` samples of each error.
 
         The samples are ``e = L_jk z_s``, ``L_jk L_jk^T = Sigma_jk``, ``z_s`` fixed standard

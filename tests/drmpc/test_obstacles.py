@@ -187,24 +187,3 @@ def test_a_forecast_must_fit_the_controller(model, small_cfg):
         ctrl.solve(x0, alpha, None, GOAL, obstacles=[(1, 1)])
     with pytest.raises(ConfigurationError, match="max_moving"):
         NominalMPC(model, small_cfg, max_moving=-1)
-
-
-def test_a_run_budget_covers_the_static_rows_and_keeps_beta_on_the_moving_ones(model, edges):
-    static = [Obstacle(center=(2.5, -0.7), radius=0.2)]
-    amb = SimpleAmbiguity(residuals=np.zeros((10, 3)), radius=0.0, sigma=5e-4)
-    x0, alpha = np.zeros(3), np.array([1.0, 0.0, 0.0])
-    per_step = MPCConfig(horizon=6, beta=0.1, body_radius=0.2, risk="noise-quantile")
-    budget = MPCConfig(horizon=6, beta=0.1, body_radius=0.2, risk="noise-quantile",
-                       run_risk=0.01, run_instants=200)
-    sols = []
-    for cfg in (per_step, budget):
-        ctrl = DRMPC(model, cfg, static, edges, max_moving=1)
-        sols.append(ctrl.solve(x0, alpha, amb, GOAL,
-                               obstacles=forecast(6, [(2.0, 0.4)], sigma=0.03)))
-    moving = ctrl.moving_columns()
-    assert sols[0].ledger is None and sols[1].ledger is not None
-    # the moving obstacle's row keeps the per-step beta: the same margin either way
-    np.testing.assert_allclose(sols[1].tightening[:, moving], sols[0].tightening[:, moving],
-                               rtol=1e-12)
-    # the rows the budget covers get the ledger's (smaller) levels: larger margins
-    assert np.all(sols[1].tightening[:, 0] > sols[0].tightening[:, 0])
