@@ -14,7 +14,11 @@ violations of their chance constraint there (on the realized relative position,
 :func:`scenarios.evaluation.moving_violations`) with the Wilson 95 % upper bound, and the
 coverage of the learned one-period prediction sets (the obstacle's true position at the next
 instant in the ellipse of the claimed level :data:`scenarios.traffic.PREDICTION_LEVEL`) with
-its Wilson 95 % lower bound.
+its Wilson 95 % lower bound. Each row says how its controller spent its risk (``mode``: the
+run budget ``delta`` of ``[controller] run_risk``, the per-step ``beta``, or ``mean`` for the
+nominal MPC's mean prediction), the Clopper-Pearson upper bound of its runs with a collision,
+its overspent runs and the ledger's level at the binding instants; ``--out`` keeps every
+run's metrics.
 
 ``speed`` times ``DRMPC.solve`` (thread CPU time, :attr:`MPCSolution.cpu_time`) at ``N = 20``
 with 3 static obstacles, two road edges and 0, 1, 5, 10, 20 moving ones, the contenders
@@ -67,43 +71,82 @@ def set_coverage(result) -> tuple[int, int]:
     return int((quad[ok] <= chi2).sum()), int(ok.sum())
 
 
+def run_mode(scenario, controller: str) -> str:
+    """How a controller spends its risk on a scenario: ``delta=...``, ``beta=...`` or ``mean``."""
+    from scenarios.run_budget import reads_run_risk
+
+    if controller in ("nominal", "nonlinear", "open-loop"):
+        return "mean"
+    delta = scenario.controller.run_risk
+    if delta is not None and reads_run_risk(controller):
+        return f"delta={delta:g}"
+    return f"beta={scenario.controller.beta:g}"
+
+
+def binding_levels(result) -> list[float]:
+    """The ledger's largest stage-1 level at each instant a moving row bound (empty per step)."""
+    from scenarios.evaluation import moving_violations
+
+    top = result.extra.get("ledger_beta_max")
+    if top is None:
+        return []
+    _, _, binding = moving_violations(result)
+    at = np.flatnonzero(binding.any(axis=1))
+    top = np.asarray(top, dtype=float)
+    return [float(top[j]) for j in at if j < len(top)]
+
+
 def campaign(args: argparse.Namespace) -> None:
     from scenarios.closed_loop import run_scenario
+    from scenarios.config import load_scenario
     from scenarios.evaluation import run_metrics
     from scenarios.metrics import wilson_interval
+    from scenarios.run_frontier import clopper_pearson
     from scenarios.traffic import PREDICTION_LEVEL
 
     names = args.scenarios.split(",") if args.scenarios else moving_library()
     controllers = args.controllers.split(",")
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     print(f"seeds {seeds.start}..{seeds.stop - 1} ({len(seeds)} paired), claimed one-period "
-          f"level {PREDICTION_LEVEL}")
-    header = (f"{'scenario':18} {'controller':15} {'runs':>4} {'coll_mov':>8} {'coll':>4} "
-              f"{'goal':>4} {'bind':>5} {'b_viol':>6} {'b_rate_ub':>9} {'cover':>7} "
-              f"{'cov_lb':>6} {'cpu_s':>6}")
+          f"level {PREDICTION_LEVEL}; coll_ub: Clopper-Pearson 95 % upper bound of the runs "
+          "with any collision; b_rate_ub: Wilson 95 % upper bound of the binding violation "
+          "rate; lvl_bind: median ledger stage-1 level (largest) at the binding instants")
+    header = (f"{'scenario':18} {'controller':15} {'mode':10} {'runs':>4} {'coll_mov':>8} "
+              f"{'coll':>4} {'coll_ub':>7} {'goal':>4} {'over':>4} {'bind':>5} {'b_viol':>6} "
+              f"{'b_rate_ub':>9} {'lvl_bind':>8} {'cover':>7} {'cov_lb':>6} {'cpu_s':>6}")
     print(header)
+    saved: dict = {}
     c0_all, w0_all = time.process_time(), time.perf_counter()
     for name in names:
+        scenario = load_scenario(name)
         for controller in controllers:
             c0 = time.process_time()
-            rows, hits, trials = [], 0, 0
+            rows, hits, trials, levels = [], 0, 0, []
             for seed in seeds:
                 result = run_scenario(name, controller, seed)
                 rows.append(run_metrics(result))
                 h, t = set_coverage(result)
                 hits, trials = hits + h, trials + t
+                levels += binding_levels(result)
+            saved[f"{name}/{controller}"] = rows
             n_bind = sum(r["moving_binding_count"] for r in rows)
             n_bv = sum(r["moving_binding_violation_count"] for r in rows)
             ub = wilson_interval(n_bv, n_bind)[1] if n_bind else float("nan")
             lb = wilson_interval(hits, trials)[0] if trials else float("nan")
-            print(f"{name:18} {controller:15} {len(rows):4d} "
-                  f"{sum(r['collision_moving'] for r in rows):8d} "
-                  f"{sum(r['collision'] for r in rows):4d} "
-                  f"{sum(r['reached_goal'] for r in rows):4d} {n_bind:5d} {n_bv:6d} "
-                  f"{ub:9.3f} {hits / max(trials, 1):7.3f} {lb:6.3f} "
+            n_coll = sum(r["collision"] for r in rows)
+            over = sum(bool(r.get("ledger_overspent")) for r in rows)
+            lvl = float(np.median(levels)) if levels else float("nan")
+            print(f"{name:18} {controller:15} {run_mode(scenario, controller):10} "
+                  f"{len(rows):4d} {sum(r['collision_moving'] for r in rows):8d} "
+                  f"{n_coll:4d} {clopper_pearson(n_coll, len(rows))[1]:7.3f} "
+                  f"{sum(r['reached_goal'] for r in rows):4d} {over:4d} {n_bind:5d} "
+                  f"{n_bv:6d} {ub:9.3f} {lvl:8.1e} {hits / max(trials, 1):7.3f} {lb:6.3f} "
                   f"{time.process_time() - c0:6.1f}", flush=True)
     print(f"total CPU {time.process_time() - c0_all:.1f} s, wall "
           f"{time.perf_counter() - w0_all:.1f} s")
+    if args.out:
+        Path(args.out).write_text(json.dumps(saved, default=str) + "\n")
+        print(f"wrote the per-run metrics to {args.out}")
 
 
 def speed(args: argparse.Namespace) -> None:
@@ -181,6 +224,7 @@ def main() -> None:
     c.add_argument("--first-seed", type=int, default=0)
     c.add_argument("--scenarios", default="")
     c.add_argument("--controllers", default="nominal,drmpc")
+    c.add_argument("--out", default="", help="write every run's metrics here (JSON)")
     s = sub.add_parser("speed")
     s.add_argument("--repeats", type=int, default=150)
     sub.add_parser("identity")
