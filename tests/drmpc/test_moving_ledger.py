@@ -1,10 +1,13 @@
 """The run budget's ledger covers the moving obstacles' rows (issue 18; formulation 4.9, 11)."""
 
+import math
+
 import numpy as np
 import pytest
 from scipy.stats import norm
 
 from drmpc import DRMPC, MPCConfig, Obstacle, ObstacleForecast, SimpleAmbiguity
+from drmpc.risk.ledger import RiskLedger, charge_split
 
 GOAL = np.array([3.0, 0.0])
 X0, ALPHA = np.zeros(3), np.array([1.0, 0.0, 0.0])
@@ -130,3 +133,52 @@ def test_without_moving_obstacles_the_budgeted_controller_is_the_one_without_slo
         assert b.ledger == pytest.approx(a.ledger, rel=1e-9, abs=1e-15)
         np.testing.assert_allclose(b.plan_x, a.plan_x, rtol=0, atol=1e-6)
         x, d = a.plan_x[1], a.d
+
+
+STRIDE = 10_000
+
+
+@pytest.mark.statistical(false_alarm=2e-3)
+def test_a_toy_pursuit_of_a_moving_obstacle_keeps_its_run_budget(seed_offset):
+    """Monte Carlo of the run promise with a moving row charged on the relative position.
+
+    1-D: the robot x_{t+1} = x_t + u_t + w_t, w ~ N(0, s_r^2), follows an obstacle
+    o_{t+1} = o_t + v + e_t, e ~ N(0, s_o^2) (its mean motion known, its error not), under
+    x <= o - rho, |u - v| <= 0.05. It starts 0.2 behind the row and rides it at the ledger's
+    level: the gap to the predicted row z_{1-beta} s, s = sqrt(s_r^2 + s_o^2), the charge
+    charge_split at that joint s (the DR-MPC's moving-row charge). A violation at t + 1 is
+    w - e > gap, of probability exactly the charge, so per run E[violated] <= E[spent] (the
+    union bound). 20 instants, delta = 0.05, 2000 runs; V_i, S_i the run's violation
+    indicator and spent budget. Claims: the mean of V - S is at most 3.1 standard errors
+    above 0 (one-sided, false alarm <= 1e-3 by the central limit theorem); the mean of
+    V - 0.6 S at least 3.1 below 0 (its true mean is >= 0.3 E[S] > 0: violations at distinct
+    instants are nearly disjoint, P(some) >= 0.9 E[S]; <= 1e-3); the budget is spent
+    (E[S] >= delta / 2; measured 0.033). Charged with the robot's s_r alone, the first
+    claim failed at 8 standard errors (1000 runs: rate 0.06, spent 8e-6)."""
+    rng = np.random.default_rng(seed_offset * STRIDE + 29)
+    delta, s_r, s_o, v, rho, T, runs = 0.05, 0.01, 0.02, 0.03, 0.5, 20, 2000
+    s = math.hypot(s_r, s_o)
+    ledger = RiskLedger(delta=delta, instants=T, reach=0.05)
+    violated, spent = np.zeros(runs), np.zeros(runs)
+    for i in range(runs):
+        state, x, o = ledger.start(), -0.2 - rho, 0.0
+        for _ in range(T):
+            row = o + v - rho                          # the predicted row at t + 1
+            alloc = ledger.allocate(state, np.array([[row - (x + v)]]))
+            target = row - norm.isf(float(alloc.beta[0, 0])) * s
+            plan = x + v + float(np.clip(target - (x + v), -0.05, 0.05))
+            state = ledger.charge(state, alloc, charge_split([row - plan], [0.0], [s], 0.0,
+                                                             "gaussian"))
+            x = plan + s_r * rng.standard_normal()
+            o = o + v + s_o * rng.standard_normal()
+            violated[i] = max(violated[i], float(x > o - rho))
+        spent[i] = state.spent
+
+    def z(d):
+        return d.mean() / (d.std(ddof=1) / math.sqrt(runs))
+
+    # (a run can overspend: an obstacle stepping back more than the rate limit lets the plan
+    # follow gives way a margin; the union bound E[V] <= E[S] holds all the same)
+    assert z(violated - spent) <= 3.1, (violated.mean(), spent.mean())
+    assert z(violated - 0.6 * spent) >= -3.1, (violated.mean(), spent.mean())
+    assert spent.mean() >= 0.5 * delta             # it rides: most of the budget is spent
