@@ -45,16 +45,16 @@ from collections import defaultdict
 import numpy as np
 from _yardstick import Yardstick
 
-from scenarios.build import build_learner, build_plant
-from scenarios.closed_loop import closed_loop
-from scenarios.config import load_scenario
-from scenarios.controllers import build_controller
-from scenarios.evaluation import run_metrics
-from scenarios.library import DEFAULT_SCENARIO
-from scenarios.recorder import Recorder
+from scenarios.analysis.evaluation import run_metrics
+from scenarios.loop.build import build_learner, build_plant
+from scenarios.loop.closed_loop import closed_loop
+from scenarios.loop.controllers import build_controller
+from scenarios.loop.recorder import Recorder
+from scenarios.schema.config import load_scenario
+from scenarios.schema.library import DEFAULT_SCENARIO
 
 # the module, not the function of the same name that the package exports
-loop_module = importlib.import_module("scenarios.closed_loop")
+loop_module = importlib.import_module("scenarios.loop.closed_loop")
 cpu = time.thread_time
 wall = time.perf_counter
 

@@ -39,9 +39,9 @@ import numpy as np
 from _yardstick import Yardstick
 
 from learning import ChangeDetection, PLearner, unicycle_predictors
-from scenarios.noise import paper_noise
-from scenarios.plant import UnicycleParams, UnicyclePlant, paper_wheel_plan
-from scenarios.zones import paper_zone_map
+from scenarios.sim.noise import paper_noise
+from scenarios.sim.plant import UnicycleParams, UnicyclePlant, paper_wheel_plan
+from scenarios.sim.zones import paper_zone_map
 
 cpu = time.thread_time_ns
 wall = time.perf_counter_ns

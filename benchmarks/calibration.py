@@ -10,8 +10,10 @@ that the stage-1 edge constraint binds at many instants (``scenarios/library/``)
   ``after``); the period that crosses a border is shown apart (``straddle``).
 
 For each beta and controller, the closed loop runs ``--seeds`` seeds (``--seeds-default`` for
-the default ``drmpc``), and every instant is classified (:mod:`scenarios.calibration`). The
-event is :func:`scenarios.evaluation.binding_kept`: the plan kept its stage-1 margins and its
+the default ``drmpc``), and every instant is classified (:mod:`scenarios.campaigns.calibration`).
+The
+event is :func:`scenarios.analysis.evaluation.binding_kept`: the plan kept its stage-1 margins and
+its
 stage-1 position lies within 1 mm of the tightened bound. Printed per (scenario, class,
 controller, beta): binding instants, violations, the rate with its Wilson 95 % interval, the
 median stage-1 margin and its ratio to the oracle-needed margin (the true (1 - beta)-quantile
@@ -43,8 +45,8 @@ from pathlib import Path
 
 import numpy as np
 
-from scenarios.calibration import calibration_rows, oracle_margin, summarize
-from scenarios.config import load_scenario
+from scenarios.campaigns.calibration import calibration_rows, oracle_margin, summarize
+from scenarios.schema.config import load_scenario
 
 DEFAULT_CONTROLLERS = ("nominal", "sample-average", "drmpc", "drmpc-subgaussian",
                        "drmpc-gelbrich", "drmpc-paper", "drmpc-exact-w1", "oracle-quantile")

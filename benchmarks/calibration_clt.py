@@ -1,7 +1,8 @@
 """The Gaussian quantile of the period noise (the split construction's one unproven step), measured.
 
 For each noise of the library's scenarios, the exact tail ``P(S > z_{1-b} sd(S))`` of the sum
-``S`` of ``m = 50`` i.i.d. components of ``w`` (:func:`scenarios.calibration.period_sum_tail`:
+``S`` of ``m = 50`` i.i.d. components of ``w``
+(:func:`scenarios.campaigns.calibration.period_sum_tail`:
 characteristic function to the 50th power, inverted by FFT), divided by ``b``: 1 means the
 Gaussian quantile is exact, above 1 that it is optimistic. Usage::
 
@@ -12,9 +13,9 @@ from __future__ import annotations
 
 import argparse
 
-from scenarios.calibration import period_sum_tail
-from scenarios.config import load_scenario
-from scenarios.library import list_scenarios
+from scenarios.campaigns.calibration import period_sum_tail
+from scenarios.schema.config import load_scenario
+from scenarios.schema.library import list_scenarios
 
 LEVELS = (0.005, 0.01, 0.025, 0.05, 0.1)
 

@@ -17,10 +17,11 @@ An instant counts when it is not in the warm-up, the realized centre's reference
 drawn path's point nearest to the centre) lies beyond the centre's physical bound of the
 upper edge, and the controller solved; it is violated when the realized centre at the next
 instant lies beyond that bound (the event the stage-1 chance constraint bounds by beta).
-Classes as :func:`scenarios.calibration.classify_instants` (steady, after a change within T0
+Classes as :func:`scenarios.campaigns.calibration.classify_instants` (steady, after a change within
+T0
 plant steps, straddle: a border inside the period). Printed per (road, class, mode, beta):
 counted instants, violations, rate, Wilson 95 %, the verdict of each half of the target,
-the stage-1 binding instants (:func:`scenarios.evaluation.binding_kept`), the median gap of
+the stage-1 binding instants (:func:`scenarios.analysis.evaluation.binding_kept`), the median gap of
 the realized centre to the physical bound (mm), the median stage-1 margin, and the instants
 whose applied wheel speeds were at the rate limit or the speed bound (what the ancillary
 feedback would cost the inputs).
@@ -53,7 +54,7 @@ RIDING_ZONES = (("slippery-1", (4.0, 0.0), 2.0, 4.0), ("sandy-1", (-6.0, 0.0), 4
 
 def road(name: str):
     """Return the scenario of a road (a library name or ``riding_zones``)."""
-    from scenarios.config import ZoneSpec, load_scenario
+    from scenarios.schema.config import ZoneSpec, load_scenario
 
     if name != "riding_zones":
         return load_scenario(name)
@@ -68,9 +69,9 @@ def road(name: str):
 
 def one(road_name: str, controller: str, mode: str, beta: float, seed: int) -> dict:
     """Run one closed loop and return its per-instant record (picklable)."""
-    from scenarios.calibration import classify_instants
-    from scenarios.closed_loop import run_scenario
-    from scenarios.evaluation import binding_kept, reference_path
+    from scenarios.analysis.evaluation import binding_kept, reference_path
+    from scenarios.campaigns.calibration import classify_instants
+    from scenarios.loop.closed_loop import run_scenario
 
     sc = road(road_name)
     sc = sc.model_copy(update={"controller": sc.controller.model_copy(
@@ -108,7 +109,7 @@ def one(road_name: str, controller: str, mode: str, beta: float, seed: int) -> d
 
 def summarize(rows, betas, modes, roads) -> list[dict]:
     """One line per (road, class, mode, beta) pooled over the seeds."""
-    from scenarios.calibration import wilson
+    from scenarios.campaigns.calibration import wilson
 
     out = []
     for rd in roads:

@@ -7,12 +7,14 @@ half-space is a penetration. This script runs the nominal MPC and the DR-MPC var
 
 * collisions (runs, Wilson 95 %), minimum clearance (mean, sd, min), the paired excess of
   path length and time to goal over the nominal MPC (median, mean, sd), goal reached;
-* the binding instants (:func:`scenarios.evaluation.binding_kept`, every constraint): how many
+* the binding instants (:func:`scenarios.analysis.evaluation.binding_kept`, every constraint): how
+many
   per run, their class (steady / after a zone change / straddling a border,
-  :func:`scenarios.calibration.classify_instants`), the angle between the constraint normal
+  :func:`scenarios.campaigns.calibration.classify_instants`), the angle between the constraint
+  normal
   and the heading (along-track normals are where the speed model error acts), the violations
   when binding and over all instants, and the instants whose margin gave way;
-* the moments of the per-seed statistics that ``tests/scenarios/test_closed_loop.py`` uses.
+* the moments of the per-seed statistics that ``tests/scenarios/loop/test_closed_loop.py`` uses.
 
 Usage::
 
@@ -33,10 +35,10 @@ import numpy as np
 def one(controller: str, seed: int, beta: float | None = None,
         stage_margins: str | None = None, scenario: str = "three_zones") -> dict:
     """Run one seed and return its per-run statistics (picklable)."""
-    from scenarios.calibration import classify_instants
-    from scenarios.closed_loop import run_scenario
-    from scenarios.config import load_scenario
-    from scenarios.evaluation import binding_kept, gave_way, run_metrics, violations
+    from scenarios.analysis.evaluation import binding_kept, gave_way, run_metrics, violations
+    from scenarios.campaigns.calibration import classify_instants
+    from scenarios.loop.closed_loop import run_scenario
+    from scenarios.schema.config import load_scenario
 
     sc = load_scenario(scenario)
     update = {} if beta is None else {"beta": float(beta)}
@@ -78,7 +80,7 @@ def main() -> None:
     args = ap.parse_args()
     from concurrent.futures import ProcessPoolExecutor
 
-    from scenarios.calibration import wilson
+    from scenarios.campaigns.calibration import wilson
 
     print(f"machine: {platform.platform()}, cpu_count={os.cpu_count()}, python "
           f"{platform.python_version()}; three_zones, seeds 0..{args.seeds - 1}")
@@ -116,7 +118,7 @@ def main() -> None:
                 fin = d[np.isfinite(d)]
                 print(f"   paired {key} excess over nominal: median {np.median(d):+.4f}, mean "
                       f"{fin.mean():+.4f}, sd {fin.std(ddof=1):.4f} ({fin.size} finite)")
-            print("   MOMENTS for tests/scenarios/test_closed_loop.py: "
+            print("   MOMENTS for tests/scenarios/loop/test_closed_loop.py: "
                   f"clearance_gain ({pairs['min_clearance'].mean():.4f}, "
                   f"{pairs['min_clearance'].std(ddof=1):.4f}), dr_clearance ({clear.mean():.4f}, "
                   f"{clear.std(ddof=1):.4f}), length_excess "

@@ -27,9 +27,9 @@ import numpy as np
 import pandas as pd
 from _timing import Clock
 
-from scenarios.campaign import RunSpec, load_run_metrics, run_campaign
-from scenarios.library import DEFAULT_SCENARIO
-from scenarios.report import write_campaign_outputs
+from scenarios.campaigns.campaign import RunSpec, load_run_metrics, run_campaign
+from scenarios.reporting.report import write_campaign_outputs
+from scenarios.schema.library import DEFAULT_SCENARIO
 
 
 def main() -> None:
@@ -88,7 +88,7 @@ def main() -> None:
         reached = a.loc[common, "reached_goal"].astype(bool)
         print(f"DR-MPC reached the goal in {int(reached.sum())}/{len(common)} runs; nominal in "
               f"{int(b.loc[common, 'reached_goal'].astype(bool).sum())}/{len(common)}")
-        # the moments behind tests/scenarios/test_closed_loop.py (MOMENTS there)
+        # the moments behind tests/scenarios/loop/test_closed_loop.py (MOMENTS there)
         print("per-seed moments (mean, sd) for test_closed_loop.MOMENTS:")
         for label, x in (
                 ("clearance_gain", a.loc[common, "min_clearance"] - b.loc[common, "min_clearance"]),

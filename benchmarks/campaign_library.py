@@ -43,11 +43,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from scenarios.campaign import load_run_metrics, plan_runs, run_campaign
-from scenarios.config import load_scenario
-from scenarios.library import DEFAULT_SCENARIO, list_scenarios
-from scenarios.metrics import wilson_interval
-from scenarios.versioning import code_version
+from scenarios.analysis.metrics import wilson_interval
+from scenarios.campaigns.campaign import load_run_metrics, plan_runs, run_campaign
+from scenarios.campaigns.versioning import code_version
+from scenarios.schema.config import load_scenario
+from scenarios.schema.library import DEFAULT_SCENARIO, list_scenarios
 
 REACH_TARGET = 0.95
 """Fraction of runs in which the DR-MPC must reach the goal."""
@@ -253,7 +253,7 @@ def main(argv: list[str] | None = None) -> int:
         import matplotlib
 
         matplotlib.use("Agg")
-        from scenarios.report import write_campaign_outputs
+        from scenarios.reporting.report import write_campaign_outputs
 
         _, report, _ = write_campaign_outputs(args.out, specs, machine())
         print(f"report: {report.resolve()} and report.html")

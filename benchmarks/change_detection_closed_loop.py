@@ -2,7 +2,8 @@
 
 Runs the given controllers on a library scenario for paired seeds, once as shipped and once
 with ``[learner.change_detection]`` switched on (default settings of
-``scenarios.config.ChangeDetectionSettings``), and prints collisions, the violation rate of the
+``scenarios.schema.config.ChangeDetectionSettings``), and prints collisions, the violation rate of
+the
 worst chance constraint (pooled steps, Wilson 95%), the alpha error at the MPC instants and the
 minimum clearance. Usage::
 
@@ -19,11 +20,11 @@ import platform
 import numpy as np
 from _timing import Clock
 
-from scenarios.closed_loop import closed_loop
-from scenarios.config import ChangeDetectionSettings, load_scenario
-from scenarios.controllers import build_controller
-from scenarios.evaluation import alpha_error, run_metrics
-from scenarios.metrics import wilson_interval
+from scenarios.analysis.evaluation import alpha_error, run_metrics
+from scenarios.analysis.metrics import wilson_interval
+from scenarios.loop.closed_loop import closed_loop
+from scenarios.loop.controllers import build_controller
+from scenarios.schema.config import ChangeDetectionSettings, load_scenario
 
 
 def main() -> None:

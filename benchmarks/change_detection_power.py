@@ -4,7 +4,7 @@ Usage: python benchmarks/change_detection_power.py [--seeds 100] [--windows 2000
                                                    [--T0 300] [--variants all]
 
 Open-loop unicycle with the paper's wheel plan (about 10 rad/s per wheel) and the paper's
-noise (``h * w``, w the mixture of ``scenarios.noise.paper_noise``), predictors of the paper.
+noise (``h * w``, w the mixture of ``scenarios.sim.noise.paper_noise``), predictors of the paper.
 
 * **Power and delay**, for each of the three zone changes of ``three_zones`` (smooth ->
   slippery: alpha_2 jumps by 0.4; slippery -> sandy: by 1.0; sandy -> smooth: by 0.6): the
@@ -33,7 +33,7 @@ from _timing import Clock
 from scipy.stats import binomtest
 
 from learning import ChangeDetection, PLearner, unicycle_predictors
-from scenarios.noise import paper_noise
+from scenarios.sim.noise import paper_noise
 
 H = 1e-3
 SIGMA = 0.5 * H

@@ -15,7 +15,7 @@ from _timing import Clock
 
 from learning import ChangeDetection, PLearner, unicycle_predictors
 from scenarios.paper import PaperConfig, paper_trajectory
-from scenarios.zones import paper_zone_map
+from scenarios.sim.zones import paper_zone_map
 
 cfg = PaperConfig()
 p = cfg.params

@@ -31,10 +31,10 @@ import numpy as np
 from learning import PLearner, unicycle_predictors
 from learning.radius import data_driven_radius
 from learning.wasserstein import w1_exact
-from scenarios.noise import paper_noise
 from scenarios.paper import PaperConfig
-from scenarios.plant import UnicyclePlant, paper_wheel_plan
-from scenarios.zones import paper_zone_map
+from scenarios.sim.noise import paper_noise
+from scenarios.sim.plant import UnicyclePlant, paper_wheel_plan
+from scenarios.sim.zones import paper_zone_map
 
 
 def main() -> None:

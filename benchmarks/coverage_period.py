@@ -51,11 +51,11 @@ from drmpc import DRMPC, MPCConfig, UnicycleModel
 from learning import ChangeDetection, PLearner, unicycle_predictors
 from learning.radius import data_driven_radius
 from learning.wasserstein import w1_1d, w1_exact
-from scenarios.metrics import wilson_interval
-from scenarios.noise import paper_noise
+from scenarios.analysis.metrics import wilson_interval
 from scenarios.paper import PaperConfig
-from scenarios.plant import UnicyclePlant, paper_wheel_plan
-from scenarios.zones import ZoneMap, paper_zone_map
+from scenarios.sim.noise import paper_noise
+from scenarios.sim.plant import UnicyclePlant, paper_wheel_plan
+from scenarios.sim.zones import ZoneMap, paper_zone_map
 
 DIRECTIONS_DEG = (0.0, 45.0, 90.0, 135.0)  # relative to the heading at x_t
 RULES = ("blocks", "convolution")

@@ -4,7 +4,7 @@ For every goal-only scenario of the library (and ``three_zones``, whose drawn pa
 half-spaces without planning), the nominal MPC and the DR-MPC, runs are interleaved in this
 process (one thread) and timed with ``time.thread_time``:
 
-* ``run``: the closed loop (``scenarios.closed_loop.closed_loop``; plant, learner, feed,
+* ``run``: the closed loop (``scenarios.loop.closed_loop.closed_loop``; plant, learner, feed,
   reference, controller, recorder), the controller built outside the timed region;
 * ``build``: building the planner's visibility graph (``Planner.build_cpu_time``), charged to
   every run although a built controller is reused across seeds (a campaign builds one per run);
@@ -31,9 +31,9 @@ import numpy as np
 
 from drmpc.controllers.base import BaseMPC
 from drmpc.geometry import linearize_obstacles
-from scenarios.closed_loop import closed_loop
-from scenarios.config import load_scenario
-from scenarios.controllers import build_controller
+from scenarios.loop.closed_loop import closed_loop
+from scenarios.loop.controllers import build_controller
+from scenarios.schema.config import load_scenario
 
 SCENARIOS = ("three_zones", "three_zones_goal", "heavy_tail_goal", "gap_after_change_goal",
              "noisy_road_goal", "slippery_uturn_goal", "narrow_gap", "yaw_slip", "obstacle_row",

@@ -15,7 +15,7 @@ budget's reference), for the nominal MPC and the DR-MPC, on paired seeds, under 
 * ``scp2-always``: two solves every period (``scp_tol = 0``).
 
 Printed per scenario, controller and variant: runs that reached the goal, stalled
-(``scenarios.evaluation.progress_metrics``), collided; the median time to goal; the
+(``scenarios.analysis.evaluation.progress_metrics``), collided; the median time to goal; the
 controller's CPU time per simulated second (sum of ``MPCSolution.cpu_time``, s/s) and the
 share of periods with more than one solve. Runs are spread over worker processes. Usage::
 
@@ -46,7 +46,7 @@ VARIANTS = {
 
 
 def _scenario(name: str, planner: dict):
-    from scenarios.config import load_scenario
+    from scenarios.schema.config import load_scenario
 
     sc = load_scenario(name)
     if not planner:
@@ -58,9 +58,9 @@ def _scenario(name: str, planner: dict):
 
 def run(job: tuple[str, str, str, int]) -> dict:
     """One closed loop of ``(scenario, controller, variant, seed)``; its figures."""
-    from scenarios.closed_loop import closed_loop
-    from scenarios.controllers import build_controller
-    from scenarios.evaluation import run_metrics
+    from scenarios.analysis.evaluation import run_metrics
+    from scenarios.loop.closed_loop import closed_loop
+    from scenarios.loop.controllers import build_controller
 
     name, controller, variant, seed = job
     planner, overrides = VARIANTS[variant]

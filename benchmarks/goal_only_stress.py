@@ -27,7 +27,7 @@ tier makes every gap 2-8 cm per side narrower than the planner's clearance (the 
 fits: ``gap_after_change``'s 7.5 cm per side in goal-only form). ``--holdout`` draws other
 maps (``HOLDOUT_SEEDS``), on which nothing was fixed.
 
-Every map is valid (it goes through :func:`scenarios.config.parse_scenario`, the schema the
+Every map is valid (it goes through :func:`scenarios.schema.config.parse_scenario`, the schema the
 TOML files go through) and solvable by construction, checked independently of the planner
 under test with shapely: the free space at the planner's clearance (the road shrunk by the
 body and the edge clearance, minus the obstacles inflated by body and clearance) holds a
@@ -64,7 +64,7 @@ import numpy as np
 import shapely
 
 BODY = 0.2
-CLEARANCE = 0.1            # the planner's default clearance (scenarios.config.PlannerSettings)
+CLEARANCE = 0.1            # the planner's default (scenarios.schema.config.PlannerSettings)
 MAP_SEED_BASE = 8_2024     # fixed before the first run
 MAP_SEEDS = tuple(range(30))
 #: Seeds of maps no fix was made on (``--holdout``): drawn only after the fixes, to check
@@ -318,7 +318,7 @@ def _run(task: tuple[int, dict, str, int]) -> dict:
     """One closed loop; every failure comes back as a value."""
     index, data, controller, seed = task
     from scenarios import run_metrics, run_scenario
-    from scenarios.config import parse_scenario
+    from scenarios.schema.config import parse_scenario
 
     c0, w0 = time.process_time(), time.perf_counter()
     out = {"map": index, "controller": controller, "seed": seed}
@@ -376,7 +376,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dump", type=int, default=None,
                         help="print the scenario dict of this map as JSON and exit")
     args = parser.parse_args(argv)
-    from scenarios.config import parse_scenario
+    from scenarios.schema.config import parse_scenario
 
     map_seeds = HOLDOUT_SEEDS if args.holdout else MAP_SEEDS
     if args.dump is not None:

@@ -4,7 +4,8 @@ Every library scenario in goal-only form (the ``*_goal`` twins and the scenarios
 ``goal.path``; the two ``calibration_*`` instruments, whose drawn path is what they measure,
 have none) and the drawn-path originals of the twins (for the time-to-goal comparison), for
 the nominal MPC and the DR-MPC, on paired seeds, through
-:func:`scenarios.campaign.run_campaign` (the same runs as ``drmpc compare``; resumable, keyed
+:func:`scenarios.campaigns.campaign.run_campaign` (the same runs as ``drmpc compare``; resumable,
+keyed
 by scenario digest and code version). Printed per scenario and
 controller: runs, goal reached (target >= 95 %), stalled (deadlocked runs, counted as not
 reaching the goal), collisions (target for the DR-MPC: 0), the median time to goal and,
@@ -25,9 +26,9 @@ import time
 import numpy as np
 import pandas as pd
 
-from scenarios.campaign import run_campaign
-from scenarios.runspec import plan_runs
-from scenarios.versioning import code_version
+from scenarios.campaigns.campaign import run_campaign
+from scenarios.campaigns.runspec import plan_runs
+from scenarios.campaigns.versioning import code_version
 
 GOAL_ONLY = ("three_zones_goal", "heavy_tail_goal", "gap_after_change_goal", "noisy_road_goal",
              "slippery_uturn_goal", "narrow_gap", "yaw_slip", "obstacle_row", "gap_ahead",

@@ -28,9 +28,9 @@ from pathlib import Path
 def main() -> None:
     mode = sys.argv[1]
     if mode in ("build", "loop"):
-        from scenarios.closed_loop import closed_loop
-        from scenarios.config import load_scenario
-        from scenarios.controllers import build_controller
+        from scenarios.loop.closed_loop import closed_loop
+        from scenarios.loop.controllers import build_controller
+        from scenarios.schema.config import load_scenario
 
         base = load_scenario("three_zones")
         data = base.model_dump()

@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from scenarios.bags import write_run_bag
-from scenarios.closed_loop import run_scenario
-from scenarios.library import library_path
 from scenarios.logs import learn_from_log
+from scenarios.loop.closed_loop import run_scenario
+from scenarios.schema.library import library_path
 
 
 def main(n_seeds: int = 5) -> None:

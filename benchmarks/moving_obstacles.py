@@ -11,9 +11,9 @@ with each controller on the same seeds (paired: the same robot noise and the sam
 motion for every controller) and prints per scenario and controller: runs, collisions with
 a moving obstacle and in all, goal reached, the moving rows' binding instants and the
 violations of their chance constraint there (on the realized relative position,
-:func:`scenarios.evaluation.moving_violations`) with the Wilson 95 % upper bound, and the
+:func:`scenarios.analysis.evaluation.moving_violations`) with the Wilson 95 % upper bound, and the
 coverage of the learned one-period prediction sets (the obstacle's true position at the next
-instant in the ellipse of the claimed level :data:`scenarios.traffic.PREDICTION_LEVEL`) with
+instant in the ellipse of the claimed level :data:`scenarios.sim.traffic.PREDICTION_LEVEL`) with
 its Wilson 95 % lower bound.
 
 ``speed`` times ``DRMPC.solve`` (thread CPU time, :attr:`MPCSolution.cpu_time`) at ``N = 20``
@@ -40,8 +40,8 @@ IDENTITY_CASES = [("three_zones", "nominal", 0), ("three_zones", "drmpc", 1),
 
 def moving_library() -> list[str]:
     """Names of the library scenarios with a moving obstacle."""
-    from scenarios.config import load_scenario
-    from scenarios.library import list_scenarios
+    from scenarios.schema.config import load_scenario
+    from scenarios.schema.library import list_scenarios
 
     return [e.name for e in list_scenarios()
             if any(o.velocity is not None for o in load_scenario(e.name).obstacles)]
@@ -49,8 +49,8 @@ def moving_library() -> list[str]:
 
 def set_coverage(result) -> tuple[int, int]:
     """Hits and trials of the one-period sets: the true centre at ``j + 1`` in the ellipse."""
-    from scenarios.evaluation import moving_mask
-    from scenarios.traffic import PREDICTION_LEVEL
+    from scenarios.analysis.evaluation import moving_mask
+    from scenarios.sim.traffic import PREDICTION_LEVEL
 
     centers = result.extra.get("moving_centers")
     covs = result.extra.get("moving_covariances")
@@ -68,10 +68,10 @@ def set_coverage(result) -> tuple[int, int]:
 
 
 def campaign(args: argparse.Namespace) -> None:
-    from scenarios.closed_loop import run_scenario
-    from scenarios.evaluation import run_metrics
-    from scenarios.metrics import wilson_interval
-    from scenarios.traffic import PREDICTION_LEVEL
+    from scenarios.analysis.evaluation import run_metrics
+    from scenarios.analysis.metrics import wilson_interval
+    from scenarios.loop.closed_loop import run_scenario
+    from scenarios.sim.traffic import PREDICTION_LEVEL
 
     names = args.scenarios.split(",") if args.scenarios else moving_library()
     controllers = args.controllers.split(",")
@@ -161,7 +161,7 @@ def speed(args: argparse.Namespace) -> None:
 
 
 def identity(args: argparse.Namespace) -> None:
-    from scenarios.closed_loop import run_scenario
+    from scenarios.loop.closed_loop import run_scenario
 
     out = {}
     for name, controller, seed in IDENTITY_CASES:

@@ -26,10 +26,10 @@ from _timing import Clock
 from learning import PLearner, unicycle_predictors
 from learning.radius import data_driven_radius
 from learning.wasserstein import w1_exact
-from scenarios.noise import paper_noise
 from scenarios.paper import PaperConfig, run_paper, zone_summary
-from scenarios.plant import UnicycleParams, UnicyclePlant, paper_wheel_plan
-from scenarios.zones import paper_zone_map
+from scenarios.sim.noise import paper_noise
+from scenarios.sim.plant import UnicycleParams, UnicyclePlant, paper_wheel_plan
+from scenarios.sim.zones import paper_zone_map
 
 
 def tracking(seed: int) -> tuple[float, float, float]:

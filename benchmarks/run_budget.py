@@ -39,9 +39,9 @@ from pathlib import Path
 
 import numpy as np
 
-from scenarios.campaign import load_run_metrics
-from scenarios.integrity import read_manifest
-from scenarios.run_frontier import clopper_pearson
+from scenarios.campaigns.campaign import load_run_metrics
+from scenarios.campaigns.integrity import read_manifest
+from scenarios.reporting.run_frontier import clopper_pearson
 
 TARGET_SCENARIOS = ("three_zones_goal", "gap_after_change_goal", "noisy_road_goal",
                     "obstacle_row", "zone_obstacles", "slippery_uturn_goal", "yaw_slip",

@@ -37,8 +37,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 def _register_before() -> None:
     from functools import partial
 
-    from scenarios.controllers import CONTROLLERS, ControllerSpec, mpc_policy
-    from scenarios.feeds import OracleFeed
+    from scenarios.loop.controllers import CONTROLLERS, ControllerSpec, mpc_policy
+    from scenarios.loop.feeds import OracleFeed
 
     CONTROLLERS.setdefault("oracle-before", ControllerSpec(
         "oracle-before", "the oracle before issue 17: split fed alpha* and the noise's std",
@@ -74,7 +74,7 @@ def main() -> None:
     ap.add_argument("--oracle-modes", default="propagated",
                     help="modes of the oracle controllers (default: propagated only)")
     args = ap.parse_args()
-    from scenarios.calibration import wilson
+    from scenarios.campaigns.calibration import wilson
 
     modes = args.modes.split(",")
     omodes = args.oracle_modes.split(",")

@@ -7,14 +7,16 @@ Public API::
     result = run_scenario(sc, "drmpc", seed=0)   # plant + learner + controller, paired noise
     run_metrics(result), to_dataframe(result), result.save("out"), ClosedLoopResult.load("out")
 
-Campaigns: :func:`scenarios.campaign.run_campaign`; figures: :mod:`scenarios.plots`;
-the command line: ``drmpc --help`` (:mod:`scenarios.cli`).
+Campaigns: :func:`scenarios.campaigns.campaign.run_campaign`; figures:
+:mod:`scenarios.reporting.plots`; the command line: ``drmpc --help`` (:mod:`scenarios.cli`).
+The subpackages, by role, from the leaf up (``docs/architecture.md``): :mod:`scenarios.io`,
+:mod:`scenarios.schema`, :mod:`scenarios.sim`, :mod:`scenarios.loop`,
+:mod:`scenarios.analysis`, :mod:`scenarios.campaigns`, :mod:`scenarios.reporting`, and the
+commands' own :mod:`scenarios.logs`, :mod:`scenarios.bags`, :mod:`scenarios.paper`.
 
 The names are imported on first use (PEP 562), so that ``import scenarios.<module>`` (the
 command line, every Dask worker) does not import pandas, scipy.stats and the rest of the
-package it does not use. ``closed_loop`` and ``run_scenario`` are imported at once: the
-function ``closed_loop`` shares its name with the module :mod:`scenarios.closed_loop`, and
-importing that module would otherwise make ``scenarios.closed_loop`` the module.
+package it does not use.
 """
 
 from __future__ import annotations
@@ -22,40 +24,41 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-from scenarios.closed_loop import closed_loop, run_scenario
-
 if TYPE_CHECKING:  # the lazy names below, for type checkers and editors
-    from scenarios.campaign import RunSpec, run_campaign
-    from scenarios.config import Scenario, load_scenario
-    from scenarios.controllers import CONTROLLERS, build_controller, controller_names
+    from scenarios.analysis.evaluation import run_metrics
+    from scenarios.analysis.timeseries import to_dataframe
+    from scenarios.campaigns.campaign import RunSpec, run_campaign
     from scenarios.errors import (
         CampaignError,
         ResultFormatError,
         ScenarioError,
         ScenarioPackageError,
     )
-    from scenarios.evaluation import run_metrics
-    from scenarios.library import DEFAULT_SCENARIO, list_scenarios
-    from scenarios.result import ClosedLoopResult
-    from scenarios.timeseries import to_dataframe
+    from scenarios.loop.closed_loop import closed_loop, run_scenario
+    from scenarios.loop.controllers import CONTROLLERS, build_controller, controller_names
+    from scenarios.loop.result import ClosedLoopResult
+    from scenarios.schema.config import Scenario, load_scenario
+    from scenarios.schema.library import DEFAULT_SCENARIO, list_scenarios
 
 _LAZY = {
-    "CONTROLLERS": "scenarios.controllers",
+    "CONTROLLERS": "scenarios.loop.controllers",
     "CampaignError": "scenarios.errors",
-    "ClosedLoopResult": "scenarios.result",
-    "DEFAULT_SCENARIO": "scenarios.library",
+    "ClosedLoopResult": "scenarios.loop.result",
+    "DEFAULT_SCENARIO": "scenarios.schema.library",
     "ResultFormatError": "scenarios.errors",
-    "RunSpec": "scenarios.campaign",
-    "Scenario": "scenarios.config",
+    "RunSpec": "scenarios.campaigns.campaign",
+    "Scenario": "scenarios.schema.config",
     "ScenarioError": "scenarios.errors",
     "ScenarioPackageError": "scenarios.errors",
-    "build_controller": "scenarios.controllers",
-    "controller_names": "scenarios.controllers",
-    "list_scenarios": "scenarios.library",
-    "load_scenario": "scenarios.config",
-    "run_campaign": "scenarios.campaign",
-    "run_metrics": "scenarios.evaluation",
-    "to_dataframe": "scenarios.timeseries",
+    "build_controller": "scenarios.loop.controllers",
+    "closed_loop": "scenarios.loop.closed_loop",
+    "controller_names": "scenarios.loop.controllers",
+    "list_scenarios": "scenarios.schema.library",
+    "load_scenario": "scenarios.schema.config",
+    "run_campaign": "scenarios.campaigns.campaign",
+    "run_metrics": "scenarios.analysis.evaluation",
+    "run_scenario": "scenarios.loop.closed_loop",
+    "to_dataframe": "scenarios.analysis.timeseries",
 }
 """Public name -> module that defines it (imported on first access)."""
 

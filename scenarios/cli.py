@@ -22,7 +22,7 @@ from typing import Annotated, Any
 
 import typer
 
-from scenarios.exits import guarded
+from scenarios.io.exits import guarded
 
 app = typer.Typer(help="drmpc: P-Learning of uncertain environments and a DR-CVaR MPC.",
                   no_args_is_help=True, add_completion=False, rich_markup_mode=None)
@@ -76,7 +76,7 @@ def _version_callback(value: bool) -> None:
     if value:
         from importlib.metadata import PackageNotFoundError, version
 
-        from scenarios.versioning import code_version
+        from scenarios.campaigns.versioning import code_version
 
         try:
             v = version("drmpc")
@@ -129,8 +129,8 @@ def reproduce_paper(
     from rich.table import Table
 
     from scenarios.errors import CampaignError, ScenarioPackageError
+    from scenarios.io.preflight import check_output_dir
     from scenarios.paper import PaperConfig, reproduce
-    from scenarios.preflight import check_output_dir
 
     console = Console()
     console = Console(width=max(console.width, 130))
@@ -175,7 +175,7 @@ def reproduce_paper(
 # Closed-loop commands: scenarios, run, compare, report (scenarios engineer).
 # --------------------------------------------------------------------------------------------
 
-from scenarios.controllers import (  # noqa: E402  (light: no solver import)
+from scenarios.loop.controllers import (  # noqa: E402  (light: no solver import)
     COMPARE_DEFAULT,
     CONTROLLERS,
 )
@@ -284,8 +284,8 @@ def parse_controllers(text: str) -> list[str]:
     CampaignError
         If no name is given or one is unknown.
     """
-    from scenarios.controllers import get_spec
     from scenarios.errors import CampaignError
+    from scenarios.loop.controllers import get_spec
 
     names = [c.strip() for c in text.split(",") if c.strip()]
     if not names:
@@ -309,9 +309,9 @@ def scenarios_command(
     """List the scenarios shipped in the library (the default first)."""
     from rich.console import Console
 
-    from scenarios.config import load_scenario
     from scenarios.errors import ScenarioPackageError
-    from scenarios.library import DEFAULT_SCENARIO, library_dir, list_scenarios
+    from scenarios.schema.config import load_scenario
+    from scenarios.schema.library import DEFAULT_SCENARIO, library_dir, list_scenarios
 
     _command_logging(verbose, quiet)
     entries = []
@@ -383,17 +383,17 @@ def run_command(
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from scenarios.build import check_buildable
-    from scenarios.campaign_folder import check_run_outputs
-    from scenarios.closed_loop import closed_loop
-    from scenarios.config import load_scenario
-    from scenarios.controllers import build_controller, get_spec
+    from scenarios.analysis.evaluation import run_metrics
+    from scenarios.analysis.timeseries import to_dataframe
+    from scenarios.campaigns.campaign_folder import check_run_outputs
     from scenarios.errors import CampaignError, ScenarioPackageError
-    from scenarios.evaluation import run_metrics
-    from scenarios.preflight import check_output_dir
-    from scenarios.timeout import RunTimeout, check, deadline
-    from scenarios.timeseries import to_dataframe
-    from scenarios.work import estimate_work
+    from scenarios.io.preflight import check_output_dir
+    from scenarios.io.timeout import RunTimeout, check, deadline
+    from scenarios.loop.build import check_buildable
+    from scenarios.loop.closed_loop import closed_loop
+    from scenarios.loop.controllers import build_controller, get_spec
+    from scenarios.loop.work import estimate_work
+    from scenarios.schema.config import load_scenario
 
     _command_logging(verbose, quiet)
     console = Console(highlight=False, quiet=quiet)
@@ -465,7 +465,7 @@ def run_command(
         written = ["result.npz", "result.json", "timeseries.csv", "metrics.json"]
         if figures:
             _headless_plots()
-            from scenarios.plots import save_run_figures
+            from scenarios.reporting.plots import save_run_figures
 
             with console.status("drawing figures"):
                 written += [p.name for p in save_run_figures(result, staging, gif=gif)]
@@ -479,7 +479,7 @@ def run_command(
                 shutil.rmtree(out / path.name)
             os.replace(path, out / path.name)
     except OSError as exc:
-        from scenarios.safe_io import os_error_text
+        from scenarios.io.safe_io import os_error_text
 
         raise _fail(f"--out {out}: cannot write: {os_error_text(exc)}") from None
     except KeyboardInterrupt:
@@ -515,8 +515,8 @@ def _count(value: Any, n: Any) -> str:
 
 def _frontiers(out: Path, specs) -> dict:
     """Frontier tables of the campaign's families of beta variants (empty if none)."""
-    from scenarios.campaign import load_run_metrics
-    from scenarios.frontier import families, frontier_table
+    from scenarios.campaigns.campaign import load_run_metrics
+    from scenarios.reporting.frontier import families, frontier_table
 
     if not any(getattr(s, "beta", None) is not None for s in specs):
         return {}
@@ -529,13 +529,13 @@ def _write_comparison_outputs(out: Path, specs, console, as_json: bool = False,
     """Comparison table, first-seed figures and report of a finished campaign.
 
     ``executor`` (optional) draws the report's drill-down figures in parallel; ``prefetch``
-    (optional, a :class:`scenarios.html_report.DrilldownPrefetch`) holds those submitted
+    (optional, a :class:`scenarios.reporting.html_report.DrilldownPrefetch`) holds those submitted
     while the campaign finished.
     """
     from rich.table import Table
 
-    from scenarios.report import write_campaign_outputs
-    from scenarios.versioning import code_version
+    from scenarios.campaigns.versioning import code_version
+    from scenarios.reporting.report import write_campaign_outputs
 
     _headless_plots()
     with console.status("writing tables, figures and report"):
@@ -694,23 +694,23 @@ def compare_command(
         TimeRemainingColumn,
     )
 
-    from scenarios.build import check_buildable
-    from scenarios.campaign import (
+    from scenarios.campaigns.campaign import (
         CampaignCluster,
         parse_betas,
         parse_seeds,
         plan_runs,
         run_campaign,
     )
-    from scenarios.campaign_folder import check_campaign_outputs
+    from scenarios.campaigns.campaign_folder import check_campaign_outputs
     from scenarios.errors import CampaignError, ScenarioPackageError
-    from scenarios.library import DEFAULT_SCENARIO
-    from scenarios.preflight import (
+    from scenarios.io.preflight import (
         check_output_dir,
         check_run_count,
         parse_scheduler,
         probe_scheduler,
     )
+    from scenarios.loop.build import check_buildable
+    from scenarios.schema.library import DEFAULT_SCENARIO
 
     _command_logging(verbose, quiet)
     console = Console(stderr=as_json, highlight=False, quiet=quiet)
@@ -726,8 +726,12 @@ def compare_command(
             parse_scheduler(scheduler)
         specs = plan_runs(names, ctrl_names, seed_list, beta_list)
         if run_risks is not None or clearances is not None:
-            from scenarios.run_budget import parse_clearances, parse_run_risks, variant_specs
-            from scenarios.runspec import dedupe
+            from scenarios.campaigns.run_budget import (
+                parse_clearances,
+                parse_run_risks,
+                variant_specs,
+            )
+            from scenarios.campaigns.runspec import dedupe
 
             specs = dedupe(specs + variant_specs(
                 [s for s in specs if s.beta is None],
@@ -747,7 +751,7 @@ def compare_command(
         raise _fail(exc) from None
     except KeyboardInterrupt:
         raise _interrupted(None) from None
-    from scenarios.html_report import DrilldownPrefetch
+    from scenarios.reporting.html_report import DrilldownPrefetch
 
     t0 = time.perf_counter()
     # kept open after the runs: its workers draw the report's figures, from the campaign's
@@ -796,11 +800,11 @@ def report_command(
     """
     from rich.console import Console
 
-    from scenarios.campaign import check_campaign_folder
-    from scenarios.campaign_folder import check_campaign_outputs, legacy_message
+    from scenarios.campaigns.campaign import check_campaign_folder
+    from scenarios.campaigns.campaign_folder import check_campaign_outputs, legacy_message
+    from scenarios.campaigns.integrity import campaign_lock, discover_specs, read_manifest
     from scenarios.errors import CampaignError, ScenarioPackageError
-    from scenarios.integrity import campaign_lock, discover_specs, read_manifest
-    from scenarios.preflight import check_output_dir
+    from scenarios.io.preflight import check_output_dir
 
     _command_logging(verbose, quiet)
     console = Console(stderr=as_json, highlight=False, quiet=quiet)
@@ -833,9 +837,9 @@ def report_command(
 
 def _report(out: Path, manifest, rebuilt: bool, console, as_json: bool) -> None:
     """Body of ``drmpc report`` once its arguments are checked (under the folder's lock)."""
-    from scenarios.campaign import load_run_metrics, write_summary
+    from scenarios.campaigns.campaign import load_run_metrics, write_summary
+    from scenarios.campaigns.integrity import write_manifest
     from scenarios.errors import CampaignError
-    from scenarios.integrity import write_manifest
 
     if rebuilt:
         write_manifest(out, manifest.specs, manifest.code_version, None)
@@ -843,7 +847,7 @@ def _report(out: Path, manifest, rebuilt: bool, console, as_json: bool) -> None:
             "%s: no campaign.json; rebuilt it from the %d keyed runs found", out,
             len(manifest.specs))
     if not load_run_metrics(out):
-        from scenarios.campaign_folder import legacy_message, legacy_runs
+        from scenarios.campaigns.campaign_folder import legacy_message, legacy_runs
 
         legacy = legacy_runs(out)
         raise CampaignError(legacy_message(out, legacy, len(manifest.specs)) if legacy else
@@ -864,7 +868,7 @@ def _figure_pool(n_runs: int):
     """Yield a process pool for the report's figures, or None where it would not pay."""
     import os
 
-    from scenarios.html_report import DRILLDOWN_MAX_RUNS
+    from scenarios.reporting.html_report import DRILLDOWN_MAX_RUNS
 
     n = min(os.cpu_count() or 1, 4, n_runs)
     if min(n_runs, DRILLDOWN_MAX_RUNS) < POOL_MIN_RUNS or n < 2:
@@ -933,7 +937,7 @@ def learn_command(
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     except OSError as exc:
-        from scenarios.safe_io import os_error_text
+        from scenarios.io.safe_io import os_error_text
 
         raise _fail(f"--out {out}: cannot write: {os_error_text(exc)}") from None
     except KeyboardInterrupt:
@@ -969,7 +973,7 @@ def export_command(
     except ScenarioPackageError as exc:
         raise _fail(exc) from None
     except OSError as exc:
-        from scenarios.safe_io import os_error_text
+        from scenarios.io.safe_io import os_error_text
 
         raise _fail(f"--out {out}: cannot write: {os_error_text(exc)}") from None
     except KeyboardInterrupt:
@@ -989,7 +993,7 @@ def main() -> None:
     rest of a campaign's imports) costs 0.4-1 s of wall time that nothing needs. An
     exception that escapes the command ends the process the ordinary way (its traceback).
     """
-    from scenarios.exits import prepare_streams
+    from scenarios.io.exits import prepare_streams
 
     code = prepare_streams()
     if code is not None:
@@ -1012,8 +1016,8 @@ def _quick_exit(code: int | str | None) -> None:
         code = 1
     import errno
 
-    from scenarios.exits import EXIT_INPUT, say_error
-    from scenarios.safe_io import os_error_text
+    from scenarios.io.exits import EXIT_INPUT, say_error
+    from scenarios.io.safe_io import os_error_text
 
     for stream in (sys.stdout, sys.stderr):
         try:

@@ -196,8 +196,8 @@ def test_every_public_name_of_every_module_is_in_the_api_reference(site):
 
 @pytest.mark.slow
 def test_api_pages_carry_the_numpydoc_sections(site):
-    page = site.soup("docs/reference/generated/scenarios.report")
-    aggregate = page.find(id="scenarios.report.aggregate").find_parent("dl")
+    page = site.soup("docs/reference/generated/scenarios.reporting.report")
+    aggregate = page.find(id="scenarios.reporting.report.aggregate").find_parent("dl")
     text = aggregate.get_text()
     assert "Parameters" in text and "Returns" in text and "rows" in text
 
@@ -229,7 +229,7 @@ def _models(model, seen=None):
 
 @pytest.mark.slow
 def test_schema_page_lists_every_key_of_every_table(site):
-    from scenarios.config import Scenario
+    from scenarios.schema.config import Scenario
 
     page = site.soup("docs/reference/schema")
     sections = page.select("section[id^=schema-]")
@@ -269,20 +269,22 @@ def test_each_object_is_documented_once_under_the_name_users_import(ext):
         "learning.PLearner.update"
     # ConfigurationError is defined in robots.errors and re-exported by learning and drmpc
     assert drmpc_api.documented_name("drmpc.ConfigurationError") == "robots.ConfigurationError"
-    # the package attribute scenarios.closed_loop is the function, the page is the module's
-    assert drmpc_api.documented_name("scenarios.closed_loop") == \
-        "scenarios.closed_loop.closed_loop"
+    # a function re-exported by the package is documented under the package's name
+    assert drmpc_api.documented_name("scenarios.loop.closed_loop.run_scenario") == \
+        "scenarios.run_scenario"
+    assert drmpc_api.documented_name("scenarios.loop.closed_loop.closed_loop") == \
+        "scenarios.closed_loop"
     assert drmpc_api.documented_name("numpy.ndarray") is None
     here = [m.name for m in drmpc_api.module_members("learning") if m.here]
     assert "PLearner" in here and "ConfigurationError" not in here
     # every module of the packages gets a page, private ones excepted
     modules = drmpc_api.all_modules()
-    assert "scenarios.report" in modules and "scenarios.plots.map" in modules
+    assert "scenarios.reporting.report" in modules and "scenarios.reporting.plots.map" in modules
     assert not [m for m in modules if "._" in m]
 
 
 def test_schema_generator_covers_every_key_with_its_type_and_default(ext):
-    from scenarios.config import Scenario
+    from scenarios.schema.config import Scenario
 
     _, schema = ext
     sections = schema.schema_sections()

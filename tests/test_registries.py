@@ -14,13 +14,13 @@ from pathlib import Path
 import pytest
 
 import drmpc.risk
-import scenarios.controllers
-import scenarios.robot_kinds
+import scenarios.loop.controllers
+import scenarios.schema.robot_kinds
 from drmpc.config import STAGE_MARGINS, MPCConfig
 from drmpc.risk import RULES
-from scenarios.config import ControllerSettings, RobotSpec
-from scenarios.controllers import CONTROLLERS
-from scenarios.robot_kinds import ROBOT_KINDS
+from scenarios.loop.controllers import CONTROLLERS
+from scenarios.schema.config import ControllerSettings, RobotSpec
+from scenarios.schema.robot_kinds import ROBOT_KINDS
 
 ARCHITECTURE = Path(__file__).resolve().parents[1] / "docs" / "architecture.md"
 
@@ -83,13 +83,13 @@ def test_stage_margins_equal_their_tables_and_the_schema():
 
 def test_controllers_equal_their_tables():
     names = list(CONTROLLERS)
-    assert names == rst_table_names(scenarios.controllers.__doc__)
+    assert names == rst_table_names(scenarios.loop.controllers.__doc__)
     assert names == markdown_table_names("Controllers")
 
 
 def test_robot_kinds_equal_their_tables_and_the_schema():
     names = list(ROBOT_KINDS)
-    assert names == rst_table_names(scenarios.robot_kinds.__doc__)
+    assert names == rst_table_names(scenarios.schema.robot_kinds.__doc__)
     assert names == markdown_table_names("Robot kinds")
     assert list(typing.get_args(RobotSpec.model_fields["kind"].annotation)) == names
     for name in names:

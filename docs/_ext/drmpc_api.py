@@ -149,7 +149,7 @@ def locations() -> dict[tuple[str, int], str]:
 
     The shortest exporting module wins; among equals, the one that contains the defining
     module; a module is passed over where ``module.name`` is also the name of a submodule
-    (``scenarios.closed_loop`` the function against ``scenarios.closed_loop`` the module).
+    (a package exporting a function ``f`` that is also the name of its submodule ``f``).
     """
     modules = set(all_modules())
     exporters: dict[tuple[str, int], list[str]] = {}
@@ -177,7 +177,7 @@ def module_members(modname: str) -> list[Member]:
     Parameters
     ----------
     modname : str
-        Full module name (``"scenarios.report"``).
+        Full module name (``"scenarios.reporting.report"``).
 
     Returns
     -------

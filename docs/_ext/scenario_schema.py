@@ -1,6 +1,6 @@
 """Sphinx directive ``scenario-schema``: the scenario TOML format, read off the pydantic models.
 
-The page is generated at build time from :class:`scenarios.config.Scenario` and the models it
+The page is generated at build time from :class:`scenarios.schema.config.Scenario` and the models it
 nests, so it cannot drift from the validator: one section per TOML table (``[road]``,
 ``[[zones]]``, ``[noise]`` with one subsection per ``kind``, ...), one row per key with its
 TOML type, default, constraints (from the field's ``annotated_types`` metadata) and the
@@ -196,7 +196,7 @@ def schema_sections(model: type[BaseModel] | None = None, path: str = "",
     Parameters
     ----------
     model : type of pydantic.BaseModel, optional
-        Default :class:`scenarios.config.Scenario`.
+        Default :class:`scenarios.schema.config.Scenario`.
     path : str
         Dotted TOML path of the table (empty for the top level).
     array : bool
@@ -208,7 +208,7 @@ def schema_sections(model: type[BaseModel] | None = None, path: str = "",
         Depth first, in the order of the fields.
     """
     if model is None:
-        from scenarios.config import Scenario
+        from scenarios.schema.config import Scenario
 
         model = Scenario
     kind = _kind_of(model)
@@ -251,7 +251,7 @@ def schema_sections(model: type[BaseModel] | None = None, path: str = "",
 def all_models(model: type[BaseModel] = None) -> list[type[BaseModel]]:
     """Every model reachable from ``model`` (default the scenario), parents first."""
     if model is None:
-        from scenarios.config import Scenario
+        from scenarios.schema.config import Scenario
 
         model = Scenario
     out = [model]
@@ -268,9 +268,9 @@ class ScenarioSchema(SphinxDirective):
 
     def run(self) -> list[nodes.Node]:
         """Build one section per TOML table, each with its label for ``:ref:``."""
-        import scenarios.config
+        import scenarios.schema.config
 
-        self.env.note_dependency(scenarios.config.__file__)
+        self.env.note_dependency(scenarios.schema.config.__file__)
         document = self.state.document
         out = []
         for sec in schema_sections():
@@ -286,7 +286,7 @@ class ScenarioSchema(SphinxDirective):
 def _write_json_schema(app, exception) -> None:
     if exception is not None or app.builder.format != "html":
         return
-    from scenarios.config import Scenario
+    from scenarios.schema.config import Scenario
 
     target = Path(app.outdir) / SCHEMA_JSON
     target.write_text(json.dumps(Scenario.model_json_schema(), indent=2) + "\n")

@@ -173,7 +173,7 @@ class PlanningMap:
         ``(polygon, cost)`` pairs: ``polygon`` has shape ``(V >= 3, 2)`` (m, a simple polygon,
         either orientation), ``cost > 0`` multiplies the length travelled inside it (1 outside
         every zone). Where zones overlap the first one listed counts (as in
-        ``scenarios.zones.ZoneMap``). Zones of cost 1 change nothing and are dropped.
+        ``scenarios.sim.zones.ZoneMap``). Zones of cost 1 change nothing and are dropped.
     segments : int
         Sides of the polygon that circumscribes each inflated circle (8 to
         :data:`MAX_SEGMENTS`); the path is

@@ -35,8 +35,8 @@ def run_export(run_dir: Path, out: Path | None = None) -> Path:
         If writing fails midway (nothing is left at ``out``).
     """
     from scenarios.bags.writer import write_run_bag
-    from scenarios.preflight import check_output_dir
-    from scenarios.result import ClosedLoopResult
+    from scenarios.io.preflight import check_output_dir
+    from scenarios.loop.result import ClosedLoopResult
 
     if "\x00" in str(run_dir) or not run_dir.is_dir():
         raise CampaignError(f"{printable(str(run_dir))}: no such run folder (give the --out "

@@ -192,7 +192,7 @@ def _map_markers(msgs: _Messages, result, scenario) -> object:
 
 def _reference(result, scenario) -> np.ndarray | None:
     """Return the reference path ``(P, 3)`` (heading along the path), or None."""
-    from scenarios.html_report import planned_path_of
+    from scenarios.reporting.html_report import planned_path_of
 
     path = planned_path_of(result)
     if path is None and scenario is not None and scenario.goal.path is not None:
@@ -231,7 +231,7 @@ def write_run_bag(result, path: str | Path) -> Path:
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from scenarios.plots._style import scenario_of
+    from scenarios.reporting.plots._style import scenario_of
 
     path = Path(path)
     msgs = _Messages()

@@ -65,7 +65,7 @@ def read_bag(path: Path, robot, pose_topic: str | None = None,
     ----------
     path : pathlib.Path
         A bag folder (``metadata.yaml`` and its storage files) or an ``.mcap`` file.
-    robot : scenarios.config.RobotSpec
+    robot : scenarios.schema.config.RobotSpec
         ``r`` and ``R`` convert Twist commands.
     pose_topic, cmd_topic : str, optional
         Topic names; default the first of :data:`POSE_TOPICS` and :data:`CMD_TOPICS` present.

@@ -69,8 +69,8 @@ def run_learn(log: Path, robot: Path, out: Path, *, pose_topic: str | None = Non
     OSError
         If writing fails midway (``out`` is left as it was).
     """
+    from scenarios.io.preflight import check_output_dir
     from scenarios.logs.outputs import write_learning_outputs
-    from scenarios.preflight import check_output_dir
 
     check_output_dir(out)
     res = learn_from_log(log, robot, pose_topic=pose_topic, cmd_topic=cmd_topic,

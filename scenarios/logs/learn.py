@@ -1,7 +1,7 @@
 """P-Learning on a recorded run: :func:`learn_from_log` and its result :class:`LogLearning`.
 
 The learner is the one ``drmpc run`` builds for a scenario with the same ``[robot]``,
-``[timing]`` and ``[learner]`` tables (:func:`scenarios.build.build_learner`: the paper's
+``[timing]`` and ``[learner]`` tables (:func:`scenarios.loop.build.build_learner`: the paper's
 three unicycle predictors, the window ``T0``, change detection on by default in the default
 mode). It is fed the log's transitions in order, one :meth:`learning.PLearner.update` per
 learner step, as the closed loop feeds it the plant's; at the start of every segment after a
@@ -190,7 +190,7 @@ def learn_from_log(path: str | Path, robot_file: str | Path | RobotFile, *,
 def learn_from_run(run: RecordedRun, robot: RobotFile, *,
                    max_gap: float | None = None) -> LogLearning:
     """Learn from samples already read and checked (see :func:`learn_from_log`)."""
-    from scenarios.build import build_learner
+    from scenarios.loop.build import build_learner
 
     h = float(robot.timing.h)
     if max_gap is None:

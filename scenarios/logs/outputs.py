@@ -60,7 +60,7 @@ def write_csv(frame, path: Path) -> None:
 
 def summary(res: LogLearning) -> dict:
     """Return the contents of ``summary.json`` (plain JSON values)."""
-    from scenarios.result import jsonable
+    from scenarios.loop.result import jsonable
 
     lr = res.robot.learner
     return jsonable({
@@ -260,7 +260,7 @@ def _html(lines: list[str], frames: dict, pngs: dict) -> str:
     import html
     from importlib.resources import files
 
-    css = files("scenarios").joinpath("templates/report.css").read_text(encoding="utf-8")
+    css = files("scenarios.reporting").joinpath("templates/report.css").read_text(encoding="utf-8")
     esc = html.escape
     body = [f"<p>{esc(line)}</p>" for line in lines]
     for name, png in pngs.items():

@@ -1,8 +1,8 @@
 """The robot file of ``drmpc learn``: the scenario schema's [robot], [timing], [learner].
 
 The file is read with the scenario schema's own pydantic models
-(:class:`scenarios.config.RobotSpec`, :class:`~scenarios.config.TimingSpec`,
-:class:`~scenarios.config.LearnerSettings`), so a key means what it means in a scenario and
+(:class:`scenarios.schema.config.RobotSpec`, :class:`~scenarios.schema.config.TimingSpec`,
+:class:`~scenarios.schema.config.LearnerSettings`), so a key means what it means in a scenario and
 is checked the same way. Every table is optional (its defaults are the scenario's). A whole
 scenario file is a robot file too: its other tables are not used, except ``[noise]``, which
 gives the learner's sub-Gaussian parameter when ``[learner]`` has no ``sigma`` (as in ``drmpc
@@ -32,15 +32,15 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from scenarios.config import (
+from scenarios.errors import printable
+from scenarios.logs.errors import LogError
+from scenarios.schema.config import (
     LearnerSettings,
     RobotSpec,
     Scenario,
     TimingSpec,
     format_validation_error,
 )
-from scenarios.errors import printable
-from scenarios.logs.errors import LogError
 
 __all__ = ["MAX_ROBOT_FILE_BYTES", "RobotFile", "load_robot_file"]
 
@@ -58,11 +58,11 @@ class RobotFile:
     ----------
     path : pathlib.Path
         The file read.
-    robot : scenarios.config.RobotSpec
+    robot : scenarios.schema.config.RobotSpec
         Wheel radius ``r`` and wheel distance ``R``, metres (and the limits, not used here).
-    timing : scenarios.config.TimingSpec
+    timing : scenarios.schema.config.TimingSpec
         ``h``: the learner's step, seconds; ``mpc_period``: the interval of the radius table.
-    learner : scenarios.config.LearnerSettings
+    learner : scenarios.schema.config.LearnerSettings
         The learner's settings (``T0``, ``beta``, ``mode``, change detection, ...), its
         ``sigma`` filled in.
     sigma : float
@@ -152,7 +152,7 @@ def load_robot_file(path: str | Path) -> RobotFile:
         raise LogError(f"{where}: field 'learner.sigma': missing (the sub-Gaussian parameter "
                        "of the per-step additive term h w, metres; or give the scenario's "
                        "[noise] table)")
-    # the learner's settings with sigma filled in: scenarios.build.build_learner takes this
+    # the learner's settings with sigma filled in: scenarios.loop.build.build_learner takes this
     # object as it takes a scenario (it reads its robot, timing and learner)
     learner = learner.model_copy(update={"sigma": sigma})
     return RobotFile(path, parts["robot"], parts["timing"], learner, sigma)
@@ -162,8 +162,8 @@ def _sigma_from_noise(data: dict, where: str, h: float) -> float:
     """Return h times the sub-Gaussian parameter of the file's [noise] (as drmpc run)."""
     from pydantic import TypeAdapter
 
-    from scenarios.build import build_noise
-    from scenarios.config import NoiseSpec
+    from scenarios.loop.build import build_noise
+    from scenarios.schema.config import NoiseSpec
 
     try:
         spec = TypeAdapter(NoiseSpec).validate_python(data["noise"])

@@ -71,7 +71,7 @@ def read_table(path: Path, robot) -> RecordedRun:
     Parameters
     ----------
     path : pathlib.Path
-    robot : scenarios.config.RobotSpec
+    robot : scenarios.schema.config.RobotSpec
         ``r`` and ``R`` convert body velocity commands.
 
     Returns

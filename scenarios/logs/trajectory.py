@@ -137,7 +137,7 @@ def check_run(run: RecordedRun, robot) -> RecordedRun:
     Parameters
     ----------
     run : RecordedRun
-    robot : scenarios.config.RobotSpec
+    robot : scenarios.schema.config.RobotSpec
         Its ``r``, ``R`` and wheel-speed limits bound the plausible motion.
 
     Returns

@@ -1,7 +1,7 @@
 """Reproduction of the Simulations section of the paper (open-loop unicycle, three zones).
 
 :func:`reproduce` runs seeds x modes of the open-loop example (:mod:`.simulation`), writes
-the paper's figures as PNG (:mod:`scenarios.plots.paper`) and a per-zone summary
+the paper's figures as PNG (:mod:`scenarios.reporting.plots.paper`) and a per-zone summary
 (:mod:`.summary`) as CSV (:mod:`.files`), and returns the table. ``drmpc reproduce-paper``
 is its command line.
 """

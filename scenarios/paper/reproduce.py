@@ -55,7 +55,7 @@ def reproduce(config: PaperConfig, out: Path | str, figures: bool = True) -> Rep
             run = run_paper(config, seed, mode)
             rows.extend(zone_summary(run))
             if figures and i == 0:
-                from scenarios.plots.paper import save_paper_figures
+                from scenarios.reporting.plots.paper import save_paper_figures
 
                 sweep = confidence_sweep(config, seed, mode)
                 files.extend(save_paper_figures(run, sweep, out))

@@ -1,8 +1,8 @@
 """Simulation of the paper's open-loop example: one run with a learner recording every step.
 
 The robot starts at x0 = 0 and executes the paper's wheel plan for ``seconds`` seconds on
-the road of :func:`scenarios.zones.paper_zone_map` with ``w`` the mixture of
-:func:`scenarios.noise.paper_noise`. A :class:`learning.PLearner` receives every measured
+the road of :func:`scenarios.sim.zones.paper_zone_map` with ``w`` the mixture of
+:func:`scenarios.sim.noise.paper_noise`. A :class:`learning.PLearner` receives every measured
 transition; after each update the weights, gamma, the radius and the confidence are
 recorded.
 """
@@ -15,9 +15,9 @@ import numpy as np
 
 from learning import PLearner, unicycle_predictors
 from scenarios.errors import ScenarioError
-from scenarios.noise import paper_noise
-from scenarios.plant import UnicycleParams, UnicyclePlant, paper_wheel_plan
-from scenarios.zones import ZoneMap, paper_zone_map
+from scenarios.sim.noise import paper_noise
+from scenarios.sim.plant import UnicycleParams, UnicyclePlant, paper_wheel_plan
+from scenarios.sim.zones import ZoneMap, paper_zone_map
 
 __all__ = ["PaperConfig", "PaperRun", "confidence_sweep", "paper_trajectory", "run_paper"]
 

@@ -2,7 +2,7 @@
 
 Run ``python tests/corpus/make_corpus.py`` to (re)generate; the files are committed, and
 ``test_corpus.py`` checks that this script reproduces them exactly. Every case starts from
-the valid full example of ``scenarios.config`` and breaks one thing. ``index.toml`` gives,
+the valid full example of ``scenarios.schema.config`` and breaks one thing. ``index.toml`` gives,
 for each file, the field that the error line must name (``-`` for the file itself) and a
 fragment of what is wrong.
 
@@ -33,9 +33,9 @@ OUT = HERE / "scenarios"
 
 
 def full_example() -> dict:
-    """The documented full example of ``scenarios.config`` (a valid scenario)."""
+    """The documented full example of ``scenarios.schema.config`` (a valid scenario)."""
     sys.path.insert(0, str(ROOT))
-    import scenarios.config as config
+    import scenarios.schema.config as config
 
     doc = config.__doc__
     start = doc.index("Example (the full set of fields")

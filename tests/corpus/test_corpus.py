@@ -21,8 +21,8 @@ import pytest
 from typer.testing import CliRunner
 
 from scenarios.cli import app
-from scenarios.config import load_scenario
 from scenarios.errors import ScenarioError
+from scenarios.schema.config import load_scenario
 
 HERE = Path(__file__).resolve().parent
 SCENARIO_DIR = HERE / "scenarios"

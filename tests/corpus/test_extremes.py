@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scenarios.closed_loop import run_scenario
-from scenarios.config import parse_scenario
-from scenarios.evaluation import run_metrics
-from scenarios.result import ClosedLoopResult
+from scenarios.analysis.evaluation import run_metrics
+from scenarios.loop.closed_loop import run_scenario
+from scenarios.loop.result import ClosedLoopResult
+from scenarios.schema.config import parse_scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from make_corpus import _set, full_example  # noqa: E402

@@ -26,12 +26,12 @@ from drmpc.planning import FinishLine, Planner, PlanningMap, PlanStatus
 from drmpc.planning.visibility import MAX_ZONE_NODES, zone_node_count
 from drmpc.planning.world import MAX_SEGMENTS
 from robots.errors import ConfigurationError
-from scenarios import schema_types
 from scenarios.cli import app
-from scenarios.closed_loop import run_scenario
-from scenarios.config import load_scenario, parse_scenario
 from scenarios.errors import ScenarioError
-from scenarios.reference import PlannerReference
+from scenarios.loop.closed_loop import run_scenario
+from scenarios.loop.reference import PlannerReference
+from scenarios.schema import schema_types
+from scenarios.schema.config import load_scenario, parse_scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from corpus_checks import assert_one_line, snapshot  # noqa: E402
@@ -314,7 +314,7 @@ def test_more_clearance_after_a_stall_does_not_escape_farther_than_the_goal():
 def test_a_stall_window_below_a_period_still_checks_the_path():
     # the API path, which skips the schema: the history keeps two positions at least
     # (before: one, so the blocked / strayed / stalled checks never ran)
-    from scenarios.instant import Instant
+    from scenarios.loop.instant import Instant
 
     sc = parse_scenario(doc())
     base = PlannerReference.for_scenario(sc, 1.5)

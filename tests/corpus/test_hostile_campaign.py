@@ -383,7 +383,7 @@ DAMAGED = [
 @pytest.mark.parametrize(("tamper", "field"), [c[1:] for c in DAMAGED],
                          ids=[c[0] for c in DAMAGED])
 def test_a_damaged_run_is_quarantined_by_name_and_left_out(folders, tamper, field, caplog):
-    from scenarios.campaign import load_run_metrics
+    from scenarios.campaigns.campaign import load_run_metrics
 
     out, victim = folders
     tamper(out, victim)

@@ -200,10 +200,10 @@ def enospc(path):
 
 
 def test_a_full_disk_while_run_writes(tiny, tmp_path, monkeypatch):
-    import scenarios.result
+    import scenarios.loop.result
 
     out = tmp_path / "r"
-    monkeypatch.setattr(scenarios.result.ClosedLoopResult, "save",
+    monkeypatch.setattr(scenarios.loop.result.ClosedLoopResult, "save",
                         _raise(enospc(tmp_path / "result.npz")))
     refused(run("run", tiny, "-c", "nominal", "-o", out, "--no-figures"),
             ["result.npz", "no space left"])
@@ -211,10 +211,10 @@ def test_a_full_disk_while_run_writes(tiny, tmp_path, monkeypatch):
 
 
 def test_a_full_disk_while_compare_writes_its_manifest(tiny, tmp_path, monkeypatch):
-    import scenarios.integrity
+    import scenarios.campaigns.integrity
 
     out = tmp_path / "c"
-    monkeypatch.setattr(scenarios.integrity, "write_json_atomic",
+    monkeypatch.setattr(scenarios.campaigns.integrity, "write_json_atomic",
                         _raise(enospc(out / "campaign.json")))
     refused(compare(tiny, out), ["campaign.json", "no space left"])
 
@@ -229,7 +229,7 @@ def test_a_full_disk_while_compare_writes_the_summary(tiny, tmp_path, monkeypatc
 
 def test_a_full_disk_while_report_writes_the_html(campaign, monkeypatch):
     out = campaign
-    import scenarios.html_report
+    import scenarios.reporting.html_report
 
     real = Path.write_text
 
@@ -238,7 +238,7 @@ def test_a_full_disk_while_report_writes_the_html(campaign, monkeypatch):
             raise enospc(self)
         return real(self, *args, **kwargs)
 
-    monkeypatch.setattr(scenarios.html_report.Path, "write_text", write_text)
+    monkeypatch.setattr(scenarios.reporting.html_report.Path, "write_text", write_text)
     refused(run("report", out), ["report.html", "no space left"])
 
 
@@ -261,9 +261,9 @@ def test_a_read_only_file_system_while_paper_writes(tmp_path, monkeypatch):
 
 
 def test_the_scenarios_listing_on_an_io_error(monkeypatch):
-    import scenarios.library
+    import scenarios.schema.library
 
-    monkeypatch.setattr(scenarios.library, "list_scenarios", _raise(OSError(
+    monkeypatch.setattr(scenarios.schema.library, "list_scenarios", _raise(OSError(
         errno.EIO, "Input/output error", "/lib/scenarios")))
     refused(run("scenarios"), ["/lib/scenarios", "input/output error"])
 
@@ -378,8 +378,8 @@ horizon = 100
 def test_the_work_of_a_run_at_the_bounds_is_estimated():
     import tempfile
 
-    from scenarios.config import load_scenario
-    from scenarios.work import estimate_work
+    from scenarios.loop.work import estimate_work
+    from scenarios.schema.config import load_scenario
 
     with tempfile.TemporaryDirectory() as d:
         work = estimate_work(load_scenario(at_the_bounds(Path(d) / "huge.toml")))
@@ -433,9 +433,9 @@ def test_the_largest_seed_runs_in_both(tiny, tmp_path):
 # ------------------------------------------------------------------ threads
 def test_one_controller_shared_by_two_threads_is_refused_clearly():
     from drmpc import ConcurrentUseError, DRMPCError
-    from scenarios.closed_loop import closed_loop
-    from scenarios.config import load_scenario
-    from scenarios.controllers import build_controller
+    from scenarios.loop.closed_loop import closed_loop
+    from scenarios.loop.controllers import build_controller
+    from scenarios.schema.config import load_scenario
 
     sc = load_scenario("three_zones")
     sc = sc.model_copy(update={"timing": sc.timing.model_copy(update={"duration": 1.0})})
@@ -463,9 +463,9 @@ def test_one_controller_shared_by_two_threads_is_refused_clearly():
 
 
 def test_one_controller_per_thread_is_fine():
-    from scenarios.closed_loop import closed_loop
-    from scenarios.config import load_scenario
-    from scenarios.controllers import build_controller
+    from scenarios.loop.closed_loop import closed_loop
+    from scenarios.loop.controllers import build_controller
+    from scenarios.schema.config import load_scenario
 
     sc = load_scenario("three_zones")
     sc = sc.model_copy(update={"timing": sc.timing.model_copy(update={"duration": 1.0})})

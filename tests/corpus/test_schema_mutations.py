@@ -18,8 +18,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from scenarios.config import parse_scenario
 from scenarios.errors import ScenarioError
+from scenarios.schema.config import parse_scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from make_corpus import full_example  # noqa: E402
@@ -98,7 +98,7 @@ PATHS = [p for p, _ in leaves(BASE)] + ["road", "goal", "zones", "timing", "cont
           suppress_health_check=[HealthCheck.too_slow])
 @given(path=st.sampled_from(PATHS), value=toml_values)
 def test_any_value_anywhere_is_accepted_or_refused_cleanly(path, value):
-    from scenarios.build import check_buildable
+    from scenarios.loop.build import check_buildable
 
     doc = BASE if path == "extra" else None
     try:
@@ -121,7 +121,7 @@ def test_any_value_anywhere_is_accepted_or_refused_cleanly(path, value):
 def test_any_file_content_is_loaded_or_refused_cleanly(content):
     import tempfile
 
-    from scenarios.config import load_scenario
+    from scenarios.schema.config import load_scenario
 
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "fuzz.toml"

@@ -35,9 +35,9 @@ def test_chow_threshold_bounds_by_hand():
 
 def test_a_default_closed_loop_does_not_import_scipy():
     code = ("import sys\n"
-            "from scenarios.closed_loop import run_scenario\n"
-            "from scenarios.evaluation import run_metrics\n"
-            "from scenarios.config import load_scenario\n"
+            "from scenarios.loop.closed_loop import run_scenario\n"
+            "from scenarios.analysis.evaluation import run_metrics\n"
+            "from scenarios.schema.config import load_scenario\n"
             "sc = load_scenario('three_zones')\n"
             "data = sc.model_dump(); data['timing']['duration'] = 0.5\n"
             "r = run_scenario(type(sc).model_validate(data), 'drmpc', 0)\n"

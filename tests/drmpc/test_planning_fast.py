@@ -233,9 +233,9 @@ def test_a_goal_only_closed_loop_is_identical_with_the_old_hot_paths(monkeypatch
     """obstacle_row (4 obstacles in a row, planned path, checks, guided half-spaces), run with
     the new code and with main's half-spaces and checks: the same trajectory, to rounding."""
     from drmpc.planning import ReplanCheck, homotopy, kernel, visibility
-    from scenarios.closed_loop import closed_loop
-    from scenarios.config import load_scenario
-    from scenarios.controllers import build_controller
+    from scenarios.loop.closed_loop import closed_loop
+    from scenarios.loop.controllers import build_controller
+    from scenarios.schema.config import load_scenario
 
     def run():
         scenario = load_scenario("obstacle_row")

@@ -443,9 +443,9 @@ def _state(L):
 
 def _plant_transitions(K, seed):
     """A noisy unicycle trajectory over the paper's zones, wheel speeds held for 50 steps."""
-    from scenarios.noise import paper_noise
-    from scenarios.plant import UnicycleParams, UnicyclePlant
-    from scenarios.zones import paper_zone_map
+    from scenarios.sim.noise import paper_noise
+    from scenarios.sim.plant import UnicycleParams, UnicyclePlant
+    from scenarios.sim.zones import paper_zone_map
 
     rng = np.random.default_rng(seed)
     plant = UnicyclePlant(UnicycleParams(), paper_zone_map(), paper_noise(), rng)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from scenarios.result import ClosedLoopResult
+from scenarios.loop.result import ClosedLoopResult
 
 
 def make_result(J=20, m=5, seed=0, controller="synthetic", obstacles=None, y_offset=0.0):
@@ -64,7 +64,7 @@ def short_scenario(tmp_path):
     """The default scenario cut to its first 3 s (60 MPC periods), as a file."""
     import re
 
-    from scenarios.library import DEFAULT_SCENARIO, library_path
+    from scenarios.schema.library import DEFAULT_SCENARIO, library_path
 
     original = library_path(DEFAULT_SCENARIO).read_text()
     text = re.sub(r"(?m)^duration = .*$", "duration = 3.0", original)

@@ -14,8 +14,8 @@ from typer.testing import CliRunner
 
 from scenarios.bags import BAG_TOPICS, write_run_bag
 from scenarios.cli import app
-from scenarios.closed_loop import run_scenario
-from scenarios.config import TimingSpec, load_scenario
+from scenarios.loop.closed_loop import run_scenario
+from scenarios.schema.config import TimingSpec, load_scenario
 
 runner = CliRunner()
 
@@ -92,7 +92,7 @@ def test_mcap_file_is_valid_for_foxglove_reader(run_and_bag):
 def test_run_bag_option_and_export_write_the_same_topics(tmp_path):
     from rosbags.highlevel import AnyReader
 
-    from scenarios.library import library_path
+    from scenarios.schema.library import library_path
 
     sc = tmp_path / "short.toml"
     text = library_path("three_zones").read_text()

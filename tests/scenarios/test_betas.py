@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from scenarios.campaign import (
+from scenarios.campaigns.campaign import (
     MAX_BETAS,
     RunSpec,
     load_run_metrics,
@@ -19,12 +19,12 @@ from scenarios.campaign import (
     run_dir,
     run_one,
 )
+from scenarios.campaigns.integrity import read_manifest
+from scenarios.campaigns.runspec import beta_variant_name, resolve, with_beta
+from scenarios.campaigns.versioning import scenario_digest
 from scenarios.cli import app
-from scenarios.config import load_scenario
 from scenarios.errors import CampaignError
-from scenarios.integrity import read_manifest
-from scenarios.runspec import beta_variant_name, resolve, with_beta
-from scenarios.versioning import scenario_digest
+from scenarios.schema.config import load_scenario
 
 TOY = """\
 name = "{name}"
@@ -179,7 +179,7 @@ def test_a_manifest_spec_runs_the_real_variant(toy, tmp_path):
     m = run_one(read, fresh)
     assert m["scenario"] == "toy-beta0.2" and m["controller_beta"] == 0.2
     assert m["scenario_digest"] == spec.key[0]
-    from scenarios.integrity import load_result
+    from scenarios.campaigns.integrity import load_result
 
     assert load_result(run_dir(fresh, read)).beta == 0.2
 

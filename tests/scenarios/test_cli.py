@@ -74,7 +74,7 @@ def test_compare_writes_tables_and_report_and_resumes(short_scenario, tmp_path):
 
 
 def test_version_names_the_package_and_the_code_version():
-    from scenarios.versioning import code_version
+    from scenarios.campaigns.versioning import code_version
 
     result = runner.invoke(app, ["--version"])
     assert result.exit_code == 0
@@ -82,7 +82,7 @@ def test_version_names_the_package_and_the_code_version():
 
 
 def test_scenarios_json_lists_the_library_as_data():
-    from scenarios.library import list_scenarios
+    from scenarios.schema.library import list_scenarios
 
     result = runner.invoke(app, ["scenarios", "--json"])
     assert result.exit_code == 0, result.output
@@ -160,7 +160,7 @@ def test_no_print_in_library_code():
 def test_run_checks_the_output_folder_before_simulating(short_scenario, tmp_path, monkeypatch):
     import importlib
 
-    loop_module = importlib.import_module("scenarios.closed_loop")
+    loop_module = importlib.import_module("scenarios.loop.closed_loop")
 
     def must_not_run(*a, **k):
         raise AssertionError("simulated before checking --out")
@@ -213,12 +213,12 @@ def test_a_defect_while_writing_the_figures_leaves_no_half_run(short_scenario, t
                                                                 monkeypatch):
     # issue 9: an unexpected error is one line (no traceback, exit 1) and --out is left as
     # it was: the outputs are written next to it and moved in only when all are there
-    import scenarios.plots
+    import scenarios.reporting.plots
 
     def broken(*args, **kwargs):
         raise RuntimeError("figure backend exploded")
 
-    monkeypatch.setattr(scenarios.plots, "save_run_figures", broken)
+    monkeypatch.setattr(scenarios.reporting.plots, "save_run_figures", broken)
     out = tmp_path / "outputs" / "run"
     out.mkdir(parents=True)
     (out / "notes.txt").write_text("mine")
@@ -231,10 +231,10 @@ def test_a_defect_while_writing_the_figures_leaves_no_half_run(short_scenario, t
 
 
 @pytest.mark.parametrize(("module", "name", "error", "during"), [
-    ("scenarios.controllers", "build_controller", MemoryError("a planner graph too large"),
+    ("scenarios.loop.controllers", "build_controller", MemoryError("a planner graph too large"),
      "building the controller"),
     # (the package exports the function under the module's name: patch the module's)
-    ("scenarios.closed_loop", "closed_loop", ZeroDivisionError("division by zero"),
+    ("scenarios.loop.closed_loop", "closed_loop", ZeroDivisionError("division by zero"),
      "the run"),
 ])
 def test_a_defect_is_one_line_and_writes_nothing(module, name, error, during, short_scenario,
@@ -253,7 +253,7 @@ def test_a_defect_is_one_line_and_writes_nothing(module, name, error, during, sh
 
 
 def test_the_help_lists_every_registered_controller():
-    from scenarios.controllers import CONTROLLERS
+    from scenarios.loop.controllers import CONTROLLERS
 
     text = " ".join(runner.invoke(app, ["run", "--help"]).output.split()).replace("- ", "-")
     for name in CONTROLLERS:

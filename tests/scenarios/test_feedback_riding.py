@@ -3,9 +3,9 @@
 import pytest
 from scipy.stats import binom
 
-from scenarios.calibration import classify_instants
-from scenarios.closed_loop import run_scenario
-from scenarios.config import load_scenario
+from scenarios.campaigns.calibration import classify_instants
+from scenarios.loop.closed_loop import run_scenario
+from scenarios.schema.config import load_scenario
 
 N_SEEDS = 6
 STRIDE = 100

@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 import drmpc
-from scenarios.closed_loop import closed_loop
-from scenarios.config import parse_scenario
-from scenarios.controllers import build_controller
-from scenarios.evaluation import run_metrics
-from scenarios.instant import Instant
+from scenarios.analysis.evaluation import run_metrics
+from scenarios.loop.closed_loop import closed_loop
+from scenarios.loop.controllers import build_controller
+from scenarios.loop.instant import Instant
+from scenarios.schema.config import parse_scenario
 
 NOISE = {"kind": "mixture", "weights": [0.5, 0.5],
          "components": [{"kind": "gaussian", "sigma": 0.5},
@@ -104,7 +104,7 @@ def _narrow():
 
 
 def test_a_passage_narrower_than_the_clearance_is_planned_with_less_clearance():
-    from scenarios.reference import NARROW_FRACTIONS, PlannerReference
+    from scenarios.loop.reference import NARROW_FRACTIONS, PlannerReference
 
     sc = _narrow()
     ref = PlannerReference.for_scenario(sc, 1.0)
@@ -130,7 +130,7 @@ def test_the_nominal_mpc_takes_the_narrow_passage_instead_of_the_straight_line()
 
 
 def test_a_start_in_collision_is_not_retried_with_less_clearance():
-    from scenarios.reference import PlannerReference
+    from scenarios.loop.reference import PlannerReference
 
     sc = _narrow()
     ref = PlannerReference.for_scenario(sc, 1.0)

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from drmpc.planning import Planner, PlanningMap
-from scenarios.closed_loop import run_scenario
-from scenarios.config import check_scenario, load_scenario, parse_scenario
 from scenarios.errors import ScenarioError
-from scenarios.library import list_scenarios
+from scenarios.loop.closed_loop import run_scenario
+from scenarios.schema.config import check_scenario, load_scenario, parse_scenario
+from scenarios.schema.library import list_scenarios
 
 
 def _doc(**tables):
@@ -74,7 +74,7 @@ def test_a_tiny_plan_cost_over_the_whole_map_gives_no_negative_edge_and_a_plan()
 def test_the_figures_of_an_infinite_data_driven_radius_are_drawn(tmp_path):
     # T0 = 1 with radius_rule = "data": eps_hat = inf; the ambiguity figure raised "Axis
     # limits cannot be NaN or Inf" after result.npz and metrics.json had been written.
-    from scenarios.plots import save_run_figures
+    from scenarios.reporting.plots import save_run_figures
 
     sc = parse_scenario(_doc(learner={"T0": 1, "radius_rule": "data"}))
     r = run_scenario(sc, "drmpc", seed=0)

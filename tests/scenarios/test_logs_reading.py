@@ -14,10 +14,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from scenarios.build import build_learner
 from scenarios.logs import learn_from_log, load_robot_file
 from scenarios.logs.bag import yaw
 from scenarios.logs.trajectory import RecordedRun, resample
+from scenarios.loop.build import build_learner
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import independent_log as il  # noqa: E402

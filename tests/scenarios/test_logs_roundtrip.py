@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 from scenarios.bags import write_run_bag
-from scenarios.build import build_learner
-from scenarios.closed_loop import run_scenario
-from scenarios.config import load_scenario
-from scenarios.library import library_path
 from scenarios.logs import learn_from_log
+from scenarios.loop.build import build_learner
+from scenarios.loop.closed_loop import run_scenario
+from scenarios.schema.config import load_scenario
+from scenarios.schema.library import library_path
 
 SEEDS = (0, 1, 2, 3, 4)
 SCENARIO = "three_zones"

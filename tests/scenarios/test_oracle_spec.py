@@ -3,9 +3,9 @@ perfect knowledge at the same per-step budget (issue 17)."""
 
 import pytest
 
-from scenarios.config import load_scenario
-from scenarios.controllers import CONTROLLERS, build_controller, controller_lines
-from scenarios.feeds import LearnedSetFeed, OracleFeed
+from scenarios.loop.controllers import CONTROLLERS, build_controller, controller_lines
+from scenarios.loop.feeds import LearnedSetFeed, OracleFeed
+from scenarios.schema.config import load_scenario
 
 
 @pytest.mark.parametrize("stage_margins", [None, "feedback"])

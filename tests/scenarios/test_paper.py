@@ -116,9 +116,9 @@ def test_literal_eps_under_covers_while_the_data_driven_radius_covers(seed_offse
     from learning import PLearner, unicycle_predictors
     from learning.radius import data_driven_radius
     from learning.wasserstein import w1_exact
-    from scenarios.noise import paper_noise
-    from scenarios.plant import UnicycleParams, UnicyclePlant, paper_wheel_plan
-    from scenarios.zones import paper_zone_map
+    from scenarios.sim.noise import paper_noise
+    from scenarios.sim.plant import UnicycleParams, UnicyclePlant, paper_wheel_plan
+    from scenarios.sim.zones import paper_zone_map
 
     seed = 50_000 + seed_offset
     plant = UnicyclePlant(UnicycleParams(), paper_zone_map(), paper_noise(),

@@ -15,10 +15,10 @@ from scipy.stats import binom
 from drmpc import DRMPC, MPCConfig, UnicycleModel
 from learning import PLearner, unicycle_predictors
 from learning.wasserstein import w1_1d
-from scenarios.noise import paper_noise
 from scenarios.paper import PaperConfig
-from scenarios.plant import UnicyclePlant, paper_wheel_plan
-from scenarios.zones import paper_zone_map
+from scenarios.sim.noise import paper_noise
+from scenarios.sim.plant import UnicyclePlant, paper_wheel_plan
+from scenarios.sim.zones import paper_zone_map
 
 SEED = 7
 DIRECTIONS_DEG = (0.0, 45.0, 90.0, 135.0)

@@ -6,16 +6,16 @@ import json
 import numpy as np
 import pytest
 
-from scenarios import evaluation as ev
-from scenarios.closed_loop import closed_loop, run_scenario
-from scenarios.config import load_scenario, parse_scenario
-from scenarios.controllers import build_controller
+from scenarios.analysis import evaluation as ev
 from scenarios.errors import ScenarioError
-from scenarios.instant import Instant
-from scenarios.policies import MPCPolicy
-from scenarios.reference import PlannerReference, ScenarioReference, Target, scenario_reference
-from scenarios.report import aggregate, summary_lines
-from scenarios.result import ClosedLoopResult
+from scenarios.loop.closed_loop import closed_loop, run_scenario
+from scenarios.loop.controllers import build_controller
+from scenarios.loop.instant import Instant
+from scenarios.loop.policies import MPCPolicy
+from scenarios.loop.reference import PlannerReference, ScenarioReference, Target, scenario_reference
+from scenarios.loop.result import ClosedLoopResult
+from scenarios.reporting.report import aggregate, summary_lines
+from scenarios.schema.config import load_scenario, parse_scenario
 
 
 def _doc(**goal):
@@ -226,7 +226,7 @@ def test_no_path_at_any_clearance_keeps_the_straight_reference_and_tries_each_on
 
 
 def test_the_poses_of_a_new_path_are_given_to_every_controller():
-    from scenarios.controllers import mpc_policy
+    from scenarios.loop.controllers import mpc_policy
 
     sc = load_scenario("three_zones_goal")
     for class_name in ("NominalMPC", "DRMPC", "NonlinearMPC"):
@@ -442,7 +442,7 @@ def test_the_map_draws_the_planned_path_and_the_finish_line():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from scenarios.plots.map import planned_paths, plot_map
+    from scenarios.reporting.plots.map import planned_paths, plot_map
 
     sc = _with(load_scenario("obstacle_row"), timing={"duration": 1.0},
                planner={"clearance": 0.1})     # a hand clearance (default 0, issue 17)

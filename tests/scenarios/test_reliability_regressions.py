@@ -8,8 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from scenarios.config import load_scenario
 from scenarios.errors import ScenarioError
+from scenarios.schema.config import load_scenario
 
 DRAWN = """\
 name = "drawn"
@@ -42,9 +42,9 @@ def test_a_planned_scenario_still_needs_a_window_of_one_period(tmp_path):
 
 
 def test_timeseries_writes_no_inf_where_metrics_write_null(tmp_path):
-    from scenarios.closed_loop import run_scenario
-    from scenarios.evaluation import run_metrics
-    from scenarios.timeseries import to_dataframe
+    from scenarios.analysis.evaluation import run_metrics
+    from scenarios.analysis.timeseries import to_dataframe
+    from scenarios.loop.closed_loop import run_scenario
 
     sc = load_scenario("three_zones")
     sc = sc.model_copy(update={"obstacles": [], "timing": sc.timing.model_copy(
@@ -74,7 +74,7 @@ def _calibration_rows():
 
 
 def test_the_calibration_table_names_controller_and_scenario(tmp_path):
-    from scenarios.html_report import CampaignView, _generic_table, calibration_section
+    from scenarios.reporting.html_report import CampaignView, _generic_table, calibration_section
 
     section = calibration_section(CampaignView(tmp_path, "tiny", _calibration_rows(),
                                                pd.DataFrame(), 0.05))
@@ -88,9 +88,9 @@ def test_the_calibration_table_names_controller_and_scenario(tmp_path):
 
 
 def test_the_suggested_run_command_names_the_scenario_file(tmp_path):
-    from scenarios.html_report import run_argument
-    from scenarios.integrity import write_manifest
-    from scenarios.runspec import RunSpec
+    from scenarios.campaigns.integrity import write_manifest
+    from scenarios.campaigns.runspec import RunSpec
+    from scenarios.reporting.html_report import run_argument
 
     digest = "0" * 64
     specs = [RunSpec("my dir/tiny.toml", "nominal", 0, digest=digest, name="tiny"),
@@ -114,7 +114,7 @@ def test_concurrent_entry_from_one_thread_is_allowed_and_released():
 
 
 def test_the_work_estimate_is_the_product():
-    from scenarios.work import SECONDS_PER_PERIOD, SECONDS_PER_UNIT, estimate_work
+    from scenarios.loop.work import SECONDS_PER_PERIOD, SECONDS_PER_UNIT, estimate_work
 
     sc = load_scenario("three_zones")
     work = estimate_work(sc)

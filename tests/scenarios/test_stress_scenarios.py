@@ -15,13 +15,13 @@ import math
 import numpy as np
 import pytest
 
-from scenarios.build import build_noise, build_zone_map
-from scenarios.closed_loop import run_scenario
-from scenarios.config import load_scenario
-from scenarios.controllers import CONTROLLERS
-from scenarios.evaluation import run_metrics
-from scenarios.library import list_scenarios
-from scenarios.metrics import clearance
+from scenarios.analysis.evaluation import run_metrics
+from scenarios.analysis.metrics import clearance
+from scenarios.loop.build import build_noise, build_zone_map
+from scenarios.loop.closed_loop import run_scenario
+from scenarios.loop.controllers import CONTROLLERS
+from scenarios.schema.config import load_scenario
+from scenarios.schema.library import list_scenarios
 
 STRESS = ("gap_after_change", "noisy_road", "slippery_uturn")
 
@@ -81,7 +81,7 @@ def test_gap_after_change_has_7_5_cm_per_side_half_a_metre_after_the_zone_change
 
 
 def test_noisy_road_has_4x_the_paper_noise_and_corridors_that_fit_the_body():
-    from scenarios.noise import paper_noise
+    from scenarios.sim.noise import paper_noise
 
     sc = load_scenario("noisy_road")
     paper = load_scenario("three_zones")

@@ -1,0 +1,192 @@
+"""Build the runtime objects of a scenario: noise, zone map, plant, learner."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+
+from learning import unicycle_predictors
+from learning.predictors import RobotPredictors
+from robots import Unicycle
+from scenarios.errors import ScenarioError
+from scenarios.schema.config import (
+    GaussianNoiseSpec,
+    MixtureNoiseSpec,
+    Scenario,
+    UniformNoiseSpec,
+)
+from scenarios.schema.robot_kinds import robot_kind, robot_of
+
+__all__ = ["DEFAULT_CHANGE_DETECTION", "build_learner", "build_noise", "build_plant",
+           "build_predictors",
+           "build_zone_map", "change_detection", "check_buildable", "learner_sigma", "plant_rng",
+           "zone_index"]
+
+DEFAULT_CHANGE_DETECTION = {"recent": 10, "every": 50, "longer": (50, 150), "bound": "chernoff",
+                            "level": 1e-3, "locate": True}
+"""Change detection of a default-mode learner whose scenario has no
+``[learner.change_detection]`` table (``learning.ChangeDetection`` fields; lengths not below
+T0 are left out; ``every`` is the MPC period's plant steps, at most 50, so that a test runs
+right before each set is read). The recent lengths 10, 50 and 150 see a large jump within a
+few transitions and a small one within about 150 (``docs/learning.md``, "Change
+detection")."""
+
+_PLANT_STREAM = 0
+_ORACLE_STREAM = 1
+
+
+def build_noise(spec: GaussianNoiseSpec | UniformNoiseSpec | MixtureNoiseSpec, n: int = 3):
+    """Return the :mod:`scenarios.sim.noise` law of ``w`` described by ``spec``, on R^n.
+
+    ``n`` is the robot's state dimension (``robot.n``; 3 for both robot kinds).
+    """
+    from scenarios.sim.noise import GaussianNoise, MixtureNoise, UniformNoise
+
+    if isinstance(spec, GaussianNoiseSpec):
+        return GaussianNoise(spec.sigma, n=n)
+    if isinstance(spec, UniformNoiseSpec):
+        return UniformNoise(spec.half_width, n=n)
+    return MixtureNoise(tuple(build_noise(c, n) for c in spec.components),
+                        tuple(spec.weights))
+
+
+def build_zone_map(scenario: Scenario):
+    """Return the :class:`scenarios.sim.zones.ZoneMap` of the scenario (first listed zone wins)."""
+    from scenarios.sim.zones import Zone, ZoneMap
+
+    zones = tuple(Zone(z.name, z.e, z.vertices()) for z in scenario.zones)
+    return ZoneMap(zones, default_e=scenario.road.default_e)
+
+
+def plant_rng(seed: int) -> np.random.Generator:
+    """Return the generator of the plant's noise for ``seed``; the same for every controller."""
+    return np.random.default_rng([int(seed), _PLANT_STREAM])
+
+
+def oracle_rng(seed: int) -> np.random.Generator:
+    """Return the generator of the oracle's atoms, independent of the plant's noise."""
+    return np.random.default_rng([int(seed), _ORACLE_STREAM])
+
+
+def build_plant(scenario: Scenario, seed: int):
+    """Return the plant of the scenario with the noise realization of ``seed``.
+
+    The generic :class:`scenarios.sim.plant.Plant` of the scenario's robot; for the unicycle its
+    fast path :class:`~scenarios.sim.plant.UnicyclePlant` (the same bits, tested).
+    """
+    from scenarios.sim.plant import Plant, UnicycleParams, UnicyclePlant
+
+    robot = robot_of(scenario)
+    noise = build_noise(scenario.noise, robot.n)
+    if isinstance(robot, Unicycle):
+        params = UnicycleParams(h=robot.h, r=robot.r, R=robot.R)
+        return UnicyclePlant(params, build_zone_map(scenario), noise, plant_rng(seed))
+    return Plant(robot, build_zone_map(scenario), noise, plant_rng(seed))
+
+
+def learner_sigma(scenario: Scenario) -> float:
+    """Sub-Gaussian parameter of ``h * w`` given to the learner (metres)."""
+    if scenario.learner.sigma is not None:
+        return scenario.learner.sigma
+    return scenario.timing.h * build_noise(scenario.noise, robot_of(scenario).n
+                                           ).subgaussian_sigma
+
+
+def build_predictors(scenario: Scenario):
+    """Return the learner's predictors ``robot.step(., ., e^(i))`` of the scenario's robot.
+
+    The road parameters are the robot kind's (``scenarios.schema.robot_kinds``); for the unicycle
+    the paper's three, on the learner's scalar fast path
+    (:func:`learning.unicycle_predictors`, tested equal to the generic definition).
+    """
+    robot, road = robot_of(scenario), robot_kind(scenario).road
+    if isinstance(robot, Unicycle):
+        return unicycle_predictors(h=robot.h, r=robot.r, R=robot.R, e=road)
+    return RobotPredictors(robot, road)
+
+
+def build_learner(scenario: Scenario):
+    """Return the ``learning.PLearner`` of the scenario on its robot kind's predictors."""
+    from learning import LearnerConfig, PLearner
+
+    ls = scenario.learner
+    config = LearnerConfig(T0=ls.T0, beta=ls.beta, theta=ls.theta,
+                           sigma=learner_sigma(scenario), mode=ls.mode,
+                           radius_rule=ls.radius_rule, change_detection=change_detection(scenario))
+    return PLearner(build_predictors(scenario), config)
+
+
+def change_detection(scenario: Scenario):
+    """Return the ``learning.ChangeDetection`` of the scenario's learner, or None (off).
+
+    Without a ``[learner.change_detection]`` table, :data:`DEFAULT_CHANGE_DETECTION` in
+    default mode (off if its ``recent`` is not below T0) and off in paper mode; a table
+    changes the fields it names and keeps those defaults for the others (``enabled = false``:
+    off).
+    """
+    from learning import ChangeDetection
+    from scenarios.schema.config import ChangeDetectionSettings
+
+    ls = scenario.learner
+    cd = ls.change_detection
+    if cd is None:
+        if ls.mode != "default" or DEFAULT_CHANGE_DETECTION["recent"] >= ls.T0:
+            return None
+        cd = ChangeDetectionSettings()   # its defaults are DEFAULT_CHANGE_DETECTION's (tested)
+    if not cd.enabled:
+        return None
+    fields = cd.model_dump(exclude={"enabled"})
+    if cd.longer is None:   # omitted: the default lengths that fit between recent and T0
+        fields["longer"] = tuple(r for r in DEFAULT_CHANGE_DETECTION["longer"]
+                                 if cd.recent < r < ls.T0)
+    else:
+        fields["longer"] = tuple(cd.longer)
+    if cd.every is None:    # omitted: once per MPC period, at most every 50 plant steps
+        fields["every"] = max(1, min(scenario.timing.steps_per_period,
+                                     DEFAULT_CHANGE_DETECTION["every"]))
+    return ChangeDetection(**fields)
+
+
+def check_buildable(scenario: Scenario, controllers: Iterable[str] = ()) -> None:
+    """Build what a run of ``scenario`` needs, turning setting errors into ScenarioError.
+
+    The schema checks each field; the learner's and the controllers' own constructors check
+    combinations of them (e.g. wheel-speed limits against the rate limit). Building the
+    learner and the ``MPCConfig`` is cheap, so the command line calls this before a run.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controllers : iterable of str
+        Controller names to check (unknown names raise ``CampaignError``).
+
+    Raises
+    ------
+    ScenarioError
+        If the learner or the controller settings are rejected.
+    """
+    from drmpc.errors import DRMPCError
+    from learning.errors import LearningError
+    from robots.errors import ConfigurationError, ShapeError
+    from scenarios.loop.controllers import get_spec, mpc_config
+
+    for name in controllers:
+        get_spec(name)
+    try:
+        build_learner(scenario)
+    except (LearningError, ConfigurationError, ShapeError) as err:
+        raise ScenarioError(f"{scenario.name}: learner settings rejected: {err}") from None
+    try:
+        mpc_config(scenario)
+    except (DRMPCError, ConfigurationError, ShapeError) as err:
+        raise ScenarioError(f"{scenario.name}: controller settings rejected: {err}") from None
+
+
+def zone_index(scenario: Scenario, positions: np.ndarray) -> np.ndarray:
+    """Index of the zone containing each position (-1: default road), shape ``(K,)``.
+
+    The plant's own lookup (:meth:`scenarios.sim.zones.ZoneMap.index_at`, vectorized): closed
+    zones, the first listed zone wins.
+    """
+    return build_zone_map(scenario).index_at(positions)
