@@ -11,7 +11,8 @@ For each scenario the page shows the summary sentences, the comparison table (so
 rates with their Wilson 95% intervals), the rate figure, the map with every controller's path
 (first seed), the sections that the slots return, the first seed's clearance and solve-time
 comparisons, and the table of runs. Clicking a run opens its drill-down: its metrics and its
-map, clearance, learning and solve-time figures. Those figures are drawn for at most
+map, clearance, learning and solve-time figures (and the moving obstacles' predicted sets
+for a run that has some). Those figures are drawn for at most
 :data:`DRILLDOWN_MAX_RUNS` runs of the campaign (:func:`drilldown_runs`: notable runs first,
 then the lowest seeds), at :data:`DRILLDOWN_DPI`; the other runs show the ``drmpc run``
 command that draws them. Each drilled-down run costs about 0.4 s of CPU (matplotlib) and
@@ -490,6 +491,9 @@ def drilldown_runs(rows: Sequence[dict[str, Any]], limit: int = DRILLDOWN_MAX_RU
 def _run_pngs(out: str | Path, row: dict[str, Any], dpi: float) -> list[tuple[str, bytes]]:
     """Map, clearance, learning and solve-time PNGs of one run (empty if unreadable).
 
+    A run with moving obstacles gets a fifth, their predicted sets before the closest
+    approach (:func:`scenarios.reporting.plots.forecast.plot_predicted_sets`).
+
     Module level and given plain data, so that an executor can run it in another process.
     """
     import matplotlib
@@ -514,10 +518,16 @@ def _run_pngs(out: str | Path, row: dict[str, Any], dpi: float) -> list[tuple[st
         if planned is not None:
             fig.axes[0].plot(planned[:, 0], planned[:, 1], ls="--", lw=1.2, color="k",
                              label="planned path")
-        return [("map", _png_bytes(fig, dpi)),
+        pngs = [("map", _png_bytes(fig, dpi)),
                 ("clearance", _png_bytes(plot_clearance([result]), dpi)),
                 ("learning", _png_bytes(plot_learning(result), dpi)),
                 ("solve times", _png_bytes(plot_solve_times([result]), dpi))]
+        from scenarios.reporting.plots.forecast import plot_predicted_sets
+
+        sets = plot_predicted_sets(result)     # None without moving obstacles
+        if sets is not None:
+            pngs.append(("predicted sets", _png_bytes(sets, dpi)))
+        return pngs
 
 
 def _run_pngs_in_worker(out: str, row: dict[str, Any], dpi: float

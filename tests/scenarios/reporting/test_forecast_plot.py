@@ -46,3 +46,30 @@ def test_a_run_without_moving_obstacles_has_no_such_figure():
     sc = load_scenario("three_zones")
     short = sc.model_copy(update={"timing": sc.timing.model_copy(update={"duration": 0.3})})
     assert plot_predicted_sets(run_scenario(short, "nominal", 0)) is None
+
+
+def test_the_report_drill_down_of_a_moving_run_shows_its_predicted_sets(tmp_path):
+    bs4 = pytest.importorskip("bs4")
+    import re
+
+    from typer.testing import CliRunner
+
+    from scenarios.cli import app
+    from scenarios.reporting.html_report import run_id
+    from scenarios.schema.library import library_path
+
+    text = library_path("crossing_slippery").read_text()
+    text = re.sub(r"(?m)^duration = .*$", "duration = 5.0", text)   # the meeting is at 3.8 s
+    text = re.sub(r'(?m)^name = ".*"$', 'name = "tiny_crossing"', text)
+    scenario = tmp_path / "tiny_crossing.toml"
+    scenario.write_text(text)
+    out = tmp_path / "cmp"
+    result = CliRunner().invoke(app, ["compare", str(scenario), "--controllers", "drmpc",
+                                      "--seeds", "1", "--scheduler", "synchronous",
+                                      "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    soup = bs4.BeautifulSoup((out / "report.html").read_text(encoding="utf-8"), "html.parser")
+    detail = soup.find(id=run_id("tiny_crossing", "drmpc", 0))
+    assert detail is not None
+    titles = [img["alt"] for img in detail.find_all("img")]
+    assert titles == ["map", "clearance", "learning", "solve times", "predicted sets"]
