@@ -27,12 +27,13 @@ feedback would cost the inputs).
 
 Usage::
 
-    nice -n 10 python benchmarks/calibration_riding.py [--modes propagated,period,feedback]
-        [--betas 0.02,0.05,0.1,0.2] [--seeds 12,8,6,5] [--roads ...] [--workers 2]
-        [--controller drmpc]
+    nice -n 10 python benchmarks/calibration_riding.py
+        [--modes propagated,period,feedback,recovery] [--betas 0.02,0.05,0.1,0.2]
+        [--seeds 12,8,6,5] [--seed-start 0] [--roads ...] [--workers 2] [--controller drmpc]
 
 ``--seeds`` gives the seeds at each beta (in the order of ``--betas``; one number: the same
-at every beta); seeds are 0..n-1, the same for every mode (paired).
+at every beta); seeds are ``seed_start .. seed_start + n - 1``, the same for every mode
+(paired). ``gave`` counts the instants whose stage-1 margin gave way.
 """
 
 from __future__ import annotations
@@ -70,7 +71,7 @@ def one(road_name: str, controller: str, mode: str, beta: float, seed: int) -> d
     """Run one closed loop and return its per-instant record (picklable)."""
     from scenarios.calibration import classify_instants
     from scenarios.closed_loop import run_scenario
-    from scenarios.evaluation import binding_kept, reference_path
+    from scenarios.evaluation import binding_kept, gave_way, reference_path
 
     sc = road(road_name)
     sc = sc.model_copy(update={"controller": sc.controller.model_copy(
@@ -103,6 +104,7 @@ def one(road_name: str, controller: str, mode: str, beta: float, seed: int) -> d
         "solved": np.asarray(r.status != "warmup"), "beyond": beyond,
         "violated": nxt > off, "gap": off - nxt, "binding": kept,
         "margin": np.asarray(r.stage1_tightening[:, k], dtype=float), "at_bound": at_bound,
+        "gave": gave_way(r),
     }
 
 
@@ -127,11 +129,12 @@ def summarize(rows, betas, modes, roads) -> list[dict]:
                     mar = np.concatenate([x["margin"][s] for s, x in zip(sel, rs, strict=True)])
                     atb = int(sum((s & x["at_bound"]).sum() for s, x in zip(sel, rs,
                                                                             strict=True)))
+                    gave = int(sum((s & x["gave"]).sum() for s, x in zip(sel, rs, strict=True)))
                     lo, hi = wilson(v, n)
                     out.append({"road": rd, "cls": cls, "mode": mode, "beta": beta,
                                 "seeds": len(rs), "n": n, "v": v, "rate": v / n, "lo": lo,
                                 "hi": hi, "binding": b, "gap": float(np.median(gap)),
-                                "margin": float(np.nanmedian(mar)), "at_bound": atb,
+                                "margin": float(np.nanmedian(mar)), "at_bound": atb, "gave": gave,
                                 "risk_ok": hi <= beta, "use_ok": v / n >= beta / 5})
     return out
 
@@ -140,13 +143,13 @@ def print_table(lines) -> None:
     """Print the table and, per mode, how many (road, class, beta) cells meet the target."""
     print(f"{'road':<19} {'class':<8} {'mode':<10} {'beta':>5} {'seeds':>5} {'inst':>5} "
           f"{'viol':>4} {'rate':>7} {'Wilson 95 %':>17} {'<=b':>3} {'>=b/5':>5} {'bind':>5} "
-          f"{'gap':>6} {'margin':>6} {'atlim':>5}")
+          f"{'gap':>6} {'margin':>6} {'atlim':>5} {'gave':>5}")
     for x in lines:
         print(f"{x['road']:<19} {x['cls']:<8} {x['mode']:<10} {x['beta']:>5.2f} "
               f"{x['seeds']:>5d} {x['n']:>5d} {x['v']:>4d} {x['rate']:>7.4f} "
               f"[{x['lo']:.4f}, {x['hi']:.4f}] {'y' if x['risk_ok'] else 'N':>3} "
               f"{'y' if x['use_ok'] else 'N':>5} {x['binding']:>5d} {1e3 * x['gap']:>5.1f}m "
-              f"{1e3 * x['margin']:>5.2f}m {x['at_bound']:>5d}")
+              f"{1e3 * x['margin']:>5.2f}m {x['at_bound']:>5d} {x['gave']:>5d}")
     print("(inst: instants whose reference lies beyond the edge; rate: violations of the edge "
           "at the next instant / inst; bind: of those, stage-1 binding instants; gap: median "
           "distance of the realized centre to the edge's bound at the next instant; margin: "
@@ -164,9 +167,10 @@ def print_table(lines) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--modes", default="propagated,period,feedback")
+    ap.add_argument("--modes", default="propagated,period,feedback,recovery")
     ap.add_argument("--betas", default="0.02,0.05,0.1,0.2")
     ap.add_argument("--seeds", default="12,8,6,5")
+    ap.add_argument("--seed-start", type=int, default=0)
     ap.add_argument("--roads", default=",".join(ROADS))
     ap.add_argument("--controller", default="drmpc")
     ap.add_argument("--workers", type=int, default=2)
@@ -181,8 +185,10 @@ def main() -> None:
     print(f"machine: {platform.platform()}, cpu_count={os.cpu_count()}, python "
           f"{platform.python_version()}; load {os.getloadavg()}; controller {args.controller}")
     jobs = [(rd, args.controller, mode, beta, s) for rd in roads
-            for beta, n in zip(betas, seeds, strict=True) for s in range(n) for mode in modes]
-    print(f"{len(jobs)} runs: roads {roads}, modes {modes}, betas {betas}, seeds {seeds}")
+            for beta, n in zip(betas, seeds, strict=True)
+            for s in range(args.seed_start, args.seed_start + n) for mode in modes]
+    print(f"{len(jobs)} runs: roads {roads}, modes {modes}, betas {betas}, seeds {seeds} "
+          f"from {args.seed_start}")
     t0, c0 = time.perf_counter(), time.process_time()
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         rows = list(pool.map(one, *zip(*jobs, strict=True), chunksize=2))

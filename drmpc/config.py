@@ -8,7 +8,7 @@ from typing import Literal
 from drmpc.errors import ConfigurationError
 from robots.validation import integer, real
 
-STAGE_MARGINS = ("period", "propagated", "feedback")
+STAGE_MARGINS = ("period", "propagated", "feedback", "recovery")
 """Values of ``MPCConfig.stage_margins``."""
 
 
@@ -70,7 +70,7 @@ class MPCConfig:
         Share of ``beta`` given to the model-error set (``delta = risk_share * beta``; the
         noise gets ``(1 - risk_share) beta``), in (0, 1); read by ``split``,
         ``subgaussian`` and ``gelbrich``.
-    stage_margins : {"propagated", "period", "feedback"}
+    stage_margins : {"propagated", "period", "feedback", "recovery"}
         Margins of stages 2..N of the ``split``, ``subgaussian``, ``gelbrich`` and
         ``noise-quantile`` constructions (planning margins, no guarantee): ``"propagated"``
         (default), the open-loop covariance and model-error sensitivity propagated through
@@ -79,8 +79,10 @@ class MPCConfig:
         constraint will get when it becomes the stage-1 constraint; a plan that rides the
         bounds more, and gives way more often), or ``"feedback"``, the covariance and
         sensitivity propagated under the ancillary feedback of re-planning
-        (:mod:`drmpc.risk.feedback`; between the two). Stage 1 is the same in every mode.
-        See ``docs/formulation.md`` section 4.6.
+        (:mod:`drmpc.risk.feedback`; between the two), or ``"recovery"``, the one-period
+        margin plus a reserve for the part of the next deviation that one period of
+        correction at the rate limits cannot undo (:mod:`drmpc.risk.recovery`). Stage 1 is
+        the same in every mode. See ``docs/formulation.md`` sections 4.6 and 4.10.
     radius_growth : {"constant", "sqrt", "linear"}
         Radius of stages 2..N of the ``paper`` and ``exact-w1`` constructions:
         ``"constant"`` keeps ``eps_1`` (the spread growth is carried by the propagated
@@ -138,7 +140,7 @@ class MPCConfig:
     cruise_speed: float = 1.0
     risk: str = "split"
     risk_share: float = 0.5
-    stage_margins: Literal["period", "propagated", "feedback"] = "propagated"
+    stage_margins: Literal["period", "propagated", "feedback", "recovery"] = "propagated"
     radius_growth: Literal["sqrt", "linear", "constant"] = "constant"
     period_atoms: Literal["blocks", "convolution"] = "blocks"
     backend: Literal["clarabel", "cvxpy"] = "clarabel"

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 from drmpc.backend import Tightening
 from drmpc.risk.base import RiskContext
-from drmpc.risk.split import noise_and_model_margins
+from drmpc.risk.split import stage_tightening
 
 __all__ = ["GelbrichRule"]
 
@@ -42,5 +42,4 @@ class GelbrichRule:
 
     def tightening(self, ctx: RiskContext) -> Tightening:
         """Return ``tau = r + sqrt((1 - beta_w)/beta_w) s`` (m), shape ``(N, K)``."""
-        r, noise, std = noise_and_model_margins(ctx, "chebyshev", True, True)
-        return Tightening(tau=r + noise, parts={"model": r, "noise": noise, "noise_std": std})
+        return stage_tightening(ctx, "chebyshev", True)

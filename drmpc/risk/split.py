@@ -39,8 +39,8 @@ from drmpc.risk.feedback import closed_loop_dynamics
 from drmpc.risk.model_error import model_error_margin, stage_sensitivities
 from drmpc.risk.noise import stage_covariances, std_along
 
-__all__ = ["SplitRule", "noise_and_model_margins", "normal_isf", "tail_factor",
-           "tail_factors"]
+__all__ = ["SplitRule", "noise_and_model_margins", "normal_isf", "stage_tightening",
+           "tail_factor", "tail_factors"]
 
 
 @lru_cache(maxsize=64)
@@ -117,7 +117,8 @@ def noise_and_model_margins(ctx: RiskContext, tail: str, model_error: bool,
     if cfg.stage_margins == "feedback":
         A_cl = closed_loop_dynamics(lin.A, lin.B, cfg, ctx.position_components,
                                     ctx.heading_component)
-    cov = stage_covariances(lin.A, sigma, ctx.steps_per_period, cfg.stage_margins, A_cl)
+    mode = "period" if cfg.stage_margins == "recovery" else cfg.stage_margins
+    cov = stage_covariances(lin.A, sigma, ctx.steps_per_period, mode, A_cl)
     std = std_along(cov, ctx.normals, ctx.position_components)
     noise = tail_factors(tail, beta_w) * std
     pc = ctx.inputs.parameter_confidence if model_error else None
@@ -126,7 +127,7 @@ def noise_and_model_margins(ctx: RiskContext, tail: str, model_error: bool,
     if lin.G is None:
         raise ConfigurationError("the model-error margin needs the sensitivities dF/dalpha "
                                  "of the linearization (Linearization.G)")
-    S = stage_sensitivities(lin.G, lin.A, cfg.stage_margins, A_cl)
+    S = stage_sensitivities(lin.G, lin.A, mode, A_cl)
 
     def model_margin(beta: float) -> np.ndarray:
         return model_error_margin(S, ctx.normals, pc.with_delta(share * beta),
@@ -157,5 +158,24 @@ class SplitRule:
 
     def tightening(self, ctx: RiskContext) -> Tightening:
         """Return ``tau = r + q s`` for every stage and constraint (see the module docstring)."""
-        r, noise, std = noise_and_model_margins(ctx, self.tail, self.model_error, True)
-        return Tightening(tau=r + noise, parts={"model": r, "noise": noise, "noise_std": std})
+        return stage_tightening(ctx, self.tail, self.model_error)
+
+
+def stage_tightening(ctx: RiskContext, tail: str, model_error: bool) -> Tightening:
+    """Return ``tau = r + q s`` (+ the recovery reserve of ``stage_margins = "recovery"``).
+
+    The parts are ``"model"`` (``r``), ``"noise"`` (``q s``), ``"noise_std"`` (``s``) and,
+    in the recovery mode, ``"recovery"`` (:func:`drmpc.risk.recovery.recovery_reserve`, zero
+    at stage 1).
+    """
+    r, noise, std = noise_and_model_margins(ctx, tail, model_error, True)
+    parts = {"model": r, "noise": noise, "noise_std": std}
+    if ctx.cfg.stage_margins != "recovery":
+        return Tightening(tau=r + noise, parts=parts)
+    from drmpc.risk.recovery import recovery_reserve
+
+    share = ctx.cfg.risk_share if model_error else 0.0
+    q = tail_factors(tail, (1.0 - share) * ctx.levels)
+    reserve = recovery_reserve(ctx, tail, q, std, share)
+    parts["recovery"] = reserve
+    return Tightening(tau=r + noise + reserve, parts=parts)
