@@ -52,8 +52,8 @@ from drmpc.risk.base import RiskContext, by_level
 from drmpc.risk.model_error import model_error_margin
 from drmpc.risk.noise import period_covariance, std_along
 
-__all__ = ["RATE_SHARE", "RECOVERY_EXCESS", "correction_authority", "excess_tail",
-           "recovery_reserve", "recovery_threshold"]
+__all__ = ["Q_STEP", "RATE_SHARE", "RECOVERY_EXCESS", "RHO_STEP", "correction_authority",
+           "excess_tail", "grid_threshold", "recovery_reserve", "recovery_threshold"]
 
 RATE_SHARE = 0.5
 """Share of the rate limit ``dv_max`` a one-period correction may use (the rest stops the
@@ -67,8 +67,14 @@ RHO_STEP = 0.02
 """Grid of ``rho = s_Y / s`` (rounded up to it: the excess grows with ``rho``, so the
 rounding is conservative); keeps the cache of :func:`recovery_threshold` small."""
 
+Q_STEP = 0.01
+"""Grid of the noise factor ``q``: a level between two grid points gets the larger of their
+thresholds (a run budget's levels vary continuously; the grid bounds the cache)."""
+
 _ERFC = np.frompyfunc(math.erfc, 1, 1)    # numpy has no erfc; scipy costs 0.3 s to import
-_GRID = np.linspace(0.0, 1.0, 1201)        # trapezoid nodes of excess_tail, scaled per call
+_GRID = np.linspace(0.0, 1.0, 241)         # Simpson nodes of excess_tail, scaled per call
+_SIMPSON = np.ones(241)
+_SIMPSON[1:-1:2], _SIMPSON[2:-1:2] = 4.0, 2.0
 _Z_MAX = 9.0
 
 
@@ -92,8 +98,8 @@ def _normal_cdf(x: float) -> float:
 def excess_tail(t: float, q: float, rho: float, tail: str) -> float:
     """``E[T(q - rho (Z - t)_+)]`` for ``Z ~ N(0, 1)``: the next instant's violation bound.
 
-    ``T(q) Phi(t)`` (no excess) plus ``int_t^inf T(q - rho (z - t)) phi(z) dz`` (trapezoid
-    on ``z`` in ``[max(t, -9), 9]``, 1201 points; the density beyond 9 is below 1e-18).
+    ``T(q) Phi(t)`` (no excess) plus ``int_t^inf T(q - rho (z - t)) phi(z) dz`` (Simpson's
+    rule on ``z`` in ``[max(t, -9), 9]``, 241 points; the density beyond 9 is below 1e-18).
 
     Parameters
     ----------
@@ -113,7 +119,7 @@ def excess_tail(t: float, q: float, rho: float, tail: str) -> float:
     phi = np.exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi)
     f = _survival(tail, q - rho * (z - t)) * phi
     step = (_Z_MAX - lo) / (_GRID.size - 1)
-    return base + float(step * (np.sum(f) - 0.5 * (f[0] + f[-1])))
+    return base + float(step / 3.0 * (_SIMPSON @ f))
 
 
 @lru_cache(maxsize=512)
@@ -122,7 +128,7 @@ def recovery_threshold(tail: str, q: float, rho: float,
     """Smallest ``t`` with ``E[T(q - rho (Z - t)_+)] <= (1 + excess) T(q)`` (bisection).
 
     The expectation decreases in ``t`` from 1 (``t -> -inf``) to ``T(q)`` (``t -> inf``), so
-    the threshold exists for ``excess > 0``; returned to 1e-9 in ``t``. ``-inf`` when
+    the threshold exists for ``excess > 0``; returned to 1e-7 in ``t``. ``-inf`` when
     ``rho = 0`` (no deviation to recover).
     """
     if rho <= 0.0:
@@ -131,13 +137,25 @@ def recovery_threshold(tail: str, q: float, rho: float,
     lo, hi = -12.0, 12.0
     if excess_tail(lo, q, rho, tail) <= goal:
         return lo
-    while hi - lo > 1e-9:
+    while hi - lo > 1e-7:
         mid = 0.5 * (lo + hi)
         if excess_tail(mid, q, rho, tail) <= goal:
             hi = mid
         else:
             lo = mid
     return hi
+
+
+def grid_threshold(tail: str, q: float, rho_cell: int) -> float:
+    """Return the threshold on the grid of ``q`` and ``rho``.
+
+    The larger of :func:`recovery_threshold` at the two grid points of ``q`` around it
+    (``Q_STEP``), at ``rho = rho_cell RHO_STEP``.
+    """
+    cell = math.floor(q / Q_STEP + 1e-9)
+    rho = rho_cell * RHO_STEP
+    return max(recovery_threshold(tail, round(cell * Q_STEP, 10), rho),
+               recovery_threshold(tail, round((cell + 1) * Q_STEP, 10), rho))
 
 
 def correction_authority(normals: np.ndarray, B: np.ndarray, d_nom: np.ndarray,
@@ -238,8 +256,8 @@ def recovery_reserve(ctx: RiskContext, tail: str, q: float | np.ndarray,
     q_values, q_index = np.unique(qs, return_inverse=True)
     width = int(cells.max()) + 1
     keys, inverse = np.unique(q_index * width + cells, return_inverse=True)
-    found = np.array([recovery_threshold(tail, float(q_values[key // width]),
-                                         float(key % width) * RHO_STEP) for key in keys])
+    found = np.array([grid_threshold(tail, float(q_values[key // width]), int(key % width))
+                      for key in keys])
     t = np.zeros((N, K))
     t[1:] = found[np.ravel(inverse)].reshape(N - 1, K)
     t = np.where(np.isfinite(t), t, 0.0)

@@ -11,8 +11,10 @@ from drmpc.risk import RiskContext, RiskInputs, get_rule
 from drmpc.risk.noise import period_covariance
 from drmpc.risk.recovery import (
     RECOVERY_EXCESS,
+    RHO_STEP,
     correction_authority,
     excess_tail,
+    grid_threshold,
     recovery_reserve,
     recovery_threshold,
 )
@@ -134,6 +136,16 @@ def test_threshold_keeps_the_expected_excess_in_a_monte_carlo(seed_offset):
         assert excess_tail(t - 1e-3, q, rho, "gaussian") > (1 + RECOVERY_EXCESS) * beta_w
 
 
+def test_grid_threshold_is_the_larger_of_its_neighbours_and_close_to_the_exact_one():
+    for q in (2.0537, 2.3263, 1.6449):
+        exact = recovery_threshold("gaussian", q, 1.04)
+        grid = grid_threshold("gaussian", q, 52)
+        lo = recovery_threshold("gaussian", math.floor(q * 100) / 100, 1.04)
+        hi = recovery_threshold("gaussian", math.floor(q * 100) / 100 + 0.01, 1.04)
+        assert grid == max(lo, hi)
+        assert abs(grid - exact) < 0.01
+
+
 def test_correction_authority_by_hand():
     """One stage pair, normal (0, 1), lateral input gains -b and +b per wheel: the helpful
     direction lowers the right wheel and raises the left, each by half the rate limit less
@@ -173,8 +185,7 @@ def test_reserve_by_hand_and_its_monotonicity(unicycle):
     change = lin.d_nom[j] - lin.d_nom[j - 1]
     h = [5.0 - change[i] if g[i] < 0 else 5.0 + change[i] for i in range(2)]
     c = sum(abs(g[i]) * h[i] for i in range(2))
-    rho = math.ceil(round(s_Y / s / 0.02, 9)) * 0.02
-    t = recovery_threshold("gaussian", q, rho)
+    t = grid_threshold("gaussian", q, math.ceil(round(s_Y / s / RHO_STEP, 9)))
     ref = max(r_Y + t * s_Y - c, 0.0)
     std = np.sqrt(np.einsum("jka,jab,jkb->jk", ctx.normals, Q[:, :2, :2], ctx.normals))
     got = recovery_reserve(ctx, "gaussian", q, std, share)
