@@ -32,8 +32,8 @@ def one(road_name: str, mode: str, beta: float, seed: int) -> dict:
     from calibration_riding import road
 
     import drmpc.controllers.dr as dr
-    from scenarios.calibration import classify_instants
-    from scenarios.closed_loop import run_scenario
+    from scenarios.campaigns.calibration import classify_instants
+    from scenarios.loop.closed_loop import run_scenario
 
     calls: list[dict] = []
     original = dr.DRMPC.solve

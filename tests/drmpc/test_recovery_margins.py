@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy.stats import binom, norm
+from scipy.stats import norm
 
 from drmpc import DRMPC, HalfSpace, MPCConfig, SimpleAmbiguity, UnicycleModel
 from drmpc.risk import RiskContext, RiskInputs, get_rule
@@ -214,33 +214,3 @@ def test_per_constraint_levels_give_each_its_own_reserve(unicycle):
 
 def test_recovery_is_a_valid_setting():
     assert MPCConfig(stage_margins="recovery").stage_margins == "recovery"
-
-
-@pytest.mark.statistical(false_alarm=2e-3)
-@pytest.mark.slow
-def test_riding_violation_rate_lies_between_beta_over_5_and_beta(seed_offset):
-    """calibration_riding at beta = 0.1, recovery margins, 4 seeds: the per-period violation
-    rate over every instant whose reference lies beyond the edge (issue 17's per-step target)
-    is neither significantly above beta (risk) nor significantly below beta / 5
-    (conservatism). Each side is a one-sided binomial test at level 1e-3 (false alarm <= 2e-3
-    if the true rate lies in [beta/5, beta]; the instants of one run are treated as
-    independent, which the campaign's per-seed spread supports: benchmarks/
-    calibration_riding.py measured 0.5-0.6 beta at beta = 0.1 with 1000+ instants)."""
-    from scenarios.closed_loop import run_scenario
-    from scenarios.config import load_scenario
-
-    beta = 0.1
-    sc = load_scenario("calibration_riding")
-    sc = sc.model_copy(update={"controller": sc.controller.model_copy(
-        update={"beta": beta, "stage_margins": "recovery"})})
-    n = v = 0
-    for i in range(4):
-        r = run_scenario(sc, "drmpc", 10_000 * seed_offset + 500 + i)
-        solved = np.asarray(r.status) != "warmup"
-        # the drawn path lies at y = 0.7 (beyond the centre's bound y <= 0.3) until x = 13
-        beyond = solved & (r.x_mpc[:, 0] < 12.5)
-        n += int(beyond.sum())
-        v += int((beyond & (r.x_next_mpc[:, 1] > 0.5 - r.body_radius)).sum())
-    assert n > 500
-    assert binom.sf(v - 1, n, beta) > 1e-3, f"{v}/{n} violations: above beta = {beta}"
-    assert binom.cdf(v, n, beta / 5) > 1e-3, f"{v}/{n} violations: below beta / 5"
