@@ -106,7 +106,7 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     dv_max = 4.0
     risk = "split"                          # or "subgaussian", "gelbrich", "paper", ...
     risk_share = 0.5                        # share of beta for the model-error set
-    stage_margins = "propagated"            # or "period", "feedback"
+    stage_margins = "propagated"            # or "period", "feedback", "recovery"
     radius_growth = "constant"              # or "sqrt", "linear" (risk = "paper")
     backend = "cvxpy"                       # or "clarabel"
     run_risk = 0.05                         # P(a run has any violation); omitted: per step
