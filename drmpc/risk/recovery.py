@@ -247,7 +247,8 @@ def recovery_reserve(ctx: RiskContext, tail: str, q: float | np.ndarray,
                                       ctx.position_components)
 
         r_Y = by_level(ctx.levels, (N, K), model_margin)
-    c = correction_authority(normals, lin.B, lin.d_nom, cfg.dv_max, cfg.v_min, cfg.v_max,
+    v_min = -cfg.v_max if cfg.v_min is None else cfg.v_min     # MPCConfig sets it; for mypy
+    c = correction_authority(normals, lin.B, lin.d_nom, cfg.dv_max, v_min, cfg.v_max,
                              ctx.position_components)
     s_Y1, std1 = s_Y[1:], std[1:]
     ratio = np.divide(s_Y1, std1, out=np.zeros_like(s_Y1), where=std1 > 0.0)
