@@ -23,15 +23,17 @@ def test_recovery_margins_keep_beta_and_spend_at_least_a_fifth_of_it(seed_offset
 
     Issue 17's per-step target on one riding cell, both halves: the per-period violation
     rate over all those instants (violation: the centre beyond the bound at the next
-    instant) is not above beta (risk) and not below beta / 5 (conservatism; the
-    ``"propagated"`` default measured 0.044 here, ``"period"`` 0.075). Measured by
-    ``benchmarks/calibration_riding.py --modes recovery`` on seeds 0..4: 51 / 870 = 0.059
-    [0.045, 0.076].
+    instant) is not above beta (risk) and not below beta / 5 (conservatism). Measured by
+    ``benchmarks/calibration_riding.py`` (docs/formulation.md 4.10): recovery 51/870 = 0.059
+    on seeds 0..4 and 83/1740 = 0.048 on seeds 1000..1009 (``"propagated"`` 0.044 and 0.037,
+    ``"period"`` 0.075 and 0.074).
 
     False alarm: each claim fails with probability <= 1e-3 when the rate is at its bound and
-    the instants are independent (binomial quantiles); instants of one run are correlated
-    over a few periods, which widens the spread, but the measured rate lies about 3 binomial
-    sd above beta / 5 and 10 below beta, so the stated 2e-3 holds with that correlation too.
+    the instants are independent (binomial quantiles: with about 870 instants the lower
+    claim fails below a rate of about 0.02, the upper above about 0.24). Instants of one run
+    are correlated over a few periods (violations come in short runs after a give-way),
+    which widens the spread; the measured rates lie more than 4 binomial sd inside both
+    thresholds, so the stated 2e-3 holds with that correlation too.
     """
     sc = load_scenario("calibration_riding")
     sc = sc.model_copy(update={"controller": sc.controller.model_copy(
