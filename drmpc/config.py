@@ -159,20 +159,20 @@ class MPCConfig:
         real(self.v_max, "v_max (rad/s)", low=0.0, low_open=True)
         v_min = -self.v_max if self.v_min is None else real(self.v_min, "v_min (rad/s)")
         object.__setattr__(self, "v_min", v_min)
-        if self.v_min >= self.v_max:
+        if v_min >= self.v_max:
             raise ConfigurationError(
-                f"need v_min < v_max, got v_min={self.v_min}, v_max={self.v_max}")
+                f"need v_min < v_max, got v_min={v_min}, v_max={self.v_max}")
         real(self.dv_max, "dv_max (rad/s per period)", low=0.0, low_open=True)
         for name in ("w_track", "w_terminal", "w_effort", "w_smooth", "w_heading", "w_trust"):
             real(getattr(self, name), name, low=0.0)
         real(self.slack_penalty, "slack_penalty", low=0.0, low_open=True)
-        physical = (10.0 * self.slack_penalty if self.physical_penalty is None
-                    else real(self.physical_penalty, "physical_penalty"))
-        object.__setattr__(self, "physical_penalty", float(physical))
-        if not self.physical_penalty > self.slack_penalty:
+        physical = float(10.0 * self.slack_penalty if self.physical_penalty is None
+                         else real(self.physical_penalty, "physical_penalty"))
+        object.__setattr__(self, "physical_penalty", physical)
+        if not physical > self.slack_penalty:
             raise ConfigurationError(
                 f"physical_penalty must exceed slack_penalty (the margin gives way before the "
-                f"physical constraint), got {self.physical_penalty} <= {self.slack_penalty}")
+                f"physical constraint), got {physical} <= {self.slack_penalty}")
         from drmpc.risk import RULES  # local: the rules' modules import this one
 
         if not isinstance(self.risk, str) or self.risk not in RULES:

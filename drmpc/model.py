@@ -18,6 +18,7 @@ evaluated along a whole plan in one CasADi call.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import casadi as ca
 import numpy as np
@@ -110,7 +111,9 @@ class ParametricModel:
         self.e_list = tuple(tuple(float(v) for v in row) for row in e)
         self.steps_per_period = integer(steps_per_period, "steps_per_period", low=1)
         # (a runtime Protocol check costs ~90 us: done once)
-        self._has_closed_form = isinstance(robot, HeldInputMap)
+        self._held_input_map: HeldInputMap | None = (
+            robot if isinstance(robot, HeldInputMap) else None)
+        self._has_closed_form = self._held_input_map is not None
         self._fn: dict = {}
         self._build()
 
@@ -143,7 +146,8 @@ class ParametricModel:
     @property
     def position_components(self) -> tuple[int, int]:
         """State components of the position that the stage constraints act on."""
-        return tuple(self.robot.position_components)
+        # two by the RobotModel contract (robots.model); BaseMPC refuses any other count
+        return cast("tuple[int, int]", tuple(self.robot.position_components))
 
     @property
     def heading_component(self) -> int | None:
@@ -163,8 +167,9 @@ class ParametricModel:
     def mixture_step_expr(self, x: ca.SX, d: ca.SX, alpha: ca.SX) -> ca.SX:
         """Return one plant step of ``sum_i alpha_i f^(i)`` as a CasADi expression ``(n, 1)``."""
         ns = casadi_namespace()
-        return sum(alpha[i] * self.robot.step(x, d, ca.DM(self.E[i]), ns)
-                   for i in range(self.p))
+        # p >= 1 terms, so the sum (0 + an SX) is an SX
+        return cast(ca.SX, sum(alpha[i] * self.robot.step(x, d, ca.DM(self.E[i]), ns)
+                               for i in range(self.p)))
 
     def period_map_expr(self, x: ca.SX, d: ca.SX, alpha: ca.SX, closed_form: bool) -> ca.SX:
         """Return the period map as a CasADi expression ``(n, 1)``.
@@ -178,11 +183,12 @@ class ParametricModel:
             ``sum(alpha) = 1``) rather than the composition of ``steps_per_period`` steps.
         """
         if closed_form:
-            if not self.has_closed_form:
+            held = self._held_input_map
+            if held is None:
                 raise ConfigurationError(
                     f"{type(self.robot).__name__} has no closed-form held-input map")
             e_bar = ca.mtimes(ca.DM(self.E.T), alpha)
-            return self.robot.held_input_map(x, d, e_bar, self.steps_per_period,
+            return held.held_input_map(x, d, e_bar, self.steps_per_period,
                                              casadi_namespace())
         step = self._fn["step"]
         xk = x
@@ -264,9 +270,10 @@ class ParametricModel:
 
     def check_alpha(self, alpha: object) -> np.ndarray:
         """Return ``alpha`` as a float array of shape ``(p,)`` (raise :class:`ShapeError`)."""
-        a = np.asarray(alpha, dtype=float).reshape(-1)
+        given = np.asarray(alpha, dtype=float)
+        a = given.reshape(-1)
         if a.shape != (self.p,):
-            raise ShapeError(f"alpha must have shape ({self.p},), got {np.shape(alpha)}")
+            raise ShapeError(f"alpha must have shape ({self.p},), got {given.shape}")
         return a
 
     def step(self, x: np.ndarray, d: np.ndarray, alpha: np.ndarray) -> np.ndarray:
@@ -386,6 +393,8 @@ class UnicycleModel(ParametricModel):
     steps_per_period : int
         Plant steps per MPC period (wheel speeds held).
     """
+
+    robot: Unicycle
 
     def __init__(self, h: float = 1e-3, r: float = 0.15, R: float = 0.4,
                  e_list: object = ((0.0, 0.0), (10.0, 0.0), (0.0, 10.0)),

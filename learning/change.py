@@ -231,13 +231,13 @@ def _quad_inv(upper: list[float], v: list[float], q: int) -> float | None:
             else:
                 Lc[i][j] = s / Lc[j][j]
     out = 0.0
-    y = [0.0] * q
+    w = [0.0] * q                   # forward substitution: Lc w = v, out = |w|^2
     for i in range(q):
         s = v[i]
         for k in range(i):
-            s -= Lc[i][k] * y[k]
-        y[i] = s / Lc[i][i]
-        out += y[i] * y[i]
+            s -= Lc[i][k] * w[k]
+        w[i] = s / Lc[i][i]
+        out += w[i] * w[i]
     return out
 
 

@@ -65,7 +65,7 @@ def _time(t: object) -> float:
     """Check a time index given by the caller: a finite real number (ShapeError otherwise)."""
     if type(t) is int or type(t) is float:
         if _isfinite(t):
-            return t  # type: ignore[return-value]
+            return t
     elif not isinstance(t, bool) and isinstance(t, numbers.Real) and _isfinite(float(t)):
         return float(t)
     raise ShapeError(f"t must be a finite real number (time index, plant steps), got {t!r}")
@@ -272,7 +272,7 @@ class PLearner:
         self._solution = None
         self._estimate = None
         if self._cd is not None and self._cd.push(terms):
-            self._check_change()
+            self._check_change(self._cd)
         return True
 
     def update_many(self, X: np.ndarray, D: np.ndarray) -> int:
@@ -338,7 +338,7 @@ class PLearner:
                     win.push_many(rows[start:k + 1], terms[start:k + 1])
                     start = k + 1
                     self._t = t0 + start
-                    self._check_change()
+                    self._check_change(cd)
         if start < len(terms):
             win.push_many(rows[start:], terms[start:])
         self._t = t0 + len(terms)
@@ -355,9 +355,8 @@ class PLearner:
                              f"array of shape {arr.shape} and dtype {arr.dtype}")
         return np.asarray(arr, dtype=float)
 
-    def _check_change(self) -> None:
-        """Run the change test; on detection keep only the new regime's transitions."""
-        cd = self._cd
+    def _check_change(self, cd: ChowDetector) -> None:
+        """Run the change test of ``cd``, the learner's detector; on detection trim the window."""
         win = self._window
         if not cd.test(win.sums(), len(win)):
             return
@@ -491,7 +490,7 @@ class PLearner:
                                        radius=math.inf, delta=delta, T=T, identifiable=False,
                                        sigma=self.sigma)
         if q == 2:   # the unicycle: closed form in plain floats (the per-period hot path)
-            M, _ = self._est.matrices(self._window.sums(), T)  # type: ignore[union-attr]
+            M, _ = self._est.matrices(self._window.sums(), T)
             e = ellipsoid_2x2(float(M[0, 0]), float(M[0, 1]), float(M[1, 1]), self.sigma,
                               self.lam, delta)
             if e is not None:

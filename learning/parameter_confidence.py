@@ -135,10 +135,11 @@ class ParameterConfidence:
             raise ShapeError(f"g must be real numbers of shape ({self.p},) or (K, {self.p}), "
                              f"got {g!r}") from None
         single = arr.ndim == 1
+        given = arr.shape                            # np.shape(g)
         arr = np.atleast_2d(arr)
         if arr.ndim != 2 or arr.shape[1] != self.p:
             raise ShapeError(f"g must have shape ({self.p},) or (K, {self.p}), got "
-                             f"{np.shape(g)}")
+                             f"{given}")
         return arr, single
 
     def support(self, g: object) -> float | np.ndarray:
@@ -162,8 +163,9 @@ class ParameterConfidence:
         """
         G, single = self._directions(g)
         h = G @ self.basis                                    # (K, q)
-        if self.identifiable:
-            quad = np.einsum("ka,ab,kb->k", h, self.shape_inverse, h)
+        W_inv = self.shape_inverse                            # None iff not identifiable
+        if W_inv is not None:
+            quad = np.einsum("ka,ab,kb->k", h, W_inv, h)
             out = self.radius * np.sqrt(np.maximum(quad, 0.0))
         else:
             out = np.where(np.all(h == 0.0, axis=1), 0.0, math.inf)
@@ -184,8 +186,8 @@ class ParameterConfidence:
             identifiable-less set along the plane.
         """
         a, _ = self._directions(alpha_star)
-        if a.shape[0] != 1:
-            raise ShapeError(f"alpha_star must have shape ({self.p},), got {np.shape(alpha_star)}")
+        if a.shape[0] != 1:                          # a (K, p) array, K > 1: its own shape
+            raise ShapeError(f"alpha_star must have shape ({self.p},), got {a.shape}")
         a = a[0]
         if abs(a.sum() - 1.0) > 1e-9:
             return math.inf

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -359,4 +360,6 @@ def unicycle_predictors(h: float = 1e-3, r: float = 0.15, R: float = 0.4,
     UnicyclePredictors
         p = len(e) predictors on n = 3 states and m = 2 inputs.
     """
-    return UnicyclePredictors(h=h, r=r, R=R, e=tuple(tuple(map(float, ei)) for ei in e))
+    # the pairs are checked (two numbers each) by UnicyclePredictors.__post_init__
+    pairs = cast("tuple[tuple[float, float], ...]", tuple(tuple(map(float, ei)) for ei in e))
+    return UnicyclePredictors(h=h, r=r, R=R, e=pairs)

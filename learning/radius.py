@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from learning.errors import ConfigurationError
 from learning.wasserstein import w1_exact
@@ -218,7 +219,7 @@ def H_default(F_window: np.ndarray, F_t: np.ndarray) -> float:
     return float(np.sqrt(np.einsum("kin,kin->ki", diff, diff)).sum() / F_window.shape[0])
 
 
-def H_default_bound(M_diag: np.ndarray, G_sum: np.ndarray, T: int, G_t: np.ndarray) -> float:
+def H_default_bound(M_diag: ArrayLike, G_sum: ArrayLike, T: int, G_t: ArrayLike) -> float:
     """Upper bound of :func:`H_default` from window sums (Cauchy-Schwarz), O(q n).
 
     For each predictor difference ``a_k = f^(i)_k - f^(1)_k`` (i >= 2) and its value

@@ -95,7 +95,7 @@ class CvxpyLTVProblem:
     def _z(self) -> cp.Expression:
         """Return the decision vector of :mod:`drmpc.layout` as a cvxpy expression."""
         parts = [cp.vec(self.X[1:], order="C"), cp.vec(self.D, order="C")]
-        if self.slack is not None:
+        if self.slack is not None and self.slack_physical is not None:   # both, or neither
             parts += [cp.vec(self.slack, order="C"), cp.vec(self.slack_physical, order="C")]
         return cp.hstack(parts)
 
@@ -111,16 +111,23 @@ class CvxpyLTVProblem:
             cons += [diff <= cfg.dv_max, -diff <= cfg.dv_max]
         return cons
 
+    def _slacks(self) -> tuple[cp.Variable, cp.Variable]:
+        """Return the two slack levels ``(slack, slack_physical)`` (they exist when K > 0)."""
+        if self.slack is None or self.slack_physical is None:
+            raise RuntimeError("no slack variables without stage constraints (K = 0)")
+        return self.slack, self.slack_physical
+
     def _state_constraints(self) -> list[cp.Constraint]:
         N, K = self.cfg.horizon, self.K
+        slack, slack_physical = self._slacks()
         self.G = cp.Parameter((N * K, 2), name="G")  # rows jK..jK+K-1: normals of stage j+1
         self.rhs = cp.Parameter((N, K), name="rhs")
         return [self.G[j * K:(j + 1) * K] @ self.X[j + 1, self._pos]
-                <= self.rhs[j] + self.slack[j] + self.slack_physical[j] for j in range(N)]
+                <= self.rhs[j] + slack[j] + slack_physical[j] for j in range(N)]
 
     def _slack_caps(self) -> list[cp.Constraint]:
         self.tau = cp.Parameter((self.cfg.horizon, self.K), nonneg=True, name="tau")
-        return [self.slack <= self.tau]
+        return [self._slacks()[0] <= self.tau]
 
     # ------------------------------------------------------------------ solving
     def _set_parameters(self, data: StepData) -> None:
@@ -168,7 +175,7 @@ class CvxpyLTVProblem:
 
     def _slack_values(self) -> tuple[np.ndarray, np.ndarray]:
         zeros = np.zeros((self.cfg.horizon, self.K))
-        if self.slack is None or self.slack.value is None:
+        if self.slack is None or self.slack_physical is None or self.slack.value is None:
             return zeros, zeros
         phys = self.slack_physical.value
         return self.slack.value, zeros if phys is None else phys
@@ -211,6 +218,7 @@ class CvxpyConicLTVProblem(CvxpyLTVProblem):
 
     def _conic_constraints(self, data: StepData) -> list[cp.Constraint]:
         N, K, S, beta = self.cfg.horizon, self.K, self.S, self.cfg.beta
+        slack, slack_physical = self._slacks()
         sa = data.tightening.stage_ambiguity
         if sa is None or sa.n_atoms != S:
             raise ValueError("the conic problem needs the stage ambiguity of its S atoms")
@@ -228,7 +236,7 @@ class CvxpyConicLTVProblem(CvxpyLTVProblem):
         cons.append(s >= Z.reshape(N * K, S) + y_col @ np.ones((1, S)))
         eps_lam = cp.vec(cp.multiply(np.asarray(sa.eps)[:, None], lam), order="C")
         cons.append(cp.vec(t, order="C") + (eps_lam + cp.sum(s, axis=1) / S) / beta
-                    <= cp.vec(self.slack + self.slack_physical, order="C"))
+                    <= cp.vec(slack + slack_physical, order="C"))
         return cons
 
     def _set_parameters(self, data: StepData) -> None:
@@ -253,7 +261,8 @@ class CvxpyConicLTVProblem(CvxpyLTVProblem):
             return RawSolve.solver_error(str(exc))
         solver_cpu = time.thread_time() - c0
         stats = problem.solver_stats
-        solve_time = float(stats.solve_time) if stats is not None else np.nan
+        solve_time = (float(stats.solve_time) if stats is not None
+                      and stats.solve_time is not None else np.nan)
         iterations = int(stats.num_iters) if stats is not None and stats.num_iters else -1
         return _raw_from_problem(problem, self.X, self.D, *self._slack_values(), solve_time,
                                  iterations, solver_cpu)

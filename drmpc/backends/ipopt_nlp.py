@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -137,7 +138,7 @@ class IpoptNLP:
                "g": ca.vertcat(*dyn, *rates, *stage)}
         ipopt = ({**WARM_START_OPTIONS, **self.ipopt_options} if warm
                  else dict(self.ipopt_options))
-        opts = {"expand": True, "print_time": False, "record_time": True,
+        opts: dict[str, Any] = {"expand": True, "print_time": False, "record_time": True,
                 "error_on_fail": False, "ipopt": ipopt}
         return ca.nlpsol("drmpc_nmpc", "ipopt", nlp, opts)
 
@@ -152,8 +153,9 @@ class IpoptNLP:
         """Forget the multipliers of the last solve (the next solve starts cold)."""
         self._duals = None
 
-    def _shifted_duals(self) -> tuple[np.ndarray, np.ndarray]:
-        """Shift the last multipliers by one period (last stage repeated), block by block."""
+    def _shifted_duals(self, duals: tuple[np.ndarray, np.ndarray]
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """Shift the last solve's multipliers by one period (last stage repeated), by block."""
         L = self.layout
 
         def shift(v: np.ndarray, blocks: tuple[tuple[int, int], ...]) -> np.ndarray:
@@ -164,7 +166,7 @@ class IpoptNLP:
                 start += size
             return out
 
-        lam_x, lam_g = self._duals
+        lam_x, lam_g = duals
         K = L.n_constraints
         return (shift(lam_x, ((L.n_x, L.n), (L.n_d, L.n_input), (L.n_level, K),
                               (L.n_level, K))),
@@ -220,7 +222,8 @@ class IpoptNLP:
                 "p": np.concatenate([data.x0, data.alpha, data.d_prev, g,
                                      np.ravel(data.tau)]),
                 "lbx": self._lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg}
-        duals = (self._shifted_duals() if self.warm_start_duals and self._duals is not None
+        duals = (self._shifted_duals(self._duals)
+                 if self.warm_start_duals and self._duals is not None
                  else None)
         self._duals = None
         out, status, iters, t_solver, cpu = self._call(closed, duals, args)

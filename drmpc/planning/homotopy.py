@@ -44,7 +44,7 @@ def project_onto_path(path: np.ndarray, points: np.ndarray) -> tuple[np.ndarray,
     return feet, s
 
 
-def obstacle_sides(path: np.ndarray, obstacles: object) -> np.ndarray:
+def obstacle_sides(path: np.ndarray | Track, obstacles: object) -> np.ndarray:
     """Return the side of the path on which each obstacle lies.
 
     For each centre ``c`` the nearest point ``p`` of the path and the path's direction ``t``
@@ -53,8 +53,8 @@ def obstacle_sides(path: np.ndarray, obstacles: object) -> np.ndarray:
 
     Parameters
     ----------
-    path : numpy.ndarray
-        Waypoints (m), shape ``(W, 2)``.
+    path : numpy.ndarray or Track
+        Waypoints (m), shape ``(W, 2)``, or their segment arrays (a ``Plan``'s ``track``).
     obstacles : sequence
         ``((c_x, c_y), radius)`` pairs or objects with ``center`` and ``radius``.
 

@@ -105,21 +105,23 @@ def _feet_function(n_stage: int, n_segment: int) -> Any:
     q = ca.SX.sym("q", 2, n_stage)
     seg = ca.SX.sym("seg", n_segment, 5)
     qx, qy = q[0, :], q[1, :]                                # (1, N)
-    best = fx = fy = None
-    for s in range(n_segment):
+
+    def foot(s: int) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """Squared distance to segment ``s`` and the foot on it, ``(1, N)`` each."""
         ax, ay, dx, dy, inv = (seg[s, i] for i in range(5))
         wx, wy = qx - ax, qy - ay
         t = ca.fmin(ca.fmax((wx * dx + wy * dy) * inv, 0.0), 1.0)
         tx, ty = t * dx, t * dy
         ox, oy = wx - tx, wy - ty
-        d2 = ox * ox + oy * oy
-        if best is None:
-            best, fx, fy = d2, tx + ax, ty + ay
-        else:
-            closer = d2 < best
-            best = ca.if_else(closer, d2, best)
-            fx = ca.if_else(closer, tx + ax, fx)
-            fy = ca.if_else(closer, ty + ay, fy)
+        return ox * ox + oy * oy, tx + ax, ty + ay
+
+    best, fx, fy = foot(0)
+    for s in range(1, n_segment):
+        d2, sx, sy = foot(s)
+        closer = d2 < best
+        best = ca.if_else(closer, d2, best)
+        fx = ca.if_else(closer, sx, fx)
+        fy = ca.if_else(closer, sy, fy)
     return ca.Function("path_feet", [q, seg], [ca.vertcat(fx, fy)])
 
 
@@ -297,10 +299,10 @@ def _trigger(bound: dict[str, Any], function: Any, args: tuple[np.ndarray, ...],
     buffer, trigger = function.buffer()
     args = tuple(np.ascontiguousarray(array) for array in args)
     for i, array in enumerate(args):
-        buffer.set_arg(i, memoryview(array.reshape(-1)))
+        buffer.set_arg(i, array.reshape(-1).data)
     for i, array in enumerate(results):
         if not array.flags.c_contiguous:
             raise ValueError("a result buffer must be C-contiguous")
-        buffer.set_res(i, memoryview(array.reshape(-1)))
+        buffer.set_res(i, array.reshape(-1).data)
     bound["keep"].extend((buffer, function, *args, *results))
     return trigger

@@ -137,7 +137,7 @@ def check_replan(
     ReplanCheck
     """
     c0, w0 = time.thread_time(), time.perf_counter()
-    if not isinstance(plan, Plan) or not plan.ok:
+    if not isinstance(plan, Plan) or not plan.ok or plan.track is None:   # None iff not OK
         raise ConfigurationError("plan must be a Plan with a path (status OK)")
     pos = np.asarray(positions, dtype=float)
     if pos.ndim == 2 and pos.shape[1] == 3:

@@ -581,9 +581,10 @@ class Planner:
 
     def _plan(self, start: object, goal: object, replan: bool) -> Plan:
         c0, w0 = time.thread_time(), time.perf_counter()
-        flat = np.asarray(start, dtype=float).reshape(-1)
+        given = np.asarray(start, dtype=float)
+        flat = given.reshape(-1)
         if flat.size not in (2, 3):
-            raise ShapeError(f"start must have shape (2,) or (3,), got {np.shape(start)}")
+            raise ShapeError(f"start must have shape (2,) or (3,), got {given.shape}")
         s = finite_array(flat[:2], (2,), "start (m)")
         if not isinstance(goal, FinishLine):
             goal = finite_array(goal, (2,), "goal (m)")
@@ -657,9 +658,11 @@ class Planner:
                     x = s_search[0] if u == _START else (g.x if u == _GOAL else self._xy[u, 0])
                     return self._min_cost * max(g.x - x, 0.0)
             else:
+                gp = g                                   # a point (the closure keeps the type)
+
                 def h(u: int, _t: int) -> float:
-                    p = s_search if u == _START else (g if u == _GOAL else self._xy[u])
-                    return self._min_cost * float(np.hypot(*(g - p)))
+                    p = s_search if u == _START else (gp if u == _GOAL else self._xy[u])
+                    return self._min_cost * float(np.hypot(*(gp - p)))
             try:
                 nodes = nx.astar_path(graph, _START, _GOAL, heuristic=h, weight="weight")
                 cost = float(nx.path_weight(graph, nodes, weight="weight"))
@@ -683,7 +686,7 @@ class Planner:
         if path.shape[0] == 1:
             path = np.vstack([path, path])
         cost += self._path_cost(np.vstack(head))
-        if tail:
+        if tail and not isinstance(g, FinishLine):   # a tail only after a goal point's escape
             cost += self._path_cost(np.vstack([g, *tail]))
         return done(PlanStatus.OK, path, cost, len(head) > 1, bool(tail), n_nodes, n_edges)
 

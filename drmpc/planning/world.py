@@ -10,7 +10,7 @@ are accepted as well.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -206,6 +206,14 @@ class PlanningMap:
     zones: Sequence = ()
     segments: int = 32
     zone_spacing: float = 0.5
+    # derived in __post_init__ (not arguments; declared for the type checker and readers)
+    centers: np.ndarray = field(init=False, repr=False)
+    radii: np.ndarray = field(init=False, repr=False)
+    edge_normals: np.ndarray = field(init=False, repr=False)
+    edge_offsets: np.ndarray = field(init=False, repr=False)
+    zone_polygons: tuple[np.ndarray, ...] = field(init=False, repr=False)
+    zone_costs: np.ndarray = field(init=False, repr=False)
+    _circles: Circles = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         centers, radii = as_circles(self.obstacles)
