@@ -493,13 +493,10 @@ class PLearner:
             M, _ = self._est.matrices(self._window.sums(), T)
             e = ellipsoid_2x2(float(M[0, 0]), float(M[0, 1]), float(M[1, 1]), self.sigma,
                               self.lam, delta)
-            if e is not None:
-                pc = ParameterConfidence(alpha=sol.alpha, basis=basis, shape=e[0],
-                                         radius=e[2], delta=delta, T=T, sigma=self.sigma)
-                inverse = e[1]
-                inverse.setflags(write=False)
-                pc.__dict__["shape_inverse"] = inverse      # the cached property, known here
-                return pc
+            if e is not None:        # the inverse of the shape in closed form as well
+                return ParameterConfidence(alpha=sol.alpha, basis=basis, shape=e[0],
+                                           radius=e[2], delta=delta, T=T, sigma=self.sigma,
+                                           shape_inverse=e[1])
         shape, radius = self._est.ellipsoid(  # type: ignore[union-attr]
             self._window.sums(), T, delta)
         return ParameterConfidence(alpha=sol.alpha, basis=basis, shape=shape, radius=radius,

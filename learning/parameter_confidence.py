@@ -18,8 +18,7 @@ valid subGaussian parameter, lam fixed a priori) and the proof.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from functools import cached_property
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -59,6 +58,10 @@ class ParameterConfidence:
     sigma : float or None
         The sub-Gaussian parameter the radius was computed with (state units); it lets
         :meth:`with_delta` move the set to another confidence. ``None`` when unknown.
+    shape_inverse : numpy.ndarray or None
+        ``W^{-1} = M^{-1} + lam M^{-2}``, shape (q, q) (symmetrized). A constructor argument
+        for a builder that has it in closed form (the learner, for q = 2); computed from
+        ``shape`` at construction otherwise. ``None`` when not identifiable.
     """
 
     alpha: np.ndarray
@@ -69,12 +72,27 @@ class ParameterConfidence:
     T: int
     identifiable: bool = True
     sigma: float | None = None
+    shape_inverse: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         for name in ("alpha", "basis", "shape"):
             arr = np.array(getattr(self, name), dtype=float)
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        inverse = self.shape_inverse
+        if not self.identifiable:
+            inverse = None
+        elif inverse is None:
+            inverse = np.linalg.inv(self.shape)
+            inverse = 0.5 * (inverse + inverse.T)
+        else:
+            inverse = np.array(inverse, dtype=float)
+            if inverse.shape != self.shape.shape:
+                raise ShapeError(f"shape_inverse must have the shape of shape, "
+                                 f"{self.shape.shape}, got {inverse.shape}")
+        if inverse is not None:
+            inverse.setflags(write=False)
+        object.__setattr__(self, "shape_inverse", inverse)
 
     @property
     def p(self) -> int:
@@ -111,22 +129,11 @@ class ParameterConfidence:
         if self.sigma is None:
             raise ValueError("with_delta needs the sigma the set was built with")
         r2 = self.radius ** 2 + 2.0 * self.sigma ** 2 * (math.log(self.delta / delta))
-        new = ParameterConfidence(alpha=self.alpha, basis=self.basis, shape=self.shape,
-                                  radius=math.sqrt(max(r2, 0.0)), delta=delta, T=self.T,
-                                  identifiable=self.identifiable, sigma=self.sigma)
-        if "shape_inverse" in self.__dict__:      # the shape is the same: keep its inverse
-            new.__dict__["shape_inverse"] = self.shape_inverse
-        return new
-
-    @cached_property
-    def shape_inverse(self) -> np.ndarray | None:
-        """``W^{-1} = M^{-1} + lam M^{-2}``, shape (q, q); None when not identifiable."""
-        if not self.identifiable:
-            return None
-        out = np.linalg.inv(self.shape)
-        out = 0.5 * (out + out.T)
-        out.setflags(write=False)
-        return out
+        # the shape is the same: so is its inverse
+        return ParameterConfidence(alpha=self.alpha, basis=self.basis, shape=self.shape,
+                                   radius=math.sqrt(max(r2, 0.0)), delta=delta, T=self.T,
+                                   identifiable=self.identifiable, sigma=self.sigma,
+                                   shape_inverse=self.shape_inverse)
 
     def _directions(self, g: object) -> tuple[np.ndarray, bool]:
         try:

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import StrEnum
-from functools import cached_property
 
 import numpy as np
 
@@ -72,6 +71,11 @@ class Plan:
         Nodes of the graph searched (diagnostics).
     n_edges : int
         Edges of the graph searched (diagnostics).
+    track : Track or None
+        The path's segment arrays (``Track(dedupe(path))``), which the free functions that
+        take a path reuse when given the plan. A constructor argument for a caller that has
+        them already (the planner); built at construction otherwise. ``None`` without a
+        path. A ``dataclasses.replace`` that changes ``path`` must pass ``track=None``.
     """
 
     status: PlanStatus
@@ -88,19 +92,18 @@ class Plan:
     wall_time: float = 0.0
     n_nodes: int = 0
     n_edges: int = 0
+    track: Track | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if not self.ok:
+            object.__setattr__(self, "track", None)
+        elif self.track is None:
+            object.__setattr__(self, "track", Track(dedupe(self.path)))
 
     @property
     def ok(self) -> bool:
         """Whether a path was found."""
         return self.status is PlanStatus.OK
-
-    @cached_property
-    def track(self) -> Track | None:
-        """The path's segment arrays, computed once (None without a path).
-
-        The free functions that take a path also take the plan and then use these.
-        """
-        return Track(dedupe(self.path)) if self.ok else None
 
     @property
     def finish_line(self) -> bool:

@@ -603,14 +603,10 @@ class Planner:
                 sides = (obstacle_sides(track, self.world.circles)
                          if k else np.zeros(0, dtype=int))
             path.setflags(write=False)
-            plan = Plan(status=status, path=path, start=s, goal=goal, length=length, cost=cost,
+            return Plan(status=status, path=path, start=s, goal=goal, length=length, cost=cost,
                         sides=sides, escape_start=esc_s, escape_goal=esc_g, replan=replan,
-                        cpu_time=0.0, wall_time=0.0, n_nodes=nodes, n_edges=edges)
-            if track is not None and plan.ok:
-                plan.__dict__["track"] = track           # the cached_property, filled
-            object.__setattr__(plan, "cpu_time", time.thread_time() - c0)
-            object.__setattr__(plan, "wall_time", time.perf_counter() - w0)
-            return plan
+                        cpu_time=time.thread_time() - c0, wall_time=time.perf_counter() - w0,
+                        n_nodes=nodes, n_edges=edges, track=track)
 
         if self._collides(s):
             return done(PlanStatus.START_IN_COLLISION)
