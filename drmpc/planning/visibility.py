@@ -39,6 +39,7 @@ from drmpc.planning._paths import Track, dedupe
 from drmpc.planning.homotopy import obstacle_sides
 from drmpc.planning.plan import Plan, PlanStatus
 from drmpc.planning.replan import ReplanCheck, ReplanCriteria, check_replan
+from drmpc.planning.search import astar_with_start, path_cost
 from drmpc.planning.world import FinishLine, PlanningMap
 from robots.errors import ConfigurationError, ShapeError
 from robots.validation import finite_array
@@ -155,6 +156,7 @@ class Planner:
         w = self._costs(self._xy[i], self._xy[j])
         self._graph.add_weighted_edges_from(zip(i.tolist(), j.tolist(), w.tolist(), strict=True))
         self._edges = np.column_stack([i, j]) if i.size else np.zeros((0, 2), dtype=int)
+        nx.freeze(self._graph)             # the goal graphs are copies of it, plans read them
         self._goal_cache: OrderedDict = OrderedDict()
         self.build_cpu_time = time.thread_time() - c0
         self.build_wall_time = time.perf_counter() - w0
@@ -419,7 +421,8 @@ class Planner:
             before = np.flatnonzero(xy[:, 0] < goal.x)
             graph = self._graph.subgraph(before.tolist()).copy()
             exits: dict = {}
-            self._join_line(graph, exits, before, goal.x)
+            to_goal: dict[int, float] = {}
+            self._join_line(to_goal, exits, before, goal.x)
             # edges of the map that cross the line end there
             if self._edges.shape[0]:
                 e = self._edges
@@ -427,7 +430,9 @@ class Planner:
                 for u_col, w_col, mask in ((0, 1, (xi < goal.x) & (xj >= goal.x)),
                                            (1, 0, (xj < goal.x) & (xi >= goal.x))):
                     u, w = e[mask, u_col], e[mask, w_col]
-                    self._join_crossings(graph, exits, u, xy[u], xy[w], goal.x)
+                    self._join_crossings(to_goal, exits, u, xy[u], xy[w], goal.x)
+            graph.add_node(_GOAL)
+            graph.add_weighted_edges_from((u, _GOAL, c) for u, c in to_goal.items())
         else:
             graph = self._graph.copy()
             exits = {}
@@ -441,24 +446,24 @@ class Planner:
             graph.add_node(_GOAL)
             graph.add_weighted_edges_from(
                 (int(u), _GOAL, float(c)) for u, c in zip(nodes, w, strict=True))
+        nx.freeze(graph)                   # plans read it; their start is their own overlay
         self._goal_cache[key] = (graph, exits)
         if len(self._goal_cache) > _GOAL_CACHE:
             self._goal_cache.popitem(last=False)
         return graph, exits
 
-    def _join_line(self, graph: nx.Graph, exits: dict, ids: np.ndarray, x_line: float,
-                   pts: np.ndarray | None = None) -> None:
+    def _join_line(self, to_goal: dict[int, float], exits: dict, ids: np.ndarray,
+                   x_line: float, pts: np.ndarray | None = None) -> None:
         """Join nodes ``ids`` (coordinates ``pts``) to the goal by horizontal segments."""
         pts = self._xy[ids] if pts is None else pts
         if ids.size == 0:
-            graph.add_node(_GOAL)
             return
         ends = np.column_stack([np.full(ids.size, x_line), pts[:, 1]])
         ok = self._in_road(ends, 0.0) & ~self._blocked(pts, ends)
-        self._add_exits(graph, exits, ids[ok], pts[ok], ends[ok])
+        self._add_exits(to_goal, exits, ids[ok], pts[ok], ends[ok])
 
-    def _join_crossings(self, graph: nx.Graph, exits: dict, ids: np.ndarray, a: np.ndarray,
-                        b: np.ndarray, x_line: float) -> None:
+    def _join_crossings(self, to_goal: dict[int, float], exits: dict, ids: np.ndarray,
+                        a: np.ndarray, b: np.ndarray, x_line: float) -> None:
         """Join ``ids`` (at ``a``) to the goal along free segments ``a -> b`` across the line.
 
         Each segment is cut where it crosses the line.
@@ -468,46 +473,55 @@ class Planner:
         t = (x_line - a[:, 0]) / (b[:, 0] - a[:, 0])
         ends = a + t[:, None] * (b - a)
         ends[:, 0] = x_line
-        self._add_exits(graph, exits, ids, a, ends)
+        self._add_exits(to_goal, exits, ids, a, ends)
 
-    def _add_exits(self, graph: nx.Graph, exits: dict, ids: np.ndarray, a: np.ndarray,
-                   ends: np.ndarray) -> None:
-        graph.add_node(_GOAL)
+    def _add_exits(self, to_goal: dict[int, float], exits: dict, ids: np.ndarray,
+                   a: np.ndarray, ends: np.ndarray) -> None:
+        """Record the cheapest exit ``a -> end`` of every node of ``ids`` (weight, point)."""
         if ids.size == 0:
             return
         cost = self._costs(a, ends)
         for u, c, e in zip(ids.tolist(), cost.tolist(), ends, strict=True):
-            if not graph.has_edge(u, _GOAL) or c < graph[u][_GOAL]["weight"]:
-                graph.add_edge(u, _GOAL, weight=c)
+            if u not in to_goal or c < to_goal[u]:
+                to_goal[u] = c
                 exits[u] = e.copy()
 
-    def _join_start(self, graph: nx.Graph, exits: dict, s: np.ndarray,
-                    goal: np.ndarray | FinishLine) -> None:
-        """Add the start node to ``graph`` (joined to the map's nodes and the goal)."""
+    def _start_edges(self, s: np.ndarray, goal: np.ndarray | FinishLine
+                     ) -> tuple[dict[int, float], dict]:
+        """Edges of the start ``s`` to the map's nodes and the goal, and its exit point.
+
+        Returns ``(edges, exits)``: ``edges`` maps a node (or ``_GOAL``) to the weight of the
+        start's edge to it, in the order of :meth:`_goal_graph`'s own joins; ``exits`` holds
+        the start's point on a finish line when it has an edge straight to it. The cached
+        graph is not touched (:mod:`drmpc.planning.search`).
+        """
         xy = self._xy
         nodes = np.arange(xy.shape[0])
         nodes = nodes[self._tangent(nodes, np.broadcast_to(s, xy.shape))]
         src = np.broadcast_to(s, (nodes.size, 2))
         nodes = nodes[~self._blocked(src, xy[nodes])]
         src = np.broadcast_to(s, (nodes.size, 2))
-        graph.add_node(_START)
+        edges: dict[int, float] = {}
+        exits: dict = {}
         if isinstance(goal, FinishLine):
             before = xy[nodes, 0] < goal.x
             u = nodes[before]
             cost = self._costs(src[: u.size], xy[u])
-            graph.add_weighted_edges_from(
-                zip([_START] * u.size, u.tolist(), cost.tolist(), strict=True))
+            edges.update(zip(u.tolist(), cost.tolist(), strict=True))
             past = nodes[~before]
             one = np.array([_START])
-            self._join_line(graph, exits, one, goal.x, s[None])
-            self._join_crossings(graph, exits, np.full(past.size, _START),
+            to_goal: dict[int, float] = {}
+            self._join_line(to_goal, exits, one, goal.x, s[None])
+            self._join_crossings(to_goal, exits, np.full(past.size, _START),
                                  np.broadcast_to(s, (past.size, 2)), xy[past], goal.x)
+            if _START in to_goal:
+                edges[_GOAL] = to_goal[_START]
         else:
             cost = self._costs(src, xy[nodes])
-            graph.add_weighted_edges_from(
-                zip([_START] * nodes.size, nodes.tolist(), cost.tolist(), strict=True))
+            edges.update(zip(nodes.tolist(), cost.tolist(), strict=True))
             if not self._blocked(s[None], goal[None])[0]:
-                graph.add_edge(_START, _GOAL, weight=float(self._costs(s[None], goal[None])[0]))
+                edges[_GOAL] = float(self._costs(s[None], goal[None])[0])
+        return edges, exits
 
     def plan(self, start: np.ndarray, goal: np.ndarray | FinishLine) -> Plan:
         """Plan a collision-free path from ``start`` to ``goal``.
@@ -646,27 +660,23 @@ class Planner:
             return done(PlanStatus.OK, path, float(self._path_cost(np.vstack([*head, g, *tail]))),
                         len(head) > 1, bool(tail))
         graph, exits = self._goal_graph(g)
-        start_exits: dict = {}
-        self._join_start(graph, start_exits, s_search, g)
-        try:
-            if isinstance(g, FinishLine):
-                def h(u: int, _t: int) -> float:
-                    x = s_search[0] if u == _START else (g.x if u == _GOAL else self._xy[u, 0])
-                    return self._min_cost * max(g.x - x, 0.0)
-            else:
-                gp = g                                   # a point (the closure keeps the type)
+        start_edges, start_exits = self._start_edges(s_search, g)
+        if isinstance(g, FinishLine):
+            def h(u: int, _t: int) -> float:
+                x = s_search[0] if u == _START else (g.x if u == _GOAL else self._xy[u, 0])
+                return self._min_cost * max(g.x - x, 0.0)
+        else:
+            gp = g                                       # a point (the closure keeps the type)
 
-                def h(u: int, _t: int) -> float:
-                    p = s_search if u == _START else (gp if u == _GOAL else self._xy[u])
-                    return self._min_cost * float(np.hypot(*(gp - p)))
-            try:
-                nodes = nx.astar_path(graph, _START, _GOAL, heuristic=h, weight="weight")
-                cost = float(nx.path_weight(graph, nodes, weight="weight"))
-            except nx.NetworkXNoPath:
-                nodes = None
-            n_nodes, n_edges = graph.number_of_nodes(), graph.number_of_edges()
-        finally:
-            graph.remove_node(_START)
+            def h(u: int, _t: int) -> float:
+                p = s_search if u == _START else (gp if u == _GOAL else self._xy[u])
+                return self._min_cost * float(np.hypot(*(gp - p)))
+        nodes = astar_with_start(graph, _START, start_edges, _GOAL, h)
+        if nodes is not None:
+            cost = path_cost(graph, _START, start_edges, nodes)
+        # the searched graph: the cached one and the start with its edges
+        n_nodes = graph.number_of_nodes() + 1
+        n_edges = graph.number_of_edges() + len(start_edges)
         if nodes is None:
             return done(PlanStatus.NO_PATH, nodes=n_nodes, edges=n_edges)
         pts = [*head]
