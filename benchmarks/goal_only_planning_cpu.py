@@ -10,10 +10,17 @@ process (one thread) and timed with ``time.thread_time``:
   every run although a built controller is reused across seeds (a campaign builds one per run);
 * ``reference``: every call of the planner's reference (``extra.plan_cpu_time``: the first
   plan, the checks every 5 periods, the replans and the stage positions of every period);
-* ``guided``: the obstacle half-spaces that keep to the path's side
-  (``BaseMPC._guided_obstacles``, inside every solve), in full, although they replace the
-  plain tangents (``drmpc.geometry.linearize_obstacles``) whose cost ``tangents`` is also
-  timed on the same points (outside the run's time).
+* ``guided``: the obstacle half-spaces that keep to the path's side, computed inside every
+  solve by the controller's ``drmpc.planning.kernel.GuidedKernel``. The benchmark does not
+  reach into the controller for them: after the run it replays one call per solve on a
+  kernel of its own built as the controller builds it (public ``GuidedKernel``, the
+  controller's ``obstacles``, ``cfg.body_radius`` and ``drmpc.controllers.base.GUIDE_REACH``),
+  on the positions of that solve's plan (``result.plan_x``, a stand-in for its
+  linearization points: the previous plan shifted) and the guide of that instant (the
+  drawn path, or the run's last plan made at or before it, ``info["planner"]["plans"]``).
+  Counted in full, although they replace the plain tangents
+  (``drmpc.geometry.linearize_obstacles``), whose cost ``tangents`` is timed on the same
+  points. One call per solve: the default of one SCP iteration per period.
 
 The share is ``(build + reference + guided) / run``. Usage::
 
@@ -29,8 +36,10 @@ import time
 
 import numpy as np
 
-from drmpc.controllers.base import BaseMPC
+from drmpc.controllers.base import GUIDE_REACH
 from drmpc.geometry import linearize_obstacles
+from drmpc.planning import Plan, PlanStatus
+from drmpc.planning.kernel import GuidedKernel
 from scenarios.closed_loop import closed_loop
 from scenarios.config import load_scenario
 from scenarios.controllers import build_controller
@@ -40,41 +49,72 @@ SCENARIOS = ("three_zones", "three_zones_goal", "heavy_tail_goal", "gap_after_ch
              "gap_ahead", "zone_obstacles", "rest_near_obstacle")
 CONTROLLERS = ("nominal", "drmpc")
 
-_clock = {"guided": 0.0, "tangents": 0.0}
-_guided = BaseMPC._guided_obstacles
+def _track(path) -> object:
+    """The segments of a path (m, ``(W, 2)``), as a controller's guide carries them."""
+    path = np.asarray(path, dtype=float)
+    length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    return Plan(status=PlanStatus.OK, path=path, start=path[0], goal=path[-1], length=length,
+                cost=length, sides=np.zeros(0, dtype=int)).track
 
 
-def _timed_guided(self, positions, guide):
-    c0 = time.thread_time()
-    out = _guided(self, positions, guide)
-    c1 = time.thread_time()
-    linearize_obstacles(positions, self.obstacles, self.cfg.body_radius)
-    c2 = time.thread_time()
-    _clock["guided"] += c1 - c0
-    _clock["tangents"] += c2 - c1
-    return out
+def _guides(sc, result) -> list[tuple[int, object]]:
+    """``(first instant, track)`` of every guide of the run, in order (empty: none)."""
+    if sc.goal.path is not None:
+        return [(0, _track(sc.goal.path))]
+    plans = result.info.get("planner", {}).get("plans", [])
+    return [(int(p["j"]), _track(p["path"])) for p in plans
+            if p["status"] == "ok" and len(p["path"]) >= 2]
+
+
+def _replayed(sc, result, controller) -> tuple[float, float]:
+    """CPU (s) of one guided call and one plain-tangent call per solve of ``result``."""
+    guides = _guides(sc, result)
+    if not controller.obstacles or not guides:
+        return 0.0, 0.0
+    cfg = controller.cfg
+    kernel = GuidedKernel(cfg.horizon, np.array([o.center for o in controller.obstacles]),
+                          np.array([o.radius for o in controller.obstacles]) + cfg.body_radius,
+                          GUIDE_REACH)
+    guided = tangents = 0.0
+    g = 0
+    for j, plan in enumerate(np.asarray(result.plan_x)):
+        while g + 1 < len(guides) and guides[g + 1][0] <= j:
+            g += 1
+        if guides[g][0] > j:
+            continue
+        q = np.ascontiguousarray(plan[1:, :2])
+        if q.shape[0] != cfg.horizon or not np.all(np.isfinite(q)):
+            continue
+        c0 = time.thread_time()
+        kernel(q, guides[g][1])
+        c1 = time.thread_time()
+        linearize_obstacles(q, controller.obstacles, cfg.body_radius)
+        c2 = time.thread_time()
+        guided += c1 - c0
+        tangents += c2 - c1
+    return guided, tangents
 
 
 def _kernel_builds(scenarios: tuple[str, ...]) -> None:
-    """Print the CPU time of building the compiled half-space functions, once per process.
+    """Print the CPU time of building the compiled half-space functions in this process.
 
     A controller with obstacles builds its :class:`drmpc.planning.kernel.GuidedKernel` in
     its constructor (outside the runs timed below); the CasADi functions are cached per
-    process by horizon and obstacle count, so only the first controller of each pays.
+    process by horizon and obstacle count, so only the first controller of each pays. Timed
+    here before any controller is built: the first size of a horizon pays for the functions
+    shared by that horizon too, the later ones only for their own.
     """
-    from drmpc.planning import kernel
-
     sizes = sorted({(sc.controller.horizon, len(sc.obstacles))
                     for sc in map(load_scenario, scenarios)})
     for (n, k) in sizes:
-        kernel._plain_function.cache_clear()
-        kernel._sided_function.cache_clear()
-        kernel._feet_function.cache_clear()
+        if k == 0:
+            continue
         c0 = time.thread_time()
-        kernel.GuidedKernel(n, np.zeros((k, 2)), np.ones(k), 0.5)
+        GuidedKernel(n, np.zeros((k, 2)), np.ones(k), 0.5)
         print(f"compiled half-spaces for N = {n}, K = {k}: built in "
               f"{1e3 * (time.thread_time() - c0):.1f} ms CPU (once per process, in the "
-              f"controller's constructor)")
+              f"controller's constructor; shared functions of this N built earlier are "
+              f"cached)")
 
 
 def main() -> None:
@@ -84,7 +124,6 @@ def main() -> None:
                         help="comma-separated library names (default: the list above)")
     args = parser.parse_args()
     scenarios = tuple(n.strip() for n in args.scenarios.split(",") if n.strip())
-    BaseMPC._guided_obstacles = _timed_guided
     print(f"machine: {platform.platform()}, {os.cpu_count()} CPUs; thread CPU time")
     _kernel_builds(scenarios)
     built = {(s, c): build_controller(c, load_scenario(s)) for s in scenarios
@@ -92,16 +131,16 @@ def main() -> None:
     rows: dict[tuple[str, str], list[dict]] = {k: [] for k in built}
     for seed in range(args.seeds):              # interleaved: every pair once per seed
         for (s, c), b in built.items():
-            _clock.update(guided=0.0, tangents=0.0)
             sc = load_scenario(s)
             c0 = time.thread_time()
             r = closed_loop(sc, b, seed)
-            run = time.thread_time() - c0 - _clock["tangents"]
+            run = time.thread_time() - c0
+            guided, tangents = _replayed(sc, r, b.policy.controller)
             info = r.info.get("planner", {})
             ref = float(np.nansum(r.extra.get("plan_cpu_time", [0.0])))
             rows[(s, c)].append({"run": run, "build": info.get("build_cpu_time") or 0.0,
-                                 "reference": ref, "guided": _clock["guided"],
-                                 "tangents": _clock["tangents"], "periods": r.n_solves})
+                                 "reference": ref, "guided": guided,
+                                 "tangents": tangents, "periods": r.n_solves})
     print("\n| scenario | controller | run CPU (s) | build (ms) | reference (ms) | guided "
           "half-spaces (ms) | plain tangents (ms) | planning share (median) | largest share "
           "| share above the tangents (median) |")

@@ -187,8 +187,8 @@ class BaseMPC:
         """
         if guide is None or not self.obstacles:
             n_o, b_o = linearize_obstacles(positions, self.obstacles, self.cfg.body_radius)
-        else:
-            n_o, b_o = self._guided_obstacles(positions, self._checked_guide(guide))
+        else:   # side_halfspaces with GUIDE_REACH, compiled (drmpc.planning.kernel)
+            n_o, b_o = self._guided_kernel(positions, self._checked_guide(guide))
         if positions.shape[0] == self.cfg.horizon:
             n_e, b_e = self._edge_normals, self._edge_offsets
         else:
@@ -382,17 +382,6 @@ class BaseMPC:
                                          f"{guide.status!s}); pass guide=None")
             return guide.track
         return as_track(guide, "guide")
-
-    def _guided_obstacles(self, positions: np.ndarray, guide: Any
-                          ) -> tuple[np.ndarray, np.ndarray]:
-        """Obstacle half-spaces that keep to the guide's side, ``(N_s, K_o, 2)``, ``(N_s, K_o)``.
-
-        :func:`drmpc.planning.side_halfspaces` with ``reach = GUIDE_REACH``, evaluated by a
-        :class:`drmpc.planning.kernel.GuidedKernel` built once on the obstacles (compiled
-        CasADi functions; the inputs are checked: ``positions`` come from the roll-out,
-        ``guide`` is the track of :meth:`_checked_guide`).
-        """
-        return self._guided_kernel(positions, guide)
 
     # ------------------------------------------------------------------ SCP iterations
     def _iterate(self, step: _Prepared, raw: RawSolve, data: StepData
