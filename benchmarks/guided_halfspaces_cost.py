@@ -27,8 +27,8 @@ from drmpc.controllers.base import GUIDE_REACH
 from drmpc.planning import FinishLine, Plan, Planner, PlanStatus
 from drmpc.planning.homotopy import guided_halfspaces
 from drmpc.planning.kernel import GuidedKernel
-from scenarios.config import load_scenario
-from scenarios.reference import planning_map
+from scenarios.loop.reference import planning_map
+from scenarios.schema.config import load_scenario
 
 SCENARIOS = ("three_zones", "slippery_uturn_goal", "obstacle_row", "zone_obstacles",
              "stress_slalom")

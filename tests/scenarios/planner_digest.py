@@ -1,7 +1,7 @@
 """The planner's plans on the library's goal-only maps, digested (a helper of the tests).
 
 For every library scenario whose reference is planned (no drawn path, planner on), the
-scenario's map is built once (``scenarios.reference.planning_map``) and planned on:
+scenario's map is built once (``scenarios.loop.reference.planning_map``) and planned on:
 
 * from the scenario's start to its goal (``Planner.plan``);
 * replans (``Planner.replan``) from ``points`` positions drawn uniformly (seeded) in the box
@@ -25,9 +25,9 @@ from collections.abc import Callable
 import numpy as np
 
 from drmpc.planning import FinishLine, Plan, Planner
-from scenarios.config import load_scenario
-from scenarios.library import list_scenarios
-from scenarios.reference import planning_map
+from scenarios.loop.reference import planning_map
+from scenarios.schema.config import load_scenario
+from scenarios.schema.library import list_scenarios
 
 POINTS = 40
 """Replans from random positions per scenario (besides those along the first path)."""
