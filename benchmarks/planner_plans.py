@@ -1,6 +1,6 @@
 """CPU of the planner's plans on the library's goal-only maps, and their digests.
 
-The plans are those of ``tests/scenarios/planner_digest.py`` (the scenario's first plan and
+The plans are those of ``tests/scenarios/loop/planner_digest.py`` (the scenario's first plan and
 replans from ``--points`` random positions and from beside the first path, per goal-only
 library scenario), with one SHA-256 digest per scenario (``--digests``). CPU is
 ``time.thread_time`` around each call, in this process (one thread); each call is repeated
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "scenarios"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "scenarios" / "loop"))
 from planner_digest import goal_only_names, scenario_plans  # noqa: E402
 
 

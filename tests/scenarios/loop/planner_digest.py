@@ -9,11 +9,11 @@ scenario's map is built once (``scenarios.loop.reference.planning_map``) and pla
   sideways (the places a stalled or strayed robot replans from).
 
 Every plan's status, waypoints (their bytes), sides, cost, length, escapes and graph size go
-into one SHA-256 digest per scenario. ``tests/scenarios/test_planner_digest.py`` holds the
+into one SHA-256 digest per scenario. ``tests/scenarios/loop/test_planner_digest.py`` holds the
 digests of main at 614df74 (before the planner's cached graph stopped being mutated);
 ``benchmarks/planner_plans.py`` times the same plans. Print them with::
 
-    python tests/scenarios/planner_digest.py
+    python tests/scenarios/loop/planner_digest.py
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The planner's plans on the library's goal-only maps are those of main at 614df74, bit for bit.
 
 The digests below (their first 16 hex digits) were printed by
-``python tests/scenarios/planner_digest.py`` with main at 614df74 (``PYTHONPATH`` a checkout
+``python tests/scenarios/loop/planner_digest.py`` with main at 614df74 (``PYTHONPATH`` a checkout
 of it), before the planner stopped adding each plan's start to its cached goal graph (it is
 frozen now; the start is the plan's own overlay, :mod:`drmpc.planning.search`). A change
 that alters plans on purpose must say so and print new ones.
