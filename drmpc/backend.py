@@ -147,6 +147,12 @@ class RawSolve:
     iterations: int = -1
     solver_cpu_time: float = math.nan
 
+    def plan(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(X, D)`` of a usable plan; raise ValueError if there is none (not ``ok``)."""
+        if self.X is None or self.D is None:
+            raise ValueError(f"the solve returned no plan (status {self.status!r})")
+        return self.X, self.D
+
     @classmethod
     def solved(cls, *, accurate: bool, solver_status: str, X: np.ndarray, D: np.ndarray,
                slack: np.ndarray, slack_physical: np.ndarray, cost: float, solve_time: float,

@@ -125,7 +125,8 @@ class MPCConfig:
     beta: float = 0.05
     body_radius: float = 0.2
     v_max: float = 20.0
-    v_min: float | None = None
+    # the constructor takes None for -v_max and stores that float: readers see a float
+    v_min: float = None  # type: ignore[assignment]
     dv_max: float = 4.0
     w_track: float = 10.0
     w_terminal: float = 20.0

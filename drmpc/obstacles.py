@@ -87,9 +87,11 @@ class ObstacleForecast:
 
     centers: np.ndarray
     radii: np.ndarray
-    covariances: np.ndarray | None = None
-    translation: np.ndarray | None = None
-    active: np.ndarray | None = None
+    # the constructor takes None for each of these three and stores the array it stands
+    # for (zeros, zeros, all True): readers see arrays
+    covariances: np.ndarray = None  # type: ignore[assignment]
+    translation: np.ndarray = None  # type: ignore[assignment]
+    active: np.ndarray = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         c = _array(self.centers, (None, None, 2), "centers")

@@ -36,15 +36,16 @@ class Goal:
 
 
 def reference_positions(
-    reference: Goal | np.ndarray, p0: np.ndarray, horizon: int, dt: float, cruise_speed: float
+    reference: object, p0: np.ndarray, horizon: int, dt: float, cruise_speed: float
 ) -> np.ndarray:
     """Positions to track at stages 1..N.
 
     Parameters
     ----------
-    reference : Goal or numpy.ndarray
+    reference : Goal or array_like
         A :class:`Goal`, a goal position of shape ``(2,)``, or a path of shape ``(N + 1, 2)``
-        whose row ``j`` is the target at stage ``j`` (row 0, the present, is ignored).
+        whose row ``j`` is the target at stage ``j`` (row 0, the present, is ignored);
+        anything else raises :class:`ShapeError`.
     p0 : numpy.ndarray
         Current position (m), shape ``(2,)``.
     horizon : int

@@ -93,10 +93,11 @@ def finite_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray
     except (TypeError, ValueError):
         raise ShapeError(f"{name} must be numeric with shape {shape}, got {value!r}"
                              ) from None
+    given = arr.shape                                    # np.shape(value)
     if len(shape) == 1:
         arr = arr.reshape(-1)
     if arr.shape != shape:
-        raise ShapeError(f"{name} must have shape {shape}, got {np.shape(value)}")  # type: ignore[call-overload]
+        raise ShapeError(f"{name} must have shape {shape}, got {given}")
     if not np.all(np.isfinite(arr)):
         raise ShapeError(f"{name} must be finite, got {arr}")
     return arr
@@ -157,10 +158,11 @@ def real_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray:
         raise ShapeError(f"{name} must be real numbers with shape {shape}, got an array of "
                          f"dtype {arr.dtype} ({value!r})")
     arr = arr.astype(float, copy=False)
+    given = arr.shape                                    # np.shape(value)
     if len(shape) == 1:
         arr = arr.reshape(-1)
     if arr.shape != shape:
-        raise ShapeError(f"{name} must have shape {shape}, got {np.shape(value)}")  # type: ignore[call-overload]
+        raise ShapeError(f"{name} must have shape {shape}, got {given}")
     return arr
 
 

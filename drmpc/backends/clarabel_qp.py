@@ -99,7 +99,8 @@ class ClarabelQP:
         if self.one is not None:
             first = self.one.solve(data)
             self.last_levels_solved = 1
-            if first.ok and float(first.slack.max()) <= self.cfg.slack_tol:
+            slack = first.slack                          # an array when first.ok
+            if first.ok and slack is not None and float(slack.max()) <= self.cfg.slack_tol:
                 return first
         raw = self.two.solve(data)
         self.last_levels_solved = 2
@@ -201,9 +202,9 @@ class _ClarabelProblem:
         # Constant part of b.
         cfg = self.cfg
         b = np.zeros(self.m_rows)
-        r = self._row_bounds
-        b[r:r + nd] = cfg.v_max
-        b[r + nd:r + 2 * nd] = -cfg.v_min
+        rb = self._row_bounds
+        b[rb:rb + nd] = cfg.v_max
+        b[rb + nd:rb + 2 * nd] = -cfg.v_min
         b[self._row_rate:self._row_rate + 2 * nd] = cfg.dv_max
         self._b_const = b
 
@@ -225,9 +226,9 @@ class _ClarabelProblem:
         if K:
             r = self._row_stage
             b[r:r + N * K] = (data.offsets - data.tau).reshape(-1)
-            r = self._row_slack_cap
-            if r is not None:
-                b[r:r + N * K] = np.maximum(data.tau, 0.0).reshape(-1)
+            cap = self._row_slack_cap
+            if cap is not None:
+                b[cap:cap + N * K] = np.maximum(data.tau, 0.0).reshape(-1)
         r = self._row_rate
         b[r:r + nu] += data.d_prev
         b[r + nd:r + nd + nu] -= data.d_prev

@@ -401,7 +401,7 @@ class BaseMPC:
             if not moved > self.cfg.scp_tol:
                 break
             with np.errstate(over="ignore", invalid="ignore"):
-                lin = self.model.linearize(step.x0, raw.D, step.alpha)
+                lin = self.model.linearize(step.x0, raw.plan()[1], step.alpha)
             next_step = replace(step, lin=lin)
             next_data, reason = self._step_data(next_step)
             if reason:
@@ -420,13 +420,14 @@ class BaseMPC:
 
     def _plan_moved(self, raw: RawSolve, step: _Prepared) -> float:
         """Largest distance (m) between a planned position and its linearization point."""
-        planned = raw.X[1:, self._pos]
+        planned = raw.plan()[0][1:, self._pos]
         nominal = step.lin.x_nom[1:, self._pos]
         return float(np.max(np.hypot(*(planned - nominal).T)))
 
     def _shifted(self, d_prev: np.ndarray) -> np.ndarray:
         """Return the previous plan shifted by one period, admissible from ``d_prev``."""
         cfg = self.cfg
+        assert self._prev_plan_d is not None     # the callers check that there is one
         return rate_limited(shift_plan(self._prev_plan_d), d_prev, cfg.v_min, cfg.v_max,
                             cfg.dv_max)
 
@@ -440,7 +441,7 @@ class BaseMPC:
                        else np.array(raw.slack_physical))
             max_slack = float(max(slack_t.max(), slack_p.max())) if slack_t.size else 0.0
             status = "soft" if max_slack > cfg.slack_tol else raw.status
-            plan_x, plan_d = raw.X, raw.D
+            plan_x, plan_d = raw.plan()
             fallback, message, cost = None, "", raw.cost
             self._n_shifts = 0
             level = constraint_level(slack_t, slack_p, cfg.slack_tol)
@@ -532,7 +533,8 @@ class ConvexMPC(BaseMPC):
 
     def _make_backend(self) -> Backend:
         if self.cfg.backend == "clarabel":
-            from drmpc.backends import ClarabelQP as cls
-        else:  # cvxpy is imported only for the reference backend
-            from drmpc.backends import CvxpyLTVProblem as cls
-        return cls(self.cfg, self._cost(trust=True))
+            from drmpc.backends import ClarabelQP
+            return ClarabelQP(self.cfg, self._cost(trust=True))
+        # cvxpy is imported only for the reference backend
+        from drmpc.backends import CvxpyLTVProblem
+        return CvxpyLTVProblem(self.cfg, self._cost(trust=True))

@@ -9,7 +9,7 @@ from typing import Literal
 
 import numpy as np
 
-from drmpc.ambiguity import AmbiguityLike
+from drmpc.ambiguity import AmbiguityLike, ParameterSet
 from drmpc.backend import RawSolve, StepData, Tightening
 from drmpc.config import MPCConfig
 from drmpc.controllers.base import ConvexMPC
@@ -93,7 +93,7 @@ class DRMPC(ConvexMPC):
         self.ledger_state = None if self.ledger is None else self.ledger.start()
         """The ledger after the instants solved since the last :meth:`reset`."""
         self._allocation: Allocation | None = None
-        self._confidence = None
+        self._confidence: ParameterSet | None = None
 
     def reset(self) -> None:
         """Forget the previous plan and start the run budget's ledger again."""
@@ -116,6 +116,7 @@ class DRMPC(ConvexMPC):
         if self.ledger is None:
             return solution
         state = self.ledger_state
+        assert state is not None                 # a ledger has its state
         allocation = self._allocation
         if allocation is None:   # no tightening was computed (a non-finite linearization)
             allocation = self.ledger.allocate(state, np.zeros(solution.tightening.shape))
@@ -157,6 +158,7 @@ class DRMPC(ConvexMPC):
         cols = self._ledger_columns()
         covered = normals[:, cols]
         gaps = self._physical_offsets(covered) - np.einsum("jka,ja->jk", covered, positions)
+        assert self.ledger_state is not None     # a ledger has its state
         self._allocation = self.ledger.allocate(self.ledger_state, gaps)
         if cols.all():
             return self._allocation.beta
@@ -197,6 +199,7 @@ class DRMPC(ConvexMPC):
         """Return what the plan of ``solution`` risks at stage 1 (see :meth:`solve`)."""
         if solution.tightening.size == 0:
             return 0.0
+        assert self.ledger is not None           # solve charges only with a ledger
         cols = self._ledger_columns()
         p1 = solution.plan_x[1, list(self.model.position_components)]
         gaps = (solution.stage1_offsets + solution.tightening[0]
@@ -293,7 +296,10 @@ class DRMPC(ConvexMPC):
             return self._backend.solve(data)
         from drmpc.backends import CvxpyConicLTVProblem
 
-        n_atoms = data.tightening.stage_ambiguity.n_atoms
+        sa = data.tightening.stage_ambiguity
+        if sa is None:
+            raise ValueError("the conic problem needs the stage ambiguity of its S atoms")
+        n_atoms = sa.n_atoms
         if n_atoms not in self._conic:
             self._conic[n_atoms] = CvxpyConicLTVProblem(self.cfg, self._cost(trust=True),
                                                         n_atoms)

@@ -108,7 +108,7 @@ class NonlinearMPC(BaseMPC):
 
     def _stage1_constraints(self, raw: RawSolve,
                             data: StepData) -> tuple[np.ndarray, np.ndarray]:
-        x1 = raw.X[1] if raw.ok else data.lin.x_nom[1]
+        x1 = raw.plan()[0][1] if raw.ok else data.lin.x_nom[1]
         if not np.all(np.isfinite(x1)):
             x1 = data.x0
         normals, offsets = self.constraint_geometry(x1[self._pos][None, :])
