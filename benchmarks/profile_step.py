@@ -1,0 +1,247 @@
+"""Where one DR step's CPU goes: an exclusive thread-CPU split and a cProfile listing.
+
+Cases (``--case``; default all three): ``n20`` (N = 20, 3 static obstacles + 2 edges, the
+controller of ``bench_mpc.py``), ``n10`` (N = 10, 2 obstacles + 2 edges, ``three_zones``'
+shipped horizon), ``moving`` (N = 20, 3 static + 2 edges + 5 moving obstacles, the setup of
+``moving_obstacles.py speed``), each with and without a run budget (``--run-risk``).
+
+The split wraps the controller's parts with timers that accumulate *exclusive* thread CPU
+(a part's time without the parts it calls): validation and reference (``_prepare`` without
+the linearization), the linearization (``model.linearize``: one CasADi call and its
+unpacking), the geometry (``constraint_geometry``), the risk margins (``_tightening``; the
+ledger's allocation inside it is counted apart), the moving obstacles' margins, the QP data
+assembly (``_update_data``), Clarabel's ``solve``, the solution's extraction (the rest of
+the backend's ``solve``), the result (``_finish``) and the ledger's charge (the rest of
+``DRMPC.solve``). Each wrapper costs about 1 us, about 12 per step. The cProfile listing
+(``--cprofile``) shows the functions with the largest internal time.
+
+``--loop SEEDS`` adds the same split of the DR-MPC inside ``three_zones``' closed loop (10 s,
+its run budget, the learner's ambiguity sets, the drawn path as guide), with the ledger's
+charge and the guided half-spaces apart.
+
+Usage: ``python benchmarks/profile_step.py [--steps 200] [--case n20] [--cprofile 25]
+[--loop 2]`` (``--case none`` with ``--loop`` for the loop alone)
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import os
+import pstats
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _yardstick import Yardstick  # noqa: E402
+
+import drmpc  # noqa: E402
+
+cpu = time.thread_time
+
+
+class _Split:
+    """Exclusive thread-CPU accumulators with a call stack."""
+
+    def __init__(self) -> None:
+        self.acc: dict[str, float] = defaultdict(float)
+        self.stack: list[list] = []
+
+    def wrap(self, fn, key):
+        def timed(*args, **kwargs):
+            frame = [key, 0.0]          # [key, time spent in children]
+            self.stack.append(frame)
+            c0 = cpu()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                el = cpu() - c0
+                self.stack.pop()
+                self.acc[key] += el - frame[1]
+                if self.stack:
+                    self.stack[-1][1] += el
+        return timed
+
+
+def instrument(ctrl, split: _Split) -> None:
+    """Replace the controller's parts (this instance only) by timed ones."""
+    def patch(obj, name, key):
+        object.__setattr__(obj, name, split.wrap(getattr(obj, name), key))
+
+    patch(ctrl, "solve", "ledger charge, solve() glue")
+    patch(ctrl, "_prepare", "validation + reference")
+    patch(ctrl.model, "linearize", "linearization (CasADi + unpack)")
+    patch(ctrl, "constraint_geometry", "geometry (half-spaces)")
+    patch(ctrl, "_tightening", "risk margins")
+    patch(ctrl, "_levels", "ledger allocation")
+    patch(ctrl, "_moving_tightening", "moving margins")
+    patch(ctrl, "_finish", "result (_finish)")
+    backend = ctrl._backend
+    patch(backend, "solve", "backend glue (one/two level)")
+    for prob in (backend.one, backend.two):
+        if prob is None:
+            continue
+        patch(prob, "_update_data", "QP data assembly + update")
+        patch(prob, "solve", "solution extraction")
+
+
+class _TimedSolver:
+    """A proxy of a Clarabel solver whose ``solve`` is timed (the extension type is frozen)."""
+
+    def __init__(self, solver, split, key):
+        self._s, self._solve = solver, split.wrap(solver.solve, key)
+
+    def solve(self):
+        return self._solve()
+
+    def update(self, **kw):
+        return self._s.update(**kw)
+
+
+def build(case: str, run_risk: float | None):
+    """The controller of a case and a function ``step(i) -> solve arguments``."""
+    import bench_mpc as bm
+
+    from learning import PAPER_E
+
+    if case in ("n20", "n10"):      # bench_mpc.py's controller and data stream
+        N = 20 if case == "n20" else 10
+        obstacles = bm.OBSTACLES if N == 20 else bm.OBSTACLES[:2]
+        model = drmpc.UnicycleModel()
+        cfg = drmpc.MPCConfig(horizon=N, beta=0.05, run_risk=run_risk, run_instants=200)
+        ctrl = drmpc.DRMPC(model, cfg, obstacles, bm.EDGES)
+        return ctrl, model, bm.ALPHA, bm.GOAL, N, 0
+    model = drmpc.UnicycleModel(h=1e-3, r=0.15, R=0.4,
+                                e_list=tuple(tuple(float(v) for v in e) for e in PAPER_E),
+                                steps_per_period=50)
+    N, k = 20, 5                    # moving_obstacles.py speed's controller
+    cfg = drmpc.MPCConfig(horizon=N, beta=0.05, body_radius=0.2, cruise_speed=1.2,
+                          run_risk=run_risk, run_instants=200)
+    static = [drmpc.Obstacle((3.0, 1.2), 0.4), drmpc.Obstacle((6.0, -1.2), 0.4),
+              drmpc.Obstacle((9.0, 1.1), 0.4)]
+    edges = [drmpc.HalfSpace((0.0, 1.0), 2.0), drmpc.HalfSpace((0.0, -1.0), 2.0)]
+    ctrl = drmpc.DRMPC(model, cfg, static, edges, max_moving=k)
+    return ctrl, model, np.array([1.0, 0.0, 0.0]), np.array([13.0, 0.0]), N, k
+
+
+def forecast(N: int, k: int, t: float):
+    """``moving_obstacles.py speed``'s crossers."""
+    stages = np.arange(1, N + 1)[:, None]
+    x = 2.0 + 10.0 * (np.arange(k) + 0.5) / k
+    y0 = -1.5 + ((0.5 * t + 0.37 * np.arange(k)) % 3.0)
+    centers = np.stack([np.broadcast_to(x, (N, k)), y0[None, :] + 0.5 * 0.05 * stages],
+                       axis=-1)
+    cov = (0.02 ** 2 + 0.01 ** 2 * stages)[:, :, None, None] * np.eye(2)
+    return drmpc.ObstacleForecast(centers=centers, radii=np.full(k, 0.3),
+                                  covariances=np.broadcast_to(cov[:, :1], (N, k, 2, 2)))
+
+
+def run(case: str, steps: int, run_risk, prof: cProfile.Profile | None, split: bool):
+    import bench_mpc as bm
+
+    ctrl, model, alpha, goal, N, k = build(case, run_risk)
+    sp = _Split()
+    if split:
+        instrument(ctrl, sp)
+        for prob in (ctrl._backend.one, ctrl._backend.two):
+            if prob is not None:
+                prob.solver = _TimedSolver(prob.solver, sp, "Clarabel solve()")
+    rng = np.random.default_rng(1)
+    x, d = np.zeros(3), np.zeros(2)
+    cpus, solver = [], []
+    for i, amb in enumerate(bm.ambiguity_stream(300, model.steps_per_period, steps + 1, 0)):
+        f = forecast(N, k, 0.05 * i) if k else None
+        if prof is not None and i > 0:
+            prof.enable()
+        c0 = cpu()
+        sol = ctrl.solve(x, alpha, amb, goal, d, obstacles=f)
+        c = cpu() - c0
+        if prof is not None:
+            prof.disable()
+        if i > 0:
+            cpus.append(c)
+            solver.append(sol.solver_cpu_time)
+        d = sol.d
+        x = model.period_map(x, d, alpha) + 1e-3 * rng.standard_normal(3)
+        if np.linalg.norm(x[:2] - goal) < 0.2:
+            x, d = np.zeros(3), np.zeros(2)
+            ctrl.reset()
+    return np.array(cpus), np.array(solver), sp.acc
+
+
+def loop(seeds: int, controller: str) -> None:
+    """The inner split of the controller inside ``three_zones``' closed loop (10 s)."""
+    from scenarios.closed_loop import closed_loop
+    from scenarios.config import load_scenario
+    from scenarios.controllers import build_controller
+
+    base = load_scenario("three_zones")
+    data = base.model_dump()
+    data["timing"].update(duration=10.0, stop_at_goal=False)
+    sc = type(base).model_validate(data)
+    built = build_controller(controller, sc)
+    closed_loop(sc, built, 1000)                 # first-call costs
+    ctrl = built.policy.controller
+    sp = _Split()
+    instrument(ctrl, sp)
+    for prob in (ctrl._backend.one, ctrl._backend.two):
+        if prob is not None:
+            prob.solver = _TimedSolver(prob.solver, sp, "Clarabel solve()")
+    if ctrl._guided_kernel is not None:
+        ctrl._guided_kernel = sp.wrap(ctrl._guided_kernel, "guided half-spaces (kernel)")
+    if getattr(ctrl, "ledger", None) is not None:
+        object.__setattr__(ctrl, "_charge", sp.wrap(ctrl._charge, "ledger charge (_charge)"))
+    solves = 0
+    c0 = cpu()
+    for seed in range(seeds):
+        r = closed_loop(sc, built, seed)
+        solves += r.n_solves
+    total = cpu() - c0
+    acc = sp.acc
+    inside = sum(acc.values())
+    print(f"\n== three_zones closed loop, {controller}, {seeds} x 10 s, {solves} solves: run CPU "
+          f"{total / seeds:.3f} s per run, controller {1e3 * inside / solves:.3f} ms per solve "
+          f"({100 * inside / total:.0f} % of the run)")
+    for key, v in sorted(acc.items(), key=lambda kv: -kv[1]):
+        print(f"  {key:34} {1e3 * v / solves:7.3f} ms/solve  {100 * v / inside:5.1f} %")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--case", default="n20,n10,moving")
+    ap.add_argument("--run-risk", type=float, default=None)
+    ap.add_argument("--cprofile", type=int, default=0, help="rows of the cProfile listing")
+    ap.add_argument("--loop", type=int, default=0,
+                    help="also the closed loop of three_zones, this many seeds")
+    args = ap.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f}")
+    ys = Yardstick()
+    if args.loop:
+        loop(args.loop, "drmpc")
+    for case in [c for c in args.case.split(",") if c != "none"]:
+        c_plain, s_plain, _ = run(case, args.steps, args.run_risk, None, False)
+        c_split, s_split, acc = run(case, args.steps, args.run_risk, None, True)
+        total = sum(acc.values())
+        print(f"\n== {case} (run_risk {args.run_risk}), {args.steps} steps: step CPU median "
+              f"{1e3 * np.median(c_plain):.3f} ms ({np.median(c_plain) / ys.value:.2f} ys), "
+              f"solver calls {1e3 * np.median(s_plain):.3f} ms, ratio "
+              f"{np.median(c_plain / s_plain):.2f}; instrumented {1e3 * np.median(c_split):.3f}"
+              f" ms")
+        for key, v in sorted(acc.items(), key=lambda kv: -kv[1]):
+            print(f"  {key:34} {1e3 * v / args.steps:7.3f} ms/step  {100 * v / total:5.1f} %")
+        if args.cprofile:
+            prof = cProfile.Profile(timer=time.thread_time)
+            run(case, args.steps, args.run_risk, prof, False)
+            st = pstats.Stats(prof)
+            st.sort_stats("tottime").print_stats(args.cprofile)
+    ys.measure()
+    print(ys.describe())
+
+
+if __name__ == "__main__":
+    main()
