@@ -26,7 +26,7 @@ def shift_plan(plan_d: np.ndarray) -> np.ndarray:
         ``(d_1, ..., d_{N-1}, d_{N-1})``, shape ``(N, n_input)``.
     """
     plan_d = np.asarray(plan_d, dtype=float)
-    return np.vstack([plan_d[1:], plan_d[-1:]])
+    return np.concatenate((plan_d[1:], plan_d[-1:]))
 
 
 def rate_limited(targets: np.ndarray, d_prev: np.ndarray, v_min: float, v_max: float,
@@ -56,9 +56,9 @@ def rate_limited(targets: np.ndarray, d_prev: np.ndarray, v_min: float, v_max: f
     """
     targets = np.asarray(targets, dtype=float)
     prev = np.asarray(d_prev, dtype=float)
-    steps = np.diff(np.vstack([prev, targets]), axis=0)
-    if (np.all(targets <= v_max) and np.all(targets >= v_min)
-            and np.all(np.abs(steps) <= dv_max)):
+    steps = np.diff(np.concatenate((prev.reshape(1, -1), targets)), axis=0)
+    if ((targets <= v_max).all() and (targets >= v_min).all()
+            and (np.abs(steps) <= dv_max).all()):
         return targets.copy()  # already admissible (the usual shifted plan): nothing to clip
     out = np.empty_like(targets)
     for j in range(targets.shape[0]):

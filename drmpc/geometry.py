@@ -113,7 +113,7 @@ def linearize_obstacles(
     centers = np.array([o.center for o in obstacles])  # (K, 2)
     rho = np.array([o.radius for o in obstacles]) + body_radius  # (K,)
     diff = centers[None, :, :] - q[:, None, :]  # (N, K, 2)
-    dist = np.linalg.norm(diff, axis=-1)
+    dist = np.sqrt(np.add.reduce(diff * diff, axis=-1))   # np.linalg.norm(diff, axis=-1)
     degenerate = dist < 1e-9
     # A point exactly at the centre has no preferred side: push along +x (any unit vector works).
     diff = np.where(degenerate[..., None], np.array([1.0, 0.0]), diff)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,14 +75,14 @@ def reference_positions(
                 f"reference must be a Goal, a (2,) goal or an ({horizon + 1}, 2) path, "
                 f"got shape {arr.shape}"
             )
-        if not np.all(np.isfinite(arr)):
+        if not np.isfinite(arr).all():
             raise ShapeError(f"reference must be finite, got {arr}")
         if arr.shape == (horizon + 1, 2):
             return arr[1:].copy()
         goal, speed = arr, cruise_speed
     p0 = np.asarray(p0, dtype=float)
     delta = goal - p0
-    dist = float(np.linalg.norm(delta))
+    dist = math.sqrt(delta.dot(delta))   # np.linalg.norm's own computation of a vector
     if dist < 1e-12:
         return np.tile(goal, (horizon, 1))
     along = np.minimum(speed * dt * np.arange(1, horizon + 1), dist)
@@ -110,9 +111,9 @@ def reference_headings(positions: np.ndarray, p0: np.ndarray, theta0: float,
         ``theta_ref_j`` (rad), shape ``(N,)``, each within pi of the current heading.
     """
     theta0 = float(theta0)
-    pts = np.vstack([np.asarray(p0, dtype=float), positions])
+    pts = np.concatenate((np.asarray(p0, dtype=float).reshape(1, -1), positions))
     seg = np.diff(pts, axis=0)  # segment into stage j from stage j-1
-    length = np.linalg.norm(seg, axis=1)
+    length = np.sqrt(np.add.reduce(seg * seg, axis=1))   # np.linalg.norm(seg, axis=1)
     theta = np.arctan2(seg[:, 1], seg[:, 0])
     # forward fill: each stage takes the direction of the last segment long enough to define one
     valid = length >= min_step

@@ -35,9 +35,9 @@ def constraint_level(slack: np.ndarray, slack_physical: np.ndarray, tol: float) 
         ``"violated"`` if a physical slack exceeds ``tol``, else ``"physical"`` if a tightened
         slack does, else ``"tightened"``.
     """
-    if slack_physical.size and float(np.max(slack_physical)) > tol:
+    if slack_physical.size and float(slack_physical.max()) > tol:
         return "violated"
-    if slack.size and float(np.max(slack)) > tol:
+    if slack.size and float(slack.max()) > tol:
         return "physical"
     return "tightened"
 

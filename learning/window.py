@@ -160,8 +160,11 @@ class RollingWindow:
     def resum(self) -> None:
         """Recompute every rolling sum exactly (correctly rounded) from the stored terms."""
         held = [t for t in self._terms if t is not None] if self._size else []
+        # one pass to columns, then fsum of each: fsum is correctly rounded, so the order
+        # of its terms does not change a bit (and a generator per sum cost most of it)
+        columns = list(zip(*held, strict=True)) if held else [()] * self.n_sums
         for j in range(self.n_sums):
-            self._s[j] = math.fsum(t[j] for t in held)
+            self._s[j] = math.fsum(columns[j])
             self._c[j] = 0.0
         self._pushes_since_resum = 0
 

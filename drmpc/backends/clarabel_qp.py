@@ -256,7 +256,7 @@ class _ClarabelProblem:
                                    solver_cpu_time=solver_cpu)
         X, D, slack, slack_p = self.layout.split(sol.x)
         return RawSolve.solved(accurate=status == "Solved", solver_status=status,
-                               X=np.vstack([data.x0, X]), D=D, slack=slack,
+                               X=np.concatenate((data.x0.reshape(1, -1), X)), D=D, slack=slack,
                                slack_physical=slack_p,
                                cost=float(sol.obj_val) + const, solve_time=solve_time,
                                iterations=sol.iterations, solver_cpu_time=solver_cpu)

@@ -331,7 +331,7 @@ class BaseMPC:
                         offsets=offsets, tightening=tight, warm_start=step.warm_start)
         if not lin_ok:
             return data, "non-finite linearization (check alpha and x0)"
-        if not np.all(np.isfinite(tight.tau)):
+        if not np.isfinite(tight.tau).all():
             # e.g. an infinite radius or NaN atoms from the learner: do not feed the solver
             return data, "non-finite tightening (check the ambiguity set)"
         return data, ""

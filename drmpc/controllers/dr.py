@@ -379,10 +379,22 @@ def _model_candidates(pc: object, allocated: np.ndarray, margins: np.ndarray
     try:
         levels = top * 10.0 ** -np.arange(MODEL_CANDIDATES)
         at = np.array([with_delta(L).radius for L in levels])
-        own = np.array([with_delta(a).radius for a in allocated])
+        own = np.array(_radii_at(with_delta, allocated.tolist()))
     except ValueError:          # a set without its sigma
         return np.array([top]), margins[None, :]
     return levels, margins[None, :] * at[:, None] / own[None, :]
+
+
+def _radii_at(with_delta: object, levels: list[float]) -> list[float]:
+    """``[with_delta(L).radius for L in levels]``, each distinct level evaluated once."""
+    seen: dict[float, float] = {}
+    out = []
+    for level in levels:
+        radius = seen.get(level)
+        if radius is None:
+            radius = seen[level] = with_delta(level).radius
+        out.append(radius)
+    return out
 
 
 def _models_error(rule: object) -> bool:

@@ -207,7 +207,7 @@ def check_levels(levels: object, shape: tuple[int, int]) -> np.ndarray:
             arr.ndim == 1 and arr.shape[0] != shape[1]):
         raise ConfigurationError(f"beta levels must have shape (N, K) = {tuple(shape)} or "
                                  f"(K,) = ({shape[1]},), got {arr.shape}")
-    if arr.size and not np.all((arr > 0.0) & (arr < 1.0)):
+    if arr.size and not ((arr > 0.0) & (arr < 1.0)).all():
         raise ConfigurationError("every beta level must lie in (0, 1)")
     return np.array(np.broadcast_to(arr, shape), dtype=float)
 
@@ -233,6 +233,9 @@ def by_level(levels: float | np.ndarray, shape: tuple[int, int],
     if np.ndim(levels) == 0:
         return np.asarray(margin(float(levels)), dtype=float)
     out = np.empty(shape)
+    if levels.size and levels.min() == levels.max():   # one level (common): no np.unique
+        out[...] = np.asarray(margin(float(levels.flat[0])), dtype=float)
+        return out
     for value in np.unique(levels):
         mask = levels == value
         out[mask] = np.asarray(margin(float(value)), dtype=float)[mask]

@@ -92,8 +92,10 @@ def tail_factors(tail: str, levels: float | np.ndarray) -> float | np.ndarray:
     if np.ndim(levels) == 0:
         return tail_factor(tail, float(levels))
     levels = np.asarray(levels, dtype=float)
-    if levels.size and not np.all((levels > 0.0) & (levels < 1.0)):
+    if levels.size and not ((levels > 0.0) & (levels < 1.0)).all():
         raise ConfigurationError("the tail probabilities must lie in (0, 1)")
+    if levels.size and levels.min() == levels.max():   # one level (common): no np.unique
+        return np.full(levels.shape, tail_factor(tail, float(levels.flat[0])))
     values, inverse = np.unique(levels, return_inverse=True)
     factors = np.array([tail_factor(tail, float(v)) for v in values])
     return factors[inverse].reshape(levels.shape)
