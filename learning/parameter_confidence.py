@@ -28,6 +28,16 @@ from learning.errors import ShapeError
 __all__ = ["ParameterConfidence"]
 
 
+def _owned_read_only(value: object) -> bool:
+    """Whether ``value`` is a float array that owns its data and cannot be written.
+
+    Such an array (the copy :class:`ParameterConfidence` makes of its inputs) can be shared
+    without copying: no view of it is writable and it is no view of anything else.
+    """
+    return (isinstance(value, np.ndarray) and value.dtype == np.float64
+            and value.base is None and not value.flags.writeable)
+
+
 @dataclass(frozen=True, eq=False, kw_only=True)
 class ParameterConfidence:
     """Ellipsoid that contains alpha* with probability at least ``1 - delta``.
@@ -72,7 +82,10 @@ class ParameterConfidence:
 
     def __post_init__(self) -> None:
         for name in ("alpha", "basis", "shape"):
-            arr = np.array(getattr(self, name), dtype=float)
+            value = getattr(self, name)
+            if _owned_read_only(value):     # e.g. with_delta's: already a frozen copy
+                continue
+            arr = np.array(value, dtype=float)
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
 
