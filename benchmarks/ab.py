@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-TAGS = ("N",)
-"""Keys of a RESULT line that name the case (``N=20``) rather than a figure."""
+TAGS = ("N", "K")
+"""Keys of a RESULT line that name the case (``N=20``, ``K=5``) rather than a figure."""
 
 
 def _run(script: Path, extra: list[str], tree: Path | None) -> tuple[dict[str, float], float]:

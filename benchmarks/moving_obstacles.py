@@ -18,7 +18,9 @@ its Wilson 95 % lower bound.
 
 ``speed`` times ``DRMPC.solve`` (thread CPU time, :attr:`MPCSolution.cpu_time`) at ``N = 20``
 with 3 static obstacles, two road edges and 0, 1, 5, 10, 20 moving ones, the contenders
-interleaved call by call, and the nominal MPC beside it.
+interleaved call by call, and the nominal MPC beside it; the yardstick (``_yardstick.py``)
+before and after, the medians also in yardsticks, and ``RESULT K=...`` lines for
+``benchmarks/ab.py``.
 """
 
 from __future__ import annotations
@@ -107,8 +109,17 @@ def campaign(args: argparse.Namespace) -> None:
 
 
 def speed(args: argparse.Namespace) -> None:
+    import os
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from _yardstick import Yardstick
+
     import drmpc
     from learning import PAPER_E
+
+    print(f"load average {os.getloadavg()[0]:.2f}")
+    ys = Yardstick()
 
     model = drmpc.UnicycleModel(h=1e-3, r=0.15, R=0.4,
                                 e_list=tuple(tuple(float(v) for v in e) for e in PAPER_E),
@@ -150,14 +161,21 @@ def speed(args: argparse.Namespace) -> None:
             sol = c.solve(state[key], alpha, amb, goal, obstacles=f)
             times[key].append(sol.cpu_time)
             state[key] = sol.plan_x[1]
+    ys.measure()
     print(f"N = {N}, 3 static obstacles + 2 edges + K moving, {args.repeats} calls each, "
-          "thread CPU per solve (median / p95, ms)")
-    print(f"{'K moving':>8} {'DRMPC':>16} {'NominalMPC':>16}")
+          "thread CPU per solve (median / p95, ms; the median in yardsticks)")
+    print(f"{'K moving':>8} {'DRMPC':>16} {'ys':>6} {'NominalMPC':>16} {'ys':>6}")
     for k in counts:
         d = np.array(times[("DRMPC", k)]) * 1e3
         n = np.array(times[("NominalMPC", k)]) * 1e3
         print(f"{k:8d} {np.median(d):7.2f} / {np.percentile(d, 95):6.2f} "
-              f"{np.median(n):7.2f} / {np.percentile(n, 95):6.2f}")
+              f"{np.median(d) * 1e-3 / ys.value:6.2f} "
+              f"{np.median(n):7.2f} / {np.percentile(n, 95):6.2f} "
+              f"{np.median(n) * 1e-3 / ys.value:6.2f}")
+    print(ys.describe())
+    for k in counts:
+        d = np.median(times[("DRMPC", k)])
+        print(f"RESULT K={k} dr_ms={1e3 * d:.4f} dr_ys={d / ys.value:.4f}")
 
 
 def identity(args: argparse.Namespace) -> None:
