@@ -20,7 +20,8 @@ its Wilson 95 % lower bound.
 with 3 static obstacles, two road edges and 0, 1, 5, 10, 20 moving ones, the contenders
 interleaved call by call, and the nominal MPC beside it; the yardstick (``_yardstick.py``)
 before and after, the medians also in yardsticks, and ``RESULT K=...`` lines for
-``benchmarks/ab.py``.
+``benchmarks/ab.py``; ``--no-refinement`` builds the controllers with
+``MPCConfig(iterative_refinement=False)``.
 """
 
 from __future__ import annotations
@@ -125,7 +126,8 @@ def speed(args: argparse.Namespace) -> None:
                                 e_list=tuple(tuple(float(v) for v in e) for e in PAPER_E),
                                 steps_per_period=50)
     N = 20
-    cfg = drmpc.MPCConfig(horizon=N, beta=0.05, body_radius=0.2, cruise_speed=1.2)
+    extra = {"iterative_refinement": False} if args.no_refinement else {}
+    cfg = drmpc.MPCConfig(horizon=N, beta=0.05, body_radius=0.2, cruise_speed=1.2, **extra)
     static = [drmpc.Obstacle((3.0, 1.2), 0.4), drmpc.Obstacle((6.0, -1.2), 0.4),
               drmpc.Obstacle((9.0, 1.1), 0.4)]
     edges = [drmpc.HalfSpace((0.0, 1.0), 2.0), drmpc.HalfSpace((0.0, -1.0), 2.0)]
@@ -201,6 +203,8 @@ def main() -> None:
     c.add_argument("--controllers", default="nominal,drmpc")
     s = sub.add_parser("speed")
     s.add_argument("--repeats", type=int, default=150)
+    s.add_argument("--no-refinement", action="store_true",
+                   help="MPCConfig(iterative_refinement=False): Clarabel without refinement")
     sub.add_parser("identity")
     args = parser.parse_args()
     {"campaign": campaign, "speed": speed, "identity": identity}[args.command](args)

@@ -119,6 +119,13 @@ class MPCConfig:
     run_instants : int
         Expected number of MPC instants of a run at which a stage-1 constraint is within
         reach of the plan (the ledger's ``instants``; read only with ``run_risk``).
+    iterative_refinement : bool
+        Clarabel's iterative refinement of every linear solve on the direct path (default
+        True, Clarabel's own default). False skips it: on the DR-MPC's QPs the solve then
+        takes about 0.55-0.6 of its CPU time with the same iterations and primal residual,
+        the optimum within the solver's tolerance of the refined one (objective within about
+        1e-9 relative) but not bit for bit the same (``docs/benchmarks.md``, issue 22).
+        Ignored by the cvxpy and IPOPT backends.
     """
 
     horizon: int = 20
@@ -149,6 +156,7 @@ class MPCConfig:
     scp_tol: float = 0.05
     run_risk: float | None = None
     run_instants: int = 100
+    iterative_refinement: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "horizon", integer(self.horizon, "horizon", low=1))
@@ -208,3 +216,6 @@ class MPCConfig:
                 raise ConfigurationError("run_risk must lie in (0, 1), got 1.0")
         object.__setattr__(self, "run_instants",
                            integer(self.run_instants, "run_instants", low=1))
+        if not isinstance(self.iterative_refinement, bool):
+            raise ConfigurationError(f"iterative_refinement must be True or False, got "
+                                     f"{self.iterative_refinement!r}")

@@ -125,6 +125,7 @@ class _ClarabelProblem:
         settings.verbose = False
         settings.presolve_enable = False
         settings.max_iter = cfg.max_iter
+        settings.iterative_refinement_enable = cfg.iterative_refinement
         b0 = np.zeros(self.m_rows)
         b0[self.n_eq:] = 1.0
         self.solver = clarabel.DefaultSolver(self.P, cost.c.copy(), self.A, b0, self.cones,
