@@ -14,7 +14,8 @@ lengths to remove start-up and build::
 (per step: the difference of ``dr N 60`` and ``dr N 10`` over 50; Clarabel's part: the
 inclusive count of its ``solve`` method). ``PYTHONPATH=TREE`` measures another source tree.
 Modes: ``build`` (``three_zones``, the DR-MPC), ``loop SECONDS`` (then one closed loop of
-that length, seed 0, not stopping at the goal), ``dr N STEPS`` (the controller of
+that length, seed 0, not stopping at the goal; ``loop SECONDS norefine`` with
+``MPCConfig(iterative_refinement=False)``), ``dr N STEPS`` (the controller of
 ``bench_mpc.py``, N = 20 with 3 obstacles or N = 10 with 2, solved on ``STEPS + 2`` fixed
 states along the road with changing ambiguity sets).
 """
@@ -37,7 +38,14 @@ def main() -> None:
         seconds = float(sys.argv[2]) if mode == "loop" else 1.0
         data["timing"].update(duration=seconds, stop_at_goal=False)
         sc = type(base).model_validate(data)
-        built = build_controller("drmpc", sc)
+        if "norefine" in sys.argv[3:]:     # MPCConfig(iterative_refinement=False)
+            from scenarios.controllers import BuiltController, get_spec, mpc_policy
+
+            spec = get_spec("drmpc")
+            built = BuiltController(spec, mpc_policy("DRMPC", sc, 0, iterative_refinement=False),
+                                    spec.feed(sc))
+        else:
+            built = build_controller("drmpc", sc)
         if mode == "loop":
             closed_loop(sc, built, 0)
         return
