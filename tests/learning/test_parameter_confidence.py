@@ -127,3 +127,24 @@ def test_a_single_predictor_gives_a_point():
     pc = L.parameter_confidence()
     assert pc.support(np.array([3.0])) == 0.0 and pc.contains(np.array([1.0]))
     assert pc.distance(np.array([1.0])) == 0.0 and not pc.contains(np.array([0.5]))
+
+
+def test_inputs_are_copied_and_with_delta_shares_its_frozen_arrays():
+    """A caller's arrays are copied (and frozen); ``with_delta`` reuses the frozen copies."""
+    alpha, basis = np.array([0.5, 0.3, 0.2]), np.array([[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]])
+    shape = np.array([[2.0, 0.1], [0.1, 3.0]])
+    pc = ParameterConfidence(alpha=alpha, basis=basis, shape=shape, radius=0.1, delta=0.05,
+                             T=10, sigma=1e-3)
+    alpha[0], shape[0, 0] = 9.0, 9.0        # the caller's arrays change, the set does not
+    assert pc.alpha[0] == 0.5 and pc.shape[0, 0] == 2.0
+    assert not pc.alpha.flags.writeable
+    view = np.array([0.5, 0.3, 0.2])
+    view.setflags(write=False)
+    ro_view = view[:]                        # read-only, but a view: copied
+    assert ParameterConfidence(alpha=ro_view, basis=basis, shape=shape, radius=0.1,
+                               delta=0.05, T=10).alpha is not ro_view
+    moved = pc.with_delta(0.01)
+    assert moved.alpha is pc.alpha and moved.basis is pc.basis and moved.shape is pc.shape
+    assert moved.radius > pc.radius
+    assert moved.support(np.array([0.0, 1.0, 0.0])) == pytest.approx(
+        pc.support(np.array([0.0, 1.0, 0.0])) * moved.radius / pc.radius, rel=1e-12)
