@@ -49,9 +49,9 @@ class _Recorder:
 
 def capture(scenario: str, seed: int):
     """The one-level problem of the scenario's DR-MPC and the updates of one closed loop."""
-    from scenarios.closed_loop import closed_loop
-    from scenarios.config import load_scenario
-    from scenarios.controllers import build_controller
+    from scenarios.loop.closed_loop import closed_loop
+    from scenarios.loop.controllers import build_controller
+    from scenarios.schema.config import load_scenario
 
     base = load_scenario(scenario)
     data = base.model_dump()

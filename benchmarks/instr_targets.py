@@ -39,7 +39,7 @@ def main() -> None:
         data["timing"].update(duration=seconds, stop_at_goal=False)
         sc = type(base).model_validate(data)
         if "norefine" in sys.argv[3:]:     # MPCConfig(iterative_refinement=False)
-            from scenarios.controllers import BuiltController, get_spec, mpc_policy
+            from scenarios.loop.controllers import BuiltController, get_spec, mpc_policy
 
             spec = get_spec("drmpc")
             built = BuiltController(spec, mpc_policy("DRMPC", sc, 0, iterative_refinement=False),

@@ -175,9 +175,9 @@ def run(case: str, steps: int, run_risk, prof: cProfile.Profile | None, split: b
 
 def loop(seeds: int, controller: str) -> None:
     """The inner split of the controller inside ``three_zones``' closed loop (10 s)."""
-    from scenarios.closed_loop import closed_loop
-    from scenarios.config import load_scenario
-    from scenarios.controllers import build_controller
+    from scenarios.loop.closed_loop import closed_loop
+    from scenarios.loop.controllers import build_controller
+    from scenarios.schema.config import load_scenario
 
     base = load_scenario("three_zones")
     data = base.model_dump()

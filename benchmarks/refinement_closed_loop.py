@@ -30,7 +30,7 @@ from _yardstick import Yardstick  # noqa: E402
 
 
 def build(scenario, flag: bool):
-    from scenarios.controllers import BuiltController, get_spec, mpc_policy
+    from scenarios.loop.controllers import BuiltController, get_spec, mpc_policy
 
     spec = get_spec("drmpc")
     return BuiltController(spec, mpc_policy("DRMPC", scenario, 0, iterative_refinement=flag),
@@ -38,9 +38,9 @@ def build(scenario, flag: bool):
 
 
 def main() -> None:
-    from scenarios.closed_loop import closed_loop
-    from scenarios.config import load_scenario
-    from scenarios.evaluation import run_metrics
+    from scenarios.analysis.evaluation import run_metrics
+    from scenarios.loop.closed_loop import closed_loop
+    from scenarios.schema.config import load_scenario
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
