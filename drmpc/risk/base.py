@@ -233,8 +233,9 @@ def by_level(levels: float | np.ndarray, shape: tuple[int, int],
     if np.ndim(levels) == 0:
         return np.asarray(margin(float(levels)), dtype=float)
     out = np.empty(shape)
-    if levels.size and levels.min() == levels.max():   # one level (common): no np.unique
-        out[...] = np.asarray(margin(float(levels.flat[0])), dtype=float)
+    arr = np.asarray(levels, dtype=np.float64)
+    if arr.size and arr.min() == arr.max():   # one level (the common case): no np.unique
+        out[...] = margin(float(arr.flat[0]))
         return out
     for value in np.unique(levels):
         mask = levels == value
