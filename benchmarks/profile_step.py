@@ -103,7 +103,7 @@ class _TimedSolver:
 
 
 def build(case: str, run_risk: float | None):
-    """The controller of a case and a function ``step(i) -> solve arguments``."""
+    """Return ``(controller, model, alpha, goal, N, K_moving)`` of a case."""
     import bench_mpc as bm
 
     from learning import PAPER_E
