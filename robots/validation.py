@@ -97,7 +97,7 @@ def finite_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray
         arr = arr.reshape(-1)
     if arr.shape != shape:
         raise ShapeError(f"{name} must have shape {shape}, got {np.shape(value)}")  # type: ignore[call-overload]
-    if not np.isfinite(arr).all():
+    if not np.all(np.isfinite(arr)):
         raise ShapeError(f"{name} must be finite, got {arr}")
     return arr
 
