@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -391,10 +391,10 @@ def _model_candidates(pc: object, allocated: np.ndarray, margins: np.ndarray
     return levels, margins[None, :] * at[:, None] / own[None, :]
 
 
-def _radii_at(with_delta: object, levels: list[float]) -> list[float]:
+def _radii_at(with_delta: Callable[[float], Any], levels: list[float]) -> list[float]:
     """``[with_delta(L).radius for L in levels]``, each distinct level evaluated once."""
     seen: dict[float, float] = {}
-    out = []
+    out: list[float] = []
     for level in levels:
         radius = seen.get(level)
         if radius is None:
