@@ -121,13 +121,21 @@ class MPCConfig:
     run_instants : int
         Expected number of MPC instants of a run at which a stage-1 constraint is within
         reach of the plan (the ledger's ``instants``; read only with ``run_risk``).
+    iterative_refinement : bool
+        Clarabel's iterative refinement of every linear solve on the direct path (default
+        True, Clarabel's own default). False skips it: on the DR-MPC's QPs the solve then
+        takes about 0.55-0.6 of its CPU time with the same iterations and primal residual,
+        the optimum within the solver's tolerance of the refined one (objective within about
+        1e-9 relative) but not bit for bit the same (``docs/benchmarks.md``, issue 22).
+        Ignored by the cvxpy and IPOPT backends.
     """
 
     horizon: int = 20
     beta: float = 0.05
     body_radius: float = 0.2
     v_max: float = 20.0
-    v_min: float | None = None
+    # the constructor takes None for -v_max and stores that float: readers see a float
+    v_min: float = None  # type: ignore[assignment]
     dv_max: float = 4.0
     w_track: float = 10.0
     w_terminal: float = 20.0
@@ -151,6 +159,7 @@ class MPCConfig:
     scp_tol: float = 0.05
     run_risk: float | None = None
     run_instants: int = 100
+    iterative_refinement: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "horizon", integer(self.horizon, "horizon", low=1))
@@ -161,20 +170,20 @@ class MPCConfig:
         real(self.v_max, "v_max (rad/s)", low=0.0, low_open=True)
         v_min = -self.v_max if self.v_min is None else real(self.v_min, "v_min (rad/s)")
         object.__setattr__(self, "v_min", v_min)
-        if self.v_min >= self.v_max:
+        if v_min >= self.v_max:
             raise ConfigurationError(
-                f"need v_min < v_max, got v_min={self.v_min}, v_max={self.v_max}")
+                f"need v_min < v_max, got v_min={v_min}, v_max={self.v_max}")
         real(self.dv_max, "dv_max (rad/s per period)", low=0.0, low_open=True)
         for name in ("w_track", "w_terminal", "w_effort", "w_smooth", "w_heading", "w_trust"):
             real(getattr(self, name), name, low=0.0)
         real(self.slack_penalty, "slack_penalty", low=0.0, low_open=True)
-        physical = (10.0 * self.slack_penalty if self.physical_penalty is None
-                    else real(self.physical_penalty, "physical_penalty"))
-        object.__setattr__(self, "physical_penalty", float(physical))
-        if not self.physical_penalty > self.slack_penalty:
+        physical = float(10.0 * self.slack_penalty if self.physical_penalty is None
+                         else real(self.physical_penalty, "physical_penalty"))
+        object.__setattr__(self, "physical_penalty", physical)
+        if not physical > self.slack_penalty:
             raise ConfigurationError(
                 f"physical_penalty must exceed slack_penalty (the margin gives way before the "
-                f"physical constraint), got {self.physical_penalty} <= {self.slack_penalty}")
+                f"physical constraint), got {physical} <= {self.slack_penalty}")
         from drmpc.risk import RULES  # local: the rules' modules import this one
 
         if not isinstance(self.risk, str) or self.risk not in RULES:
@@ -210,3 +219,6 @@ class MPCConfig:
                 raise ConfigurationError("run_risk must lie in (0, 1), got 1.0")
         object.__setattr__(self, "run_instants",
                            integer(self.run_instants, "run_instants", low=1))
+        if not isinstance(self.iterative_refinement, bool):
+            raise ConfigurationError(f"iterative_refinement must be True or False, got "
+                                     f"{self.iterative_refinement!r}")
