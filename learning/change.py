@@ -429,6 +429,7 @@ class ChowDetector:
         self.n_tests += 1
         self.last_ratio = ratio
         if ratio > 1.0:
-            self.fired_length = fired  # type: ignore[assignment]
+            if fired is not None:                    # set with the ratio above 1
+                self.fired_length = fired
             return True
         return False

@@ -274,6 +274,7 @@ class PaperEstimator:
         eta = float(extra.max())
         if sol.aux is None:
             return Estimate(sol.alpha, math.inf, math.inf, math.nan, eta, False)
+        # the paper estimator's aux is sigma_min, a float (Solution.aux is typed object)
         sigma_min = float(sol.aux)  # type: ignore[arg-type]
         c = c_proj(self.sigma, eta, self.n, self.p, sigma_min)
         return Estimate(sol.alpha, gamma_paper(c, self.n, self.theta), c, sigma_min, eta,
@@ -339,6 +340,7 @@ class DefaultEstimator:
         #: The batch form of :meth:`terms` (``PLearner.update_many``), where there is one.
         self.terms_many = None
         if self.q == 2 and n == 3:          # the unicycle's shape: the unrolled hot-path copy
+            # the instance's terms is the unrolled copy of the method (same signature)
             self.terms = self._terms_q2_n3  # type: ignore[method-assign]
             self.terms_many = self._terms_many_q2_n3
 

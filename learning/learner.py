@@ -417,12 +417,12 @@ class PLearner:
         if self._estimate is None:
             sol = self._solve()
             T = len(self._window)
-            if self.mode == "paper":
+            est = self._est
+            if isinstance(est, PaperEstimator):          # mode "paper"
                 extra = self._window.column(self._off_extra) if T else np.empty(0)
-                self._estimate = self._est.estimate(sol, T, extra)  # type: ignore[call-arg]
+                self._estimate = est.estimate(sol, T, extra)
             else:
-                self._estimate = self._est.estimate(  # type: ignore[call-arg]
-                    sol, T, np.empty(0), self._window.sums())
+                self._estimate = est.estimate(sol, T, np.empty(0), self._window.sums())
         return self._estimate
 
     @property
@@ -476,7 +476,7 @@ class PLearner:
             (docs/learning.md), so none is offered.
         """
         delta = self.delta if delta is None else probability(delta, "delta")
-        if self.mode != "default":
+        if not isinstance(self._est, DefaultEstimator):  # mode "paper"
             return None
         sol = self._solve()
         T = len(self._window)
@@ -497,8 +497,7 @@ class PLearner:
                 return ParameterConfidence(alpha=sol.alpha, basis=basis, shape=e[0],
                                            radius=e[2], delta=delta, T=T, sigma=self.sigma,
                                            shape_inverse=e[1])
-        shape, radius = self._est.ellipsoid(  # type: ignore[union-attr]
-            self._window.sums(), T, delta)
+        shape, radius = self._est.ellipsoid(self._window.sums(), T, delta)
         return ParameterConfidence(alpha=sol.alpha, basis=basis, shape=shape, radius=radius,
                                    delta=delta, T=T, sigma=self.sigma)
 

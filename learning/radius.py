@@ -13,12 +13,16 @@ eps and H are in the units of the state, gamma is dimensionless.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from learning.errors import ConfigurationError
 from learning.wasserstein import w1_exact
+
+if TYPE_CHECKING:                        # learning.ambiguity imports this module's users
+    from learning.ambiguity import AmbiguitySet
 
 __all__ = [
     "eps_constant",
@@ -476,7 +480,7 @@ def split_sample_w1(residuals: np.ndarray, max_atoms: int = 400) -> float:
     return w1_exact(R[0: 2 * half: 2], R[1: 2 * half: 2])
 
 
-def data_driven_radius(amb: object, beta: float, sigma: float) -> float:
+def data_driven_radius(amb: AmbiguitySet, beta: float, sigma: float) -> float:
     """Data-driven radius (Remark "select_eps"); carries NO theorem guarantee.
 
     ``split_sample_w1(residuals) + sqrt(2 n sigma^2 / T ln(1 / beta)) + gamma H``: the
@@ -498,10 +502,10 @@ def data_driven_radius(amb: object, beta: float, sigma: float) -> float:
     float
         State units; ``inf`` for T < 4.
     """
-    T = int(amb.T)  # type: ignore[attr-defined]
+    T = int(amb.T)
     if T < 4:
         return math.inf
-    res = amb.residuals  # type: ignore[attr-defined]
+    res = amb.residuals
     n = res.shape[1]
     conc = math.sqrt(2.0 * n * sigma**2 / T * math.log(1.0 / beta))
-    return split_sample_w1(res) + conc + amb.model_term  # type: ignore[attr-defined]
+    return split_sample_w1(res) + conc + amb.model_term

@@ -226,8 +226,9 @@ class RollingWindow:
     def terms(self) -> list[tuple[float, ...]]:
         """Return the per-sample terms of the samples held, oldest first (list of tuples)."""
         if self._size < self.capacity:
+            # the slots below _size hold terms (None marks an empty slot only)
             return list(self._terms[: self._size])  # type: ignore[arg-type]
-        i = self._next
+        i = self._next                           # full: every slot holds terms
         return self._terms[i:] + self._terms[:i]  # type: ignore[return-value]
 
     def keep_last(self, k: int) -> None:
