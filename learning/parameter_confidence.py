@@ -99,7 +99,8 @@ class ParameterConfidence:
             inverse = np.linalg.inv(self.shape)
             inverse = 0.5 * (inverse + inverse.T)
         else:
-            inverse = np.array(inverse, dtype=float)
+            if not _owned_read_only(inverse):   # with_delta's is shared, as the shape is
+                inverse = np.array(inverse, dtype=float)
             if inverse.shape != self.shape.shape:
                 raise ShapeError(f"shape_inverse must have the shape of shape, "
                                  f"{self.shape.shape}, got {inverse.shape}")

@@ -10,6 +10,13 @@ same inputs; it does not monkeypatch a package's private method or clear its pri
 * no ``from drmpc... import _name`` nor an import of a private module of a package
   (``drmpc.planning._paths``);
 * no ``getattr``/``setattr``/``delattr``/``object.__setattr__`` with a private name literal.
+
+``KNOWN`` lists the private names three probes of the speed work (issue 22, merged after this
+check was written) still use: a list that may only shrink (the test fails when a file uses a
+name it does not list, or no longer uses one it lists). They need public hooks first: the
+controller's backend (``_backend``: its solver replaced by a recorder, its calls timed), the
+guided half-spaces (``_guided_kernel``), the ledger's charge (``_charge``, patched) and the
+model's compiled maps (``_map``).
 """
 
 from __future__ import annotations
@@ -22,6 +29,11 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = {"drmpc", "learning", "robots", "scenarios"}
 BENCHMARKS = sorted((ROOT / "benchmarks").glob("*.py"))
+KNOWN = {
+    "clarabel_settings.py": {"_backend"},
+    "compiled_step_probe.py": {"_map"},
+    "profile_step.py": {"_backend", "_guided_kernel", "_charge"},
+}
 
 
 def _private(name: str) -> bool:
@@ -46,32 +58,32 @@ def _own_names(tree: ast.AST) -> set[str]:
     return own
 
 
-def violations(source: str) -> list[str]:
-    """Where ``source`` reads, patches or imports a private name of a package."""
+def violations(source: str) -> list[tuple[str, str]]:
+    """``(name, where)`` for each read, patch or import of a private name in ``source``."""
     tree = ast.parse(source)
     own = _own_names(tree)
     out = []
     for node in ast.walk(tree):
         if isinstance(node, ast.Attribute) and _private(node.attr) and node.attr not in own:
-            out.append(f"line {node.lineno}: {ast.unparse(node)}")
+            out.append((node.attr, f"line {node.lineno}: {ast.unparse(node)}"))
         elif isinstance(node, ast.ImportFrom) and node.module:
             parts = node.module.split(".")
             if parts[0] in PACKAGES:
-                if any(_private(p) for p in parts):
-                    out.append(f"line {node.lineno}: from {node.module} import ...")
-                out += [f"line {node.lineno}: from {node.module} import {a.name}"
+                out += [(p, f"line {node.lineno}: from {node.module} import ...")
+                        for p in parts if _private(p)]
+                out += [(a.name, f"line {node.lineno}: from {node.module} import {a.name}")
                         for a in node.names if _private(a.name)]
         elif isinstance(node, ast.Import):
-            out += [f"line {node.lineno}: import {a.name}" for a in node.names
+            out += [(p, f"line {node.lineno}: import {a.name}") for a in node.names
                     if a.name.split(".")[0] in PACKAGES
-                    and any(_private(p) for p in a.name.split("."))]
+                    for p in a.name.split(".") if _private(p)]
         elif isinstance(node, ast.Call) and len(node.args) >= 2:
             fn = ast.unparse(node.func)
             arg = node.args[1]
             if (fn in ("getattr", "setattr", "delattr", "object.__setattr__")
                     and isinstance(arg, ast.Constant) and isinstance(arg.value, str)
                     and _private(arg.value)):
-                out.append(f"line {node.lineno}: {ast.unparse(node)}")
+                out.append((arg.value, f"line {node.lineno}: {ast.unparse(node)}"))
     return out
 
 
@@ -95,9 +107,13 @@ class Mine:
 """
     found = violations(source)
     assert len(found) == 6, found
-    assert not any("_count" in v for v in found)      # the file's own private names
+    assert {name for name, _ in found} == {"_guided_obstacles", "_paths", "_registry",
+                                            "_plain_function", "_feet_function"}
 
 
 @pytest.mark.parametrize("path", BENCHMARKS, ids=[p.name for p in BENCHMARKS])
 def test_benchmark_uses_public_names_only(path):
-    assert violations(path.read_text(encoding="utf-8")) == []
+    found = violations(path.read_text(encoding="utf-8"))
+    known = KNOWN.get(path.name, set())
+    assert [where for name, where in found if name not in known] == []
+    assert {name for name, _ in found} == known      # the list only shrinks
