@@ -65,7 +65,7 @@ def _time(t: object) -> float:
     """Check a time index given by the caller: a finite real number (ShapeError otherwise)."""
     if type(t) is int or type(t) is float:
         if _isfinite(t):
-            return t  # type: ignore[return-value]
+            return t
     elif not isinstance(t, bool) and isinstance(t, numbers.Real) and _isfinite(float(t)):
         return float(t)
     raise ShapeError(f"t must be a finite real number (time index, plant steps), got {t!r}")
@@ -272,7 +272,7 @@ class PLearner:
         self._solution = None
         self._estimate = None
         if self._cd is not None and self._cd.push(terms):
-            self._check_change()
+            self._check_change(self._cd)
         return True
 
     def update_many(self, X: np.ndarray, D: np.ndarray) -> int:
@@ -338,7 +338,7 @@ class PLearner:
                     win.push_many(rows[start:k + 1], terms[start:k + 1])
                     start = k + 1
                     self._t = t0 + start
-                    self._check_change()
+                    self._check_change(cd)
         if start < len(terms):
             win.push_many(rows[start:], terms[start:])
         self._t = t0 + len(terms)
@@ -355,9 +355,8 @@ class PLearner:
                              f"array of shape {arr.shape} and dtype {arr.dtype}")
         return np.asarray(arr, dtype=float)
 
-    def _check_change(self) -> None:
-        """Run the change test; on detection keep only the new regime's transitions."""
-        cd = self._cd
+    def _check_change(self, cd: ChowDetector) -> None:
+        """Run the change test of ``cd``, the learner's detector; on detection trim the window."""
         win = self._window
         if not cd.test(win.sums(), len(win)):
             return
@@ -418,12 +417,12 @@ class PLearner:
         if self._estimate is None:
             sol = self._solve()
             T = len(self._window)
-            if self.mode == "paper":
+            est = self._est
+            if isinstance(est, PaperEstimator):          # mode "paper"
                 extra = self._window.column(self._off_extra) if T else np.empty(0)
-                self._estimate = self._est.estimate(sol, T, extra)  # type: ignore[call-arg]
+                self._estimate = est.estimate(sol, T, extra)
             else:
-                self._estimate = self._est.estimate(  # type: ignore[call-arg]
-                    sol, T, np.empty(0), self._window.sums())
+                self._estimate = est.estimate(sol, T, np.empty(0), self._window.sums())
         return self._estimate
 
     @property
@@ -477,7 +476,7 @@ class PLearner:
             (docs/learning.md), so none is offered.
         """
         delta = self.delta if delta is None else probability(delta, "delta")
-        if self.mode != "default":
+        if not isinstance(self._est, DefaultEstimator):  # mode "paper"
             return None
         sol = self._solve()
         T = len(self._window)
@@ -491,18 +490,14 @@ class PLearner:
                                        radius=math.inf, delta=delta, T=T, identifiable=False,
                                        sigma=self.sigma)
         if q == 2:   # the unicycle: closed form in plain floats (the per-period hot path)
-            M, _ = self._est.matrices(self._window.sums(), T)  # type: ignore[union-attr]
+            M, _ = self._est.matrices(self._window.sums(), T)
             e = ellipsoid_2x2(float(M[0, 0]), float(M[0, 1]), float(M[1, 1]), self.sigma,
                               self.lam, delta)
-            if e is not None:
-                pc = ParameterConfidence(alpha=sol.alpha, basis=basis, shape=e[0],
-                                         radius=e[2], delta=delta, T=T, sigma=self.sigma)
-                inverse = e[1]
-                inverse.setflags(write=False)
-                pc.__dict__["shape_inverse"] = inverse      # the cached property, known here
-                return pc
-        shape, radius = self._est.ellipsoid(  # type: ignore[union-attr]
-            self._window.sums(), T, delta)
+            if e is not None:        # the inverse of the shape in closed form as well
+                return ParameterConfidence(alpha=sol.alpha, basis=basis, shape=e[0],
+                                           radius=e[2], delta=delta, T=T, sigma=self.sigma,
+                                           shape_inverse=e[1])
+        shape, radius = self._est.ellipsoid(self._window.sums(), T, delta)
         return ParameterConfidence(alpha=sol.alpha, basis=basis, shape=shape, radius=radius,
                                    delta=delta, T=T, sigma=self.sigma)
 

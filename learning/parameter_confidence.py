@@ -18,14 +18,23 @@ valid subGaussian parameter, lam fixed a priori) and the proof.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from functools import cached_property
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from learning.errors import ShapeError
 
 __all__ = ["ParameterConfidence"]
+
+
+def _owned_read_only(value: object) -> bool:
+    """Whether ``value`` is a float array that owns its data and cannot be written.
+
+    Such an array (the copy :class:`ParameterConfidence` makes of its inputs) can be shared
+    without copying: no view of it is writable and it is no view of anything else.
+    """
+    return (isinstance(value, np.ndarray) and value.dtype == np.float64
+            and value.base is None and not value.flags.writeable)
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)
@@ -59,6 +68,10 @@ class ParameterConfidence:
     sigma : float or None
         The sub-Gaussian parameter the radius was computed with (state units); it lets
         :meth:`with_delta` move the set to another confidence. ``None`` when unknown.
+    shape_inverse : numpy.ndarray or None
+        ``W^{-1} = M^{-1} + lam M^{-2}``, shape (q, q) (symmetrized). A constructor argument
+        for a builder that has it in closed form (the learner, for q = 2); computed from
+        ``shape`` at construction otherwise. ``None`` when not identifiable.
     """
 
     alpha: np.ndarray
@@ -69,12 +82,31 @@ class ParameterConfidence:
     T: int
     identifiable: bool = True
     sigma: float | None = None
+    shape_inverse: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         for name in ("alpha", "basis", "shape"):
-            arr = np.array(getattr(self, name), dtype=float)
+            value = getattr(self, name)
+            if _owned_read_only(value):     # e.g. with_delta's: already a frozen copy
+                continue
+            arr = np.array(value, dtype=float)
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        inverse = self.shape_inverse
+        if not self.identifiable:
+            inverse = None
+        elif inverse is None:
+            inverse = np.linalg.inv(self.shape)
+            inverse = 0.5 * (inverse + inverse.T)
+        else:
+            if not _owned_read_only(inverse):   # with_delta's is shared, as the shape is
+                inverse = np.array(inverse, dtype=float)
+            if inverse.shape != self.shape.shape:
+                raise ShapeError(f"shape_inverse must have the shape of shape, "
+                                 f"{self.shape.shape}, got {inverse.shape}")
+        if inverse is not None:
+            inverse.setflags(write=False)
+        object.__setattr__(self, "shape_inverse", inverse)
 
     @property
     def p(self) -> int:
@@ -111,22 +143,11 @@ class ParameterConfidence:
         if self.sigma is None:
             raise ValueError("with_delta needs the sigma the set was built with")
         r2 = self.radius ** 2 + 2.0 * self.sigma ** 2 * (math.log(self.delta / delta))
-        new = ParameterConfidence(alpha=self.alpha, basis=self.basis, shape=self.shape,
-                                  radius=math.sqrt(max(r2, 0.0)), delta=delta, T=self.T,
-                                  identifiable=self.identifiable, sigma=self.sigma)
-        if "shape_inverse" in self.__dict__:      # the shape is the same: keep its inverse
-            new.__dict__["shape_inverse"] = self.shape_inverse
-        return new
-
-    @cached_property
-    def shape_inverse(self) -> np.ndarray | None:
-        """``W^{-1} = M^{-1} + lam M^{-2}``, shape (q, q); None when not identifiable."""
-        if not self.identifiable:
-            return None
-        out = np.linalg.inv(self.shape)
-        out = 0.5 * (out + out.T)
-        out.setflags(write=False)
-        return out
+        # the shape is the same: so is its inverse
+        return ParameterConfidence(alpha=self.alpha, basis=self.basis, shape=self.shape,
+                                   radius=math.sqrt(max(r2, 0.0)), delta=delta, T=self.T,
+                                   identifiable=self.identifiable, sigma=self.sigma,
+                                   shape_inverse=self.shape_inverse)
 
     def _directions(self, g: object) -> tuple[np.ndarray, bool]:
         try:
@@ -135,10 +156,11 @@ class ParameterConfidence:
             raise ShapeError(f"g must be real numbers of shape ({self.p},) or (K, {self.p}), "
                              f"got {g!r}") from None
         single = arr.ndim == 1
+        given = arr.shape                            # np.shape(g)
         arr = np.atleast_2d(arr)
         if arr.ndim != 2 or arr.shape[1] != self.p:
             raise ShapeError(f"g must have shape ({self.p},) or (K, {self.p}), got "
-                             f"{np.shape(g)}")
+                             f"{given}")
         return arr, single
 
     def support(self, g: object) -> float | np.ndarray:
@@ -162,8 +184,9 @@ class ParameterConfidence:
         """
         G, single = self._directions(g)
         h = G @ self.basis                                    # (K, q)
-        if self.identifiable:
-            quad = np.einsum("ka,ab,kb->k", h, self.shape_inverse, h)
+        W_inv = self.shape_inverse                            # None iff not identifiable
+        if W_inv is not None:
+            quad = np.einsum("ka,ab,kb->k", h, W_inv, h)
             out = self.radius * np.sqrt(np.maximum(quad, 0.0))
         else:
             out = np.where(np.all(h == 0.0, axis=1), 0.0, math.inf)
@@ -184,8 +207,8 @@ class ParameterConfidence:
             identifiable-less set along the plane.
         """
         a, _ = self._directions(alpha_star)
-        if a.shape[0] != 1:
-            raise ShapeError(f"alpha_star must have shape ({self.p},), got {np.shape(alpha_star)}")
+        if a.shape[0] != 1:                          # a (K, p) array, K > 1: its own shape
+            raise ShapeError(f"alpha_star must have shape ({self.p},), got {a.shape}")
         a = a[0]
         if abs(a.sum() - 1.0) > 1e-9:
             return math.inf

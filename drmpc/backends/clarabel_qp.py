@@ -99,7 +99,8 @@ class ClarabelQP:
         if self.one is not None:
             first = self.one.solve(data)
             self.last_levels_solved = 1
-            if first.ok and float(first.slack.max()) <= self.cfg.slack_tol:
+            slack = first.slack                          # an array when first.ok
+            if first.ok and slack is not None and float(slack.max()) <= self.cfg.slack_tol:
                 return first
         raw = self.two.solve(data)
         self.last_levels_solved = 2
@@ -125,6 +126,7 @@ class _ClarabelProblem:
         settings.verbose = False
         settings.presolve_enable = False
         settings.max_iter = cfg.max_iter
+        settings.iterative_refinement_enable = cfg.iterative_refinement
         b0 = np.zeros(self.m_rows)
         b0[self.n_eq:] = 1.0
         self.solver = clarabel.DefaultSolver(self.P, cost.c.copy(), self.A, b0, self.cones,
@@ -201,9 +203,9 @@ class _ClarabelProblem:
         # Constant part of b.
         cfg = self.cfg
         b = np.zeros(self.m_rows)
-        r = self._row_bounds
-        b[r:r + nd] = cfg.v_max
-        b[r + nd:r + 2 * nd] = -cfg.v_min
+        rb = self._row_bounds
+        b[rb:rb + nd] = cfg.v_max
+        b[rb + nd:rb + 2 * nd] = -cfg.v_min
         b[self._row_rate:self._row_rate + 2 * nd] = cfg.dv_max
         self._b_const = b
 
@@ -225,9 +227,9 @@ class _ClarabelProblem:
         if K:
             r = self._row_stage
             b[r:r + N * K] = (data.offsets - data.tau).reshape(-1)
-            r = self._row_slack_cap
-            if r is not None:
-                b[r:r + N * K] = np.maximum(data.tau, 0.0).reshape(-1)
+            cap = self._row_slack_cap
+            if cap is not None:
+                b[cap:cap + N * K] = np.maximum(data.tau, 0.0).reshape(-1)
         r = self._row_rate
         b[r:r + nu] += data.d_prev
         b[r + nd:r + nd + nu] -= data.d_prev
@@ -256,7 +258,7 @@ class _ClarabelProblem:
                                    solver_cpu_time=solver_cpu)
         X, D, slack, slack_p = self.layout.split(sol.x)
         return RawSolve.solved(accurate=status == "Solved", solver_status=status,
-                               X=np.vstack([data.x0, X]), D=D, slack=slack,
+                               X=np.concatenate((data.x0.reshape(1, -1), X)), D=D, slack=slack,
                                slack_physical=slack_p,
                                cost=float(sol.obj_val) + const, solve_time=solve_time,
                                iterations=sol.iterations, solver_cpu_time=solver_cpu)
