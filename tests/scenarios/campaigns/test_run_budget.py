@@ -148,11 +148,14 @@ def test_a_toy_closed_loop_keeps_its_run_budget_and_spends_it(seed_offset):
     -z_{1-beta} s), the charge the exact tail probability at the planned gap
     (charge_split, no model term). 40 instants, delta = 0.05, 3000 runs. Claims: the rate of
     runs with a violation is at most delta (union bound), and at least 0.7 times the mean
-    spent (the bound is nearly tight for rare events: the ledger spends what it promises).
+    spent, less three standard errors (the bound is nearly tight for rare events: the
+    ledger spends what it promises).
     The per-run violations are independent Bernoulli(p): with p <= E[spent] <= delta, the
     first claim fails by chance with probability <= 1e-3 (delta + 3.1 sd); the second, for
     p >= 0.9 E[spent] (true here: violations at distinct instants are nearly disjoint),
-    with probability <= 1e-3 as well (0.9 E[spent] - 3.1 sd >= 0.7 E[spent])."""
+    with probability <= 1e-3 as well: the test is one-sided at 0.9 E[spent] - 3.1 sd(0.9
+    E[spent]). (A fixed 0.7 E[spent] was asserted before; at E[spent] = 0.05 that is above
+    0.9 E - 3.1 sd = 0.654 E, and its false-alarm rate was about 6e-3, not 1e-3.)"""
     rng = np.random.default_rng(seed_offset * STRIDE + 17)
     delta, s, T, runs = 0.05, 0.01, 40, 3000
     ledger = RiskLedger(delta=delta, instants=T, reach=0.05)
@@ -172,7 +175,8 @@ def test_a_toy_closed_loop_keeps_its_run_budget_and_spends_it(seed_offset):
     sd = math.sqrt(delta * (1 - delta) / runs)
     assert mean_spent <= delta + 1e-12
     assert rate <= delta + 3.1 * sd, (rate, mean_spent)
-    assert rate >= 0.7 * mean_spent, (rate, mean_spent)
+    p_low = 0.9 * mean_spent
+    assert rate >= p_low - 3.1 * math.sqrt(p_low * (1 - p_low) / runs), (rate, mean_spent)
     assert mean_spent >= 0.5 * delta             # it rides: most of the budget is spent
 
 
