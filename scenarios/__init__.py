@@ -6,6 +6,7 @@ Public API::
     sc = load_scenario("three_zones")            # a library name or a .toml path
     result = run_scenario(sc, "drmpc", seed=0)   # plant + learner + controller, paired noise
     run_metrics(result), to_dataframe(result), result.save("out"), ClosedLoopResult.load("out")
+    write_run(result, "out")                     # what `drmpc run` writes, figures too
 
 Campaigns: :func:`scenarios.campaigns.campaign.run_campaign`; figures:
 :mod:`scenarios.reporting.plots`; the command line: ``drmpc --help`` (:mod:`scenarios.cli`).
@@ -37,6 +38,7 @@ if TYPE_CHECKING:  # the lazy names below, for type checkers and editors
     from scenarios.loop.closed_loop import closed_loop, run_scenario
     from scenarios.loop.controllers import CONTROLLERS, build_controller, controller_names
     from scenarios.loop.result import ClosedLoopResult
+    from scenarios.outputs import write_comparison, write_run
     from scenarios.schema.config import Scenario, load_scenario
     from scenarios.schema.library import DEFAULT_SCENARIO, list_scenarios
 
@@ -59,6 +61,8 @@ _LAZY = {
     "run_metrics": "scenarios.analysis.evaluation",
     "run_scenario": "scenarios.loop.closed_loop",
     "to_dataframe": "scenarios.analysis.timeseries",
+    "write_comparison": "scenarios.outputs",
+    "write_run": "scenarios.outputs",
 }
 """Public name -> module that defines it (imported on first access)."""
 
@@ -81,6 +85,8 @@ __all__ = [
     "run_metrics",
     "run_scenario",
     "to_dataframe",
+    "write_comparison",
+    "write_run",
 ]
 
 
@@ -88,6 +94,7 @@ def __getattr__(name: str) -> Any:
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'scenarios' has no attribute {name!r}")
+    # on demand (PEP 562): `import scenarios.<module>` loads no other part of the package
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value   # later accesses are plain attribute lookups
     return value

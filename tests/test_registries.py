@@ -102,3 +102,44 @@ def test_the_table_readers_see_a_difference():
     assert rst_table_names(doc.replace("``paper``", "``papers``")) != list(RULES)
     with pytest.raises(ValueError):
         markdown_table_names("No such registry")
+
+
+def test_the_controller_names_are_the_controllers():
+    from scenarios.schema.controller_names import COMPARE_DEFAULT, CONTROLLER_DESCRIPTIONS
+
+    assert list(CONTROLLER_DESCRIPTIONS) == list(CONTROLLERS)
+    assert {n: s.description for n, s in CONTROLLERS.items()} == dict(CONTROLLER_DESCRIPTIONS)
+    assert set(COMPARE_DEFAULT) <= set(CONTROLLERS)
+
+
+def test_a_new_controller_is_its_name_and_one_spec_line(monkeypatch):
+    """The recipe of docs/architecture.md: a name with its description and one
+    ControllerSpec line make a controller that a scenario file may name as its default and
+    that builds and runs; before them the schema refuses the name."""
+    from functools import partial
+    from types import MappingProxyType
+
+    import scenarios.schema.controller_names as names
+    from scenarios.analysis.evaluation import run_metrics
+    from scenarios.errors import ScenarioError
+    from scenarios.loop.build import check_buildable
+    from scenarios.loop.closed_loop import closed_loop
+    from scenarios.loop.controllers import ControllerSpec, build_controller, mpc_policy
+    from scenarios.loop.feeds import FixedMeanFeed
+    from scenarios.schema.config import load_scenario, parse_scenario
+
+    data = load_scenario("three_zones").model_dump(mode="json")
+    data["timing"]["duration"] = 0.3
+    data["controller"]["default"] = "smooth-twin"
+    with pytest.raises(ScenarioError, match="unknown controller 'smooth-twin'"):
+        parse_scenario(data, origin="test")
+    monkeypatch.setattr(names, "CONTROLLER_DESCRIPTIONS", MappingProxyType(
+        {**names.CONTROLLER_DESCRIPTIONS, "smooth-twin": "the nominal MPC on the smooth road"}))
+    monkeypatch.setitem(CONTROLLERS, "smooth-twin", ControllerSpec(
+        "smooth-twin", "the nominal MPC on the smooth road", partial(mpc_policy, "NominalMPC"),
+        FixedMeanFeed.for_scenario))
+    sc = parse_scenario(data, origin="test")
+    check_buildable(sc, [sc.controller.default])
+    result = closed_loop(sc, build_controller(sc.controller.default, sc, seed=0), 0)
+    assert result.controller == "smooth-twin"
+    assert run_metrics(result)["controller"] == "smooth-twin"

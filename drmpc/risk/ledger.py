@@ -128,7 +128,7 @@ class RiskLedger:
         Run budget: the admissible probability that a run has any violation, in (0, 1).
     instants : int
         Expected number of MPC instants of the run at which a stage-1 constraint is within
-        reach (>= 1); an estimate (``scenarios.campaigns.run_budget.expected_instants`` counts them
+        reach (>= 1); an estimate (``scenarios.loop.run_instants.expected_instants`` counts them
         along the reference path). Too small: the budget is spent early and the later
         instants get less; too large: some of it is left unspent at the goal.
     reach : float

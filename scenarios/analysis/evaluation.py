@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from drmpc.planning import project_onto_path
 from scenarios.analysis import metrics as _m
 from scenarios.loop.result import ClosedLoopResult, jsonable
 from scenarios.schema.robot_kinds import result_positions
@@ -385,8 +386,6 @@ def progress_metrics(result: ClosedLoopResult) -> dict[str, Any]:
     run did not stall. A run that reached the goal is not stalled, even if it paused; a run
     that moved on until its duration ran out is neither reached nor stalled.
     """
-    from drmpc.planning import project_onto_path
-
     reached = drive_metrics(result)["reached_goal"]
     path = reference_path(result)
     length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())

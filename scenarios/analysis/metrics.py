@@ -151,7 +151,8 @@ def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tu
     """
     if trials <= 0:
         return (math.nan, math.nan)
-    from scipy.stats import binomtest  # here: a campaign's workers do not need scipy.stats
+    # on demand: scipy.stats costs 0.9 s CPU; a run's metrics and the workers never need it
+    from scipy.stats import binomtest
 
     ci = binomtest(int(successes), int(trials)).proportion_ci(confidence_level=confidence,
                                                               method="wilson")

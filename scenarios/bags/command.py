@@ -12,7 +12,10 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from scenarios.bags.writer import write_run_bag
 from scenarios.errors import CampaignError, printable
+from scenarios.io.preflight import check_output_dir
+from scenarios.loop.result import ClosedLoopResult
 
 __all__ = ["run_export"]
 
@@ -34,10 +37,6 @@ def run_export(run_dir: Path, out: Path | None = None) -> Path:
     OSError
         If writing fails midway (nothing is left at ``out``).
     """
-    from scenarios.bags.writer import write_run_bag
-    from scenarios.io.preflight import check_output_dir
-    from scenarios.loop.result import ClosedLoopResult
-
     if "\x00" in str(run_dir) or not run_dir.is_dir():
         raise CampaignError(f"{printable(str(run_dir))}: no such run folder (give the --out "
                             "of `drmpc run`)")

@@ -36,6 +36,12 @@ import math
 from pathlib import Path
 
 import numpy as np
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from scenarios.errors import CampaignError
+from scenarios.reporting.html_report import planned_path_of
+from scenarios.reporting.plots._style import scenario_of
 
 __all__ = ["BAG_TOPICS", "BAG_ROBOT_KINDS", "FRAME", "ROBOT_FRAME", "check_bag_support",
            "write_run_bag"]
@@ -73,8 +79,6 @@ class _Messages:
     """Builders of the messages, on rosbags' ROS 2 Humble type store."""
 
     def __init__(self) -> None:
-        from rosbags.typesys import Stores, get_typestore
-
         self.store = get_typestore(Stores.ROS2_HUMBLE)
         self.T = self.store.types
 
@@ -192,8 +196,6 @@ def _map_markers(msgs: _Messages, result, scenario) -> object:
 
 def _reference(result, scenario) -> np.ndarray | None:
     """Return the reference path ``(P, 3)`` (heading along the path), or None."""
-    from scenarios.reporting.html_report import planned_path_of
-
     path = planned_path_of(result)
     if path is None and scenario is not None and scenario.goal.path is not None:
         path = np.asarray(scenario.goal.path, dtype=float)
@@ -207,8 +209,6 @@ def _reference(result, scenario) -> np.ndarray | None:
 
 def check_bag_support(kind: str, what: str) -> None:
     """Refuse a robot kind whose runs are not written as bags (CampaignError naming ``what``)."""
-    from scenarios.errors import CampaignError
-
     if kind not in BAG_ROBOT_KINDS:
         raise CampaignError(f"{what}: the bag's topics are those of a differential drive "
                             f"(robot.kind = {', '.join(map(repr, BAG_ROBOT_KINDS))}); this "
@@ -229,10 +229,6 @@ def write_run_bag(result, path: str | Path) -> Path:
     pathlib.Path
         ``path``.
     """
-    from rosbags.rosbag2 import StoragePlugin, Writer
-
-    from scenarios.reporting.plots._style import scenario_of
-
     path = Path(path)
     msgs = _Messages()
     try:

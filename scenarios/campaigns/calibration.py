@@ -30,9 +30,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.stats import binomtest, norm
+
+from robots import NUMPY, Unicycle
+from scenarios.analysis.evaluation import binding_kept, gave_way, safety_metrics, violations
+from scenarios.loop.build import build_noise
+from scenarios.loop.closed_loop import run_scenario
+from scenarios.schema.config import GaussianNoiseSpec, MixtureNoiseSpec, load_scenario
 
 __all__ = ["CLASSES", "CalibrationRow", "calibration_rows", "classify_instants", "oracle_margin",
            "period_sum_tail", "run_one", "summarize", "wilson"]
@@ -79,7 +87,6 @@ def wilson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion ``k / n`` (``(nan, nan)`` for n = 0)."""
     if n == 0:
         return (float("nan"), float("nan"))
-    from scipy.stats import binomtest
 
     ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=level, method="wilson")
     return (float(ci.low), float(ci.high))
@@ -111,9 +118,6 @@ def oracle_margin(scenario, betas: Sequence[float], normal: Sequence[float] = (0
     dict
         ``{beta: quantile}``.
     """
-    from robots import NUMPY, Unicycle
-    from scenarios.loop.build import build_noise
-
     t, rb = scenario.timing, scenario.robot
     robot = Unicycle(h=t.h, r=rb.r, R=rb.R)
     e = np.asarray(scenario.road.default_e, dtype=float)
@@ -163,10 +167,6 @@ def period_sum_tail(spec, m: int, levels: Sequence[float], grid: int = 2 ** 18
     tails : list of float
         ``P(S > z_{1-b} sd)`` for each ``b``.
     """
-    from scipy.stats import norm
-
-    from scenarios.schema.config import GaussianNoiseSpec, MixtureNoiseSpec
-
     def parts(sp):
         if isinstance(sp, MixtureNoiseSpec):
             return [(w * pw, kind, scale) for w, c in zip(sp.weights, sp.components,
@@ -237,12 +237,7 @@ class CalibrationRow:
 
 def run_one(scenario, controller: str, beta: float, seed: int) -> CalibrationRow:
     """Run one closed loop at risk level ``beta`` and extract its :class:`CalibrationRow`."""
-    from scenarios.analysis.evaluation import binding_kept, gave_way, safety_metrics, violations
-    from scenarios.loop.closed_loop import run_scenario
-
     if isinstance(scenario, str):
-        from scenarios.schema.config import load_scenario
-
         scenario = load_scenario(scenario)
     sc = scenario.model_copy(update={"controller": scenario.controller.model_copy(
         update={"beta": float(beta)})})
@@ -274,7 +269,6 @@ def calibration_rows(jobs: Iterable[tuple], workers: int = 1) -> list[Calibratio
     jobs = list(jobs)
     if workers <= 1:
         return [run_one(*job) for job in jobs]
-    from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(max_workers=workers) as pool:
         return list(pool.map(run_one, *zip(*jobs, strict=True), chunksize=1))

@@ -32,15 +32,24 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import math
 import os
 import shutil
 import sys
+import threading
 import time
 import uuid
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import dask
+from distributed import Client, LocalCluster, as_completed
+from distributed.gc import disable_gc_diagnosis
+
+from scenarios.analysis.evaluation import run_metrics
+from scenarios.campaigns._quick_exit import QuickExit
+from scenarios.campaigns.campaign_folder import MAX_SEED, check_campaign_outputs
 from scenarios.campaigns.integrity import (
     campaign_lock,
     check_run_files,
@@ -51,9 +60,14 @@ from scenarios.campaigns.integrity import (
     timed_out_retry,
     write_manifest,
 )
-from scenarios.campaigns.runspec import RunSpec, dedupe, plan_runs, resolve, run_dir
+from scenarios.campaigns.run_budget import run_level_keys
+from scenarios.campaigns.runspec import RunSpec, dedupe, plan_runs, resolve, run_dir, with_beta
+from scenarios.campaigns.versioning import code_version, scenario_digest
 from scenarios.errors import CampaignError, ResultFormatError
+from scenarios.io.preflight import probe_scheduler
 from scenarios.io.safe_io import inside
+from scenarios.io.timeout import RunTimeout, deadline, progress_check
+from scenarios.loop.closed_loop import run_scenario
 from scenarios.schema.config import load_scenario
 
 if TYPE_CHECKING:   # pandas is imported by write_summary only: a Dask worker does not need it
@@ -79,12 +93,6 @@ MAX_BETAS = 100
 
 def default_run_function(spec: RunSpec, directory: Path) -> dict[str, Any]:
     """Run one closed loop and save its arrays (no figures) into ``directory``."""
-    from scenarios.analysis.evaluation import run_metrics
-    from scenarios.campaigns.runspec import with_beta
-    from scenarios.campaigns.versioning import scenario_digest
-    from scenarios.io.timeout import progress_check
-    from scenarios.loop.closed_loop import run_scenario
-
     scenario = spec.config
     if scenario is None:  # a spec read back from a manifest: the file must be unchanged
         scenario = load_scenario(spec.scenario)
@@ -141,9 +149,6 @@ def run_one(spec: RunSpec, out: str | Path, run_function: RunFunction | None = N
     dict
         The run's metrics (as written to ``metrics.json``).
     """
-    from scenarios.campaigns.versioning import code_version
-    from scenarios.io.timeout import RunTimeout, deadline
-
     spec = resolve(spec)
     version = code_version()
     out = Path(out)
@@ -177,7 +182,6 @@ def run_one(spec: RunSpec, out: str | Path, run_function: RunFunction | None = N
             metrics["controller_beta"] = float(spec.beta)
             metrics["scenario_family"] = spec.family
         if spec.config is not None:  # where it belongs on the run-level frontier
-            from scenarios.campaigns.run_budget import run_level_keys
 
             metrics.update(run_level_keys(spec.config, spec.controller))
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2))
@@ -241,7 +245,6 @@ def parse_seeds(text: str) -> list[int]:
         raise CampaignError(f"--seeds {raw!r}: names no seed ({form})")
     if any(s < 0 for s in seeds):
         raise CampaignError(f"--seeds {raw!r}: seeds must be non-negative")
-    from scenarios.campaigns.campaign_folder import MAX_SEED
 
     if max(seeds) > MAX_SEED:
         raise CampaignError(f"--seeds {raw!r}: seed {max(seeds)} is above the largest seed "
@@ -260,8 +263,6 @@ def parse_betas(text: str) -> list[float]:
         If the text names no beta, more than :data:`MAX_BETAS`, or one that is not a
         number strictly between 0 and 1.
     """
-    import math
-
     parts = [p.strip() for p in text.split(",")]
     parts = [p for p in parts if p]
     form = "expected comma-separated risk levels in (0, 1), e.g. --betas 0.02,0.05,0.1"
@@ -342,12 +343,9 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
         another campaign holds the folder, or some runs raised (every other run has
         finished and is saved first).
     """
-    from scenarios.campaigns.versioning import code_version
-
     specs = dedupe(specs)
     if not specs:
         raise CampaignError("no runs to do")
-    from scenarios.campaigns.campaign_folder import check_campaign_outputs
 
     out = Path(out)
     check_campaign_outputs(out, {s.scenario_label for s in specs} | {s.family for s in specs})
@@ -461,11 +459,6 @@ def _start_local_cluster(n_workers: int, log_path: Path):
     the start to end, closes whatever started, and re-raises KeyboardInterrupt. The
     cluster's Dask settings are :data:`LOCAL_CLUSTER_CONFIG`.
     """
-    import threading
-
-    import dask
-    from distributed import LocalCluster
-
     box: dict[str, Any] = {}
 
     def build() -> None:
@@ -479,7 +472,6 @@ def _start_local_cluster(n_workers: int, log_path: Path):
             # is printed as "Exception ignored" and lost: `drmpc compare` then went on as if
             # no Ctrl-C had come (seen in about 1 of 10 interrupts, then a hang waiting on
             # the killed workers). Without the callback the interrupt reaches the command.
-            from distributed.gc import disable_gc_diagnosis
 
             disable_gc_diagnosis(force=True)
         except BaseException as err:  # noqa: BLE001  (reported by the main thread)
@@ -551,7 +543,6 @@ class CampaignCluster:
             return self._client
         if self.scheduler == "synchronous":
             raise CampaignError("a synchronous campaign has no Dask client")
-        from distributed import Client
 
         if self.scheduler is None:
             if self.n_workers < 1:
@@ -559,12 +550,9 @@ class CampaignCluster:
             self.out.mkdir(parents=True, exist_ok=True)
             self._cluster = _start_local_cluster(self.n_workers, self.out / WORKER_LOG)
             self._client = Client(self._cluster)
-            from scenarios.campaigns._quick_exit import QuickExit
 
             self._client.register_plugin(QuickExit())
         else:
-            from scenarios.io.preflight import probe_scheduler
-
             probe_scheduler(self.scheduler)
             try:
                 self._client = Client(self.scheduler, timeout=10)
@@ -607,8 +595,6 @@ def _run_on_dask(todo: Sequence[RunSpec], out: Path, cluster: CampaignCluster,
                  run_function: RunFunction | None,
                  finished: Callable[[RunSpec, dict[str, Any]], None],
                  wall_limit: float | None) -> list[tuple[RunSpec, BaseException]]:
-    from distributed import as_completed
-
     client = cluster.client()
     futures = {client.submit(run_one, spec, str(out.resolve()), run_function, wall_limit,
                              key=f"run-{spec.scenario_label}-{spec.controller}-{spec.seed}-"
@@ -634,7 +620,6 @@ def _specs_of(out: Path, specs: Iterable[RunSpec] | None) -> tuple[list[RunSpec]
     specs = dedupe(specs)
     if manifest is not None and {s.key for s in specs} <= {s.key for s in manifest.specs}:
         return specs, manifest.code_version
-    from scenarios.campaigns.versioning import code_version
 
     return specs, code_version()
 
@@ -651,8 +636,6 @@ def check_campaign_folder(out: str | Path) -> None:
     CampaignError
         Naming the file and what is wrong with it.
     """
-    from scenarios.campaigns.integrity import check_run_files
-
     out = Path(out)
     specs, _ = _specs_of(out, None)
     for spec in specs:
@@ -709,14 +692,14 @@ def _warn_once(out: Path, message: str) -> None:
 
 
 def write_summary(out: str | Path, specs: Iterable[RunSpec] | None = None) -> pd.DataFrame:
-    """Write ``summary.csv`` (and ``summary.parquet`` if pyarrow is installed).
+    """Write ``summary.csv`` and ``summary.parquet`` (one row per valid run).
 
     Returns
     -------
     pandas.DataFrame
         One row per valid run; scalar metrics as columns (lists and dicts as JSON text).
     """
-    import pandas as pd
+    import pandas as pd  # on demand: a campaign's workers (run_one) never load pandas (0.4 s)
 
     out = Path(out)
     rows = []
@@ -727,10 +710,5 @@ def write_summary(out: str | Path, specs: Iterable[RunSpec] | None = None) -> pd
     if not df.empty:
         df = df.sort_values(["scenario", "controller", "seed"]).reset_index(drop=True)
     df.to_csv(out / "summary.csv", index=False)
-    try:
-        import pyarrow  # noqa: F401
-    except ImportError:
-        pass
-    else:
-        df.to_parquet(out / "summary.parquet", index=False)
+    df.to_parquet(out / "summary.parquet", index=False)   # pyarrow is a dependency
     return df

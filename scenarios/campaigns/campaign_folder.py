@@ -26,7 +26,13 @@ from pathlib import Path
 from typing import Any
 
 from scenarios.errors import CampaignError, ResultFormatError
-from scenarios.io.safe_io import UnsafeFolderError, check_output_paths
+from scenarios.io.safe_io import (
+    MAX_JSON_BYTES,
+    UnsafeFolderError,
+    check_output_paths,
+    inside,
+    read_json_bounded,
+)
 
 __all__ = ["CAMPAIGN_FILES", "MAX_SEED", "check_campaign_outputs", "check_manifest_record",
            "check_metrics", "check_seed", "find_nonfinite"]
@@ -283,8 +289,6 @@ def check_run_outputs(out: Path) -> None:
         If a file of the run's names is in ``out`` and ``out`` holds no earlier run, or one
         of those names is a folder, a pipe or a device.
     """
-    from scenarios.io.safe_io import MAX_JSON_BYTES, read_json_bounded
-
     out = Path(out)
     if not out.is_dir():
         return
@@ -322,8 +326,6 @@ def legacy_runs(out: Path) -> list[Path]:
     that has no run key (``scenario_digest``, ``code_version``); the current one names the
     scenario folder ``<name>-<digest[:12]>``.
     """
-    from scenarios.io.safe_io import MAX_JSON_BYTES, inside, read_json_bounded
-
     out = Path(out)
     found = []
     if not (out / "runs").is_dir():

@@ -15,6 +15,7 @@ The promises (``docs/reliability.md``):
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import logging
 import os
@@ -43,6 +44,7 @@ from scenarios.io.safe_io import (
     inside,
     read_json_bounded,
 )
+from scenarios.loop.result import ClosedLoopResult
 
 __all__ = ["LOCK_FILE", "MANIFEST", "QUARANTINE_DIR", "Inspection", "Manifest",
            "campaign_lock", "check_run_files", "discover_specs", "inspect_runs", "load_result",
@@ -175,8 +177,6 @@ def load_result(directory: Path):
     -------
     ClosedLoopResult
     """
-    from scenarios.loop.result import ClosedLoopResult
-
     try:
         check_regular(Path(directory) / "result.json", MAX_JSON_BYTES)
         check_regular(Path(directory) / "result.npz", MAX_NPZ_BYTES)
@@ -476,8 +476,6 @@ def campaign_lock(out: Path) -> Iterator[None]:
     CampaignError
         If another process holds it.
     """
-    import fcntl
-
     path = Path(out) / LOCK_FILE
     check_output_paths(out, [LOCK_FILE])   # not a symlink to a file elsewhere, not a pipe
     with open(path, "a+") as fh:

@@ -1,101 +1,26 @@
-"""A scenario's run budget: ``[controller] run_risk`` and the instants its ledger spreads it over.
+"""A campaign's run-budget variants: ``--run-risks`` and ``--clearances`` of ``drmpc compare``.
 
-``run_risk = delta`` asks for at most ``delta`` of the runs with any violation of the
-constraints at the period ends; the DR-MPC's ledger (:mod:`drmpc.risk.ledger`) spreads it over
-the instants at which a stage-1 constraint is within reach. How many such instants a run has
-is estimated here, once per scenario, from its reference path (:func:`expected_instants`),
-and passed on as ``drmpc.MPCConfig.run_instants``.
+``[controller] run_risk = delta`` asks for at most ``delta`` of the runs with any violation of
+the constraints at the period ends (the DR-MPC's ledger, :mod:`drmpc.risk.ledger`; the
+instants it spreads over: :mod:`scenarios.loop.run_instants`). Here: the variants of a
+scenario at other budgets or planner clearances, and the keys of the run-level tables.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 
-import numpy as np
+from pydantic import ValidationError
 
-from scenarios.schema.config import Scenario
+from scenarios.campaigns.runspec import RunSpec, resolve
+from scenarios.errors import CampaignError
+from scenarios.loop.controllers import CONTROLLERS
+from scenarios.schema.config import Scenario, format_validation_error
 
-__all__ = ["CLEARANCE_SUFFIX", "MIN_INSTANTS", "RISK_SUFFIX", "SLOWDOWN", "expected_instants",
-           "parse_clearances", "parse_run_risks", "plans_its_path", "reads_run_risk",
-           "planner_clearance", "reference_path", "run_level_keys", "variant_family",
-           "variant_specs", "with_clearance", "with_run_risk"]
-
-SLOWDOWN = 1.5
-"""Factor on the instants counted along the path at the cruise speed: near a constraint the
-robot drives slower than the reference (a margin, a turn), so it spends more instants there."""
-
-MIN_INSTANTS = 10
-"""Fewest instants the ledger assumes (a map whose path never comes within reach)."""
-
-
-def reference_path(scenario: Scenario) -> np.ndarray:
-    """Return the path the run is expected to follow (m), shape ``(W, 2)``.
-
-    The drawn ``goal.path``; for a goal alone, the planner's first path from the start (at
-    the scenario's ``[planner]`` clearance), or the straight line when the planner is off or
-    finds none.
-    """
-    start = np.asarray(scenario.start.pose[:2], dtype=float)
-    goal = np.asarray(scenario.goal.position, dtype=float)
-    if scenario.goal.path is not None:
-        return np.asarray(scenario.goal.path, dtype=float)
-    if scenario.planner.enabled:
-        from drmpc.planning import Planner
-        from scenarios.loop.reference import planning_map
-
-        plan = Planner(planning_map(scenario)).plan(start, goal)
-        if plan.ok:
-            return np.asarray(plan.path, dtype=float)
-    return np.vstack([start, goal])
-
-
-def expected_instants(scenario: Scenario, reach: float | None = None,
-                      cruise_speed: float | None = None) -> int:
-    """Estimate the MPC instants of a run at which a stage-1 constraint is within reach.
-
-    The reference path (:func:`reference_path`) is sampled every ``cruise_speed x
-    mpc_period`` metres (one sample per instant); a sample counts when the robot's body
-    there is within ``reach`` of an obstacle or a road edge. The count times
-    :data:`SLOWDOWN`, at least :data:`MIN_INSTANTS`, at most the run's periods.
-
-    Parameters
-    ----------
-    scenario : Scenario
-    reach : float, optional
-        Gap (m); default :data:`drmpc.risk.ledger.DEFAULT_REACH`.
-    cruise_speed : float, optional
-        m/s; default the scenario's ``controller.cruise_speed`` (or ``drmpc.MPCConfig``'s).
-
-    Returns
-    -------
-    int
-    """
-    from drmpc import MPCConfig
-    from drmpc.risk.ledger import DEFAULT_REACH
-
-    reach = DEFAULT_REACH if reach is None else float(reach)
-    speed = cruise_speed or scenario.controller.cruise_speed or MPCConfig.cruise_speed
-    step = float(speed) * scenario.timing.mpc_period
-    path = reference_path(scenario)
-    seg = np.diff(path, axis=0)
-    length = np.concatenate([[0.0], np.cumsum(np.hypot(*seg.T))])
-    if length[-1] <= 0.0:
-        samples = path[:1]
-    else:
-        s = np.arange(0.0, length[-1] + 1e-9, step)
-        samples = np.column_stack([np.interp(s, length, path[:, 0]),
-                                   np.interp(s, length, path[:, 1])])
-    body = scenario.robot.body_radius
-    gaps = [np.full(len(samples), np.inf)]
-    for o in scenario.obstacles:
-        gaps.append(np.hypot(*(samples - np.asarray(o.center)).T) - o.radius - body)
-    for e in scenario.road.edges:
-        n = np.asarray(e.normal, dtype=float)
-        gaps.append((e.offset - samples @ n) / np.hypot(*n) - body)
-    near = int(np.count_nonzero(np.min(gaps, axis=0) <= reach))
-    periods = scenario.timing.n_periods
-    return int(min(max(math.ceil(SLOWDOWN * near), MIN_INSTANTS), max(periods, 1)))
-
+__all__ = ["CLEARANCE_SUFFIX", "RISK_SUFFIX", "parse_clearances", "parse_run_risks",
+           "plans_its_path", "reads_run_risk", "planner_clearance", "run_level_keys",
+           "variant_family", "variant_specs", "with_clearance", "with_run_risk"]
 
 RISK_SUFFIX = "-risk"
 """Separator of a run-budget variant's name: ``three_zones`` at 0.01 is ``three_zones-risk0.01``."""
@@ -133,8 +58,6 @@ def parse_clearances(text: str) -> list[float]:
 
 def _parse_values(text: str, option: str, low: float | None, high: float, high_open: bool,
                   what: str, example: str) -> list[float]:
-    from scenarios.errors import CampaignError
-
     form = f"expected comma-separated numbers, e.g. {option} {example}"
     parts = [p.strip() for p in str(text).split(",") if p.strip()]
     if not parts:
@@ -173,11 +96,6 @@ def variant_family(name: str) -> str:
 
 def _variant(scenario: Scenario, suffix: str, value: float, path: tuple[str, str]
              ) -> Scenario:
-    from pydantic import ValidationError
-
-    from scenarios.errors import CampaignError
-    from scenarios.schema.config import format_validation_error
-
     name = f"{scenario.name}{suffix}{float(value)!r}"
     data = scenario.model_dump()
     data["name"] = name
@@ -206,8 +124,6 @@ def reads_run_risk(controller: str) -> bool:
     The sample-average MPC keeps its per-step beta (``drmpc.SampleAverageMPC``: no tail to
     invert, so a charge would bound nothing).
     """
-    from scenarios.loop.controllers import CONTROLLERS
-
     if controller not in CONTROLLERS:
         return False
     policy = CONTROLLERS[controller].policy
@@ -239,10 +155,6 @@ def variant_specs(specs: list, run_risks: list[float] | None,
     list of scenarios.campaigns.runspec.RunSpec
         Resolved, in the order scenario, variant, controller, seed.
     """
-    import logging
-
-    from scenarios.campaigns.runspec import RunSpec, resolve
-
     out, skipped = [], set()
     configs: dict[tuple[str, str, float], Scenario] = {}
     for kind, values in (("risk", run_risks or []), ("clear", clearances or [])):

@@ -22,13 +22,17 @@ risk-performance frontier (:mod:`scenarios.reporting.frontier`) puts side by sid
 from __future__ import annotations
 
 import logging
+import math
 import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from pydantic import ValidationError
+
+from scenarios.campaigns.versioning import scenario_digest
 from scenarios.errors import CampaignError
-from scenarios.schema.config import Scenario, load_scenario
+from scenarios.schema.config import Scenario, format_validation_error, load_scenario
 
 __all__ = ["BETA_SUFFIX", "DIGEST_CHARS", "RunSpec", "beta_variant_name", "dedupe",
            "plan_runs", "resolve", "run_dir", "with_beta"]
@@ -89,10 +93,6 @@ def with_beta(scenario: Scenario, beta: float) -> Scenario:
         If ``beta`` is not in (0, 1) or the derived name is not a valid scenario name (too
         long).
     """
-    from pydantic import ValidationError
-
-    from scenarios.schema.config import format_validation_error
-
     name = beta_variant_name(scenario.name, beta)
     data = scenario.model_dump()
     data["name"] = name
@@ -197,10 +197,6 @@ def resolve(spec: RunSpec, cache: dict[str, Scenario] | None = None) -> RunSpec:
     CampaignError
         If the controller name, the seed or the beta is not admissible.
     """
-    import math
-
-    from scenarios.campaigns.versioning import scenario_digest
-
     if spec.beta is not None and (isinstance(spec.beta, bool) or not isinstance(
             spec.beta, int | float) or not (math.isfinite(spec.beta) and 0.0 < spec.beta < 1.0)):
         raise CampaignError(f"beta must be a number in (0, 1), got {spec.beta!r}")
@@ -303,7 +299,6 @@ def plan_runs(scenarios: Sequence[str], controllers: Sequence[str], seeds: Seque
     seeds = _unique(list(seeds), "--seeds")
     beta_list: list[float | None] = [None] if betas is None else _unique(
         [float(b) for b in betas], "--betas")
-    from scenarios.campaigns.versioning import scenario_digest
 
     cache: dict[str, Scenario] = {}
     by_digest: dict[str, str] = {}

@@ -26,8 +26,10 @@ import importlib.metadata
 import importlib.util
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from scenarios.schema.config import Scenario
+if TYPE_CHECKING:
+    from scenarios.schema.config import Scenario
 
 __all__ = ["PRESENTATION_MODULES", "RUN_LIBRARIES", "code_version", "code_version_sources",
            "scenario_digest"]
@@ -36,7 +38,8 @@ RUN_PACKAGES = ("robots", "learning", "drmpc", "scenarios")
 """Packages whose sources make up the code version."""
 
 PRESENTATION_MODULES = (
-    "scenarios/cli.py",
+    "scenarios/cli/*",
+    "scenarios/outputs.py",
     "scenarios/campaigns/campaign.py",
     "scenarios/campaigns/integrity.py",
     "scenarios/campaigns/campaign_folder.py",
@@ -49,12 +52,7 @@ PRESENTATION_MODULES = (
     "scenarios/io/timeout.py",
     "scenarios/schema/library.py",
     "scenarios/paper.py",
-    "scenarios/reporting/report*.py",
-    "scenarios/reporting/html_report.py",
-    "scenarios/reporting/frontier.py",
-    "scenarios/reporting/run_frontier.py",
-    "scenarios/reporting/plots/*",
-    "scenarios/reporting/templates/*",
+    "scenarios/reporting/*",
     "scenarios/logs/*",
     "scenarios/bags/*",
 )

@@ -28,6 +28,9 @@ from typing import Any, TypeVar
 
 import typer
 
+from scenarios.errors import ScenarioPackageError, printable
+from scenarios.io.safe_io import os_error_text
+
 __all__ = ["EXIT_INPUT", "EXIT_INTERRUPTED", "EXIT_PIPE", "StreamError", "guarded",
            "prepare_streams", "say_error"]
 
@@ -44,8 +47,6 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 def say_error(text: str) -> None:
     """Write ``error: <text>`` lines to stderr (escaped: one line per problem); never raise."""
-    from scenarios.errors import printable
-
     for line in str(text).split("\n"):
         try:
             sys.stderr.write(f"error: {printable(line)}\n")
@@ -62,9 +63,6 @@ def guarded(command: F) -> F:
     """Wrap a command: escaped errors, OS errors and Ctrl-C become the documented exits."""
     @functools.wraps(command)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from scenarios.errors import ScenarioPackageError
-        from scenarios.io.safe_io import os_error_text
-
         try:
             return command(*args, **kwargs)
         except typer.Exit:

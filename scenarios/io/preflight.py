@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import errno
 import logging
 import os
 import socket
@@ -94,8 +95,6 @@ def check_output_dir(path: Path, option: str = "--out") -> None:
 
 def _check_links(path: Path, option: str) -> None:
     """Refuse a path (or a parent of it) that is a symlink loop or a dangling symlink."""
-    import errno
-
     for candidate in [path, *path.parents]:
         if not candidate.is_symlink():
             continue

@@ -27,8 +27,11 @@ import math
 from pathlib import Path
 
 import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
 
 from scenarios.errors import printable
+from scenarios.logs.cdr import bulk_decode
 from scenarios.logs.errors import LogError
 from scenarios.logs.trajectory import RecordedRun
 
@@ -81,9 +84,6 @@ def read_bag(path: Path, robot, pose_topic: str | None = None,
         Naming the bag and the topic: not a bag, a topic missing or of another type, a
         message of the wrong length, no message.
     """
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
-
     where = printable(str(path))
     if path.is_file() and path.stat().st_size == 0:
         raise LogError(f"{where}: empty file (not a ROS 2 bag)")
@@ -195,8 +195,6 @@ def _read_topic(reader, where: str, topic: str, msgtype: str, values) -> tuple[n
 def _decode(reader, where: str, topic: str, msgtype: str, values, raws: list[bytes],
             first: int) -> tuple[np.ndarray, np.ndarray]:
     """Stamps (ns, 0 without a header) and values of a chunk of messages."""
-    from scenarios.logs.cdr import bulk_decode
-
     def deserialize(raw):
         return reader.deserialize(raw, msgtype)
 

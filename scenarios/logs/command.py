@@ -12,7 +12,11 @@ import shutil
 import tempfile
 from pathlib import Path
 
+import matplotlib
+
+from scenarios.io.preflight import check_output_dir
 from scenarios.logs.learn import LogLearning, learn_from_log
+from scenarios.logs.outputs import write_learning_outputs
 
 __all__ = ["run_learn", "stage_and_move"]
 
@@ -69,15 +73,10 @@ def run_learn(log: Path, robot: Path, out: Path, *, pose_topic: str | None = Non
     OSError
         If writing fails midway (``out`` is left as it was).
     """
-    from scenarios.io.preflight import check_output_dir
-    from scenarios.logs.outputs import write_learning_outputs
-
     check_output_dir(out)
     res = learn_from_log(log, robot, pose_topic=pose_topic, cmd_topic=cmd_topic,
                          max_gap=max_gap)
     if figures:
-        import matplotlib
-
         matplotlib.use("Agg")
     written = stage_and_move(out, lambda d: write_learning_outputs(res, d, figures=figures))
     return res, written

@@ -20,8 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from scenarios.errors import printable
+from scenarios.logs.bag import is_bag, read_bag
 from scenarios.logs.errors import LogError
 from scenarios.logs.robot_file import RobotFile, load_robot_file
+from scenarios.logs.tables import read_table
 from scenarios.logs.trajectory import (
     RecordedRun,
     Segment,
@@ -30,6 +32,7 @@ from scenarios.logs.trajectory import (
     resample,
     split_at_gaps,
 )
+from scenarios.loop.build import build_learner
 
 __all__ = ["LogLearning", "learn_from_log", "learn_from_run", "read_log"]
 
@@ -127,9 +130,6 @@ def read_log(path: str | Path, robot: RobotFile, pose_topic: str | None = None,
     LogError
         One line naming the file, topic or column and what is wrong.
     """
-    from scenarios.logs.bag import is_bag, read_bag
-    from scenarios.logs.tables import read_table
-
     path = Path(path)
     where = printable(str(path))
     if "\x00" in str(path):
@@ -190,8 +190,6 @@ def learn_from_log(path: str | Path, robot_file: str | Path | RobotFile, *,
 def learn_from_run(run: RecordedRun, robot: RobotFile, *,
                    max_gap: float | None = None) -> LogLearning:
     """Learn from samples already read and checked (see :func:`learn_from_log`)."""
-    from scenarios.loop.build import build_learner
-
     h = float(robot.timing.h)
     if max_gap is None:
         max_gap = default_max_gap(run.t, h)

@@ -16,13 +16,22 @@ Files (times in seconds from the log's first sample):
 
 from __future__ import annotations
 
+import base64
+import html
+import io
 import json
 import math
+from importlib.resources import files
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
+import pyarrow as pa
+from pyarrow import csv
 
 from scenarios.logs.learn import LogLearning
+from scenarios.loop.result import jsonable
 
 __all__ = ["FIGURE_POINTS", "draw_figures", "write_learning_outputs"]
 
@@ -31,8 +40,6 @@ FIGURE_POINTS = 4000
 
 
 def _frames(res: LogLearning) -> dict:
-    import pandas as pd
-
     alpha = pd.DataFrame({"t": res.t, **{f"alpha_{i + 1}": res.alpha[:, i]
                                          for i in range(res.p)}})
     radius = pd.DataFrame({"t": res.radius_t, "window": res.window, "radius": res.radius,
@@ -48,9 +55,6 @@ def write_csv(frame, path: Path) -> None:
 
     pyarrow's writer (about 10 times faster than pandas' on 600,000 rows); NaN is ``nan``.
     """
-    import pyarrow as pa
-    from pyarrow import csv
-
     table = pa.Table.from_pandas(frame, preserve_index=False)
     with open(path, "wb") as f:
         f.write((",".join(frame.columns) + "\n").encode())
@@ -60,8 +64,6 @@ def write_csv(frame, path: Path) -> None:
 
 def summary(res: LogLearning) -> dict:
     """Return the contents of ``summary.json`` (plain JSON values)."""
-    from scenarios.loop.result import jsonable
-
     lr = res.robot.learner
     return jsonable({
         "log": res.source, "robot_file": str(res.robot.path), "samples": res.n_samples,
@@ -81,8 +83,6 @@ def _stride(n: int) -> int:
 
 def draw_figures(res: LogLearning) -> dict:
     """Draw the report's figures: ``{"alpha": fig, "radius": fig, "path": fig}``."""
-    import matplotlib.pyplot as plt
-
     figs = {}
     s = _stride(len(res.t))
     fig, ax = plt.subplots(figsize=(8, 3.8), layout="constrained")
@@ -198,10 +198,6 @@ def write_learning_outputs(res: LogLearning, directory: str | Path, *,
     written += ["segments.csv", "summary.json"]
     pngs: dict[str, bytes] = {}
     if figures:
-        import io
-
-        import matplotlib.pyplot as plt
-
         for name, fig in draw_figures(res).items():
             buffer = io.BytesIO()
             fig.savefig(buffer, format="png", dpi=90)
@@ -256,10 +252,6 @@ def _markdown(lines: list[str], frames: dict, pngs: dict) -> str:
 
 
 def _html(lines: list[str], frames: dict, pngs: dict) -> str:
-    import base64
-    import html
-    from importlib.resources import files
-
     css = files("scenarios.reporting").joinpath("templates/report.css").read_text(encoding="utf-8")
     esc = html.escape
     body = [f"<p>{esc(line)}</p>" for line in lines]

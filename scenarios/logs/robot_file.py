@@ -30,12 +30,14 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from pydantic import ValidationError
+from pydantic import TypeAdapter, ValidationError
 
 from scenarios.errors import printable
 from scenarios.logs.errors import LogError
+from scenarios.loop.build import build_noise
 from scenarios.schema.config import (
     LearnerSettings,
+    NoiseSpec,
     RobotSpec,
     Scenario,
     TimingSpec,
@@ -160,11 +162,6 @@ def load_robot_file(path: str | Path) -> RobotFile:
 
 def _sigma_from_noise(data: dict, where: str, h: float) -> float:
     """Return h times the sub-Gaussian parameter of the file's [noise] (as drmpc run)."""
-    from pydantic import TypeAdapter
-
-    from scenarios.loop.build import build_noise
-    from scenarios.schema.config import NoiseSpec
-
     try:
         spec = TypeAdapter(NoiseSpec).validate_python(data["noise"])
     except ValidationError as err:

@@ -15,9 +15,13 @@ batches of :data:`BATCH_ROWS`), straight into float64 arrays: 600,000 rows take 
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+from pyarrow import csv
 
 from scenarios.errors import printable
 from scenarios.logs.errors import LogError
@@ -104,9 +108,6 @@ def read_table(path: Path, robot) -> RecordedRun:
 
 
 def _read_csv(path: Path, where: str):
-    import pyarrow as pa
-    from pyarrow import csv
-
     try:
         reader = csv.open_csv(path, read_options=csv.ReadOptions(block_size=CSV_BLOCK_BYTES))
         names = list(reader.schema.names)
@@ -127,8 +128,6 @@ def _read_csv(path: Path, where: str):
 
 def _csv_problem(err: Exception, names: list[str]) -> str:
     """Return the error of pyarrow with the column named rather than numbered."""
-    import re
-
     text = _first_line(err)
     m = re.search(r"CSV column #(\d+)", text)
     if m and int(m.group(1)) < len(names):
@@ -155,9 +154,6 @@ def _batch(batch, cols) -> list[np.ndarray]:
 
 
 def _read_parquet(path: Path, where: str):
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     try:
         pf = pq.ParquetFile(path)
         names = list(pf.schema_arrow.names)

@@ -1,27 +1,37 @@
-"""Build the runtime objects of a scenario: noise, zone map, plant, learner."""
+"""Build the runtime objects of a scenario: noise, zone map, plant, learner, MPC settings."""
 
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 
-from learning import unicycle_predictors
+from drmpc import MPCConfig
+from drmpc.errors import DRMPCError
+from learning import ChangeDetection, LearnerConfig, PLearner, unicycle_predictors
+from learning.errors import LearningError
 from learning.predictors import RobotPredictors
 from robots import Unicycle
-from scenarios.errors import ScenarioError
+from robots.errors import ConfigurationError, ShapeError
+from scenarios.errors import CampaignError, ScenarioError
+from scenarios.loop.run_instants import expected_instants
 from scenarios.schema.config import (
+    ChangeDetectionSettings,
     GaussianNoiseSpec,
     MixtureNoiseSpec,
     Scenario,
     UniformNoiseSpec,
 )
+from scenarios.schema.controller_names import is_controller, unknown_controller
 from scenarios.schema.robot_kinds import robot_kind, robot_of
+from scenarios.sim.noise import GaussianNoise, MixtureNoise, UniformNoise
+from scenarios.sim.plant import Plant, UnicycleParams, UnicyclePlant
+from scenarios.sim.zones import Zone, ZoneMap
 
 __all__ = ["DEFAULT_CHANGE_DETECTION", "build_learner", "build_noise", "build_plant",
-           "build_predictors",
-           "build_zone_map", "change_detection", "check_buildable", "learner_sigma", "plant_rng",
-           "zone_index"]
+           "build_predictors", "build_zone_map", "change_detection", "check_buildable",
+           "learner_sigma", "mpc_config", "plant_rng", "zone_index"]
 
 DEFAULT_CHANGE_DETECTION = {"recent": 10, "every": 50, "longer": (50, 150), "bound": "chernoff",
                             "level": 1e-3, "locate": True}
@@ -41,8 +51,6 @@ def build_noise(spec: GaussianNoiseSpec | UniformNoiseSpec | MixtureNoiseSpec, n
 
     ``n`` is the robot's state dimension (``robot.n``; 3 for both robot kinds).
     """
-    from scenarios.sim.noise import GaussianNoise, MixtureNoise, UniformNoise
-
     if isinstance(spec, GaussianNoiseSpec):
         return GaussianNoise(spec.sigma, n=n)
     if isinstance(spec, UniformNoiseSpec):
@@ -53,8 +61,6 @@ def build_noise(spec: GaussianNoiseSpec | UniformNoiseSpec | MixtureNoiseSpec, n
 
 def build_zone_map(scenario: Scenario):
     """Return the :class:`scenarios.sim.zones.ZoneMap` of the scenario (first listed zone wins)."""
-    from scenarios.sim.zones import Zone, ZoneMap
-
     zones = tuple(Zone(z.name, z.e, z.vertices()) for z in scenario.zones)
     return ZoneMap(zones, default_e=scenario.road.default_e)
 
@@ -75,8 +81,6 @@ def build_plant(scenario: Scenario, seed: int):
     The generic :class:`scenarios.sim.plant.Plant` of the scenario's robot; for the unicycle its
     fast path :class:`~scenarios.sim.plant.UnicyclePlant` (the same bits, tested).
     """
-    from scenarios.sim.plant import Plant, UnicycleParams, UnicyclePlant
-
     robot = robot_of(scenario)
     noise = build_noise(scenario.noise, robot.n)
     if isinstance(robot, Unicycle):
@@ -108,8 +112,6 @@ def build_predictors(scenario: Scenario):
 
 def build_learner(scenario: Scenario):
     """Return the ``learning.PLearner`` of the scenario on its robot kind's predictors."""
-    from learning import LearnerConfig, PLearner
-
     ls = scenario.learner
     config = LearnerConfig(T0=ls.T0, beta=ls.beta, theta=ls.theta,
                            sigma=learner_sigma(scenario), mode=ls.mode,
@@ -125,9 +127,6 @@ def change_detection(scenario: Scenario):
     changes the fields it names and keeps those defaults for the others (``enabled = false``:
     off).
     """
-    from learning import ChangeDetection
-    from scenarios.schema.config import ChangeDetectionSettings
-
     ls = scenario.learner
     cd = ls.change_detection
     if cd is None:
@@ -148,6 +147,38 @@ def change_detection(scenario: Scenario):
     return ChangeDetection(**fields)
 
 
+def mpc_config(scenario: Scenario, **overrides: Any):
+    """Return the ``drmpc.MPCConfig`` of a scenario (omitted settings keep its defaults).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    **overrides
+        Extra ``MPCConfig`` fields (e.g. ``seed``).
+
+    Returns
+    -------
+    drmpc.MPCConfig
+    """
+    c = scenario.controller
+    w = c.weights
+    kwargs: dict[str, Any] = {
+        "horizon": c.horizon, "beta": c.beta, "body_radius": scenario.robot.body_radius,
+        "v_max": scenario.robot.wheel_speed_max, "v_min": scenario.robot.wheel_speed_min,
+    }
+    optional = {"w_track": w.track, "w_terminal": w.terminal, "w_effort": w.effort,
+                "w_smooth": w.smooth, "w_trust": w.trust, "slack_penalty": w.slack,
+                "physical_penalty": w.physical, "cruise_speed": c.cruise_speed,
+                "dv_max": c.dv_max, "risk": c.risk, "risk_share": c.risk_share,
+                "stage_margins": c.stage_margins, "radius_growth": c.radius_growth,
+                "backend": c.backend, "run_risk": c.run_risk}
+    kwargs.update({k: v for k, v in optional.items() if v is not None})
+    if c.run_risk is not None:   # the ledger's instants, along the reference path
+        kwargs["run_instants"] = expected_instants(scenario, cruise_speed=c.cruise_speed)
+    kwargs.update(overrides)
+    return MPCConfig(**kwargs)
+
+
 def check_buildable(scenario: Scenario, controllers: Iterable[str] = ()) -> None:
     """Build what a run of ``scenario`` needs, turning setting errors into ScenarioError.
 
@@ -166,13 +197,9 @@ def check_buildable(scenario: Scenario, controllers: Iterable[str] = ()) -> None
     ScenarioError
         If the learner or the controller settings are rejected.
     """
-    from drmpc.errors import DRMPCError
-    from learning.errors import LearningError
-    from robots.errors import ConfigurationError, ShapeError
-    from scenarios.loop.controllers import get_spec, mpc_config
-
     for name in controllers:
-        get_spec(name)
+        if not is_controller(name):
+            raise CampaignError(unknown_controller(name))
     try:
         build_learner(scenario)
     except (LearningError, ConfigurationError, ShapeError) as err:

@@ -34,7 +34,9 @@ nonlinear         ``drmpc.NonlinearMPC``     LearnedMeanFeed  learned; none (IPO
 open-loop         the paper's wheel plan     LearnedMeanFeed  learned (recorded only); none
 ================= ========================== ================ ============================
 
-A new controller is one :class:`ControllerSpec` in :data:`CONTROLLERS`: a policy factory
+A new controller is its name and description in
+:data:`scenarios.schema.controller_names.CONTROLLER_DESCRIPTIONS` and one :class:`ControllerSpec`
+line in :data:`CONTROLLERS`: a policy factory
 ``(scenario, seed) -> Policy`` (for a :mod:`drmpc` class, ``partial(mpc_policy, "Name")``;
 ``partial(mpc_policy, "Name", extra=lambda sol: {...})`` also records values of each
 solution) and a feed factory ``scenario -> Feed``.
@@ -49,15 +51,25 @@ from typing import Any
 
 import numpy as np
 
+import drmpc
 from scenarios.errors import CampaignError
+from scenarios.loop.build import mpc_config
 from scenarios.loop.feeds import Feed, FixedMeanFeed, LearnedMeanFeed, LearnedSetFeed, OracleFeed
 from scenarios.loop.policies import MPCPolicy, OpenLoopPolicy, Policy
+from scenarios.loop.reference import scenario_reference
 from scenarios.schema.config import Scenario
+from scenarios.schema.controller_names import (
+    COMPARE_DEFAULT,
+    CONTROLLER_DESCRIPTIONS,
+    ORACLE_DESCRIPTION,
+    unknown_controller,
+)
 from scenarios.schema.robot_kinds import robot_kind, robot_of
+from scenarios.sim.plant import paper_wheel_plan
 
 __all__ = ["COMPARE_DEFAULT", "CONTROLLERS", "ORACLE_DESCRIPTION", "BuiltController",
            "ControllerSpec", "build_controller", "controller_lines", "controller_names",
-           "get_spec", "mpc_config", "mpc_policy", "open_loop_policy", "solution_extra"]
+           "get_spec", "mpc_policy", "open_loop_policy", "solution_extra"]
 
 
 def solution_extra(solution: Any) -> dict[str, Any]:
@@ -110,9 +122,6 @@ def mpc_policy(class_name: str, scenario: Scenario, seed: int,
     -------
     MPCPolicy
     """
-    import drmpc
-    from scenarios.loop.reference import scenario_reference
-
     t = scenario.timing
     model = _parametric_model(robot_of(scenario),
                               tuple(tuple(float(v) for v in e) for e in robot_kind(scenario).road),
@@ -145,15 +154,11 @@ def _parametric_model(robot: Any, e_list: tuple, steps_per_period: int):
     model holds only functions of its parameters (it is never modified by a controller), so
     controllers may share it; their outputs are the same bits as with a model of their own.
     """
-    import drmpc
-
     return drmpc.ParametricModel(robot, e_list, steps_per_period)
 
 
 def open_loop_policy(scenario: Scenario, seed: int) -> OpenLoopPolicy:
     """Play the paper's open-loop wheel plan ``v = 10 -/+ 0.5 sin(20 h pi k)`` over the run."""
-    from scenarios.sim.plant import paper_wheel_plan
-
     t = scenario.timing
     return OpenLoopPolicy(paper_wheel_plan(t.n_periods * t.steps_per_period, t.h),
                           t.steps_per_period)
@@ -181,63 +186,38 @@ class ControllerSpec:
     feed: Callable[[Scenario], Feed]
 
 
-ORACLE_DESCRIPTION = (
-    "reference with perfect knowledge at the same per-step beta and stage margins as drmpc: "
-    "knows alpha* of the zone it is in (not the next one) and the noise law, so no "
-    "model-error margin and the whole beta to the true period noise (z_{1-beta} times its "
-    "std); it spends its per-step budget, it does not promise fewer collisions per run")
-"""What ``oracle`` is (issue 17; ``docs/formulation.md`` section 4.6)."""
+def _spec(name: str, policy: Callable[[Scenario, int], Policy],
+          feed: Callable[[Scenario], Feed]) -> ControllerSpec:
+    return ControllerSpec(name, CONTROLLER_DESCRIPTIONS[name], policy, feed)
+
 
 CONTROLLERS: dict[str, ControllerSpec] = {
     spec.name: spec for spec in (
-        ControllerSpec("nominal", "nominal MPC on the learned mean model (certainty "
-                       "equivalent)", partial(mpc_policy, "NominalMPC"),
-                       LearnedMeanFeed.for_scenario),
-        ControllerSpec("nominal-smooth", "nominal MPC on the fixed smooth-road model "
-                       "alpha = (1, 0, 0); does not learn", partial(mpc_policy, "NominalMPC"),
-                       FixedMeanFeed.for_scenario),
-        ControllerSpec("sample-average", "sample-average CVaR MPC: learned atoms, radius 0",
-                       partial(mpc_policy, "SampleAverageMPC"), LearnedSetFeed.for_scenario),
-        ControllerSpec("drmpc", "DR-MPC on the learned set, the scenario's risk construction "
-                       "(default split: model error in a W-infinity ball + period-noise "
-                       "quantile)", partial(mpc_policy, "DRMPC"), LearnedSetFeed.for_scenario),
-        ControllerSpec("drmpc-paper", "the paper's DR-MPC: W1 ball of radius m eps_hat + "
-                       "CVaR on the learned set", partial(mpc_policy, "DRMPC", risk="paper"),
-                       LearnedSetFeed.for_scenario),
-        ControllerSpec("drmpc-exact-w1", "the paper's W1 ball with the exact chance "
-                       "constraint (Chen-Kuhn-Wiesemann) instead of CVaR",
-                       partial(mpc_policy, "DRMPC", risk="exact-w1"),
-                       LearnedSetFeed.for_scenario),
-        ControllerSpec("drmpc-split", "DR-MPC, split construction: model error in a "
-                       "W-infinity ball + Gaussian period-noise quantile",
-                       partial(mpc_policy, "DRMPC", risk="split"), LearnedSetFeed.for_scenario),
-        ControllerSpec("drmpc-subgaussian", "DR-MPC, split construction with the sub-Gaussian "
-                       "tail (no Gaussian approximation)",
-                       partial(mpc_policy, "DRMPC", risk="subgaussian"),
-                       LearnedSetFeed.for_scenario),
-        ControllerSpec("drmpc-gelbrich", "DR-MPC, mean-covariance (Gelbrich) ambiguity: "
-                       "model-error mean set + Chebyshev factor",
-                       partial(mpc_policy, "DRMPC", risk="gelbrich"),
-                       LearnedSetFeed.for_scenario),
-        ControllerSpec("oracle", ORACLE_DESCRIPTION,
-                       partial(mpc_policy, "DRMPC", risk="noise-quantile"),
-                       OracleFeed.for_scenario),
-        ControllerSpec("oracle-quantile", "the same controller as oracle (the name "
-                       "benchmarks/calibration.py uses)",
-                       partial(mpc_policy, "DRMPC", risk="noise-quantile"),
-                       OracleFeed.for_scenario),
-        ControllerSpec("nonlinear", "nonlinear nominal MPC (CasADi + IPOPT) on the learned "
-                       "mean model", partial(mpc_policy, "NonlinearMPC"),
-                       LearnedMeanFeed.for_scenario),
-        ControllerSpec("open-loop", "the paper's open-loop wheel-speed plan "
-                       "v = 10 -/+ 0.5 sin(20 h pi t); no solve", open_loop_policy,
-                       LearnedMeanFeed.for_scenario),
+        _spec("nominal", partial(mpc_policy, "NominalMPC"), LearnedMeanFeed.for_scenario),
+        _spec("nominal-smooth", partial(mpc_policy, "NominalMPC"), FixedMeanFeed.for_scenario),
+        _spec("sample-average", partial(mpc_policy, "SampleAverageMPC"),
+              LearnedSetFeed.for_scenario),
+        _spec("drmpc", partial(mpc_policy, "DRMPC"), LearnedSetFeed.for_scenario),
+        _spec("drmpc-paper", partial(mpc_policy, "DRMPC", risk="paper"),
+              LearnedSetFeed.for_scenario),
+        _spec("drmpc-exact-w1", partial(mpc_policy, "DRMPC", risk="exact-w1"),
+              LearnedSetFeed.for_scenario),
+        _spec("drmpc-split", partial(mpc_policy, "DRMPC", risk="split"),
+              LearnedSetFeed.for_scenario),
+        _spec("drmpc-subgaussian", partial(mpc_policy, "DRMPC", risk="subgaussian"),
+              LearnedSetFeed.for_scenario),
+        _spec("drmpc-gelbrich", partial(mpc_policy, "DRMPC", risk="gelbrich"),
+              LearnedSetFeed.for_scenario),
+        _spec("oracle", partial(mpc_policy, "DRMPC", risk="noise-quantile"),
+              OracleFeed.for_scenario),
+        _spec("oracle-quantile", partial(mpc_policy, "DRMPC", risk="noise-quantile"),
+              OracleFeed.for_scenario),
+        _spec("nonlinear", partial(mpc_policy, "NonlinearMPC"), LearnedMeanFeed.for_scenario),
+        _spec("open-loop", open_loop_policy, LearnedMeanFeed.for_scenario),
     )
 }
 """Every controller by name."""
 
-COMPARE_DEFAULT = ("nominal", "nominal-smooth", "sample-average", "drmpc", "oracle")
-"""Controllers compared by ``drmpc compare`` when none are named."""
 
 
 def controller_lines(names) -> list[str]:
@@ -262,44 +242,7 @@ def get_spec(name: str) -> ControllerSpec:
     try:
         return CONTROLLERS[name]
     except KeyError:
-        raise CampaignError(f"unknown controller {name!r}; choose from "
-                            f"{', '.join(CONTROLLERS)}") from None
-
-
-def mpc_config(scenario: Scenario, **overrides: Any):
-    """Return the ``drmpc.MPCConfig`` of a scenario (omitted settings keep its defaults).
-
-    Parameters
-    ----------
-    scenario : Scenario
-    **overrides
-        Extra ``MPCConfig`` fields (e.g. ``seed``).
-
-    Returns
-    -------
-    drmpc.MPCConfig
-    """
-    from drmpc import MPCConfig
-
-    c = scenario.controller
-    w = c.weights
-    kwargs: dict[str, Any] = {
-        "horizon": c.horizon, "beta": c.beta, "body_radius": scenario.robot.body_radius,
-        "v_max": scenario.robot.wheel_speed_max, "v_min": scenario.robot.wheel_speed_min,
-    }
-    optional = {"w_track": w.track, "w_terminal": w.terminal, "w_effort": w.effort,
-                "w_smooth": w.smooth, "w_trust": w.trust, "slack_penalty": w.slack,
-                "physical_penalty": w.physical, "cruise_speed": c.cruise_speed,
-                "dv_max": c.dv_max, "risk": c.risk, "risk_share": c.risk_share,
-                "stage_margins": c.stage_margins, "radius_growth": c.radius_growth,
-                "backend": c.backend, "run_risk": c.run_risk}
-    kwargs.update({k: v for k, v in optional.items() if v is not None})
-    if c.run_risk is not None:   # the ledger's instants, along the reference path
-        from scenarios.campaigns.run_budget import expected_instants
-
-        kwargs["run_instants"] = expected_instants(scenario, cruise_speed=c.cruise_speed)
-    kwargs.update(overrides)
-    return MPCConfig(**kwargs)
+        raise CampaignError(unknown_controller(name)) from None
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,11 @@ from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import numpy as np
 
+from drmpc.ambiguity import SimpleAmbiguity
+from learning.radius import eps_lemma
+from scenarios.loop.build import build_noise, learner_sigma
 from scenarios.loop.instant import Instant
+from scenarios.schema.robot_kinds import robot_of
 
 if TYPE_CHECKING:
     from scenarios.schema.config import Scenario
@@ -211,10 +215,6 @@ class OracleFeed:
     @classmethod
     def for_scenario(cls, scenario: Scenario) -> OracleFeed:
         """Return the feed with the learner's ``T0`` and the Lemma's radius for its beta, sigma."""
-        from learning.radius import eps_lemma
-        from scenarios.loop.build import build_noise, learner_sigma
-        from scenarios.schema.robot_kinds import robot_of
-
         T0, n = scenario.learner.T0, robot_of(scenario).n
         return cls(T0=T0, radius=eps_lemma(T0, scenario.learner.beta, learner_sigma(scenario),
                                            n),
@@ -226,8 +226,6 @@ class OracleFeed:
 
     def ambiguity(self, now: Instant, run: Sources) -> Any:
         """Return ``T0`` residuals ``h * w`` of the true law, the Lemma's radius and ``sigma``."""
-        from drmpc.ambiguity import SimpleAmbiguity
-
         return SimpleAmbiguity(residuals=run.truth.residuals(self.T0), radius=self.radius,
                                sigma=self.sigma)
 

@@ -21,19 +21,27 @@ from __future__ import annotations
 import time
 from collections import deque
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from drmpc.planning import (
+    FinishLine,
+    Plan,
+    PlanStatus,
+    ReplanCriteria,
+    obstacle_sides,
+    reference_states,
+)
 from scenarios.loop.instant import Instant
+from scenarios.schema.planning_map import planning_map
 
 if TYPE_CHECKING:
     from scenarios.schema.config import Scenario
 
 __all__ = ["MAX_STALL_STEPS", "NARROW_FRACTIONS", "PlannerReference", "Reference",
-           "ScenarioReference", "Target", "path_reference", "planning_map",
-           "scenario_reference"]
+           "ScenarioReference", "Target", "path_reference", "scenario_reference"]
 
 
 class Reference(Protocol):
@@ -80,8 +88,6 @@ class Target:
 
 def _drawn_plan(path: np.ndarray, obstacles: list) -> Any:
     """Return a :class:`drmpc.planning.Plan` holding a drawn path (its segments cached)."""
-    from drmpc.planning import Plan, PlanStatus, obstacle_sides
-
     length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
     sides = (obstacle_sides(path, obstacles) if obstacles else np.zeros(0, dtype=int))
     return Plan(status=PlanStatus.OK, path=path, start=path[0], goal=path[-1], length=length,
@@ -231,8 +237,6 @@ class PlannerReference:
     def __init__(self, planner: Any, goal: Any, horizon: int, dt: float, speed: float,
                  check_every: int = 10, criteria: Any = None, guide: bool = True,
                  stall_clearance: float = 0.1) -> None:
-        from drmpc.planning import FinishLine, ReplanCriteria, reference_states
-
         self.planner = planner
         self.goal = goal if isinstance(goal, FinishLine) else np.asarray(goal, dtype=float)
         self.horizon, self.dt, self.speed = int(horizon), float(dt), float(speed)
@@ -252,7 +256,8 @@ class PlannerReference:
     @classmethod
     def for_scenario(cls, scenario: Scenario, cruise_speed: float) -> PlannerReference:
         """Build the planner of ``scenario`` (obstacles, edges, zone costs, ``[planner]``)."""
-        from drmpc.planning import FinishLine, Planner, ReplanCriteria
+        # on demand: the visibility graph's networkx (0.16 s CPU), for goal-only scenarios
+        from drmpc.planning import Planner
 
         p = scenario.planner
         world = planning_map(scenario)
@@ -298,10 +303,6 @@ class PlannerReference:
     def _planner(self, level: int) -> Any:
         """Return the planner of the clearance at ``level`` (built on first use)."""
         if level not in self._planners:
-            from dataclasses import replace
-
-            from drmpc.planning import Planner
-
             world = self.planner.world
             if level >= 0:
                 world = replace(world, clearance=self._clearance(level))
@@ -309,7 +310,7 @@ class PlannerReference:
                 factor = NARROW_FRACTIONS[-level - 1]
                 world = replace(world, clearance=world.clearance * factor,
                                 edge_clearance=world.edge_clearance * factor)
-            planner = Planner(world)
+            planner = type(self.planner)(world)      # the class of the scenario's planner
             self._planners[level] = planner
             self._build_cpu_time += planner.build_cpu_time
         return self._planners[level]
@@ -334,8 +335,6 @@ class PlannerReference:
 
     def _new_plan(self, now: Instant, reason: str) -> bool:
         """Plan from ``now`` (replan if a plan exists); return whether the path changed."""
-        from drmpc.planning import PlanStatus
-
         c0 = time.thread_time()
         first = self.plan is None
         if not first and "stalled" in reason and self.stall_clearance > 0.0:
@@ -421,31 +420,6 @@ class PlannerReference:
         """
         return {"planner": {"kind": "planned", "build_cpu_time": self._build_cpu_time,
                             "plans": list(self._log)}}
-
-
-def planning_map(scenario: Scenario) -> Any:
-    """Return the planner's map of ``scenario`` (obstacles, edges, zone costs, clearances).
-
-    Static obstacles only: the moving ones are the controllers' (:mod:`scenarios.sim.traffic`);
-    one standing in the path stalls the robot, and the stall replans.
-
-    Parameters
-    ----------
-    scenario : Scenario
-
-    Returns
-    -------
-    drmpc.planning.PlanningMap
-    """
-    from drmpc.planning import PlanningMap
-
-    p = scenario.planner
-    return PlanningMap(
-        obstacles=[(o.center, o.radius) for o in scenario.obstacles if o.velocity is None],
-        edges=[(e.normal, e.offset) for e in scenario.road.edges],
-        body_radius=scenario.robot.body_radius, clearance=p.clearance,
-        edge_clearance=p.edge_clearance,
-        zones=[(z.vertices(), z.plan_cost) for z in scenario.zones])
 
 
 def scenario_reference(scenario: Scenario, cruise_speed: float

@@ -8,6 +8,7 @@ from pathlib import Path
 from scenarios.paper.files import write_csv
 from scenarios.paper.simulation import PaperConfig, confidence_sweep, run_paper
 from scenarios.paper.summary import aggregate, zone_summary
+from scenarios.reporting.plots.paper import save_paper_figures
 
 __all__ = ["ReproductionResult", "reproduce"]
 
@@ -55,8 +56,6 @@ def reproduce(config: PaperConfig, out: Path | str, figures: bool = True) -> Rep
             run = run_paper(config, seed, mode)
             rows.extend(zone_summary(run))
             if figures and i == 0:
-                from scenarios.reporting.plots.paper import save_paper_figures
-
                 sweep = confidence_sweep(config, seed, mode)
                 files.extend(save_paper_figures(run, sweep, out))
     agg = aggregate(rows)

@@ -11,7 +11,7 @@ each controller, against beta,
   run, so the interval is optimistic), and the worst constraint's per-step rate,
 * the median time to goal (runs that reached it) and the fraction of runs that reached it.
 
-Every number is the comparison table's (:func:`scenarios.reporting.report.aggregate`) of the
+Every number is the comparison table's (:func:`scenarios.reporting.tables.aggregate`) of the
 variant's scenario: the frontier is that table regrouped by family and beta. A family shows
 a frontier when its runs cover at least two betas.
 
@@ -27,8 +27,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+
+from scenarios.campaigns.campaign import load_run_metrics
+from scenarios.reporting.plots._style import controller_color
+from scenarios.reporting.sections import ReportFigure, ReportSection
+from scenarios.reporting.tables import aggregate, markdown_table
 
 __all__ = ["FRONTIER_COLUMNS", "families", "frontier_markdown", "frontier_section",
            "frontier_table", "plot_frontier"]
@@ -97,13 +103,11 @@ def frontier_table(rows: Sequence[dict[str, Any]], family: str) -> pd.DataFrame:
     Returns
     -------
     pandas.DataFrame
-        The columns of :func:`scenarios.reporting.report.aggregate` (rates, their ``*_ci_low`` /
+        The columns of :func:`scenarios.reporting.tables.aggregate` (rates, their ``*_ci_low`` /
         ``*_ci_high`` bounds, medians) for each variant, plus ``family``, ``beta`` and the
         interval texts ``collision_ci`` and ``binding_violation_ci``; sorted by controller
         (in the order of the runs) then beta. Empty if the family has no variant.
     """
-    from scenarios.reporting.report import aggregate
-
     variants = families(rows).get(family, {})
     mine = [r for r in rows if str(r.get("scenario")) in variants]
     if not mine:
@@ -150,10 +154,6 @@ def plot_frontier(table: pd.DataFrame, family: str | None = None):
         sideways a little so that the intervals do not hide each other. The violation panel
         draws ``rate = beta`` (the chance constraint's promise) dashed.
     """
-    import matplotlib.pyplot as plt
-
-    from scenarios.reporting.plots._style import controller_color
-
     family = family or str(table["family"].iloc[0])
     betas = np.sort(table["beta"].unique())
     controllers = list(dict.fromkeys(table["controller"]))
@@ -238,10 +238,6 @@ def frontier_markdown(out: str | Path, rows: Sequence[dict[str, Any]]) -> list[s
     list of str
         Markdown lines (empty when no family covers two betas).
     """
-    import matplotlib.pyplot as plt
-
-    from scenarios.reporting.report import markdown_table
-
     out = Path(out)
     lines: list[str] = []
     for family in families(rows):
@@ -271,11 +267,8 @@ def frontier_section(view) -> Any:
 
     Returns
     -------
-    scenarios.reporting.html_report.ReportSection or None
+    scenarios.reporting.sections.ReportSection or None
     """
-    from scenarios.campaigns.campaign import load_run_metrics
-    from scenarios.reporting.html_report import ReportFigure, ReportSection
-
     mine = [r for r in view.rows if r.get(FAMILY_KEY) is not None]
     if not mine:
         return None

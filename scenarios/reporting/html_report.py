@@ -37,16 +37,34 @@ return, in place, see :class:`ReportSection`):
 
 from __future__ import annotations
 
-import base64
-import io
+import logging
 import math
 import re
+import shlex
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import jinja2
+import matplotlib
 import numpy as np
+import pandas as pd
+
+from scenarios.analysis.metrics import wilson_interval
+from scenarios.campaigns.campaign import RunSpec, run_dir
+from scenarios.campaigns.integrity import load_result, read_manifest
+from scenarios.errors import ResultFormatError, ScenarioPackageError
+from scenarios.loop.controllers import CONTROLLERS
+from scenarios.reporting.frontier import frontier_section as _frontier_section
+from scenarios.reporting.plots import plot_clearance, plot_learning, plot_map, plot_solve_times
+from scenarios.reporting.plots._style import FAST_RC
+from scenarios.reporting.plots.map import planned_paths
+from scenarios.reporting.run_frontier import run_budget_section as _run_budget_section
+from scenarios.reporting.sections import ReportFigure, ReportSection, png_bytes
+from scenarios.reporting.tables import COMPARISON_COLUMNS, summary_lines
+from scenarios.schema.library import list_scenarios
 
 if TYPE_CHECKING:   # not imported at run time: a worker drawing figures does not need pandas
     import pandas as pd
@@ -57,8 +75,6 @@ __all__ = [
     "CampaignView",
     "DrilldownFigures",
     "DrilldownPrefetch",
-    "ReportFigure",
-    "ReportSection",
     "calibration_section",
     "drilldown_runs",
     "frontier_section",
@@ -99,75 +115,6 @@ run's ``metrics.json`` are left out (``stalled``, ``progress``, ``replans`` arri
 
 
 @dataclass(frozen=True)
-class ReportFigure:
-    """A figure embedded in the page.
-
-    Attributes
-    ----------
-    title : str
-        Shown above the image and as its alternative text.
-    data_uri : str
-        ``data:image/png;base64,...``.
-    caption : str
-        Optional sentence below the image.
-    """
-
-    title: str
-    data_uri: str
-    caption: str = ""
-
-    @classmethod
-    def from_png(cls, path: str | Path, title: str, caption: str = "") -> ReportFigure:
-        """Embed a PNG file."""
-        data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
-        return cls(title, f"data:image/png;base64,{data}", caption)
-
-    @classmethod
-    def from_bytes(cls, png: bytes, title: str, caption: str = "") -> ReportFigure:
-        """Embed PNG data (the bytes of a ``.png`` file)."""
-        data = base64.b64encode(png).decode("ascii")
-        return cls(title, f"data:image/png;base64,{data}", caption)
-
-    @classmethod
-    def from_matplotlib(cls, fig, title: str, caption: str = "", dpi: float = 80,
-                        close: bool = True) -> ReportFigure:
-        """Embed a matplotlib figure as PNG (closed afterwards unless ``close=False``)."""
-        return cls.from_bytes(_png_bytes(fig, dpi, close), title, caption)
-
-
-def _png_bytes(fig, dpi: float, close: bool = True) -> bytes:
-    """Render a matplotlib figure to PNG bytes (and close it unless ``close=False``)."""
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi)
-    if close:
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
-    return buffer.getvalue()
-
-
-@dataclass(frozen=True)
-class ReportSection:
-    """What a slot returns: a titled block of one scenario's part of the page.
-
-    Attributes
-    ----------
-    title : str
-        Heading of the block.
-    text : sequence of str
-        Paragraphs (plain text; escaped).
-    figures : sequence of ReportFigure
-    table : pandas.DataFrame, optional
-        Shown as a sortable table (numbers with 4 significant digits, NaN as ``–``).
-    """
-
-    title: str
-    text: Sequence[str] = ()
-    figures: Sequence[ReportFigure] = ()
-    table: pd.DataFrame | None = None
-
-
-@dataclass(frozen=True)
 class CampaignView:
     """What a slot is given: one scenario of a finished campaign.
 
@@ -181,7 +128,7 @@ class CampaignView:
     rows : list of dict
         ``metrics.json`` of every finished run of this scenario.
     table : pandas.DataFrame
-        This scenario's rows of :func:`scenarios.reporting.report.aggregate`.
+        This scenario's rows of :func:`scenarios.reporting.tables.aggregate`.
     beta : float or None
         Risk level of the chance constraints of the runs (None if unknown).
     figure_dir : pathlib.Path or None
@@ -219,10 +166,6 @@ def calibration_section(view: CampaignView) -> ReportSection | None:
         None where no run recorded the calibration event (runs of an older code version,
         the open-loop policy) or where no controller rode a constraint.
     """
-    import pandas as pd  # (the module imports it for type checking only)
-
-    from scenarios.analysis.metrics import wilson_interval
-
     records = []
     for controller in dict.fromkeys(str(r.get("controller")) for r in view.rows):
         runs = [r for r in view.rows if str(r.get("controller")) == controller
@@ -277,9 +220,7 @@ def frontier_section(view: CampaignView) -> ReportSection | None:
     ReportSection or None
         None: the block is left out of the page (a scenario that is no beta variant).
     """
-    from scenarios.reporting.frontier import frontier_section as section
-
-    return section(view)
+    return _frontier_section(view)
 
 
 def run_budget_section(view: CampaignView) -> ReportSection | None:
@@ -287,9 +228,7 @@ def run_budget_section(view: CampaignView) -> ReportSection | None:
 
     See :func:`scenarios.reporting.run_frontier.run_budget_section`; None without run budgets.
     """
-    from scenarios.reporting.run_frontier import run_budget_section as section
-
-    return section(view)
+    return _run_budget_section(view)
 
 
 SLOTS: tuple[Callable[[CampaignView], ReportSection | None], ...] = (
@@ -328,8 +267,6 @@ def planned_path_of(result) -> np.ndarray | None:
         drill-down; None for a run without replans or without planner (the map itself draws
         the first planned path and every replan).
     """
-    from scenarios.reporting.plots.map import planned_paths
-
     paths = planned_paths(result)
     return paths[-1][2] if len(paths) > 1 else None
 
@@ -358,7 +295,7 @@ def _cell(value, fmt: str, scale: float = 1.0) -> dict[str, str]:
 
 
 def comparison_columns(table: pd.DataFrame) -> list[tuple[str, str, str, str | None]]:
-    """Columns of the HTML table, from :data:`~scenarios.reporting.report.COMPARISON_COLUMNS`.
+    """Columns of the HTML table, from :data:`~scenarios.reporting.tables.COMPARISON_COLUMNS`.
 
     The ``*_ci`` text columns are dropped; a rate ``<name>_rate`` whose table has
     ``<name>_ci_low`` and ``<name>_ci_high`` shows its interval in the same cell.
@@ -368,8 +305,6 @@ def comparison_columns(table: pd.DataFrame) -> list[tuple[str, str, str, str | N
     list of tuple
         ``(key, header, format, interval_base or None)``.
     """
-    from scenarios.reporting.report import COMPARISON_COLUMNS
-
     out = []
     for key, head, fmt in COMPARISON_COLUMNS:
         if key.endswith("_ci") or key not in table.columns:
@@ -420,12 +355,6 @@ def run_argument(out: Path, label: str) -> str:
     file's path, as given (shell-quoted), read from the folder's ``campaign.json``; without
     a manifest, the label.
     """
-    import shlex
-
-    from scenarios.campaigns.integrity import read_manifest
-    from scenarios.errors import ScenarioPackageError
-    from scenarios.schema.library import list_scenarios
-
     try:
         manifest = read_manifest(out)
     except ScenarioPackageError:
@@ -492,14 +421,6 @@ def _run_pngs(out: str | Path, row: dict[str, Any], dpi: float) -> list[tuple[st
 
     Module level and given plain data, so that an executor can run it in another process.
     """
-    import matplotlib
-
-    from scenarios.campaigns.campaign import RunSpec, run_dir
-    from scenarios.campaigns.integrity import load_result
-    from scenarios.errors import ResultFormatError
-    from scenarios.reporting.plots import plot_clearance, plot_learning, plot_map, plot_solve_times
-    from scenarios.reporting.plots._style import FAST_RC
-
     name = str(row["scenario"])
     digest = row.get("scenario_digest")
     spec = RunSpec(name, str(row["controller"]), int(row["seed"]),
@@ -514,19 +435,16 @@ def _run_pngs(out: str | Path, row: dict[str, Any], dpi: float) -> list[tuple[st
         if planned is not None:
             fig.axes[0].plot(planned[:, 0], planned[:, 1], ls="--", lw=1.2, color="k",
                              label="planned path")
-        return [("map", _png_bytes(fig, dpi)),
-                ("clearance", _png_bytes(plot_clearance([result]), dpi)),
-                ("learning", _png_bytes(plot_learning(result), dpi)),
-                ("solve times", _png_bytes(plot_solve_times([result]), dpi))]
+        return [("map", png_bytes(fig, dpi)),
+                ("clearance", png_bytes(plot_clearance([result]), dpi)),
+                ("learning", png_bytes(plot_learning(result), dpi)),
+                ("solve times", png_bytes(plot_solve_times([result]), dpi))]
 
 
 def _run_pngs_in_worker(out: str, row: dict[str, Any], dpi: float
                         ) -> list[tuple[str, bytes]]:
     """:func:`_run_pngs` in an executor's process: draw with Agg, never with a window."""
-    import sys
-
     if "matplotlib.pyplot" not in sys.modules:   # a fresh worker: choose the file backend
-        import matplotlib
 
         matplotlib.use("Agg")
     return _run_pngs(out, row, dpi)
@@ -597,7 +515,6 @@ class DrilldownFigures:
             try:
                 pngs = _result(future)
             except Exception as err:  # noqa: BLE001  (drawn here instead)
-                import logging
 
                 logging.getLogger(__name__).warning(
                     "drill-down figures of %s/%s/seed %d failed in the executor (%s: %s); "
@@ -698,8 +615,6 @@ def _run_metrics(row: dict[str, Any]) -> list[tuple[str, str]]:
 def _scenario_context(out: Path, label: str, rows: list[dict[str, Any]], table: pd.DataFrame,
                       figure_dir: Path | None, beta: float | None,
                       drilled: DrilldownFigures) -> dict[str, Any]:
-    from scenarios.reporting.report import summary_lines
-
     columns = comparison_columns(table)
     figures = []
     rates = out / f"rates_{label}.png"
@@ -771,7 +686,7 @@ def write_html_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd
     rows : sequence of dict
         Per-run metrics (``metrics.json`` of each finished run).
     table : pandas.DataFrame
-        From :func:`scenarios.reporting.report.aggregate`.
+        From :func:`scenarios.reporting.tables.aggregate`.
     figure_dirs : dict
         Scenario label -> folder of its first-seed comparison figures.
     machine : str
@@ -795,8 +710,6 @@ def write_html_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd
     pathlib.Path
         ``out / "report.html"``.
     """
-    import jinja2
-
     out = Path(out)
     rows = list(rows)
     env = jinja2.Environment(loader=jinja2.PackageLoader("scenarios.reporting", "templates"),
@@ -814,7 +727,6 @@ def write_html_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd
         if beta is not None:
             page.facts.append(f"Chance constraints at beta = {beta:g}: a robust controller "
                               f"should violate at most a fraction {beta:g} of the time.")
-        from scenarios.loop.controllers import CONTROLLERS
 
         page.facts += [f"{c}: {CONTROLLERS[c].description}." for c in controllers
                        if c in CONTROLLERS]

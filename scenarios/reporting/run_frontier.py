@@ -29,8 +29,19 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from scipy.special import betaincinv
+
+from scenarios.campaigns.campaign import load_run_metrics
+from scenarios.campaigns.integrity import load_result, split_timed_out
+from scenarios.campaigns.run_budget import variant_family
+from scenarios.campaigns.runspec import DIGEST_CHARS
+from scenarios.errors import ResultFormatError
+from scenarios.reporting.plots._style import controller_color
+from scenarios.reporting.sections import ReportFigure, ReportSection
+from scenarios.reporting.tables import markdown_table
 
 __all__ = ["RUN_LEVEL_COLUMNS", "clopper_pearson", "plot_ledger", "plot_run_frontier",
            "run_budget_section", "run_level_markdown", "run_level_table"]
@@ -72,8 +83,6 @@ def clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
         B^{-1}(1 - a/2; k + 1, n - k)`` (1 for ``k = n``), ``a = 1 - level``; NaN for
         ``n = 0``.
     """
-    from scipy.special import betaincinv
-
     if n <= 0:
         return math.nan, math.nan
     a = 1.0 - level
@@ -106,9 +115,6 @@ def run_level_table(rows: Sequence[dict[str, Any]]) -> pd.DataFrame:
         The keys of :data:`RUN_LEVEL_COLUMNS` plus ``family``, ``cp_low``, ``cp_high``; in
         the order the runs come.
     """
-    from scenarios.campaigns.integrity import split_timed_out
-    from scenarios.campaigns.run_budget import variant_family
-
     rows, _ = split_timed_out(rows)
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for r in rows:
@@ -164,10 +170,6 @@ def plot_run_frontier(table: pd.DataFrame, family: str):
         and, for a controller that spends a run budget, at each budget (circles), each point
         labelled with its value; a short dashed line at ``delta`` beside each budget point.
     """
-    import matplotlib.pyplot as plt
-
-    from scenarios.reporting.plots._style import controller_color
-
     g = table[table["family"] == family].copy()
     g["kind"], g["value"] = zip(*(_kind(r) for _, r in g.iterrows()), strict=True) \
         if len(g) else ((), ())
@@ -224,8 +226,6 @@ def plot_ledger(result):
         scale), with the instants where a stage-1 constraint was within reach shaded.
         ``None`` if the run has no ledger.
     """
-    import matplotlib.pyplot as plt
-
     extra = getattr(result, "extra", {}) or {}
     if "ledger_remaining" not in extra:
         return None
@@ -265,10 +265,6 @@ def plot_ledger(result):
 
 def _first_ledger_run(out: Path, rows: Sequence[dict[str, Any]]):
     """Return the result of the lowest-seed run that spent a run budget, or ``None``."""
-    from scenarios.campaigns.integrity import load_result
-    from scenarios.campaigns.runspec import DIGEST_CHARS
-    from scenarios.errors import ResultFormatError
-
     mine = sorted((r for r in rows if r.get("controller_run_risk") is not None
                    and not r.get("timed_out")), key=lambda r: int(r["seed"]))
     for r in mine[:3]:
@@ -297,10 +293,6 @@ def run_level_markdown(out: str | Path, rows: Sequence[dict[str, Any]]) -> list[
 
     Empty when no run of the campaign spent a run budget and none is a clearance variant.
     """
-    import matplotlib.pyplot as plt
-
-    from scenarios.reporting.report import markdown_table
-
     out = Path(out)
     table = run_level_table(rows)
     if table.empty or not (np.isfinite(table["run_risk"]).any()
@@ -335,9 +327,6 @@ def run_budget_section(view) -> Any:
     (under the family's own scenario, or its first variant on the page) and the ledger of
     its first run with a budget.
     """
-    from scenarios.campaigns.campaign import load_run_metrics
-    from scenarios.reporting.html_report import ReportFigure, ReportSection
-
     mine = run_level_table(view.rows)
     if mine.empty or not (np.isfinite(mine["run_risk"]).any()
                           or (mine["scenario"] != mine["family"]).any()):

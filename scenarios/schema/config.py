@@ -130,16 +130,22 @@ test runs, and the corpus that mutates every numeric field of the example above)
 from __future__ import annotations
 
 import math
+import re
 import tomllib
+import warnings
 from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
+import shapely
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from drmpc.config import STAGE_MARGINS
+from drmpc.config import STAGE_MARGINS, MPCConfig
 from drmpc.risk import RULES
 from scenarios.errors import ScenarioError, printable
+from scenarios.schema.controller_names import is_controller, unknown_controller
+from scenarios.schema.library import library_path, list_scenarios
+from scenarios.schema.planning_map import planning_map
 from scenarios.schema.robot_kinds import ROBOT_KINDS
 from scenarios.schema.schema_types import (
     MAX_CHECK_EVERY,
@@ -309,7 +315,6 @@ class ZoneSpec(_Model):
                                    - np.dot(v[:, 1], np.roll(v[:, 0], -1))))
             if not area > 0.0:
                 raise FieldError("polygon", "has zero area (its vertices are collinear)")
-            import shapely
 
             shape = shapely.Polygon(v)
             if not shape.is_valid:  # inside and outside would be ambiguous
@@ -723,8 +728,6 @@ class ControllerWeights(_Model):
     @model_validator(mode="after")
     def _physical_above_slack(self) -> ControllerWeights:
         if self.physical is not None:
-            from drmpc.config import MPCConfig
-
             slack = (self.slack if self.slack is not None
                      else MPCConfig.__dataclass_fields__["slack_penalty"].default)
             if not self.physical > slack:
@@ -778,11 +781,8 @@ class ControllerSettings(_Model):
     @field_validator("default")
     @classmethod
     def _known_controller(cls, name: str) -> str:
-        from scenarios.loop.controllers import CONTROLLERS
-
-        if name not in CONTROLLERS:
-            raise ValueError(f"unknown controller {name!r}; choose from "
-                             f"{', '.join(CONTROLLERS)}")
+        if not is_controller(name):
+            raise ValueError(unknown_controller(name))
         return name
 
 
@@ -858,8 +858,8 @@ class Scenario(_Model):
                              f"between MPC instants, got {self.planner.stall_window:g} s")
         if (self.goal.path is None and self.planner.enabled
                 and any(z.plan_cost != 1.0 for z in self.zones)):
+            # on demand: the visibility graph's networkx (0.16 s CPU), for costly zones only
             from drmpc.planning.visibility import zone_node_count
-            from scenarios.loop.reference import planning_map
 
             nodes = zone_node_count(planning_map(self))
             if nodes > MAX_ZONE_NODES:
@@ -973,8 +973,6 @@ def check_scenario(scenario: Scenario) -> None:
     ScenarioError
         ``"scenario '<name>': field '<a.b>': <what is wrong>"``, one line per problem.
     """
-    import warnings
-
     with warnings.catch_warnings():   # a wrongly typed copied field: reported below
         warnings.simplefilter("ignore")
         data = scenario.model_dump()
@@ -983,8 +981,6 @@ def check_scenario(scenario: Scenario) -> None:
 
 def _resolve(text: str) -> Path:
     """Return the file named by ``text``: an existing file, else a library scenario."""
-    from scenarios.schema.library import library_path, list_scenarios
-
     if "\x00" in text:
         raise ScenarioError(f"{text!r}: a scenario path or name cannot contain NUL")
     path = Path(text)
@@ -1045,8 +1041,6 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
     except RecursionError:
         raise ScenarioError(f"{where}: not valid TOML: nested too deeply") from None
     if "name" not in data:
-        import re
-
         if not re.fullmatch(NAME_PATTERN, path.stem) or len(path.stem) > MAX_NAME:
             raise ScenarioError(f"{where}: field 'name': missing, and the file stem "
                                 f"{_short(path.stem)} is not a valid name (letters, digits, "

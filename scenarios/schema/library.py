@@ -7,6 +7,8 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from scenarios.schema.schema_types import MAX_NAME, NAME_PATTERN
+
 __all__ = ["DEFAULT_SCENARIO", "LibraryEntry", "library_dir", "library_path", "list_scenarios"]
 
 DEFAULT_SCENARIO = "three_zones"
@@ -43,8 +45,6 @@ def library_path(name: str) -> Path | None:
     Only a plain name (``NAME_PATTERN`` of :mod:`scenarios.schema.schema_types`: no ``/``, no
     ``..``) can name a library scenario, so a name never reaches outside the library.
     """
-    from scenarios.schema.schema_types import MAX_NAME, NAME_PATTERN
-
     if len(name) > MAX_NAME or not re.fullmatch(NAME_PATTERN, name) or ".." in name:
         return None
     path = library_dir() / f"{name}.toml"

@@ -28,6 +28,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from drmpc.obstacles import ObstacleForecast
+from learning.motion import MotionTracker
+
 if TYPE_CHECKING:
     from scenarios.schema.config import Scenario
 
@@ -70,8 +73,6 @@ class Traffic:
     """
 
     def __init__(self, scenario: Scenario, seed: int) -> None:
-        from learning.motion import MotionTracker
-
         t = scenario.timing
         self.index = moving_indices(scenario)
         obs = [scenario.obstacles[i] for i in self.index]
@@ -128,8 +129,6 @@ class Traffic:
             Centres ``(N, K_m, 2)``, radii ``(K_m,)`` and covariances ``(N, K_m, 2, 2)``
             of the trackers (:meth:`learning.motion.MotionTracker.forecast`).
         """
-        from drmpc.obstacles import ObstacleForecast
-
         noise = self._measure.standard_normal((self.n_moving, 2)) * self.meas_std[:, None]
         y = self.p + noise
         self.last_measured = y

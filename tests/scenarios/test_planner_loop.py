@@ -14,7 +14,7 @@ from scenarios.loop.instant import Instant
 from scenarios.loop.policies import MPCPolicy
 from scenarios.loop.reference import PlannerReference, ScenarioReference, Target, scenario_reference
 from scenarios.loop.result import ClosedLoopResult
-from scenarios.reporting.report import aggregate, summary_lines
+from scenarios.reporting.tables import aggregate, summary_lines
 from scenarios.schema.config import load_scenario, parse_scenario
 
 

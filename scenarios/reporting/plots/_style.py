@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import matplotlib
 import matplotlib.pyplot as plt
 
 from scenarios.schema.config import Scenario, parse_scenario
@@ -15,6 +16,13 @@ CONTROLLER_COLORS = {
     "nonlinear": "#8c564b",
     "open-loop": "#7f7f7f",
 }
+
+
+def use_file_backend() -> None:
+    """Draw into files only, with matplotlib's Agg backend (the commands open no window)."""
+    matplotlib.use("Agg")
+
+
 ZONE_COLORS = ["#a6cee3", "#fdbf6f", "#b2df8a", "#cab2d6", "#fb9a99", "#ffff99"]
 
 FAST_RC = {"axes.titley": 1.0}

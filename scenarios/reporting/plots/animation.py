@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.patches import Circle
@@ -36,8 +37,6 @@ def save_gif(result, path: str | Path, max_frames: int = 80, fps: int = 10) -> P
     -------
     pathlib.Path
     """
-    import matplotlib.pyplot as plt
-
     path = Path(path)
     fig = plot_map([result])
     ax = fig.axes[0]

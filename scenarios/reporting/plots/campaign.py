@@ -30,7 +30,7 @@ def plot_campaign_rates(table, beta: float | None = None):
     Parameters
     ----------
     table : pandas.DataFrame
-        Rows of one scenario from :func:`scenarios.reporting.report.aggregate`.
+        Rows of one scenario from :func:`scenarios.reporting.tables.aggregate`.
     beta : float, optional
         Drawn as a dashed line on the violation panels.
 

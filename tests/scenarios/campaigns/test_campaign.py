@@ -262,7 +262,7 @@ def test_a_run_past_its_limit_is_recorded_as_timed_out_and_retried_under_a_large
 
 
 def test_timed_out_runs_appear_in_the_comparison_table(tmp_path):
-    from scenarios.reporting.report import aggregate, markdown_table
+    from scenarios.reporting.tables import aggregate, markdown_table
 
     rows = [{"scenario": "s", "controller": "drmpc", "seed": 0, "timed_out": True},
             {"scenario": "s", "controller": "nominal", "seed": 0, "timed_out": True}]

@@ -11,7 +11,6 @@ from typer.testing import CliRunner
 
 from drmpc.risk.ledger import RiskLedger, charge_split
 from scenarios.campaigns.run_budget import (
-    expected_instants,
     parse_clearances,
     parse_run_risks,
     reads_run_risk,
@@ -22,7 +21,8 @@ from scenarios.campaigns.run_budget import (
 )
 from scenarios.cli import app
 from scenarios.errors import CampaignError, ScenarioError
-from scenarios.loop.controllers import mpc_config
+from scenarios.loop.build import mpc_config
+from scenarios.loop.run_instants import expected_instants
 from scenarios.reporting.run_frontier import clopper_pearson, run_level_table
 from scenarios.schema.config import load_scenario, parse_scenario
 

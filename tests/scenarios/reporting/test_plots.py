@@ -16,7 +16,7 @@ from scenarios.reporting.plots import (  # noqa: E402
     save_gif,
     save_run_figures,
 )
-from scenarios.reporting.report import aggregate  # noqa: E402
+from scenarios.reporting.tables import aggregate  # noqa: E402
 
 
 @pytest.fixture

@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from scenarios.reporting.report import aggregate, markdown_table
+from scenarios.reporting.tables import aggregate, markdown_table
 
 
 def _row(controller, seed, collision, viol, trials, ttg, length):

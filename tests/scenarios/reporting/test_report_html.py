@@ -112,7 +112,7 @@ def test_a_slot_section_is_rendered_in_place(campaign, monkeypatch, tmp_path):
 
     import scenarios.reporting.html_report as html_report
     from scenarios.campaigns.campaign import load_run_metrics
-    from scenarios.reporting.report import aggregate
+    from scenarios.reporting.tables import aggregate
 
     seen = []
 
@@ -147,7 +147,7 @@ def test_drilldown_figures_drawn_in_other_processes_give_the_same_page(campaign,
 
     from scenarios.campaigns.campaign import load_run_metrics
     from scenarios.reporting.html_report import write_html_report
-    from scenarios.reporting.report import aggregate
+    from scenarios.reporting.tables import aggregate
 
     rows = load_run_metrics(campaign)
     table = aggregate(rows)
@@ -207,7 +207,7 @@ def test_drilldowns_prefetched_in_the_campaign_tail_give_the_same_page(campaign,
         DrilldownPrefetch,
         write_html_report,
     )
-    from scenarios.reporting.report import aggregate
+    from scenarios.reporting.tables import aggregate
 
     rows = load_run_metrics(campaign)
     table = aggregate(rows)
@@ -330,7 +330,7 @@ def _close(shown: str, expected, scale: float = 1.0) -> bool:
 def test_report_in_headless_chromium(campaign, tmp_path):
     from playwright.sync_api import sync_playwright
 
-    from scenarios.reporting.report import COMPARISON_COLUMNS
+    from scenarios.reporting.tables import COMPARISON_COLUMNS
 
     executable = _chromium()
     comparison = pd.read_csv(campaign / "comparison.csv").set_index("controller")
