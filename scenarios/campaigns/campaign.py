@@ -47,6 +47,7 @@ import dask
 from distributed import Client, LocalCluster, as_completed
 from distributed.gc import disable_gc_diagnosis
 
+import scenarios.campaigns.versioning as versioning
 from scenarios.analysis.evaluation import run_metrics
 from scenarios.campaigns._quick_exit import QuickExit
 from scenarios.campaigns.campaign_folder import MAX_SEED, check_campaign_outputs
@@ -62,7 +63,7 @@ from scenarios.campaigns.integrity import (
 )
 from scenarios.campaigns.run_budget import run_level_keys
 from scenarios.campaigns.runspec import RunSpec, dedupe, plan_runs, resolve, run_dir, with_beta
-from scenarios.campaigns.versioning import code_version, scenario_digest
+from scenarios.campaigns.versioning import scenario_digest
 from scenarios.errors import CampaignError, ResultFormatError
 from scenarios.io.preflight import probe_scheduler
 from scenarios.io.safe_io import inside
@@ -150,7 +151,7 @@ def run_one(spec: RunSpec, out: str | Path, run_function: RunFunction | None = N
         The run's metrics (as written to ``metrics.json``).
     """
     spec = resolve(spec)
-    version = code_version()
+    version = versioning.code_version()
     out = Path(out)
     final = run_dir(out, spec)
     stored = _stored(final, spec, version, wall_limit)
@@ -350,7 +351,7 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
     out = Path(out)
     check_campaign_outputs(out, {s.scenario_label for s in specs} | {s.family for s in specs})
     out.mkdir(parents=True, exist_ok=True)
-    version = code_version()
+    version = versioning.code_version()
     with campaign_lock(out):
         state = inspect_runs(out, specs, code_version=version, wall_limit=wall_limit,
                              retry_timeouts=True)
@@ -621,7 +622,7 @@ def _specs_of(out: Path, specs: Iterable[RunSpec] | None) -> tuple[list[RunSpec]
     if manifest is not None and {s.key for s in specs} <= {s.key for s in manifest.specs}:
         return specs, manifest.code_version
 
-    return specs, code_version()
+    return specs, versioning.code_version()
 
 
 def check_campaign_folder(out: str | Path) -> None:

@@ -49,8 +49,7 @@ from scenarios.io.exits import guarded, prepare_streams, say_error
 from scenarios.io.safe_io import os_error_text
 from scenarios.schema.controller_names import COMPARE_DEFAULT, CONTROLLER_DESCRIPTIONS
 
-__all__ = ["EXIT_INPUT", "EXIT_INTERRUPTED", "POOL_MIN_RUNS", "app", "configure_logging",
-           "main"]
+__all__ = ["EXIT_INPUT", "EXIT_INTERRUPTED", "POOL_MIN_RUNS", "configure_logging", "main"]
 
 CONTROLLER_NAMES = tuple(CONTROLLER_DESCRIPTIONS)
 """Every registered controller, as the help texts list them."""

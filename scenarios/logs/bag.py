@@ -31,7 +31,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from scenarios.errors import printable
-from scenarios.logs.cdr import bulk_decode
+from scenarios.logs import cdr
 from scenarios.logs.errors import LogError
 from scenarios.logs.trajectory import RecordedRun
 
@@ -199,7 +199,7 @@ def _decode(reader, where: str, topic: str, msgtype: str, values, raws: list[byt
         return reader.deserialize(raw, msgtype)
 
     try:
-        bulk = bulk_decode(msgtype, raws, deserialize)
+        bulk = cdr.bulk_decode(msgtype, raws, deserialize)
     except Exception:  # noqa: BLE001  (a corrupt message: decoded one by one below, named)
         bulk = None
     if bulk is not None:

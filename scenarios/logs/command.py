@@ -14,9 +14,9 @@ from pathlib import Path
 
 import matplotlib
 
+import scenarios.logs.outputs as log_outputs
 from scenarios.io.preflight import check_output_dir
 from scenarios.logs.learn import LogLearning, learn_from_log
-from scenarios.logs.outputs import write_learning_outputs
 
 __all__ = ["run_learn", "stage_and_move"]
 
@@ -78,5 +78,6 @@ def run_learn(log: Path, robot: Path, out: Path, *, pose_topic: str | None = Non
                          max_gap=max_gap)
     if figures:
         matplotlib.use("Agg")
-    written = stage_and_move(out, lambda d: write_learning_outputs(res, d, figures=figures))
+    written = stage_and_move(
+        out, lambda d: log_outputs.write_learning_outputs(res, d, figures=figures))
     return res, written
