@@ -29,6 +29,7 @@ if TYPE_CHECKING:  # the lazy names below, for type checkers and editors
     from scenarios.analysis.evaluation import run_metrics
     from scenarios.analysis.timeseries import to_dataframe
     from scenarios.campaigns.campaign import RunSpec, run_campaign
+    from scenarios.comparison import write_comparison
     from scenarios.errors import (
         CampaignError,
         ResultFormatError,
@@ -38,7 +39,7 @@ if TYPE_CHECKING:  # the lazy names below, for type checkers and editors
     from scenarios.loop.closed_loop import closed_loop, run_scenario
     from scenarios.loop.controllers import CONTROLLERS, build_controller, controller_names
     from scenarios.loop.result import ClosedLoopResult
-    from scenarios.outputs import write_comparison, write_run
+    from scenarios.outputs import write_run
     from scenarios.schema.config import Scenario, load_scenario
     from scenarios.schema.library import DEFAULT_SCENARIO, list_scenarios
 
@@ -61,7 +62,7 @@ _LAZY = {
     "run_metrics": "scenarios.analysis.evaluation",
     "run_scenario": "scenarios.loop.closed_loop",
     "to_dataframe": "scenarios.analysis.timeseries",
-    "write_comparison": "scenarios.outputs",
+    "write_comparison": "scenarios.comparison",
     "write_run": "scenarios.outputs",
 }
 """Public name -> module that defines it (imported on first access)."""

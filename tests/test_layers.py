@@ -25,7 +25,7 @@ LIBRARY_ON_DEMAND = 34
 to its budget (issue 19): a number that may only shrink."""
 
 LAYERS = ("errors", "io", "schema", "sim", "loop", "analysis", "campaigns", "reporting",
-          "logs", "bags", "paper", "outputs", "cli", "__init__")
+          "logs", "bags", "paper", "outputs", "comparison", "cli", "__init__")
 """The subpackages (and top modules) of ``scenarios``, from the leaf up."""
 
 ALLOWED = {
@@ -37,8 +37,9 @@ ALLOWED = {
     "bags": {"errors", "io", "schema", "loop", "reporting"},
     "paper": {"errors", "schema", "sim", "reporting"},
     "outputs": set(LAYERS[:11]),
-    "cli": set(LAYERS[:12]),
-    "__init__": set(LAYERS[:12]),
+    "comparison": set(LAYERS[:11]),
+    "cli": set(LAYERS[:13]),
+    "__init__": set(LAYERS[:13]),
 }
 """Which layers each may import (its own always), as docs/architecture.md lists them."""
 

@@ -8,9 +8,9 @@ the level of the libraries' ``logging`` (warnings by default); ``drmpc --version
 
 This module declares the commands and their options; each command's body is a module of
 this package (:mod:`scenarios.cli.run`, :mod:`scenarios.cli.compare`,
-:mod:`scenarios.cli.commands`), imported when the command runs, and what a body computes or
-writes is library code (:mod:`scenarios.outputs` and the rest). How a stage's errors end a
-command: :func:`scenarios.cli.common.cli_errors`.
+:mod:`scenarios.cli.listing`, :mod:`scenarios.cli.commands`), imported when the command
+runs, and what a body computes or writes is library code (:mod:`scenarios.outputs` and the
+rest). How a stage's errors end a command: :func:`scenarios.cli.common.cli_errors`.
 """
 
 from __future__ import annotations
@@ -125,7 +125,7 @@ def scenarios_command(
 ) -> None:
     """List the scenarios shipped in the library (the default first)."""
     command_logging(verbose, quiet)
-    _body("commands").list_library(as_json)
+    _body("listing").list_library(as_json)
 
 
 @app.command("run", help=(

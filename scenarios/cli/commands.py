@@ -1,4 +1,4 @@
-"""The bodies of ``drmpc scenarios``, ``report``, ``reproduce-paper``, ``learn`` and ``export``.
+"""The bodies of ``drmpc report``, ``reproduce-paper``, ``learn`` and ``export``.
 
 Their options are declared in :mod:`scenarios.cli`; what they compute is library code
 (:mod:`scenarios.schema.library`, :mod:`scenarios.outputs`, :mod:`scenarios.paper`,
@@ -20,7 +20,6 @@ from rich.console import Console
 from rich.table import Table
 
 import scenarios.paper as paper
-import scenarios.schema.library as library
 from scenarios.bags.command import run_export
 from scenarios.campaigns.campaign import check_campaign_folder, load_run_metrics, write_summary
 from scenarios.campaigns.campaign_folder import (
@@ -34,55 +33,17 @@ from scenarios.campaigns.integrity import (
     read_manifest,
     write_manifest,
 )
-from scenarios.cli.common import cli_errors, command_logging, print_json
+from scenarios.cli.common import cli_errors, command_logging
 from scenarios.cli.compare import print_comparison
-from scenarios.errors import CampaignError, ScenarioPackageError
+from scenarios.errors import CampaignError
 from scenarios.io.preflight import check_output_dir
 from scenarios.logs.command import run_learn
 from scenarios.reporting.html_report import DRILLDOWN_MAX_RUNS
-from scenarios.schema.config import load_scenario
 
-__all__ = ["MAX_PAPER_SECONDS", "export", "learn", "list_library", "report", "reproduce_paper"]
+__all__ = ["MAX_PAPER_SECONDS", "export", "learn", "report", "reproduce_paper"]
 
 MAX_PAPER_SECONDS = 1000.0
 """Longest simulated time of ``drmpc reproduce-paper`` (schema_types.MAX_PLANT_STEPS at 1 ms)."""
-
-
-def list_library(as_json: bool) -> None:
-    """``drmpc scenarios``: the library, each scenario's zones, obstacles and duration."""
-    entries = []
-    for entry in library.list_scenarios():
-        item: dict[str, Any] = {"name": entry.name, "description": entry.description,
-                                "path": str(entry.path), "default": entry.name ==
-                                library.DEFAULT_SCENARIO}
-        try:
-            sc = load_scenario(entry.path)
-        except ScenarioPackageError as err:
-            item["error"] = str(err)
-        else:
-            item.update({
-                "zones": [{"name": z.name, "e": list(z.e)} for z in sc.zones],
-                "obstacles": len(sc.obstacles), "duration": sc.timing.duration,
-                "goal": list(sc.goal.position), "has_path": sc.goal.path is not None,
-                "controller_default": sc.controller.default})
-        entries.append(item)
-    if as_json:
-        print_json({"library": str(library.library_dir()), "scenarios": entries})
-        return
-    console = Console(highlight=False)
-    console.print(f"scenario library ({library.library_dir()}); use a name wherever SCENARIO "
-                  "is asked, or copy a file and edit it\n")
-    for item in entries:
-        tag = " [green](default)[/green]" if item["default"] else ""
-        console.print(f"[bold]{item['name']}[/bold]{tag}: {item['description']}")
-        if "error" in item:
-            console.print(f"    [red]invalid:[/red] {item['error']}")
-            continue
-        zones = ", ".join(f"{z['name']} e=({z['e'][0]:g}, {z['e'][1]:g})"
-                          for z in item["zones"]) or "none"
-        console.print(f"    zones: {zones}; {item['obstacles']} obstacles; "
-                      f"{item['duration']:g} s; controller for `drmpc run`: "
-                      f"{item['controller_default']}")
 
 
 def report(out: Path, as_json: bool, quiet: bool, figure_pool: Any) -> None:

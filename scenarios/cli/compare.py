@@ -35,6 +35,7 @@ from scenarios.cli.common import (
     machine,
     print_json,
 )
+from scenarios.comparison import write_comparison
 from scenarios.errors import CampaignError
 from scenarios.io.preflight import (
     check_output_dir,
@@ -44,7 +45,6 @@ from scenarios.io.preflight import (
 )
 from scenarios.loop.build import check_buildable
 from scenarios.loop.controllers import get_spec
-from scenarios.outputs import write_comparison
 from scenarios.reporting.html_report import DrilldownPrefetch
 from scenarios.reporting.plots import use_file_backend
 from scenarios.schema.controller_names import COMPARE_DEFAULT
@@ -152,7 +152,7 @@ def print_comparison(out: Path, specs, console: Console, as_json: bool = False,
                      executor: Any = None, prefetch: Any = None) -> None:
     """Write a finished campaign's outputs and print its tables (or ``--json``'s JSON).
 
-    The outputs: :func:`scenarios.outputs.write_comparison`.
+    The outputs: :func:`scenarios.comparison.write_comparison`.
     """
     use_file_backend()
     with console.status("writing tables, figures and report"):

@@ -9,9 +9,10 @@ import pytest
 
 from scenarios.analysis.evaluation import run_metrics
 from scenarios.campaigns.campaign import plan_runs, run_campaign
+from scenarios.comparison import write_comparison
 from scenarios.loop.closed_loop import run_scenario
 from scenarios.loop.result import ClosedLoopResult
-from scenarios.outputs import write_comparison, write_run
+from scenarios.outputs import write_run
 from scenarios.schema.config import load_scenario
 from scenarios.schema.library import DEFAULT_SCENARIO, library_path
 
