@@ -6,6 +6,7 @@ Public API::
     sc = load_scenario("three_zones")            # a library name or a .toml path
     result = run_scenario(sc, "drmpc", seed=0)   # plant + learner + controller, paired noise
     run_metrics(result), to_dataframe(result), result.save("out"), ClosedLoopResult.load("out")
+    write_run(result, "out")                     # what `drmpc run` writes, figures too
 
 Campaigns: :func:`scenarios.campaigns.campaign.run_campaign`; figures:
 :mod:`scenarios.reporting.plots`; the command line: ``drmpc --help`` (:mod:`scenarios.cli`).
@@ -28,6 +29,7 @@ if TYPE_CHECKING:  # the lazy names below, for type checkers and editors
     from scenarios.analysis.evaluation import run_metrics
     from scenarios.analysis.timeseries import to_dataframe
     from scenarios.campaigns.campaign import RunSpec, run_campaign
+    from scenarios.comparison import write_comparison
     from scenarios.errors import (
         CampaignError,
         ResultFormatError,
@@ -37,6 +39,7 @@ if TYPE_CHECKING:  # the lazy names below, for type checkers and editors
     from scenarios.loop.closed_loop import closed_loop, run_scenario
     from scenarios.loop.controllers import CONTROLLERS, build_controller, controller_names
     from scenarios.loop.result import ClosedLoopResult
+    from scenarios.outputs import write_run
     from scenarios.schema.config import Scenario, load_scenario
     from scenarios.schema.library import DEFAULT_SCENARIO, list_scenarios
 
@@ -59,6 +62,8 @@ _LAZY = {
     "run_metrics": "scenarios.analysis.evaluation",
     "run_scenario": "scenarios.loop.closed_loop",
     "to_dataframe": "scenarios.analysis.timeseries",
+    "write_comparison": "scenarios.comparison",
+    "write_run": "scenarios.outputs",
 }
 """Public name -> module that defines it (imported on first access)."""
 
@@ -81,6 +86,8 @@ __all__ = [
     "run_metrics",
     "run_scenario",
     "to_dataframe",
+    "write_comparison",
+    "write_run",
 ]
 
 
@@ -88,6 +95,7 @@ def __getattr__(name: str) -> Any:
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'scenarios' has no attribute {name!r}")
+    # on demand (PEP 562): `import scenarios.<module>` loads no other part of the package
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value   # later accesses are plain attribute lookups
     return value

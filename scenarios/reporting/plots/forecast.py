@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Circle
 
 from scenarios.analysis.evaluation import body_clearance, moving_mask
 from scenarios.reporting.plots._style import controller_color
 from scenarios.reporting.plots.tracks import draw_forecast
+from scenarios.sim.traffic import PREDICTION_LEVEL
 
 __all__ = ["BEFORE_CLOSEST", "forecast_instants", "plot_predicted_sets"]
 
@@ -61,10 +63,6 @@ def plot_predicted_sets(result, level: float | None = None, every: int = 4,
     matplotlib.figure.Figure or None
         None when the run has no moving obstacle or no forecast.
     """
-    import matplotlib.pyplot as plt
-
-    from scenarios.sim.traffic import PREDICTION_LEVEL
-
     level = PREDICTION_LEVEL if level is None else float(level)
     instants = forecast_instants(result, before)
     covs = result.extra.get("moving_covariances")

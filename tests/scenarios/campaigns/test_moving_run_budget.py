@@ -1,6 +1,6 @@
 """The run budget's instants count a moving obstacle where it is expected to be (issue 18)."""
 
-from scenarios.campaigns.run_budget import expected_instants
+from scenarios.loop.run_instants import expected_instants
 from scenarios.schema.config import parse_scenario
 
 
