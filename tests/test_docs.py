@@ -196,7 +196,7 @@ def test_every_public_name_of_every_module_is_in_the_api_reference(site):
 
 @pytest.mark.slow
 def test_api_pages_carry_the_numpydoc_sections(site):
-    page = site.soup("docs/reference/generated/scenarios.reporting.report")
+    page = site.soup("docs/reference/generated/scenarios.reporting.tables")
     aggregate = page.find(id="scenarios.reporting.tables.aggregate").find_parent("dl")
     text = aggregate.get_text()
     assert "Parameters" in text and "Returns" in text and "rows" in text

@@ -8,7 +8,7 @@ period after the next re-planning, the deviation ``e`` of the realized state fro
 (a period's noise and model error, ``Q(A_{j-2})``, ``G_{j-2}``) has moved the constraint's
 point by ``Y = a_j^T A_{j-1} e``, and the re-planning can take back part of it within one
 period, at the rate limits: the correction ``delta d`` of the inputs moves the point by
-``a_j^T B_{j-1} delta d``, at most
+``a_j^T B_{j-1} delta d``, at most::
 
     c_j = sum_i |a_j^T B_{j-1}[:, i]| h_i,
     h_i = headroom of input i in its helpful direction: RATE_SHARE * dv_max less what the
@@ -21,7 +21,7 @@ the whole rate limit would give 6.9 mm and half of it 3.45 mm). A deviation larg
 ``c_j`` plus the reserve makes the next stage-1 margin give way by the excess ``X = (Y - c_j -
 R_j)_+``, which raises that instant's violation probability from ``T(q)`` (the noise budget
 ``beta_w``) to ``T(q - X / s_j)`` (``T`` the construction's tail). A give-way is not a
-violation, so the reserve is not a quantile of ``Y``: it is the smallest ``R_j >= 0`` with
+violation, so the reserve is not a quantile of ``Y``: it is the smallest ``R_j >= 0`` with::
 
     E[ T(q - (Y - c_j - R_j)_+ / s_j) ] <= (1 + RECOVERY_EXCESS) beta_w,
     Y = r_Y + s_Y Z,  Z ~ N(0, 1)
