@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 from scipy.linalg import solve_discrete_are
+from stage_margin_cases import Ellipsoid as _Ellipsoid
+from stage_margin_cases import plan as _plan
 
 from drmpc import DRMPC, HalfSpace, MPCConfig, SimpleAmbiguity, UnicycleModel
 from drmpc.errors import ConfigurationError
@@ -16,27 +18,9 @@ SIGMA = 5e-4
 MODES = ("period", "feedback", "propagated")
 
 
-class _Ellipsoid:
-    """``{alpha : ||L^{-1} (alpha - alpha_hat)|| <= 1}``: support ``||L^T g||``."""
-
-    def __init__(self, L):
-        self.L = np.asarray(L, dtype=float)
-
-    def support(self, g):
-        return np.linalg.norm(np.asarray(g) @ self.L, axis=-1)
-
-    def with_delta(self, delta):
-        return self
-
-
 @pytest.fixture(scope="module")
 def unicycle():
     return UnicycleModel(h=H, r=0.15, R=0.4, steps_per_period=M)
-
-
-def _plan(unicycle, N, turning):
-    d = np.tile([9.0, 7.5] if turning else [8.0, 8.0], (N, 1))
-    return unicycle.linearize(np.array([0.0, 0.29, 0.1]), d, np.array([0.6, 0.4, 0.0]))
 
 
 def _frozen_riccati(A, B, Q, r, steps):
