@@ -1,11 +1,8 @@
 """Per-step risk of the DR-MPC with ``stage_margins = "recovery"`` where it rides the edge."""
 
 import pytest
+from riding_cases import riding_violations
 from scipy.stats import binom
-
-from scenarios.campaigns.calibration import classify_instants
-from scenarios.loop.closed_loop import run_scenario
-from scenarios.schema.config import load_scenario
 
 N_SEEDS = 5
 STRIDE = 100
@@ -35,16 +32,8 @@ def test_recovery_margins_keep_beta_and_spend_at_least_a_fifth_of_it(seed_offset
     which widens the spread; the measured rates lie more than 4 binomial sd inside both
     thresholds, so the stated 2e-3 holds with that correlation too.
     """
-    sc = load_scenario("calibration_riding")
-    sc = sc.model_copy(update={"controller": sc.controller.model_copy(
-        update={"beta": BETA, "stage_margins": "recovery"})})
-    n = k = 0
-    for i in range(N_SEEDS):
-        r = run_scenario(sc, "drmpc", SEED_BASE + seed_offset * STRIDE + i)
-        cls = classify_instants(r.zone, r.steps_per_period, r.n_solves, sc.learner.T0)
-        counted = (cls == "steady") & (r.status != "warmup") & (r.x_mpc[:, 0] < 13.0)
-        n += int(counted.sum())
-        k += int((counted & (r.x_next_mpc[:, 1] > 0.5 - sc.robot.body_radius)).sum())
+    first = SEED_BASE + seed_offset * STRIDE
+    n, k = riding_violations("recovery", BETA, range(first, first + N_SEEDS))
     assert n >= 700, n
     assert k <= binom.ppf(1 - FALSE_ALARM_EACH, n, HIGH), (k, n)
     assert k >= binom.ppf(FALSE_ALARM_EACH, n, LOW), (k, n)
