@@ -9,7 +9,8 @@ handling into the documented exits (``docs/reliability.md``):
   loop, a closed stream): one line naming the path and what is wrong
   (:func:`scenarios.io.safe_io.os_error_text`), exit code 2: it is the environment's, not a
   defect of drmpc;
-* Ctrl-C: ``interrupted``, exit code 130.
+* Ctrl-C: ``interrupted``, exit code 130, also when a library swallowed the
+  :class:`KeyboardInterrupt` and the command went on (:mod:`scenarios.io.interrupts`).
 
 :func:`prepare_streams` (called by the console script before the command) makes the standard
 streams safe to print to: text that the stream's encoding cannot hold is escaped instead of
@@ -29,6 +30,7 @@ from typing import Any, TypeVar
 import typer
 
 from scenarios.errors import ScenarioPackageError, printable
+from scenarios.io.interrupts import latch
 from scenarios.io.safe_io import os_error_text
 
 __all__ = ["EXIT_INPUT", "EXIT_INTERRUPTED", "EXIT_PIPE", "StreamError", "guarded",
@@ -63,10 +65,15 @@ def guarded(command: F) -> F:
     """Wrap a command: escaped errors, OS errors and Ctrl-C become the documented exits."""
     @functools.wraps(command)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        state = None
         try:
-            return command(*args, **kwargs)
-        except typer.Exit:
-            raise
+            with latch() as state:  # a Ctrl-C that a library swallowed still ends it
+                return command(*args, **kwargs)
+        except typer.Exit as stop:
+            if not (stop.exit_code == 0 and state is not None and state.pending):
+                raise
+            _say_interrupted()
+            raise typer.Exit(EXIT_INTERRUPTED) from None
         except ScenarioPackageError as err:
             say_error(str(err))
             raise typer.Exit(EXIT_INPUT) from None
@@ -79,13 +86,17 @@ def guarded(command: F) -> F:
             say_error(os_error_text(err))
             raise typer.Exit(EXIT_INPUT) from None
         except KeyboardInterrupt:
-            try:
-                sys.stderr.write("interrupted\n")
-            except (OSError, ValueError, AttributeError):
-                pass
+            _say_interrupted()
             raise typer.Exit(EXIT_INTERRUPTED) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+def _say_interrupted() -> None:
+    try:
+        sys.stderr.write("interrupted\n")
+    except (OSError, ValueError, AttributeError):
+        pass
 
 
 class _Stdout:

@@ -16,6 +16,8 @@ import threading
 import time
 from collections.abc import Iterator
 
+from scenarios.io import interrupts
+
 __all__ = ["RunTimeout", "check", "deadline", "progress_check"]
 
 _state = threading.local()
@@ -61,11 +63,16 @@ def deadline(limit: float | None) -> Iterator[None]:
 def check(done: int | None = None, total: int | None = None) -> None:
     """Raise :class:`RunTimeout` if the current thread's limit has passed.
 
+    Also raises :class:`KeyboardInterrupt` again if a Ctrl-C came and a library swallowed
+    it (:func:`scenarios.io.interrupts.check`): the closed loop's progress callbacks call
+    this after every MPC period.
+
     Parameters
     ----------
     done, total : int, optional
         Progress, reported in the exception.
     """
+    interrupts.check()
     limit = getattr(_state, "limit", None)
     if limit is None:
         return
