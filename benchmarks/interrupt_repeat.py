@@ -17,6 +17,7 @@ import argparse
 import os
 import resource
 import shlex
+import signal
 import subprocess
 import sys
 import time
@@ -32,14 +33,30 @@ def run_once(background: bool) -> tuple[bool, float, str]:
     # `cmd & wait` in a non-interactive bash: the job starts with SIGINT and SIGQUIT ignored
     command = f"{pytest} & wait $!" if background else pytest
     start = time.perf_counter()
+    # the foreground job gets SIGINT at its default, as a terminal's foreground job has it,
+    # even when this script itself runs detached (nohup, setsid, &: SIGINT ignored here)
     done = subprocess.run(["bash", "-c", command], cwd=ROOT, capture_output=True, text=True,
-                          timeout=1800)
+                          timeout=1800, preexec_fn=None if background else _default_sigint)
     lines = [line for line in done.stdout.splitlines() if line.strip()]
     summary = lines[-1] if lines else ""
     if done.returncode != 0:   # which test and why: the assertion lines and the short summary
         why = [line for line in lines if line.startswith(("E ", "FAILED", "ERROR"))]
         summary += "\n      " + "\n      ".join(why[-12:])
     return done.returncode == 0, time.perf_counter() - start, summary
+
+
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _disposition(background: bool) -> str:
+    """The SIGINT disposition a pytest started this way has (``default`` or ``ignored``)."""
+    probe = (f"{shlex.quote(sys.executable)} -c 'import signal; print(\"ignored\" if "
+             "signal.getsignal(signal.SIGINT) is signal.SIG_IGN else \"default\")'")
+    command = f"{probe} & wait $!" if background else probe
+    done = subprocess.run(["bash", "-c", command], capture_output=True, text=True, timeout=60,
+                          preexec_fn=None if background else _default_sigint)
+    return done.stdout.strip()
 
 
 def main() -> None:
@@ -54,10 +71,17 @@ def main() -> None:
             for _ in range(args.hogs)]
     counts = {False: [0, 0], True: [0, 0]}
     load_before = os.getloadavg()
+    modes = [m.strip() for m in args.modes.split(",")]
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                            capture_output=True, text=True).stdout.strip()
+    own = "ignored" if signal.getsignal(signal.SIGINT) is signal.SIG_IGN else "default"
+    print(f"commit {commit}; this script's SIGINT: {own}", flush=True)
+    for mode in modes:
+        print(f"{mode}: pytest starts with SIGINT {_disposition(mode == 'background')}",
+              flush=True)
     t0 = time.perf_counter()
     try:
         for i in range(args.repeat):
-            modes = [m.strip() for m in args.modes.split(",")]
             for background in [m == "background" for m in modes]:   # interleaved
                 ok, wall, last = run_once(background)
                 counts[background][0 if ok else 1] += 1
