@@ -65,6 +65,7 @@ from scenarios.campaigns.run_budget import run_level_keys
 from scenarios.campaigns.runspec import RunSpec, dedupe, plan_runs, resolve, run_dir, with_beta
 from scenarios.campaigns.versioning import scenario_digest
 from scenarios.errors import CampaignError, ResultFormatError
+from scenarios.io import interrupts
 from scenarios.io.preflight import probe_scheduler
 from scenarios.io.safe_io import inside
 from scenarios.io.timeout import RunTimeout, deadline, progress_check
@@ -387,6 +388,7 @@ def run_campaign(specs: Iterable[RunSpec], out: str | Path, *,
                     try:
                         metrics = run_one(spec, out, run_function, wall_limit)
                     except Exception as err:  # reported below; the other runs go on
+                        interrupts.check()   # unless a Ctrl-C became this error (issue 21)
                         failures.append((spec, err))
                         continue
                     finished(spec, metrics)

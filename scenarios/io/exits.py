@@ -30,7 +30,7 @@ from typing import Any, TypeVar
 import typer
 
 from scenarios.errors import ScenarioPackageError, printable
-from scenarios.io.interrupts import latch
+from scenarios.io.interrupts import Latch, latch
 from scenarios.io.safe_io import os_error_text
 
 __all__ = ["EXIT_INPUT", "EXIT_INTERRUPTED", "EXIT_PIPE", "StreamError", "guarded",
@@ -62,18 +62,46 @@ class StreamError(OSError):
 
 
 def guarded(command: F) -> F:
-    """Wrap a command: escaped errors, OS errors and Ctrl-C become the documented exits."""
+    """Wrap a command: escaped errors, OS errors and Ctrl-C become the documented exits.
+
+    A Ctrl-C that came while the command ran ends it with ``interrupted`` and exit 130
+    however the command ended: also when a library swallowed the KeyboardInterrupt and the
+    command went on to its end, or turned it into another error
+    (:func:`scenarios.io.interrupts.latch`).
+    """
+    documented = _documented_exits(command)
+
     @functools.wraps(command)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        state = None
+        state = Latch()
         try:
-            with latch() as state:  # a Ctrl-C that a library swallowed still ends it
-                return command(*args, **kwargs)
+            with latch() as state:
+                return documented(*args, **kwargs)
+        except KeyboardInterrupt:   # the latch's: the command ended normally after a Ctrl-C
+            _say_interrupted()
+            raise typer.Exit(EXIT_INTERRUPTED) from None
         except typer.Exit as stop:
-            if not (stop.exit_code == 0 and state is not None and state.pending):
+            if state.pending and stop.exit_code != EXIT_INTERRUPTED:
+                _say_interrupted()
+                raise typer.Exit(EXIT_INTERRUPTED) from None
+            raise
+        except Exception:
+            if not state.pending:
                 raise
             _say_interrupted()
             raise typer.Exit(EXIT_INTERRUPTED) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def _documented_exits(command: F) -> F:
+    """Turn what escapes ``command`` into the documented exits (:func:`guarded`'s core)."""
+    @functools.wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return command(*args, **kwargs)
+        except typer.Exit:
+            raise
         except ScenarioPackageError as err:
             say_error(str(err))
             raise typer.Exit(EXIT_INPUT) from None

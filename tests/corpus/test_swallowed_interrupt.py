@@ -133,8 +133,8 @@ def _swallowing(then=None):
     return guarded(command)
 
 
-@pytest.mark.parametrize("then", [None, 0])
-def test_a_command_that_ends_normally_after_a_swallowed_ctrl_c_exits_130(then, capsys):
+@pytest.mark.parametrize("then", [None, 0, 1, 2])
+def test_a_command_that_ends_in_any_way_after_a_swallowed_ctrl_c_exits_130(then, capsys):
     with pytest.raises(typer.Exit) as stop:
         _swallowing(then)()
     assert stop.value.exit_code == EXIT_INTERRUPTED
@@ -143,9 +143,11 @@ def test_a_command_that_ends_normally_after_a_swallowed_ctrl_c_exits_130(then, c
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
-def test_an_error_exit_after_a_swallowed_ctrl_c_keeps_its_code():
+def test_a_command_without_a_ctrl_c_keeps_its_exit_code():
+    def command():
+        raise typer.Exit(2)
     with pytest.raises(typer.Exit) as stop:
-        _swallowing(2)()
+        guarded(command)()
     assert stop.value.exit_code == 2
 
 
@@ -174,3 +176,40 @@ def test_check_raises_again_while_the_ctrl_c_is_pending():
             interrupts.check()                       # still pending: a second swallow too
     assert not interrupts.pending()
     interrupts.check()                               # no latch, nothing pending: no-op
+
+
+def _sigint_becomes_an_error(monkeypatch, at_call=5):
+    """At the ``at_call``-th linearization, a real SIGINT surfaces as a SystemError.
+
+    What CPython does when C code runs the handler (the KeyboardInterrupt is set) and then
+    returns a result: ``SystemError: ... returned a result with an exception set``, its
+    cause the KeyboardInterrupt (``benchmarks/interrupt_hunt.py`` saw it 19 times in 600).
+    """
+    original = ParametricModel.linearize
+    calls = {"n": 0}
+
+    def linearize(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == at_call:
+            try:
+                signal.raise_signal(signal.SIGINT)
+            except KeyboardInterrupt as ki:
+                raise SystemError("returned a result with an exception set") from ki
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(ParametricModel, "linearize", linearize)
+    return calls
+
+
+def test_a_ctrl_c_that_became_a_failed_run_ends_compare_with_130(tmp_path, monkeypatch):
+    """The synchronous campaign records an error as a failed run and goes on; not this one."""
+    (tmp_path / "long.toml").write_text(LONG)
+    out = tmp_path / "campaign"
+    calls = _sigint_becomes_an_error(monkeypatch)
+    result = runner.invoke(app, ["compare", str(tmp_path / "long.toml"), "--controllers",
+                                 "nominal", "--seeds", "1", "--scheduler", "synchronous",
+                                 "--out", str(out)])
+    assert calls["n"] == 5    # stopped where the Ctrl-C came
+    assert result.exit_code == EXIT_INTERRUPTED, result.output
+    assert "interrupted" in result.output and "failed" not in result.output
+    assert "Traceback" not in result.output
