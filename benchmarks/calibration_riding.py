@@ -20,7 +20,10 @@ instant lies beyond that bound (the event the stage-1 chance constraint bounds b
 Classes as :func:`scenarios.campaigns.calibration.classify_instants` (steady, after a change within
 T0
 plant steps, straddle: a border inside the period). Printed per (road, class, mode, beta):
-counted instants, violations, rate, Wilson 95 %, the verdict of each half of the target,
+counted instants, violations, rate, the per-instant Wilson 95 % and the per-seed (cluster)
+95 % interval (:func:`scenarios.analysis.cluster_rate.cluster_rate`: the seeds as clusters,
+since violations come in short runs after a give-way; the risk verdict reads its upper
+bound), the verdict of each half of the target,
 the stage-1 binding instants (:func:`scenarios.analysis.evaluation.binding_kept`), the median gap of
 the realized centre to the physical bound (mm), the median stage-1 margin, and the instants
 whose applied wheel speeds were at the rate limit or the speed bound (what the ancillary
@@ -111,6 +114,7 @@ def one(road_name: str, controller: str, mode: str, beta: float, seed: int) -> d
 
 def summarize(rows, betas, modes, roads) -> list[dict]:
     """One line per (road, class, mode, beta) pooled over the seeds."""
+    from scenarios.analysis.cluster_rate import cluster_rate
     from scenarios.campaigns.calibration import wilson
 
     out = []
@@ -132,38 +136,50 @@ def summarize(rows, betas, modes, roads) -> list[dict]:
                                                                             strict=True)))
                     gave = int(sum((s & x["gave"]).sum() for s, x in zip(sel, rs, strict=True)))
                     lo, hi = wilson(v, n)
+                    per_seed = cluster_rate([(s & x["violated"]).sum() for s, x in
+                                             zip(sel, rs, strict=True)], [s.sum() for s in sel])
                     out.append({"road": rd, "cls": cls, "mode": mode, "beta": beta,
                                 "seeds": len(rs), "n": n, "v": v, "rate": v / n, "lo": lo,
-                                "hi": hi, "binding": b, "gap": float(np.median(gap)),
+                                "hi": hi, "c_lo": per_seed.lo, "c_hi": per_seed.hi,
+                                "deff": per_seed.deff, "binding": b, "gap": float(np.median(gap)),
                                 "margin": float(np.nanmedian(mar)), "at_bound": atb, "gave": gave,
-                                "risk_ok": hi <= beta, "use_ok": v / n >= beta / 5})
+                                "risk_ok": per_seed.hi <= beta, "use_ok": v / n >= beta / 5,
+                                "risk_ok_wilson": hi <= beta})
     return out
 
 
 def print_table(lines) -> None:
     """Print the table and, per mode, how many (road, class, beta) cells meet the target."""
     print(f"{'road':<19} {'class':<8} {'mode':<10} {'beta':>5} {'seeds':>5} {'inst':>5} "
-          f"{'viol':>4} {'rate':>7} {'Wilson 95 %':>17} {'<=b':>3} {'>=b/5':>5} {'bind':>5} "
-          f"{'gap':>6} {'margin':>6} {'atlim':>5} {'gave':>5}")
+          f"{'viol':>4} {'rate':>7} {'Wilson 95 %':>17} {'per-seed 95 %':>17} {'deff':>5} "
+          f"{'<=b':>3} {'>=b/5':>5} {'bind':>5} {'gap':>6} {'margin':>6} {'atlim':>5} "
+          f"{'gave':>5}")
     for x in lines:
         print(f"{x['road']:<19} {x['cls']:<8} {x['mode']:<10} {x['beta']:>5.2f} "
               f"{x['seeds']:>5d} {x['n']:>5d} {x['v']:>4d} {x['rate']:>7.4f} "
-              f"[{x['lo']:.4f}, {x['hi']:.4f}] {'y' if x['risk_ok'] else 'N':>3} "
+              f"[{x['lo']:.4f}, {x['hi']:.4f}] [{x['c_lo']:.4f}, {x['c_hi']:.4f}] "
+              f"{x['deff']:>5.2f} {'y' if x['risk_ok'] else 'N':>3} "
               f"{'y' if x['use_ok'] else 'N':>5} {x['binding']:>5d} {1e3 * x['gap']:>5.1f}m "
               f"{1e3 * x['margin']:>5.2f}m {x['at_bound']:>5d} {x['gave']:>5d}")
     print("(inst: instants whose reference lies beyond the edge; rate: violations of the edge "
-          "at the next instant / inst; bind: of those, stage-1 binding instants; gap: median "
+          "at the next instant / inst; Wilson: the instants taken as independent; per-seed: "
+          "the seeds as clusters, scenarios.analysis.cluster_rate, whose upper bound the <=b "
+          "verdict reads; deff: its design effect; bind: of those, stage-1 binding instants; "
+          "gap: median "
           "distance of the realized centre to the edge's bound at the next instant; margin: "
           "median stage-1 margin; atlim: instants whose applied wheel speeds were at the rate "
           "limit or the speed bound)")
-    print("\nTarget met (Wilson upper <= beta and rate >= beta/5), steady and after cells:")
+    print("\nTarget met (per-seed upper <= beta and rate >= beta/5), steady and after cells "
+          "(in brackets: with the per-instant Wilson upper instead):")
     for mode in dict.fromkeys(x["mode"] for x in lines):
         cells = [x for x in lines if x["mode"] == mode and x["cls"] in ("steady", "after")]
         both = sum(x["risk_ok"] and x["use_ok"] for x in cells)
         risk = sum(x["risk_ok"] for x in cells)
         use = sum(x["use_ok"] for x in cells)
-        print(f"  {mode:<10}: both {both}/{len(cells)}, risk side {risk}/{len(cells)}, "
-              f"use side {use}/{len(cells)}")
+        both_w = sum(x["risk_ok_wilson"] and x["use_ok"] for x in cells)
+        risk_w = sum(x["risk_ok_wilson"] for x in cells)
+        print(f"  {mode:<10}: both {both}/{len(cells)} ({both_w}), risk side {risk}/{len(cells)} "
+              f"({risk_w}), use side {use}/{len(cells)}")
 
 
 def main() -> None:
