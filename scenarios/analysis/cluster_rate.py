@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from statistics import NormalDist
 
 import numpy as np
+from scipy.stats import t as student_t
 
 __all__ = ["ClusterRate", "cluster_rate", "wilson_interval"]
 
@@ -98,8 +99,6 @@ def cluster_rate(events, instants, level: float = 0.95) -> ClusterRate:
     ValueError
         If the shapes differ, a count is negative, or ``events > instants`` somewhere.
     """
-    from scipy.stats import t as student_t
-
     v = np.asarray(events, dtype=float).ravel()
     n = np.asarray(instants, dtype=float).ravel()
     if v.shape != n.shape:
