@@ -35,9 +35,11 @@ Usage::
         [--modes propagated,period,feedback,recovery] [--betas 0.02,0.05,0.1,0.2]
         [--seeds 12,8,6,5] [--seed-start 0] [--roads ...] [--workers 2] [--controller drmpc]
 
-``--seeds`` gives the seeds at each beta (in the order of ``--betas``; one number: the same
-at every beta); seeds are ``seed_start .. seed_start + n - 1``, the same for every mode
-(paired). ``gave`` counts the instants whose stage-1 margin gave way.
+A mode ``M+jumps`` is the stage-margin mode ``M`` with ``jump_reserve = true`` (the reserve
+for jumps of the road, :mod:`drmpc.risk.jumps`). ``--seeds`` gives the seeds at each beta
+(in the order of ``--betas``; one number: the same at every beta); seeds are
+``seed_start .. seed_start + n - 1``, the same for every mode (paired). ``gave`` counts the
+instants whose stage-1 margin gave way.
 """
 
 from __future__ import annotations
@@ -78,8 +80,10 @@ def one(road_name: str, controller: str, mode: str, beta: float, seed: int) -> d
     from scenarios.loop.closed_loop import run_scenario
 
     sc = road(road_name)
+    base, _, extra = mode.partition("+")
     sc = sc.model_copy(update={"controller": sc.controller.model_copy(
-        update={"beta": float(beta), "stage_margins": mode})})
+        update={"beta": float(beta), "stage_margins": base,
+                "jump_reserve": extra == "jumps"})})
     t0 = time.process_time()
     r = run_scenario(sc, controller, seed)
     cpu = time.process_time() - t0

@@ -42,8 +42,11 @@ def one(controller: str, seed: int, beta: float | None = None,
 
     sc = load_scenario(scenario)
     update = {} if beta is None else {"beta": float(beta)}
-    if stage_margins is not None:
-        update["stage_margins"] = stage_margins
+    if stage_margins is not None:   # "M+jumps": mode M with the jump reserve
+        base, _, extra = stage_margins.partition("+")
+        update["stage_margins"] = base
+        if extra == "jumps":
+            update["jump_reserve"] = True
     if update:
         sc = sc.model_copy(update={"controller": sc.controller.model_copy(update=update)})
     r = run_scenario(sc, controller, seed)

@@ -83,6 +83,11 @@ class MPCConfig:
         margin plus a reserve for the part of the next deviation that one period of
         correction at the rate limits cannot undo (:mod:`drmpc.risk.recovery`). Stage 1 is
         the same in every mode. See ``docs/formulation.md`` sections 4.6 and 4.10.
+    jump_reserve : bool
+        Whether stages 2..N keep room for the next jump of the road, sized from the
+        learner's record of detected changes (how often, how large; the ambiguity set's
+        ``change_history``) and allocated as risk (:mod:`drmpc.risk.jumps`,
+        ``docs/formulation.md`` 4.11); on top of any ``stage_margins``. Default False.
     radius_growth : {"constant", "sqrt", "linear"}
         Radius of stages 2..N of the ``paper`` and ``exact-w1`` constructions:
         ``"constant"`` keeps ``eps_1`` (the spread growth is carried by the propagated
@@ -160,6 +165,7 @@ class MPCConfig:
     run_risk: float | None = None
     run_instants: int = 100
     iterative_refinement: bool = True
+    jump_reserve: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "horizon", integer(self.horizon, "horizon", low=1))
@@ -192,6 +198,8 @@ class MPCConfig:
         real(self.risk_share, "risk_share", low=0.0, low_open=True, high=1.0)
         if self.risk_share == 1.0:
             raise ConfigurationError("risk_share must lie in (0, 1), got 1.0")
+        if not isinstance(self.jump_reserve, bool):
+            raise ConfigurationError(f"jump_reserve must be a bool, got {self.jump_reserve!r}")
         if self.stage_margins not in STAGE_MARGINS:
             raise ConfigurationError(
                 f"stage_margins must be one of {', '.join(STAGE_MARGINS)}, got "

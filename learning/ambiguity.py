@@ -7,6 +7,7 @@ from functools import cached_property
 
 import numpy as np
 
+from learning.change_history import ChangeHistory
 from learning.parameter_confidence import ParameterConfidence
 
 __all__ = ["AmbiguitySet"]
@@ -88,6 +89,10 @@ class AmbiguitySet:
     parameter_confidence : ParameterConfidence or None
         The confidence ellipsoid of alpha* at the learner's ``delta``
         (:meth:`learning.PLearner.parameter_confidence`, same window); None in paper mode.
+    change_history : ChangeHistory or None
+        The changes the learner's detector has seen (:attr:`learning.PLearner.change_history`:
+        times and jumps of the weights), what a risk layer reads to keep room for the next
+        jump (``drmpc.risk.jumps``); None without change detection.
     """
 
     residuals: np.ndarray
@@ -107,6 +112,7 @@ class AmbiguitySet:
     radius_rule: str = "theorem"
     sigma: float | None = None
     parameter_confidence: ParameterConfidence | None = None
+    change_history: ChangeHistory | None = None
 
     def __post_init__(self) -> None:
         for name in ("residuals", "center", "d", "alpha"):

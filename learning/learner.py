@@ -12,6 +12,7 @@ import numpy as np
 
 from learning.ambiguity import AmbiguitySet
 from learning.change import ChowDetector, locate_change
+from learning.change_history import ChangeHistory, ChangeRecorder
 from learning.config import LearnerConfig
 from learning.errors import ConfigurationError, LearningError, NonFiniteError, ShapeError
 from learning.estimators import DefaultEstimator, Estimate, PaperEstimator, Solution
@@ -198,10 +199,12 @@ class PLearner:
         self._cd: ChowDetector | None = None
         self.n_changes = 0
         self.last_change_t: int | None = None
+        self._changes: ChangeRecorder | None = None
         if change_detection is not None:
             if self.p < 2:
                 raise ConfigurationError("change_detection needs p >= 2 predictors")
             self._cd = ChowDetector(change_detection, self.p - 1, self._est.n_stat, sigma)
+            self._changes = ChangeRecorder(self.p)
 
     def _max_T0(self, width: int) -> int:
         return MAX_WINDOW_BYTES // RollingWindow.bytes_per_sample(width, self._est.n_sums)
@@ -361,6 +364,7 @@ class PLearner:
         if not cd.test(win.sums(), len(win)):
             return
         T = len(win)
+        before = self._est.solve_alpha(win.sums(), T).alpha
         cfg = cd.config
         if cfg.locate:
             terms = np.array(win.terms())[:, : self._est.n_stat]
@@ -372,6 +376,9 @@ class PLearner:
         cd.reset(win.terms())
         self.n_changes += 1
         self.last_change_t = self._t
+        if self._changes is not None:
+            self._changes.record(self._t, before,
+                                 self._est.solve_alpha(win.sums(), len(win)).alpha)
 
     # ------------------------------------------------------------------ estimates
     @property
@@ -383,6 +390,15 @@ class PLearner:
     def T(self) -> int:
         """Samples in the window, ``min(accepted transitions, T0)``."""
         return len(self._window)
+
+    @property
+    def change_history(self) -> ChangeHistory | None:
+        """The detected changes: when, and the jump of the weights at each.
+
+        A :class:`learning.change_history.ChangeHistory`; ``None`` without
+        ``change_detection``.
+        """
+        return None if self._changes is None else self._changes.history(self._t)
 
     @property
     def n_change_tests(self) -> int:
@@ -566,7 +582,7 @@ class PLearner:
                                 alpha=alpha, claimed_confidence=0.0, gamma_confidence=0.0,
                                 T=0, t=int(t_now), mode=self.mode, identifiable=False,
                                 radius_rule=self.radius_rule, sigma=self.sigma,
-                                parameter_confidence=pc)
+                                parameter_confidence=pc, change_history=self.change_history)
         est = self.estimate()
         coef = self._coef
         coef[: self.p] = alpha
@@ -584,7 +600,8 @@ class PLearner:
                            gamma=est.gamma, H=H, alpha=alpha, claimed_confidence=claimed,
                            gamma_confidence=self._est.gamma_confidence(T), T=T,
                            t=int(t_now), mode=self.mode, identifiable=est.identifiable,
-                           radius_rule="theorem", sigma=self.sigma, parameter_confidence=pc)
+                           radius_rule="theorem", sigma=self.sigma, parameter_confidence=pc,
+                           change_history=self.change_history)
         if self.radius_rule == "data":
             amb = dataclasses.replace(
                 amb, radius=data_driven_radius(amb, self.beta, self.sigma), radius_rule="data",

@@ -292,6 +292,10 @@ class DRMPC(ConvexMPC):
             return Tightening(tau=np.full(normals.shape[:2], np.nan))
         self._confidence = ambiguity.parameter_confidence
         ctx = self._context(lin, normals, ambiguity, self._levels(lin, normals))
+        if self.cfg.jump_reserve:
+            from drmpc.risk.jumps import jump_tightening
+
+            return jump_tightening(self.rule, ctx)
         return self.rule.tightening(ctx)
 
     def _moving_tightening(self, tight: Tightening, normals: np.ndarray,

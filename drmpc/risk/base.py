@@ -57,6 +57,9 @@ class RiskInputs:
     eps_hat: float
     sigma: float | None = None
     parameter_confidence: ParameterSet | None = None
+    change_history: object | None = None
+    """The source's record of detected changes (``learning.ChangeHistory``: ``t``, ``times``,
+    ``jumps``), read by ``MPCConfig.jump_reserve`` (:mod:`drmpc.risk.jumps`); ``None``: none."""
 
     def noise_scale(self) -> float:
         """Return ``sigma``, or the plug-in estimate from the residuals when it is unknown.
@@ -122,7 +125,8 @@ def read_risk_inputs(ambiguity: object, n: int) -> RiskInputs:
                                  "support(g) and with_delta(delta) methods "
                                  f"(learning.ParameterConfidence), got {type(pc).__name__}")
     return RiskInputs(residuals=residuals, eps_hat=radius, sigma=sigma,
-                      parameter_confidence=pc)
+                      parameter_confidence=pc,
+                      change_history=getattr(ambiguity, "change_history", None))
 
 
 @dataclass(frozen=True, eq=False)

@@ -171,7 +171,7 @@ def mpc_config(scenario: Scenario, **overrides: Any):
                 "physical_penalty": w.physical, "cruise_speed": c.cruise_speed,
                 "dv_max": c.dv_max, "risk": c.risk, "risk_share": c.risk_share,
                 "stage_margins": c.stage_margins, "radius_growth": c.radius_growth,
-                "backend": c.backend, "run_risk": c.run_risk}
+                "backend": c.backend, "run_risk": c.run_risk, "jump_reserve": c.jump_reserve}
     kwargs.update({k: v for k, v in optional.items() if v is not None})
     if c.run_risk is not None:   # the ledger's instants, along the reference path
         kwargs["run_instants"] = expected_instants(scenario, cruise_speed=c.cruise_speed)

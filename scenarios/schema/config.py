@@ -107,6 +107,7 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     risk = "split"                          # or "subgaussian", "gelbrich", "paper", ...
     risk_share = 0.5                        # share of beta for the model-error set
     stage_margins = "propagated"            # or "period", "feedback", "recovery"
+    jump_reserve = false                    # room for the next jump of the road (4.11)
     radius_growth = "constant"              # or "sqrt", "linear" (risk = "paper")
     backend = "cvxpy"                       # or "clarabel"
     run_risk = 0.05                         # P(a run has any violation); omitted: per step
@@ -765,6 +766,9 @@ class ControllerSettings(_Model):
     stage_margins: StageMarginsName | None = None
     """Margins of stages 2..N of the calibrated constructions
     (``drmpc.MPCConfig.stage_margins``; omitted: ``"propagated"``)."""
+    jump_reserve: Flag | None = None
+    """Room at stages 2..N for the next jump of the road, from the learner's detected
+    changes (``drmpc.MPCConfig.jump_reserve``; omitted: false)."""
     radius_growth: Literal["constant", "sqrt", "linear"] | None = None
     """How the ambiguity radius of the ``paper`` construction grows over the horizon (see
     ``drmpc.MPCConfig``)."""
