@@ -11,15 +11,22 @@ reached this script, the KeyboardInterrupt was swallowed somewhere, and the scri
 the stack the handler saw (the place where it was raised). A signal whose handler never
 ran within ``--lost-after`` seconds is counted as lost before Python saw it.
 
+With ``--latch`` the command line's own handling is measured instead (the fix): the loop
+runs inside :func:`scenarios.io.interrupts.latch` with its handler, and ``progress`` calls
+:func:`scenarios.io.timeout.check` as ``drmpc run`` does. An interrupt then ends the loop
+either directly or through the check after a swallow ("recovered"); one that lets the loop
+go on for ``--lost-after`` seconds is counted as lost.
+
 Usage::
 
-    nice -n 10 python benchmarks/interrupt_hunt.py --tries 300 [--controller nominal]
+    nice -n 10 python benchmarks/interrupt_hunt.py --tries 300 [--controller nominal] [--latch]
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
 import os
 import random
 import signal
@@ -63,6 +70,8 @@ def main() -> None:
                              "loop (re)starts or after the last one was swallowed")
     parser.add_argument("--lost-after", type=float, default=3.0)
     parser.add_argument("--seed", type=int, default=20261225)
+    parser.add_argument("--latch", action="store_true",
+                        help="use the command line's latch and check (the fix)")
     args = parser.parse_args()
 
     import scenarios.loop.closed_loop as loop
@@ -84,6 +93,10 @@ def main() -> None:
         st.stack = traceback.format_stack(frame)
         raise KeyboardInterrupt
 
+    if args.latch:
+        from scenarios.io import interrupts
+        from scenarios.io.timeout import check
+        return _with_latch(args, loop, sc, built, interrupts, check, rng)
     signal.signal(signal.SIGINT, handler)
     pid = os.getpid()
     go = threading.Event()
@@ -140,6 +153,55 @@ def main() -> None:
     for where, n in swallowed.most_common():
         print(f"--- swallowed {n} times at:\n{where}")
     sys.exit(1 if swallowed or counts["lost before the handler"] else 0)
+
+
+def _with_latch(args, loop, sc, built, interrupts, check, rng) -> None:
+    """The fix measured: every interrupt must end the loop, directly or through the check."""
+    counts: collections.Counter[str] = collections.Counter()
+    sent = {"t": 0.0}
+    pid = os.getpid()
+    go = threading.Event()
+
+    def sender() -> None:
+        while True:
+            go.wait()
+            go.clear()
+            time.sleep(rng.uniform(0.0, args.max_delay))
+            sent["t"] = time.perf_counter()
+            os.kill(pid, signal.SIGINT)
+
+    threading.Thread(target=sender, daemon=True).start()
+    via_check = {"n": False}
+
+    def progress(j: int, total: int) -> None:
+        if interrupts.pending():
+            via_check["n"] = True
+        check(j, total)     # raises KeyboardInterrupt while a Ctrl-C is pending
+        if sent["t"] and time.perf_counter() - sent["t"] > args.lost_after:
+            counts["lost"] += 1
+            print(f"LOST: the loop went on {args.lost_after} s after the signal", flush=True)
+            sent["t"] = 0.0
+            go.set()
+
+    t0, c0, load0 = time.perf_counter(), time.process_time(), os.getloadavg()[0]
+    for _ in range(args.tries):
+        via_check["n"] = False
+        with contextlib.suppress(KeyboardInterrupt), interrupts.latch():
+            go.set()
+            try:
+                loop.closed_loop(sc, built, 0, progress=progress)
+                counts["loop ended"] += 1
+            except KeyboardInterrupt:
+                counts["recovered by the check" if via_check["n"] else "reached"] += 1
+                raise
+            except Exception as err:  # noqa: BLE001  (what an interrupt turned into)
+                counts[f"{type(err).__name__} (pending: {interrupts.pending()})"] += 1
+        sent["t"] = 0.0
+    print(f"{args.tries} interrupts with the latch, controller {args.controller}: " + ", ".join(
+        f"{k} {v}" for k, v in sorted(counts.items())))
+    print(f"wall {time.perf_counter() - t0:.0f} s, CPU {time.process_time() - c0:.0f} s, "
+          f"load {load0:.1f} before, {os.getloadavg()[0]:.1f} after")
+    sys.exit(1 if counts["lost"] or counts["loop ended"] else 0)
 
 
 if __name__ == "__main__":

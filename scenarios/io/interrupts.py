@@ -30,7 +30,9 @@ from dataclasses import dataclass
 
 __all__ = ["Latch", "check", "latch", "pending"]
 
-_pending = threading.Event()
+_state = {"pending": False}
+"""Set by the handler (a plain assignment: a lock here could deadlock a handler that runs
+while the main thread holds it)."""
 
 
 @dataclass
@@ -43,13 +45,13 @@ class Latch:
 
 def _on_sigint(signum: int, frame: object) -> None:
     """SIGINT: remember it, then do what Python's default handler does."""
-    _pending.set()
+    _state["pending"] = True
     raise KeyboardInterrupt
 
 
 def pending() -> bool:
     """Whether a Ctrl-C has come inside the active :func:`latch` (and it has not ended)."""
-    return _pending.is_set()
+    return _state["pending"]
 
 
 def check() -> None:
@@ -59,7 +61,7 @@ def check() -> None:
     does nothing. The flag stays set until the latch ends, so a second swallow is caught by
     the next check.
     """
-    if _pending.is_set() and threading.current_thread() is threading.main_thread():
+    if _state["pending"] and threading.current_thread() is threading.main_thread():
         raise KeyboardInterrupt
 
 
@@ -83,14 +85,14 @@ def latch() -> Iterator[Latch]:
             or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
         yield state
         return
-    _pending.clear()
+    _state["pending"] = False
     previous = signal.signal(signal.SIGINT, _on_sigint)
     state.installed = True
     try:
         yield state
     finally:
         signal.signal(signal.SIGINT, previous)
-        state.pending = _pending.is_set()
-        _pending.clear()
+        state.pending = _state["pending"]
+        _state["pending"] = False
     if state.pending:
         raise KeyboardInterrupt
