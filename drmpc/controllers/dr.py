@@ -19,6 +19,7 @@ from drmpc.horizon import StageAmbiguity
 from drmpc.model import Linearization, ParametricModel
 from drmpc.obstacles import ObstacleForecast
 from drmpc.risk import RiskContext, RiskInputs, RiskRule, get_rule, read_risk_inputs
+from drmpc.risk.jumps import jump_tightening
 from drmpc.risk.ledger import Allocation, LedgerState, RiskLedger, charge_split
 from drmpc.risk.paper import PaperRule
 from drmpc.solution import MPCSolution
@@ -293,8 +294,6 @@ class DRMPC(ConvexMPC):
         self._confidence = ambiguity.parameter_confidence
         ctx = self._context(lin, normals, ambiguity, self._levels(lin, normals))
         if self.cfg.jump_reserve:
-            from drmpc.risk.jumps import jump_tightening
-
             return jump_tightening(self.rule, ctx)
         return self.rule.tightening(ctx)
 
