@@ -11,10 +11,10 @@ process (one thread) and timed with ``time.thread_time``:
 * ``reference``: every call of the planner's reference (``extra.plan_cpu_time``: the first
   plan, the checks every 5 periods, the replans and the stage positions of every period);
 * ``guided``: the obstacle half-spaces that keep to the path's side, computed inside every
-  solve by the controller's ``drmpc.planning.kernel.GuidedKernel``. The benchmark does not
-  reach into the controller for them: after the run it replays one call per solve on a
-  kernel of its own built as the controller builds it (public ``GuidedKernel``, the
-  controller's ``obstacles``, ``cfg.body_radius`` and ``drmpc.controllers.base.GUIDE_REACH``),
+  solve by the controller (``drmpc.planning.homotopy.guided_halfspaces``). The benchmark does
+  not reach into the controller for them: after the run it replays one call per solve with
+  the arguments the controller passes (the controller's ``obstacles``, ``cfg.body_radius``
+  and ``drmpc.controllers.base.GUIDE_REACH``),
   on the positions of that solve's plan (``result.plan_x``, a stand-in for its
   linearization points: the previous plan shifted) and the guide of that instant (the
   drawn path, or the run's last plan made at or before it, ``info["planner"]["plans"]``).
@@ -39,7 +39,7 @@ import numpy as np
 from drmpc.controllers.base import GUIDE_REACH
 from drmpc.geometry import linearize_obstacles
 from drmpc.planning import Plan, PlanStatus
-from drmpc.planning.kernel import GuidedKernel
+from drmpc.planning.homotopy import guided_halfspaces
 from scenarios.loop.closed_loop import closed_loop
 from scenarios.loop.controllers import build_controller
 from scenarios.schema.config import load_scenario
@@ -72,9 +72,8 @@ def _replayed(sc, result, controller) -> tuple[float, float]:
     if not controller.obstacles or not guides:
         return 0.0, 0.0
     cfg = controller.cfg
-    kernel = GuidedKernel(cfg.horizon, np.array([o.center for o in controller.obstacles]),
-                          np.array([o.radius for o in controller.obstacles]) + cfg.body_radius,
-                          GUIDE_REACH)
+    centers = np.array([o.center for o in controller.obstacles], dtype=float)
+    rho = np.array([o.radius for o in controller.obstacles], dtype=float) + cfg.body_radius
     guided = tangents = 0.0
     g = 0
     for j, plan in enumerate(np.asarray(result.plan_x)):
@@ -86,35 +85,13 @@ def _replayed(sc, result, controller) -> tuple[float, float]:
         if q.shape[0] != cfg.horizon or not np.all(np.isfinite(q)):
             continue
         c0 = time.thread_time()
-        kernel(q, guides[g][1])
+        guided_halfspaces(q, guides[g][1], centers, rho, GUIDE_REACH)
         c1 = time.thread_time()
         linearize_obstacles(q, controller.obstacles, cfg.body_radius)
         c2 = time.thread_time()
         guided += c1 - c0
         tangents += c2 - c1
     return guided, tangents
-
-
-def _kernel_builds(scenarios: tuple[str, ...]) -> None:
-    """Print the CPU time of building the compiled half-space functions in this process.
-
-    A controller with obstacles builds its :class:`drmpc.planning.kernel.GuidedKernel` in
-    its constructor (outside the runs timed below); the CasADi functions are cached per
-    process by horizon and obstacle count, so only the first controller of each pays. Timed
-    here before any controller is built: the first size of a horizon pays for the functions
-    shared by that horizon too, the later ones only for their own.
-    """
-    sizes = sorted({(sc.controller.horizon, len(sc.obstacles))
-                    for sc in map(load_scenario, scenarios)})
-    for (n, k) in sizes:
-        if k == 0:
-            continue
-        c0 = time.thread_time()
-        GuidedKernel(n, np.zeros((k, 2)), np.ones(k), 0.5)
-        print(f"compiled half-spaces for N = {n}, K = {k}: built in "
-              f"{1e3 * (time.thread_time() - c0):.1f} ms CPU (once per process, in the "
-              f"controller's constructor; shared functions of this N built earlier are "
-              f"cached)")
 
 
 def main() -> None:
@@ -125,7 +102,6 @@ def main() -> None:
     args = parser.parse_args()
     scenarios = tuple(n.strip() for n in args.scenarios.split(",") if n.strip())
     print(f"machine: {platform.platform()}, {os.cpu_count()} CPUs; thread CPU time")
-    _kernel_builds(scenarios)
     built = {(s, c): build_controller(c, load_scenario(s)) for s in scenarios
              for c in CONTROLLERS}
     rows: dict[tuple[str, str], list[dict]] = {k: [] for k in built}

@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-IDENTITY = ROOT / "tests" / "scenarios" / "loop" / "data" / "static_identity.json"
+IDENTITY = ROOT / "tests" / "scenarios" / "data" / "static_identity.json"
 IDENTITY_CASES = [("three_zones", "nominal", 0), ("three_zones", "drmpc", 1),
                   ("gap_ahead", "drmpc", 0), ("three_zones_goal", "sample-average", 2),
                   ("obstacle_row", "drmpc", 3)]

@@ -191,8 +191,6 @@ def loop(seeds: int, controller: str) -> None:
     for prob in (ctrl._backend.one, ctrl._backend.two):
         if prob is not None:
             prob.solver = _TimedSolver(prob.solver, sp, "Clarabel solve()")
-    if ctrl._guided_kernel is not None:
-        ctrl._guided_kernel = sp.wrap(ctrl._guided_kernel, "guided half-spaces (kernel)")
     if getattr(ctrl, "ledger", None) is not None:
         object.__setattr__(ctrl, "_charge", sp.wrap(ctrl._charge, "ledger charge (_charge)"))
     solves = 0

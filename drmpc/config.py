@@ -123,11 +123,12 @@ class MPCConfig:
         reach of the plan (the ledger's ``instants``; read only with ``run_risk``).
     iterative_refinement : bool
         Clarabel's iterative refinement of every linear solve on the direct path (default
-        True, Clarabel's own default). False skips it: on the DR-MPC's QPs the solve then
-        takes about 0.55-0.6 of its CPU time with the same iterations and primal residual,
+        False since issue 22; Clarabel's own default is True). Without it the DR-MPC's QPs
+        take about 0.55-0.6 of their CPU time with the same iterations and primal residual,
         the optimum within the solver's tolerance of the refined one (objective within about
-        1e-9 relative) but not bit for bit the same (``docs/benchmarks.md``, issue 22).
-        Ignored by the cvxpy and IPOPT backends.
+        1e-9 relative) but not bit for bit the same (``docs/benchmarks.md``,
+        ``docs/decisions.md``, issue 22). True refines every linear solve as Clarabel does
+        by default. Ignored by the cvxpy and IPOPT backends.
     """
 
     horizon: int = 20
@@ -159,7 +160,7 @@ class MPCConfig:
     scp_tol: float = 0.05
     run_risk: float | None = None
     run_instants: int = 100
-    iterative_refinement: bool = True
+    iterative_refinement: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "horizon", integer(self.horizon, "horizon", low=1))

@@ -15,8 +15,8 @@ same inputs; it does not monkeypatch a package's private method or clear its pri
 check was written) still use: a list that may only shrink (the test fails when a file uses a
 name it does not list, or no longer uses one it lists). They need public hooks first: the
 controller's backend (``_backend``: its solver replaced by a recorder, its calls timed), the
-guided half-spaces (``_guided_kernel``), the ledger's charge (``_charge``, patched) and the
-model's compiled maps (``_map``).
+ledger's charge (``_charge``, patched) and the model's compiled maps (``_map``). (The guided
+half-spaces' ``_guided_kernel`` left the list with the compiled kernel, issue 22.)
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ BENCHMARKS = sorted((ROOT / "benchmarks").glob("*.py"))
 KNOWN = {
     "clarabel_settings.py": {"_backend"},
     "compiled_step_probe.py": {"_map"},
-    "profile_step.py": {"_backend", "_guided_kernel", "_charge"},
+    "profile_step.py": {"_backend", "_charge"},
 }
 
 

@@ -39,6 +39,7 @@ from drmpc.fallback import brake_plan, rate_limited, shift_plan
 from drmpc.geometry import HalfSpace, Obstacle, edge_constraints, linearize_obstacles
 from drmpc.layout import DecisionLayout
 from drmpc.model import Linearization, ParametricModel
+from drmpc.planning.homotopy import guided_halfspaces
 from drmpc.reference import Goal, reference_headings, reference_positions
 from drmpc.solution import MPCSolution, constraint_level
 from drmpc.warm_start import WarmStart
@@ -140,13 +141,10 @@ class BaseMPC:
             self.edges, cfg.body_radius, cfg.horizon)
         self._prev_plan_d: np.ndarray | None = None
         self._n_shifts = 0
-        self._guided_kernel: Any = None  # the GuidedKernel of the guided half-spaces
-        if self.obstacles:
-            from drmpc.planning.kernel import GuidedKernel
-
-            self._guided_kernel = GuidedKernel(
-                cfg.horizon, np.array([o.center for o in self.obstacles]),
-                np.array([o.radius for o in self.obstacles]) + cfg.body_radius, GUIDE_REACH)
+        # the guided half-spaces' circles: centres (K, 2) and inflated radii (K,), m
+        self._guide_circles = (
+            np.array([o.center for o in self.obstacles], dtype=float).reshape(-1, 2),
+            np.array([o.radius for o in self.obstacles], dtype=float) + cfg.body_radius)
         self._backend: Backend = self._make_backend()
 
     # ------------------------------------------------------------------ public
@@ -187,8 +185,9 @@ class BaseMPC:
         """
         if guide is None or not self.obstacles:
             n_o, b_o = linearize_obstacles(positions, self.obstacles, self.cfg.body_radius)
-        else:   # side_halfspaces with GUIDE_REACH, compiled (drmpc.planning.kernel)
-            n_o, b_o = self._guided_kernel(positions, self._checked_guide(guide))
+        else:   # side_halfspaces with GUIDE_REACH on checked arrays
+            n_o, b_o = guided_halfspaces(positions, self._checked_guide(guide),
+                                         *self._guide_circles, GUIDE_REACH)
         if positions.shape[0] == self.cfg.horizon:
             n_e, b_e = self._edge_normals, self._edge_offsets
         else:

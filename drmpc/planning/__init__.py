@@ -29,7 +29,7 @@ In a closed loop (one planner per run; times in ``Plan.cpu_time``/``wall_time``)
 import importlib
 
 # The names are imported on first use (PEP 562): the controllers import
-# drmpc.planning.kernel, and importing networkx and shapely for the planner costs about
+# drmpc.planning.homotopy, and importing networkx for the planner costs about
 # 0.2-0.3 s of CPU in every process that never plans (a campaign's workers on drawn paths).
 _MODULE_OF = {
     "obstacle_sides": "homotopy", "project_onto_path": "homotopy",

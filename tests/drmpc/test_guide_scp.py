@@ -31,7 +31,7 @@ def test_guided_geometry_is_side_halfspaces_and_unguided_the_plain_tangents(mode
     guide = np.array([[0.0, 0.0], [1.2, -0.4], [2.2, 0.4], [3.0, 0.0]])
     n, b = ctrl.constraint_geometry(q, guide)
     n0, b0 = side_halfspaces(q, guide, obstacles, 0.2, reach=GUIDE_REACH)
-    # the controller's compiled form (drmpc.planning.kernel) agrees to rounding
+    # the controller's hot path (guided_halfspaces on checked arrays) agrees to rounding
     np.testing.assert_allclose(n[:, :2], n0, rtol=0.0, atol=1e-12)
     np.testing.assert_allclose(b[:, :2], b0, rtol=0.0, atol=1e-12)
     np.testing.assert_array_equal(n[:, 2:], np.broadcast_to([[0, 1], [0, -1]], (12, 2, 2)))

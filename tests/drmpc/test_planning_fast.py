@@ -232,7 +232,8 @@ def test_plan_reference_equals_the_old_formula(seed):
 def test_a_goal_only_closed_loop_is_identical_with_the_old_hot_paths(monkeypatch):
     """obstacle_row (4 obstacles in a row, planned path, checks, guided half-spaces), run with
     the new code and with main's half-spaces and checks: the same trajectory, to rounding."""
-    from drmpc.planning import ReplanCheck, homotopy, kernel, visibility
+    from drmpc.controllers import base
+    from drmpc.planning import ReplanCheck, homotopy, visibility
     from scenarios.loop.closed_loop import closed_loop
     from scenarios.loop.controllers import build_controller
     from scenarios.schema.config import load_scenario
@@ -251,16 +252,13 @@ def test_a_goal_only_closed_loop_is_identical_with_the_old_hot_paths(monkeypatch
         return ReplanCheck(**old_check_figures(plan, pos, dt, centers, radii, body, criteria),
                            cpu_time=0.0, wall_time=0.0)
 
-    def old_kernel(self, q, track):
-        return old_guided(q, track, self.centers, self.rho, self.reach)
-
     monkeypatch.setattr(homotopy, "guided_halfspaces", old_guided)
-    monkeypatch.setattr(kernel.GuidedKernel, "__call__", old_kernel)
+    monkeypatch.setattr(base, "guided_halfspaces", old_guided)   # the controllers' name
     monkeypatch.setattr(visibility, "check_replan", old_check)
     old = run()
     assert new.n_solves == old.n_solves
-    # the controllers' compiled half-spaces agree with the old ones to rounding, not bit for
-    # bit (tests/drmpc/test_planning_kernel.py); what follows from them, to 1e-9
+    # the half-spaces agree with the old ones bit for bit but for the sign of a zero (the
+    # tests above); what follows from them, to 1e-9
     np.testing.assert_allclose(new.x, old.x, rtol=0.0, atol=1e-9)
     np.testing.assert_allclose(new.d, old.d, rtol=0.0, atol=1e-7)
     assert np.array_equal(new.extra["replan"], old.extra["replan"], equal_nan=True)

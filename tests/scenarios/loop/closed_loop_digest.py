@@ -4,8 +4,8 @@
 code of the checkout (``--library``: of every unicycle scenario of the library with the
 nominal MPC and the DR-MPC, seed 0; run it with ``PYTHONPATH`` at another checkout to
 compare two); ``tests/scenarios/loop/test_closed_loop_digest.py`` asserts them against the values
-stored there, which were produced from main at 540ef8f, before the application learned other
-robot kinds.
+stored there (those of main at 540ef8f, before the application learned other robot kinds,
+until issue 22's re-baseline printed them anew).
 """
 
 from __future__ import annotations
