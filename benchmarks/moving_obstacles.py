@@ -25,7 +25,8 @@ with 3 static obstacles, two road edges and 0, 1, 5, 10, 20 moving ones, the con
 interleaved call by call, and the nominal MPC beside it; the yardstick (``_yardstick.py``)
 before and after, the medians also in yardsticks, and ``RESULT K=...`` lines for
 ``benchmarks/ab.py``; ``--no-refinement`` builds the controllers with
-``MPCConfig(iterative_refinement=False)``.
+``MPCConfig(iterative_refinement=False)`` (the default since issue 22: to compare against
+a tree before it).
 """
 
 from __future__ import annotations
@@ -248,7 +249,8 @@ def main() -> None:
     s = sub.add_parser("speed")
     s.add_argument("--repeats", type=int, default=150)
     s.add_argument("--no-refinement", action="store_true",
-                   help="MPCConfig(iterative_refinement=False): Clarabel without refinement")
+                   help="MPCConfig(iterative_refinement=False): Clarabel without refinement "
+                        "(the default since issue 22; for a tree before it)")
     sub.add_parser("identity")
     args = parser.parse_args()
     {"campaign": campaign, "speed": speed, "identity": identity}[args.command](args)

@@ -17,7 +17,7 @@ the backend's ``solve``), the result (``_finish``) and the ledger's charge (the 
 
 ``--loop SEEDS`` adds the same split of the DR-MPC inside ``three_zones``' closed loop (10 s,
 its run budget, the learner's ambiguity sets, the drawn path as guide), with the ledger's
-charge and the guided half-spaces apart.
+charge apart (the guided half-spaces are in the geometry).
 
 Usage: ``python benchmarks/profile_step.py [--steps 200] [--case n20] [--cprofile 25]
 [--loop 2]`` (``--case none`` with ``--loop`` for the loop alone)
