@@ -135,19 +135,47 @@ class ParameterConfidence:
         ValueError
             If ``delta`` is not in (0, 1), or the set does not know its ``sigma``.
         """
+        radius = self.radius_at(delta)
+        delta = float(delta)
+        if delta == self.delta or self.radius == 0.0 or not math.isfinite(self.radius):
+            return self
+        # the shape is the same: so is its inverse
+        return ParameterConfidence(alpha=self.alpha, basis=self.basis, shape=self.shape,
+                                   radius=radius, delta=delta, T=self.T,
+                                   identifiable=self.identifiable, sigma=self.sigma,
+                                   shape_inverse=self.shape_inverse)
+
+    def radius_at(self, delta: float) -> float:
+        """Return the radius of the same ellipsoid at another failure probability.
+
+        The radius of :meth:`with_delta` (the same float), without building the set: a
+        controller's run budget asks for several levels per instant.
+
+        Parameters
+        ----------
+        delta : float
+            Failure probability in (0, 1).
+
+        Returns
+        -------
+        float
+            ``r(delta)`` (weight units); ``radius`` if ``delta`` is unchanged or the radius
+            is 0 or infinite.
+
+        Raises
+        ------
+        ValueError
+            If ``delta`` is not in (0, 1), or the set does not know its ``sigma``.
+        """
         delta = float(delta)
         if not 0.0 < delta < 1.0:
             raise ValueError(f"delta must lie in (0, 1), got {delta}")
         if delta == self.delta or self.radius == 0.0 or not math.isfinite(self.radius):
-            return self
+            return self.radius
         if self.sigma is None:
             raise ValueError("with_delta needs the sigma the set was built with")
         r2 = self.radius ** 2 + 2.0 * self.sigma ** 2 * (math.log(self.delta / delta))
-        # the shape is the same: so is its inverse
-        return ParameterConfidence(alpha=self.alpha, basis=self.basis, shape=self.shape,
-                                   radius=math.sqrt(max(r2, 0.0)), delta=delta, T=self.T,
-                                   identifiable=self.identifiable, sigma=self.sigma,
-                                   shape_inverse=self.shape_inverse)
+        return math.sqrt(max(r2, 0.0))
 
     def _directions(self, g: object) -> tuple[np.ndarray, bool]:
         try:

@@ -19,7 +19,8 @@ from drmpc.horizon import StageAmbiguity
 from drmpc.model import Linearization, ParametricModel
 from drmpc.obstacles import ObstacleForecast
 from drmpc.risk import RiskContext, RiskInputs, RiskRule, get_rule, read_risk_inputs
-from drmpc.risk.ledger import Allocation, LedgerState, RiskLedger, charge_split
+from drmpc.risk.ledger import Allocation, LedgerState, RiskLedger
+from drmpc.risk.ledger_fast import charge_split_fast
 from drmpc.risk.paper import PaperRule
 from drmpc.solution import MPCSolution
 
@@ -256,7 +257,7 @@ class DRMPC(ConvexMPC):
         pc = self._confidence
         if pc is not None and _models_error(self.rule):
             levels, model = _model_candidates(pc, self.cfg.risk_share * beta1, model)
-        return charge_split(gaps[cols], model, noise_std[cols], levels, tail)
+        return charge_split_fast(gaps[cols], model, noise_std[cols], levels, tail)
 
     def _read_ambiguity(self, ambiguity: object) -> RiskInputs:
         return read_risk_inputs(ambiguity, self.model.n)
@@ -433,23 +434,25 @@ def _model_candidates(pc: object, allocated: np.ndarray, margins: np.ndarray
     if not callable(with_delta) or not isinstance(radius, float) or not (
             math.isfinite(radius) and radius > 0.0):
         return np.array([top]), margins[None, :]
+    radius_at = getattr(pc, "radius_at", None)     # the radius alone, no set built
+    radius_of = radius_at if callable(radius_at) else (lambda L: with_delta(L).radius)
     try:
         levels = top * 10.0 ** -np.arange(MODEL_CANDIDATES)
-        at = np.array([with_delta(L).radius for L in levels])
-        own = np.array(_radii_at(with_delta, allocated.tolist()))
+        at = np.array([radius_of(L) for L in levels])
+        own = np.array(_radii_at(radius_of, allocated.tolist()))
     except ValueError:          # a set without its sigma
         return np.array([top]), margins[None, :]
     return levels, margins[None, :] * at[:, None] / own[None, :]
 
 
-def _radii_at(with_delta: Callable[[float], Any], levels: list[float]) -> list[float]:
-    """``[with_delta(L).radius for L in levels]``, each distinct level evaluated once."""
+def _radii_at(radius_at: Callable[[float], float], levels: list[float]) -> list[float]:
+    """``[radius_at(L) for L in levels]``, each distinct level evaluated once."""
     seen: dict[float, float] = {}
     out: list[float] = []
     for level in levels:
         radius = seen.get(level)
         if radius is None:
-            radius = seen[level] = with_delta(level).radius
+            radius = seen[level] = radius_at(level)
         out.append(radius)
     return out
 

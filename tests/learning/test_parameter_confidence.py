@@ -148,3 +148,31 @@ def test_inputs_are_copied_and_with_delta_shares_its_frozen_arrays():
     assert moved.radius > pc.radius
     assert moved.support(np.array([0.0, 1.0, 0.0])) == pytest.approx(
         pc.support(np.array([0.0, 1.0, 0.0])) * moved.radius / pc.radius, rel=1e-12)
+
+
+def test_radius_at_is_with_deltas_radius_and_the_formula_by_hand():
+    """``radius_at(d)``: ``sqrt(r^2 + 2 sigma^2 log(delta / d))``, the float ``with_delta``
+    builds its set with; the same refusals and the same fixed points."""
+    basis = np.array([[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]])
+    pc = ParameterConfidence(alpha=np.array([0.5, 0.3, 0.2]), basis=basis,
+                             shape=np.array([[2.0, 0.1], [0.1, 3.0]]), radius=0.1,
+                             delta=0.05, T=10, sigma=1e-2)
+    for d in (0.5, 0.05, 0.01, 1e-5, 0.049999):
+        assert pc.radius_at(d) == pc.with_delta(d).radius
+    # by hand: r^2 = 0.01 + 2e-4 log(0.05 / 0.001) = 0.01 + 2e-4 * 3.912023005428146
+    assert pc.radius_at(0.001) == pytest.approx(math.sqrt(0.01 + 2e-4 * 3.912023005428146),
+                                                rel=1e-14)
+    big = ParameterConfidence(alpha=pc.alpha, basis=basis, shape=pc.shape, radius=0.01,
+                              delta=0.05, T=10, sigma=1.0)
+    assert big.radius_at(0.9) == 0.0 == big.with_delta(0.9).radius   # r^2 < 0: clipped
+    for bad in (0.0, 1.0, -0.1, math.nan):
+        with pytest.raises(ValueError, match="delta"):
+            pc.radius_at(bad)
+    no_sigma = ParameterConfidence(alpha=pc.alpha, basis=basis, shape=pc.shape, radius=0.1,
+                                   delta=0.05, T=10)
+    assert no_sigma.radius_at(0.05) == 0.1                          # unchanged: no sigma needed
+    with pytest.raises(ValueError, match="sigma"):
+        no_sigma.radius_at(0.01)
+    infinite = ParameterConfidence(alpha=pc.alpha, basis=basis, shape=pc.shape,
+                                   radius=math.inf, delta=0.05, T=10)
+    assert infinite.radius_at(0.01) == math.inf
