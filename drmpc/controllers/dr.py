@@ -19,6 +19,7 @@ from drmpc.horizon import StageAmbiguity
 from drmpc.model import Linearization, ParametricModel
 from drmpc.obstacles import ObstacleForecast
 from drmpc.risk import RiskContext, RiskInputs, RiskRule, get_rule, read_risk_inputs
+from drmpc.risk.jumps import jump_tightening
 from drmpc.risk.ledger import Allocation, LedgerState, RiskLedger
 from drmpc.risk.ledger_fast import charge_split_fast
 from drmpc.risk.paper import PaperRule
@@ -293,6 +294,8 @@ class DRMPC(ConvexMPC):
             return Tightening(tau=np.full(normals.shape[:2], np.nan))
         self._confidence = ambiguity.parameter_confidence
         ctx = self._context(lin, normals, ambiguity, self._levels(lin, normals))
+        if self.cfg.jump_reserve:
+            return jump_tightening(self.rule, ctx)
         return self.rule.tightening(ctx)
 
     def _moving_tightening(self, tight: Tightening, normals: np.ndarray,
