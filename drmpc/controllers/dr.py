@@ -210,8 +210,7 @@ class DRMPC(ConvexMPC):
         cols = np.ones(self.K, dtype=bool) if cols is None else cols
         full[:, cols] = normals
         if n_obs:
-            centers = np.array([o.center for o in self.obstacles])
-            radii = np.array([o.radius for o in self.obstacles]) + self.cfg.body_radius
+            centers, radii = self._guide_circles    # built once (BaseMPC.__init__)
             out[:, :n_obs] = np.einsum("jka,ka->jk", full[:, :n_obs], centers) - radii
         if self.max_moving:
             moving = self.moving_columns()
