@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from drmpc.errors import ConfigurationError
+from drmpc.risk import RULES
 from robots.validation import integer, real
 
 STAGE_MARGINS = ("period", "propagated", "feedback", "recovery")
@@ -184,8 +185,6 @@ class MPCConfig:
             raise ConfigurationError(
                 f"physical_penalty must exceed slack_penalty (the margin gives way before the "
                 f"physical constraint), got {physical} <= {self.slack_penalty}")
-        from drmpc.risk import RULES  # local: the rules' modules import this one
-
         if not isinstance(self.risk, str) or self.risk not in RULES:
             raise ConfigurationError(
                 f"risk must be one of {', '.join(RULES)}, got {self.risk!r}")

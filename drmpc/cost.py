@@ -21,8 +21,9 @@ trust      ``d_l - d_nom_l``                            ``w_trust`` (convex cont
 plus the exact penalties of the two slack levels, ``slack_penalty * sum(s^t) +
 physical_penalty * sum(s^p)`` (:mod:`drmpc.layout`). ``p_j`` are the robot's position components and
 ``theta_j`` its heading component (no heading term for a robot without one). From this one
-description :class:`MPCCost` generates the cvxpy expression (reference backend), Clarabel's
-``P``/``q`` blocks (``J = 1/2 z'Pz + q'z + const``) and the CasADi expression (IPOPT).
+description :class:`MPCCost` generates Clarabel's ``P``/``q`` blocks (``J = 1/2 z'Pz + q'z +
+const``) and the CasADi expression (IPOPT); the cvxpy expression (reference backend) is
+:func:`drmpc.backends.cvxpy_ltv.cvxpy_cost`, beside the only module that imports cvxpy.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from drmpc.config import MPCConfig
@@ -185,14 +187,6 @@ class MPCCost:
         r = self.G.matvec(np.asarray(z, dtype=float)) - g
         return float(r @ r + self.c @ z)
 
-    def cvxpy(self, z: Any, g: Any) -> Any:
-        """Return the cvxpy expression of ``J`` (``z`` affine, ``g`` a Parameter); DPP."""
-        import cvxpy as cp
-        import scipy.sparse as sp  # cvxpy imports scipy anyway
-
-        G = sp.csr_matrix((self.G.vals, (self.G.rows, self.G.cols)), shape=self.G.shape)
-        return cp.sum_squares(G @ z - g) + self.c @ z
-
     def clarabel_P(self) -> CSCMatrix:
         """Return the upper triangle of ``P = 2 G^T G`` (``J = 1/2 z'Pz + q'z + const``)."""
         return self.G.gram_upper(2.0)
@@ -203,8 +197,6 @@ class MPCCost:
 
     def casadi(self, z: Any, g: Any) -> Any:
         """Return the CasADi expression of ``J`` (``z`` and ``g`` SX/MX columns)."""
-        import casadi as ca
-
         G = ca.DM.triplet(self.G.rows.tolist(), self.G.cols.tolist(), self.G.vals.tolist(),
                           *self.G.shape)
         r = ca.mtimes(G, z) - g

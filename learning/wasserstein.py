@@ -40,6 +40,7 @@ def w1_exact(x: np.ndarray, y: np.ndarray) -> float:
     float
         The distance, in the units of the points. Cost O(M^3) (an M x M assignment).
     """
+    # on demand: scipy.optimize costs about 0.7 s of CPU; `import learning` does without it
     from scipy.optimize import linear_sum_assignment
 
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
@@ -67,6 +68,7 @@ def w1_1d(x: np.ndarray, y: np.ndarray) -> float:
     float
         The distance, in the units of the points.
     """
+    # on demand: scipy.stats costs about 1 s of CPU; `import learning` does without it
     from scipy.stats import wasserstein_distance
 
     return float(wasserstein_distance(np.asarray(x, dtype=float).reshape(-1),

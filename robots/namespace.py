@@ -87,7 +87,7 @@ def casadi_namespace() -> MathNamespace:
     -------
     MathNamespace
     """
-    import casadi as ca
+    import casadi as ca  # on demand: robots, the leaf, imports without CasADi (layering rule)
 
     def sinc(x: Any) -> Any:
         small = ca.fabs(x) < SINC_SERIES_BELOW

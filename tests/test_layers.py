@@ -17,12 +17,20 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-MAX_SCENARIOS_ON_DEMAND = 10
-"""Function-local imports (and ``importlib.import_module`` calls) allowed in ``scenarios``."""
+PACKAGES = ("robots", "learning", "drmpc", "scenarios")
+"""The package code: every function-local import of it is counted against one budget."""
 
-LIBRARY_ON_DEMAND = 34
-"""The same in ``robots``, ``learning`` and ``drmpc``, counted when ``scenarios`` came down
-to its budget (issue 19): a number that may only shrink."""
+TARGET_ON_DEMAND = 10
+"""Issue 19's target: at most 10 function-local imports (``importlib.import_module`` calls
+included) over all the package code, each with its reason."""
+
+MAX_ON_DEMAND = 12
+"""What the package code has today, each with a reason (a heavy or optional dependency, see
+docs/architecture.md): a number that may only shrink to the target. Not counted in it: the
+5 of the guided half-spaces' CasADi kernel (``drmpc/planning/kernel.py`` and its import in
+``drmpc/controllers/base.py``), which go with the kernel (``KERNEL_ON_DEMAND``)."""
+
+KERNEL_ON_DEMAND = 5
 
 LAYERS = ("errors", "io", "schema", "sim", "loop", "analysis", "campaigns", "reporting",
           "logs", "bags", "paper", "outputs", "comparison", "cli", "__init__")
@@ -96,17 +104,22 @@ def _explained(path: Path, lineno: int) -> bool:
         "on-demand" in "\n".join(lines[max(0, lineno - 12):lineno - 1])
 
 
-def test_scenarios_loads_few_modules_on_demand_each_with_its_reason():
-    found = _on_demand("scenarios")
-    where = [f"{p.relative_to(ROOT)}:{n}" for p, n in found]
-    assert len(found) <= MAX_SCENARIOS_ON_DEMAND, where
-    unexplained = [f"{p.relative_to(ROOT)}:{n}" for p, n in found if not _explained(p, n)]
+def _of_the_kernel(path: Path, lineno: int) -> bool:
+    """Whether an on-demand import is the guided half-spaces' kernel's (to go with it)."""
+    return path.name == "kernel.py" or "drmpc.planning.kernel" in \
+        path.read_text().splitlines()[lineno - 1]
+
+
+def test_the_package_code_loads_few_modules_on_demand_each_with_its_reason():
+    found = [hit for package in PACKAGES for hit in _on_demand(package)]
+    kernel = [f"{p.relative_to(ROOT)}:{n}" for p, n in found if _of_the_kernel(p, n)]
+    where = [f"{p.relative_to(ROOT)}:{n}" for p, n in found if not _of_the_kernel(p, n)]
+    assert len(kernel) <= KERNEL_ON_DEMAND, kernel
+    assert len(where) <= MAX_ON_DEMAND, where
+    assert TARGET_ON_DEMAND <= MAX_ON_DEMAND
+    unexplained = [f"{p.relative_to(ROOT)}:{n}" for p, n in found
+                   if not _explained(p, n) and not _of_the_kernel(p, n)]
     assert not unexplained, f"a function-local import needs its reason: {unexplained}"
-
-
-def test_the_libraries_load_no_more_modules_on_demand_than_before():
-    counts = {p: len(_on_demand(p)) for p in ("robots", "learning", "drmpc")}
-    assert sum(counts.values()) <= LIBRARY_ON_DEMAND, counts
 
 
 def test_the_counter_sees_a_local_import_and_its_reason(tmp_path, monkeypatch):

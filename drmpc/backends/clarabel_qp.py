@@ -12,6 +12,7 @@ non-zeros of ``A`` and ``b``; presolve is off, which Clarabel requires for in-pl
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import clarabel
 import numpy as np
@@ -77,8 +78,6 @@ class ClarabelQP:
     """
 
     def __init__(self, cfg: MPCConfig, cost: MPCCost) -> None:
-        from dataclasses import replace
-
         self.cfg, self.cost = cfg, cost
         self.layout = cost.layout
         self.two = _ClarabelProblem(cfg, cost)
@@ -106,8 +105,6 @@ class ClarabelQP:
         self.last_levels_solved = 2
         if first is None:
             return raw
-        from dataclasses import replace
-
         return replace(raw, solve_time=raw.solve_time + first.solve_time,
                        solver_cpu_time=raw.solver_cpu_time + first.solver_cpu_time)
 

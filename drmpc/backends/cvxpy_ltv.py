@@ -18,13 +18,35 @@ import warnings
 
 import cvxpy as cp
 import numpy as np
+import scipy.sparse as sp
 
 from drmpc.backend import RawSolve, StepData
 from drmpc.config import MPCConfig
 from drmpc.cost import MPCCost
 from drmpc.errors import NotDPPError
 
-__all__ = ["CvxpyConicLTVProblem", "CvxpyLTVProblem"]
+__all__ = ["CvxpyConicLTVProblem", "CvxpyLTVProblem", "cvxpy_cost"]
+
+
+def cvxpy_cost(cost: MPCCost, z: cp.Expression, g: cp.Expression) -> cp.Expression:
+    """Return the cvxpy expression of the cost ``J(z) = ||G z - g||^2 + c^T z`` (DPP).
+
+    Parameters
+    ----------
+    cost : MPCCost
+        The cost's description (``G``, ``c``).
+    z : cvxpy.Expression
+        The decision vector of :mod:`drmpc.layout`, affine, shape ``(cost.layout.size,)``.
+    g : cvxpy.Expression
+        The targets, a Parameter of shape ``(cost.n_rows,)``.
+
+    Returns
+    -------
+    cvxpy.Expression
+        A scalar, in the units of the cost.
+    """
+    G = sp.csr_matrix((cost.G.vals, (cost.G.rows, cost.G.cols)), shape=cost.G.shape)
+    return cp.sum_squares(G @ z - g) + cost.c @ z
 
 
 def _clarabel_settings(cfg: MPCConfig, max_iter: int | None = None) -> dict:
@@ -100,7 +122,7 @@ class CvxpyLTVProblem:
         return cp.hstack(parts)
 
     def _cost(self) -> cp.Expression:
-        return self.cost.cvxpy(self._z(), self.g)
+        return cvxpy_cost(self.cost, self._z(), self.g)
 
     def _input_constraints(self) -> list[cp.Constraint]:
         cfg, D = self.cfg, self.D

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from drmpc import backends
 from drmpc.ambiguity import AmbiguityLike
 from drmpc.backend import Backend, RawSolve, StepData, Tightening
 from drmpc.concurrency import exclusive
@@ -39,6 +40,8 @@ from drmpc.fallback import brake_plan, rate_limited, shift_plan
 from drmpc.geometry import HalfSpace, Obstacle, edge_constraints, linearize_obstacles
 from drmpc.layout import DecisionLayout
 from drmpc.model import Linearization, ParametricModel
+from drmpc.obstacles import ObstacleForecast, moving_halfspaces
+from drmpc.planning._paths import as_track
 from drmpc.reference import Goal, reference_headings, reference_positions
 from drmpc.solution import MPCSolution, constraint_level
 from drmpc.warm_start import WarmStart
@@ -194,8 +197,6 @@ class BaseMPC:
         else:
             n_e, b_e = edge_constraints(self.edges, self.cfg.body_radius, positions.shape[0])
         if self.max_moving:
-            from drmpc.obstacles import moving_halfspaces
-
             n_m, b_m = moving_halfspaces(positions, obstacles, self.cfg.body_radius,
                                          self.max_moving)
             return (np.concatenate([n_o, n_m, n_e], axis=1),
@@ -346,8 +347,6 @@ class BaseMPC:
             If it is not an :class:`~drmpc.obstacles.ObstacleForecast`, has another horizon
             or more obstacles than ``max_moving``.
         """
-        from drmpc.obstacles import ObstacleForecast
-
         if not isinstance(obstacles, ObstacleForecast):
             raise ConfigurationError(f"obstacles must be an ObstacleForecast, got "
                                      f"{type(obstacles).__name__}")
@@ -374,8 +373,6 @@ class BaseMPC:
         ShapeError
             If an array is not a finite ``(W >= 1, 2)`` array.
         """
-        from drmpc.planning._paths import as_track
-
         if hasattr(guide, "ok") and hasattr(guide, "path"):
             if not guide.ok:
                 raise ConfigurationError(f"guide: the plan has no path (status "
@@ -533,8 +530,6 @@ class ConvexMPC(BaseMPC):
 
     def _make_backend(self) -> Backend:
         if self.cfg.backend == "clarabel":
-            from drmpc.backends import ClarabelQP
-            return ClarabelQP(self.cfg, self._cost(trust=True))
-        # cvxpy is imported only for the reference backend
-        from drmpc.backends import CvxpyLTVProblem
-        return CvxpyLTVProblem(self.cfg, self._cost(trust=True))
+            return backends.ClarabelQP(self.cfg, self._cost(trust=True))
+        # the reference backend: drmpc.backends imports cvxpy on first use of it
+        return backends.CvxpyLTVProblem(self.cfg, self._cost(trust=True))

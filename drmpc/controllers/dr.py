@@ -9,6 +9,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from drmpc import backends
 from drmpc.ambiguity import AmbiguityLike, ParameterSet
 from drmpc.backend import RawSolve, StepData, Tightening
 from drmpc.config import MPCConfig
@@ -17,10 +18,12 @@ from drmpc.errors import ConfigurationError
 from drmpc.geometry import HalfSpace, Obstacle
 from drmpc.horizon import StageAmbiguity
 from drmpc.model import Linearization, ParametricModel
-from drmpc.obstacles import ObstacleForecast
+from drmpc.obstacles import ObstacleForecast, moving_std
 from drmpc.risk import RiskContext, RiskInputs, RiskRule, get_rule, read_risk_inputs
+from drmpc.risk.gelbrich import GelbrichRule
 from drmpc.risk.ledger import Allocation, LedgerState, RiskLedger, charge_split
 from drmpc.risk.paper import PaperRule
+from drmpc.risk.split import SplitRule, tail_factors
 from drmpc.solution import MPCSolution
 
 __all__ = ["DRMPC", "OBSTACLE_SAMPLES", "SampleAverageMPC"]
@@ -309,9 +312,6 @@ class DRMPC(ConvexMPC):
         ``"obstacle"`` of the margins. ``beta`` is ``cfg.beta``, or under a run budget each
         row's level from the ledger (:meth:`_levels`).
         """
-        from drmpc.obstacles import moving_std
-        from drmpc.risk.split import SplitRule, tail_factors
-
         cols = self.moving_columns()
         sd_obs = moving_std(normals[:, cols], forecast)
         translation = np.where(forecast.active[None, :], forecast.translation, 0.0)
@@ -337,22 +337,18 @@ class DRMPC(ConvexMPC):
                            forecast: ObstacleForecast,
                            levels: float | np.ndarray) -> np.ndarray:
         """Margin (m) of the obstacle error alone, ``(N, K_m)``: ``z_{1-beta}`` times its std."""
-        from drmpc.risk.split import tail_factors
-
         return tail_factors("gaussian", levels) * sd_obs
 
     def _solve_backend(self, data: StepData) -> RawSolve:
         if self.reformulation == "closed_form" or self.K == 0:
             return self._backend.solve(data)
-        from drmpc.backends import CvxpyConicLTVProblem
-
         sa = data.tightening.stage_ambiguity
         if sa is None:
             raise ValueError("the conic problem needs the stage ambiguity of its S atoms")
         n_atoms = sa.n_atoms
         if n_atoms not in self._conic:
-            self._conic[n_atoms] = CvxpyConicLTVProblem(self.cfg, self._cost(trust=True),
-                                                        n_atoms)
+            self._conic[n_atoms] = backends.CvxpyConicLTVProblem(
+                self.cfg, self._cost(trust=True), n_atoms)
         return self._conic[n_atoms].solve(data)
 
 
@@ -369,8 +365,6 @@ class SampleAverageMPC(DRMPC):
                  reformulation: Literal["closed_form", "conic"] = "closed_form", *,
                  max_moving: int = 0) -> None:
         if reformulation == "conic" and cfg.risk != "paper":
-            from dataclasses import replace
-
             cfg = replace(cfg, risk="paper")
         super().__init__(model, cfg, obstacles, edges, reformulation, max_moving=max_moving)
         self.rule = PaperRule(name="sample-average", radius=0.0)
@@ -404,9 +398,6 @@ class SampleAverageMPC(DRMPC):
 
 def _rule_tail(rule: object) -> str | None:
     """Return the noise tail of a split-type construction (exact charge), or ``None``."""
-    from drmpc.risk.gelbrich import GelbrichRule
-    from drmpc.risk.split import SplitRule
-
     if isinstance(rule, SplitRule):
         return rule.tail
     if isinstance(rule, GelbrichRule):
@@ -464,8 +455,6 @@ def _with_obstacle_part(tight: Tightening, cols: slice, added: np.ndarray) -> Ti
 
     The addition is the margins' part ``"obstacle"``.
     """
-    from dataclasses import replace
-
     extra = np.zeros_like(tight.tau)
     extra[:, cols] = added
     parts = dict(tight.parts)

@@ -6,6 +6,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from drmpc import backends
 from drmpc.backend import Backend, RawSolve, StepData
 from drmpc.config import MPCConfig
 from drmpc.controllers.base import BaseMPC
@@ -64,13 +65,11 @@ class NonlinearMPC(BaseMPC):
         super().__init__(model, cfg, obstacles, edges)
 
     def _make_backend(self) -> Backend:
-        from drmpc.backends import IpoptNLP
-
         # no margins: one level of slacks, paying slack_penalty (drmpc.backends.ipopt_nlp)
         cost = self._cost(trust=False, physical_penalty=self.cfg.slack_penalty)
-        return IpoptNLP(self.model, self.cfg, cost, self.obstacles,
-                        self.edges, ipopt_options=self.ipopt_options,
-                        warm_start_duals=self.warm_start_duals)
+        return backends.IpoptNLP(self.model, self.cfg, cost, self.obstacles,
+                                 self.edges, ipopt_options=self.ipopt_options,
+                                 warm_start_duals=self.warm_start_duals)
 
     def path_warm_start(self, x0: np.ndarray, poses: np.ndarray,
                         alpha: np.ndarray | None = None) -> WarmStart:

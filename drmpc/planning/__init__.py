@@ -37,6 +37,7 @@ _MODULE_OF = {
     "path_progress": "reference", "plan_reference": "reference",
     "reference_states": "reference", "ReplanCheck": "replan", "ReplanCriteria": "replan",
     "check_replan": "replan", "Planner": "visibility", "plan_path": "visibility",
+    "zone_node_count": "visibility",
     "Circles": "world", "FinishLine": "world", "PlanningMap": "world", "as_circles": "world",
 }
 
@@ -58,6 +59,7 @@ __all__ = [
     "project_onto_path",
     "reference_states",
     "side_halfspaces",
+    "zone_node_count",
 ]
 
 
@@ -65,6 +67,7 @@ def __getattr__(name: str):
     module = _MODULE_OF.get(name)
     if module is None:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    # on demand (PEP 562): networkx and shapely, see above
     value = getattr(importlib.import_module(f"drmpc.planning.{module}"), name)
     globals()[name] = value
     return value

@@ -37,12 +37,7 @@ from drmpc.risk.exact_w1 import ExactW1Rule
 from drmpc.risk.gelbrich import GelbrichRule
 from drmpc.risk.paper import PaperRule
 from drmpc.risk.split import SplitRule
-from drmpc.risk.wasserstein_cvar import (
-    closed_form_tightening,
-    conic_worst_case_cvar,
-    conic_worst_case_cvar_constraint,
-    worst_case_cvar,
-)
+from drmpc.risk.wasserstein_cvar import closed_form_tightening, worst_case_cvar
 
 RULES: Mapping[str, RiskRule] = MappingProxyType({rule.name: rule for rule in (
     SplitRule("split", tail="gaussian"),
@@ -75,6 +70,5 @@ def get_rule(name: str) -> RiskRule:
 
 
 __all__ = ["RULES", "ExactW1Rule", "GelbrichRule", "PaperRule", "RiskContext", "RiskInputs",
-           "RiskRule", "SplitRule", "closed_form_tightening", "conic_worst_case_cvar",
-           "conic_worst_case_cvar_constraint", "get_rule", "read_risk_inputs",
-           "worst_case_cvar"]
+           "RiskRule", "SplitRule", "closed_form_tightening", "get_rule",
+           "read_risk_inputs", "worst_case_cvar"]

@@ -26,9 +26,12 @@ a heuristic, and what was measured.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from drmpc.config import MPCConfig
+if TYPE_CHECKING:  # the annotations only: drmpc.config imports drmpc.risk (its RULES)
+    from drmpc.config import MPCConfig
 
 __all__ = ["ancillary_gains", "closed_loop_dynamics", "doubling_steps", "lqr_weights"]
 

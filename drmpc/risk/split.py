@@ -38,6 +38,7 @@ from drmpc.risk.base import RiskContext, by_level
 from drmpc.risk.feedback import closed_loop_dynamics
 from drmpc.risk.model_error import model_error_margin, stage_sensitivities
 from drmpc.risk.noise import stage_covariances, std_along
+from drmpc.risk.recovery import recovery_reserve
 
 __all__ = ["SplitRule", "noise_and_model_margins", "normal_isf", "stage_tightening",
            "tail_factor", "tail_factors"]
@@ -174,8 +175,6 @@ def stage_tightening(ctx: RiskContext, tail: str, model_error: bool) -> Tighteni
     parts = {"model": r, "noise": noise, "noise_std": std}
     if ctx.cfg.stage_margins != "recovery":
         return Tightening(tau=r + noise, parts=parts)
-    from drmpc.risk.recovery import recovery_reserve
-
     share = ctx.cfg.risk_share if model_error else 0.0
     q = tail_factors(tail, (1.0 - share) * ctx.levels)
     reserve = recovery_reserve(ctx, tail, q, std, share)

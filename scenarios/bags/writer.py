@@ -39,11 +39,11 @@ import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from scenarios.errors import CampaignError
 from scenarios.reporting.html_report import planned_path_of
 from scenarios.reporting.plots._style import scenario_of
+from scenarios.schema.bag_kinds import check_bag_support
 
-__all__ = ["BAG_TOPICS", "BAG_ROBOT_KINDS", "FRAME", "ROBOT_FRAME", "check_bag_support",
+__all__ = ["BAG_TOPICS", "FRAME", "ROBOT_FRAME", "check_bag_support",
            "write_run_bag"]
 
 FRAME = "map"
@@ -66,10 +66,6 @@ BAG_TOPICS = {
     "/drmpc/map": "visualization_msgs/msg/MarkerArray",
 }
 """Topic -> message type of every topic written."""
-
-BAG_ROBOT_KINDS = ("unicycle",)
-"""Robot kinds whose runs are written as bags (the topics' wheel speeds and odometry speeds
-are those of the differential drive)."""
 
 EDGE_MARGIN = 2.0
 """A road edge is drawn over the run's extent widened by this much, metres."""
@@ -205,14 +201,6 @@ def _reference(result, scenario) -> np.ndarray | None:
     step = np.diff(path, axis=0)
     heading = np.arctan2(step[:, 1], step[:, 0])
     return np.column_stack((path, np.append(heading, heading[-1])))
-
-
-def check_bag_support(kind: str, what: str) -> None:
-    """Refuse a robot kind whose runs are not written as bags (CampaignError naming ``what``)."""
-    if kind not in BAG_ROBOT_KINDS:
-        raise CampaignError(f"{what}: the bag's topics are those of a differential drive "
-                            f"(robot.kind = {', '.join(map(repr, BAG_ROBOT_KINDS))}); this "
-                            f"run's robot is {kind!r}")
 
 
 def write_run_bag(result, path: str | Path) -> Path:

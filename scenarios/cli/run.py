@@ -23,6 +23,7 @@ from scenarios.io.timeout import RunTimeout, check, deadline
 from scenarios.loop.build import check_buildable
 from scenarios.loop.work import estimate_work
 from scenarios.outputs import write_run
+from scenarios.schema.bag_kinds import check_bag_support
 from scenarios.schema.config import load_scenario
 
 __all__ = ["run"]
@@ -41,8 +42,6 @@ def run(scenario: str, controller: str | None, seed: int, out: Path, gif: bool, 
             raise CampaignError(f"--controller: {err}") from None
         check_buildable(sc, [name])
         if bag:
-            from scenarios.bags import check_bag_support  # on demand: rosbags, for --bag only
-
             check_bag_support(sc.robot.kind, "--bag")
         if not (math.isfinite(run_timeout) and run_timeout >= 0):
             raise CampaignError(f"--run-timeout {run_timeout}: give seconds >= 0 (0: none)")

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from drmpc import planning  # its Planner (networkx, 0.16 s CPU) loads on first use
 from drmpc.planning import (
     FinishLine,
     Plan,
@@ -256,16 +257,13 @@ class PlannerReference:
     @classmethod
     def for_scenario(cls, scenario: Scenario, cruise_speed: float) -> PlannerReference:
         """Build the planner of ``scenario`` (obstacles, edges, zone costs, ``[planner]``)."""
-        # on demand: the visibility graph's networkx (0.16 s CPU), for goal-only scenarios
-        from drmpc.planning import Planner
-
         p = scenario.planner
         world = planning_map(scenario)
         g = scenario.goal
         goal = FinishLine(g.finish_x) if g.finish_x is not None else np.asarray(g.position)
         criteria = ReplanCriteria(window=p.stall_window, min_speed=p.stall_speed,
                                   max_deviation=p.max_deviation, goal_tolerance=g.tolerance)
-        return cls(Planner(world), goal, scenario.controller.horizon,
+        return cls(planning.Planner(world), goal, scenario.controller.horizon,
                    scenario.timing.mpc_period, cruise_speed, p.check_every, criteria,
                    guide=p.guide, stall_clearance=p.stall_clearance)
 

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from drmpc import MPCConfig
+from drmpc import MPCConfig, planning  # planning.Planner (networkx) loads on first use
 from drmpc.risk.ledger import DEFAULT_REACH
 from scenarios.schema.config import Scenario
 from scenarios.schema.planning_map import planning_map
@@ -41,10 +41,7 @@ def reference_path(scenario: Scenario) -> np.ndarray:
     if scenario.goal.path is not None:
         return np.asarray(scenario.goal.path, dtype=float)
     if scenario.planner.enabled:
-        # on demand: the visibility graph's networkx (0.16 s CPU), for goal-only scenarios
-        from drmpc.planning import Planner
-
-        plan = Planner(planning_map(scenario)).plan(start, goal)
+        plan = planning.Planner(planning_map(scenario)).plan(start, goal)
         if plan.ok:
             return np.asarray(plan.path, dtype=float)
     return np.vstack([start, goal])

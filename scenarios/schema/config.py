@@ -140,6 +140,7 @@ import numpy as np
 import shapely
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from drmpc import planning  # zone_node_count (networkx, 0.16 s CPU) loads on first use
 from drmpc.config import STAGE_MARGINS, MPCConfig
 from drmpc.risk import RULES
 from scenarios.errors import ScenarioError, printable
@@ -858,10 +859,7 @@ class Scenario(_Model):
                              f"between MPC instants, got {self.planner.stall_window:g} s")
         if (self.goal.path is None and self.planner.enabled
                 and any(z.plan_cost != 1.0 for z in self.zones)):
-            # on demand: the visibility graph's networkx (0.16 s CPU), for costly zones only
-            from drmpc.planning.visibility import zone_node_count
-
-            nodes = zone_node_count(planning_map(self))
+            nodes = planning.zone_node_count(planning_map(self))
             if nodes > MAX_ZONE_NODES:
                 raise FieldError("zones", f"the planner would place {nodes} graph nodes on "
                                  f"the boundaries of the zones with a plan_cost other than 1 "

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from drmpc import MPCConfig
+from drmpc.backends.cvxpy_ltv import cvxpy_cost
 from drmpc.cost import MPCCost
 from drmpc.layout import DecisionLayout
 
@@ -48,7 +49,7 @@ def test_cvxpy_clarabel_and_casadi_forms_equal_the_hand_written_cost(n, nu, K, p
     cost = MPCCost(CFG, layout, pos, head, trust=trust)
     z_var = cp.Variable(layout.size)
     g_par = cp.Parameter(cost.n_rows)
-    expr = cost.cvxpy(z_var, g_par)
+    expr = cvxpy_cost(cost, z_var, g_par)
     P = cost.clarabel_P().toarray()
     P_full = P + P.T - np.diag(np.diag(P))
     zs, gs = ca.SX.sym("z", layout.size), ca.SX.sym("g", cost.n_rows)

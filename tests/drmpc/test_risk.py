@@ -3,8 +3,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from drmpc.backends import conic_worst_case_cvar
 from drmpc.cvar import empirical_cvar, empirical_cvar_weighted
-from drmpc.risk import closed_form_tightening, conic_worst_case_cvar, worst_case_cvar
+from drmpc.risk import closed_form_tightening, worst_case_cvar
 
 seeds = st.integers(0, 2**31 - 1)
 
