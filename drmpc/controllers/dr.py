@@ -21,6 +21,7 @@ from drmpc.model import Linearization, ParametricModel
 from drmpc.obstacles import ObstacleForecast, moving_std
 from drmpc.risk import RiskContext, RiskInputs, RiskRule, get_rule, read_risk_inputs
 from drmpc.risk.gelbrich import GelbrichRule
+from drmpc.risk.jumps import jump_tightening
 from drmpc.risk.ledger import Allocation, LedgerState, RiskLedger, charge_split
 from drmpc.risk.paper import PaperRule
 from drmpc.risk.split import SplitRule, tail_factors
@@ -295,6 +296,8 @@ class DRMPC(ConvexMPC):
             return Tightening(tau=np.full(normals.shape[:2], np.nan))
         self._confidence = ambiguity.parameter_confidence
         ctx = self._context(lin, normals, ambiguity, self._levels(lin, normals))
+        if self.cfg.jump_reserve:
+            return jump_tightening(self.rule, ctx)
         return self.rule.tightening(ctx)
 
     def _moving_tightening(self, tight: Tightening, normals: np.ndarray,
