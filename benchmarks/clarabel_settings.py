@@ -2,9 +2,12 @@
 
 Issue 22 asks for the solver's settings "tuned with accuracy checked". This script captures
 the one-level QPs (:class:`drmpc.backends.ClarabelQP`) that the DR-MPC solves in one closed
-loop of a scenario (default ``three_zones``, 10 s, seed 0; every ``update`` of its Clarabel
-solver recorded), then re-solves them in place, as drmpc does, with each variant of the
-settings, the variants interleaved QP by QP. Per variant it prints the median and total
+loop of a scenario (default ``three_zones``, 10 s, seed 0), then re-solves them in place, as
+drmpc does, with each variant of the settings, the variants interleaved QP by QP. The capture
+goes through Clarabel's public API only: while the controller is built, ``clarabel.DefaultSolver``
+is a recorder that keeps the data each solver is made with (``P, q, A, b, cones``) and every
+``update`` (drmpc's own attributes are not read); the one-level problem is the smaller of the
+two the backend builds. Per variant it prints the median and total
 thread CPU of ``solve()``, the iterations, the statuses and the largest distance of the
 optimum to the default settings' (``max |x - x_default|`` over the QPs, in the units of the
 decision vector: m, rad and rad/s for states and inputs, m for slacks; states and inputs
@@ -33,22 +36,30 @@ VARIANTS = {
 
 
 class _Recorder:
-    """Stands in for a Clarabel solver: records every update, forwards every call."""
+    """Stands in for a Clarabel solver: records its data and every update, forwards every call."""
 
-    def __init__(self, solver, log):
-        self._s, self._log = solver, log
+    def __init__(self, P, q, A, b, cones, settings):
+        self.data = (P, np.array(q), A, np.array(b), list(cones))
+        self.updates: list[dict] = []
+        self._s = _SOLVER(P, q, A, b, cones, settings)
 
     def update(self, **kw):
-        self._log.append({k: (v[0].copy(), np.array(v[1])) if isinstance(v, tuple)
-                          else np.array(v) for k, v in kw.items()})
+        self.updates.append({k: (v[0].copy(), np.array(v[1])) if isinstance(v, tuple)
+                             else np.array(v) for k, v in kw.items()})
         return self._s.update(**kw)
 
     def solve(self):
         return self._s.solve()
 
+    def __getattr__(self, name):
+        return getattr(self._s, name)
+
+
+_SOLVER = clarabel.DefaultSolver
+
 
 def capture(scenario: str, seed: int):
-    """The one-level problem of the scenario's DR-MPC and the updates of one closed loop."""
+    """The one-level QP of the scenario's DR-MPC, its updates in one closed loop, the controller."""
     from scenarios.loop.closed_loop import closed_loop
     from scenarios.loop.controllers import build_controller
     from scenarios.schema.config import load_scenario
@@ -57,12 +68,20 @@ def capture(scenario: str, seed: int):
     data = base.model_dump()
     data["timing"].update(duration=10.0, stop_at_goal=False)
     sc = type(base).model_validate(data)
-    built = build_controller("drmpc", sc)
-    prob = built.policy.controller._backend.one
-    log: list[dict] = []
-    prob.solver = _Recorder(prob.solver, log)
+    made: list[_Recorder] = []
+
+    def recorder(*args):
+        made.append(_Recorder(*args))
+        return made[-1]
+
+    clarabel.DefaultSolver = recorder       # Clarabel's public constructor, while building
+    try:
+        built = build_controller("drmpc", sc)
+    finally:
+        clarabel.DefaultSolver = _SOLVER
+    one = min(made, key=lambda r: r.data[1].size)   # the one-level problem: fewer variables
     closed_loop(sc, built, seed)
-    return prob, log
+    return one, built.policy.controller
 
 
 def main() -> None:
@@ -70,19 +89,18 @@ def main() -> None:
     ap.add_argument("--scenario", default="three_zones")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    prob, log = capture(args.scenario, args.seed)
-    b0 = np.zeros(prob.m_rows)
-    b0[prob.n_eq:] = 1.0
+    one, ctrl = capture(args.scenario, args.seed)
+    P, q0, A, b0, cones = one.data
+    log = one.updates
     solvers = {}
     for name, extra in VARIANTS.items():
         s = clarabel.DefaultSettings()
         s.verbose = False
         s.presolve_enable = False
-        s.max_iter = prob.cfg.max_iter
+        s.max_iter = ctrl.cfg.max_iter
         for key, value in extra.items():
             setattr(s, key, value)
-        solvers[name] = clarabel.DefaultSolver(prob.P, prob.cost.c.copy(), prob.A, b0,
-                                               prob.cones, s)
+        solvers[name] = clarabel.DefaultSolver(P, q0.copy(), A, b0.copy(), cones, s)
     rec = {name: {"cpu": [], "x": [], "obj": [], "it": [], "status": []} for name in VARIANTS}
     viol: dict[str, list[float]] = {name: [] for name in VARIANTS}
     for kw in log:
@@ -97,10 +115,10 @@ def main() -> None:
             rec[name]["status"].append(str(sol.status))
             viol[name].append(float(sol.r_prim))
     ref = rec["default"]
-    L = prob.layout
+    L = ctrl.layout                        # the order of the decision vector (drmpc.layout)
 
     print(f"load average {os.getloadavg()[0]:.2f}; {args.scenario}, seed {args.seed}: "
-          f"{len(log)} QPs of {prob.layout.size} variables and {prob.m_rows} rows, re-solved "
+          f"{len(log)} QPs of {q0.size} variables and {A.shape[0]} rows, re-solved "
           "in place per variant, interleaved")
     for name, r in rec.items():
         cpu = np.array(r["cpu"])

@@ -33,6 +33,18 @@ from drmpc.risk.model_error import stage_sensitivities
 from drmpc.risk.noise import stage_covariances, std_along
 
 
+def linearized_map(model: drmpc.ParametricModel, closed_form: bool) -> ca.Function:
+    """``(x, d, alpha) -> (x_next, A, B, G)``: the period map and its Jacobians, from the
+    model's public symbolic map (:meth:`drmpc.ParametricModel.period_map_expr`), built as the
+    model builds its own (one common-subexpression pass over the four outputs)."""
+    x = ca.SX.sym("x", model.n)
+    d = ca.SX.sym("d", model.n_input)
+    alpha = ca.SX.sym("alpha", model.p)
+    xk = model.period_map_expr(x, d, alpha, closed_form)
+    outs = ca.cse([xk, ca.jacobian(xk, x), ca.jacobian(xk, d), ca.jacobian(xk, alpha)])
+    return ca.Function("F_lin", [x, d, alpha], outs)
+
+
 def compiled(model: drmpc.ParametricModel, N: int, K: int) -> ca.Function:
     """One SX function: the roll-out, Jacobians, propagated covariances and sensitivities."""
     n, nu, p, m = model.n, model.n_input, model.p, model.steps_per_period
@@ -43,7 +55,7 @@ def compiled(model: drmpc.ParametricModel, N: int, K: int) -> ca.Function:
     alpha = z[n + N * nu:n + N * nu + p]
     nrm = z[n + N * nu + p:n + N * nu + p + N * K * 2]
     sigma = z[-1]
-    lin = model._map("F_lin", True)
+    lin = linearized_map(model, True)
     s1, s2 = (m - 1) / 2.0, (m - 1) * (2 * m - 1) / (6.0 * m)
     eye = ca.DM.eye(n)
     outs_x, outs_c, outs_std, outs_g = [x], [], [], []

@@ -5,15 +5,20 @@ controller of ``bench_mpc.py``), ``n10`` (N = 10, 2 obstacles + 2 edges, ``three
 shipped horizon), ``moving`` (N = 20, 3 static + 2 edges + 5 moving obstacles, the setup of
 ``moving_obstacles.py speed``), each with and without a run budget (``--run-risk``).
 
-The split wraps the controller's parts with timers that accumulate *exclusive* thread CPU
-(a part's time without the parts it calls): validation and reference (``_prepare`` without
-the linearization), the linearization (``model.linearize``: one CasADi call and its
-unpacking), the geometry (``constraint_geometry``), the risk margins (``_tightening``; the
-ledger's allocation inside it is counted apart), the moving obstacles' margins, the QP data
-assembly (``_update_data``), Clarabel's ``solve``, the solution's extraction (the rest of
-the backend's ``solve``), the result (``_finish``) and the ledger's charge (the rest of
-``DRMPC.solve``). Each wrapper costs about 1 us, about 12 per step. The cProfile listing
-(``--cprofile``) shows the functions with the largest internal time.
+The split is read from cProfile's caller graph (``pstats``, thread CPU as its clock), the
+controller untouched: each part is a function of the step, found by its file and name, and
+its *exclusive* time is its cumulative time without that of the other parts it calls (the
+time of each caller-to-callee edge; a part called from a function that is no part is
+charged to the nearest part above it). The parts: validation and reference (``_prepare``
+without the linearization), the linearization (``ParametricModel.linearize``: one CasADi
+call and its unpacking), the geometry (``constraint_geometry``), the risk margins
+(``_tightening``; the ledger's allocation inside it is counted apart), the moving obstacles'
+margins, the QP data assembly (the Clarabel problem's ``_update_data``), Clarabel's
+``solve``, the solution's extraction (the rest of the problem's ``solve``), the backend's
+glue (``ClarabelQP.solve``), the result (``_finish``) and the ledger's charge with the rest
+of ``DRMPC.solve``. cProfile's own cost (about 1 us a call, some 500 calls a step) is in
+the profiled figures, not in the plain step's median printed beside them. The cProfile
+listing (``--cprofile``) shows the functions with the largest internal time.
 
 ``--loop SEEDS`` adds the same split of the DR-MPC inside ``three_zones``' closed loop (10 s,
 its run budget, the learner's ambiguity sets, the drawn path as guide), with the ledger's
@@ -44,62 +49,83 @@ import drmpc  # noqa: E402
 cpu = time.thread_time
 
 
-class _Split:
-    """Exclusive thread-CPU accumulators with a call stack."""
+def _parts(loop: bool) -> list[tuple[str, str, str, int | None]]:
+    """``(key, file ending, function name, first line or None)`` of each part of a step."""
+    qp = "drmpc/backends/clarabel_qp.py"
+    glue = drmpc.backends.ClarabelQP.solve.__code__.co_firstlineno
+    parts = [
+        ("ledger charge, solve() glue", "drmpc/controllers/dr.py", "solve", None),
+        ("ledger charge, solve() glue", "drmpc/controllers/base.py", "solve", None),
+        ("validation + reference", "drmpc/controllers/base.py", "_prepare", None),
+        ("linearization (CasADi + unpack)", "drmpc/model.py", "linearize", None),
+        ("geometry (half-spaces)", "drmpc/controllers/base.py", "constraint_geometry", None),
+        ("risk margins", "drmpc/controllers/dr.py", "_tightening", None),
+        ("ledger allocation", "drmpc/controllers/dr.py", "_levels", None),
+        ("moving margins", "drmpc/controllers/dr.py", "_moving_tightening", None),
+        ("result (_finish)", "drmpc/controllers/base.py", "_finish", None),
+        ("backend glue (one/two level)", qp, "solve", glue),
+        ("QP data assembly + update", qp, "_update_data", None),
+        ("solution extraction", qp, "solve", -glue),       # the other solve of the module
+        ("Clarabel solve()", "~", "<method 'solve' of ", None),
+    ]
+    if loop:
+        parts += [("guided half-spaces (kernel)", "drmpc/planning/kernel.py", "__call__", None),
+                  ("guided half-spaces", "drmpc/planning/homotopy.py", "guided_halfspaces",
+                   None),               # their numpy form, where the kernel is gone
+                  ("ledger charge (_charge)", "drmpc/controllers/dr.py", "_charge", None)]
+    return parts
 
-    def __init__(self) -> None:
-        self.acc: dict[str, float] = defaultdict(float)
-        self.stack: list[list] = []
 
-    def wrap(self, fn, key):
-        def timed(*args, **kwargs):
-            frame = [key, 0.0]          # [key, time spent in children]
-            self.stack.append(frame)
-            c0 = cpu()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                el = cpu() - c0
-                self.stack.pop()
-                self.acc[key] += el - frame[1]
-                if self.stack:
-                    self.stack[-1][1] += el
-        return timed
-
-
-def instrument(ctrl, split: _Split) -> None:
-    """Replace the controller's parts (this instance only) by timed ones."""
-    def patch(obj, name, key):
-        object.__setattr__(obj, name, split.wrap(getattr(obj, name), key))
-
-    patch(ctrl, "solve", "ledger charge, solve() glue")
-    patch(ctrl, "_prepare", "validation + reference")
-    patch(ctrl.model, "linearize", "linearization (CasADi + unpack)")
-    patch(ctrl, "constraint_geometry", "geometry (half-spaces)")
-    patch(ctrl, "_tightening", "risk margins")
-    patch(ctrl, "_levels", "ledger allocation")
-    patch(ctrl, "_moving_tightening", "moving margins")
-    patch(ctrl, "_finish", "result (_finish)")
-    backend = ctrl._backend
-    patch(backend, "solve", "backend glue (one/two level)")
-    for prob in (backend.one, backend.two):
-        if prob is None:
+def _part_of(func: tuple[str, int, str], parts) -> str | None:
+    filename, line, name = func
+    for key, ending, fname, first in parts:
+        if ending == "~":
+            if filename == "~" and name.startswith(fname) and "DefaultSolver" in name:
+                return key
             continue
-        patch(prob, "_update_data", "QP data assembly + update")
-        patch(prob, "solve", "solution extraction")
+        if not filename.replace("\\", "/").endswith(ending) or name != fname:
+            continue
+        if first is None or (first > 0 and line == first) or (first < 0 and line != -first):
+            return key
+    return None
 
 
-class _TimedSolver:
-    """A proxy of a Clarabel solver whose ``solve`` is timed (the extension type is frozen)."""
+def exclusive_split(prof: cProfile.Profile, loop: bool = False) -> dict[str, float]:
+    """Exclusive CPU seconds of each part, from the profile's caller graph."""
+    stats = pstats.Stats(prof).stats           # func -> (cc, nc, tottime, cumtime, callers)
+    parts = _parts(loop)
+    part = {f: k for f in stats if (k := _part_of(f, parts)) is not None}
+    above: dict = {}
 
-    def __init__(self, solver, split, key):
-        self._s, self._solve = solver, split.wrap(solver.solve, key)
+    def nearest(func) -> str | None:
+        """The part of ``func`` itself, else of the nearest caller that has one."""
+        if func in part:
+            return part[func]
+        if func in above:
+            return above[func]
+        above[func] = None                     # a cycle of callers ends here
+        seen, frontier = {func}, list(stats.get(func, (0, 0, 0, 0, {}))[4])
+        while frontier:
+            found = [part[c] for c in frontier if c in part]
+            if found:
+                above[func] = found[0]
+                break
+            nxt = []
+            for c in frontier:
+                if c not in seen:
+                    seen.add(c)
+                    nxt += list(stats.get(c, (0, 0, 0, 0, {}))[4])
+            frontier = nxt
+        return above[func]
 
-    def solve(self):
-        return self._solve()
-
-    def update(self, **kw):
-        return self._s.update(**kw)
+    acc: dict[str, float] = defaultdict(float)
+    for func, key in part.items():
+        acc[key] += stats[func][3]                 # cumulative time (the first call has no
+        for caller, edge in stats[func][4].items():  # caller: profiling began inside it)
+            owner = nearest(caller)
+            if owner is not None:                  # edge[3]: the time along this edge
+                acc[owner] -= edge[3]              # (a call inside its own part: both)
+    return dict(acc)
 
 
 def build(case: str, run_risk: float | None):
@@ -140,16 +166,10 @@ def forecast(N: int, k: int, t: float):
                                   covariances=np.broadcast_to(cov[:, :1], (N, k, 2, 2)))
 
 
-def run(case: str, steps: int, run_risk, prof: cProfile.Profile | None, split: bool):
+def run(case: str, steps: int, run_risk, prof: cProfile.Profile | None):
     import bench_mpc as bm
 
     ctrl, model, alpha, goal, N, k = build(case, run_risk)
-    sp = _Split()
-    if split:
-        instrument(ctrl, sp)
-        for prob in (ctrl._backend.one, ctrl._backend.two):
-            if prob is not None:
-                prob.solver = _TimedSolver(prob.solver, sp, "Clarabel solve()")
     rng = np.random.default_rng(1)
     x, d = np.zeros(3), np.zeros(2)
     cpus, solver = [], []
@@ -170,7 +190,7 @@ def run(case: str, steps: int, run_risk, prof: cProfile.Profile | None, split: b
         if np.linalg.norm(x[:2] - goal) < 0.2:
             x, d = np.zeros(3), np.zeros(2)
             ctrl.reset()
-    return np.array(cpus), np.array(solver), sp.acc
+    return np.array(cpus), np.array(solver)
 
 
 def loop(seeds: int, controller: str) -> None:
@@ -185,27 +205,20 @@ def loop(seeds: int, controller: str) -> None:
     sc = type(base).model_validate(data)
     built = build_controller(controller, sc)
     closed_loop(sc, built, 1000)                 # first-call costs
-    ctrl = built.policy.controller
-    sp = _Split()
-    instrument(ctrl, sp)
-    for prob in (ctrl._backend.one, ctrl._backend.two):
-        if prob is not None:
-            prob.solver = _TimedSolver(prob.solver, sp, "Clarabel solve()")
-    if ctrl._guided_kernel is not None:
-        ctrl._guided_kernel = sp.wrap(ctrl._guided_kernel, "guided half-spaces (kernel)")
-    if getattr(ctrl, "ledger", None) is not None:
-        object.__setattr__(ctrl, "_charge", sp.wrap(ctrl._charge, "ledger charge (_charge)"))
+    prof = cProfile.Profile(timer=time.thread_time)
     solves = 0
     c0 = cpu()
+    prof.enable()
     for seed in range(seeds):
         r = closed_loop(sc, built, seed)
         solves += r.n_solves
+    prof.disable()
     total = cpu() - c0
-    acc = sp.acc
+    acc = exclusive_split(prof, loop=True)
     inside = sum(acc.values())
     print(f"\n== three_zones closed loop, {controller}, {seeds} x 10 s, {solves} solves: run CPU "
-          f"{total / seeds:.3f} s per run, controller {1e3 * inside / solves:.3f} ms per solve "
-          f"({100 * inside / total:.0f} % of the run)")
+          f"{total / seeds:.3f} s per run (profiled), controller {1e3 * inside / solves:.3f} ms "
+          f"per solve ({100 * inside / total:.0f} % of the run)")
     for key, v in sorted(acc.items(), key=lambda kv: -kv[1]):
         print(f"  {key:34} {1e3 * v / solves:7.3f} ms/solve  {100 * v / inside:5.1f} %")
 
@@ -224,19 +237,19 @@ def main() -> None:
     if args.loop:
         loop(args.loop, "drmpc")
     for case in [c for c in args.case.split(",") if c != "none"]:
-        c_plain, s_plain, _ = run(case, args.steps, args.run_risk, None, False)
-        c_split, s_split, acc = run(case, args.steps, args.run_risk, None, True)
+        c_plain, s_plain = run(case, args.steps, args.run_risk, None)
+        prof = cProfile.Profile(timer=time.thread_time)
+        c_split, _ = run(case, args.steps, args.run_risk, prof)
+        acc = exclusive_split(prof)
         total = sum(acc.values())
         print(f"\n== {case} (run_risk {args.run_risk}), {args.steps} steps: step CPU median "
               f"{1e3 * np.median(c_plain):.3f} ms ({np.median(c_plain) / ys.value:.2f} ys), "
               f"solver calls {1e3 * np.median(s_plain):.3f} ms, ratio "
-              f"{np.median(c_plain / s_plain):.2f}; instrumented {1e3 * np.median(c_split):.3f}"
+              f"{np.median(c_plain / s_plain):.2f}; profiled {1e3 * np.median(c_split):.3f}"
               f" ms")
         for key, v in sorted(acc.items(), key=lambda kv: -kv[1]):
             print(f"  {key:34} {1e3 * v / args.steps:7.3f} ms/step  {100 * v / total:5.1f} %")
         if args.cprofile:
-            prof = cProfile.Profile(timer=time.thread_time)
-            run(case, args.steps, args.run_risk, prof, False)
             st = pstats.Stats(prof)
             st.sort_stats("tottime").print_stats(args.cprofile)
     ys.measure()

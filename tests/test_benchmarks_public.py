@@ -11,12 +11,12 @@ same inputs; it does not monkeypatch a package's private method or clear its pri
   (``drmpc.planning._paths``);
 * no ``getattr``/``setattr``/``delattr``/``object.__setattr__`` with a private name literal.
 
-``KNOWN`` lists the private names three probes of the speed work (issue 22, merged after this
-check was written) still use: a list that may only shrink (the test fails when a file uses a
-name it does not list, or no longer uses one it lists). They need public hooks first: the
-controller's backend (``_backend``: its solver replaced by a recorder, its calls timed), the
-guided half-spaces (``_guided_kernel``), the ledger's charge (``_charge``, patched) and the
-model's compiled maps (``_map``).
+``KNOWN`` listed the private names three probes of the speed work (issue 22) used; it is
+empty: ``profile_step.py`` splits a step from cProfile's caller graph by function name,
+``clarabel_settings.py`` records the QPs through Clarabel's public constructor and
+``compiled_step_probe.py`` builds the linearized map from the model's public symbolic one.
+A list that may only shrink (the test fails when a file uses a name it does not list, or no
+longer uses one it lists).
 """
 
 from __future__ import annotations
@@ -29,11 +29,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = {"drmpc", "learning", "robots", "scenarios"}
 BENCHMARKS = sorted((ROOT / "benchmarks").glob("*.py"))
-KNOWN = {
-    "clarabel_settings.py": {"_backend"},
-    "compiled_step_probe.py": {"_map"},
-    "profile_step.py": {"_backend", "_guided_kernel", "_charge"},
-}
+KNOWN: dict[str, set[str]] = {}
 
 
 def _private(name: str) -> bool:
