@@ -69,9 +69,8 @@ def _parts(loop: bool) -> list[tuple[str, str, str, int | None]]:
         ("Clarabel solve()", "~", "<method 'solve' of ", None),
     ]
     if loop:
-        parts += [("guided half-spaces (kernel)", "drmpc/planning/kernel.py", "__call__", None),
-                  ("guided half-spaces", "drmpc/planning/homotopy.py", "guided_halfspaces",
-                   None),               # their numpy form, where the kernel is gone
+        parts += [("guided half-spaces", "drmpc/planning/homotopy.py", "guided_halfspaces",
+                   None),
                   ("ledger charge (_charge)", "drmpc/controllers/dr.py", "_charge", None)]
     return parts
 
