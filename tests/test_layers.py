@@ -26,11 +26,7 @@ included) over all the package code, each with its reason."""
 
 MAX_ON_DEMAND = 12
 """What the package code has today, each with a reason (a heavy or optional dependency, see
-docs/architecture.md): a number that may only shrink to the target. Not counted in it: the
-5 of the guided half-spaces' CasADi kernel (``drmpc/planning/kernel.py`` and its import in
-``drmpc/controllers/base.py``), which go with the kernel (``KERNEL_ON_DEMAND``)."""
-
-KERNEL_ON_DEMAND = 5
+docs/architecture.md): a number that may only shrink to the target."""
 
 LAYERS = ("errors", "io", "schema", "sim", "loop", "analysis", "campaigns", "reporting",
           "logs", "bags", "paper", "outputs", "comparison", "cli", "__init__")
@@ -104,21 +100,12 @@ def _explained(path: Path, lineno: int) -> bool:
         "on-demand" in "\n".join(lines[max(0, lineno - 12):lineno - 1])
 
 
-def _of_the_kernel(path: Path, lineno: int) -> bool:
-    """Whether an on-demand import is the guided half-spaces' kernel's (to go with it)."""
-    return path.name == "kernel.py" or "drmpc.planning.kernel" in \
-        path.read_text().splitlines()[lineno - 1]
-
-
 def test_the_package_code_loads_few_modules_on_demand_each_with_its_reason():
     found = [hit for package in PACKAGES for hit in _on_demand(package)]
-    kernel = [f"{p.relative_to(ROOT)}:{n}" for p, n in found if _of_the_kernel(p, n)]
-    where = [f"{p.relative_to(ROOT)}:{n}" for p, n in found if not _of_the_kernel(p, n)]
-    assert len(kernel) <= KERNEL_ON_DEMAND, kernel
-    assert len(where) <= MAX_ON_DEMAND, where
+    where = [f"{p.relative_to(ROOT)}:{n}" for p, n in found]
+    assert len(found) <= MAX_ON_DEMAND, where
     assert TARGET_ON_DEMAND <= MAX_ON_DEMAND
-    unexplained = [f"{p.relative_to(ROOT)}:{n}" for p, n in found
-                   if not _explained(p, n) and not _of_the_kernel(p, n)]
+    unexplained = [f"{p.relative_to(ROOT)}:{n}" for p, n in found if not _explained(p, n)]
     assert not unexplained, f"a function-local import needs its reason: {unexplained}"
 
 
