@@ -23,8 +23,9 @@ import numpy as np
 
 from drmpc.errors import ConfigurationError, ShapeError
 
-__all__ = ["AmbiguityLike", "CalibratedAmbiguity", "ParameterSet", "SimpleAmbiguity",
-           "is_calibrated", "is_parameter_set", "read_ambiguity"]
+__all__ = ["AmbiguityLike", "CalibratedAmbiguity", "ChangeHistoryLike", "ParameterSet",
+           "SimpleAmbiguity", "change_history_of", "is_calibrated", "is_parameter_set",
+           "read_ambiguity"]
 
 
 @runtime_checkable
@@ -58,6 +59,25 @@ class ParameterSet(Protocol):
 
 
 @runtime_checkable
+class ChangeHistoryLike(Protocol):
+    """The record of detected changes a source may carry (e.g. ``learning.ChangeHistory``).
+
+    Attributes
+    ----------
+    t : int
+        The source's time index (plant steps in the closed loop), >= 0.
+    times : numpy.ndarray
+        ``t`` right after each kept detection, shape ``(k,)``, ascending.
+    jumps : numpy.ndarray
+        The weights' jump at each kept detection, shape ``(k, p)``.
+    """
+
+    t: int
+    times: np.ndarray
+    jumps: np.ndarray
+
+
+@runtime_checkable
 class CalibratedAmbiguity(AmbiguityLike, Protocol):
     """An :class:`AmbiguityLike` that also states its noise scale and its parameter set.
 
@@ -69,6 +89,10 @@ class CalibratedAmbiguity(AmbiguityLike, Protocol):
         residuals). A NaN or an infinity is a faulty source: the controllers fall back.
     parameter_confidence : ParameterSet or None
         Confidence set of the true weights; ``None``: no model-error term.
+
+    A calibrated set may also carry ``change_history`` (a :class:`ChangeHistoryLike` or
+    ``None``), read by ``MPCConfig.jump_reserve`` through :func:`change_history_of`; a set
+    without the attribute has none.
     """
 
     sigma: float | None
@@ -91,6 +115,17 @@ def is_calibrated(ambiguity: object) -> TypeGuard[CalibratedAmbiguity]:
     types of the values are checked by :func:`drmpc.risk.read_risk_inputs`.
     """
     return hasattr(ambiguity, "sigma") and hasattr(ambiguity, "parameter_confidence")
+
+
+def change_history_of(ambiguity: CalibratedAmbiguity) -> ChangeHistoryLike | None:
+    """Return the optional ``change_history`` of a calibrated set (:class:`CalibratedAmbiguity`).
+
+    ``None`` when the set has no such attribute (:class:`SimpleAmbiguity` built without one,
+    a source of residuals that detects no changes); its content is checked where it is read
+    (:func:`drmpc.risk.jumps.read_change_history`).
+    """
+    history: ChangeHistoryLike | None = getattr(ambiguity, "change_history", None)
+    return history
 
 
 def _radius(value: object, name: str) -> float:
@@ -136,12 +171,15 @@ class SimpleAmbiguity:
     parameter_confidence : ParameterSet or None
         Confidence set of the true weights (e.g. ``learning.ParameterConfidence``); ``None``:
         no model-error term (e.g. the weights given are the true ones).
+    change_history : ChangeHistoryLike or None
+        The source's detected changes (read by ``MPCConfig.jump_reserve``); ``None``: none.
     """
 
     residuals: np.ndarray
     radius: float
     sigma: float | None = None
     parameter_confidence: ParameterSet | None = None
+    change_history: ChangeHistoryLike | None = None
 
     def __post_init__(self) -> None:
         res = self.residuals

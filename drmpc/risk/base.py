@@ -16,7 +16,14 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from drmpc.ambiguity import ParameterSet, is_calibrated, is_parameter_set, read_ambiguity
+from drmpc.ambiguity import (
+    ChangeHistoryLike,
+    ParameterSet,
+    change_history_of,
+    is_calibrated,
+    is_parameter_set,
+    read_ambiguity,
+)
 from drmpc.backend import Tightening
 from drmpc.errors import ConfigurationError
 from drmpc.model import Linearization
@@ -57,7 +64,7 @@ class RiskInputs:
     eps_hat: float
     sigma: float | None = None
     parameter_confidence: ParameterSet | None = None
-    change_history: object | None = None
+    change_history: ChangeHistoryLike | None = None
     """The source's record of detected changes (``learning.ChangeHistory``: ``t``, ``times``,
     ``jumps``), read by ``MPCConfig.jump_reserve`` (:mod:`drmpc.risk.jumps`); ``None``: none."""
 
@@ -126,7 +133,7 @@ def read_risk_inputs(ambiguity: object, n: int) -> RiskInputs:
                                  f"(learning.ParameterConfidence), got {type(pc).__name__}")
     return RiskInputs(residuals=residuals, eps_hat=radius, sigma=sigma,
                       parameter_confidence=pc,
-                      change_history=getattr(ambiguity, "change_history", None))
+                      change_history=change_history_of(ambiguity))
 
 
 @dataclass(frozen=True, eq=False)
