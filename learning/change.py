@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from learning.errors import ConfigurationError
+from learning.lazy_scipy import scipy_module
 from robots.validation import integer, probability
 
 __all__ = ["ChangeDetection", "ChowDetector", "chow_statistic", "chow_threshold",
@@ -167,8 +168,7 @@ def chow_threshold(q: int, level: float, bound: str = "hkz") -> float:
     if bound == "chernoff":
         return q * _chernoff_root(2.0 * L / q)
     if bound == "gaussian":
-        from scipy.special import chdtri  # here: the default bounds need no scipy
-
+        chdtri = scipy_module("special").chdtri   # the default bounds need no scipy
         return float(chdtri(q, level))  # = scipy.stats.chi2.isf(level, q) (its definition),
         # without importing scipy.stats (0.4 s of CPU in every process)
     raise ConfigurationError(f"bound must be 'hkz', 'chernoff' or 'gaussian', got {bound!r}")

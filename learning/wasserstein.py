@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from learning.errors import ShapeError
+from learning.lazy_scipy import scipy_module
 
 __all__ = ["w1_exact", "w1_1d"]
 
@@ -40,8 +41,7 @@ def w1_exact(x: np.ndarray, y: np.ndarray) -> float:
     float
         The distance, in the units of the points. Cost O(M^3) (an M x M assignment).
     """
-    # on demand: scipy.optimize costs about 0.7 s of CPU; `import learning` does without it
-    from scipy.optimize import linear_sum_assignment
+    linear_sum_assignment = scipy_module("optimize").linear_sum_assignment
 
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if x.ndim != 2 or y.ndim != 2 or x.shape[1] != y.shape[1]:
@@ -68,8 +68,7 @@ def w1_1d(x: np.ndarray, y: np.ndarray) -> float:
     float
         The distance, in the units of the points.
     """
-    # on demand: scipy.stats costs about 1 s of CPU; `import learning` does without it
-    from scipy.stats import wasserstein_distance
+    wasserstein_distance = scipy_module("stats").wasserstein_distance
 
     return float(wasserstein_distance(np.asarray(x, dtype=float).reshape(-1),
                                       np.asarray(y, dtype=float).reshape(-1)))

@@ -24,7 +24,7 @@ TARGET_ON_DEMAND = 10
 """Issue 19's target: at most 10 function-local imports (``importlib.import_module`` calls
 included) over all the package code, each with its reason."""
 
-MAX_ON_DEMAND = 12
+MAX_ON_DEMAND = 10
 """What the package code has today, each with a reason (a heavy or optional dependency, see
 docs/architecture.md): a number that may only shrink to the target."""
 
