@@ -55,6 +55,8 @@ CAMPAIGN_FILES = ("campaign.json", "summary.csv", "summary.parquet", "comparison
 ``frontier_<scenario>.png``)."""
 CAMPAIGN_FOLDERS = ("runs", "figures", "quarantine")
 """Folders a campaign writes at the top of its folder."""
+FIGURE_FILES = ("map.png", "clearance.png", "solve_times.png")
+"""Files a campaign writes into ``figures/<scenario>/``."""
 FOREIGN_CHECKED = ("summary.csv", "summary.parquet", "comparison.csv", "comparison.md",
                    "report.md", "report.html", "figures")
 """Names whose presence in a folder that is not a campaign (no ``campaign.json``, no
@@ -77,7 +79,7 @@ def check_seed(value: Any, where: str) -> int:
 
 
 def _name(value: Any, where: str, what: str) -> str:
-    if not isinstance(value, str) or not _NAME.match(value):
+    if not isinstance(value, str) or not _NAME.fullmatch(value):
         raise CampaignError(f"{where}: {what} {value!r} is not a plain name (letters, digits, "
                             "_ . - only, at most 64 characters; it names a folder)")
     return value
@@ -109,7 +111,7 @@ def check_manifest_record(path: Path, i: int, record: Any) -> dict[str, Any]:
     name = _name(record["name"], f"{where}.name", "scenario name")
     controller = _name(record["controller"], f"{where}.controller", "controller")
     digest = record["digest"]
-    if not isinstance(digest, str) or not _DIGEST.match(digest):
+    if not isinstance(digest, str) or not _DIGEST.fullmatch(digest):
         raise CampaignError(f"{where}.digest: {str(digest)[:80]!r} is not a scenario digest "
                             "(64 hex digits)")
     seed = check_seed(record["seed"], f"{where}.seed")
@@ -124,7 +126,7 @@ def check_manifest_record(path: Path, i: int, record: Any) -> dict[str, Any]:
 def check_manifest_header(path: Path, data: dict) -> tuple[str, float | None]:
     """Check ``code_version`` and ``wall_limit`` of a manifest; return them."""
     version = data.get("code_version")
-    if not isinstance(version, str) or not _VERSION.match(version):
+    if not isinstance(version, str) or not _VERSION.fullmatch(version):
         raise CampaignError(f"{path}: field 'code_version' {str(version)[:80]!r} is not a "
                             "code version")
     limit = data.get("wall_limit")
@@ -163,6 +165,15 @@ COUNTS = ("violation_count", "violation_trials", "binding_count", "binding_viola
 """Fields of ``metrics.json`` that are counts (non-negative integers)."""
 RATES = ("max_violation_rate", "binding_violation_rate")
 """Fields of ``metrics.json`` that are rates in [0, 1] (or null)."""
+FRACTIONS = ("progress",)
+"""Fields of ``metrics.json`` that are fractions in [0, 1] (or null)."""
+NON_NEGATIVE = ("time_to_goal", "path_length", "duration", "control_effort", "run_wall_time",
+                "realtime_factor", "collision_time", "stalled_at", "plan_cpu_time",
+                "plan_build_cpu_time")
+"""Fields of ``metrics.json`` that are times, lengths or efforts (>= 0, or null)."""
+NON_NEGATIVE_PREFIXES = ("solve_time_", "solver_cpu_time_", "wall_time_", "alpha_error_",
+                         "eps_hat_")
+"""Prefixes of the statistics of ``metrics.json`` that are times or norms (>= 0, or null)."""
 MAX_METRIC = 1e15
 """Largest magnitude of any other number of ``metrics.json`` (a typo guard: the schema's
 bounds keep every metric orders of magnitude below)."""
@@ -189,7 +200,7 @@ def check_metrics(path: Path, metrics: dict[str, Any]) -> None:
         raise bad(nonfinite, "NaN or infinite (drmpc writes null for a missing number)")
     for key in ("scenario", "controller"):
         if key in metrics and (not isinstance(metrics[key], str)
-                               or not _NAME.match(metrics[key])):
+                               or not _NAME.fullmatch(metrics[key])):
             raise bad(key, f"{str(metrics[key])[:80]!r} is not a plain name")
     if "seed" in metrics:
         try:
@@ -202,11 +213,20 @@ def check_metrics(path: Path, metrics: dict[str, Any]) -> None:
     for key in COUNTS:
         if metrics.get(key) is not None and not _count(metrics[key]):
             raise bad(key, f"{metrics[key]!r} is not a count (an integer >= 0)")
-    for key in RATES:
+    for key in RATES + FRACTIONS:
         v = metrics.get(key)
         if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)
                               or not 0.0 <= v <= 1.0):
             raise bad(key, f"{v!r} is not a rate in [0, 1]")
+    for key, v in metrics.items():
+        if (key in NON_NEGATIVE or key.startswith(NON_NEGATIVE_PREFIXES)) and v is not None \
+                and (isinstance(v, bool) or not isinstance(v, int | float) or v < 0):
+            raise bad(key, f"{v!r} is not a number >= 0 (a time, length or norm)")
+    rates = metrics.get("violation_rates")
+    if rates is not None and (not isinstance(rates, list) or not all(
+            isinstance(r, int | float) and not isinstance(r, bool) and 0.0 <= r <= 1.0
+            for r in rates)):
+        raise bad("violation_rates", "not a list of rates in [0, 1]")
     lists = [metrics.get(k) for k in ("violation_count_per_constraint",
                                       "violation_trials_per_constraint")]
     for key, v in zip(("violation_count_per_constraint", "violation_trials_per_constraint"),
@@ -219,6 +239,9 @@ def check_metrics(path: Path, metrics: dict[str, Any]) -> None:
                                                                      strict=True)):
             raise bad("violation_count_per_constraint", "more violations than trials, or "
                       "not one entry per constraint")
+        if isinstance(rates, list) and len(rates) != len(counts):
+            raise bad("violation_rates", f"{len(rates)} entries, not one per constraint "
+                      f"({len(counts)})")
     if _count(metrics.get("violation_count")) and _count(metrics.get("violation_trials")) \
             and metrics["violation_count"] > metrics["violation_trials"]:
         raise bad("violation_count", "more violations than trials")
@@ -265,8 +288,9 @@ def check_campaign_outputs(out: Path, labels: Iterable[str] = ()) -> None:
                 f"{', '.join(foreign)}, which a campaign would overwrite; choose a new or "
                 "empty --out, or move those files away")
     labels = list(labels)
-    files = list(CAMPAIGN_FILES) + [f"{p}_{label}.png" for label in labels
-                                    for p in ("rates", "frontier")]
+    files = list(CAMPAIGN_FILES) + ["ledger.png"] + [
+        f"{p}_{label}.png" for label in labels for p in ("rates", "frontier", "run_frontier")]
+    files += [f"figures/{label}/{name}" for label in labels for name in FIGURE_FILES]
     folders = list(CAMPAIGN_FOLDERS) + [f"figures/{label}" for label in labels]
     check_output_paths(out, files, folders)
 

@@ -202,7 +202,7 @@ def resolve(spec: RunSpec, cache: dict[str, Scenario] | None = None) -> RunSpec:
         raise CampaignError(f"beta must be a number in (0, 1), got {spec.beta!r}")
     if not isinstance(spec.seed, int) or isinstance(spec.seed, bool) or spec.seed < 0:
         raise CampaignError(f"seed must be a non-negative integer, got {spec.seed!r}")
-    if not _CONTROLLER_NAME.match(spec.controller):
+    if not _CONTROLLER_NAME.fullmatch(spec.controller):
         raise CampaignError(f"controller name {spec.controller!r}: letters, digits, _ . - "
                             "only")
     if spec.digest is not None:  # already resolved (or read back from a manifest)

@@ -45,6 +45,7 @@ from scenarios.cli.common import (
 from scenarios.cli.common import (  # noqa: F401  (the CLI tests import it from here)
     caused_by_interrupt as _caused_by_interrupt,
 )
+from scenarios.cli.out_option import OUT_METAVAR, out_path
 from scenarios.io.exits import guarded, prepare_streams, say_error
 from scenarios.io.safe_io import os_error_text
 from scenarios.schema.controller_names import COMPARE_DEFAULT, CONTROLLER_DESCRIPTIONS
@@ -101,7 +102,8 @@ def _body(name: str) -> ModuleType:
 @app.command("reproduce-paper")
 @guarded
 def reproduce_paper(
-    out: Annotated[Path, typer.Option("--out", help="Output directory.")] = Path(
+    out: Annotated[Path, typer.Option("--out", help="Output directory.", parser=out_path,
+                                         metavar=OUT_METAVAR)] = Path(
         "results/paper"),
     seconds: Annotated[float, typer.Option("--seconds", help="Simulated time per run, s.")
                        ] = 10.0,
@@ -144,7 +146,8 @@ def run_command(
     )] = None,
     seed: Annotated[int, typer.Option("--seed", "-s", help="Seed of the noise realization.",
                                       min=0, max=2**63 - 1)] = 0,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path(
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.",
+                                         parser=out_path, metavar=OUT_METAVAR)] = Path(
         "results/run"),
     gif: Annotated[bool, typer.Option("--gif/--no-gif", help="Also write an animated GIF.")
                    ] = False,
@@ -208,7 +211,8 @@ def compare_command(
         "(0,0.025,0.05,0.1,0.2): every run of a goal-only scenario is also made at each, as "
         "a variant with planner.clearance replaced (<scenario>-clear<m>), same seeds.")
     ] = None,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Campaign directory.")] = Path(
+    out: Annotated[Path, typer.Option("--out", "-o", help="Campaign directory.",
+                                         parser=out_path, metavar=OUT_METAVAR)] = Path(
         "results/compare"),
     scheduler: Annotated[str | None, typer.Option(
         "--scheduler", help="Address of a running Dask scheduler (tcp://host:8786); "
@@ -337,7 +341,8 @@ def learn_command(
     log: Annotated[Path, typer.Argument(help="The log: .csv, .parquet, a bag folder or .mcap.")],
     robot: Annotated[Path, typer.Option("--robot", help="Robot file (.toml): [robot], "
                                         "[timing], [learner].")],
-    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path(
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.",
+                                         parser=out_path, metavar=OUT_METAVAR)] = Path(
         "results/learn"),
     pose_topic: Annotated[str | None, typer.Option(
         "--pose-topic", help="Bag topic of the poses (nav_msgs/msg/Odometry, or a "
@@ -367,7 +372,8 @@ def learn_command(
 def export_command(
     run_dir: Annotated[Path, typer.Argument(help="A run folder (result.npz, result.json).")],
     out: Annotated[Path | None, typer.Option(
-        "--out", "-o", help="The bag folder to write. Default: RUN_DIR/bag.")] = None,
+        "--out", "-o", help="The bag folder to write. Default: RUN_DIR/bag.",
+        parser=out_path, metavar=OUT_METAVAR)] = None,
     verbose: Verbose = 0,
     quiet: Quiet = False,
 ) -> None:

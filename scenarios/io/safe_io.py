@@ -217,11 +217,32 @@ def read_json_bounded(path: str | Path, limit: int = MAX_JSON_BYTES,
     except OSError as err:
         raise ResultFormatError(f"{path}: cannot be read: {os_error_text(err)}") from None
     try:
-        return json.loads(data.decode("utf-8"))
+        return json.loads(data.decode("utf-8"), object_pairs_hook=unique_keys)
     except UnicodeDecodeError as err:
         raise ResultFormatError(f"{path}: not UTF-8 text: {err}") from None
     except (json.JSONDecodeError, RecursionError) as err:
         raise ResultFormatError(f"{path}: not valid JSON (truncated?): {err}") from None
+    except ValueError as err:  # a repeated key, a number of more than 4300 digits
+        raise ResultFormatError(f"{path}: not valid JSON: {err}") from None
+
+
+def unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """Build a JSON object from its pairs, refusing a key given twice (``object_pairs_hook``).
+
+    ``json`` keeps the last of repeated keys and other readers the first, so a file with a
+    repeated key says two things (``{"seed": 0, "seed": 1}``); drmpc never writes one.
+
+    Raises
+    ------
+    ValueError
+        Naming the first repeated key.
+    """
+    obj: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in obj:
+            raise ValueError(f"key {key[:64]!r} is given twice in one object")
+        obj[key] = value
+    return obj
 
 
 def check_output_paths(root: str | Path, names: Iterable[str], folders: Iterable[str] = ()
@@ -253,6 +274,10 @@ def check_output_paths(root: str | Path, names: Iterable[str], folders: Iterable
         if not want_dir and not stat.S_ISREG(st.st_mode):
             raise UnsafeFolderError(f"{path}: is {_kind(st.st_mode)}, not a file; drmpc "
                                     "writes a file there: move it away")
+        if not want_dir and st.st_nlink > 1:  # writing it would change the other names
+            raise UnsafeFolderError(f"{path}: is a hard link ({st.st_nlink} names of one "
+                                    "file); drmpc would overwrite every name of it: move it "
+                                    "away")
 
 
 _WHAT = {

@@ -131,6 +131,30 @@ class Segment:
         return int(self.D.shape[0])
 
 
+MAX_LOG_POSITION = 1e8
+"""Largest position of a log, m (UTM coordinates are below 1e7 m): beyond it a float64
+position cannot resolve one learner step of the robot (its spacing passes 1e-8 m)."""
+MAX_LOG_HEADING = 1e6
+"""Largest heading of a log, rad (160,000 turns of an unwrapped heading)."""
+MAX_LOG_WHEEL_SPEED = 1e4
+"""Largest wheel speed of a log, rad/s (ten times the scenario schema's bound)."""
+
+
+def _check_magnitudes(run: RecordedRun) -> None:
+    """Refuse finite values too large to be a robot's (a unit or a column mistake)."""
+    names = run.names
+    for block, offset, limit, unit in ((run.X[:, :2], 1, MAX_LOG_POSITION, "m"),
+                                       (run.X[:, 2:3], 3, MAX_LOG_HEADING, "rad"),
+                                       (run.D[:-1], 4, MAX_LOG_WHEEL_SPEED, "rad/s")):
+        big = np.abs(block) > limit
+        if big.any():
+            rows, cols = np.nonzero(big)
+            i, c = int(rows[0]), int(cols[0])
+            raise LogError(f"{run.source}: {names[offset + c]}: {float(block[i, c])!r} at row "
+                           f"{i} (t = {_t_text(run.t, i)}): beyond {limit:g} {unit}, not a robot's "
+                           "value (a unit or column mistake?)")
+
+
 def check_run(run: RecordedRun, robot) -> RecordedRun:
     """Check the samples (see the module's rules) and unwrap the heading.
 
@@ -165,6 +189,7 @@ def check_run(run: RecordedRun, robot) -> RecordedRun:
             more = f" (and {count - 1} more rows)" if count > 1 else ""
             raise LogError(f"{src}: {names[offset + c]}: {block[i, c]} at row {i} (t = "
                            f"{_t_text(run.t, i)}){more}: every value must be finite")
+    _check_magnitudes(run)
     D = run.D
     if not np.isfinite(D[-1]).all():          # the last speeds are not used: not an error
         D = D.copy()
@@ -173,10 +198,11 @@ def check_run(run: RecordedRun, robot) -> RecordedRun:
     if (dt <= 0).any():
         i = int(np.nonzero(dt <= 0)[0][0])
         if dt[i] == 0:
-            raise LogError(f"{src}: {names[0]}: duplicated timestamp {run.t[i]!r} s at rows "
+            raise LogError(f"{src}: {names[0]}: duplicated timestamp {float(run.t[i])!r} s at rows "
                            f"{i} and {i + 1}: times must be strictly increasing")
-        raise LogError(f"{src}: {names[0]}: not sorted: row {i + 1} (t = {run.t[i + 1]!r} s) "
-                       f"comes after row {i} (t = {run.t[i]!r} s); sort the log by time")
+        raise LogError(f"{src}: {names[0]}: not sorted: row {i + 1} (t = "
+                       f"{float(run.t[i + 1])!r} s) comes after row {i} (t = "
+                       f"{float(run.t[i])!r} s); sort the log by time")
     X = run.X.copy()
     _check_heading_units(run, dt, robot)
     X[:, 2] = np.unwrap(run.X[:, 2])
@@ -186,7 +212,7 @@ def check_run(run: RecordedRun, robot) -> RecordedRun:
 
 
 def _t_text(t: np.ndarray, i: int) -> str:
-    return f"{t[i]!r} s" if np.isfinite(t[i]) else "?"
+    return f"{float(t[i])!r} s" if np.isfinite(t[i]) else "?"
 
 
 BLOCKS = 200

@@ -31,7 +31,7 @@ from scenarios.sim.zones import Zone, ZoneMap
 
 __all__ = ["DEFAULT_CHANGE_DETECTION", "build_learner", "build_noise", "build_plant",
            "build_predictors", "build_zone_map", "change_detection", "check_buildable",
-           "learner_sigma", "mpc_config", "plant_rng", "zone_index"]
+           "learner_sigma", "mpc_config", "plant_rng", "run_seed", "zone_index", "MAX_RUN_SEED"]
 
 DEFAULT_CHANGE_DETECTION = {"recent": 10, "every": 50, "longer": (50, 150), "bound": "chernoff",
                             "level": 1e-3, "locate": True}
@@ -65,14 +65,38 @@ def build_zone_map(scenario: Scenario):
     return ZoneMap(zones, default_e=scenario.road.default_e)
 
 
+MAX_RUN_SEED = 2**63 - 1
+"""Largest seed of a run (the rule of ``drmpc run --seed`` and of a campaign's files,
+``scenarios.campaigns.campaign_folder.MAX_SEED``)."""
+
+
+def run_seed(seed: Any) -> int:
+    """Return ``seed`` as an int if it is an integer in ``[0, MAX_RUN_SEED]``, else refuse it.
+
+    A fractional (``1.5``), boolean or text seed was turned into another seed by ``int``
+    (``run_scenario(sc, "drmpc", 1.5)`` ran seed 1); numpy integers are accepted.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the seed.
+    """
+    if isinstance(seed, bool | np.bool_) or not isinstance(seed, int | np.integer):
+        raise ScenarioError(f"seed {seed!r}: not an integer (a run's seed is an integer in "
+                            f"[0, {MAX_RUN_SEED}])")
+    if not 0 <= int(seed) <= MAX_RUN_SEED:
+        raise ScenarioError(f"seed {seed!r}: not in [0, {MAX_RUN_SEED}]")
+    return int(seed)
+
+
 def plant_rng(seed: int) -> np.random.Generator:
     """Return the generator of the plant's noise for ``seed``; the same for every controller."""
-    return np.random.default_rng([int(seed), _PLANT_STREAM])
+    return np.random.default_rng([run_seed(seed), _PLANT_STREAM])
 
 
 def oracle_rng(seed: int) -> np.random.Generator:
     """Return the generator of the oracle's atoms, independent of the plant's noise."""
-    return np.random.default_rng([int(seed), _ORACLE_STREAM])
+    return np.random.default_rng([run_seed(seed), _ORACLE_STREAM])
 
 
 def build_plant(scenario: Scenario, seed: int):

@@ -26,7 +26,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from scenarios.loop.build import build_learner, build_plant, oracle_rng
+from scenarios.loop.build import build_learner, build_plant, oracle_rng, run_seed
 from scenarios.loop.controllers import BuiltController, build_controller
 from scenarios.loop.feeds import Sources, Truth
 from scenarios.loop.instant import Instant
@@ -66,8 +66,10 @@ def run_scenario(scenario: Scenario | str, controller: str, seed: int, *,
     ------
     ScenarioError
         If ``scenario`` does not follow the schema (e.g. a field replaced by
-        ``Scenario.model_copy(update=...)``, which does not validate), naming the field.
+        ``Scenario.model_copy(update=...)``, which does not validate), naming the field,
+        or ``seed`` is not an integer in [0, 2^63 - 1] (``1.5`` or ``"3"`` are refused).
     """
+    seed = run_seed(seed)
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     else:
