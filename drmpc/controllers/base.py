@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from drmpc import backends
 from drmpc.ambiguity import AmbiguityLike
 from drmpc.backend import Backend, RawSolve, StepData, Tightening
 from drmpc.concurrency import exclusive
@@ -39,6 +40,9 @@ from drmpc.fallback import brake_plan, rate_limited, shift_plan
 from drmpc.geometry import HalfSpace, Obstacle, edge_constraints, linearize_obstacles
 from drmpc.layout import DecisionLayout
 from drmpc.model import Linearization, ParametricModel
+from drmpc.obstacles import ObstacleForecast, moving_halfspaces
+from drmpc.planning._paths import as_track
+from drmpc.planning.homotopy import guided_halfspaces
 from drmpc.reference import Goal, reference_headings, reference_positions
 from drmpc.solution import MPCSolution, constraint_level
 from drmpc.warm_start import WarmStart
@@ -140,13 +144,10 @@ class BaseMPC:
             self.edges, cfg.body_radius, cfg.horizon)
         self._prev_plan_d: np.ndarray | None = None
         self._n_shifts = 0
-        self._guided_kernel: Any = None  # the GuidedKernel of the guided half-spaces
-        if self.obstacles:
-            from drmpc.planning.kernel import GuidedKernel
-
-            self._guided_kernel = GuidedKernel(
-                cfg.horizon, np.array([o.center for o in self.obstacles]),
-                np.array([o.radius for o in self.obstacles]) + cfg.body_radius, GUIDE_REACH)
+        # the guided half-spaces' circles: centres (K, 2) and inflated radii (K,), m
+        self._guide_circles = (
+            np.array([o.center for o in self.obstacles], dtype=float).reshape(-1, 2),
+            np.array([o.radius for o in self.obstacles], dtype=float) + cfg.body_radius)
         self._backend: Backend = self._make_backend()
 
     # ------------------------------------------------------------------ public
@@ -187,15 +188,14 @@ class BaseMPC:
         """
         if guide is None or not self.obstacles:
             n_o, b_o = linearize_obstacles(positions, self.obstacles, self.cfg.body_radius)
-        else:   # side_halfspaces with GUIDE_REACH, compiled (drmpc.planning.kernel)
-            n_o, b_o = self._guided_kernel(positions, self._checked_guide(guide))
+        else:   # side_halfspaces with GUIDE_REACH on checked arrays
+            n_o, b_o = guided_halfspaces(positions, self._checked_guide(guide),
+                                         *self._guide_circles, GUIDE_REACH)
         if positions.shape[0] == self.cfg.horizon:
             n_e, b_e = self._edge_normals, self._edge_offsets
         else:
             n_e, b_e = edge_constraints(self.edges, self.cfg.body_radius, positions.shape[0])
         if self.max_moving:
-            from drmpc.obstacles import moving_halfspaces
-
             n_m, b_m = moving_halfspaces(positions, obstacles, self.cfg.body_radius,
                                          self.max_moving)
             return (np.concatenate([n_o, n_m, n_e], axis=1),
@@ -346,8 +346,6 @@ class BaseMPC:
             If it is not an :class:`~drmpc.obstacles.ObstacleForecast`, has another horizon
             or more obstacles than ``max_moving``.
         """
-        from drmpc.obstacles import ObstacleForecast
-
         if not isinstance(obstacles, ObstacleForecast):
             raise ConfigurationError(f"obstacles must be an ObstacleForecast, got "
                                      f"{type(obstacles).__name__}")
@@ -374,8 +372,6 @@ class BaseMPC:
         ShapeError
             If an array is not a finite ``(W >= 1, 2)`` array.
         """
-        from drmpc.planning._paths import as_track
-
         if hasattr(guide, "ok") and hasattr(guide, "path"):
             if not guide.ok:
                 raise ConfigurationError(f"guide: the plan has no path (status "
@@ -533,8 +529,6 @@ class ConvexMPC(BaseMPC):
 
     def _make_backend(self) -> Backend:
         if self.cfg.backend == "clarabel":
-            from drmpc.backends import ClarabelQP
-            return ClarabelQP(self.cfg, self._cost(trust=True))
-        # cvxpy is imported only for the reference backend
-        from drmpc.backends import CvxpyLTVProblem
-        return CvxpyLTVProblem(self.cfg, self._cost(trust=True))
+            return backends.ClarabelQP(self.cfg, self._cost(trust=True))
+        # the reference backend: drmpc.backends imports cvxpy on first use of it
+        return backends.CvxpyLTVProblem(self.cfg, self._cost(trust=True))
