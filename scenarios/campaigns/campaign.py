@@ -711,5 +711,6 @@ def write_summary(out: str | Path, specs: Iterable[RunSpec] | None = None) -> pd
     if not df.empty:
         df = df.sort_values(["scenario", "controller", "seed"]).reset_index(drop=True)
     df.to_csv(out / "summary.csv", index=False)
-    df.to_parquet(out / "summary.parquet", index=False)   # pyarrow is a dependency
-    return df
+    with open(out / "summary.parquet", "wb") as fh:   # pyarrow is a dependency; a file
+        df.to_parquet(fh, index=False)                # object: pyarrow cannot open a path
+    return df                                         # of undecodable bytes (LC_ALL=C)

@@ -22,7 +22,7 @@ from typing import Annotated, Any
 import typer
 
 from scenarios.errors import ScenarioPackageError, printable
-from scenarios.io.exits import EXIT_INPUT, EXIT_INTERRUPTED
+from scenarios.io.exits import EXIT_INPUT, EXIT_INTERRUPTED, StreamError
 from scenarios.io.safe_io import os_error_text
 
 __all__ = ["DEFAULT_RUN_TIMEOUT", "EXIT_INPUT", "EXIT_INTERRUPTED", "LIBRARY_LOGGERS",
@@ -165,6 +165,8 @@ def cli_errors(during: str | None = None, *, out: Path | None = _NOT_WRITING,
         raise
     except ScenarioPackageError as exc:
         raise fail(exc) from None
+    except StreamError:  # stdout failed (a full device): guarded says so, not a defect
+        raise
     except OSError as exc:
         if out is _NOT_WRITING:
             if during is None:

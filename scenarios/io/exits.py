@@ -19,6 +19,7 @@ to stdout names it.
 
 from __future__ import annotations
 
+import codecs
 import errno
 import functools
 import os
@@ -110,6 +111,21 @@ class _Stdout:
         return getattr(self._stream, name)
 
 
+def _escape(err: UnicodeError) -> tuple[str | bytes, int]:
+    """Encode a path's undecodable bytes as they were and escape other characters."""
+    if isinstance(err, UnicodeEncodeError):
+        chars = err.object[err.start:err.end]
+        if all(0xDC80 <= ord(c) <= 0xDCFF for c in chars):  # surrogateescape's
+            return bytes(ord(c) - 0xDC00 for c in chars), err.end
+        return codecs.backslashreplace_errors(err)
+    raise err
+
+
+ESCAPE = "drmpc.escape"
+"""The standard streams' error handler (:func:`_escape`)."""
+codecs.register_error(ESCAPE, _escape)
+
+
 def prepare_streams() -> int | None:
     """Make the standard streams safe to print to; return an exit code if they are not.
 
@@ -128,9 +144,10 @@ def prepare_streams() -> int | None:
     if sys.stderr is None:
         sys.stderr = open(os.devnull, "w")  # noqa: SIM115  (for the process's lifetime)
     for stream in (sys.stdout, sys.stderr):
-        if stream is not None and getattr(stream, "errors", None) == "strict":
-            try:
-                stream.reconfigure(errors="backslashreplace")
+        if stream is not None and getattr(stream, "errors", None) in ("strict",
+                                                                      "surrogateescape"):
+            try:  # LC_ALL=C gives surrogateescape, which cannot write a "Δ" either
+                stream.reconfigure(errors=ESCAPE)
             except (AttributeError, ValueError, OSError):
                 pass
     if sys.stdout is None:

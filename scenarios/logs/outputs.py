@@ -206,7 +206,7 @@ def write_learning_outputs(res: LogLearning, directory: str | Path, *,
             (directory / f"{name}.png").write_bytes(pngs[name])
             written.append(f"{name}.png")
     lines = _report_lines(res, info)
-    (directory / "report.md").write_text(_markdown(lines, frames, pngs))
+    (directory / "report.md").write_text(_markdown(lines, frames, pngs), encoding="utf-8")
     (directory / "report.html").write_text(_html(lines, frames, pngs), encoding="utf-8")
     written += ["report.md", "report.html"]
     return written

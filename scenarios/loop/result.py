@@ -17,6 +17,8 @@ File format versions: 2 (written) stores the ambiguity snapshots as residuals an
 from __future__ import annotations
 
 import json
+import os
+import stat
 import zipfile
 import zlib
 from dataclasses import dataclass, field, fields
@@ -26,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from scenarios.errors import ResultFormatError
+from scenarios.io.safe_io import MAX_JSON_BYTES, UnsafeFolderError, read_bounded, unique_keys
 
 __all__ = ["FORMAT_VERSION", "PER_INSTANT_FIELDS", "ClosedLoopResult", "jsonable"]
 
@@ -279,8 +282,9 @@ class ClosedLoopResult:
 def _read_meta(path: Path) -> dict[str, Any]:
     """Read the metadata of ``result.json``, its format version checked and removed."""
     try:
-        meta = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError) as err:
+        meta = json.loads(read_bounded(path, MAX_JSON_BYTES).decode("utf-8"),
+                          object_pairs_hook=unique_keys)
+    except (OSError, UnicodeDecodeError, ValueError, UnsafeFolderError) as err:
         raise ResultFormatError(f"{path}: cannot read a closed-loop result: {err}") from None
     if not isinstance(meta, dict):
         raise ResultFormatError(f"{path}: not a closed-loop result (a JSON object is needed)")
@@ -293,6 +297,12 @@ def _read_meta(path: Path) -> dict[str, Any]:
 
 def _read_arrays(path: Path) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Read the arrays of ``result.npz``: the fields, and the ``extra`` arrays."""
+    try:
+        regular = stat.S_ISREG(os.stat(path).st_mode)
+    except OSError as err:
+        raise ResultFormatError(f"{path}: cannot read a closed-loop result: {err}") from None
+    if not regular:  # a pipe would block np.load, a device would not end
+        raise ResultFormatError(f"{path}: cannot read a closed-loop result: not a regular file")
     try:
         with np.load(path, allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}

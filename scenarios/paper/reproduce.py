@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from scenarios.errors import CampaignError, printable
+from scenarios.io.safe_io import UnsafeFolderError, read_bounded
 from scenarios.paper.files import write_csv
 from scenarios.paper.simulation import PaperConfig, confidence_sweep, run_paper
 from scenarios.paper.summary import aggregate, zone_summary
@@ -48,6 +51,7 @@ def reproduce(config: PaperConfig, out: Path | str, figures: bool = True) -> Rep
     ReproductionResult
     """
     out = Path(out)
+    check_foreign_outputs(out, config.modes)
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, object]] = []
     files: list[Path] = []
@@ -63,3 +67,34 @@ def reproduce(config: PaperConfig, out: Path | str, figures: bool = True) -> Rep
     write_csv(agg, out / "summary.csv")
     files += [out / "summary_per_seed.csv", out / "summary.csv"]
     return ReproductionResult(rows, agg, files)
+
+
+SUMMARY_HEADER = b"mode,seed,zone,steps,"
+"""How ``summary_per_seed.csv`` of an earlier reproduction starts."""
+
+
+def check_foreign_outputs(out: Path, modes: tuple[str, ...]) -> None:
+    """Refuse an ``out`` that holds files of the reproduction's names it did not write.
+
+    An earlier reproduction (its ``summary_per_seed.csv``) is replaced; a folder of the
+    user's with a ``summary.csv`` or ``alpha_default.png`` of its own is not written into.
+
+    Raises
+    ------
+    scenarios.errors.CampaignError
+        Naming ``out`` and the files in the way.
+    """
+    names = ["summary.csv", "summary_per_seed.csv", "path_zones.png"] + [
+        f"{kind}_{m}.png" for m in modes for kind in ("alpha", "alpha_error", "eps_hat",
+                                                      "confidence")]
+    taken = [n for n in names if os.path.lexists(out / n)]
+    if not taken:
+        return
+    try:
+        ours = read_bounded(out / "summary_per_seed.csv", 1 << 26).startswith(SUMMARY_HEADER)
+    except (OSError, UnsafeFolderError):
+        ours = False
+    if not ours:
+        raise CampaignError(f"--out {printable(str(out))}: holds {', '.join(taken[:3])}, not "
+                            "written by an earlier `drmpc reproduce-paper`; drmpc does not "
+                            "overwrite them: choose another --out or move them away")

@@ -40,7 +40,8 @@ def write_comparison(rows: Sequence[dict[str, Any]], out: str | Path,
     parts = []
     for scenario, g in table.groupby("scenario", sort=False) if not table.empty else []:
         parts.append(f"### {scenario}\n\n{markdown_table(g)}\n")
-    (out / "comparison.md").write_text("\n".join(parts) if parts else "(no finished runs)\n")
+    (out / "comparison.md").write_text("\n".join(parts) if parts else "(no finished runs)\n",
+                                         encoding="utf-8")
     return table
 
 
@@ -121,7 +122,7 @@ def write_report(out: str | Path, rows: Sequence[dict[str, Any]], table: pd.Data
                 if (Path(d) / name).is_file():
                     lines += [f"**{caption}**", "", f"![{name}]({rel / name})", ""]
     path = out / "report.md"
-    path.write_text("\n".join(lines))
+    path.write_text("\n".join(lines), encoding="utf-8")
     return path
 
 
