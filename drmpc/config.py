@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from drmpc.errors import ConfigurationError
+from drmpc.risk import RULES
 from robots.validation import integer, real
 
 STAGE_MARGINS = ("period", "propagated", "feedback", "recovery")
@@ -83,6 +84,11 @@ class MPCConfig:
         margin plus a reserve for the part of the next deviation that one period of
         correction at the rate limits cannot undo (:mod:`drmpc.risk.recovery`). Stage 1 is
         the same in every mode. See ``docs/formulation.md`` sections 4.6 and 4.10.
+    jump_reserve : bool
+        Whether stages 2..N keep room for the next jump of the road, sized from the
+        learner's record of detected changes (how often, how large; the ambiguity set's
+        ``change_history``) and allocated as risk (:mod:`drmpc.risk.jumps`,
+        ``docs/formulation.md`` 4.11); on top of any ``stage_margins``. Default False.
     radius_growth : {"constant", "sqrt", "linear"}
         Radius of stages 2..N of the ``paper`` and ``exact-w1`` constructions:
         ``"constant"`` keeps ``eps_1`` (the spread growth is carried by the propagated
@@ -123,11 +129,12 @@ class MPCConfig:
         reach of the plan (the ledger's ``instants``; read only with ``run_risk``).
     iterative_refinement : bool
         Clarabel's iterative refinement of every linear solve on the direct path (default
-        True, Clarabel's own default). False skips it: on the DR-MPC's QPs the solve then
-        takes about 0.55-0.6 of its CPU time with the same iterations and primal residual,
+        False since issue 22; Clarabel's own default is True). Without it the DR-MPC's QPs
+        take about 0.55-0.6 of their CPU time with the same iterations and primal residual,
         the optimum within the solver's tolerance of the refined one (objective within about
-        1e-9 relative) but not bit for bit the same (``docs/benchmarks.md``, issue 22).
-        Ignored by the cvxpy and IPOPT backends.
+        1e-9 relative) but not bit for bit the same (``docs/benchmarks.md``,
+        ``docs/decisions.md``, issue 22). True refines every linear solve as Clarabel does
+        by default. Ignored by the cvxpy and IPOPT backends.
     """
 
     horizon: int = 20
@@ -159,7 +166,8 @@ class MPCConfig:
     scp_tol: float = 0.05
     run_risk: float | None = None
     run_instants: int = 100
-    iterative_refinement: bool = True
+    iterative_refinement: bool = False
+    jump_reserve: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "horizon", integer(self.horizon, "horizon", low=1))
@@ -184,14 +192,14 @@ class MPCConfig:
             raise ConfigurationError(
                 f"physical_penalty must exceed slack_penalty (the margin gives way before the "
                 f"physical constraint), got {physical} <= {self.slack_penalty}")
-        from drmpc.risk import RULES  # local: the rules' modules import this one
-
         if not isinstance(self.risk, str) or self.risk not in RULES:
             raise ConfigurationError(
                 f"risk must be one of {', '.join(RULES)}, got {self.risk!r}")
         real(self.risk_share, "risk_share", low=0.0, low_open=True, high=1.0)
         if self.risk_share == 1.0:
             raise ConfigurationError("risk_share must lie in (0, 1), got 1.0")
+        if not isinstance(self.jump_reserve, bool):
+            raise ConfigurationError(f"jump_reserve must be a bool, got {self.jump_reserve!r}")
         if self.stage_margins not in STAGE_MARGINS:
             raise ConfigurationError(
                 f"stage_margins must be one of {', '.join(STAGE_MARGINS)}, got "

@@ -17,12 +17,16 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-MAX_SCENARIOS_ON_DEMAND = 10
-"""Function-local imports (and ``importlib.import_module`` calls) allowed in ``scenarios``."""
+PACKAGES = ("robots", "learning", "drmpc", "scenarios")
+"""The package code: every function-local import of it is counted against one budget."""
 
-LIBRARY_ON_DEMAND = 34
-"""The same in ``robots``, ``learning`` and ``drmpc``, counted when ``scenarios`` came down
-to its budget (issue 19): a number that may only shrink."""
+TARGET_ON_DEMAND = 10
+"""Issue 19's target: at most 10 function-local imports (``importlib.import_module`` calls
+included) over all the package code, each with its reason."""
+
+MAX_ON_DEMAND = 10
+"""What the package code has today, each with a reason (a heavy or optional dependency, see
+docs/architecture.md): a number that may only shrink to the target."""
 
 LAYERS = ("errors", "io", "schema", "sim", "loop", "analysis", "campaigns", "reporting",
           "logs", "bags", "paper", "outputs", "comparison", "cli", "__init__")
@@ -96,17 +100,13 @@ def _explained(path: Path, lineno: int) -> bool:
         "on-demand" in "\n".join(lines[max(0, lineno - 12):lineno - 1])
 
 
-def test_scenarios_loads_few_modules_on_demand_each_with_its_reason():
-    found = _on_demand("scenarios")
+def test_the_package_code_loads_few_modules_on_demand_each_with_its_reason():
+    found = [hit for package in PACKAGES for hit in _on_demand(package)]
     where = [f"{p.relative_to(ROOT)}:{n}" for p, n in found]
-    assert len(found) <= MAX_SCENARIOS_ON_DEMAND, where
+    assert len(found) <= MAX_ON_DEMAND, where
+    assert TARGET_ON_DEMAND <= MAX_ON_DEMAND
     unexplained = [f"{p.relative_to(ROOT)}:{n}" for p, n in found if not _explained(p, n)]
     assert not unexplained, f"a function-local import needs its reason: {unexplained}"
-
-
-def test_the_libraries_load_no_more_modules_on_demand_than_before():
-    counts = {p: len(_on_demand(p)) for p in ("robots", "learning", "drmpc")}
-    assert sum(counts.values()) <= LIBRARY_ON_DEMAND, counts
 
 
 def test_the_counter_sees_a_local_import_and_its_reason(tmp_path, monkeypatch):

@@ -9,7 +9,8 @@ handling into the documented exits (``docs/reliability.md``):
   loop, a closed stream): one line naming the path and what is wrong
   (:func:`scenarios.io.safe_io.os_error_text`), exit code 2: it is the environment's, not a
   defect of drmpc;
-* Ctrl-C: ``interrupted``, exit code 130.
+* Ctrl-C: ``interrupted``, exit code 130, also when a library swallowed the
+  :class:`KeyboardInterrupt` and the command went on (:mod:`scenarios.io.interrupts`).
 
 :func:`prepare_streams` (called by the console script before the command) makes the standard
 streams safe to print to: text that the stream's encoding cannot hold is escaped instead of
@@ -30,6 +31,7 @@ from typing import Any, TypeVar
 import typer
 
 from scenarios.errors import ScenarioPackageError, printable
+from scenarios.io.interrupts import Latch, latch
 from scenarios.io.safe_io import os_error_text
 
 __all__ = ["EXIT_INPUT", "EXIT_INTERRUPTED", "EXIT_PIPE", "StreamError", "guarded",
@@ -61,7 +63,40 @@ class StreamError(OSError):
 
 
 def guarded(command: F) -> F:
-    """Wrap a command: escaped errors, OS errors and Ctrl-C become the documented exits."""
+    """Wrap a command: escaped errors, OS errors and Ctrl-C become the documented exits.
+
+    A Ctrl-C that came while the command ran ends it with ``interrupted`` and exit 130
+    however the command ended: also when a library swallowed the KeyboardInterrupt and the
+    command went on to its end, or turned it into another error
+    (:func:`scenarios.io.interrupts.latch`).
+    """
+    documented = _documented_exits(command)
+
+    @functools.wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        state = Latch()
+        try:
+            with latch() as state:
+                return documented(*args, **kwargs)
+        except KeyboardInterrupt:   # the latch's: the command ended normally after a Ctrl-C
+            _say_interrupted()
+            raise typer.Exit(EXIT_INTERRUPTED) from None
+        except typer.Exit as stop:
+            if state.pending and stop.exit_code != EXIT_INTERRUPTED:
+                _say_interrupted()
+                raise typer.Exit(EXIT_INTERRUPTED) from None
+            raise
+        except Exception:
+            if not state.pending:
+                raise
+            _say_interrupted()
+            raise typer.Exit(EXIT_INTERRUPTED) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def _documented_exits(command: F) -> F:
+    """Turn what escapes ``command`` into the documented exits (:func:`guarded`'s core)."""
     @functools.wraps(command)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
@@ -80,13 +115,17 @@ def guarded(command: F) -> F:
             say_error(os_error_text(err))
             raise typer.Exit(EXIT_INPUT) from None
         except KeyboardInterrupt:
-            try:
-                sys.stderr.write("interrupted\n")
-            except (OSError, ValueError, AttributeError):
-                pass
+            _say_interrupted()
             raise typer.Exit(EXIT_INTERRUPTED) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+def _say_interrupted() -> None:
+    try:
+        sys.stderr.write("interrupted\n")
+    except (OSError, ValueError, AttributeError):
+        pass
 
 
 class _Stdout:

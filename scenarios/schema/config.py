@@ -107,6 +107,7 @@ Example (the full set of fields; see ``scenarios/library/*.toml`` for real files
     risk = "split"                          # or "subgaussian", "gelbrich", "paper", ...
     risk_share = 0.5                        # share of beta for the model-error set
     stage_margins = "propagated"            # or "period", "feedback", "recovery"
+    jump_reserve = false                    # room for the next jump of the road (4.11)
     radius_growth = "constant"              # or "sqrt", "linear" (risk = "paper")
     backend = "cvxpy"                       # or "clarabel"
     run_risk = 0.05                         # P(a run has any violation); omitted: per step
@@ -140,6 +141,7 @@ import numpy as np
 import shapely
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from drmpc import planning  # zone_node_count (networkx, 0.16 s CPU) loads on first use
 from drmpc.config import STAGE_MARGINS, MPCConfig
 from drmpc.risk import RULES
 from scenarios.errors import ScenarioError, printable
@@ -765,6 +767,9 @@ class ControllerSettings(_Model):
     stage_margins: StageMarginsName | None = None
     """Margins of stages 2..N of the calibrated constructions
     (``drmpc.MPCConfig.stage_margins``; omitted: ``"propagated"``)."""
+    jump_reserve: Flag | None = None
+    """Room at stages 2..N for the next jump of the road, from the learner's detected
+    changes (``drmpc.MPCConfig.jump_reserve``; omitted: false)."""
     radius_growth: Literal["constant", "sqrt", "linear"] | None = None
     """How the ambiguity radius of the ``paper`` construction grows over the horizon (see
     ``drmpc.MPCConfig``)."""
@@ -858,10 +863,7 @@ class Scenario(_Model):
                              f"between MPC instants, got {self.planner.stall_window:g} s")
         if (self.goal.path is None and self.planner.enabled
                 and any(z.plan_cost != 1.0 for z in self.zones)):
-            # on demand: the visibility graph's networkx (0.16 s CPU), for costly zones only
-            from drmpc.planning.visibility import zone_node_count
-
-            nodes = zone_node_count(planning_map(self))
+            nodes = planning.zone_node_count(planning_map(self))
             if nodes > MAX_ZONE_NODES:
                 raise FieldError("zones", f"the planner would place {nodes} graph nodes on "
                                  f"the boundaries of the zones with a plan_cost other than 1 "
