@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+import drmpc.risk as risk_rules  # RULES read at check time: the registry, not a copy
 from drmpc.errors import ConfigurationError
-from drmpc.risk import RULES
 from robots.validation import integer, real
 
 STAGE_MARGINS = ("period", "propagated", "feedback", "recovery")
@@ -192,9 +192,9 @@ class MPCConfig:
             raise ConfigurationError(
                 f"physical_penalty must exceed slack_penalty (the margin gives way before the "
                 f"physical constraint), got {physical} <= {self.slack_penalty}")
-        if not isinstance(self.risk, str) or self.risk not in RULES:
+        if not isinstance(self.risk, str) or self.risk not in risk_rules.RULES:
             raise ConfigurationError(
-                f"risk must be one of {', '.join(RULES)}, got {self.risk!r}")
+                f"risk must be one of {', '.join(risk_rules.RULES)}, got {self.risk!r}")
         real(self.risk_share, "risk_share", low=0.0, low_open=True, high=1.0)
         if self.risk_share == 1.0:
             raise ConfigurationError("risk_share must lie in (0, 1), got 1.0")
