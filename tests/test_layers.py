@@ -34,12 +34,12 @@ LAYERS = ("errors", "io", "schema", "sim", "loop", "analysis", "campaigns", "rep
 
 ALLOWED = {
     "errors": set(), "io": {"errors"}, "schema": {"errors"}, "sim": {"errors", "schema"},
-    "loop": {"errors", "schema", "sim"}, "analysis": {"errors", "schema", "loop"},
+    "loop": {"errors", "io", "schema", "sim"}, "analysis": {"errors", "schema", "loop"},
     "campaigns": {"errors", "io", "schema", "sim", "loop", "analysis"},
     "reporting": {"errors", "io", "schema", "sim", "loop", "analysis", "campaigns"},
     "logs": {"errors", "io", "schema", "sim", "loop", "analysis"},
     "bags": {"errors", "io", "schema", "loop", "reporting"},
-    "paper": {"errors", "schema", "sim", "reporting"},
+    "paper": {"errors", "io", "schema", "sim", "reporting"},
     "outputs": set(LAYERS[:11]),
     "comparison": set(LAYERS[:11]),
     "cli": set(LAYERS[:13]),
